@@ -1,0 +1,25 @@
+# sim_bridge: the pybullet world standing in for Baxter. Units: m, rad, s, Hz, N.
+sim_bridge:
+  ros__parameters:
+    seed: 1
+    object: box                 # box | cylinder | screwdriver | stapler | path/to/object.urdf
+    with_marker: false
+    marker_id: 0
+    physics_hz: 240.0
+    real_time_factor: 1.0       # pacing target; 0 = as fast as possible
+    renderer: egl               # egl (Mesa llvmpipe, ~3x faster) | tiny (pybullet's CPU renderer)
+    camera_width: 640
+    camera_height: 400
+    camera_hz: 10.0
+    camera_fovy_deg: 50.0
+    joint_state_hz: 100.0
+    clock_hz: 100.0
+    gripper_state_hz: 50.0
+    wrench_hz: 50.0
+    ground_truth_hz: 10.0
+    diagnostics_period_s: 2.0
+    gripper_max_force: 40.0
+    base_xyz: [0.0, 0.0, 0.93]  # robot base in the world frame
+    board_center: [0.75, -0.30] # base frame x, y
+    board_size: [0.50, 0.40]
+    start_joints: [0.6505, -0.5784, 0.1639, 0.9556, -0.1468, 1.203, 0.0084]

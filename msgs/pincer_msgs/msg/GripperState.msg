@@ -1,0 +1,15 @@
+# State of the electric parallel gripper (Baxter SDK style), published by sim_bridge.
+std_msgs/Header header
+# Opening between the fingertips, metres (0 = fully closed, max_position = fully open).
+float64 position
+float64 max_position
+# Grip force: sum of contact normal forces between the fingers and any object, newtons.
+float64 force
+# The most force the gripper can apply, newtons.
+float64 max_force
+# Force limit currently commanded, newtons.
+float64 force_limit
+# True while the fingers are still travelling towards the commanded position.
+bool moving
+# True when force > 10% of max_force with the fingers not fully closed.
+bool gripping

@@ -1,0 +1,373 @@
+"""The pybullet world standing in for Baxter: table, blue workspace board, right arm with an electric
+parallel gripper and hand camera, one object (optionally carrying an ArUco marker plate).
+
+Plain library code: no ROS here, so tests and tools can drive it directly. Units REP 103 (m, rad, s).
+Deterministic: the same seed and settings give bit-identical poses and images.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tempfile
+from typing import Optional, Sequence
+
+import numpy as np
+import pybullet as pb
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
+URDF_DIR = os.path.join(REPO, "urdf")
+ROBOT_URDF = os.path.join(URDF_DIR, "baxter_right_arm.urdf")
+BUILTIN_OBJECTS = ("box", "cylinder", "screwdriver", "stapler")
+ARM_JOINTS = ("right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2")
+FINGER_JOINTS = ("right_gripper_l_finger_joint", "right_gripper_r_finger_joint")
+FINGER_INNER_GAP = 0.002  # must match urdf/generate_baxter.py
+FINGER_STROKE = 0.021
+
+
+class SceneError(ValueError):
+    """A bad request to the scene (unknown object, missing file, ...): the caller reports it."""
+
+
+@dataclasses.dataclass
+class SceneConfig:
+    physics_hz: float = 240.0
+    base_xyz: Sequence[float] = (0.0, 0.0, 0.93)      # robot base in world
+    table_top_z: float = 0.73                         # world
+    table_size: Sequence[float] = (0.9, 1.2)
+    table_center: Sequence[float] = (0.75, -0.30)     # base frame x, y
+    board_center: Sequence[float] = (0.75, -0.30)     # base frame x, y
+    board_size: Sequence[float] = (0.50, 0.40)
+    board_thickness: float = 0.004
+    board_rgba: Sequence[float] = (0.10, 0.22, 0.80, 1.0)
+    placement_margin: float = 0.08                    # keep random objects this far inside the board edge
+    camera_width: int = 640
+    camera_height: int = 400
+    camera_fovy_deg: float = 50.0
+    camera_near: float = 0.01
+    camera_far: float = 3.0
+    renderer: str = "egl"                             # egl (Mesa, ~3x faster) | tiny
+    light_direction: Sequence[float] = (0.3, -0.2, 1.0)
+    light_ambient: float = 0.6
+    light_diffuse: float = 0.35
+    light_specular: float = 0.05
+    gripper_max_force: float = 40.0                   # N, the two fingers together
+    arm_position_gain: float = 0.3
+    marker_side: float = 0.030                        # black square side, metres
+    start_joints: Sequence[float] = (0.6505, -0.5784, 0.1639, 0.9556, -0.1468, 1.203, 0.0084)
+
+
+@dataclasses.dataclass
+class CameraModel:
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    def k(self):
+        return [self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0]
+
+    def p(self):
+        return [self.fx, 0.0, self.cx, 0.0, 0.0, self.fy, self.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+
+
+def camera_model(cfg: SceneConfig) -> CameraModel:
+    """Pinhole intrinsics of the render: fx = fy = H / (2 tan(fovy/2)), principal point by renderer.
+    Measured on a 7x5 grid of points (tests/test_sim_camera.py keeps it within 1 px):
+    EGL ((W-1)/2, (H-1)/2) with the nominal f; the tiny renderer (W/2, H/2 - 1) and f scaled by H/(H-1)."""
+    w, h = cfg.camera_width, cfg.camera_height
+    f = h / (2.0 * math.tan(math.radians(cfg.camera_fovy_deg) / 2.0))
+    if cfg.renderer == "egl":
+        return CameraModel(w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0)
+    f *= h / (h - 1.0)
+    return CameraModel(w, h, f, f, w / 2.0, h / 2.0 - 1.0)
+
+
+def _quat_to_matrix(q):
+    return np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)
+
+
+class Scene:
+    def __init__(self, cfg: Optional[SceneConfig] = None):
+        self.cfg = cfg or SceneConfig()
+        self.client = pb.connect(pb.DIRECT)
+        self._egl = None
+        if self.cfg.renderer == "egl":
+            self._load_egl()
+        self.camera = camera_model(self.cfg)
+        self._tmp = tempfile.TemporaryDirectory(prefix="pincer_sim_")
+        self.object_id: Optional[int] = None
+        self.object_name = ""
+        self.marker_id: Optional[int] = None
+        self.marker_body: Optional[int] = None
+        self._marker_offset = None
+        self.sim_time = 0.0
+        self.steps = 0
+        self._build_world()
+
+    # ---------------------------------------------------------------- world
+    def _load_egl(self):
+        import pkgutil
+        egl = pkgutil.get_loader("eglRenderer")
+        plugin = pb.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=self.client) if egl else -1
+        if plugin < 0:
+            raise SceneError("renderer 'egl' requested but pybullet's eglRenderer plugin did not load")
+        self._egl = plugin
+
+    def _build_world(self):
+        c, cfg = self.client, self.cfg
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setTimeStep(1.0 / cfg.physics_hz, physicsClientId=c)
+        pb.setPhysicsEngineParameter(numSolverIterations=80, deterministicOverlappingPairs=1, physicsClientId=c)
+        bx, by, bz = cfg.base_xyz
+        # floor
+        self._static_box((bx + 1.0, by, -0.01), (4.0, 4.0, 0.02), (0.45, 0.45, 0.42, 1))
+        # table and board, both in front of the robot
+        tx, ty = cfg.table_center
+        self.table_top_z = cfg.table_top_z
+        self._static_box((bx + tx, by + ty, cfg.table_top_z - 0.02), (cfg.table_size[0], cfg.table_size[1], 0.04), (0.55, 0.42, 0.30, 1))
+        gx, gy = cfg.board_center
+        self.board_top_z = cfg.table_top_z + cfg.board_thickness
+        self.board_id = self._static_box((bx + gx, by + gy, cfg.table_top_z + cfg.board_thickness / 2),
+                                         (cfg.board_size[0], cfg.board_size[1], cfg.board_thickness), cfg.board_rgba)
+        self.robot = pb.loadURDF(ROBOT_URDF, basePosition=cfg.base_xyz, useFixedBase=True,
+                                 flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        self.joint_index = {}
+        self.link_index = {}
+        for j in range(pb.getNumJoints(self.robot, physicsClientId=c)):
+            info = pb.getJointInfo(self.robot, j, physicsClientId=c)
+            self.joint_index[info[1].decode()] = j
+            self.link_index[info[12].decode()] = j
+        self.arm = [self.joint_index[n] for n in ARM_JOINTS]
+        self.fingers = [self.joint_index[n] for n in FINGER_JOINTS]
+        self.arm_effort = [pb.getJointInfo(self.robot, j, physicsClientId=c)[10] for j in self.arm]
+        # the fingers move together: gear constraint, pybullet ignores URDF mimic joints
+        gear = pb.createConstraint(self.robot, self.fingers[0], self.robot, self.fingers[1], pb.JOINT_GEAR,
+                                   [0, 1, 0], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        pb.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=200, physicsClientId=c)
+        for f in self.fingers:
+            pb.changeDynamics(self.robot, f, lateralFriction=1.5, spinningFriction=0.01, physicsClientId=c)
+        pb.enableJointForceTorqueSensor(self.robot, self.joint_index["right_hand"], True, physicsClientId=c)
+        self.arm_target = list(cfg.start_joints)
+        self.gripper_target = FINGER_STROKE  # finger joint, open
+        self.gripper_force_limit = cfg.gripper_max_force
+        self.reset_arm(cfg.start_joints)
+
+    def _static_box(self, xyz, size, rgba):
+        half = [s / 2 for s in size]
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=self.client)
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=rgba, physicsClientId=self.client)
+        return pb.createMultiBody(0, col, vis, basePosition=xyz, physicsClientId=self.client)
+
+    # ---------------------------------------------------------------- arm and gripper
+    def reset_arm(self, joints):
+        for j, q in zip(self.arm, joints):
+            pb.resetJointState(self.robot, j, q, 0.0, physicsClientId=self.client)
+        for f in self.fingers:
+            pb.resetJointState(self.robot, f, self.gripper_target, 0.0, physicsClientId=self.client)
+        self.arm_target = list(joints)
+
+    def set_arm_target(self, joints):
+        self.arm_target = list(joints)
+
+    def set_gripper(self, opening: float, force_limit: float = 0.0):
+        """opening: gap between the fingertips, metres; force_limit: N for both fingers together, 0 = max."""
+        q = (opening - 2 * FINGER_INNER_GAP) / 2.0
+        self.gripper_target = min(max(q, 0.0), FINGER_STROKE)
+        limit = self.cfg.gripper_max_force if force_limit <= 0 else min(force_limit, self.cfg.gripper_max_force)
+        self.gripper_force_limit = limit
+
+    def joint_positions(self, names=ARM_JOINTS):
+        return [pb.getJointState(self.robot, self.joint_index[n], physicsClientId=self.client)[0] for n in names]
+
+    def joint_states(self):
+        names = list(ARM_JOINTS) + list(FINGER_JOINTS)
+        st = [pb.getJointState(self.robot, self.joint_index[n], physicsClientId=self.client) for n in names]
+        return names, [s[0] for s in st], [s[1] for s in st], [s[3] for s in st]
+
+    def gripper_state(self):
+        q = self.joint_positions(FINGER_JOINTS)
+        opening = 2 * FINGER_INNER_GAP + q[0] + q[1]
+        force = 0.0
+        if self.object_id is not None:
+            for f in self.fingers:
+                for cp in pb.getContactPoints(self.robot, self.object_id, linkIndexA=f, physicsClientId=self.client):
+                    force += cp[9]
+        v = max(abs(pb.getJointState(self.robot, f, physicsClientId=self.client)[1]) for f in self.fingers)
+        moving = v > 1e-3 and abs(q[0] - self.gripper_target) > 5e-4
+        return dict(position=opening, max_position=2 * FINGER_INNER_GAP + 2 * FINGER_STROKE, force=force,
+                    max_force=self.cfg.gripper_max_force, force_limit=self.gripper_force_limit, moving=moving,
+                    gripping=force > 0.1 * self.cfg.gripper_max_force and q[0] > 1e-4)
+
+    def wrench(self):
+        """Force/torque at the wrist (the right_hand joint), in the right_hand frame."""
+        fx, fy, fz, tx, ty, tz = pb.getJointState(self.robot, self.joint_index["right_hand"], physicsClientId=self.client)[2]
+        return (fx, fy, fz), (tx, ty, tz)
+
+    def link_pose(self, link: str):
+        """World pose (position, quaternion xyzw) of a URDF link frame."""
+        st = pb.getLinkState(self.robot, self.link_index[link], computeForwardKinematics=True, physicsClientId=self.client)
+        return np.array(st[4]), np.array(st[5])
+
+    def base_pose(self):
+        return np.array(self.cfg.base_xyz, dtype=float), np.array([0.0, 0.0, 0.0, 1.0])
+
+    # ---------------------------------------------------------------- objects
+    def object_urdf(self, name_or_path: str) -> str:
+        if name_or_path in BUILTIN_OBJECTS:
+            return os.path.join(URDF_DIR, "objects", f"{name_or_path}.urdf")
+        if name_or_path.endswith(".urdf"):
+            if not os.path.isfile(name_or_path):
+                raise SceneError(f"object URDF not found: {name_or_path}")
+            return os.path.abspath(name_or_path)
+        raise SceneError(f"unknown object '{name_or_path}': use one of {', '.join(BUILTIN_OBJECTS)} or a .urdf path")
+
+    def random_board_pose(self, rng: np.random.Generator):
+        gx, gy = self.cfg.board_center
+        hx = self.cfg.board_size[0] / 2 - self.cfg.placement_margin
+        hy = self.cfg.board_size[1] / 2 - self.cfg.placement_margin
+        return gx + rng.uniform(-hx, hx), gy + rng.uniform(-hy, hy), rng.uniform(-math.pi, math.pi)
+
+    def reset(self, seed: int = 0, obj: str = "box", pose=None, with_marker=False, marker_id=0, settle_s=0.5):
+        """Re-seed the scene: arm to its start pose, gripper open, the object placed on the board.
+        pose: (x, y, yaw) with x, y in the base frame, or None for a random pose from the seed."""
+        urdf = self.object_urdf(obj)
+        if with_marker:
+            marker_png = os.path.join(URDF_DIR, "markers", f"aruco_4x4_50_{int(marker_id)}.png")
+            if not os.path.isfile(marker_png):
+                raise SceneError(f"no marker image for id {marker_id}: {marker_png}")
+        rng = np.random.default_rng(seed)
+        x, y, yaw = pose if pose is not None else self.random_board_pose(rng)
+        if self.marker_body is not None:
+            pb.removeBody(self.marker_body, physicsClientId=self.client)
+            self.marker_body = None
+        if self.object_id is not None:
+            pb.removeBody(self.object_id, physicsClientId=self.client)
+            self.object_id = None
+        self.gripper_target = FINGER_STROKE
+        self.gripper_force_limit = self.cfg.gripper_max_force
+        self.reset_arm(self.cfg.start_joints)
+        bx, by, bz = self.cfg.base_xyz
+        q = pb.getQuaternionFromEuler([0, 0, yaw])
+        try:
+            oid = pb.loadURDF(urdf, basePosition=[bx + x, by + y, self.board_top_z + 0.001], baseOrientation=q,
+                              physicsClientId=self.client)
+        except pb.error as e:
+            raise SceneError(f"pybullet could not load {urdf}: {e}") from None
+        self.object_id = oid
+        self.object_name = os.path.splitext(os.path.basename(urdf))[0]
+        # drop it onto the board: lowest point of its AABB 1 mm above the board
+        lo, hi = self._body_aabb(oid)
+        pos, orn = pb.getBasePositionAndOrientation(oid, physicsClientId=self.client)
+        pb.resetBasePositionAndOrientation(oid, [pos[0], pos[1], pos[2] - (lo[2] - self.board_top_z) + 0.0005], orn,
+                                           physicsClientId=self.client)
+        self.marker_id = int(marker_id) if with_marker else None
+        if with_marker:
+            self._attach_marker(marker_png)
+        for _ in range(int(settle_s * self.cfg.physics_hz)):
+            self.step()
+        return self.object_pose()
+
+    def _body_aabb(self, body):
+        lo, hi = [np.array(v) for v in pb.getAABB(body, -1, physicsClientId=self.client)]
+        for j in range(pb.getNumJoints(body, physicsClientId=self.client)):
+            l2, h2 = pb.getAABB(body, j, physicsClientId=self.client)
+            lo, hi = np.minimum(lo, l2), np.maximum(hi, h2)
+        return lo, hi
+
+    def _attach_marker(self, png):
+        """A visual-only plate with the marker texture, kept on the object's top face every step."""
+        pos, orn = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
+        lo, hi = self._body_aabb(self.object_id)
+        side = self.cfg.marker_side * 8.0 / 6.0  # the PNG carries a one-cell white quiet zone around 6 cells
+        obj_path = os.path.join(self._tmp.name, "marker_plate.obj")
+        h = side / 2
+        with open(obj_path, "w") as f:
+            f.write(f"v {-h} {-h} 0\nv {h} {-h} 0\nv {h} {h} 0\nv {-h} {h} 0\n"
+                    "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n")
+        vis = pb.createVisualShape(pb.GEOM_MESH, fileName=obj_path, rgbaColor=[1, 1, 1, 1], physicsClientId=self.client)
+        self.marker_body = pb.createMultiBody(0, -1, vis, basePosition=pos, physicsClientId=self.client)
+        tex = pb.loadTexture(png, physicsClientId=self.client)
+        pb.changeVisualShape(self.marker_body, -1, textureUniqueId=tex, physicsClientId=self.client)
+        self._marker_offset = (hi[2] - pos[2]) + 0.0003
+        self._place_marker()
+
+    def _place_marker(self):
+        if self.marker_body is None:
+            return
+        pos, orn = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
+        r = _quat_to_matrix(orn)
+        top = np.array(pos) + r[:, 2] * self._marker_offset
+        pb.resetBasePositionAndOrientation(self.marker_body, top.tolist(), orn, physicsClientId=self.client)
+
+    def object_pose(self):
+        if self.object_id is None:
+            return None
+        pos, orn = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
+        return np.array(pos), np.array(orn)
+
+    def marker_pose(self):
+        """World pose of the marker's centre (z along the plate normal), or None."""
+        if self.marker_body is None:
+            return None
+        pos, orn = pb.getBasePositionAndOrientation(self.marker_body, physicsClientId=self.client)
+        return np.array(pos), np.array(orn)
+
+    def displace_object(self, dx: float, dy: float, dyaw: float = 0.0):
+        """Move the object on the board (tests use it to knock it aside)."""
+        pos, orn = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
+        yaw = pb.getEulerFromQuaternion(orn)[2] + dyaw
+        pb.resetBasePositionAndOrientation(self.object_id, [pos[0] + dx, pos[1] + dy, pos[2]],
+                                           pb.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=self.client)
+        self._place_marker()
+
+    # ---------------------------------------------------------------- stepping and camera
+    def step(self):
+        c = self.client
+        pb.setJointMotorControlArray(self.robot, self.arm, pb.POSITION_CONTROL, targetPositions=self.arm_target,
+                                     forces=[e * 4 for e in self.arm_effort],
+                                     positionGains=[self.cfg.arm_position_gain] * len(self.arm), physicsClientId=c)
+        half = self.gripper_force_limit / 2.0
+        for f in self.fingers:
+            pb.setJointMotorControl2(self.robot, f, pb.POSITION_CONTROL, targetPosition=self.gripper_target, force=half,
+                                     positionGain=0.2, maxVelocity=0.05, physicsClientId=c)
+        pb.stepSimulation(physicsClientId=c)
+        self._place_marker()
+        self.steps += 1
+        self.sim_time = self.steps / self.cfg.physics_hz
+
+    def camera_pose(self):
+        """World pose of right_hand_camera_optical: position and 3x3 rotation (columns x right, y down, z forward)."""
+        p, q = self.link_pose("right_hand_camera_optical")
+        return p, _quat_to_matrix(q)
+
+    def render(self):
+        """The hand camera's image as an HxWx3 uint8 BGR array."""
+        cfg, cam = self.cfg, self.camera
+        p, r = self.camera_pose()
+        view = pb.computeViewMatrix(p.tolist(), (p + r[:, 2]).tolist(), (-r[:, 1]).tolist())
+        proj = pb.computeProjectionMatrixFOV(cfg.camera_fovy_deg, cam.width / cam.height, cfg.camera_near, cfg.camera_far)
+        renderer = pb.ER_BULLET_HARDWARE_OPENGL if self._egl is not None else pb.ER_TINY_RENDERER
+        _, _, rgba, _, _ = pb.getCameraImage(cam.width, cam.height, view, proj, renderer=renderer, shadow=0,
+                                             lightDirection=list(cfg.light_direction),
+                                             lightAmbientCoeff=cfg.light_ambient, lightDiffuseCoeff=cfg.light_diffuse,
+                                             lightSpecularCoeff=cfg.light_specular, physicsClientId=self.client)
+        img = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
+        return np.ascontiguousarray(img[:, :, 2::-1])
+
+    def project(self, world_point):
+        """Pixel (u, v) of a world point through the published camera model, or None behind the camera."""
+        p, r = self.camera_pose()
+        pc = r.T @ (np.asarray(world_point, dtype=float) - p)
+        if pc[2] <= 0:
+            return None
+        cam = self.camera
+        return cam.fx * pc[0] / pc[2] + cam.cx, cam.fy * pc[1] / pc[2] + cam.cy
+
+    def close(self):
+        if pb.isConnected(self.client):
+            pb.disconnect(self.client)
+        self._tmp.cleanup()

@@ -1,0 +1,303 @@
+#!/usr/bin/env python3
+"""sim_bridge: the pybullet world standing in for Baxter, bridged to ROS 2 with rclpy.
+
+Publishes /clock, joint states, the hand camera (image + camera_info with one header), gripper state,
+wrist wrench and the ground-truth object pose; follows joint trajectories and gripper commands;
+serves /sim/reset. Parameters: config/sim_bridge.yaml (pass --ros-args --params-file FILE).
+
+  sim_bridge.py [--help] [--ros-args --params-file config/sim_bridge.yaml -p seed:=3]
+"""
+from __future__ import annotations
+
+import os
+import queue
+import sys
+import threading
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+USAGE = __doc__
+
+
+def main(argv=None):
+    argv = list(sys.argv if argv is None else argv)
+    if "-h" in argv[1:argv.index("--ros-args")] if "--ros-args" in argv else any(a in ("-h", "--help") for a in argv[1:]):
+        print(USAGE)
+        return 0
+
+    import numpy as np
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.executors import SingleThreadedExecutor, ExternalShutdownException
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, DurabilityPolicy
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Image, CameraInfo, JointState
+    from geometry_msgs.msg import WrenchStamped, PoseStamped
+    from trajectory_msgs.msg import JointTrajectory
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from pincer_msgs.msg import GripperState, GripperCommand
+    from pincer_msgs.srv import ResetScene
+
+    from pincer_sim.scene import Scene, SceneConfig, SceneError, ARM_JOINTS
+    from pincer_sim.trajectory import TrajectoryFollower
+
+    rclpy.init(args=argv)
+    node = Node("sim_bridge", automatically_declare_parameters_from_overrides=False)
+    defaults = SceneConfig()
+    params = dict(seed=1, object="box", with_marker=False, marker_id=0, physics_hz=240.0, real_time_factor=1.0,
+                  renderer="egl", camera_width=640, camera_height=400, camera_hz=10.0, camera_fovy_deg=50.0,
+                  joint_state_hz=100.0, clock_hz=100.0, gripper_state_hz=50.0, wrench_hz=50.0, ground_truth_hz=10.0,
+                  diagnostics_period_s=2.0, gripper_max_force=40.0, base_xyz=list(defaults.base_xyz),
+                  board_center=list(defaults.board_center), board_size=list(defaults.board_size),
+                  start_joints=list(defaults.start_joints))
+    P = {k: node.declare_parameter(k, v).value for k, v in params.items()}
+    log = node.get_logger()
+
+    def bad(msg):
+        log.fatal(msg)
+        node.destroy_node()
+        rclpy.shutdown()
+        return 2
+
+    if P["renderer"] not in ("egl", "tiny"):
+        return bad(f"parameter renderer must be 'egl' or 'tiny', got '{P['renderer']}'")
+    for k in ("physics_hz", "camera_hz", "joint_state_hz", "clock_hz"):
+        if P[k] <= 0:
+            return bad(f"parameter {k} must be > 0, got {P[k]}")
+    if P["camera_width"] < 16 or P["camera_height"] < 16:
+        return bad("camera_width and camera_height must be at least 16")
+    if len(P["start_joints"]) != 7:
+        return bad("start_joints needs 7 values (s0 s1 e0 e1 w0 w1 w2)")
+
+    cfg = SceneConfig(physics_hz=P["physics_hz"], base_xyz=tuple(P["base_xyz"]), board_center=tuple(P["board_center"]),
+                      table_center=tuple(P["board_center"]), board_size=tuple(P["board_size"]),
+                      camera_width=P["camera_width"], camera_height=P["camera_height"],
+                      camera_fovy_deg=P["camera_fovy_deg"], renderer=P["renderer"],
+                      gripper_max_force=P["gripper_max_force"], start_joints=tuple(P["start_joints"]))
+    try:
+        scene = Scene(cfg)
+    except SceneError as e:
+        if cfg.renderer != "egl":
+            return bad(str(e))
+        log.warning(f"{e}; falling back to the tiny renderer")
+        cfg.renderer = "tiny"
+        scene = Scene(cfg)
+    try:
+        scene.reset(seed=P["seed"], obj=P["object"], with_marker=P["with_marker"], marker_id=P["marker_id"])
+    except SceneError as e:
+        return bad(str(e))
+
+    sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
+    reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub_clock = node.create_publisher(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    pub_js = node.create_publisher(JointState, "/robot/joint_states", reliable)
+    pub_img = node.create_publisher(Image, "/cameras/right_hand_camera/image_raw", sensor)
+    pub_info = node.create_publisher(CameraInfo, "/cameras/right_hand_camera/camera_info", sensor)
+    pub_grip = node.create_publisher(GripperState, "/robot/end_effector/right_gripper/state", reliable)
+    pub_wrench = node.create_publisher(WrenchStamped, "/robot/limb/right/wrench", reliable)
+    pub_gt = node.create_publisher(PoseStamped, "/sim/ground_truth/object_pose", latched)
+    pub_diag = node.create_publisher(DiagnosticArray, "/diagnostics", reliable)
+
+    commands: "queue.Queue" = queue.Queue()
+
+    def on_trajectory(msg: JointTrajectory):
+        commands.put(("trajectory", msg))
+
+    def on_gripper(msg: GripperCommand):
+        commands.put(("gripper", msg))
+
+    def on_reset(req, resp):
+        done = threading.Event()
+        box = {}
+        commands.put(("reset", req, box, done))
+        if not done.wait(30.0):
+            resp.success, resp.message = False, "reset timed out"
+            return resp
+        resp.success, resp.message = box["ok"], box["message"]
+        resp.object_name = box.get("name", "")
+        if "pose" in box:
+            (px, py, pz), (qx, qy, qz, qw) = box["pose"]
+            resp.pose.position.x, resp.pose.position.y, resp.pose.position.z = px, py, pz
+            resp.pose.orientation.x, resp.pose.orientation.y, resp.pose.orientation.z, resp.pose.orientation.w = qx, qy, qz, qw
+        return resp
+
+    node.create_subscription(JointTrajectory, "/robot/limb/right/joint_command", on_trajectory, reliable)
+    node.create_subscription(GripperCommand, "/robot/end_effector/right_gripper/command", on_gripper, reliable)
+    node.create_service(ResetScene, "/sim/reset", on_reset)
+
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spin_thread = threading.Thread(target=lambda: _spin(executor, ExternalShutdownException), daemon=True)
+    spin_thread.start()
+
+    follower = TrajectoryFollower(ARM_JOINTS)
+    cam = scene.camera
+
+    def stamp(t: float) -> Time:
+        sec = int(t)
+        return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+    def camera_info(st) -> CameraInfo:
+        ci = CameraInfo()
+        ci.header.stamp, ci.header.frame_id = st, "right_hand_camera_optical"
+        ci.width, ci.height = cam.width, cam.height
+        ci.distortion_model = "plumb_bob"
+        ci.d = [0.0] * 5
+        ci.k, ci.p = cam.k(), cam.p()
+        ci.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+        return ci
+
+    def handle(cmd):
+        kind = cmd[0]
+        if kind == "trajectory":
+            msg = cmd[1]
+            start = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            now = scene.sim_time
+            t0 = start if start > now else now
+            pts = [(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 + (t0 - now), list(p.positions), list(p.velocities))
+                   for p in msg.points]
+            try:
+                follower.set(now, scene.joint_positions(), list(msg.joint_names), pts)
+            except ValueError as e:
+                log.error(f"rejected joint trajectory: {e}")
+        elif kind == "gripper":
+            scene.set_gripper(cmd[1].position, cmd[1].force_limit)
+        elif kind == "reset":
+            req, box, done = cmd[1], cmd[2], cmd[3]
+            try:
+                pose = (req.object_pose.x, req.object_pose.y, req.object_pose.theta) if req.use_pose else None
+                pos, orn = scene.reset(seed=req.seed, obj=req.object_urdf or req.object_type or P["object"], pose=pose,
+                                       with_marker=req.with_marker, marker_id=req.marker_id)
+                follower.__init__(ARM_JOINTS)
+                box.update(ok=True, message=f"scene reset: {scene.object_name} seed {req.seed}", name=scene.object_name,
+                           pose=(tuple(pos), tuple(orn)))
+                log.info(box["message"])
+                publish_ground_truth(stamp(scene.sim_time))
+            except SceneError as e:
+                box.update(ok=False, message=str(e))
+                log.error(f"reset refused: {e}")
+            done.set()
+
+    def publish_ground_truth(st):
+        pose = scene.object_pose()
+        if pose is None:
+            return
+        m = PoseStamped()
+        m.header.stamp, m.header.frame_id = st, "world"
+        (m.pose.position.x, m.pose.position.y, m.pose.position.z) = map(float, pose[0])
+        (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w) = map(float, pose[1])
+        pub_gt.publish(m)
+
+    dt = 1.0 / cfg.physics_hz
+
+    def every(hz):
+        return max(1, int(round(cfg.physics_hz / hz)))
+
+    n_clock, n_js, n_cam = every(P["clock_hz"]), every(P["joint_state_hz"]), every(P["camera_hz"])
+    n_grip, n_wrench, n_gt = every(P["gripper_state_hz"]), every(P["wrench_hz"]), every(P["ground_truth_hz"])
+    rtf_target = float(P["real_time_factor"])
+    log.info(f"sim_bridge up: {scene.object_name} seed {P['seed']}, camera {cam.width}x{cam.height} @ {P['camera_hz']} Hz "
+             f"({cfg.renderer} renderer), fx={cam.fx:.2f} cx={cam.cx:.2f} cy={cam.cy:.2f}, physics {cfg.physics_hz} Hz")
+    wall0 = time.monotonic()
+    sim0 = scene.sim_time
+    win_wall, win_sim, frames, render_s = time.monotonic(), scene.sim_time, 0, 0.0
+    next_diag = time.monotonic() + P["diagnostics_period_s"]
+    try:
+        while rclpy.ok():
+            while True:
+                try:
+                    handle(commands.get_nowait())
+                except queue.Empty:
+                    break
+            target = follower.sample(scene.sim_time)
+            if target is not None:
+                scene.set_arm_target(target)
+            scene.step()
+            k = scene.steps
+            st = stamp(scene.sim_time)
+            if k % n_clock == 0:
+                pub_clock.publish(Clock(clock=st))
+            if k % n_js == 0:
+                names, pos, vel, eff = scene.joint_states()
+                js = JointState(name=names, position=pos, velocity=vel, effort=eff)
+                js.header.stamp = st
+                pub_js.publish(js)
+            if k % n_grip == 0:
+                g = scene.gripper_state()
+                gm = GripperState(**g)
+                gm.header.stamp, gm.header.frame_id = st, "right_gripper"
+                pub_grip.publish(gm)
+            if k % n_wrench == 0:
+                (fx, fy, fz), (tx, ty, tz) = scene.wrench()
+                w = WrenchStamped()
+                w.header.stamp, w.header.frame_id = st, "right_hand"
+                w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = fx, fy, fz
+                w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = tx, ty, tz
+                pub_wrench.publish(w)
+            if k % n_gt == 0:
+                publish_ground_truth(st)
+            if k % n_cam == 0:
+                t = time.monotonic()
+                bgr = scene.render()
+                render_s += time.monotonic() - t
+                img = Image(height=cam.height, width=cam.width, encoding="bgr8", is_bigendian=0, step=cam.width * 3)
+                img.header.stamp, img.header.frame_id = st, "right_hand_camera_optical"
+                img.data = bgr.tobytes()
+                pub_info.publish(camera_info(st))
+                pub_img.publish(img)
+                frames += 1
+            now = time.monotonic()
+            if now >= next_diag:
+                rtf = (scene.sim_time - win_sim) / max(1e-9, now - win_wall)
+                d = DiagnosticArray()
+                d.header.stamp = st
+                status = DiagnosticStatus(level=DiagnosticStatus.OK if rtf_target == 0 or rtf >= 0.95 * rtf_target else DiagnosticStatus.WARN,
+                                          name="sim_bridge: simulation", hardware_id="pybullet",
+                                          message=f"real-time factor {rtf:.2f}")
+                status.values = [KeyValue(key="real_time_factor", value=f"{rtf:.3f}"),
+                                 KeyValue(key="sim_time", value=f"{scene.sim_time:.3f}"),
+                                 KeyValue(key="camera_frames", value=str(frames)),
+                                 KeyValue(key="camera_rate_hz", value=f"{frames / max(1e-9, scene.sim_time - win_sim):.2f}"),
+                                 KeyValue(key="render_ms_mean", value=f"{1000 * render_s / max(1, frames):.1f}"),
+                                 KeyValue(key="renderer", value=cfg.renderer)]
+                d.status = [status]
+                pub_diag.publish(d)
+                log.info(f"real-time factor {rtf:.2f}, sim time {scene.sim_time:.1f} s, "
+                         f"render {1000 * render_s / max(1, frames):.0f} ms/frame")
+                win_wall, win_sim, frames, render_s = now, scene.sim_time, 0, 0.0
+                next_diag = now + P["diagnostics_period_s"]
+            if rtf_target > 0:
+                ahead = (scene.sim_time - sim0) / rtf_target - (time.monotonic() - wall0)
+                if ahead > 0:
+                    time.sleep(ahead)
+                elif ahead < -0.5:  # fell behind: do not try to catch up in a burst
+                    wall0 = time.monotonic() - (scene.sim_time - sim0) / rtf_target
+    except KeyboardInterrupt:
+        pass
+    except Exception as e:  # a publish after Ctrl-C shut the context down ends the loop quietly
+        if rclpy.ok():
+            raise
+        del e
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        scene.close()
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def _spin(executor, external_shutdown):
+    try:
+        executor.spin()
+    except external_shutdown:
+        pass
+    except Exception:  # the context went away during shutdown
+        pass
+
+
+if __name__ == "__main__":
+    sys.exit(main())
