@@ -1,1 +1,112 @@
-fn main() {}
+//! camera_ingest: validates the hand camera stream (encoding, size/step/data, stamp, calibrated and paired
+//! camera_info), republishes checked frames, reports rate, drops and rejections on /diagnostics.
+use anyhow::Result;
+use camera_ingest::{rate, Checker};
+use clap::Parser;
+use futures::StreamExt;
+use pincer_common::image::from_mat;
+use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Header, Image};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::{NodeArgs, PincerNode};
+use ros2_client::ParameterValue as P;
+use std::collections::{BTreeMap, VecDeque};
+
+#[derive(Parser)]
+#[command(about = "Validates the hand camera stream and republishes checked frames")]
+struct Cli {
+    #[command(flatten)]
+    node: NodeArgs,
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = run(cli).await {
+        eprintln!("[FATAL] [camera_ingest]: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+async fn run(cli: Cli) -> Result<()> {
+    let defaults = [
+        ("input_image", P::String("/cameras/right_hand_camera/image_raw".into())),
+        ("input_camera_info", P::String("/cameras/right_hand_camera/camera_info".into())),
+        ("output_image", P::String("/pincer/camera/image".into())),
+        ("output_camera_info", P::String("/pincer/camera/camera_info".into())),
+        ("expected_rate_hz", P::Double(10.0)),
+        ("diagnostics_period_s", P::Double(1.0)),
+    ];
+    let mut n = PincerNode::start("camera_ingest", &defaults, &cli.node)?;
+    let p = n.params.clone();
+    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(5))?;
+    let ci_sub = n.subscribe::<CameraInfo>(&p.string("input_camera_info"), CameraInfo::TYPE, &qos::sensor(10))?;
+    let img_pub = n.publisher::<Image>(&p.string("output_image"), Image::TYPE, &qos::sensor(5))?;
+    let ci_pub = n.publisher::<CameraInfo>(&p.string("output_camera_info"), CameraInfo::TYPE, &qos::sensor(5))?;
+    let diag = diagnostics_publisher(&mut n)?;
+    let expected = p.f64("expected_rate_hz");
+    n.log.info(format!("camera_ingest up: {} -> {}", p.string("input_image"), p.string("output_image")));
+
+    let mut checker = Checker::default();
+    let (mut received, mut forwarded, mut dropped) = (0u64, 0u64, 0u64);
+    let mut rejected: BTreeMap<&'static str, u64> = BTreeMap::new();
+    let mut stamps: VecDeque<f64> = VecDeque::new();
+    let mut last_seq_stamp: Option<f64> = None;
+    let mut last_error = String::new();
+    let imgs = img_sub.async_stream();
+    let infos = ci_sub.async_stream();
+    futures::pin_mut!(imgs, infos);
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let name = "camera_ingest: right_hand_camera";
+    loop {
+        tokio::select! {
+            _ = pincer_common::ros::shutdown_signal() => break,
+            Some(Ok((ci, _))) = infos.next() => checker.add_info(ci),
+            Some(m) = imgs.next() => {
+                let Ok((img, _)) = m else { continue };
+                received += 1;
+                match checker.check(&img) {
+                    Ok((ci, mat)) => {
+                        let t = img.header.stamp.to_sec();
+                        // a gap of more than 1.5 periods in the stamps counts the missing frames as dropped
+                        if let Some(prev) = last_seq_stamp {
+                            if expected > 0.0 { dropped += (((t - prev) * expected).round() as i64 - 1).max(0) as u64; }
+                        }
+                        last_seq_stamp = Some(t);
+                        stamps.push_back(t);
+                        while stamps.len() > 50 { stamps.pop_front(); }
+                        let out = match from_mat(&mat, Header { stamp: img.header.stamp.clone(), frame_id: img.header.frame_id.clone() }) {
+                            Ok(o) => o,
+                            Err(e) => { n.log.error(format!("conversion back to Image failed: {e}")); continue }
+                        };
+                        let _ = ci_pub.async_publish(ci).await;
+                        let _ = img_pub.async_publish(out).await;
+                        forwarded += 1;
+                    }
+                    Err(r) => {
+                        *rejected.entry(r.kind()).or_default() += 1;
+                        last_error = r.to_string();
+                        n.log.warn(format!("rejected frame: {r}"));
+                        let st = diag_status(DiagnosticStatus::ERROR, name, &format!("rejected frame: {r}"),
+                            &[("reason", r.kind().to_string()), ("received", received.to_string()), ("forwarded", forwarded.to_string())]);
+                        let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
+                    }
+                }
+            }
+            _ = tick.tick() => {
+                let hz = rate(&stamps);
+                let total_rej: u64 = rejected.values().sum();
+                let (level, msg) = if received == 0 { (DiagnosticStatus::WARN, "no frames yet".to_string()) }
+                    else if expected > 0.0 && hz < 0.8 * expected { (DiagnosticStatus::WARN, format!("rate {hz:.1} Hz below expected {expected:.1} Hz")) }
+                    else { (DiagnosticStatus::OK, format!("{hz:.1} Hz")) };
+                let mut values = vec![("rate_hz", format!("{hz:.2}")), ("received", received.to_string()), ("forwarded", forwarded.to_string()),
+                                      ("dropped", dropped.to_string()), ("rejected", total_rej.to_string()), ("last_error", last_error.clone())];
+                let per: Vec<(String, String)> = rejected.iter().map(|(k, v)| (format!("rejected_{k}"), v.to_string())).collect();
+                values.extend(per.iter().map(|(k, v)| (k.as_str(), v.clone())));
+                let st = diag_status(level, name, &msg, &values);
+                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
+            }
+        }
+    }
+    n.log.info("camera_ingest: shutting down");
+    Ok(())
+}

@@ -1,1 +1,9 @@
-pub fn placeholder() {}
+//! Pincer's shared library: ROS plumbing ([`ros`], [`params`]), message twins ([`msg`]), image and camera
+//! conversion ([`image`]) and URDF kinematics ([`kinematics`]). Everything but [`ros`] works without DDS.
+pub mod image;
+pub mod kinematics;
+pub mod msg;
+pub mod params;
+pub mod ros;
+
+pub use ros::{NodeArgs, PincerNode};

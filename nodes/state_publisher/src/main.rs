@@ -1,1 +1,69 @@
-fn main() {}
+//! state_publisher: /tf and /tf_static from the URDF and /robot/joint_states (like robot_state_publisher).
+use anyhow::{Context as _, Result};
+use clap::Parser;
+use futures::StreamExt;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use pincer_common::kinematics::Robot;
+use pincer_common::msg::{JointState, TFMessage};
+use pincer_common::ros::qos;
+use pincer_common::{NodeArgs, PincerNode};
+use ros2_client::ParameterValue as P;
+use std::collections::HashMap;
+
+#[derive(Parser)]
+#[command(about = "Publishes /tf and /tf_static from the URDF and /robot/joint_states")]
+struct Cli {
+    #[command(flatten)]
+    node: NodeArgs,
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = run(cli).await {
+        eprintln!("[FATAL] [state_publisher]: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+async fn run(cli: Cli) -> Result<()> {
+    let defaults = [
+        ("urdf_path", P::String("urdf/baxter_right_arm.urdf".into())),
+        ("base_xyz", P::DoubleArray(vec![0.0, 0.0, 0.93])),
+        ("joint_states_topic", P::String("/robot/joint_states".into())),
+    ];
+    let mut n = PincerNode::start("state_publisher", &defaults, &cli.node)?;
+    let robot = Robot::from_file(std::path::Path::new(&n.params.string("urdf_path"))).context("loading the robot")?;
+    let b = n.params.f64s("base_xyz");
+    anyhow::ensure!(b.len() == 3, "base_xyz needs 3 values");
+    let world_to_base = Isometry3::from_parts(Translation3::new(b[0], b[1], b[2]), UnitQuaternion::identity());
+    let tf_static = n.publisher::<TFMessage>("/tf_static", TFMessage::TYPE, &qos::latched())?;
+    let tf = n.publisher::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
+    let js_topic = n.params.string("joint_states_topic");
+    let sub = n.subscribe::<JointState>(&js_topic, JointState::TYPE, &qos::reliable(10))?;
+    let stat = state_publisher::static_transforms(&robot, &world_to_base, &n.clock.now());
+    tf_static.publish(TFMessage { transforms: stat.clone() }).map_err(|e| anyhow::anyhow!("tf_static: {e:?}"))?;
+    n.log.info(format!("state_publisher up: {} ({} joints), {} static frames, listening on {js_topic}", robot.name, robot.joints.len(), stat.len()));
+    let mut q: HashMap<String, f64> = HashMap::new();
+    let stream = sub.async_stream();
+    futures::pin_mut!(stream);
+    let mut warned = false;
+    loop {
+        tokio::select! {
+            _ = pincer_common::ros::shutdown_signal() => break,
+            m = stream.next() => {
+                let Some(m) = m else { break };
+                let Ok((js, _)) = m else { continue };
+                if js.name.len() != js.position.len() {
+                    if !warned { n.log.warn(format!("joint_states with {} names and {} positions ignored", js.name.len(), js.position.len())); warned = true; }
+                    continue;
+                }
+                for (name, p) in js.name.iter().zip(&js.position) { q.insert(name.clone(), *p); }
+                let msg = TFMessage { transforms: state_publisher::moving_transforms(&robot, &q, &js.header.stamp) };
+                let _ = tf.async_publish(msg).await;
+            }
+        }
+    }
+    n.log.info("state_publisher: shutting down");
+    Ok(())
+}

@@ -1,0 +1,123 @@
+//! ROS-style YAML parameters (`node_name: ros__parameters: {...}`), with command-line overrides.
+use anyhow::{anyhow, bail, Context as _, Result};
+use ros2_client::ParameterValue;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A node's parameters: defaults from code, then a params file, then `name:=value` overrides.
+#[derive(Debug, Clone, Default)]
+pub struct Params {
+    values: BTreeMap<String, ParameterValue>,
+}
+
+fn from_yaml(v: &serde_yaml::Value) -> Result<ParameterValue> {
+    use serde_yaml::Value as Y;
+    Ok(match v {
+        Y::Bool(b) => ParameterValue::Boolean(*b),
+        Y::Number(n) if n.is_i64() => ParameterValue::Integer(n.as_i64().unwrap()),
+        Y::Number(n) => ParameterValue::Double(n.as_f64().ok_or_else(|| anyhow!("bad number {n}"))?),
+        Y::String(s) => ParameterValue::String(s.clone()),
+        Y::Sequence(items) if items.is_empty() => ParameterValue::StringArray(vec![]),
+        Y::Sequence(items) => {
+            let vals = items.iter().map(from_yaml).collect::<Result<Vec<_>>>()?;
+            match &vals[0] {
+                ParameterValue::Boolean(_) => ParameterValue::BooleanArray(vals.iter().map(|v| matches!(v, ParameterValue::Boolean(true))).collect()),
+                ParameterValue::Integer(_) | ParameterValue::Double(_) if vals.iter().any(|v| matches!(v, ParameterValue::Double(_))) => {
+                    ParameterValue::DoubleArray(vals.iter().map(|v| match v { ParameterValue::Integer(i) => Ok(*i as f64), ParameterValue::Double(d) => Ok(*d), _ => Err(anyhow!("mixed array")) }).collect::<Result<_>>()?)
+                }
+                ParameterValue::Integer(_) => ParameterValue::IntegerArray(vals.iter().map(|v| match v { ParameterValue::Integer(i) => Ok(*i), _ => Err(anyhow!("mixed array")) }).collect::<Result<_>>()?),
+                ParameterValue::String(_) => ParameterValue::StringArray(vals.iter().map(|v| match v { ParameterValue::String(s) => Ok(s.clone()), _ => Err(anyhow!("mixed array")) }).collect::<Result<_>>()?),
+                _ => bail!("unsupported array"),
+            }
+        }
+        Y::Null => ParameterValue::NotSet,
+        other => bail!("unsupported parameter value {other:?}"),
+    })
+}
+
+impl Params {
+    pub fn new(defaults: &[(&str, ParameterValue)]) -> Self {
+        Params { values: defaults.iter().map(|(k, v)| (k.to_string(), v.clone())).collect() }
+    }
+
+    /// Merge `node_name: ros__parameters:` (or `/**: ros__parameters:`) from a YAML file.
+    /// Unknown names are an error so that a typo in a config file is never silently ignored.
+    pub fn load_file(&mut self, path: &Path, node_name: &str) -> Result<()> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read params file {}", path.display()))?;
+        self.load_str(&text, node_name).with_context(|| format!("in params file {}", path.display()))
+    }
+
+    pub fn load_str(&mut self, text: &str, node_name: &str) -> Result<()> {
+        let doc: serde_yaml::Value = serde_yaml::from_str(text).context("not valid YAML")?;
+        for key in ["/**", node_name, &format!("/{node_name}")] {
+            let Some(p) = doc.get(key).and_then(|n| n.get("ros__parameters")) else { continue };
+            let map = p.as_mapping().ok_or_else(|| anyhow!("{key}.ros__parameters is not a mapping"))?;
+            for (k, v) in map {
+                let k = k.as_str().ok_or_else(|| anyhow!("parameter name is not a string"))?;
+                self.set(k, from_yaml(v).with_context(|| format!("parameter {k}"))?)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// `name:=value` with the value in YAML syntax (as `ros2 run ... -p name:=value`).
+    pub fn apply_override(&mut self, arg: &str) -> Result<()> {
+        let (k, v) = arg.split_once(":=").ok_or_else(|| anyhow!("override '{arg}' is not name:=value"))?;
+        let y: serde_yaml::Value = serde_yaml::from_str(v).with_context(|| format!("value of {k}"))?;
+        self.set(k, from_yaml(&y)?)
+    }
+
+    fn set(&mut self, k: &str, v: ParameterValue) -> Result<()> {
+        let Some(old) = self.values.get(k) else {
+            bail!("unknown parameter '{k}' (known: {})", self.values.keys().cloned().collect::<Vec<_>>().join(", "))
+        };
+        let v = match (old, v) {
+            (ParameterValue::Double(_), ParameterValue::Integer(i)) => ParameterValue::Double(i as f64),
+            (ParameterValue::DoubleArray(_), ParameterValue::IntegerArray(a)) => ParameterValue::DoubleArray(a.into_iter().map(|i| i as f64).collect()),
+            (ParameterValue::DoubleArray(_) | ParameterValue::IntegerArray(_) | ParameterValue::BooleanArray(_), ParameterValue::StringArray(a)) if a.is_empty() => old.clone(),
+            (o, v) if std::mem::discriminant(o) == std::mem::discriminant(&v) => v,
+            (o, v) => bail!("parameter '{k}': expected {:?}, got {v:?}", o.to_parameter_type()),
+        };
+        self.values.insert(k.to_string(), v);
+        Ok(())
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = (&String, &ParameterValue)> { self.values.iter() }
+
+    pub fn f64(&self, k: &str) -> f64 {
+        match self.values.get(k) { Some(ParameterValue::Double(d)) => *d, Some(ParameterValue::Integer(i)) => *i as f64, v => panic!("parameter {k} is not a double: {v:?}") }
+    }
+    pub fn i64(&self, k: &str) -> i64 {
+        match self.values.get(k) { Some(ParameterValue::Integer(i)) => *i, v => panic!("parameter {k} is not an integer: {v:?}") }
+    }
+    pub fn bool(&self, k: &str) -> bool {
+        match self.values.get(k) { Some(ParameterValue::Boolean(b)) => *b, v => panic!("parameter {k} is not a bool: {v:?}") }
+    }
+    pub fn string(&self, k: &str) -> String {
+        match self.values.get(k) { Some(ParameterValue::String(s)) => s.clone(), v => panic!("parameter {k} is not a string: {v:?}") }
+    }
+    pub fn f64s(&self, k: &str) -> Vec<f64> {
+        match self.values.get(k) { Some(ParameterValue::DoubleArray(a)) => a.clone(), Some(ParameterValue::IntegerArray(a)) => a.iter().map(|&i| i as f64).collect(), v => panic!("parameter {k} is not a double array: {v:?}") }
+    }
+    pub fn strings(&self, k: &str) -> Vec<String> {
+        match self.values.get(k) { Some(ParameterValue::StringArray(a)) => a.clone(), v => panic!("parameter {k} is not a string array: {v:?}") }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn yaml_overrides_and_errors() {
+        let mut p = Params::new(&[("rate", ParameterValue::Double(1.0)), ("name", ParameterValue::String("a".into())), ("xs", ParameterValue::DoubleArray(vec![]))]);
+        p.load_str("n:\n  ros__parameters:\n    rate: 3\n    xs: [1, 2.5]\nother:\n  ros__parameters:\n    rate: 9\n", "n").unwrap();
+        assert_eq!(p.f64("rate"), 3.0);
+        assert_eq!(p.f64s("xs"), vec![1.0, 2.5]);
+        p.apply_override("name:=hello").unwrap();
+        assert_eq!(p.string("name"), "hello");
+        assert!(p.apply_override("nope:=1").unwrap_err().to_string().contains("unknown parameter"));
+        assert!(p.apply_override("rate:=abc").is_err());
+        assert!(p.load_str("n:\n  ros__parameters:\n    typo: 1\n", "n").is_err());
+    }
+}

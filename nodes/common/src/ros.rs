@@ -1,0 +1,228 @@
+//! ROS plumbing shared by every Pincer node: context (ROS_DOMAIN_ID, loopback-or-not), node with
+//! YAML parameters declared on it, sim time from /clock, QoS presets, /rosout logging, /diagnostics.
+use crate::msg::{Clock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
+use crate::params::Params;
+use anyhow::{anyhow, Context as _, Result};
+use futures::StreamExt;
+use ros2_client::{
+    log::LogLevel,
+    qos::{Durability, History, WhenFull},
+    rosout::RosoutRaw,
+    Context, Message, MessageTypeName, Name, Node, NodeLoggingHandle, NodeName, NodeOptions, ParameterValue, Publisher,
+    QosProfile, Subscription,
+};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicI64, Ordering};
+use std::sync::Arc;
+
+/// Command-line options every Rust node takes (ROS-like: `--params-file FILE`, `-p name:=value`).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct NodeArgs {
+    /// ROS-style parameter file (`node_name: ros__parameters: ...`), e.g. config/camera_ingest.yaml
+    #[arg(long = "params-file", value_name = "FILE")]
+    pub params_file: Option<PathBuf>,
+    /// Parameter override `name:=value` (YAML value syntax); repeatable
+    #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE")]
+    pub overrides: Vec<String>,
+}
+
+/// QoS presets.
+pub mod qos {
+    use super::*;
+    /// Sensor data: best effort, keep last `depth`. Camera consumers use this (a RELIABLE RustDDS
+    /// subscriber to a Fast DDS image publisher stalls after 128 frames).
+    pub fn sensor(depth: usize) -> QosProfile {
+        QosProfile::subscription_default().history(History::KeepLast { depth }).durability(Durability::Volatile).reliability_best_effort()
+    }
+    /// Reliable, volatile, keep last `depth`.
+    pub fn reliable(depth: usize) -> QosProfile {
+        QosProfile::publisher_default().history(History::KeepLast { depth }).reliability_reliable(WhenFull::Wait(std::time::Duration::from_millis(50)))
+    }
+    /// Reliable + transient local, keep last 1 (like /tf_static).
+    pub fn latched() -> QosProfile {
+        reliable(1).durability(Durability::TransientLocal)
+    }
+}
+
+/// Which network interfaces RustDDS uses: `PINCER_DDS_NETWORK=loopback` (default: one machine,
+/// ~4x lower image latency) or `all` (several machines).
+pub fn dds_loopback_only() -> Result<bool> {
+    match std::env::var("PINCER_DDS_NETWORK").as_deref() {
+        Err(_) | Ok("") | Ok("loopback") => Ok(true),
+        Ok("all") => Ok(false),
+        Ok(other) => Err(anyhow!("PINCER_DDS_NETWORK must be 'loopback' or 'all', got '{other}'")),
+    }
+}
+
+pub fn domain_id() -> Result<u16> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Err(_) => Ok(0),
+        Ok(s) if s.trim().is_empty() => Ok(0),
+        Ok(s) => {
+            let d: u16 = s.trim().parse().map_err(|_| anyhow!("ROS_DOMAIN_ID must be an integer 0..232, got '{s}'"))?;
+            if d > 232 {
+                return Err(anyhow!("ROS_DOMAIN_ID must be 0..232, got {d}"));
+            }
+            Ok(d)
+        }
+    }
+}
+
+pub fn context() -> Result<Context> {
+    let domain = domain_id()?;
+    let mut b = ros2_client::dds::rustdds::DomainParticipantBuilder::new(domain);
+    if dds_loopback_only()? {
+        b = b.with_only_networks(vec![std::net::IpAddr::from([127, 0, 0, 1])]);
+    }
+    let dp = b.build().map_err(|e| anyhow!("DDS participant for domain {domain}: {e:?}"))?;
+    Context::from_domain_participant(dp).map_err(|e| anyhow!("ROS context: {e:?}"))
+}
+
+/// Sim time from /clock (rosgraph_msgs/Clock), or wall time when `use_sim_time` is false.
+#[derive(Clone)]
+pub struct SimClock {
+    nanos: Arc<AtomicI64>,
+    use_sim_time: bool,
+}
+
+impl SimClock {
+    pub fn wall() -> Self { SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: false } }
+    /// Current time; with sim time and no /clock yet, zero (as rclcpp does).
+    pub fn now(&self) -> Time {
+        if !self.use_sim_time {
+            let d = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+            return Time::from_nanos(d.as_nanos() as i64);
+        }
+        Time::from_nanos(self.nanos.load(Ordering::Relaxed).max(0))
+    }
+    pub fn has_time(&self) -> bool { !self.use_sim_time || self.nanos.load(Ordering::Relaxed) >= 0 }
+    pub fn set(&self, t: &Time) { self.nanos.store(t.to_nanos(), Ordering::Relaxed) }
+    pub fn is_sim(&self) -> bool { self.use_sim_time }
+}
+
+/// A started node: the ros2-client node, its parameters, its clock and a logger to /rosout.
+pub struct PincerNode {
+    pub node: Node,
+    pub params: Params,
+    pub clock: SimClock,
+    pub log: Logger,
+    pub name: String,
+    _context: Context,
+}
+
+/// Logs to /rosout and to stderr.
+#[derive(Clone)]
+pub struct Logger {
+    handle: Arc<NodeLoggingHandle>,
+    name: String,
+}
+
+impl Logger {
+    pub fn log(&self, level: LogLevel, msg: &str) {
+        let tag = match level { LogLevel::Fatal => "FATAL", LogLevel::Error => "ERROR", LogLevel::Warn => "WARN", LogLevel::Info => "INFO", LogLevel::Debug => "DEBUG" };
+        eprintln!("[{tag}] [{}]: {msg}", self.name);
+        self.handle.rosout_raw(ros2_client::builtin_interfaces::Time::now(), level, &self.name, msg, file!(), "", line!());
+    }
+    pub fn info(&self, msg: impl AsRef<str>) { self.log(LogLevel::Info, msg.as_ref()) }
+    pub fn warn(&self, msg: impl AsRef<str>) { self.log(LogLevel::Warn, msg.as_ref()) }
+    pub fn error(&self, msg: impl AsRef<str>) { self.log(LogLevel::Error, msg.as_ref()) }
+}
+
+impl PincerNode {
+    /// Builds the node: parameters (defaults, then the params file, then overrides), declared on the node so
+    /// `ros2 param list` sees them; spawns the spinner and, with `use_sim_time`, the /clock listener.
+    pub fn start(name: &str, defaults: &[(&str, ParameterValue)], args: &NodeArgs) -> Result<PincerNode> {
+        let mut all: Vec<(&str, ParameterValue)> = vec![("use_sim_time", ParameterValue::Boolean(true))];
+        all.extend(defaults.iter().cloned());
+        let mut params = Params::new(&all);
+        if let Some(f) = &args.params_file {
+            params.load_file(f, name)?;
+        }
+        for o in &args.overrides {
+            params.apply_override(o)?;
+        }
+        let ctx = context()?;
+        let mut opts = NodeOptions::new().enable_rosout(true).start_parameter_services(true);
+        for (k, v) in params.iter() {
+            opts = opts.declare_parameter(k, v.clone());
+        }
+        let mut node = ctx.new_node(NodeName::new("/", name).map_err(|e| anyhow!("node name {name}: {e:?}"))?, opts)
+            .map_err(|e| anyhow!("create node {name}: {e:?}"))?;
+        let spinner = node.spinner().map_err(|e| anyhow!("spinner: {e:?}"))?;
+        tokio::spawn(async move {
+            if let Err(e) = spinner.spin().await {
+                eprintln!("spinner stopped: {e:?}");
+            }
+        });
+        let clock = SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: params.bool("use_sim_time") };
+        let log = Logger { handle: Arc::new(node.logging_handle()), name: name.to_string() };
+        let mut pn = PincerNode { node, params, clock, log, name: name.to_string(), _context: ctx };
+        if pn.clock.use_sim_time {
+            let sub: Subscription<Clock> = pn.subscribe("/clock", Clock::TYPE, &qos::sensor(1))?;
+            let c = pn.clock.clone();
+            tokio::spawn(async move {
+                let s = sub.async_stream();
+                futures::pin_mut!(s);
+                while let Some(m) = s.next().await {
+                    if let Ok((m, _)) = m {
+                        c.set(&m.clock);
+                    }
+                }
+            });
+        }
+        Ok(pn)
+    }
+
+    fn topic(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<ros2_client::dds::rustdds::Topic> {
+        let (ns, base) = match name.rsplit_once('/') { Some(("", b)) => ("/", b), Some((ns, b)) => (ns, b), None => ("/", name) };
+        let n = Name::new(ns, base).map_err(|e| anyhow!("topic name {name}: {e:?}"))?;
+        self.node.create_topic(&n, MessageTypeName::new(ty.0, ty.1), q).map_err(|e| anyhow!("topic {name}: {e:?}"))
+    }
+
+    pub fn subscribe<M: Message + 'static>(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<Subscription<M>> {
+        let t = self.topic(name, ty, q)?;
+        self.node.create_subscription::<M>(&t, Some(q.clone())).map_err(|e| anyhow!("subscribe {name}: {e:?}"))
+    }
+
+    pub fn publisher<M: Message + serde::Serialize>(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<Publisher<M>> {
+        let t = self.topic(name, ty, q)?;
+        self.node.create_publisher::<M>(&t, Some(q.clone())).map_err(|e| anyhow!("publisher {name}: {e:?}"))
+    }
+
+    pub fn header(&self, frame_id: &str) -> Header {
+        Header { stamp: self.clock.now(), frame_id: frame_id.to_string() }
+    }
+
+    /// Waits (bounded) for the first /clock message so stamps are meaningful.
+    pub async fn wait_for_clock(&self, timeout: std::time::Duration) -> Result<()> {
+        let t0 = std::time::Instant::now();
+        while !self.clock.has_time() {
+            if t0.elapsed() > timeout {
+                return Err(anyhow!("no /clock after {:.0} s (is sim_bridge running in ROS_DOMAIN_ID {}?)", timeout.as_secs_f64(), domain_id().unwrap_or(0)));
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+        Ok(())
+    }
+}
+
+/// Builds one diagnostic status with key/values.
+pub fn diag_status(level: u8, name: &str, message: &str, values: &[(&str, String)]) -> DiagnosticStatus {
+    DiagnosticStatus {
+        level,
+        name: name.to_string(),
+        message: message.to_string(),
+        hardware_id: String::new(),
+        values: values.iter().map(|(k, v)| KeyValue { key: k.to_string(), value: v.clone() }).collect(),
+    }
+}
+
+pub fn diagnostics_publisher(node: &mut PincerNode) -> Result<Publisher<DiagnosticArray>> {
+    node.publisher("/diagnostics", DiagnosticArray::TYPE, &qos::reliable(10)).context("diagnostics")
+}
+
+/// Runs until Ctrl-C or SIGTERM.
+pub async fn shutdown_signal() {
+    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
+    tokio::select! { _ = tokio::signal::ctrl_c() => {}, _ = term.recv() => {} }
+}
