@@ -1,0 +1,17 @@
+# Sourced by every Pincer script: paths, the Python venv, DDS settings. Safe to source twice.
+PINCER_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export PINCER_ROOT
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/pincer/target}"   # shared across clones
+export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
+export PINCER_VENV="${PINCER_VENV:-$PINCER_ROOT/.venv}"
+export PINCER_BIN="$CARGO_TARGET_DIR/release"
+export ROS_DISTRO=kilted
+export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
+# Python subscribers to large topics need bigger Fast DDS socket buffers (ARCHITECTURE.md field notes).
+export FASTDDS_BUILTIN_TRANSPORTS="${FASTDDS_BUILTIN_TRANSPORTS:-DEFAULT?sockets_size=4194304}"
+export PINCER_DDS_NETWORK="${PINCER_DDS_NETWORK:-loopback}"
+export PYTHONPATH="$PINCER_ROOT/nodes/sim_bridge:$PINCER_ROOT/launch_scripts${PYTHONPATH:+:$PYTHONPATH}"
+if [ -f "$PINCER_VENV/bin/activate" ]; then
+  # shellcheck disable=SC1091
+  VIRTUAL_ENV_DISABLE_PROMPT=1 . "$PINCER_VENV/bin/activate"
+fi
