@@ -1,0 +1,122 @@
+"""The whole graph across processes over real DDS: contract, camera rate, trajectory -> arm -> /tf."""
+import math
+import time
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from conftest import start_graph, ROOT
+
+CONTRACT = {
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/robot/joint_states": "sensor_msgs/msg/JointState",
+    "/cameras/right_hand_camera/image_raw": "sensor_msgs/msg/Image",
+    "/cameras/right_hand_camera/camera_info": "sensor_msgs/msg/CameraInfo",
+    "/robot/limb/right/joint_command": "trajectory_msgs/msg/JointTrajectory",
+    "/robot/end_effector/right_gripper/state": "pincer_msgs/msg/GripperState",
+    "/robot/end_effector/right_gripper/command": "pincer_msgs/msg/GripperCommand",
+    "/robot/limb/right/wrench": "geometry_msgs/msg/WrenchStamped",
+    "/sim/ground_truth/object_pose": "geometry_msgs/msg/PoseStamped",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    "/pincer/camera/image": "sensor_msgs/msg/Image",
+    "/pincer/camera/camera_info": "sensor_msgs/msg/CameraInfo",
+}
+NODES = ["sim_bridge", "state_publisher", "camera_ingest"]
+
+
+@pytest.fixture
+def graph(domain):
+    g = start_graph(NODES)
+    yield g
+    g.stop()
+    assert not [n for n, rc in g.dead().items() if rc not in (0, -2, 130)], {n: "".join(g.lines[n][-20:]) for n in NODES}
+
+
+def tf_lookup(static, dynamic, parent, child):
+    """Compose TransformStamped edges (child -> (parent, 4x4)) from child up to parent."""
+    edges = {**static, **dynamic}
+    t = np.eye(4)
+    cur = child
+    while cur != parent:
+        par, m = edges[cur]
+        t = m @ t
+        cur = par
+    return t
+
+
+def to_mat(tr):
+    x, y, z, w = tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w
+    m = np.eye(4)
+    m[:3, :3] = np.array(pb.getMatrixFromQuaternion([x, y, z, w])).reshape(3, 3)
+    m[:3, 3] = [tr.translation.x, tr.translation.y, tr.translation.z]
+    return m
+
+
+def test_graph_contract_rate_and_trajectory(graph, probe):
+    from sensor_msgs.msg import Image, JointState
+    from tf2_msgs.msg import TFMessage
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    from rclpy.qos import QoSProfile, DurabilityPolicy, ReliabilityPolicy, qos_profile_sensor_data
+
+    # every node and every topic of the contract with the right type
+    def contract_ok():
+        names = {n for n, _ in probe.node.get_node_names_and_namespaces()}
+        topics = dict(probe.node.get_topic_names_and_types())
+        return set(NODES) <= names and all(t in topics and ty in topics[t] for t, ty in CONTRACT.items())
+    assert probe.spin(30, contract_ok), (dict(probe.node.get_topic_names_and_types()), {n: "".join(graph.lines[n][-10:]) for n in NODES})
+
+    # camera rate, measured on sim time stamps (the contract: 10 Hz) on both the raw and the checked stream
+    raw, checked = [], []
+    probe.node.create_subscription(Image, "/cameras/right_hand_camera/image_raw", lambda m: raw.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9), qos_profile_sensor_data)
+    probe.node.create_subscription(Image, "/pincer/camera/image", lambda m: checked.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.width, m.height, m.encoding)), qos_profile_sensor_data)
+    probe.spin(20, lambda: len(raw) >= 31 and len(checked) >= 31)
+    assert len(raw) >= 31 and len(checked) >= 31, (len(raw), len(checked))
+    rate = (len(raw) - 1) / (raw[-1] - raw[0])
+    assert abs(rate - 10.0) < 0.5, rate
+    crate = (len(checked) - 1) / (checked[-1][0] - checked[0][0])
+    assert abs(crate - 10.0) < 1.0, crate
+    assert checked[-1][1:] == (640, 400, "bgr8")
+
+    # a trajectory over DDS moves the arm; /tf follows (compared with pybullet FK at the reported joint state)
+    static, dynamic, js = {}, {}, []
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+    probe.node.create_subscription(TFMessage, "/tf_static", lambda m: static.update({t.child_frame_id: (t.header.frame_id, to_mat(t.transform)) for t in m.transforms}), latched)
+    probe.node.create_subscription(TFMessage, "/tf", lambda m: dynamic.update({t.child_frame_id: (t.header.frame_id, to_mat(t.transform)) for t in m.transforms}), 50)
+    probe.node.create_subscription(JointState, "/robot/joint_states", lambda m: js.append(m), 10)
+    pub = probe.node.create_publisher(JointTrajectory, "/robot/limb/right/joint_command", 10)
+    probe.spin(3, lambda: "base" in static and js)
+    assert js and "right_hand" in static
+    start = dict(zip(js[-1].name, js[-1].position))
+    target = [start["right_s0"] - 0.25, start["right_s1"] + 0.15, start["right_e0"], start["right_e1"] - 0.2,
+              start["right_w0"], start["right_w1"] + 0.2, start["right_w2"] + 0.5]
+    names = ["right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2"]
+    tr = JointTrajectory(joint_names=names)
+    pt = JointTrajectoryPoint(positions=target)
+    pt.time_from_start.sec = 2
+    tr.points = [pt]
+    probe.spin(1.0)
+    pub.publish(tr)
+    probe.spin(12, lambda: js and max(abs(dict(zip(js[-1].name, js[-1].position))[n] - t) for n, t in zip(names, target)) < 0.01)
+    last = dict(zip(js[-1].name, js[-1].position))
+    assert max(abs(last[n] - t) for n, t in zip(names, target)) < 0.01, (last, target)
+    # let /tf catch up with the latest joint state, then compare with pybullet's FK at those joints
+    js.clear(); probe.spin(1.0, lambda: len(js) > 5)
+    q = dict(zip(js[-1].name, js[-1].position))
+    probe.spin(0.3)
+    c = pb.connect(pb.DIRECT)
+    try:
+        rob = pb.loadURDF(f"{ROOT}/urdf/baxter_right_arm.urdf", basePosition=[0, 0, 0.93], useFixedBase=True, physicsClientId=c)
+        index = {pb.getJointInfo(rob, j, physicsClientId=c)[12].decode(): j for j in range(pb.getNumJoints(rob, physicsClientId=c))}
+        for j in range(pb.getNumJoints(rob, physicsClientId=c)):
+            n = pb.getJointInfo(rob, j, physicsClientId=c)[1].decode()
+            if n in q:
+                pb.resetJointState(rob, j, q[n], physicsClientId=c)
+        for link in ["right_gripper", "right_hand_camera_optical"]:
+            want = np.array(pb.getLinkState(rob, index[link], computeForwardKinematics=True, physicsClientId=c)[4])
+            got = tf_lookup(static, dynamic, "world", link)[:3, 3]
+            assert np.linalg.norm(got - want) < 1e-3, (link, got, want)
+    finally:
+        pb.disconnect(c)

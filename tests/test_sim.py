@@ -1,0 +1,153 @@
+"""The simulator against itself and the Rust kinematics: camera model vs render, FK vs pybullet, generated files."""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from conftest import ROOT
+from pincer_sim.scene import Scene, SceneConfig, ARM_JOINTS
+from pincer_sim.trajectory import TrajectoryFollower
+
+BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
+
+
+@pytest.mark.parametrize("renderer", ["egl", "tiny"])
+def test_projection_matches_render_within_1px(renderer):
+    """A 7x5 grid of small white dots on the board: each rendered centroid within 1 px of the camera_info projection."""
+    s = Scene(SceneConfig(renderer=renderer))
+    try:
+        vis = pb.createVisualShape(pb.GEOM_SPHERE, radius=0.002, rgbaColor=[1, 1, 1, 1], physicsClientId=s.client)
+        cam, (p, r) = s.camera, s.camera_pose()
+        rng = np.random.default_rng(3)
+        pts = []
+        for u in np.linspace(0.06 * cam.width, 0.94 * cam.width, 7):
+            for v in np.linspace(0.08 * cam.height, 0.92 * cam.height, 5):
+                u2, v2 = u + rng.uniform(-3, 3), v + rng.uniform(-3, 3)
+                ray = r @ np.array([(u2 - cam.cx) / cam.fx, (v2 - cam.cy) / cam.fy, 1.0])
+                w = p + (s.board_top_z + 0.002 - p[2]) / ray[2] * ray
+                pb.createMultiBody(0, -1, vis, basePosition=w.tolist(), physicsClientId=s.client)
+                pts.append(w)
+        white = s.render().min(axis=2) > 200
+        errs = []
+        for w in pts:
+            u, v = s.project(w)
+            u0, v0 = int(round(u)), int(round(v))
+            ys, xs = np.nonzero(white[v0 - 8:v0 + 9, u0 - 8:u0 + 9])
+            assert len(xs) > 3, f"dot at ({u:.1f}, {v:.1f}) not rendered"
+            errs.append(math.hypot(xs.mean() + u0 - 8 - u, ys.mean() + v0 - 8 - v))
+        assert max(errs) < 1.0, f"max {max(errs):.2f} px, median {np.median(errs):.2f} px"
+    finally:
+        s.close()
+
+
+def test_rust_fk_matches_pybullet_at_20_configurations():
+    s = Scene(SceneConfig())
+    try:
+        rng = np.random.default_rng(7)
+        lows = [pb.getJointInfo(s.robot, j, physicsClientId=s.client)[8] for j in s.arm]
+        highs = [pb.getJointInfo(s.robot, j, physicsClientId=s.client)[9] for j in s.arm]
+        configs, truth = [], []
+        links = ["right_hand_camera", "right_gripper"]
+        for _ in range(20):
+            q = [float(rng.uniform(lo, hi)) for lo, hi in zip(lows, highs)]
+            s.reset_arm(q)
+            configs.append(dict(zip(ARM_JOINTS, q)))
+            base = np.array(s.cfg.base_xyz)
+            truth.append({l: s.link_pose(l) for l in links})
+        out = subprocess.run([os.path.join(BIN, "pincer_fk"), "--urdf", os.path.join(ROOT, "urdf", "baxter_right_arm.urdf"),
+                              "--links", ",".join(links)], input="\n".join(json.dumps(c) for c in configs),
+                             capture_output=True, text=True, timeout=30, check=True).stdout.splitlines()
+        assert len(out) == 20
+        for line, t in zip(out, truth):
+            got = json.loads(line)
+            for l in links:
+                pos, quat = t[l]
+                g = np.array(got[l])
+                assert np.linalg.norm(g[:3] + base - pos) < 1e-3, f"{l}: {g[:3] + base} vs {pos}"
+                dot = abs(float(np.dot(g[3:], quat)))
+                angle = math.degrees(2 * math.acos(min(1.0, dot)))
+                assert angle < 0.1, f"{l}: {angle:.3f} deg"
+    finally:
+        s.close()
+
+
+def test_pincer_fk_rejects_bad_input():
+    r = subprocess.run([os.path.join(BIN, "pincer_fk"), "--links", "nope"], input="{}", capture_output=True, text=True, timeout=10, cwd=ROOT)
+    assert r.returncode == 2 and "unknown link" in r.stderr
+    r = subprocess.run([os.path.join(BIN, "pincer_fk")], input="{not json", capture_output=True, text=True, timeout=10, cwd=ROOT)
+    assert r.returncode == 2 and "line 1" in r.stderr
+
+
+@pytest.mark.parametrize("script", ["generate_baxter.py", "generate_objects.py"])
+def test_generated_urdfs_are_current(script):
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "urdf", script), "--check"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def test_every_builtin_object_loads_and_rests_on_the_board():
+    s = Scene(SceneConfig())
+    try:
+        for i, name in enumerate(["box", "cylinder", "screwdriver", "stapler"]):
+            pos, _ = s.reset(seed=i, obj=name)
+            gx, gy = s.cfg.board_center
+            assert abs(pos[0] - gx) < s.cfg.board_size[0] / 2 and abs(pos[1] - gy) < s.cfg.board_size[1] / 2
+            lo, _ = s._body_aabb(s.object_id)
+            assert abs(lo[2] - s.board_top_z) < 3e-3, f"{name} bottom at {lo[2]:.4f}"
+        with pytest.raises(ValueError):
+            s.reset(obj="banana")
+        with pytest.raises(ValueError):
+            s.reset(obj="/nonexistent/thing.urdf")
+    finally:
+        s.close()
+
+
+def test_same_seed_same_scene_and_image():
+    imgs = []
+    for _ in range(2):
+        s = Scene(SceneConfig())
+        s.reset(seed=11, obj="stapler")
+        imgs.append((s.object_pose()[0], s.render()))
+        s.close()
+    assert np.array_equal(imgs[0][0], imgs[1][0]) and np.array_equal(imgs[0][1], imgs[1][1])
+
+
+def test_gripper_closes_on_object_and_reports_force():
+    s = Scene(SceneConfig())
+    try:
+        s.reset(seed=0, obj="box", pose=(0.75, -0.30, 0.0))
+        g = s.gripper_state()
+        assert abs(g["position"] - 0.046) < 1e-3 and g["force"] == 0.0
+        # put the fingers around the box's narrow side by moving the object between them
+        tcp, q = s.link_pose("right_gripper")
+        s.displace_object(0, 0)
+        import pybullet as p
+        pos, orn = p.getBasePositionAndOrientation(s.object_id, physicsClientId=s.client)
+        hand_rot = np.array(p.getMatrixFromQuaternion(q)).reshape(3, 3)
+        yaw = math.atan2(hand_rot[1, 0], hand_rot[0, 0])  # box x along the hand's x: jaws close across y (30 mm)
+        p.resetBasePositionAndOrientation(s.object_id, [tcp[0], tcp[1], tcp[2] - 0.02], p.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=s.client)
+        p.changeDynamics(s.object_id, -1, mass=0.0, physicsClientId=s.client)  # hold it still while the jaws close
+        s.set_gripper(0.0)
+        for _ in range(480):
+            s.step()
+        g = s.gripper_state()
+        assert 0.026 < g["position"] < 0.032, g
+        assert g["force"] > 0.1 * g["max_force"] and g["gripping"], g
+    finally:
+        s.close()
+
+
+def test_trajectory_follower_interpolates_and_validates():
+    f = TrajectoryFollower(["a", "b"])
+    f.set(10.0, [0.0, 0.0], ["b", "a"], [(1.0, [2.0, 1.0], []), (2.0, [4.0, 2.0], [])])
+    assert f.sample(10.5) == [0.5, 1.0]
+    assert f.sample(11.5) == [1.5, 3.0]
+    assert f.sample(99.0) == [2.0, 4.0] and f.done(12.0)
+    with pytest.raises(ValueError):
+        f.set(0.0, [0, 0], ["c"], [(1.0, [1.0], [])])
+    with pytest.raises(ValueError):
+        f.set(0.0, [0, 0], ["a"], [(1.0, [1.0], []), (0.5, [1.0], [])])
