@@ -1,6 +1,6 @@
 //! camera_ingest's library: pairing and checking of image + camera_info (no DDS here).
 use pincer_common::image::{self, CameraInfoError, ImageError, Pinhole};
-use pincer_common::msg::{CameraInfo, Image, Time};
+use pincer_common::msg::{CameraInfo, Image};
 use std::collections::VecDeque;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -86,12 +86,10 @@ pub fn rate(stamps: &VecDeque<f64>) -> f64 {
     if span <= 0.0 { 0.0 } else { (stamps.len() - 1) as f64 / span }
 }
 
-pub fn stamp_sec(t: &Time) -> f64 { t.to_sec() }
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pincer_common::msg::{Bytes, Header};
+    use pincer_common::msg::{Bytes, Header, Time};
 
     fn info(sec: i32) -> CameraInfo {
         CameraInfo { header: Header { stamp: Time { sec, nanosec: 0 }, frame_id: "cam".into() }, width: 4, height: 2,

@@ -226,3 +226,12 @@ pub async fn shutdown_signal() {
     let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
     tokio::select! { _ = tokio::signal::ctrl_c() => {}, _ = term.recv() => {} }
 }
+
+/// A node's `main`: runs `node` on a two-worker tokio runtime; an error is printed as FATAL and exits 1.
+pub fn run_node<F: std::future::Future<Output = Result<()>>>(name: &str, node: F) {
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("tokio runtime");
+    if let Err(e) = rt.block_on(node) {
+        eprintln!("[FATAL] [{name}]: {e:#}");
+        std::process::exit(1);
+    }
+}

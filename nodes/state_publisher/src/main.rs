@@ -17,13 +17,8 @@ struct Cli {
     node: NodeArgs,
 }
 
-#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
-async fn main() {
-    let cli = Cli::parse();
-    if let Err(e) = run(cli).await {
-        eprintln!("[FATAL] [state_publisher]: {e:#}");
-        std::process::exit(1);
-    }
+fn main() {
+    pincer_common::ros::run_node("state_publisher", run(Cli::parse()));
 }
 
 async fn run(cli: Cli) -> Result<()> {
