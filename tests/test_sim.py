@@ -57,8 +57,8 @@ def test_rust_fk_matches_pybullet_at_20_configurations():
             q = [float(rng.uniform(lo, hi)) for lo, hi in zip(lows, highs)]
             s.reset_arm(q)
             configs.append(dict(zip(ARM_JOINTS, q)))
-            base = np.array(s.cfg.base_xyz)
             truth.append({l: s.link_pose(l) for l in links})
+        base = np.array(s.cfg.base_xyz)
         out = subprocess.run([os.path.join(BIN, "pincer_fk"), "--urdf", os.path.join(ROOT, "urdf", "baxter_right_arm.urdf"),
                               "--links", ",".join(links)], input="\n".join(json.dumps(c) for c in configs),
                              capture_output=True, text=True, timeout=30, check=True).stdout.splitlines()
@@ -124,7 +124,6 @@ def test_gripper_closes_on_object_and_reports_force():
         assert abs(g["position"] - 0.046) < 1e-3 and g["force"] == 0.0
         # put the fingers around the box's narrow side by moving the object between them
         tcp, q = s.link_pose("right_gripper")
-        s.displace_object(0, 0)
         import pybullet as p
         pos, orn = p.getBasePositionAndOrientation(s.object_id, physicsClientId=s.client)
         hand_rot = np.array(p.getMatrixFromQuaternion(q)).reshape(3, 3)
