@@ -28,7 +28,9 @@ NODES = ["sim_bridge", "state_publisher", "camera_ingest"]
 
 
 @pytest.fixture
-def graph(domain):
+def graph(probe):
+    # The probe joins the domain before the graph starts: an rclpy participant that appears at the same moment
+    # as a ros2-client node misses its ros_discovery_info (node name) about 1 time in 10 (measured; see README).
     g = start_graph(NODES)
     yield g
     g.stop()
@@ -55,18 +57,18 @@ def to_mat(tr):
     return m
 
 
-def test_graph_contract_rate_and_trajectory(graph, probe):
+def test_graph_contract_rate_and_trajectory(probe, graph):
     from sensor_msgs.msg import Image, JointState
     from tf2_msgs.msg import TFMessage
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
     from rclpy.qos import QoSProfile, DurabilityPolicy, ReliabilityPolicy, qos_profile_sensor_data
 
     # every node and every topic of the contract with the right type
-    def contract_ok():
+    def missing():
         names = {n for n, _ in probe.node.get_node_names_and_namespaces()}
         topics = dict(probe.node.get_topic_names_and_types())
-        return set(NODES) <= names and all(t in topics and ty in topics[t] for t, ty in CONTRACT.items())
-    assert probe.spin(30, contract_ok), (dict(probe.node.get_topic_names_and_types()), {n: "".join(graph.lines[n][-10:]) for n in NODES})
+        return (sorted(set(NODES) - names), {t: (ty, topics.get(t)) for t, ty in CONTRACT.items() if ty not in topics.get(t, [])})
+    assert probe.spin(30, lambda: missing() == ([], {})), (missing(), {n: "".join(graph.lines[n][-10:]) for n in NODES})
 
     # camera rate, measured on sim time stamps (the contract: 10 Hz) on both the raw and the checked stream
     raw, checked = [], []
