@@ -22,7 +22,8 @@ USAGE = __doc__
 
 def main(argv=None):
     argv = list(sys.argv if argv is None else argv)
-    if "-h" in argv[1:argv.index("--ros-args")] if "--ros-args" in argv else any(a in ("-h", "--help") for a in argv[1:]):
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if any(a in ("-h", "--help") for a in own):
         print(USAGE)
         return 0
 
@@ -171,7 +172,7 @@ def main(argv=None):
                 pose = (req.object_pose.x, req.object_pose.y, req.object_pose.theta) if req.use_pose else None
                 pos, orn = scene.reset(seed=req.seed, obj=req.object_urdf or req.object_type or P["object"], pose=pose,
                                        with_marker=req.with_marker, marker_id=req.marker_id)
-                follower.__init__(ARM_JOINTS)
+                follower.clear()
                 box.update(ok=True, message=f"scene reset: {scene.object_name} seed {req.seed}", name=scene.object_name,
                            pose=(tuple(pos), tuple(orn)))
                 log.info(box["message"])

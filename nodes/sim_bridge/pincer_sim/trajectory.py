@@ -19,6 +19,10 @@ class TrajectoryFollower:
         self.points: List[List[float]] = []
         self.vels: List[Optional[List[float]]] = []
 
+    def clear(self):
+        """Drop the active trajectory (the arm then holds its current target)."""
+        self.times, self.points, self.vels = [], [], []
+
     def set(self, now: float, current: Sequence[float], names: Sequence[str], points):
         """points: iterable of (time_from_start_s, positions, velocities-or-empty) in the order of `names`.
         Raises ValueError on malformed input (caller reports it); joints not named keep their current value."""
