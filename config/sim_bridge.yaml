@@ -20,6 +20,7 @@ sim_bridge:
     diagnostics_period_s: 2.0
     gripper_max_force: 40.0
     base_xyz: [0.0, 0.0, 0.93]  # robot base in the world frame
-    board_center: [0.75, -0.30] # base frame x, y
+    board_center: [0.58, -0.30] # base frame x, y
     board_size: [0.50, 0.40]
-    start_joints: [0.6505, -0.5784, 0.1639, 0.9556, -0.1468, 1.203, 0.0084]
+    start_joints: [0.5808, -0.9818, 0.1859, 1.7614, -0.1430, 0.8043, 0.0501]
+    exposure: 1.0               # camera gain on the render (the light level); settable at run time

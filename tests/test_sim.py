@@ -32,14 +32,17 @@ def test_projection_matches_render_within_1px(renderer):
                 w = p + (s.board_top_z + 0.002 - p[2]) / ray[2] * ray
                 pb.createMultiBody(0, -1, vis, basePosition=w.tolist(), physicsClientId=s.client)
                 pts.append(w)
-        white = s.render().min(axis=2) > 200
+        # white dots on the blue board (min channel ~17 there): intensity-weighted centroids
+        weight = np.clip(s.render().min(axis=2).astype(float) - 30.0, 0.0, None)
         errs = []
         for w in pts:
             u, v = s.project(w)
             u0, v0 = int(round(u)), int(round(v))
-            ys, xs = np.nonzero(white[v0 - 8:v0 + 9, u0 - 8:u0 + 9])
-            assert len(xs) > 3, f"dot at ({u:.1f}, {v:.1f}) not rendered"
-            errs.append(math.hypot(xs.mean() + u0 - 8 - u, ys.mean() + v0 - 8 - v))
+            win = weight[v0 - 8:v0 + 9, u0 - 8:u0 + 9]
+            assert np.count_nonzero(win) > 3, f"dot at ({u:.1f}, {v:.1f}) not rendered"
+            ys, xs = np.mgrid[0:win.shape[0], 0:win.shape[1]]
+            cu, cv = (xs * win).sum() / win.sum(), (ys * win).sum() / win.sum()
+            errs.append(math.hypot(cu + u0 - 8 - u, cv + v0 - 8 - v))
         assert max(errs) < 1.0, f"max {max(errs):.2f} px, median {np.median(errs):.2f} px"
     finally:
         s.close()
@@ -119,7 +122,7 @@ def test_same_seed_same_scene_and_image():
 def test_gripper_closes_on_object_and_reports_force():
     s = Scene(SceneConfig())
     try:
-        s.reset(seed=0, obj="box", pose=(0.75, -0.30, 0.0))
+        s.reset(seed=0, obj="box", pose=(0.58, -0.30, 0.0))
         g = s.gripper_state()
         assert abs(g["position"] - 0.046) < 1e-3 and g["force"] == 0.0
         # put the fingers around the box's narrow side by moving the object between them

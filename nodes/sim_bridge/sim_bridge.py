@@ -52,7 +52,7 @@ def main(argv=None):
                   joint_state_hz=100.0, clock_hz=100.0, gripper_state_hz=50.0, wrench_hz=50.0, ground_truth_hz=10.0,
                   diagnostics_period_s=2.0, gripper_max_force=40.0, base_xyz=list(defaults.base_xyz),
                   board_center=list(defaults.board_center), board_size=list(defaults.board_size),
-                  start_joints=list(defaults.start_joints))
+                  start_joints=list(defaults.start_joints), exposure=1.0)
     P = {k: node.declare_parameter(k, v).value for k, v in params.items()}
     log = node.get_logger()
 
@@ -69,6 +69,8 @@ def main(argv=None):
             return bad(f"parameter {k} must be > 0, got {P[k]}")
     if P["camera_width"] < 16 or P["camera_height"] < 16:
         return bad("camera_width and camera_height must be at least 16")
+    if not 0.0 < P["exposure"] <= 10.0:
+        return bad(f"parameter exposure must be in (0, 10], got {P['exposure']}")
     if len(P["start_joints"]) != 7:
         return bad("start_joints needs 7 values (s0 s1 e0 e1 w0 w1 w2)")
 
@@ -76,7 +78,8 @@ def main(argv=None):
                       table_center=tuple(P["board_center"]), board_size=tuple(P["board_size"]),
                       camera_width=P["camera_width"], camera_height=P["camera_height"],
                       camera_fovy_deg=P["camera_fovy_deg"], renderer=P["renderer"],
-                      gripper_max_force=P["gripper_max_force"], start_joints=tuple(P["start_joints"]))
+                      gripper_max_force=P["gripper_max_force"], start_joints=tuple(P["start_joints"]),
+                      exposure=P["exposure"])
     try:
         scene = Scene(cfg)
     except SceneError as e:
@@ -128,6 +131,22 @@ def main(argv=None):
     node.create_subscription(JointTrajectory, "/robot/limb/right/joint_command", on_trajectory, reliable)
     node.create_subscription(GripperCommand, "/robot/end_effector/right_gripper/command", on_gripper, reliable)
     node.create_service(ResetScene, "/sim/reset", on_reset)
+
+    def on_set_parameters(changes):
+        from rcl_interfaces.msg import SetParametersResult
+        for c in changes:
+            if c.name == "exposure":
+                if not 0.0 < float(c.value) <= 10.0:
+                    return SetParametersResult(successful=False, reason="exposure must be in (0, 10]")
+            elif c.name in P and c.value != P[c.name]:
+                return SetParametersResult(successful=False, reason=f"{c.name} is read at start-up only; restart to change it")
+        for c in changes:
+            if c.name == "exposure":
+                scene.cfg.exposure = float(c.value)  # read by the next render: the light level changes live
+                log.info(f"exposure set to {scene.cfg.exposure}")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set_parameters)
 
     executor = SingleThreadedExecutor()
     executor.add_node(node)

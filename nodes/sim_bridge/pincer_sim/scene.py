@@ -35,8 +35,8 @@ class SceneConfig:
     base_xyz: Sequence[float] = (0.0, 0.0, 0.93)      # robot base in world
     table_top_z: float = 0.73                         # world
     table_size: Sequence[float] = (0.9, 1.2)
-    table_center: Sequence[float] = (0.75, -0.30)     # base frame x, y
-    board_center: Sequence[float] = (0.75, -0.30)     # base frame x, y
+    table_center: Sequence[float] = (0.58, -0.30)     # base frame x, y (every placement reachable top-down)
+    board_center: Sequence[float] = (0.58, -0.30)     # base frame x, y (every placement reachable top-down)
     board_size: Sequence[float] = (0.50, 0.40)
     board_thickness: float = 0.004
     board_rgba: Sequence[float] = (0.10, 0.22, 0.80, 1.0)
@@ -47,14 +47,18 @@ class SceneConfig:
     camera_near: float = 0.01
     camera_far: float = 3.0
     renderer: str = "egl"                             # egl (Mesa, ~3x faster) | tiny
-    light_direction: Sequence[float] = (0.3, -0.2, 1.0)
+    # The EGL renderer ignores the ambient/diffuse/specular coefficients and lightColor (measured: no pixel
+    # changes) and draws a specular streak through the image centre and a seam across the board for any light
+    # from above; (0, 0, -1) gives an evenly lit board (pixel std 0.1 vs 25-38 for oblique lights).
+    light_direction: Sequence[float] = (0.0, 0.0, -1.0)
     light_ambient: float = 0.6
     light_diffuse: float = 0.35
     light_specular: float = 0.05
+    exposure: float = 1.0                             # camera gain applied to the render: the light level
     gripper_max_force: float = 40.0                   # N, the two fingers together
     arm_position_gain: float = 0.3
     marker_side: float = 0.030                        # black square side, metres
-    start_joints: Sequence[float] = (0.6505, -0.5784, 0.1639, 0.9556, -0.1468, 1.203, 0.0084)
+    start_joints: Sequence[float] = (0.5808, -0.9818, 0.1859, 1.7614, -0.1430, 0.8043, 0.0501)
 
 
 @dataclasses.dataclass
@@ -356,7 +360,10 @@ class Scene:
                                              lightAmbientCoeff=cfg.light_ambient, lightDiffuseCoeff=cfg.light_diffuse,
                                              lightSpecularCoeff=cfg.light_specular, physicsClientId=self.client)
         img = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
-        return np.ascontiguousarray(img[:, :, 2::-1])
+        bgr = np.ascontiguousarray(img[:, :, 2::-1])
+        if cfg.exposure != 1.0:
+            bgr = np.clip(bgr.astype(np.float32) * cfg.exposure + 0.5, 0, 255).astype(np.uint8)
+        return bgr
 
     def project(self, world_point):
         """Pixel (u, v) of a world point through the published camera model, or None behind the camera."""
