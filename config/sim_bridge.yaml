@@ -22,5 +22,5 @@ sim_bridge:
     base_xyz: [0.0, 0.0, 0.93]  # robot base in the world frame
     board_center: [0.58, -0.30] # base frame x, y
     board_size: [0.50, 0.40]
-    start_joints: [0.5808, -0.9818, 0.1859, 1.7614, -0.1430, 0.8043, 0.0501]
+    start_joints: [0.5404, -1.2782, 0.2351, 1.6175, -0.0711, 1.2397, 0.0035]
     exposure: 1.0               # camera gain on the render (the light level); settable at run time

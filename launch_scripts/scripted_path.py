@@ -6,20 +6,8 @@ Used by launch_scripts/trial until the grasp trial exists. Needs the graph up (s
 """
 import argparse
 import os
-import struct
 import sys
 import time
-import zlib
-
-
-def write_png(path, bgr_bytes, w, h):
-    import numpy as np
-    a = np.frombuffer(bgr_bytes, dtype=np.uint8).reshape(h, w, 3)[:, :, ::-1]
-    rows = b"".join(b"\x00" + a[y].tobytes() for y in range(h))
-    chunk = lambda t, d: struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
-    with open(path, "wb") as f:
-        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-                + chunk(b"IDAT", zlib.compress(rows, 6)) + chunk(b"IEND", b""))
 
 
 def main(argv=None):
@@ -27,6 +15,7 @@ def main(argv=None):
     ap.add_argument("--out", default="out/trial", help="where frames and the summary go")
     ap.add_argument("--timeout", type=float, default=60.0, help="give up after S wall seconds")
     a = ap.parse_args(argv)
+    from pincer_sim.pngio import write_png
     os.makedirs(a.out, exist_ok=True)
     import rclpy
     from rclpy.qos import qos_profile_sensor_data

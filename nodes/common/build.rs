@@ -2,6 +2,10 @@
 use std::{env, fmt::Write as _, fs, path::Path};
 
 fn rust_type(t: &str) -> String {
+    // fixed-size array T[N] (bounded T[<=N] is not used by Pincer)
+    if let Some((inner, n)) = t.strip_suffix(']').and_then(|s| s.split_once('[')).filter(|(_, n)| !n.is_empty()) {
+        return format!("[{}; {}]", rust_type(inner), n);
+    }
     if let Some(inner) = t.strip_suffix("[]") {
         return match inner {
             "uint8" | "byte" => "crate::msg::Bytes".into(),

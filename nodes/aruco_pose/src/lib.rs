@@ -19,6 +19,12 @@ pub enum ArucoError {
     OpenCv(#[from] opencv::Error),
 }
 
+/// The ROS parameters of the aruco_pose node that the algorithm uses (names, defaults).
+pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
+    use ros2_client::ParameterValue as P;
+    vec![("dictionary", P::String("4x4_50".into())), ("marker_side", P::Double(0.030))]
+}
+
 /// A predefined dictionary from its name (`4x4_50`, `DICT_4X4_50`, ...), with its size.
 pub fn dictionary(name: &str) -> Result<(Ptr<aruco::Dictionary>, i32), ArucoError> {
     let n = name.trim().to_ascii_lowercase();
@@ -75,6 +81,11 @@ impl Detector {
     pub fn new(dict_name: &str) -> Result<Detector, ArucoError> {
         let (dict, _) = dictionary(dict_name)?;
         let mut params = aruco::DetectorParameters::create()?;
+        // one adaptive-threshold pass (window 13 px) instead of OpenCV's three (3, 13, 23): markers here
+        // are 50-130 px wide, which one window finds; the detection costs a third (cargo bench -p projection)
+        params.set_adaptive_thresh_win_size_min(13);
+        params.set_adaptive_thresh_win_size_max(13);
+        params.set_adaptive_thresh_win_size_step(10);
         params.set_corner_refinement_method(aruco::CORNER_REFINE_SUBPIX);
         params.set_corner_refinement_win_size(5);
         params.set_corner_refinement_max_iterations(50);

@@ -52,39 +52,33 @@ async fn run(cli: Cli) -> Result<()> {
     futures::pin_mut!(imgs, infos);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     let name = "camera_ingest: right_hand_camera";
+    // an image can arrive before its camera_info: it waits (at most `max_waiting` frames) for the pair
+    let mut waiting: VecDeque<Image> = VecDeque::new();
+    let max_waiting = 3;
     loop {
+        let mut ready: Vec<(Image, Result<(CameraInfo, opencv::core::Mat), camera_ingest::Reject>)> = vec![];
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some(Ok((ci, _))) = infos.next() => checker.add_info(ci),
+            Some(Ok((ci, _))) = infos.next() => {
+                let t = ci.header.stamp.clone();
+                checker.add_info(ci);
+                if let Some(i) = waiting.iter().position(|w| w.header.stamp == t) {
+                    // frames older than the paired one never got their camera_info
+                    for old in waiting.drain(..i) { let r = checker.check(&old); ready.push((old, r)); }
+                    let img = waiting.pop_front().unwrap();
+                    let r = checker.check(&img);
+                    ready.push((img, r));
+                }
+            }
             Some(m) = imgs.next() => {
                 let Ok((img, _)) = m else { continue };
                 received += 1;
                 match checker.check(&img) {
-                    Ok((ci, mat)) => {
-                        let t = img.header.stamp.to_sec();
-                        // a gap of more than 1.5 periods in the stamps counts the missing frames as dropped
-                        if let Some(prev) = last_seq_stamp {
-                            if expected > 0.0 { dropped += (((t - prev) * expected).round() as i64 - 1).max(0) as u64; }
-                        }
-                        last_seq_stamp = Some(t);
-                        stamps.push_back(t);
-                        while stamps.len() > 50 { stamps.pop_front(); }
-                        let out = match from_mat(&mat, Header { stamp: img.header.stamp.clone(), frame_id: img.header.frame_id.clone() }) {
-                            Ok(o) => o,
-                            Err(e) => { n.log.error(format!("conversion back to Image failed: {e}")); continue }
-                        };
-                        let _ = ci_pub.async_publish(ci).await;
-                        let _ = img_pub.async_publish(out).await;
-                        forwarded += 1;
+                    Err(camera_ingest::Reject::Unpaired(..)) | Err(camera_ingest::Reject::NoInfo) => {
+                        waiting.push_back(img);
+                        while waiting.len() > max_waiting { let old = waiting.pop_front().unwrap(); let r = checker.check(&old); ready.push((old, r)); }
                     }
-                    Err(r) => {
-                        *rejected.entry(r.kind()).or_default() += 1;
-                        last_error = r.to_string();
-                        n.log.warn(format!("rejected frame: {r}"));
-                        let st = diag_status(DiagnosticStatus::ERROR, name, &format!("rejected frame: {r}"),
-                            &[("reason", r.kind().to_string()), ("received", received.to_string()), ("forwarded", forwarded.to_string())]);
-                        let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
-                    }
+                    r => ready.push((img, r)),
                 }
             }
             _ = tick.tick() => {
@@ -99,6 +93,36 @@ async fn run(cli: Cli) -> Result<()> {
                 values.extend(per.iter().map(|(k, v)| (k.as_str(), v.clone())));
                 let st = diag_status(level, name, &msg, &values);
                 let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
+            }
+        }
+
+        for (img, result) in ready {
+            match result {
+                Ok((ci, mat)) => {
+                    let t = img.header.stamp.to_sec();
+                    // a gap of more than 1.5 periods in the stamps counts the missing frames as dropped
+                    if let Some(prev) = last_seq_stamp {
+                        if expected > 0.0 { dropped += (((t - prev) * expected).round() as i64 - 1).max(0) as u64; }
+                    }
+                    last_seq_stamp = Some(t);
+                    stamps.push_back(t);
+                    while stamps.len() > 50 { stamps.pop_front(); }
+                    let out = match from_mat(&mat, Header { stamp: img.header.stamp.clone(), frame_id: img.header.frame_id.clone() }) {
+                        Ok(o) => o,
+                        Err(e) => { n.log.error(format!("conversion back to Image failed: {e}")); continue }
+                    };
+                    let _ = ci_pub.async_publish(ci).await;
+                    let _ = img_pub.async_publish(out).await;
+                    forwarded += 1;
+                }
+                Err(r) => {
+                    *rejected.entry(r.kind()).or_default() += 1;
+                    last_error = r.to_string();
+                    n.log.warn(format!("rejected frame: {r}"));
+                    let st = diag_status(DiagnosticStatus::ERROR, name, &format!("rejected frame: {r}"),
+                        &[("reason", r.kind().to_string()), ("received", received.to_string()), ("forwarded", forwarded.to_string())]);
+                    let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
+                }
             }
         }
     }

@@ -5,5 +5,6 @@ pub mod kinematics;
 pub mod msg;
 pub mod params;
 pub mod ros;
+pub mod tf;
 
 pub use ros::{NodeArgs, PincerNode};

@@ -30,6 +30,9 @@ ros_msg!("sensor_msgs", CameraInfo {
 ros_msg!("sensor_msgs", JointState { header: Header, name: Vec<String>, position: Vec<f64>, velocity: Vec<f64>, effort: Vec<f64> });
 ros_msg!("geometry_msgs", Vector3 { x: f64, y: f64, z: f64 });
 ros_msg!("geometry_msgs", Point { x: f64, y: f64, z: f64 });
+ros_msg!("geometry_msgs", Point32 { x: f32, y: f32, z: f32 });
+ros_msg!("geometry_msgs", Polygon { points: Vec<Point32> });
+ros_msg!("geometry_msgs", PolygonStamped { header: Header, polygon: Polygon });
 ros_msg!("geometry_msgs", Quaternion { x: f64, y: f64, z: f64, w: f64 });
 ros_msg!("geometry_msgs", Pose { position: Point, orientation: Quaternion });
 ros_msg!("geometry_msgs", Pose2D { x: f64, y: f64, theta: f64 });
@@ -80,7 +83,7 @@ mod tests {
     use super::pincer::*;
     use std::path::Path;
 
-    /// The generated twins carry the .msg fields in order; check against the files themselves.
+    /// The generated twins carry the .msg fields in order; check every .msg/.srv file against them.
     #[test]
     fn twins_match_msg_files() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../msgs/pincer_msgs");
@@ -89,15 +92,26 @@ mod tests {
                 .map(|l| { let mut i = l.split_whitespace(); (i.next().unwrap().to_string(), i.next().unwrap().to_string()) }).collect()
         };
         let own = |f: &[(&str, &str)]| f.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect::<Vec<_>>();
-        let gs = std::fs::read_to_string(root.join("msg/GripperState.msg")).unwrap();
-        assert_eq!(parse(&gs), own(GripperState::FIELDS));
-        let gc = std::fs::read_to_string(root.join("msg/GripperCommand.msg")).unwrap();
-        assert_eq!(parse(&gc), own(GripperCommand::FIELDS));
+        let twins: &[(&str, &[(&str, &str)])] = &[
+            ("msg/GripperState.msg", GripperState::FIELDS), ("msg/GripperCommand.msg", GripperCommand::FIELDS),
+            ("msg/ObjectObservation.msg", ObjectObservation::FIELDS), ("msg/MarkerPose.msg", MarkerPose::FIELDS),
+            ("msg/GraspTarget.msg", GraspTarget::FIELDS), ("msg/MarkerDetections.msg", MarkerDetections::FIELDS),
+        ];
+        let mut files: Vec<_> = std::fs::read_dir(root.join("msg")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+        files.sort();
+        let mut listed: Vec<_> = twins.iter().map(|(f, _)| f.trim_start_matches("msg/").to_string()).collect();
+        listed.sort();
+        assert_eq!(files, listed, "every .msg file has a twin listed here");
+        for (f, fields) in twins {
+            assert_eq!(parse(&std::fs::read_to_string(root.join(f)).unwrap()), own(fields), "{f}");
+        }
         let rs = std::fs::read_to_string(root.join("srv/ResetScene.srv")).unwrap();
         let (req, resp) = rs.split_once("\n---").unwrap();
         assert_eq!(parse(req), own(ResetSceneRequest::FIELDS));
         assert_eq!(parse(resp), own(ResetSceneResponse::FIELDS));
-        let s = GripperState { position: 0.01, gripping: true, ..Default::default() };
-        assert!(s.gripping && s.position == 0.01);
+        // fixed-size arrays become Rust arrays (wire layout without a length)
+        let m = MarkerPose { corners: [1.0; 8], ..Default::default() };
+        let o = ObjectObservation { board_bgr: [0.5; 3], ..Default::default() };
+        assert_eq!((m.corners.len(), o.board_bgr.len()), (8, 3));
     }
 }

@@ -47,6 +47,26 @@ impl Params {
         self.load_str(&text, node_name).with_context(|| format!("in params file {}", path.display()))
     }
 
+    /// Like [`Params::load_file`] but only for the names already declared; the others (a node's topic
+    /// names, say, when a tool reads the node's file for its algorithm settings) are returned, not an error.
+    pub fn load_file_known(&mut self, path: &Path, node_name: &str) -> Result<Vec<String>> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read params file {}", path.display()))?;
+        let mut ignored = vec![];
+        let doc: serde_yaml::Value = serde_yaml::from_str(&text).context("not valid YAML")?;
+        for key in ["/**", node_name, &format!("/{node_name}")] {
+            let Some(map) = doc.get(key).and_then(|n| n.get("ros__parameters")).and_then(|p| p.as_mapping()) else { continue };
+            for (k, v) in map {
+                let k = k.as_str().ok_or_else(|| anyhow!("parameter name is not a string"))?;
+                if self.values.contains_key(k) {
+                    self.set(k, from_yaml(v).with_context(|| format!("parameter {k}"))?).with_context(|| format!("in params file {}", path.display()))?;
+                } else {
+                    ignored.push(k.to_string());
+                }
+            }
+        }
+        Ok(ignored)
+    }
+
     pub fn load_str(&mut self, text: &str, node_name: &str) -> Result<()> {
         let doc: serde_yaml::Value = serde_yaml::from_str(text).context("not valid YAML")?;
         for key in ["/**", node_name, &format!("/{node_name}")] {

@@ -231,7 +231,7 @@ mod tests {
         Chain::new(&r, "base", tip).unwrap()
     }
 
-    const START: [f64; 7] = [0.5808, -0.9818, 0.1859, 1.7614, -0.1430, 0.8043, 0.0501];
+    const START: [f64; 7] = [0.5404, -1.2782, 0.2351, 1.6175, -0.0711, 1.2397, 0.0035];
 
     #[test]
     fn chain_is_the_seven_arm_joints_and_fk_matches_robot() {

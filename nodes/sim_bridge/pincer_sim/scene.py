@@ -55,10 +55,12 @@ class SceneConfig:
     light_diffuse: float = 0.35
     light_specular: float = 0.05
     exposure: float = 1.0                             # camera gain applied to the render: the light level
+    camera_noise_std: float = 2.0                     # Gaussian sensor noise, grey levels (seeded by reset)
     gripper_max_force: float = 40.0                   # N, the two fingers together
     arm_position_gain: float = 0.3
     marker_side: float = 0.030                        # black square side, metres
-    start_joints: Sequence[float] = (0.5808, -0.9818, 0.1859, 1.7614, -0.1430, 0.8043, 0.0501)
+    # camera 0.55 m straight above the board centre, the whole board in view, image top toward the robot
+    start_joints: Sequence[float] = (0.5404, -1.2782, 0.2351, 1.6175, -0.0711, 1.2397, 0.0035)
 
 
 @dataclasses.dataclass
@@ -109,6 +111,7 @@ class Scene:
         self._marker_offset = None
         self.sim_time = 0.0
         self.steps = 0
+        self._noise_rng = np.random.default_rng([0, 7919])
         self._build_world()
 
     # ---------------------------------------------------------------- world
@@ -159,6 +162,8 @@ class Scene:
         self.gripper_target = FINGER_STROKE  # finger joint, open
         self.gripper_force_limit = cfg.gripper_max_force
         self.reset_arm(cfg.start_joints)
+        self._marker_parking = [0.0, 0.0, -1.0]
+        self._make_marker_plate()
 
     def _static_box(self, xyz, size, rgba):
         half = [s / 2 for s in size]
@@ -244,10 +249,10 @@ class Scene:
             if not os.path.isfile(marker_png):
                 raise SceneError(f"no marker image for id {marker_id}: {marker_png}")
         rng = np.random.default_rng(seed)
+        self._noise_rng = np.random.default_rng([seed, 7919])
         x, y, yaw = pose if pose is not None else self.random_board_pose(rng)
-        if self.marker_body is not None:
-            pb.removeBody(self.marker_body, physicsClientId=self.client)
-            self.marker_body = None
+        self._marker_offset = None  # the plate goes back to its parking spot under the floor
+        pb.resetBasePositionAndOrientation(self.marker_body, self._marker_parking, [0, 0, 0, 1], physicsClientId=self.client)
         if self.object_id is not None:
             pb.removeBody(self.object_id, physicsClientId=self.client)
             self.object_id = None
@@ -282,10 +287,10 @@ class Scene:
             lo, hi = np.minimum(lo, l2), np.maximum(hi, h2)
         return lo, hi
 
-    def _attach_marker(self, png):
-        """A visual-only plate with the marker texture, kept on the object's top face every step."""
-        pos, orn = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
-        lo, hi = self._body_aabb(self.object_id)
+    def _make_marker_plate(self):
+        """One visual-only plate for the whole session: the EGL renderer loses a texture applied to a body
+        created after other bodies were removed (measured: the marker rendered plain grey after four object
+        resets), so the plate is created once and only moved and re-textured."""
         side = self.cfg.marker_side * 8.0 / 6.0  # the PNG carries a one-cell white quiet zone around 6 cells
         obj_path = os.path.join(self._tmp.name, "marker_plate.obj")
         h = side / 2
@@ -293,14 +298,21 @@ class Scene:
             f.write(f"v {-h} {-h} 0\nv {h} {-h} 0\nv {h} {h} 0\nv {-h} {h} 0\n"
                     "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n")
         vis = pb.createVisualShape(pb.GEOM_MESH, fileName=obj_path, rgbaColor=[1, 1, 1, 1], physicsClientId=self.client)
-        self.marker_body = pb.createMultiBody(0, -1, vis, basePosition=pos, physicsClientId=self.client)
-        tex = pb.loadTexture(png, physicsClientId=self.client)
-        pb.changeVisualShape(self.marker_body, -1, textureUniqueId=tex, physicsClientId=self.client)
+        self.marker_body = pb.createMultiBody(0, -1, vis, basePosition=self._marker_parking, physicsClientId=self.client)
+        self._textures = {}
+
+    def _attach_marker(self, png):
+        """Puts the plate with the marker texture on the object's top face; kept there every step."""
+        if png not in self._textures:
+            self._textures[png] = pb.loadTexture(png, physicsClientId=self.client)
+        pb.changeVisualShape(self.marker_body, -1, textureUniqueId=self._textures[png], physicsClientId=self.client)
+        pos, _ = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
+        lo, hi = self._body_aabb(self.object_id)
         self._marker_offset = (hi[2] - pos[2]) + 0.0003
         self._place_marker()
 
     def _place_marker(self):
-        if self.marker_body is None:
+        if self._marker_offset is None or self.object_id is None:
             return
         pos, orn = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
         r = _quat_to_matrix(orn)
@@ -315,7 +327,7 @@ class Scene:
 
     def marker_pose(self):
         """World pose of the marker's centre (z along the plate normal), or None."""
-        if self.marker_body is None:
+        if self._marker_offset is None:
             return None
         pos, orn = pb.getBasePositionAndOrientation(self.marker_body, physicsClientId=self.client)
         return np.array(pos), np.array(orn)
@@ -348,21 +360,27 @@ class Scene:
         p, q = self.link_pose("right_hand_camera_optical")
         return p, _quat_to_matrix(q)
 
-    def render(self):
-        """The hand camera's image as an HxWx3 uint8 BGR array."""
+    def render(self, segmentation: bool = False):
+        """The hand camera's image as an HxWx3 uint8 BGR array; with `segmentation`, also the HxW int32
+        array of the body unique id seen at each pixel (-1 for none), for ground truth."""
         cfg, cam = self.cfg, self.camera
         p, r = self.camera_pose()
         view = pb.computeViewMatrix(p.tolist(), (p + r[:, 2]).tolist(), (-r[:, 1]).tolist())
         proj = pb.computeProjectionMatrixFOV(cfg.camera_fovy_deg, cam.width / cam.height, cfg.camera_near, cfg.camera_far)
         renderer = pb.ER_BULLET_HARDWARE_OPENGL if self._egl is not None else pb.ER_TINY_RENDERER
-        _, _, rgba, _, _ = pb.getCameraImage(cam.width, cam.height, view, proj, renderer=renderer, shadow=0,
+        _, _, rgba, _, seg = pb.getCameraImage(cam.width, cam.height, view, proj, renderer=renderer, shadow=0,
                                              lightDirection=list(cfg.light_direction),
                                              lightAmbientCoeff=cfg.light_ambient, lightDiffuseCoeff=cfg.light_diffuse,
                                              lightSpecularCoeff=cfg.light_specular, physicsClientId=self.client)
         img = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
         bgr = np.ascontiguousarray(img[:, :, 2::-1])
-        if cfg.exposure != 1.0:
-            bgr = np.clip(bgr.astype(np.float32) * cfg.exposure + 0.5, 0, 255).astype(np.uint8)
+        if cfg.exposure != 1.0 or cfg.camera_noise_std > 0:
+            f = bgr.astype(np.float32) * np.float32(cfg.exposure) + np.float32(0.5)
+            if cfg.camera_noise_std > 0:
+                f += self._noise_rng.standard_normal(f.shape, dtype=np.float32) * np.float32(cfg.camera_noise_std)
+            bgr = np.clip(f, 0, 255).astype(np.uint8)
+        if segmentation:
+            return bgr, np.asarray(seg, dtype=np.int32).reshape(cam.height, cam.width)
         return bgr
 
     def project(self, world_point):

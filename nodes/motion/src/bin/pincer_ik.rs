@@ -20,7 +20,7 @@ struct Cli {
     #[arg(long, default_value = "right_hand_camera_optical")]
     tip: String,
     /// seed joints when a line has none (comma separated)
-    #[arg(long, value_delimiter = ',', default_value = "0.5808,-0.9818,0.1859,1.7614,-0.1430,0.8043,0.0501")]
+    #[arg(long, value_delimiter = ',', default_value = "0.5404,-1.2782,0.2351,1.6175,-0.0711,1.2397,0.0035")]
     seed: Vec<f64>,
 }
 

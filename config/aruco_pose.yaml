@@ -1,0 +1,13 @@
+# aruco_pose: ArUco detection and solvePnP (IPPE_SQUARE) pose with the live camera_info (nodes/aruco_pose).
+aruco_pose:
+  ros__parameters:
+    use_sim_time: true
+    input_image: /pincer/camera/image
+    input_camera_info: /pincer/camera/camera_info
+    detections_topic: /pincer/marker/detections
+    pose_topic: /pincer/marker/pose
+    dictionary: 4x4_50
+    marker_side: 0.030            # black square side, metres (sim_bridge's marker plates)
+    publish_tf: true
+    frame_prefix: aruco_          # /tf child frame aruco_<id>, parent = the camera optical frame
+    diagnostics_period_s: 1.0

@@ -1,0 +1,18 @@
+# contour: workspace board by colour + convex hull, object by background subtraction (nodes/contour).
+contour:
+  ros__parameters:
+    use_sim_time: true
+    input_image: /pincer/camera/image
+    observation_topic: /pincer/object/observation
+    workspace_topic: /pincer/workspace/polygon
+    board_hue_range: [100, 130]   # OpenCV HSV hue (0..180) of the blue board
+    board_saturation_min: 100
+    board_value_min: 25
+    min_board_fraction: 0.05      # less board than this share of the image = "no board"
+    diff_threshold: 45.0          # B,G,R distance from the board colour model that makes a pixel "object"
+    min_blob_area_px: 80.0
+    edge_margin_px: 3             # band inside the hull boundary that is not searched
+    model_alpha: 0.3              # EMA rate of the board colour model
+    relight_jump: 0.15            # relative lightness jump that resets the model (a light change)
+    max_contour_points: 400
+    diagnostics_period_s: 1.0

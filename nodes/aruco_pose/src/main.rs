@@ -1,0 +1,120 @@
+//! aruco_pose: ArUco markers in every checked camera frame, pose by solvePnP (IPPE_SQUARE) with the live
+//! camera_info. Publishes every frame's detections (pincer_msgs/MarkerDetections, empty when none), the
+//! nearest marker as geometry_msgs/PoseStamped, and a /tf frame `aruco_<id>` per marker.
+use anyhow::Result;
+use aruco_pose::{estimate_pose, Detector};
+use clap::Parser;
+use futures::StreamExt;
+use pincer_common::image::{to_mat, Pinhole};
+use pincer_common::msg::pincer::{MarkerDetections, MarkerPose};
+use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, PoseStamped, TFMessage, TransformStamped};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::tf::{from_iso, to_pose};
+use pincer_common::{NodeArgs, PincerNode};
+use ros2_client::ParameterValue as P;
+
+#[derive(Parser)]
+#[command(about = "Detects ArUco markers and estimates their pose with the camera_info intrinsics")]
+struct Cli {
+    #[command(flatten)]
+    node: NodeArgs,
+}
+
+fn main() {
+    pincer_common::ros::run_node("aruco_pose", run(Cli::parse()));
+}
+
+async fn run(cli: Cli) -> Result<()> {
+    let mut defaults = vec![
+        ("input_image", P::String("/pincer/camera/image".into())),
+        ("input_camera_info", P::String("/pincer/camera/camera_info".into())),
+        ("detections_topic", P::String("/pincer/marker/detections".into())),
+        ("pose_topic", P::String("/pincer/marker/pose".into())),
+        ("publish_tf", P::Boolean(true)),
+        ("frame_prefix", P::String("aruco_".into())),
+        ("diagnostics_period_s", P::Double(1.0)),
+    ];
+    defaults.extend(aruco_pose::ros_defaults());
+    let mut n = PincerNode::start("aruco_pose", &defaults, &cli.node)?;
+    let p = n.params.clone();
+    let (dict, side) = (p.string("dictionary"), p.f64("marker_side"));
+    if !(side > 0.0) { anyhow::bail!("marker_side must be > 0 m, got {side}"); }
+    let detector = Detector::new(&dict)?;
+    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(2))?;
+    let ci_sub = n.subscribe::<CameraInfo>(&p.string("input_camera_info"), CameraInfo::TYPE, &qos::sensor(5))?;
+    let det_pub = n.publisher::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
+    let pose_pub = n.publisher::<PoseStamped>(&p.string("pose_topic"), PoseStamped::TYPE, &qos::reliable(10))?;
+    let tf_pub = n.publisher::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
+    let diag = diagnostics_publisher(&mut n)?;
+    let (publish_tf, prefix) = (p.bool("publish_tf"), p.string("frame_prefix"));
+    n.log.info(format!("aruco_pose up: dictionary {dict}, marker side {side} m"));
+    let imgs = img_sub.async_stream();
+    let infos = ci_sub.async_stream();
+    futures::pin_mut!(imgs, infos);
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut info: Option<CameraInfo> = None;
+    let (mut frames, mut seen, mut last_error) = (0u64, 0u64, String::new());
+    let name = "aruco_pose: markers";
+    loop {
+        tokio::select! {
+            _ = pincer_common::ros::shutdown_signal() => break,
+            Some(Ok((ci, _))) = infos.next() => info = Some(ci),
+            Some(m) = imgs.next() => {
+                let Ok((img, _)) = m else { continue };
+                // intrinsics: the live camera_info, which must be calibrated
+                let k = match info.as_ref().map(Pinhole::from_info) {
+                    None => Err("no camera_info received yet: cannot estimate marker poses".to_string()),
+                    Some(Err(e)) => Err(format!("{e}: cannot estimate marker poses")),
+                    Some(Ok(k)) => Ok(k),
+                };
+                let k = match k {
+                    Ok(k) => k,
+                    Err(e) => {
+                        if e != last_error {
+                            n.log.error(&e);
+                            let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(DiagnosticStatus::ERROR, name, &e, &[])] }).await;
+                        }
+                        last_error = e;
+                        continue;
+                    }
+                };
+                let mat = match to_mat(&img) { Ok(m) => m, Err(e) => { n.log.error(format!("frame rejected: {e}")); continue } };
+                frames += 1;
+                let found = match detector.detect(&mat) { Ok(f) => f, Err(e) => { n.log.error(format!("detection failed: {e}")); continue } };
+                let mut out = MarkerDetections { header: img.header.clone(), markers: vec![] };
+                let mut tfs = vec![];
+                for d in &found {
+                    let Ok(mp) = estimate_pose(d, side, &k) else { continue };
+                    let iso = nalgebra::Isometry3::from_parts(nalgebra::Translation3::from(mp.position), mp.rotation);
+                    let mut corners = [0f32; 8];
+                    for (i, c) in d.corners.iter().enumerate() { corners[2 * i] = c.0; corners[2 * i + 1] = c.1; }
+                    out.markers.push(MarkerPose { header: img.header.clone(), id: mp.id, dictionary: dict.clone(), side, pose: to_pose(&iso),
+                                                  corners, reprojection_error: mp.reprojection_px });
+                    tfs.push(TransformStamped { header: img.header.clone(), child_frame_id: format!("{prefix}{}", mp.id), transform: from_iso(&iso) });
+                }
+                seen += (!out.markers.is_empty()) as u64;
+                let nearest = out.markers.iter().min_by(|a, b| {
+                    let d = |m: &MarkerPose| m.pose.position.x.powi(2) + m.pose.position.y.powi(2) + m.pose.position.z.powi(2);
+                    d(a).total_cmp(&d(b))
+                });
+                if let Some(m) = nearest {
+                    let _ = pose_pub.async_publish(PoseStamped { header: img.header.clone(), pose: m.pose.clone() }).await;
+                }
+                if publish_tf && !tfs.is_empty() {
+                    let _ = tf_pub.async_publish(TFMessage { transforms: tfs }).await;
+                }
+                let _ = det_pub.async_publish(out).await;
+                last_error.clear();
+            }
+            _ = tick.tick() => {
+                let (level, msg) = if !last_error.is_empty() { (DiagnosticStatus::ERROR, last_error.clone()) }
+                    else if frames == 0 { (DiagnosticStatus::WARN, "no frames yet".to_string()) }
+                    else { (DiagnosticStatus::OK, format!("markers in {seen} of {frames} frames")) };
+                let values = [("frames", frames.to_string()), ("frames_with_markers", seen.to_string()), ("dictionary", dict.clone()), ("marker_side", side.to_string())];
+                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, name, &msg, &values)] }).await;
+            }
+        }
+    }
+    n.log.info("aruco_pose: shutting down");
+    Ok(())
+}

@@ -1,0 +1,445 @@
+//! The Baxter project's object finder on OpenCV, as plain functions on a BGR `Mat`:
+//!
+//! 1. **Board**: HSV colour filter for the blue workspace board, largest component, its convex hull
+//!    (the workspace polygon).
+//! 2. **Background model**: the empty board is modelled by its colour: the per-channel median B, G, R
+//!    of the pixels inside the hull that pass the board colour filter (sampled on the half-resolution
+//!    grid). It is refreshed every frame as an exponential moving average (`model_alpha`) and reset
+//!    outright when the board's brightness jumps by more than `relight_jump` (a light change), so one
+//!    frame with a large object never corrupts it.
+//! 3. **Object**: pixels inside the hull (shrunk by `edge_margin_px`) whose colour distance from the
+//!    model exceeds `diff_threshold`, opened to drop speckle; blobs (outer contours) of at least
+//!    `min_blob_area_px`; the largest one gives the contour, centroid (image moments of its filled
+//!    region), area and minimum-area rectangle.
+//!
+//! The board is found at half resolution (its hull is only a search region); the object at full
+//! resolution. One 640x400 frame takes about 2 ms on one core (`cargo bench -p projection`).
+//!
+//! Every frame gives a defined [`Status`]: no board, no object, several blobs (largest reported),
+//! touching the board edge or image border (visible part reported), or OK.
+use opencv::core::{self, Mat, Point, Point2f, Rect, Scalar, Size, Vector};
+use opencv::imgproc;
+use opencv::prelude::*;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum ContourError {
+    #[error("expected an 8-bit BGR image, got type {0}")]
+    ImageType(i32),
+    #[error("invalid parameter: {0}")]
+    Param(String),
+    #[error("opencv: {0}")]
+    OpenCv(#[from] opencv::Error),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    /// board colour filter, OpenCV HSV (H 0..180)
+    pub board_h: (u8, u8),
+    pub board_s_min: u8,
+    pub board_v_min: u8,
+    /// the board must cover at least this share of the image
+    pub min_board_fraction: f64,
+    /// colour distance (Euclidean in B, G, R) from the board model that makes a pixel "object"
+    pub diff_threshold: f64,
+    /// blobs smaller than this are ignored
+    pub min_blob_area_px: f64,
+    /// pixels this close to the hull boundary are not searched (board edge)
+    pub edge_margin_px: i32,
+    /// EMA rate of the board colour model (1 = this frame only)
+    pub model_alpha: f64,
+    /// relative lightness jump that resets the model
+    pub relight_jump: f64,
+    /// contour points kept in the observation (the contour is subsampled evenly beyond this)
+    pub max_contour_points: usize,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            board_h: (100, 130), board_s_min: 100, board_v_min: 25, min_board_fraction: 0.05, diff_threshold: 45.0,
+            min_blob_area_px: 80.0, edge_margin_px: 3, model_alpha: 0.3, relight_jump: 0.15, max_contour_points: 400,
+        }
+    }
+}
+
+/// The ROS parameters of the contour node (names, defaults) and their mapping to [`Params`].
+pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
+    use ros2_client::ParameterValue as P;
+    let d = Params::default();
+    vec![
+        ("board_hue_range", P::IntegerArray(vec![d.board_h.0 as i64, d.board_h.1 as i64])),
+        ("board_saturation_min", P::Integer(d.board_s_min as i64)),
+        ("board_value_min", P::Integer(d.board_v_min as i64)),
+        ("min_board_fraction", P::Double(d.min_board_fraction)),
+        ("diff_threshold", P::Double(d.diff_threshold)),
+        ("min_blob_area_px", P::Double(d.min_blob_area_px)),
+        ("edge_margin_px", P::Integer(d.edge_margin_px as i64)),
+        ("model_alpha", P::Double(d.model_alpha)),
+        ("relight_jump", P::Double(d.relight_jump)),
+        ("max_contour_points", P::Integer(d.max_contour_points as i64)),
+    ]
+}
+
+impl Params {
+    pub fn from_ros(p: &pincer_common::params::Params) -> Result<Params, ContourError> {
+        let byte = |k: &str, v: f64| -> Result<u8, ContourError> {
+            if (0.0..=255.0).contains(&v) { Ok(v as u8) } else { Err(ContourError::Param(format!("{k} must be 0..255, got {v}"))) }
+        };
+        let h = p.f64s("board_hue_range");
+        if h.len() != 2 { return Err(ContourError::Param("board_hue_range needs [lo, hi]".into())); }
+        let out = Params {
+            board_h: (byte("board_hue_range", h[0])?, byte("board_hue_range", h[1])?),
+            board_s_min: byte("board_saturation_min", p.f64("board_saturation_min"))?,
+            board_v_min: byte("board_value_min", p.f64("board_value_min"))?,
+            min_board_fraction: p.f64("min_board_fraction"),
+            diff_threshold: p.f64("diff_threshold"),
+            min_blob_area_px: p.f64("min_blob_area_px"),
+            edge_margin_px: p.i64("edge_margin_px") as i32,
+            model_alpha: p.f64("model_alpha"),
+            relight_jump: p.f64("relight_jump"),
+            max_contour_points: p.i64("max_contour_points").max(0) as usize,
+        };
+        out.validate()?;
+        Ok(out)
+    }
+
+    pub fn validate(&self) -> Result<(), ContourError> {
+        let bad = |m: &str| Err(ContourError::Param(m.to_string()));
+        if self.board_h.0 > self.board_h.1 || self.board_h.1 > 180 { return bad("board_h must be lo <= hi <= 180"); }
+        if !(0.0..1.0).contains(&self.min_board_fraction) { return bad("min_board_fraction must be in [0, 1)"); }
+        if !(self.diff_threshold > 0.0) { return bad("diff_threshold must be > 0"); }
+        if !(self.model_alpha > 0.0 && self.model_alpha <= 1.0) { return bad("model_alpha must be in (0, 1]"); }
+        if self.edge_margin_px < 0 { return bad("edge_margin_px must be >= 0"); }
+        if self.max_contour_points < 4 { return bad("max_contour_points must be >= 4"); }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status { Ok = 0, NoBoard = 1, NoObject = 2, SeveralBlobs = 3, TouchesEdge = 4 }
+
+impl Status {
+    /// Short name used in reports and tests.
+    pub fn name(self) -> &'static str {
+        match self { Status::Ok => "ok", Status::NoBoard => "no_board", Status::NoObject => "no_object", Status::SeveralBlobs => "several_blobs", Status::TouchesEdge => "touches_edge" }
+    }
+    pub fn text(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::NoBoard => "no board in view",
+            Status::NoObject => "board seen, no object on it",
+            Status::SeveralBlobs => "several blobs on the board: the largest is reported",
+            Status::TouchesEdge => "object crosses the board edge or the image border: the visible part is reported",
+        }
+    }
+}
+
+/// Minimum-area rectangle: centre, long and short side (px), long-side direction (rad, (-pi/2, pi/2]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RotRect { pub center: (f64, f64), pub long: f64, pub short: f64, pub angle: f64 }
+
+#[derive(Debug, Clone, Default)]
+pub struct Observation {
+    pub status: Option<Status>,
+    pub blob_count: usize,
+    pub area: f64,
+    pub centroid: (f64, f64),
+    pub rect: RotRect,
+    pub contour: Vec<(i32, i32)>,
+    /// convex hull of the board, image pixels
+    pub hull: Vec<(i32, i32)>,
+    /// board colour model in use: median B, G, R
+    pub board_bgr: [f64; 3],
+    pub board_fraction: f64,
+    pub touches_board_edge: bool,
+    pub touches_image_border: bool,
+}
+
+impl Observation {
+    pub fn status(&self) -> Status { self.status.unwrap_or(Status::NoBoard) }
+}
+
+/// The stateful finder: parameters plus the board colour model carried between frames.
+pub struct Finder {
+    pub params: Params,
+    model: Option<[f64; 3]>,
+    kernel3: Mat,
+}
+
+fn to_pts(v: &Vector<Point>) -> Vec<(i32, i32)> { v.iter().map(|p| (p.x, p.y)).collect() }
+
+/// Median of a 256-bin histogram holding `n` samples.
+fn hist_median(h: &[u64; 256], n: u64) -> f64 {
+    let mut acc = 0;
+    for (i, c) in h.iter().enumerate() {
+        acc += c;
+        if acc * 2 >= n { return i as f64; }
+    }
+    255.0
+}
+
+/// Long-side direction of a rotated rectangle from its corner points, in (-pi/2, pi/2].
+pub fn rect_from(r: &core::RotatedRect) -> Result<RotRect, opencv::Error> {
+    let mut pts = [Point2f::default(); 4];
+    r.points(&mut pts)?;
+    let e1 = (pts[1].x - pts[0].x, pts[1].y - pts[0].y);
+    let e2 = (pts[2].x - pts[1].x, pts[2].y - pts[1].y);
+    let (l1, l2) = ((e1.0 as f64).hypot(e1.1 as f64), (e2.0 as f64).hypot(e2.1 as f64));
+    let (long, short, e) = if l1 >= l2 { (l1, l2, e1) } else { (l2, l1, e2) };
+    let mut a = (e.1 as f64).atan2(e.0 as f64);
+    if a > std::f64::consts::FRAC_PI_2 { a -= std::f64::consts::PI; }
+    if a <= -std::f64::consts::FRAC_PI_2 { a += std::f64::consts::PI; }
+    Ok(RotRect { center: (r.center.x as f64, r.center.y as f64), long, short, angle: a })
+}
+
+impl Finder {
+    pub fn new(params: Params) -> Result<Finder, ContourError> {
+        params.validate()?;
+        let k = |n| imgproc::get_structuring_element(imgproc::MORPH_ELLIPSE, Size::new(n, n), Point::new(-1, -1));
+        Ok(Finder { params, model: None, kernel3: k(3)? })
+    }
+
+    /// Forget the board colour model (e.g. after a scene reset).
+    pub fn reset_model(&mut self) { self.model = None; }
+    pub fn model(&self) -> Option<[f64; 3]> { self.model }
+
+    /// The board at half resolution: its convex hull (full-resolution pixels), the board colour
+    /// samples inside it (B, G, R of the half-resolution pixels), and its share of the image.
+    fn board(&self, bgr: &Mat) -> Result<Option<(Vector<Point>, Vec<[u8; 3]>, f64)>, ContourError> {
+        let p = &self.params;
+        let mut small = Mat::default();
+        imgproc::resize(bgr, &mut small, Size::new(bgr.cols() / 2, bgr.rows() / 2), 0.0, 0.0, imgproc::INTER_NEAREST)?;
+        let mut hsv = Mat::default();
+        imgproc::cvt_color_def(&small, &mut hsv, imgproc::COLOR_BGR2HSV)?;
+        let mut mask = Mat::default();
+        core::in_range(&hsv, &Scalar::new(p.board_h.0 as f64, p.board_s_min as f64, p.board_v_min as f64, 0.0),
+                       &Scalar::new(p.board_h.1 as f64, 255.0, 255.0, 0.0), &mut mask)?;
+        let mut opened = Mat::default();
+        imgproc::morphology_ex(&mask, &mut opened, imgproc::MORPH_OPEN, &self.kernel3, Point::new(-1, -1), 1,
+                               core::BORDER_CONSTANT, imgproc::morphology_default_border_value()?)?;
+        let mut contours: Vector<Vector<Point>> = Vector::new();
+        imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_SIMPLE, Point::new(0, 0))?;
+        let mut best: Option<(f64, Vector<Point>)> = None;
+        for c in contours.iter() {
+            let a = imgproc::contour_area(&c, false)?;
+            if best.as_ref().is_none_or(|b| a > b.0) { best = Some((a, c)); }
+        }
+        let Some((_, board)) = best else { return Ok(None) };
+        let mut hull_small: Vector<Point> = Vector::new();
+        imgproc::convex_hull(&board, &mut hull_small, false, true)?;
+        let total = (small.rows() * small.cols()) as f64;
+        let frac = imgproc::contour_area(&hull_small, false)? / total;
+        if frac < p.min_board_fraction { return Ok(None) }
+        // colour samples: board-coloured half-resolution pixels inside the hull
+        let mut hull_mask = Mat::new_rows_cols_with_default(small.rows(), small.cols(), core::CV_8UC1, Scalar::all(0.0))?;
+        imgproc::fill_convex_poly(&mut hull_mask, &hull_small, Scalar::all(255.0), imgproc::LINE_8, 0)?;
+        let (sd, md, hd) = (small.data_bytes()?, mask.data_bytes()?, hull_mask.data_bytes()?);
+        let samples = (0..md.len()).filter(|&i| md[i] != 0 && hd[i] != 0).map(|i| [sd[3 * i], sd[3 * i + 1], sd[3 * i + 2]]).collect();
+        // back to full resolution (pixel centres scale as 2x + 0.5); the image border stays the image border
+        let (sw, sh, w, h) = (small.cols(), small.rows(), bgr.cols(), bgr.rows());
+        let up = |v: i32, n: i32, full: i32| if v <= 0 { 0 } else if v >= n - 1 { full - 1 } else { 2 * v + 1 };
+        let hull: Vector<Point> = hull_small.iter().map(|q| Point::new(up(q.x, sw, w), up(q.y, sh, h))).collect();
+        Ok(Some((hull, samples, frac)))
+    }
+
+    /// One frame: the board, the object on it and the updated board model.
+    pub fn observe(&mut self, bgr: &Mat) -> Result<Observation, ContourError> {
+        if bgr.typ() != core::CV_8UC3 { return Err(ContourError::ImageType(bgr.typ())); }
+        let p = self.params.clone();
+        let (w, h) = (bgr.cols(), bgr.rows());
+        let mut obs = Observation::default();
+        let Some((hull, samples, frac)) = self.board(bgr)? else {
+            obs.status = Some(Status::NoBoard);
+            return Ok(obs);
+        };
+        obs.hull = to_pts(&hull);
+        obs.board_fraction = frac;
+        // search region: the hull shrunk by edge_margin_px (a convex polygon: fill it, then blank a band
+        // along its outline; outside the image counts as board so objects at the image border are kept)
+        let mut search = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0))?;
+        imgproc::fill_convex_poly(&mut search, &hull, Scalar::all(255.0), imgproc::LINE_8, 0)?;
+        if p.edge_margin_px > 0 {
+            let pts: Vec<Point> = hull.iter().collect();
+            for i in 0..pts.len() {
+                let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+                // hull edges that run along the image border are the view's limit, not the board's edge
+                let along_border = (a.x <= 0 && b.x <= 0) || (a.x >= w - 1 && b.x >= w - 1) || (a.y <= 0 && b.y <= 0) || (a.y >= h - 1 && b.y >= h - 1);
+                if !along_border {
+                    imgproc::line(&mut search, a, b, Scalar::all(0.0), 2 * p.edge_margin_px + 1, imgproc::LINE_8, 0)?;
+                }
+            }
+        }
+        // board colour model: per-channel median of the samples
+        let mut hist = [[0u64; 256]; 3];
+        for s in &samples { for c in 0..3 { hist[c][s[c] as usize] += 1; } }
+        let n = samples.len() as u64;
+        let now = [hist_median(&hist[0], n), hist_median(&hist[1], n), hist_median(&hist[2], n)];
+        let bright = |m: &[f64; 3]| m[0] + m[1] + m[2];
+        let model = match self.model {
+            Some(m) if (bright(&now) - bright(&m)).abs() <= p.relight_jump * bright(&m).max(1.0) =>
+                [0, 1, 2].map(|c| m[c] + p.model_alpha * (now[c] - m[c])),
+            _ => now,
+        };
+        self.model = Some(model);
+        obs.board_bgr = model;
+        // object pixels: far from the board colour, inside the search region (integer distance)
+        let thr2 = (p.diff_threshold * p.diff_threshold) as i32;
+        let mi = model.map(|v| v.round() as i32);
+        let img = bgr.data_bytes()?;
+        let mut fg = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0))?;
+        {
+            let sm = search.data_bytes()?;
+            let f = fg.data_bytes_mut()?;
+            for i in 0..(w * h) as usize {
+                if sm[i] == 0 { continue; }
+                let (d0, d1, d2) = (img[3 * i] as i32 - mi[0], img[3 * i + 1] as i32 - mi[1], img[3 * i + 2] as i32 - mi[2]);
+                if d0 * d0 + d1 * d1 + d2 * d2 > thr2 { f[i] = 255; }
+            }
+        }
+        let mut opened = Mat::default();
+        imgproc::morphology_ex(&fg, &mut opened, imgproc::MORPH_OPEN, &self.kernel3, Point::new(-1, -1), 1,
+                               core::BORDER_CONSTANT, imgproc::morphology_default_border_value()?)?;
+        let mut contours: Vector<Vector<Point>> = Vector::new();
+        imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_NONE, Point::new(0, 0))?;
+        // a blob's area: its outer contour's area plus the half-pixel border it leaves out (about its pixel count)
+        let mut blobs: Vec<(f64, Vector<Point>)> = vec![];
+        for c in contours.iter() {
+            let a = imgproc::contour_area(&c, false)? + imgproc::arc_length(&c, true)? / 2.0 + 1.0;
+            if a >= p.min_blob_area_px { blobs.push((a, c)); }
+        }
+        blobs.sort_by(|a, b| b.0.total_cmp(&a.0));
+        obs.blob_count = blobs.len();
+        let Some((_, contour)) = blobs.into_iter().next() else {
+            obs.status = Some(Status::NoObject);
+            return Ok(obs);
+        };
+        // the blob's own pixels (its outer contour filled, holes kept as in the mask) in its bounding box
+        let br: Rect = imgproc::bounding_rect(&contour)?;
+        let roi_mask = Mat::roi(&opened, br)?;
+        let mut filled = Mat::new_rows_cols_with_default(br.height, br.width, core::CV_8UC1, Scalar::all(0.0))?;
+        let one: Vector<Vector<Point>> = Vector::from_iter([contour.clone()]);
+        imgproc::draw_contours(&mut filled, &one, 0, Scalar::all(255.0), -1, imgproc::LINE_8, &core::no_array(), i32::MAX, Point::new(-br.x, -br.y))?;
+        let mut blob = Mat::default();
+        core::bitwise_and(&filled, &roi_mask, &mut blob, &core::no_array())?;
+        let m = imgproc::moments(&blob, true)?;
+        obs.area = m.m00;
+        obs.centroid = (m.m10 / m.m00 + br.x as f64, m.m01 / m.m00 + br.y as f64);
+        obs.rect = rect_from(&imgproc::min_area_rect(&contour)?)?;
+        let all = to_pts(&contour);
+        let step = all.len().div_ceil(p.max_contour_points).max(1);
+        obs.contour = all.iter().step_by(step).copied().collect();
+        // touching: the blob reaches the image border, or a contour pixel's neighbour is outside the search region
+        obs.touches_image_border = br.x <= 0 || br.y <= 0 || br.x + br.width >= w || br.y + br.height >= h;
+        let sm = search.data_bytes()?;
+        obs.touches_board_edge = all.iter().any(|&(x, y)| {
+            (-1..=1).any(|dy| (-1..=1).any(|dx| {
+                let (u, v) = (x + dx, y + dy);
+                u >= 0 && v >= 0 && u < w && v < h && sm[(v * w + u) as usize] == 0
+            }))
+        });
+        obs.status = Some(if obs.touches_board_edge || obs.touches_image_border { Status::TouchesEdge }
+                          else if obs.blob_count > 1 { Status::SeveralBlobs } else { Status::Ok });
+        Ok(obs)
+    }
+}
+
+/// Draws a solid rotated rectangle (test and benchmark helper).
+pub fn fill_rot_rect(img: &mut Mat, center: (f32, f32), size: (f32, f32), angle_deg: f32, bgr: (u8, u8, u8)) -> Result<(), opencv::Error> {
+    let r = core::RotatedRect::new(Point2f::new(center.0, center.1), core::Size2f::new(size.0, size.1), angle_deg)?;
+    let mut pts = [Point2f::default(); 4];
+    r.points(&mut pts)?;
+    let v: Vector<Point> = pts.iter().map(|p| Point::new(p.x.round() as i32, p.y.round() as i32)).collect();
+    imgproc::fill_convex_poly(img, &v, Scalar::new(bgr.0 as f64, bgr.1 as f64, bgr.2 as f64, 0.0), imgproc::LINE_8, 0)
+}
+
+/// A synthetic frame: table brown, the blue board as an axis-aligned rectangle (test and benchmark helper).
+pub fn synthetic_board(w: i32, h: i32, board: Rect, level: f64) -> Result<Mat, opencv::Error> {
+    let s = |b: f64, g: f64, r: f64| Scalar::new(b * level, g * level, r * level, 0.0);
+    let mut img = Mat::new_rows_cols_with_default(h, w, core::CV_8UC3, s(45.0, 64.0, 84.0))?;
+    imgproc::rectangle(&mut img, board, s(137.0, 38.0, 17.0), -1, imgproc::LINE_8, 0)?;
+    Ok(img)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(level: f64) -> Mat { synthetic_board(640, 400, Rect::new(80, 0, 480, 400), level).unwrap() }
+
+    #[test]
+    fn ros_parameters_map_and_validate() {
+        let mut rp = pincer_common::params::Params::new(&ros_defaults());
+        assert_eq!(Params::from_ros(&rp).unwrap(), Params::default());
+        rp.apply_override("board_hue_range:=[90, 300]").unwrap();
+        assert!(Params::from_ros(&rp).is_err());
+    }
+
+    #[test]
+    fn finds_a_rotated_box_centroid_rect_and_angle() {
+        let mut img = scene(1.0);
+        fill_rot_rect(&mut img, (300.0, 180.0), (120.0, 40.0), 30.0, (20, 30, 200)).unwrap();
+        let mut f = Finder::new(Params::default()).unwrap();
+        let o = f.observe(&img).unwrap();
+        assert_eq!(o.status(), Status::Ok, "{o:?}");
+        assert_eq!(o.blob_count, 1);
+        assert!((o.centroid.0 - 300.0).abs() < 0.6 && (o.centroid.1 - 180.0).abs() < 0.6, "{:?}", o.centroid);
+        assert!((o.area - 4800.0).abs() < 250.0, "area {}", o.area);
+        assert!((o.rect.long - 120.0).abs() < 2.5 && (o.rect.short - 40.0).abs() < 2.5, "{:?}", o.rect);
+        assert!((o.rect.angle.to_degrees() - 30.0).abs() < 1.0, "angle {}", o.rect.angle.to_degrees());
+        // the hull is the board rectangle
+        assert!(o.hull.len() >= 4 && (o.board_fraction - 0.75).abs() < 0.01, "{}", o.board_fraction);
+    }
+
+    #[test]
+    fn no_board_no_object_and_bad_type() {
+        let mut f = Finder::new(Params::default()).unwrap();
+        let table = synthetic_board(640, 400, Rect::new(0, 0, 0, 0), 1.0).unwrap();
+        assert_eq!(f.observe(&table).unwrap().status(), Status::NoBoard);
+        let o = f.observe(&scene(1.0)).unwrap();
+        assert_eq!((o.status(), o.blob_count), (Status::NoObject, 0));
+        let grey = Mat::new_rows_cols_with_default(10, 10, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+        assert!(matches!(f.observe(&grey), Err(ContourError::ImageType(_))));
+        assert!(Finder::new(Params { diff_threshold: 0.0, ..Default::default() }).is_err());
+    }
+
+    #[test]
+    fn several_blobs_report_the_largest() {
+        let mut img = scene(1.0);
+        fill_rot_rect(&mut img, (200.0, 200.0), (80.0, 40.0), 0.0, (20, 30, 200)).unwrap();
+        fill_rot_rect(&mut img, (450.0, 120.0), (30.0, 30.0), 0.0, (200, 200, 200)).unwrap();
+        let o = Finder::new(Params::default()).unwrap().observe(&img).unwrap();
+        assert_eq!((o.status(), o.blob_count), (Status::SeveralBlobs, 2));
+        assert!((o.centroid.0 - 200.0).abs() < 1.0 && (o.centroid.1 - 200.0).abs() < 1.0);
+    }
+
+    #[test]
+    fn object_on_the_board_edge_or_image_border() {
+        let mut img = scene(1.0);
+        // straddles the board's left edge at u = 80: part of it lies on the table
+        fill_rot_rect(&mut img, (85.0, 200.0), (60.0, 30.0), 0.0, (20, 30, 200)).unwrap();
+        let o = Finder::new(Params::default()).unwrap().observe(&img).unwrap();
+        assert_eq!(o.status(), Status::TouchesEdge, "{o:?}");
+        assert!(o.touches_board_edge && o.centroid.0 > 80.0);
+        let mut img = scene(1.0);
+        fill_rot_rect(&mut img, (300.0, 5.0), (60.0, 30.0), 0.0, (20, 30, 200)).unwrap();
+        let o = Finder::new(Params::default()).unwrap().observe(&img).unwrap();
+        assert_eq!(o.status(), Status::TouchesEdge);
+        assert!(o.touches_image_border);
+    }
+
+    /// Halving or raising the light level: the model resets at the jump and the object is still found.
+    #[test]
+    fn light_level_change_resets_the_model() {
+        let mut f = Finder::new(Params::default()).unwrap();
+        for level in [1.0, 1.0, 0.5, 0.5, 1.4] {
+            let mut img = scene(level);
+            let c = ((20.0 * level) as u8, (30.0 * level) as u8, (200.0 * level).min(255.0) as u8);
+            fill_rot_rect(&mut img, (320.0, 200.0), (100.0, 30.0), -45.0, c).unwrap();
+            let o = f.observe(&img).unwrap();
+            assert_eq!(o.status(), Status::Ok, "level {level}: {o:?}");
+            assert!((o.centroid.0 - 320.0).abs() < 1.0 && (o.centroid.1 - 200.0).abs() < 1.0);
+            assert!((o.rect.angle.to_degrees() + 45.0).abs() < 1.5);
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! contour: the workspace board and the object on it, for every checked camera frame.
+//! Publishes pincer_msgs/ObjectObservation and the board hull as geometry_msgs/PolygonStamped (pixels).
+use anyhow::Result;
+use clap::Parser;
+use contour::{Finder, Params, Status};
+use futures::StreamExt;
+use pincer_common::image::to_mat;
+use pincer_common::msg::pincer::ObjectObservation;
+use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image, Point32, Polygon, PolygonStamped};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::{NodeArgs, PincerNode};
+use ros2_client::ParameterValue as P;
+use std::collections::BTreeMap;
+
+#[derive(Parser)]
+#[command(about = "Finds the blue workspace board and the object on it (contour, centroid, area, minimum-area rectangle)")]
+struct Cli {
+    #[command(flatten)]
+    node: NodeArgs,
+}
+
+fn main() {
+    pincer_common::ros::run_node("contour", run(Cli::parse()));
+}
+
+pub fn observation_msg(o: &contour::Observation, header: pincer_common::msg::Header) -> ObjectObservation {
+    let st = o.status();
+    ObjectObservation {
+        header, status: st as u8, status_text: st.text().to_string(), blob_count: o.blob_count as u32, area_px: o.area,
+        centroid_u: o.centroid.0, centroid_v: o.centroid.1, rect_center_u: o.rect.center.0, rect_center_v: o.rect.center.1,
+        rect_long: o.rect.long, rect_short: o.rect.short, rect_angle: o.rect.angle,
+        contour: o.contour.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect(),
+        board_bgr: [o.board_bgr[0] as f32, o.board_bgr[1] as f32, o.board_bgr[2] as f32], board_fraction: o.board_fraction as f32,
+    }
+}
+
+async fn run(cli: Cli) -> Result<()> {
+    let mut defaults = vec![
+        ("input_image", P::String("/pincer/camera/image".into())),
+        ("observation_topic", P::String("/pincer/object/observation".into())),
+        ("workspace_topic", P::String("/pincer/workspace/polygon".into())),
+        ("diagnostics_period_s", P::Double(1.0)),
+    ];
+    defaults.extend(contour::ros_defaults());
+    let mut n = PincerNode::start("contour", &defaults, &cli.node)?;
+    let p = n.params.clone();
+    let mut finder = Finder::new(Params::from_ros(&p)?)?;
+    let sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(2))?;
+    let obs_pub = n.publisher::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
+    let ws_pub = n.publisher::<PolygonStamped>(&p.string("workspace_topic"), PolygonStamped::TYPE, &qos::reliable(10))?;
+    let diag = diagnostics_publisher(&mut n)?;
+    n.log.info(format!("contour up: {} -> {}", p.string("input_image"), p.string("observation_topic")));
+    let frames = sub.async_stream();
+    futures::pin_mut!(frames);
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut counts: BTreeMap<&'static str, u64> = BTreeMap::new();
+    let (mut frames_n, mut errors, mut ms_sum, mut last_status) = (0u64, 0u64, 0.0f64, None::<Status>);
+    loop {
+        tokio::select! {
+            _ = pincer_common::ros::shutdown_signal() => break,
+            Some(m) = frames.next() => {
+                let Ok((img, _)) = m else { continue };
+                let t0 = std::time::Instant::now();
+                let result = to_mat(&img).map_err(|e| e.to_string()).and_then(|mat| finder.observe(&mat).map_err(|e| e.to_string()));
+                match result {
+                    Ok(o) => {
+                        ms_sum += t0.elapsed().as_secs_f64() * 1e3;
+                        frames_n += 1;
+                        let st = o.status();
+                        *counts.entry(st.name()).or_default() += 1;
+                        if last_status != Some(st) {
+                            n.log.info(format!("status: {} (blobs {})", st.text(), o.blob_count));
+                            last_status = Some(st);
+                        }
+                        let hull = Polygon { points: o.hull.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect() };
+                        let _ = ws_pub.async_publish(PolygonStamped { header: img.header.clone(), polygon: hull }).await;
+                        let _ = obs_pub.async_publish(observation_msg(&o, img.header.clone())).await;
+                    }
+                    Err(e) => {
+                        errors += 1;
+                        n.log.error(format!("frame rejected: {e}"));
+                    }
+                }
+            }
+            _ = tick.tick() => {
+                let level = if errors > 0 { DiagnosticStatus::WARN } else if frames_n == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+                let msg = match last_status { Some(s) => s.text().to_string(), None => "no frames yet".into() };
+                let mut values = vec![("frames", frames_n.to_string()), ("errors", errors.to_string()),
+                                      ("mean_ms", format!("{:.2}", if frames_n > 0 { ms_sum / frames_n as f64 } else { 0.0 }))];
+                let per: Vec<(String, String)> = counts.iter().map(|(k, v)| (format!("status_{k}"), v.to_string())).collect();
+                values.extend(per.iter().map(|(k, v)| (k.as_str(), v.clone())));
+                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "contour: object", &msg, &values)] }).await;
+            }
+        }
+    }
+    n.log.info("contour: shutting down");
+    Ok(())
+}

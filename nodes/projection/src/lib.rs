@@ -1,0 +1,160 @@
+//! Pinhole back-projection (x/X = f/Z with the camera's own fx, fy, cx, cy) of an image pixel onto a
+//! horizontal plane of the base frame, and the grasp it implies: position, yaw from the object's
+//! minimum-area rectangle (the fingers close across the narrow side), and the jaw width needed.
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use pincer_common::image::Pinhole;
+use std::f64::consts::{FRAC_PI_2, PI};
+use thiserror::Error;
+
+pub mod draw;
+
+/// The ROS parameters of the projection node that the algorithm uses (names, defaults).
+pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
+    use ros2_client::ParameterValue as P;
+    vec![
+        // board top in base: table top 0.73 m + board 0.004 m, base at 0.93 m (config/sim_bridge.yaml)
+        ("board_plane_z", P::Double(-0.196)),
+        // without a marker the pixel is projected onto the board plane raised by this much
+        ("grasp_height", P::Double(0.015)),
+    ]
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum ProjectionError {
+    #[error("the ray through pixel ({u:.1}, {v:.1}) does not meet the plane z = {plane_z:.3} m in front of the camera")]
+    NoIntersection { u: f64, v: f64, plane_z: f64 },
+}
+
+/// Where a depth came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DepthSource { Marker, Board }
+
+impl DepthSource {
+    pub fn name(self) -> &'static str { match self { DepthSource::Marker => "marker", DepthSource::Board => "board" } }
+}
+
+/// The depth Z (along the optical axis) at which the ray through (u, v) meets the horizontal plane
+/// `z = plane_z` of the base frame; `cam` is the optical frame's pose in base.
+pub fn depth_on_plane(k: &Pinhole, cam: &Isometry3<f64>, u: f64, v: f64, plane_z: f64) -> Result<f64, ProjectionError> {
+    let ray = cam.rotation * Vector3::from(k.back_project(u, v, 1.0)); // point at Z = 1, in base orientation
+    let dz = plane_z - cam.translation.vector.z;
+    let z = dz / ray.z;
+    if !(z.is_finite() && z > 0.0) {
+        return Err(ProjectionError::NoIntersection { u, v, plane_z });
+    }
+    Ok(z)
+}
+
+/// Back-projects (u, v) at depth Z into the optical frame (x = (u - cx) Z / fx, ...) and then into base.
+pub fn to_base(k: &Pinhole, cam: &Isometry3<f64>, u: f64, v: f64, z: f64) -> Vector3<f64> {
+    (cam * nalgebra::Point3::from(Vector3::from(k.back_project(u, v, z)))).coords
+}
+
+/// Angle folded into (-pi/2, pi/2] (a direction without a sign).
+pub fn fold_half_turn(a: f64) -> f64 {
+    let mut a = a.rem_euclid(PI);
+    if a > FRAC_PI_2 { a -= PI; }
+    a
+}
+
+/// Gripper pose at `position`: z straight down, x along `yaw` (the object's long side), y across it.
+pub fn grasp_orientation(yaw: f64) -> UnitQuaternion<f64> {
+    let z = Vector3::new(0.0, 0.0, -1.0);
+    let x = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+    let y = z.cross(&x);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grasp {
+    pub pose: Isometry3<f64>,
+    pub pixel: (f64, f64),
+    pub depth: f64,
+    pub plane_z: f64,
+    pub source: DepthSource,
+    /// long-side direction in base, (-pi/2, pi/2]
+    pub yaw: f64,
+    /// object size across the jaws (the rectangle's short side on the plane), metres
+    pub width: f64,
+    /// object length along the long side on the plane, metres
+    pub length: f64,
+}
+
+/// The grasp for a pixel and the object's minimum-area rectangle (centre, long, short, angle in px/rad),
+/// projected on the plane `z = plane_z` in base.
+pub fn grasp(k: &Pinhole, cam: &Isometry3<f64>, pixel: (f64, f64), rect: &contour::RotRect, plane_z: f64, source: DepthSource)
+    -> Result<Grasp, ProjectionError> {
+    let on_plane = |u: f64, v: f64| -> Result<Vector3<f64>, ProjectionError> {
+        let z = depth_on_plane(k, cam, u, v, plane_z)?;
+        Ok(to_base(k, cam, u, v, z))
+    };
+    let depth = depth_on_plane(k, cam, pixel.0, pixel.1, plane_z)?;
+    let p = to_base(k, cam, pixel.0, pixel.1, depth);
+    let (c, s) = (rect.angle.cos(), rect.angle.sin());
+    let (cu, cv) = rect.center;
+    let (hl, hs) = (rect.long / 2.0, rect.short / 2.0);
+    let a = on_plane(cu - c * hl, cv - s * hl)?;
+    let b = on_plane(cu + c * hl, cv + s * hl)?;
+    let a2 = on_plane(cu + s * hs, cv - c * hs)?;
+    let b2 = on_plane(cu - s * hs, cv + c * hs)?;
+    let d = b - a;
+    let yaw = fold_half_turn(d.y.atan2(d.x));
+    let pose = Isometry3::from_parts(Translation3::from(p), grasp_orientation(yaw));
+    Ok(Grasp { pose, pixel, depth, plane_z, source, yaw, width: (b2 - a2).xy().norm(), length: d.xy().norm() })
+}
+
+/// Difference between two undirected angles, radians in [0, pi/2].
+pub fn half_turn_error(a: f64, b: f64) -> f64 { fold_half_turn(a - b).abs() }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam_looking_down(x: f64, y: f64, z: f64) -> Isometry3<f64> {
+        // optical x = base +y, optical y = base +x, optical z = base -z (Pincer's start view)
+        let r = Matrix3::from_columns(&[Vector3::y(), Vector3::x(), -Vector3::z()]);
+        Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)))
+    }
+
+    const K: Pinhole = Pinhole { fx: 428.9, fy: 428.9, cx: 319.5, cy: 199.5, width: 640, height: 400 };
+
+    #[test]
+    fn pinhole_back_projection_on_the_plane() {
+        let cam = cam_looking_down(0.6, -0.3, 0.2);
+        // a point 0.3 m below the camera, 5 cm along base y: pixel u = cx + f * 0.05 / 0.3
+        let u = K.cx + K.fx * 0.05 / 0.3;
+        let z = depth_on_plane(&K, &cam, u, K.cy, -0.1).unwrap();
+        assert!((z - 0.3).abs() < 1e-12);
+        let p = to_base(&K, &cam, u, K.cy, z);
+        assert!((p - Vector3::new(0.6, -0.25, -0.1)).norm() < 1e-12, "{p:?}");
+        // a plane above the camera is never met
+        assert!(depth_on_plane(&K, &cam, u, K.cy, 0.5).is_err());
+    }
+
+    #[test]
+    fn grasp_yaw_and_width_from_the_rectangle() {
+        let cam = cam_looking_down(0.6, -0.3, 0.2);
+        let z = 0.3;
+        let px_per_m = K.fx / z;
+        // long side along image u (= base y): yaw 90 deg; 60 x 30 mm object
+        let rect = contour::RotRect { center: (K.cx, K.cy), long: 0.06 * px_per_m, short: 0.03 * px_per_m, angle: 0.0 };
+        let g = grasp(&K, &cam, (K.cx, K.cy), &rect, -0.1, DepthSource::Board).unwrap();
+        assert!((half_turn_error(g.yaw, FRAC_PI_2)).to_degrees() < 1e-6, "yaw {}", g.yaw.to_degrees());
+        assert!((g.width - 0.03).abs() < 1e-9 && (g.length - 0.06).abs() < 1e-9);
+        assert!((g.pose.translation.vector - Vector3::new(0.6, -0.3, -0.1)).norm() < 1e-12);
+        // the fingers (gripper y) close across the narrow side: y is along base x here
+        let y = g.pose.rotation * Vector3::y();
+        assert!(y.x.abs() > 0.999, "{y:?}");
+        // rectangle turned 30 deg in the image (toward +v = base +x): long side yaw = 90 - 30 = 60 deg
+        let r2 = contour::RotRect { angle: 30f64.to_radians(), ..rect };
+        let g2 = grasp(&K, &cam, (K.cx, K.cy), &r2, -0.1, DepthSource::Board).unwrap();
+        assert!((half_turn_error(g2.yaw, 60f64.to_radians())).to_degrees() < 1e-6, "yaw {}", g2.yaw.to_degrees());
+    }
+
+    #[test]
+    fn folding() {
+        assert!((fold_half_turn(PI) - 0.0).abs() < 1e-12);
+        assert!((fold_half_turn(-FRAC_PI_2) - FRAC_PI_2).abs() < 1e-12);
+        assert!((half_turn_error(179f64.to_radians(), -179f64.to_radians()).to_degrees() - 2.0).abs() < 1e-9);
+    }
+}

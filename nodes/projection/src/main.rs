@@ -1,0 +1,167 @@
+//! projection: the grasp pixel (the object's centroid) back-projected with the pinhole model at a known
+//! depth into the base frame, grasp yaw from the minimum-area rectangle; publishes pincer_msgs/GraspTarget,
+//! the grasp as geometry_msgs/PoseStamped and the annotated debug image (sensor_msgs/CompressedImage).
+use anyhow::Result;
+use clap::Parser;
+use futures::StreamExt;
+use nalgebra::Vector3;
+use pincer_common::image::{to_mat, Pinhole};
+use pincer_common::msg::pincer::{GraspTarget, MarkerDetections, ObjectObservation};
+use pincer_common::msg::{Bytes, CameraInfo, CompressedImage, DiagnosticArray, DiagnosticStatus, Header, Image, PolygonStamped, PoseStamped, TFMessage, Time};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::tf::{pose_to_iso, to_pose, TfBuffer};
+use pincer_common::{NodeArgs, PincerNode};
+use projection::draw::{annotate, encode, project_base, MarkerAxes, Overlay};
+use projection::{grasp, DepthSource};
+use ros2_client::ParameterValue as P;
+use std::collections::BTreeMap;
+
+#[derive(Parser)]
+#[command(about = "Back-projects the grasp pixel into the base frame (pinhole model, known depth) and draws the debug image")]
+struct Cli {
+    #[command(flatten)]
+    node: NodeArgs,
+}
+
+fn main() {
+    pincer_common::ros::run_node("projection", run(Cli::parse()));
+}
+
+#[derive(Default)]
+struct Pending { obs: Option<ObjectObservation>, dets: Option<MarkerDetections>, img: Option<Image>, hull: Vec<(i32, i32)> }
+
+async fn run(cli: Cli) -> Result<()> {
+    let mut defaults = vec![
+        ("observation_topic", P::String("/pincer/object/observation".into())),
+        ("workspace_topic", P::String("/pincer/workspace/polygon".into())),
+        ("detections_topic", P::String("/pincer/marker/detections".into())),
+        ("input_image", P::String("/pincer/camera/image".into())),
+        ("input_camera_info", P::String("/pincer/camera/camera_info".into())),
+        ("target_topic", P::String("/pincer/grasp/target".into())),
+        ("pose_topic", P::String("/pincer/grasp/pose".into())),
+        ("debug_topic", P::String("/pincer/debug/image/compressed".into())),
+        ("base_frame", P::String("base".into())),
+        ("tf_tolerance_s", P::Double(0.1)),
+        ("debug_image", P::Boolean(true)),
+        ("debug_format", P::String("jpeg".into())),
+        ("debug_jpeg_quality", P::Integer(80)),
+        ("diagnostics_period_s", P::Double(1.0)),
+    ];
+    defaults.extend(projection::ros_defaults());
+    let mut n = PincerNode::start("projection", &defaults, &cli.node)?;
+    let p = n.params.clone();
+    let (board_z, grasp_h, base, tol) = (p.f64("board_plane_z"), p.f64("grasp_height"), p.string("base_frame"), p.f64("tf_tolerance_s"));
+    let (debug, fmt, quality) = (p.bool("debug_image"), p.string("debug_format"), p.i64("debug_jpeg_quality") as i32);
+    if fmt != "jpeg" && fmt != "png" { anyhow::bail!("debug_format must be jpeg or png, got '{fmt}'"); }
+    let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
+    let det_sub = n.subscribe::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
+    let ws_sub = n.subscribe::<PolygonStamped>(&p.string("workspace_topic"), PolygonStamped::TYPE, &qos::reliable(10))?;
+    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
+    let ci_sub = n.subscribe::<CameraInfo>(&p.string("input_camera_info"), CameraInfo::TYPE, &qos::sensor(5))?;
+    let tf_sub = n.subscribe::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
+    let tfs_sub = n.subscribe::<TFMessage>("/tf_static", TFMessage::TYPE, &qos::latched())?;
+    let target_pub = n.publisher::<GraspTarget>(&p.string("target_topic"), GraspTarget::TYPE, &qos::reliable(10))?;
+    let pose_pub = n.publisher::<PoseStamped>(&p.string("pose_topic"), PoseStamped::TYPE, &qos::reliable(10))?;
+    let dbg_pub = n.publisher::<CompressedImage>(&p.string("debug_topic"), CompressedImage::TYPE, &qos::sensor(2))?;
+    let diag = diagnostics_publisher(&mut n)?;
+    n.log.info(format!("projection up: grasp targets on {} in '{base}'", p.string("target_topic")));
+    let (obs_s, det_s, img_s, ci_s, tf_s, tfs_s) = (obs_sub.async_stream(), det_sub.async_stream(), img_sub.async_stream(), ci_sub.async_stream(), tf_sub.async_stream(), tfs_sub.async_stream());
+    let ws_s = ws_sub.async_stream();
+    futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s);
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut tf = TfBuffer::default();
+    let mut info: Option<CameraInfo> = None;
+    let mut pending: BTreeMap<i64, Pending> = BTreeMap::new();
+    let (mut targets, mut skipped, mut last_error) = (0u64, 0u64, String::new());
+    loop {
+        let stamp: Option<i64>;
+        tokio::select! {
+            _ = pincer_common::ros::shutdown_signal() => break,
+            Some(Ok((m, _))) = tf_s.next() => { tf.insert_msg(&m, false); continue }
+            Some(Ok((m, _))) = tfs_s.next() => { tf.insert_msg(&m, true); continue }
+            Some(Ok((m, _))) = ci_s.next() => { info = Some(m); continue }
+            Some(Ok((m, _))) = ws_s.next() => {
+                if debug { pending.entry(m.header.stamp.to_nanos()).or_default().hull = m.polygon.points.iter().map(|q| (q.x as i32, q.y as i32)).collect(); }
+                continue
+            }
+            Some(Ok((m, _))) = obs_s.next() => { let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().obs = Some(m); stamp = Some(t) }
+            Some(Ok((m, _))) = det_s.next() => { let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().dets = Some(m); stamp = Some(t) }
+            Some(Ok((m, _))) = img_s.next() => {
+                if !debug { continue }
+                let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().img = Some(m); stamp = Some(t)
+            }
+            _ = tick.tick() => {
+                let (level, msg) = if !last_error.is_empty() { (DiagnosticStatus::WARN, last_error.clone()) } else { (DiagnosticStatus::OK, format!("{targets} grasp targets")) };
+                let values = [("targets", targets.to_string()), ("skipped", skipped.to_string()), ("pending", pending.len().to_string())];
+                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "projection: grasp", &msg, &values)] }).await;
+                continue
+            }
+        }
+        let Some(t) = stamp else { continue };
+        // a frame is complete with its observation, its marker detections and (for the debug image) the image
+        let ready = pending.get(&t).is_some_and(|e| e.obs.is_some() && e.dets.is_some() && (!debug || e.img.is_some()));
+        // frames older than 8 newer ones never completed: dropped
+        while pending.len() > 8 { pending.pop_first(); skipped += 1; }
+        if !ready { continue }
+        let e = pending.remove(&t).unwrap();
+        let (obs, dets) = (e.obs.unwrap(), e.dets.unwrap());
+        let Some(k) = info.as_ref().and_then(|ci| Pinhole::from_info(ci).ok()) else {
+            last_error = "no calibrated camera_info: cannot project".into();
+            skipped += 1;
+            continue;
+        };
+        let cam = match tf.lookup(&base, &obs.header.frame_id, Some(&obs.header.stamp), tol) {
+            Ok(c) => c,
+            Err(err) => { last_error = format!("tf {base} <- {}: {err}", obs.header.frame_id); skipped += 1; continue }
+        };
+        let mut overlay = Overlay {
+            hull: e.hull.clone(), contour: obs.contour.iter().map(|p| (p.x as i32, p.y as i32)).collect(),
+            lines: vec![format!("t={:.2}  {}", Time::to_sec(&obs.header.stamp), obs.status_text)], ..Default::default()
+        };
+        overlay.markers = dets.markers.iter().map(|m| { let iso = pose_to_iso(&m.pose); MarkerAxes { id: m.id, position: iso.translation.vector, rotation: iso.rotation, side: m.side } }).collect();
+        let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
+        if has_object {
+            let pixel = (obs.centroid_u, obs.centroid_v);
+            let rect = contour::RotRect { center: (obs.rect_center_u, obs.rect_center_v), long: obs.rect_long, short: obs.rect_short, angle: obs.rect_angle };
+            // depth: the plane of the marker nearest the grasp pixel, else the board plane raised by grasp_height
+            let marker = dets.markers.iter().min_by(|a, b| {
+                let d = |m: &pincer_common::msg::pincer::MarkerPose| { let u = (m.corners[0] + m.corners[2] + m.corners[4] + m.corners[6]) as f64 / 4.0;
+                    let v = (m.corners[1] + m.corners[3] + m.corners[5] + m.corners[7]) as f64 / 4.0; (u - pixel.0).hypot(v - pixel.1) };
+                d(a).total_cmp(&d(b))
+            });
+            let (plane_z, source) = match marker {
+                Some(m) => ((cam * nalgebra::Point3::from(pose_to_iso(&m.pose).translation.vector)).z, DepthSource::Marker),
+                None => (board_z + grasp_h, DepthSource::Board),
+            };
+            match grasp(&k, &cam, pixel, &rect, plane_z, source) {
+                Ok(g) => {
+                    let header = Header { stamp: obs.header.stamp.clone(), frame_id: base.clone() };
+                    let msg = GraspTarget { header: header.clone(), pose: to_pose(&g.pose), pixel_u: pixel.0, pixel_v: pixel.1, depth: g.depth,
+                        depth_source: source.name().into(), plane_z, yaw: g.yaw, width: g.width, observation_status: obs.status, pixel_source: "centroid".into() };
+                    let _ = target_pub.async_publish(msg).await;
+                    let _ = pose_pub.async_publish(PoseStamped { header, pose: to_pose(&g.pose) }).await;
+                    targets += 1;
+                    last_error.clear();
+                    let y = g.pose.rotation * Vector3::y() * (g.width / 2.0 + 0.01);
+                    let c = g.pose.translation.vector;
+                    overlay.jaws = project_base(&k, &cam, &(c + y)).zip(project_base(&k, &cam, &(c - y)));
+                    overlay.grasp_pixel = Some(pixel);
+                    overlay.centroid = Some(pixel);
+                    overlay.rect = Some(rect);
+                    overlay.lines.push(format!("grasp {:.3} {:.3} {:.3} m  yaw {:.1} deg  width {:.1} mm  Z {:.3} m ({})",
+                        c.x, c.y, c.z, g.yaw.to_degrees(), g.width * 1e3, g.depth, source.name()));
+                }
+                Err(err) => { last_error = err.to_string(); skipped += 1; }
+            }
+        }
+        if let Some(img) = e.img.filter(|_| debug) {
+            if let Ok(mat) = to_mat(&img) {
+                if let Ok(Ok(bytes)) = annotate(&mat, &k, &overlay).map(|a| encode(&a, &fmt, quality)) {
+                    let _ = dbg_pub.async_publish(CompressedImage { header: img.header.clone(), format: fmt.clone(), data: Bytes(bytes) }).await;
+                }
+            }
+        }
+    }
+    n.log.info("projection: shutting down");
+    Ok(())
+}
