@@ -13,6 +13,8 @@ projection:
     base_frame: base
     board_plane_z: -0.196         # board top in base (table 0.73 + board 0.004 - base 0.93)
     grasp_height: 0.015           # without a marker: project onto the board plane raised by this
+    marker_min_side_px: 40.0      # a marker gives the depth only when at least this large in the image
+    max_object_height: 0.20       # ... and when its plane lies between the board and this height above it
     tf_tolerance_s: 0.1
     debug_image: true
     debug_format: jpeg            # jpeg | png

@@ -52,8 +52,9 @@ impl Checker {
         }
     }
 
-    /// The image is good: returns its camera_info and its OpenCV Mat (BGR). Otherwise the reason.
-    pub fn check(&mut self, img: &Image) -> Result<(CameraInfo, opencv::core::Mat), Reject> {
+    /// The image is good: returns its camera_info and, when it is not already canonical (bgr8 or mono8
+    /// with a tight step), its OpenCV Mat converted to BGR. Otherwise the reason it was rejected.
+    pub fn check(&mut self, img: &Image) -> Result<(CameraInfo, Option<opencv::core::Mat>), Reject> {
         image::validate(img)?;
         let t = img.header.stamp.to_nanos();
         if t == 0 {
@@ -71,7 +72,8 @@ impl Checker {
                 return Err(Reject::StampNotIncreasing(t as f64 * 1e-9, last as f64 * 1e-9));
             }
         }
-        let mat = image::to_mat(img)?;
+        let canonical = matches!(img.encoding.as_str(), "bgr8" | "mono8") && img.step == img.width * image::channels(&img.encoding)?;
+        let mat = if canonical { None } else { Some(image::to_mat(img)?) };
         self.last_stamp = Some(t);
         Ok((ci, mat))
     }

@@ -56,7 +56,7 @@ async fn run(cli: Cli) -> Result<()> {
     let mut waiting: VecDeque<Image> = VecDeque::new();
     let max_waiting = 3;
     loop {
-        let mut ready: Vec<(Image, Result<(CameraInfo, opencv::core::Mat), camera_ingest::Reject>)> = vec![];
+        let mut ready: Vec<(Image, Result<(CameraInfo, Option<opencv::core::Mat>), camera_ingest::Reject>)> = vec![];
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
             Some(Ok((ci, _))) = infos.next() => {
@@ -107,9 +107,13 @@ async fn run(cli: Cli) -> Result<()> {
                     last_seq_stamp = Some(t);
                     stamps.push_back(t);
                     while stamps.len() > 50 { stamps.pop_front(); }
-                    let out = match from_mat(&mat, Header { stamp: img.header.stamp.clone(), frame_id: img.header.frame_id.clone() }) {
-                        Ok(o) => o,
-                        Err(e) => { n.log.error(format!("conversion back to Image failed: {e}")); continue }
+                    // canonical frames (bgr8/mono8, tight rows) go out as they came, others converted to BGR
+                    let out = match mat {
+                        None => img,
+                        Some(mat) => match from_mat(&mat, Header { stamp: img.header.stamp.clone(), frame_id: img.header.frame_id.clone() }) {
+                            Ok(o) => o,
+                            Err(e) => { n.log.error(format!("conversion back to Image failed: {e}")); continue }
+                        },
                     };
                     let _ = ci_pub.async_publish(ci).await;
                     let _ = img_pub.async_publish(out).await;

@@ -16,7 +16,25 @@ pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
         ("board_plane_z", P::Double(-0.196)),
         // without a marker the pixel is projected onto the board plane raised by this much
         ("grasp_height", P::Double(0.015)),
+        // a marker gives the depth only when it is this large in the image (mean side, pixels) ...
+        ("marker_min_side_px", P::Double(40.0)),
+        // ... and its plane lies between the board and this height above it (metres)
+        ("max_object_height", P::Double(0.20)),
     ]
+}
+
+/// The height in base of a detected marker's plane, when the marker can be trusted for depth: seen large
+/// enough (`min_side_px`, mean side of its corner quadrilateral) and lying between the board and
+/// `max_height` above it. A 23 px marker at 0.55 m gave a plane 9 cm off in the graph (IPPE's two
+/// solutions are close for small, nearly fronto-parallel markers), hence the guard.
+pub fn marker_plane_z(cam: &Isometry3<f64>, position_optical: &Vector3<f64>, corners: &[(f32, f32); 4], board_z: f64,
+                      min_side_px: f64, max_height: f64) -> Option<f64> {
+    let side = (0..4).map(|i| {
+        let (a, b) = (corners[i], corners[(i + 1) % 4]);
+        ((a.0 - b.0) as f64).hypot((a.1 - b.1) as f64)
+    }).sum::<f64>() / 4.0;
+    let z = (cam * nalgebra::Point3::from(*position_optical)).z;
+    (side >= min_side_px && z >= board_z - 0.01 && z <= board_z + max_height).then_some(z)
 }
 
 #[derive(Debug, Error, PartialEq)]
@@ -149,6 +167,18 @@ mod tests {
         let r2 = contour::RotRect { angle: 30f64.to_radians(), ..rect };
         let g2 = grasp(&K, &cam, (K.cx, K.cy), &r2, -0.1, DepthSource::Board).unwrap();
         assert!((half_turn_error(g2.yaw, 60f64.to_radians())).to_degrees() < 1e-6, "yaw {}", g2.yaw.to_degrees());
+    }
+
+    #[test]
+    fn marker_plane_guard() {
+        let cam = cam_looking_down(0.6, -0.3, 0.2);
+        let big = [(300.0, 180.0), (360.0, 180.0), (360.0, 240.0), (300.0, 240.0)];
+        let small = [(300.0, 180.0), (320.0, 180.0), (320.0, 200.0), (300.0, 200.0)];
+        let on_object = Vector3::new(0.0, 0.0, 0.3); // 0.3 m below the camera: z = -0.1 in base
+        assert!((marker_plane_z(&cam, &on_object, &big, -0.2, 40.0, 0.2).unwrap() + 0.1).abs() < 1e-12);
+        assert_eq!(marker_plane_z(&cam, &on_object, &small, -0.2, 40.0, 0.2), None);
+        let below_board = Vector3::new(0.0, 0.0, 0.5);
+        assert_eq!(marker_plane_z(&cam, &below_board, &big, -0.2, 40.0, 0.2), None);
     }
 
     #[test]

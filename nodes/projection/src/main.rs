@@ -28,7 +28,7 @@ fn main() {
 }
 
 #[derive(Default)]
-struct Pending { obs: Option<ObjectObservation>, dets: Option<MarkerDetections>, img: Option<Image>, hull: Vec<(i32, i32)> }
+struct Pending { obs: Option<ObjectObservation>, dets: Option<MarkerDetections>, img: Option<Image>, hull: Vec<(i32, i32)>, drawn: Option<(Overlay, Pinhole)> }
 
 async fn run(cli: Cli) -> Result<()> {
     let mut defaults = vec![
@@ -51,6 +51,7 @@ async fn run(cli: Cli) -> Result<()> {
     let mut n = PincerNode::start("projection", &defaults, &cli.node)?;
     let p = n.params.clone();
     let (board_z, grasp_h, base, tol) = (p.f64("board_plane_z"), p.f64("grasp_height"), p.string("base_frame"), p.f64("tf_tolerance_s"));
+    let (marker_min_px, max_height) = (p.f64("marker_min_side_px"), p.f64("max_object_height"));
     let (debug, fmt, quality) = (p.bool("debug_image"), p.string("debug_format"), p.i64("debug_jpeg_quality") as i32);
     if fmt != "jpeg" && fmt != "png" { anyhow::bail!("debug_format must be jpeg or png, got '{fmt}'"); }
     let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
@@ -98,63 +99,75 @@ async fn run(cli: Cli) -> Result<()> {
             }
         }
         let Some(t) = stamp else { continue };
-        // a frame is complete with its observation, its marker detections and (for the debug image) the image
-        let ready = pending.get(&t).is_some_and(|e| e.obs.is_some() && e.dets.is_some() && (!debug || e.img.is_some()));
         // frames older than 8 newer ones never completed: dropped
-        while pending.len() > 8 { pending.pop_first(); skipped += 1; }
-        if !ready { continue }
-        let e = pending.remove(&t).unwrap();
-        let (obs, dets) = (e.obs.unwrap(), e.dets.unwrap());
-        let Some(k) = info.as_ref().and_then(|ci| Pinhole::from_info(ci).ok()) else {
-            last_error = "no calibrated camera_info: cannot project".into();
-            skipped += 1;
-            continue;
-        };
-        let cam = match tf.lookup(&base, &obs.header.frame_id, Some(&obs.header.stamp), tol) {
-            Ok(c) => c,
-            Err(err) => { last_error = format!("tf {base} <- {}: {err}", obs.header.frame_id); skipped += 1; continue }
-        };
-        let mut overlay = Overlay {
-            hull: e.hull.clone(), contour: obs.contour.iter().map(|p| (p.x as i32, p.y as i32)).collect(),
-            lines: vec![format!("t={:.2}  {}", Time::to_sec(&obs.header.stamp), obs.status_text)], ..Default::default()
-        };
-        overlay.markers = dets.markers.iter().map(|m| { let iso = pose_to_iso(&m.pose); MarkerAxes { id: m.id, position: iso.translation.vector, rotation: iso.rotation, side: m.side } }).collect();
-        let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
-        if has_object {
-            let pixel = (obs.centroid_u, obs.centroid_v);
-            let rect = contour::RotRect { center: (obs.rect_center_u, obs.rect_center_v), long: obs.rect_long, short: obs.rect_short, angle: obs.rect_angle };
-            // depth: the plane of the marker nearest the grasp pixel, else the board plane raised by grasp_height
-            let marker = dets.markers.iter().min_by(|a, b| {
-                let d = |m: &pincer_common::msg::pincer::MarkerPose| { let u = (m.corners[0] + m.corners[2] + m.corners[4] + m.corners[6]) as f64 / 4.0;
-                    let v = (m.corners[1] + m.corners[3] + m.corners[5] + m.corners[7]) as f64 / 4.0; (u - pixel.0).hypot(v - pixel.1) };
-                d(a).total_cmp(&d(b))
-            });
-            let (plane_z, source) = match marker {
-                Some(m) => ((cam * nalgebra::Point3::from(pose_to_iso(&m.pose).translation.vector)).z, DepthSource::Marker),
-                None => (board_z + grasp_h, DepthSource::Board),
-            };
-            match grasp(&k, &cam, pixel, &rect, plane_z, source) {
-                Ok(g) => {
-                    let header = Header { stamp: obs.header.stamp.clone(), frame_id: base.clone() };
-                    let msg = GraspTarget { header: header.clone(), pose: to_pose(&g.pose), pixel_u: pixel.0, pixel_v: pixel.1, depth: g.depth,
-                        depth_source: source.name().into(), plane_z, yaw: g.yaw, width: g.width, observation_status: obs.status, pixel_source: "centroid".into() };
-                    let _ = target_pub.async_publish(msg).await;
-                    let _ = pose_pub.async_publish(PoseStamped { header, pose: to_pose(&g.pose) }).await;
-                    targets += 1;
-                    last_error.clear();
-                    let y = g.pose.rotation * Vector3::y() * (g.width / 2.0 + 0.01);
-                    let c = g.pose.translation.vector;
-                    overlay.jaws = project_base(&k, &cam, &(c + y)).zip(project_base(&k, &cam, &(c - y)));
-                    overlay.grasp_pixel = Some(pixel);
-                    overlay.centroid = Some(pixel);
-                    overlay.rect = Some(rect);
-                    overlay.lines.push(format!("grasp {:.3} {:.3} {:.3} m  yaw {:.1} deg  width {:.1} mm  Z {:.3} m ({})",
-                        c.x, c.y, c.z, g.yaw.to_degrees(), g.width * 1e3, g.depth, source.name()));
-                }
-                Err(err) => { last_error = err.to_string(); skipped += 1; }
-            }
+        while pending.len() > 8 {
+            if let Some((_, e)) = pending.pop_first() { if e.drawn.is_none() { skipped += 1; } }
         }
-        if let Some(img) = e.img.filter(|_| debug) {
+        let Some(e) = pending.get_mut(&t) else { continue };
+        // the grasp target goes out as soon as the frame's observation and marker detections are in;
+        // the debug image follows when the frame's image is there too
+        if e.drawn.is_none() && e.obs.is_some() && e.dets.is_some() {
+            let (obs, dets) = (e.obs.take().unwrap(), e.dets.take().unwrap());
+            let Some(k) = info.as_ref().and_then(|ci| Pinhole::from_info(ci).ok()) else {
+                last_error = "no calibrated camera_info: cannot project".into();
+                skipped += 1;
+                pending.remove(&t);
+                continue;
+            };
+            let cam = match tf.lookup(&base, &obs.header.frame_id, Some(&obs.header.stamp), tol) {
+                Ok(c) => c,
+                Err(err) => { last_error = format!("tf {base} <- {}: {err}", obs.header.frame_id); skipped += 1; pending.remove(&t); continue }
+            };
+            let mut overlay = Overlay {
+                hull: std::mem::take(&mut e.hull), contour: obs.contour.iter().map(|p| (p.x as i32, p.y as i32)).collect(),
+                lines: vec![format!("t={:.2}  {}", Time::to_sec(&obs.header.stamp), obs.status_text)], ..Default::default()
+            };
+            overlay.markers = dets.markers.iter().map(|m| { let iso = pose_to_iso(&m.pose); MarkerAxes { id: m.id, position: iso.translation.vector, rotation: iso.rotation, side: m.side } }).collect();
+            let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
+            if has_object {
+                let pixel = (obs.centroid_u, obs.centroid_v);
+                let rect = contour::RotRect { center: (obs.rect_center_u, obs.rect_center_v), long: obs.rect_long, short: obs.rect_short, angle: obs.rect_angle };
+                // depth: the plane of the marker nearest the grasp pixel, else the board plane raised by grasp_height
+                let marker = dets.markers.iter().min_by(|a, b| {
+                    let d = |m: &pincer_common::msg::pincer::MarkerPose| { let u = (m.corners[0] + m.corners[2] + m.corners[4] + m.corners[6]) as f64 / 4.0;
+                        let v = (m.corners[1] + m.corners[3] + m.corners[5] + m.corners[7]) as f64 / 4.0; (u - pixel.0).hypot(v - pixel.1) };
+                    d(a).total_cmp(&d(b))
+                });
+                let marker_z = marker.and_then(|m| {
+                    let c = [(m.corners[0], m.corners[1]), (m.corners[2], m.corners[3]), (m.corners[4], m.corners[5]), (m.corners[6], m.corners[7])];
+                    projection::marker_plane_z(&cam, &pose_to_iso(&m.pose).translation.vector, &c, board_z, marker_min_px, max_height)
+                });
+                let (plane_z, source) = match marker_z {
+                    Some(z) => (z, DepthSource::Marker),
+                    None => (board_z + grasp_h, DepthSource::Board),
+                };
+                match grasp(&k, &cam, pixel, &rect, plane_z, source) {
+                    Ok(g) => {
+                        let header = Header { stamp: obs.header.stamp.clone(), frame_id: base.clone() };
+                        let msg = GraspTarget { header: header.clone(), pose: to_pose(&g.pose), pixel_u: pixel.0, pixel_v: pixel.1, depth: g.depth,
+                            depth_source: source.name().into(), plane_z, yaw: g.yaw, width: g.width, observation_status: obs.status, pixel_source: "centroid".into() };
+                        let _ = target_pub.async_publish(msg).await;
+                        let _ = pose_pub.async_publish(PoseStamped { header, pose: to_pose(&g.pose) }).await;
+                        targets += 1;
+                        last_error.clear();
+                        let y = g.pose.rotation * Vector3::y() * (g.width / 2.0 + 0.01);
+                        let c = g.pose.translation.vector;
+                        overlay.jaws = project_base(&k, &cam, &(c + y)).zip(project_base(&k, &cam, &(c - y)));
+                        overlay.grasp_pixel = Some(pixel);
+                        overlay.centroid = Some(pixel);
+                        overlay.rect = Some(rect);
+                        overlay.lines.push(format!("grasp {:.3} {:.3} {:.3} m  yaw {:.1} deg  width {:.1} mm  Z {:.3} m ({})",
+                            c.x, c.y, c.z, g.yaw.to_degrees(), g.width * 1e3, g.depth, source.name()));
+                    }
+                    Err(err) => { last_error = err.to_string(); skipped += 1; }
+                }
+            }
+            e.drawn = Some((overlay, k));
+        }
+        let done = pending.get(&t).is_some_and(|e| e.drawn.is_some() && (!debug || e.img.is_some()));
+        if !done { continue }
+        let e = pending.remove(&t).unwrap();
+        if let (Some(img), Some((overlay, k))) = (e.img.filter(|_| debug), e.drawn) {
             if let Ok(mat) = to_mat(&img) {
                 if let Ok(Ok(bytes)) = annotate(&mat, &k, &overlay).map(|a| encode(&a, &fmt, quality)) {
                     let _ = dbg_pub.async_publish(CompressedImage { header: img.header.clone(), format: fmt.clone(), data: Bytes(bytes) }).await;

@@ -54,6 +54,7 @@ fn main() -> Result<()> {
     let pp = load(projection::ros_defaults(), &cli.projection_params, "projection")?;
     let (dict, side) = (ap.string("dictionary"), ap.f64("marker_side"));
     let (board_z, grasp_h) = (pp.f64("board_plane_z"), pp.f64("grasp_height"));
+    let (marker_min_px, max_height) = (pp.f64("marker_min_side_px"), pp.f64("max_object_height"));
     let detector = aruco_pose::Detector::new(&dict)?;
     let robot = Robot::from_file(&cli.urdf)?;
     let manifest = std::fs::File::open(cli.dataset.join("manifest.jsonl")).with_context(|| format!("open {}/manifest.jsonl", cli.dataset.display()))?;
@@ -79,7 +80,7 @@ fn main() -> Result<()> {
         let mut finder = contour::Finder::new(cp.clone())?;
         let obs = finder.observe(&img)?;
         let markers = detector.detect(&img)?;
-        let marker = markers.first().map(|d| aruco_pose::estimate_pose(d, side, &k)).transpose()?;
+        let marker = markers.first().map(|d| aruco_pose::estimate_pose(d, side, &k).map(|p| (p, d.corners))).transpose()?;
         let kind = s["kind"].as_str().unwrap_or("regular");
         let expect = s["expect_status"].as_str().unwrap_or("ok");
         let got = obs.status().name();
@@ -111,7 +112,7 @@ fn main() -> Result<()> {
             // marker: distance and normal
             let tm = &truth["marker"];
             let mut plane = (board_z + grasp_h, DepthSource::Board);
-            if let (Some(mp), false) = (&marker, tm.is_null()) {
+            if let (Some((mp, corners)), false) = (&marker, tm.is_null()) {
                 let dist = tm["distance"].as_f64().unwrap();
                 let n: Vec<f64> = serde_json::from_value(tm["normal_optical"].clone())?;
                 let de = (mp.position.norm() - dist).abs() * 1e3;
@@ -121,8 +122,9 @@ fn main() -> Result<()> {
                 row["marker_id_ok"] = json!(mp.id as i64 == s["marker_id"].as_i64().unwrap_or(-2));
                 m.entry("marker_distance_error_mm").or_default().push(de);
                 m.entry("marker_normal_error_deg").or_default().push(ne);
-                let in_base = cam * nalgebra::Point3::from(mp.position);
-                plane = (in_base.z, DepthSource::Marker);
+                if let Some(z) = projection::marker_plane_z(&cam, &mp.position, corners, board_z, marker_min_px, max_height) {
+                    plane = (z, DepthSource::Marker);
+                }
             } else if !tm.is_null() {
                 row["marker_missed"] = json!(true);
                 m.entry("marker_missed").or_default().push(1.0);
