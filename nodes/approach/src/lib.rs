@@ -1,0 +1,76 @@
+//! The Baxter project's approach: the state is the vector from the object's centroid to the image
+//! centre (pixels), the actions are 1 cm steps of the hand forward/back/left/right in the base frame,
+//! the goal is the camera centre over the centroid. Learned by tabular Q-learning on 100 length x 36
+//! angle bins and by LSPI on a 201x201 grid of the vector. Plain library code: no DDS.
+pub mod lspi;
+pub mod mdp;
+pub mod plot;
+pub mod policy;
+pub mod qlearning;
+
+pub use mdp::{Action, Mdp, Model, ACTIONS};
+pub use policy::{Policy, PolicyKind};
+
+#[cfg(test)]
+mod tests {
+    use super::mdp::rollout;
+    use super::policy::{Learned, FORMAT};
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn success(mdp: &Mdp, mut act: impl FnMut((f64, f64)) -> Action, n: usize) -> (f64, usize) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(99);
+        let mut steps = vec![];
+        let mut ok = 0;
+        for _ in 0..n {
+            let s = mdp.random_state(&mut rng);
+            let e = rollout(mdp, s, &mut act, &mut rng);
+            if e.reached { ok += 1; steps.push(e.steps); }
+        }
+        steps.sort();
+        (ok as f64 / n as f64, steps.get(steps.len() * 95 / 100).copied().unwrap_or(usize::MAX))
+    }
+
+    #[test]
+    fn trained_policies_reach_the_goal_and_beat_random() {
+        let mdp = Mdp::pincer_default();
+        let q = qlearning::train(&mdp, qlearning::QParams::default());
+        let l = lspi::train(&mdp, lspi::LspiParams::default());
+        let (sq, pq) = success(&mdp, |s| q.greedy(s), 1000);
+        let (sl, pl) = success(&mdp, |s| l.greedy(s), 1000);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (sr, _) = success(&mdp, |_| ACTIONS[rng.gen_range(0..4)], 1000);
+        // LSPI is Pincer's default policy (target: 99 % within 60 steps); tabular Q-learning on 100 x 36 bins
+        // reaches about 95-98 % in 20000 episodes (the failures are loops in coarse far-away bins)
+        assert!(sl >= 0.99 && pl <= 60, "LSPI: {sl} success, p95 {pl} steps");
+        assert!(sq >= 0.90 && pq <= 60, "Q-learning: {sq} success, p95 {pq} steps");
+        assert!(sr < 0.2 && sq > sr + 0.5 && sl > sr + 0.5, "random {sr}");
+    }
+
+    #[test]
+    fn training_is_deterministic_and_saved_policies_act_the_same() {
+        let mdp = Mdp::pincer_default();
+        let p = qlearning::QParams { iterations: 3000, ..Default::default() };
+        let (a, b) = (qlearning::train(&mdp, p), qlearning::train(&mdp, p));
+        assert_eq!(a, b);
+        let c = qlearning::train(&mdp, qlearning::QParams { seed: 2, ..p });
+        assert_ne!(a, c);
+        let dir = std::env::temp_dir().join(format!("pincer_policy_{}", std::process::id()));
+        let l = lspi::train(&mdp, lspi::LspiParams::default());
+        for learned in [Learned::Q(a), Learned::Lspi(l)] {
+            let pol = Policy { format: FORMAT.into(), mdp, learned, train_seconds: 0.0 };
+            let path = dir.join("p.json");
+            pol.save(&path).unwrap();
+            let back = Policy::load(&path).unwrap();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            for _ in 0..2000 {
+                let s = mdp.random_state(&mut rng);
+                assert_eq!(pol.act(s), back.act(s));
+            }
+        }
+        std::fs::write(dir.join("bad.json"), b"{}").unwrap();
+        assert!(Policy::load(&dir.join("bad.json")).is_err());
+        assert!(Policy::load(&dir.join("missing.json")).is_err());
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
