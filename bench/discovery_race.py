@@ -4,7 +4,7 @@
   python bench/discovery_race.py DELAY N   (after . launch_scripts/env.sh, from the repo root)
 DELAY >= 0: probe starts DELAY s after the nodes; DELAY < 0: probe starts -DELAY s before them.
 """
-import os, sys, time, subprocess
+import os, sys, time
 sys.path.insert(0, 'tests'); sys.path.insert(0, 'launch_scripts')
 from conftest import RosProbe
 from pincer_launch import Graph

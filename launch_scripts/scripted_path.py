@@ -13,15 +13,13 @@ A viewpoints file is a YAML list of {x, y, height, yaw_deg}; the default set is 
 over the board centre), four views at 0.35 m over the board's quadrants and one 0.25 m over the object.
 """
 import argparse
-import json
 import math
 import os
-import subprocess
 import sys
 import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/pincer/target"), "release")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 BOARD_CENTER, BOARD_Z = (0.58, -0.30), -0.196  # config/sim_bridge.yaml, config/projection.yaml
 DEFAULT_VIEWS = [dict(x=0.58, y=-0.30, height=0.55, yaw_deg=90)] + [
     dict(x=0.58 + dx, y=-0.30 + dy, height=0.35, yaw_deg=90) for dx, dy in ((0.1, 0.08), (0.1, -0.08), (-0.1, -0.08), (-0.1, 0.08))
@@ -29,12 +27,8 @@ DEFAULT_VIEWS = [dict(x=0.58, y=-0.30, height=0.55, yaw_deg=90)] + [
 
 
 def ik(views):
-    lines = [json.dumps({"look_down": [v["x"], v["y"], BOARD_Z + v["height"]], "yaw": math.radians(v.get("yaw_deg", 90))}) for v in views]
-    out = subprocess.run([os.path.join(BIN, "pincer_ik"), "--urdf", os.path.join(ROOT, "urdf", "baxter_right_arm.urdf")],
-                         input="\n".join(lines), capture_output=True, text=True, timeout=30)
-    if out.returncode != 0:
-        raise SystemExit(f"scripted_path: pincer_ik failed: {out.stderr.strip()}")
-    return [json.loads(l) for l in out.stdout.splitlines()]
+    from pincer_moves import look_down
+    return look_down([(v["x"], v["y"], BOARD_Z + v["height"]) for v in views], [math.radians(v.get("yaw_deg", 90)) for v in views])
 
 
 def main(argv=None):
@@ -55,7 +49,8 @@ def main(argv=None):
     import rclpy
     from rclpy.qos import qos_profile_sensor_data, QoSProfile, DurabilityPolicy, ReliabilityPolicy
     from sensor_msgs.msg import CompressedImage, Image, JointState
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    from trajectory_msgs.msg import JointTrajectory
+    from pincer_moves import reached, trajectory
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
     from pincer_msgs.msg import GraspTarget, ObjectObservation
@@ -91,9 +86,8 @@ def main(argv=None):
         if v.get("object"):
             v.update(x=truth[0], y=truth[1])
     sols = ik(views)
-    names = ["right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2"]
     print(f"[scripted_path] {len(views)} viewpoints; object at base x={truth[0]:.3f} y={truth[1]:.3f}", flush=True)
-    lines, saved, t_first = [], 0, frames[-1][0]
+    lines, saved = [], 0
     frames.clear()
     for i, (v, s) in enumerate(zip(views, sols)):
         where = f"viewpoint {i}: x={v['x']:.3f} y={v['y']:.3f} h={v['height']:.2f} m yaw={v.get('yaw_deg', 90):.0f} deg"
@@ -101,13 +95,8 @@ def main(argv=None):
             lines.append(f"{where}: unreachable ({s['error']})")
             print(f"[scripted_path] {lines[-1]}", flush=True)
             continue
-        tr = JointTrajectory(joint_names=s["joint_names"])
-        pt = JointTrajectoryPoint(positions=s["joints"])
-        pt.time_from_start.sec = 2
-        tr.points = [pt]
-        pub.publish(tr)
-        at = lambda: js and max(abs(dict(zip(js[-1].name, js[-1].position))[n] - q) for n, q in zip(names, s["joints"])) < 2e-3
-        if not spin_until(at, 15):
+        pub.publish(trajectory(s["joint_names"], s["joints"], 2.0))
+        if not spin_until(lambda: reached(js, s["joint_names"], s["joints"]), 15):
             lines.append(f"{where}: arm did not arrive")
             continue
         spin_until(lambda: False, 0.6)  # settle, let the pipeline see the new view

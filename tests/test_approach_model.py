@@ -1,23 +1,13 @@
 """The approach MDP's transition model against the simulator: a 1 cm step of the hand shifts the object's
 centroid in the image by f x 0.01 / Z px (Z: camera height above the object), in the direction the model says."""
-import json
-import math
-import os
-import subprocess
 
 import numpy as np
 import pytest
 
-from conftest import ROOT
-
-BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
-
 
 def ik(targets):
-    out = subprocess.run([os.path.join(BIN, "pincer_ik"), "--urdf", os.path.join(ROOT, "urdf", "baxter_right_arm.urdf")],
-                         input="\n".join(json.dumps({"look_down": list(t), "yaw": math.pi / 2}) for t in targets),
-                         capture_output=True, text=True, timeout=30, check=True)
-    sols = [json.loads(l) for l in out.stdout.splitlines()]
+    from pincer_moves import look_down
+    sols = look_down(targets)
     assert all(s["ok"] for s in sols), sols
     return [s["joints"] for s in sols]
 

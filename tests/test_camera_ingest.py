@@ -1,5 +1,4 @@
 """camera_ingest fed malformed frames by the test over DDS: each is reported on /diagnostics, the next good one forwarded."""
-import time
 
 from conftest import start_graph
 

@@ -1,5 +1,4 @@
 """Two graphs up at once in different ROS_DOMAIN_IDs: each sees only itself."""
-import os
 
 from conftest import RosProbe, fresh_domain, start_graph
 

@@ -1,6 +1,4 @@
 """The whole graph across processes over real DDS: contract, camera rate, trajectory -> arm -> /tf."""
-import math
-import time
 
 import numpy as np
 import pybullet as pb

@@ -98,9 +98,8 @@ def jpeg_size(data: bytes):
 
 
 def ik_look_down(xyz, yaw):
-    out = subprocess.run([os.path.join(BIN, "pincer_ik"), "--urdf", os.path.join(ROOT, "urdf", "baxter_right_arm.urdf")],
-                         input=json.dumps({"look_down": list(xyz), "yaw": yaw}), capture_output=True, text=True, timeout=10, check=True)
-    sol = json.loads(out.stdout)
+    from pincer_moves import look_down
+    sol = look_down([xyz], yaw)[0]
     assert sol["ok"], sol
     return sol["joint_names"], sol["joints"]
 
@@ -114,7 +113,8 @@ def test_perception_nodes_on_the_live_stream(probe):
     from pincer_msgs.srv import ResetScene
     from sensor_msgs.msg import CompressedImage, JointState
     from tf2_msgs.msg import TFMessage
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    from trajectory_msgs.msg import JointTrajectory
+    from pincer_moves import reached, trajectory
     from pincer_sim.perception_dataset import footprint, object_parts
 
     g = start_graph(PERCEPTION)
@@ -144,13 +144,8 @@ def test_perception_nodes_on_the_live_stream(probe):
             top = link + r @ np.array([fp["cx"], fp["cy"], fp["top"]])
             yaw = math.atan2(r[1, 0], r[0, 0])
             names, joints = ik_look_down((top[0], top[1], top[2] + 0.20), yaw)
-            tr = JointTrajectory(joint_names=names)
-            pt = JointTrajectoryPoint(positions=joints)
-            pt.time_from_start.sec = 2
-            tr.points = [pt]
-            pub.publish(tr)
-            reached = lambda: js and max(abs(dict(zip(js[-1].name, js[-1].position))[n] - v) for n, v in zip(names, joints)) < 2e-3
-            assert probe.spin(15, reached), f"{obj}: arm did not reach the hover pose"
+            pub.publish(trajectory(names, joints, 2.0))
+            assert probe.spin(15, lambda: reached(js, names, joints)), f"{obj}: arm did not reach the hover pose"
             probe.spin(1.0)  # settle
             targets.clear(); dets.clear(); obs.clear()
             assert probe.spin(10, lambda: len(targets) >= 5 and len(dets) >= 5), (len(targets), len(dets))

@@ -96,6 +96,8 @@ mod tests {
             ("msg/GripperState.msg", GripperState::FIELDS), ("msg/GripperCommand.msg", GripperCommand::FIELDS),
             ("msg/ObjectObservation.msg", ObjectObservation::FIELDS), ("msg/MarkerPose.msg", MarkerPose::FIELDS),
             ("msg/GraspTarget.msg", GraspTarget::FIELDS), ("msg/MarkerDetections.msg", MarkerDetections::FIELDS),
+            ("msg/ApproachGoal.msg", ApproachGoal::FIELDS), ("msg/ApproachStep.msg", ApproachStep::FIELDS),
+            ("msg/ApproachResult.msg", ApproachResult::FIELDS),
         ];
         let mut files: Vec<_> = std::fs::read_dir(root.join("msg")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         files.sort();

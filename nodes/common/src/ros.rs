@@ -221,10 +221,24 @@ pub fn diagnostics_publisher(node: &mut PincerNode) -> Result<Publisher<Diagnost
     node.publisher("/diagnostics", DiagnosticArray::TYPE, &qos::reliable(10)).context("diagnostics")
 }
 
-/// Runs until Ctrl-C or SIGTERM.
+static SHUTDOWN: std::sync::OnceLock<tokio::sync::watch::Receiver<bool>> = std::sync::OnceLock::new();
+
+/// Completes once Ctrl-C (SIGINT) or SIGTERM has been received, also when the signal came before this
+/// call: one listener task per process records it (a fresh `ctrl_c()` per loop iteration would miss a
+/// signal that arrives between iterations, and the node would be killed instead of stopping).
 pub async fn shutdown_signal() {
-    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
-    tokio::select! { _ = tokio::signal::ctrl_c() => {}, _ = term.recv() => {} }
+    let mut rx = SHUTDOWN.get_or_init(|| {
+        let (tx, rx) = tokio::sync::watch::channel(false);
+        tokio::spawn(async move {
+            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
+            tokio::select! { _ = tokio::signal::ctrl_c() => {}, _ = term.recv() => {} }
+            let _ = tx.send(true);
+            // keep the sender alive so receivers never see a closed channel
+            std::future::pending::<()>().await;
+        });
+        rx
+    }).clone();
+    let _ = rx.wait_for(|v| *v).await;
 }
 
 /// A node's `main`: runs `node` on a two-worker tokio runtime; an error is printed as FATAL and exits 1.

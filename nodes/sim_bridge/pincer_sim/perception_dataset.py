@@ -262,7 +262,7 @@ def main(argv=None):
             base_idx = 9000
             rng = np.random.default_rng(a.seed)
             gx, gy = scene.cfg.board_center
-            hx, hy = scene.cfg.board_size[0] / 2, scene.cfg.board_size[1] / 2
+            hy = scene.cfg.board_size[1] / 2
             # 1. no object on the board
             scene.reset(seed=1, obj="box")
             pb.removeBody(scene.object_id, physicsClientId=scene.client)

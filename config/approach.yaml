@@ -1,0 +1,25 @@
+# approach: learned stepping over the object, marker hand-off, hover (nodes/approach).
+approach:
+  ros__parameters:
+    use_sim_time: true
+    urdf: urdf/baxter_right_arm.urdf
+    policy_dir: config/policies   # lspi.json, q.json (pincer_approach_train writes them)
+    default_policy: lspi          # the policy a goal with an empty name uses
+    max_steps: 60
+    step_m: 0.01                  # one hand step, metres
+    approach_height: 0.35         # the camera first goes this high above the board (the policies' training depth)
+    hover_height: 0.20            # camera above the marker after the hand-off
+    board_plane_z: -0.196
+    marker_min_side_px: 30.0      # smaller markers are not used for the hand-off
+    lost_frames: 3                # frames without an object before "lost"
+    move_time_s: 0.3              # duration of each step's trajectory (sim time)
+    settle_s: 0.2                 # wait after arriving before the frame that decides the next step
+    wait_timeout_s: 5.0
+    goal_topic: /pincer/approach/goal
+    step_topic: /pincer/approach/step
+    result_topic: /pincer/approach/result
+    observation_topic: /pincer/object/observation
+    detections_topic: /pincer/marker/detections
+    joint_states_topic: /robot/joint_states
+    camera_info_topic: /pincer/camera/camera_info
+    joint_command_topic: /robot/limb/right/joint_command

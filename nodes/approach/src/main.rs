@@ -1,0 +1,320 @@
+//! approach: on a goal (/pincer/approach/goal), steps the hand over the object with a learned policy
+//! (LSPI or Q-learning, loaded from config/policies) until the camera centre is over the centroid, handing
+//! off to a detected ArUco marker at once (then straight to `hover_height` above it). Every step is a
+//! 1 cm Cartesian move of the camera (IK on the URDF chain, joint limits) sent as a JointTrajectory.
+//! Publishes each step and one result per goal; every wait is bounded on sim time.
+use anyhow::{anyhow, Result};
+use approach::Policy;
+use clap::Parser;
+use futures::StreamExt;
+use motion::{look_down, Chain, IkOptions};
+use nalgebra::{Isometry3, Point3, Vector3};
+use pincer_common::kinematics::Robot;
+use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, ObjectObservation};
+use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Duration, JointState, JointTrajectory, JointTrajectoryPoint};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::tf::{pose_to_iso, to_pose};
+use pincer_common::{NodeArgs, PincerNode};
+use ros2_client::ParameterValue as P;
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+#[derive(Parser)]
+#[command(about = "Steps the hand over the object with a learned policy (LSPI / Q-learning), marker hand-off and hover")]
+struct Cli {
+    #[command(flatten)]
+    node: NodeArgs,
+}
+
+fn main() {
+    pincer_common::ros::run_node("approach", run(Cli::parse()));
+}
+
+#[derive(Default)]
+struct Latest {
+    joints: HashMap<String, f64>,
+    obs: Option<ObjectObservation>,
+    dets: HashMap<i64, MarkerDetections>,
+    goals: Vec<ApproachGoal>,
+    /// principal point of the live camera_info: the image centre the state is measured from
+    center: Option<(f64, f64)>,
+}
+
+struct Ctx {
+    chain: Chain,
+    latest: Arc<Mutex<Latest>>,
+    clock: pincer_common::ros::SimClock,
+    traj: ros2_client::Publisher<JointTrajectory>,
+    steps: ros2_client::Publisher<ApproachStep>,
+    board_z: f64,
+    move_time: f64,
+    settle: f64,
+    wait_timeout: f64,
+}
+
+fn now_s(c: &pincer_common::ros::SimClock) -> f64 { c.now().to_sec() }
+
+impl Ctx {
+    fn joints(&self) -> Option<Vec<f64>> {
+        let l = self.latest.lock().unwrap();
+        self.chain.joint_names.iter().map(|n| l.joints.get(n).copied()).collect()
+    }
+
+    /// Sends the arm to `q` and waits (sim time) until the joint states are there; false on timeout.
+    async fn move_to(&self, q: &[f64]) -> bool {
+        let pt = JointTrajectoryPoint { positions: q.to_vec(), time_from_start: Duration::from_sec(self.move_time), ..Default::default() };
+        let msg = JointTrajectory { joint_names: self.chain.joint_names.clone(), points: vec![pt], ..Default::default() };
+        if self.traj.async_publish(msg).await.is_err() { return false }
+        let t0 = now_s(&self.clock);
+        loop {
+            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+            if let Some(j) = self.joints() {
+                if j.iter().zip(q).all(|(a, b)| (a - b).abs() < 2e-3) { return true }
+            }
+            if now_s(&self.clock) - t0 > self.move_time + self.wait_timeout { return false }
+        }
+    }
+
+    /// The first observation taken at least `settle` s (sim time) after now, with that frame's marker detections.
+    async fn fresh_frame(&self) -> Option<(ObjectObservation, Option<MarkerDetections>)> {
+        let after = now_s(&self.clock) + self.settle;
+        let t0 = now_s(&self.clock);
+        loop {
+            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+            {
+                let l = self.latest.lock().unwrap();
+                if let Some(o) = l.obs.as_ref().filter(|o| o.header.stamp.to_sec() >= after) {
+                    let stamp = o.header.stamp.to_nanos();
+                    if let Some(d) = l.dets.get(&stamp) { return Some((o.clone(), Some(d.clone()))) }
+                    if now_s(&self.clock) - o.header.stamp.to_sec() > 0.3 { return Some((o.clone(), None)) }
+                }
+            }
+            if now_s(&self.clock) - t0 > self.settle + self.wait_timeout { return None }
+        }
+    }
+}
+
+async fn run(cli: Cli) -> Result<()> {
+    let defaults = [
+        ("urdf", P::String("urdf/baxter_right_arm.urdf".into())),
+        ("policy_dir", P::String("config/policies".into())),
+        ("default_policy", P::String("lspi".into())),
+        ("max_steps", P::Integer(60)),
+        ("step_m", P::Double(0.01)),
+        ("approach_height", P::Double(0.35)),
+        ("hover_height", P::Double(0.20)),
+        ("board_plane_z", P::Double(-0.196)),
+        ("marker_min_side_px", P::Double(30.0)),
+        ("lost_frames", P::Integer(3)),
+        ("move_time_s", P::Double(0.3)),
+        ("settle_s", P::Double(0.2)),
+        ("wait_timeout_s", P::Double(5.0)),
+        ("goal_topic", P::String("/pincer/approach/goal".into())),
+        ("step_topic", P::String("/pincer/approach/step".into())),
+        ("result_topic", P::String("/pincer/approach/result".into())),
+        ("observation_topic", P::String("/pincer/object/observation".into())),
+        ("detections_topic", P::String("/pincer/marker/detections".into())),
+        ("joint_states_topic", P::String("/robot/joint_states".into())),
+        ("camera_info_topic", P::String("/pincer/camera/camera_info".into())),
+        ("joint_command_topic", P::String("/robot/limb/right/joint_command".into())),
+    ];
+    let mut n = PincerNode::start("approach", &defaults, &cli.node)?;
+    let p = n.params.clone();
+    let robot = Robot::from_file(&PathBuf::from(p.string("urdf")))?;
+    let chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;
+    let policy_dir = PathBuf::from(p.string("policy_dir"));
+    let default_policy = p.string("default_policy");
+    // load every policy up front: a missing file is a start-up error, not a surprise mid-trial
+    let mut policies: HashMap<String, Policy> = HashMap::new();
+    for name in ["lspi", "q"] {
+        match Policy::load(&policy_dir.join(format!("{name}.json"))) {
+            Ok(pol) => { policies.insert(name.into(), pol); }
+            Err(e) if name == default_policy => return Err(e),
+            Err(e) => n.log.warn(format!("policy '{name}' not available: {e:#}")),
+        }
+    }
+    let latest = Arc::new(Mutex::new(Latest::default()));
+    let js_sub = n.subscribe::<JointState>(&p.string("joint_states_topic"), JointState::TYPE, &qos::reliable(10))?;
+    let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
+    let det_sub = n.subscribe::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
+    let ci_sub = n.subscribe::<CameraInfo>(&p.string("camera_info_topic"), CameraInfo::TYPE, &qos::sensor(5))?;
+    let goal_sub = n.subscribe::<ApproachGoal>(&p.string("goal_topic"), ApproachGoal::TYPE, &qos::reliable(10))?;
+    let traj = n.publisher::<JointTrajectory>(&p.string("joint_command_topic"), JointTrajectory::TYPE, &qos::reliable(10))?;
+    let steps = n.publisher::<ApproachStep>(&p.string("step_topic"), ApproachStep::TYPE, &qos::reliable(50))?;
+    let result_pub = n.publisher::<ApproachResult>(&p.string("result_topic"), ApproachResult::TYPE, &qos::reliable(10))?;
+    let diag = diagnostics_publisher(&mut n)?;
+    {
+        let l = latest.clone();
+        tokio::spawn(async move {
+            let s = js_sub.async_stream();
+            futures::pin_mut!(s);
+            while let Some(m) = s.next().await {
+                if let Ok((m, _)) = m { let mut g = l.lock().unwrap(); for (k, v) in m.name.iter().zip(&m.position) { g.joints.insert(k.clone(), *v); } }
+            }
+        });
+        let l = latest.clone();
+        tokio::spawn(async move {
+            let (a, b) = (obs_sub.async_stream(), det_sub.async_stream());
+            futures::pin_mut!(a, b);
+            loop {
+                tokio::select! {
+                    Some(Ok((m, _))) = a.next() => l.lock().unwrap().obs = Some(m),
+                    Some(Ok((m, _))) = b.next() => {
+                        let mut g = l.lock().unwrap();
+                        g.dets.insert(m.header.stamp.to_nanos(), m);
+                        while g.dets.len() > 20 { let k = *g.dets.keys().min().unwrap(); g.dets.remove(&k); }
+                    }
+                    else => break,
+                }
+            }
+        });
+        let l = latest.clone();
+        tokio::spawn(async move {
+            let s = ci_sub.async_stream();
+            futures::pin_mut!(s);
+            while let Some(m) = s.next().await { if let Ok((m, _)) = m { if m.k[0] > 0.0 { l.lock().unwrap().center = Some((m.k[2], m.k[5])); } } }
+        });
+        let l = latest.clone();
+        tokio::spawn(async move {
+            let s = goal_sub.async_stream();
+            futures::pin_mut!(s);
+            while let Some(m) = s.next().await { if let Ok((m, _)) = m { l.lock().unwrap().goals.push(m); } }
+        });
+    }
+    let ctx = Ctx { chain, latest: latest.clone(), clock: n.clock.clone(), traj, steps, board_z: p.f64("board_plane_z"),
+                    move_time: p.f64("move_time_s"), settle: p.f64("settle_s"), wait_timeout: p.f64("wait_timeout_s") };
+    let (step_m, approach_h, hover_h) = (p.f64("step_m"), p.f64("approach_height"), p.f64("hover_height"));
+    let (max_default, lost_frames, marker_min) = (p.i64("max_steps") as u32, p.i64("lost_frames") as u32, p.f64("marker_min_side_px"));
+    n.log.info(format!("approach up: policies {:?}, default {default_policy}", policies.keys().collect::<Vec<_>>()));
+    let (mut done, mut succeeded) = (0u64, 0u64);
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
+    loop {
+        let goal = tokio::select! {
+            _ = pincer_common::ros::shutdown_signal() => break,
+            _ = tick.tick() => {
+                let st = diag_status(DiagnosticStatus::OK, "approach", &format!("{done} approaches, {succeeded} aligned or hovering"),
+                                     &[("approaches", done.to_string()), ("succeeded", succeeded.to_string())]);
+                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
+                continue
+            }
+            _ = tokio::time::sleep(std::time::Duration::from_millis(20)) => {
+                let g = latest.lock().unwrap().goals.pop();
+                match g { Some(g) => g, None => continue }
+            }
+        };
+        latest.lock().unwrap().goals.clear();
+        let name = if goal.policy.is_empty() { default_policy.clone() } else { goal.policy.clone() };
+        let max_steps = if goal.max_steps == 0 { max_default } else { goal.max_steps };
+        let mut result = ApproachResult { header: n.header("base"), policy: name.clone(), marker_id: -1, ..Default::default() };
+        match policies.get(&name) {
+            None => { result.outcome = "unreachable".into(); result.message = format!("no policy '{name}' (have {:?})", policies.keys().collect::<Vec<_>>()); }
+            Some(pol) => {
+                n.log.info(format!("approach: policy {name}, up to {max_steps} steps, marker hand-off {}", goal.use_marker));
+                // a shutdown ends the approach at once (the arm stays where it is)
+                let run = approach_once(&ctx, pol, max_steps, goal.use_marker, step_m, approach_h, hover_h, lost_frames, marker_min);
+                let (outcome, steps_used, err, marker, msg) = tokio::select! {
+                    r = run => r,
+                    _ = pincer_common::ros::shutdown_signal() => { n.log.info("approach: shutting down mid-approach"); break }
+                };
+                result.outcome = outcome.into();
+                result.steps = steps_used;
+                result.final_error_px = err;
+                result.marker_id = marker;
+                result.message = msg;
+            }
+        }
+        if let Some(q) = ctx.joints() { result.camera_pose = to_pose(&ctx.chain.fk(&q)); }
+        result.header = n.header("base");
+        done += 1;
+        if result.outcome == "aligned" || result.outcome == "hover" { succeeded += 1; }
+        n.log.info(format!("approach: {} after {} steps ({})", result.outcome, result.steps, result.message));
+        let _ = result_pub.async_publish(result).await;
+    }
+    n.log.info("approach: shutting down");
+    Ok(())
+}
+
+/// One approach; returns (outcome, steps, final error px, marker id, message).
+#[allow(clippy::too_many_arguments)]
+async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool, step_m: f64, approach_h: f64, hover_h: f64,
+                       lost_frames: u32, marker_min: f64) -> (&'static str, u32, f64, i32, String) {
+    let Some(mut q) = ctx.joints() else { return ("timeout", 0, 0.0, -1, "no joint states".into()) };
+    let ik = IkOptions::default();
+    // look straight down from approach_height above the board, where the policy's step model holds
+    let cam = ctx.chain.fk(&q);
+    let yaw = { let x = cam.rotation * Vector3::x(); x.y.atan2(x.x) };
+    let mut target = look_down(Vector3::new(cam.translation.x, cam.translation.y, ctx.board_z + approach_h), yaw);
+    match ctx.chain.solve(&target, &q, &ik) {
+        Ok(s) => { if !ctx.move_to(&s.joints).await { return ("timeout", 0, 0.0, -1, "arm did not reach the approach height".into()) } q = s.joints; }
+        Err(e) => return ("unreachable", 0, 0.0, -1, format!("approach height: {e}")),
+    }
+    let mdp = pol.mdp;
+    let model_step_px = mdp.model.step_px() * (step_m / mdp.model.step_m);
+    let (mut lost, mut steps, mut last_touch_border) = (0u32, 0u32, false);
+    // pixels one step moves the centroid: first from the board's depth, then measured after every step
+    // (a tall object is nearer the camera than the board, so its image moves more per step)
+    let mut px_per_step: Option<f64> = None;
+    let mut last: Option<((f64, f64), approach::Action)> = None;
+    loop {
+        let Some((obs, dets)) = ctx.fresh_frame().await else { return ("timeout", steps, 0.0, -1, "no camera frames".into()) };
+        let cam = ctx.chain.fk(&q);
+        // marker hand-off: the moment a usable marker is seen, straight to hover_height above it
+        if use_marker {
+            if let Some(m) = dets.as_ref().and_then(|d| d.markers.iter().find(|m| {
+                let c = &m.corners;
+                let side = ((c[0] - c[2]).hypot(c[1] - c[3]) + (c[2] - c[4]).hypot(c[3] - c[5])) as f64 / 2.0;
+                side >= marker_min
+            })) {
+                let mp = cam * Point3::from(pose_to_iso(&m.pose).translation.vector);
+                let t = look_down(Vector3::new(mp.x, mp.y, mp.z + hover_h), yaw);
+                return match ctx.chain.solve(&t, &q, &ik) {
+                    Ok(s) => if ctx.move_to(&s.joints).await { ("hover", steps, 0.0, m.id, format!("marker {} at base ({:.3}, {:.3}, {:.3})", m.id, mp.x, mp.y, mp.z)) }
+                             else { ("timeout", steps, 0.0, m.id, "arm did not reach the hover pose".into()) },
+                    Err(e) => ("unreachable", steps, 0.0, m.id, format!("hover above marker {}: {e}", m.id)),
+                };
+            }
+        }
+        let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
+        if !has_object {
+            lost += 1;
+            if lost >= lost_frames {
+                return if last_touch_border { ("left_view", steps, 0.0, -1, "the object left the image".into()) }
+                       else { ("lost", steps, 0.0, -1, format!("no object for {lost} frames: {}", obs.status_text)) };
+            }
+            continue;
+        }
+        lost = 0;
+        last_touch_border = obs.status == 4;
+        // the state, and the same state scaled so that one step is the policy's model step
+        let Some((cu, cv)) = ctx.latest.lock().unwrap().center else { return ("timeout", steps, 0.0, -1, "no calibrated camera_info".into()) };
+        let s = (cu - obs.centroid_u, cv - obs.centroid_v);
+        let z_now = cam.translation.z - ctx.board_z;
+        let from_board = mdp.model.fx * step_m / z_now;
+        if let Some((prev, a)) = last {
+            let d = mdp.model.delta(a);
+            // the shift along the step's direction in the image (the model's direction, the image's magnitude)
+            let moved = ((s.0 - prev.0) * d.0 + (s.1 - prev.1) * d.1) / d.0.hypot(d.1).max(1e-9);
+            let est = px_per_step.unwrap_or(from_board);
+            if moved > 0.5 * est && moved < 2.0 * est { px_per_step = Some(match px_per_step { None => moved, Some(e) => 0.5 * e + 0.5 * moved }); }
+        }
+        let scale = model_step_px / px_per_step.unwrap_or(from_board);
+        let ss = (s.0 * scale, s.1 * scale);
+        let err = s.0.hypot(s.1);
+        if mdp.is_goal(ss) { return ("aligned", steps, err, -1, format!("centroid {err:.1} px from the image centre")) }
+        if steps >= max_steps { return ("budget", steps, err, -1, format!("{max_steps} steps used, {err:.1} px left")) }
+        let a = pol.act(ss);
+        last = Some((s, a));
+        let (dx, dy) = a.base_dir();
+        let here = ctx.chain.fk(&q);
+        target = Isometry3::from_parts(nalgebra::Translation3::new(here.translation.x + dx * step_m, here.translation.y + dy * step_m, here.translation.z), here.rotation);
+        let msg = ApproachStep { header: obs.header.clone(), step: steps + 1, state_u: s.0, state_v: s.1, scaled_u: ss.0, scaled_v: ss.1,
+                                 action: a.name().into(), camera_height: z_now, px_per_step: px_per_step.unwrap_or(from_board) };
+        let _ = ctx.steps.async_publish(msg).await;
+        match ctx.chain.solve(&target, &q, &ik) {
+            Ok(sol) => { if !ctx.move_to(&sol.joints).await { return ("timeout", steps, err, -1, "arm did not finish a step".into()) } q = sol.joints; }
+            Err(e) => return ("unreachable", steps, err, -1, format!("step {}: {e}", steps + 1)),
+        }
+        steps += 1;
+    }
+}
