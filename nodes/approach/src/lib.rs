@@ -47,6 +47,24 @@ mod tests {
         assert!(sr < 0.2 && sq > sr + 0.5 && sl > sr + 0.5, "random {sr}");
     }
 
+    /// The committed policies (what the node loads) are what the default training produces.
+    #[test]
+    fn committed_policies_are_current() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/policies");
+        let mdp = Mdp::pincer_default();
+        let q = Policy::load(&dir.join("q.json")).unwrap();
+        let fresh = qlearning::train(&mdp, qlearning::QParams::default());
+        if let Learned::Q(t) = &q.learned {
+            let first = t.q.iter().zip(&fresh.q).position(|(a, b)| a != b);
+            assert!(first.is_none(), "q.json differs from a fresh training at entry {first:?}: {:?} vs {:?}; params {:?} vs {:?}",
+                    first.map(|i| t.q[i]), first.map(|i| fresh.q[i]), t.params, fresh.params);
+        }
+        assert_eq!(q.learned, Learned::Q(fresh), "rerun pincer_approach_train");
+        let l = Policy::load(&dir.join("lspi.json")).unwrap();
+        assert_eq!(l.learned, Learned::Lspi(lspi::train(&mdp, lspi::LspiParams::default())), "rerun pincer_approach_train");
+        assert_eq!((q.mdp, l.mdp), (mdp, mdp));
+    }
+
     #[test]
     fn training_is_deterministic_and_saved_policies_act_the_same() {
         let mdp = Mdp::pincer_default();
