@@ -33,9 +33,9 @@ def test_lspi_aligns_the_camera_over_the_object(probe, graph):
     assert [r["outcome"] for r in rep["rows"]] == ["aligned"] * 3, rep["rows"]
     for r in rep["rows"]:
         assert r["steps"] <= 60 and r["final_error_px"] <= 10.0 * 0.45 / 0.35 + 1, r
-        # ground truth: the optical axis passes within 12 mm of the object's centre (10 px at 0.31 m is 7 mm,
-        # plus the parallax of the object's height)
-        assert r["axis_to_object_mm"] < 12.0, r
+        # ground truth: the optical axis passes within 15 mm of the object's centre (the goal, 10 model px, is up
+        # to 13 px for a tall object: 8 mm at 0.27 m, plus its parallax; over 100 starts: median 6.0, max 12.6 mm)
+        assert r["axis_to_object_mm"] < 15.0, r
 
 
 def test_marker_hand_off_hovers_20cm_above_the_marker(probe, graph):
