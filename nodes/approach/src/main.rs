@@ -240,7 +240,9 @@ async fn run(cli: Cli) -> Result<()> {
 async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool, step_m: f64, approach_h: f64, hover_h: f64,
                        lost_frames: u32, marker_min: f64) -> (&'static str, u32, f64, i32, String) {
     let Some(mut q) = ctx.joints() else { return ("timeout", 0, 0.0, -1, "no joint states".into()) };
-    let ik = IkOptions::default();
+    // 1 mm / 0.3 deg is plenty for a camera move (the next frame measures where it went); the default
+    // 0.1 mm refused one hover in 100 at 0.8 mm (measured)
+    let ik = IkOptions { position_tol: 1e-3, orientation_tol: 5e-3, ..IkOptions::default() };
     // look straight down from approach_height above the board, where the policy's step model holds
     let cam = ctx.chain.fk(&q);
     let yaw = { let x = cam.rotation * Vector3::x(); x.y.atan2(x.x) };
