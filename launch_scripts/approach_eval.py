@@ -39,14 +39,13 @@ def quantiles(v):
 
 
 def run(a, probe, log=print):
-    import pybullet as pb
     from pincer_msgs.msg import ApproachGoal, ApproachResult, ApproachStep
     from pincer_msgs.srv import ResetScene
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
     from pincer_moves import reached, trajectory
     sys.path.insert(0, os.path.join(ROOT, "nodes", "sim_bridge"))
-    from pincer_sim.perception_dataset import footprint, object_parts
+    from pincer_sim.perception_dataset import truth_from_com_pose
     results, steps_seen, js = [], [], []
     probe.node.create_subscription(ApproachResult, "/pincer/approach/result", results.append, 10)
     probe.node.create_subscription(ApproachStep, "/pincer/approach/step", steps_seen.append, 100)
@@ -72,12 +71,9 @@ def run(a, probe, log=print):
             continue
         p = fut.result().pose
         com = np.array([p.position.x, p.position.y, p.position.z - 0.93])
-        r = np.array(pb.getMatrixFromQuaternion([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w])).reshape(3, 3)
-        parts = object_parts(obj)
-        link = com - r @ np.array(parts[0][2])
-        fp = footprint(parts, 0.03 * 8 / 6 if marker else None, tuple(parts[0][2][:2]))
-        centre = link + r @ np.array([fp["cx"], fp["cy"], fp["top"]])
-        marker_truth = com + r @ (np.array([0, 0, fp["top"]]) - np.array([0, 0, parts[0][2][2]])) if marker else None
+        truth = truth_from_com_pose(obj, com, [p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w], marker)
+        centre, fp = truth["top_centre"], truth["footprint"]
+        marker_truth = truth["marker"] if marker else None
         # a start view at the approach height with the object's centre somewhere in the image (80 % of it)
         z = APPROACH_H
         half_u, half_v = 0.8 * (W / 2) * (z - fp["top"]) / FX, 0.8 * (H / 2) * (z - fp["top"]) / FX

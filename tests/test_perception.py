@@ -107,7 +107,6 @@ def ik_look_down(xyz, yaw):
 def test_perception_nodes_on_the_live_stream(probe):
     """Reset the scene over DDS, send the arm to hover 20 cm above the marker, and check what the nodes publish
     against the ground truth: grasp position and yaw, marker pose and its /tf frame, the debug image."""
-    import pybullet as pb
     from rclpy.qos import qos_profile_sensor_data
     from pincer_msgs.msg import GraspTarget, MarkerDetections, ObjectObservation
     from pincer_msgs.srv import ResetScene
@@ -115,7 +114,7 @@ def test_perception_nodes_on_the_live_stream(probe):
     from tf2_msgs.msg import TFMessage
     from trajectory_msgs.msg import JointTrajectory
     from pincer_moves import reached, trajectory
-    from pincer_sim.perception_dataset import footprint, object_parts
+    from pincer_sim.perception_dataset import truth_from_com_pose
 
     g = start_graph(PERCEPTION)
     try:
@@ -136,12 +135,8 @@ def test_perception_nodes_on_the_live_stream(probe):
             assert probe.spin(20, lambda: fut.done()) and fut.result().success, fut.result()
             p = fut.result().pose
             com = np.array([p.position.x, p.position.y, p.position.z - 0.93])  # world -> base
-            q = [p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]
-            r = np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)
-            parts = object_parts(obj)
-            link = com - r @ np.array(parts[0][2])  # the base link's inertial origin is its first part's centre
-            fp = footprint(parts, 0.03 * 8 / 6, tuple(parts[0][2][:2]))
-            top = link + r @ np.array([fp["cx"], fp["cy"], fp["top"]])
+            truth = truth_from_com_pose(obj, com, [p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w], True)
+            top, r = truth["top_centre"], truth["rotation"]
             yaw = math.atan2(r[1, 0], r[0, 0])
             names, joints = ik_look_down((top[0], top[1], top[2] + 0.20), yaw)
             pub.publish(trajectory(names, joints, 2.0))

@@ -16,7 +16,7 @@ use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::tf::{pose_to_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
@@ -35,7 +35,7 @@ fn main() {
 struct Latest {
     joints: HashMap<String, f64>,
     obs: Option<ObjectObservation>,
-    dets: HashMap<i64, MarkerDetections>,
+    dets: BTreeMap<i64, MarkerDetections>,
     goals: Vec<ApproachGoal>,
     /// principal point of the live camera_info: the image centre the state is measured from
     center: Option<(f64, f64)>,
@@ -163,7 +163,7 @@ async fn run(cli: Cli) -> Result<()> {
                     Some(Ok((m, _))) = b.next() => {
                         let mut g = l.lock().unwrap();
                         g.dets.insert(m.header.stamp.to_nanos(), m);
-                        while g.dets.len() > 20 { let k = *g.dets.keys().min().unwrap(); g.dets.remove(&k); }
+                        while g.dets.len() > 20 { g.dets.pop_first(); }
                     }
                     else => break,
                 }
@@ -308,8 +308,8 @@ async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool
         let a = pol.act(ss);
         last = Some((s, a));
         let (dx, dy) = a.base_dir();
-        let here = ctx.chain.fk(&q);
-        target = Isometry3::from_parts(nalgebra::Translation3::new(here.translation.x + dx * step_m, here.translation.y + dy * step_m, here.translation.z), here.rotation);
+        // q has not changed since `cam` was computed for this frame
+        target = Isometry3::from_parts(nalgebra::Translation3::new(cam.translation.x + dx * step_m, cam.translation.y + dy * step_m, cam.translation.z), cam.rotation);
         let msg = ApproachStep { header: obs.header.clone(), step: steps + 1, state_u: s.0, state_v: s.1, scaled_u: ss.0, scaled_v: ss.1,
                                  action: a.name().into(), camera_height: z_now, px_per_step: px_per_step.unwrap_or(from_board) };
         let _ = ctx.steps.async_publish(msg).await;

@@ -103,6 +103,19 @@ def mat(q):
     return np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)
 
 
+def truth_from_com_pose(obj: str, com_base, quat, with_marker: bool, marker_side: float = 0.030):
+    """Truth for a built-in object from the pose sim_bridge reports (/sim/reset's answer, the ground-truth
+    topic: its base link's centre of mass, here in the base frame): the footprint centre on the top face,
+    the marker plate's centre (over the centre of mass, on the top face), the rotation and the footprint."""
+    r = mat(quat)
+    parts = object_parts(obj)
+    inertial = np.array(parts[0][2])  # generate_objects.py puts the base link's inertial origin at its first part's centre
+    link = np.asarray(com_base, dtype=float) - r @ inertial
+    fp = footprint(parts, marker_side * 8 / 6 if with_marker else None, tuple(inertial[:2]))
+    return dict(top_centre=link + r @ np.array([fp["cx"], fp["cy"], fp["top"]]),
+                marker=link + r @ np.array([inertial[0], inertial[1], fp["top"]]), rotation=r, footprint=fp)
+
+
 def link_frame(scene: Scene):
     """World pose of the object's URDF link frame (pybullet reports the base's centre of mass instead)."""
     com_p, com_q = scene.object_pose()
