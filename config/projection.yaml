@@ -8,6 +8,8 @@ projection:
     input_image: /pincer/camera/image
     input_camera_info: /pincer/camera/camera_info
     target_topic: /pincer/grasp/target
+    pixel_source: centroid        # centroid | grasp_point (the best of grasp_point's candidates, per frame)
+    candidates_topic: /pincer/grasp/candidates
     pose_topic: /pincer/grasp/pose
     debug_topic: /pincer/debug/image/compressed
     base_frame: base

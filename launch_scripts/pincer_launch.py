@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Brings the Pincer graph up: each node its own supervised process, output prefixed and logged.
 
-  launch_scripts/launch [--help] [--nodes sim_bridge,state_publisher,camera_ingest,contour,aruco_pose,projection,approach] [--log-dir DIR]
+  launch_scripts/launch [--help] [--nodes sim_bridge,state_publisher,camera_ingest,contour,aruco_pose,grasp_point,projection,approach] [--log-dir DIR]
                         [--set NODE:NAME:=VALUE ...] [--duration S]
 
 Ctrl-C (or SIGTERM) stops every process cleanly; if any process dies, the rest are stopped and the
@@ -19,7 +19,7 @@ import time
 
 ROOT = os.environ.get("PINCER_ROOT") or os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/pincer/target"), "release")
-ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "approach"]
+ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "grasp_point", "projection", "approach"]
 
 
 def command(node: str, overrides):

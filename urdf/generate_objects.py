@@ -20,7 +20,43 @@ OBJECTS = {
     "stapler": ((0.25, 0.25, 0.28, 1), 1.0, [
         ("base", "box", (0.140, 0.036, 0.012), (0, 0, 0.006), 0.12),
         ("top", "box", (0.130, 0.030, 0.024), (0.004, 0, 0.024), 0.10)]),
+    # grasp-point training objects (issue 5: the Baxter project's pencil, thick pencil, eraser, martini glass)
+    "pencil": ((0.95, 0.80, 0.15, 1), 1.0, [
+        ("body", "box", (0.155, 0.007, 0.007), (0, 0, 0.0035), 0.006),
+        ("tip", "box", (0.015, 0.0035, 0.0035), (0.085, 0, 0.0035), 0.0005)]),
+    "thick_pencil": ((0.20, 0.70, 0.25, 1), 1.0, [
+        ("body", "box", (0.140, 0.012, 0.012), (0, 0, 0.006), 0.015),
+        ("tip", "box", (0.014, 0.006, 0.006), (0.077, 0, 0.006), 0.001)]),
+    "eraser": ((0.95, 0.95, 0.92, 1), 1.0, [("body", "box", (0.056, 0.022, 0.014), (0, 0, 0.007), 0.02)]),
+    # lying on its side: the foot (a disc seen edge-on), the stem, the bowl as five widening steps
+    "martini_glass": ((0.85, 0.88, 0.90, 1), 0.8, [
+        ("foot", "box", (0.006, 0.060, 0.060), (-0.075, 0, 0.038), 0.04),
+        ("stem", "box", (0.070, 0.007, 0.007), (-0.037, 0, 0.038), 0.02)] + [
+        (f"bowl{k}", "box", (0.016, w, w), (0.006 + 0.016 * k, 0, 0.038), 0.01)
+        for k, w in enumerate((0.016, 0.030, 0.044, 0.058, 0.072))]),
 }
+
+GRIPPER_OPEN = 0.046  # widest object the open gripper takes, m (urdf/generate_baxter.py)
+
+
+def grasp_region(parts, name=""):
+    """Where an object may be grasped (issue 5's ground truth), from its geometry by one rule, in its link frame
+    seen from above: for an elongated footprint (long side >= 1.4 x short side) a band across the long axis,
+    centred on the middle of its length, half-width min(20 mm, 20 % of the length), over the parts narrower
+    than the open gripper: ("band", x_min, x_max, max_width); for a compact footprint the inner 60 % of it
+    about its centre: ("disc", cx, cy, radius). A pixel of the object is a grasp pixel when the surface point
+    it shows lies in the region. parts: [(shape, size, xyz)] with the long axis along x."""
+    xs, ys = [], []
+    for shape, size, xyz in parts:
+        r = (size[0], size[0]) if shape == "cylinder" else (size[0] / 2, size[1] / 2)
+        xs += [xyz[0] - r[0], xyz[0] + r[0]]
+        ys += [xyz[1] - r[1], xyz[1] + r[1]]
+    lx, ly = max(xs) - min(xs), max(ys) - min(ys)
+    cx, cy = (max(xs) + min(xs)) / 2, (max(ys) + min(ys)) / 2
+    if lx >= 1.4 * ly:
+        b = min(0.020, 0.2 * lx)
+        return ("band", cx - b, cx + b, GRIPPER_OPEN)
+    return ("disc", cx, cy, 0.3 * min(lx, ly))
 
 
 def fmt(v):

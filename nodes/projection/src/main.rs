@@ -1,4 +1,4 @@
-//! projection: the grasp pixel (the object's centroid) back-projected with the pinhole model at a known
+//! projection: the grasp pixel (the object's centroid, or grasp_point's best candidate) back-projected with the pinhole model at a known
 //! depth into the base frame, grasp yaw from the minimum-area rectangle; publishes pincer_msgs/GraspTarget,
 //! the grasp as geometry_msgs/PoseStamped and the annotated debug image (sensor_msgs/CompressedImage).
 use anyhow::Result;
@@ -6,7 +6,7 @@ use clap::Parser;
 use futures::StreamExt;
 use nalgebra::Vector3;
 use pincer_common::image::{to_mat, Pinhole};
-use pincer_common::msg::pincer::{GraspTarget, MarkerDetections, ObjectObservation};
+use pincer_common::msg::pincer::{GraspCandidates, GraspTarget, MarkerDetections, ObjectObservation};
 use pincer_common::msg::{Bytes, CameraInfo, CompressedImage, DiagnosticArray, DiagnosticStatus, Header, Image, PolygonStamped, PoseStamped, TFMessage, Time};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::tf::{pose_to_iso, to_pose, TfBuffer};
@@ -28,7 +28,7 @@ fn main() {
 }
 
 #[derive(Default)]
-struct Pending { obs: Option<ObjectObservation>, dets: Option<MarkerDetections>, img: Option<Image>, hull: Vec<(i32, i32)>, drawn: Option<(Overlay, Pinhole)> }
+struct Pending { obs: Option<ObjectObservation>, dets: Option<MarkerDetections>, cands: Option<GraspCandidates>, img: Option<Image>, hull: Vec<(i32, i32)>, drawn: Option<(Overlay, Pinhole)> }
 
 async fn run(cli: Cli) -> Result<()> {
     let mut defaults = vec![
@@ -38,6 +38,8 @@ async fn run(cli: Cli) -> Result<()> {
         ("input_image", P::String("/pincer/camera/image".into())),
         ("input_camera_info", P::String("/pincer/camera/camera_info".into())),
         ("target_topic", P::String("/pincer/grasp/target".into())),
+        ("pixel_source", P::String("centroid".into())),
+        ("candidates_topic", P::String("/pincer/grasp/candidates".into())),
         ("pose_topic", P::String("/pincer/grasp/pose".into())),
         ("debug_topic", P::String("/pincer/debug/image/compressed".into())),
         ("base_frame", P::String("base".into())),
@@ -54,6 +56,12 @@ async fn run(cli: Cli) -> Result<()> {
     let (marker_min_px, max_height) = (p.f64("marker_min_side_px"), p.f64("max_object_height"));
     let (debug, fmt, quality) = (p.bool("debug_image"), p.string("debug_format"), p.i64("debug_jpeg_quality") as i32);
     if fmt != "jpeg" && fmt != "png" { anyhow::bail!("debug_format must be jpeg or png, got '{fmt}'"); }
+    let use_candidates = match p.string("pixel_source").as_str() {
+        "centroid" => false,
+        "grasp_point" => true,
+        other => anyhow::bail!("pixel_source must be centroid or grasp_point, got '{other}'"),
+    };
+    let cand_sub = n.subscribe::<GraspCandidates>(&p.string("candidates_topic"), GraspCandidates::TYPE, &qos::reliable(10))?;
     let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
     let det_sub = n.subscribe::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
     let ws_sub = n.subscribe::<PolygonStamped>(&p.string("workspace_topic"), PolygonStamped::TYPE, &qos::reliable(10))?;
@@ -67,8 +75,8 @@ async fn run(cli: Cli) -> Result<()> {
     let diag = diagnostics_publisher(&mut n)?;
     n.log.info(format!("projection up: grasp targets on {} in '{base}'", p.string("target_topic")));
     let (obs_s, det_s, img_s, ci_s, tf_s, tfs_s) = (obs_sub.async_stream(), det_sub.async_stream(), img_sub.async_stream(), ci_sub.async_stream(), tf_sub.async_stream(), tfs_sub.async_stream());
-    let ws_s = ws_sub.async_stream();
-    futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s);
+    let (ws_s, cand_s) = (ws_sub.async_stream(), cand_sub.async_stream());
+    futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s, cand_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     let mut tf = TfBuffer::default();
     let mut info: Option<CameraInfo> = None;
@@ -87,6 +95,10 @@ async fn run(cli: Cli) -> Result<()> {
             }
             Some(Ok((m, _))) = obs_s.next() => { let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().obs = Some(m); stamp = Some(t) }
             Some(Ok((m, _))) = det_s.next() => { let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().dets = Some(m); stamp = Some(t) }
+            Some(Ok((m, _))) = cand_s.next() => {
+                if !use_candidates { continue }
+                let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().cands = Some(m); stamp = Some(t)
+            }
             Some(Ok((m, _))) = img_s.next() => {
                 if !debug { continue }
                 let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().img = Some(m); stamp = Some(t)
@@ -106,8 +118,8 @@ async fn run(cli: Cli) -> Result<()> {
         let Some(e) = pending.get_mut(&t) else { continue };
         // the grasp target goes out as soon as the frame's observation and marker detections are in;
         // the debug image follows when the frame's image is there too
-        if e.drawn.is_none() && e.obs.is_some() && e.dets.is_some() {
-            let (obs, dets) = (e.obs.take().unwrap(), e.dets.take().unwrap());
+        if e.drawn.is_none() && e.obs.is_some() && e.dets.is_some() && (!use_candidates || e.cands.is_some()) {
+            let (obs, dets, cands) = (e.obs.take().unwrap(), e.dets.take().unwrap(), e.cands.take());
             let Some(k) = info.as_ref().and_then(|ci| Pinhole::from_info(ci).ok()) else {
                 last_error = "no calibrated camera_info: cannot project".into();
                 skipped += 1;
@@ -125,7 +137,9 @@ async fn run(cli: Cli) -> Result<()> {
             overlay.markers = dets.markers.iter().map(|m| { let iso = pose_to_iso(&m.pose); MarkerAxes { id: m.id, position: iso.translation.vector, rotation: iso.rotation, side: m.side } }).collect();
             let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
             if has_object {
-                let pixel = (obs.centroid_u, obs.centroid_v);
+                // the grasp pixel: the classifier's best candidate when asked for and there is one, else the centroid
+                let best = cands.as_ref().and_then(|c| c.candidates.first().map(|b| ((b.u, b.v), c.classifier.clone())));
+                let (pixel, pixel_source) = best.unwrap_or(((obs.centroid_u, obs.centroid_v), "centroid".to_string()));
                 let rect = contour::RotRect { center: (obs.rect_center_u, obs.rect_center_v), long: obs.rect_long, short: obs.rect_short, angle: obs.rect_angle };
                 // depth: the plane of the marker nearest the grasp pixel, else the board plane raised by grasp_height
                 let marker = dets.markers.iter().min_by(|a, b| {
@@ -145,7 +159,7 @@ async fn run(cli: Cli) -> Result<()> {
                     Ok(g) => {
                         let header = Header { stamp: obs.header.stamp.clone(), frame_id: base.clone() };
                         let msg = GraspTarget { header: header.clone(), pose: to_pose(&g.pose), pixel_u: pixel.0, pixel_v: pixel.1, depth: g.depth,
-                            depth_source: source.name().into(), plane_z, yaw: g.yaw, width: g.width, observation_status: obs.status, pixel_source: "centroid".into() };
+                            depth_source: source.name().into(), plane_z, yaw: g.yaw, width: g.width, observation_status: obs.status, pixel_source: pixel_source.clone() };
                         let _ = target_pub.async_publish(msg).await;
                         let _ = pose_pub.async_publish(PoseStamped { header, pose: to_pose(&g.pose) }).await;
                         targets += 1;
@@ -154,10 +168,11 @@ async fn run(cli: Cli) -> Result<()> {
                         let c = g.pose.translation.vector;
                         overlay.jaws = project_base(&k, &cam, &(c + y)).zip(project_base(&k, &cam, &(c - y)));
                         overlay.grasp_pixel = Some(pixel);
-                        overlay.centroid = Some(pixel);
+                        overlay.centroid = Some((obs.centroid_u, obs.centroid_v));
                         overlay.rect = Some(rect);
                         overlay.lines.push(format!("grasp {:.3} {:.3} {:.3} m  yaw {:.1} deg  width {:.1} mm  Z {:.3} m ({})",
                             c.x, c.y, c.z, g.yaw.to_degrees(), g.width * 1e3, g.depth, source.name()));
+                        overlay.lines.push(format!("grasp pixel ({:.0}, {:.0}) from {pixel_source}", pixel.0, pixel.1));
                     }
                     Err(err) => { last_error = err.to_string(); skipped += 1; }
                 }

@@ -178,10 +178,10 @@ def record(scene: Scene, idx, seed, obj, with_marker, marker_id, joints, extra=N
     return rec
 
 
-def inside_pose(scene: Scene, obj: str, rng, clearance=0.012):
+def inside_pose(scene: Scene, obj: str, rng, clearance=0.012, parts=None):
     """A random (x, y, yaw) whose whole footprint lies on the board with `clearance` to spare (regular scenes;
-    objects across the edge are a special scene of their own)."""
-    parts = object_parts(obj)
+    objects across the edge are a special scene of their own). `parts` overrides the built-in object's."""
+    parts = parts or object_parts(obj)
     xs = [xyz[0] + sx * (size[0] if shape == "cylinder" else size[0] / 2) for shape, size, xyz in parts for sx in (-1, 1)]
     ys = [xyz[1] + sy * (size[0] if shape == "cylinder" else size[1] / 2) for shape, size, xyz in parts for sy in (-1, 1)]
     corners = [(x, y) for x in (min(xs), max(xs)) for y in (min(ys), max(ys))]

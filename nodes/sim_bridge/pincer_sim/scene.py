@@ -226,8 +226,9 @@ class Scene:
 
     # ---------------------------------------------------------------- objects
     def object_urdf(self, name_or_path: str) -> str:
-        if name_or_path in BUILTIN_OBJECTS:
-            return os.path.join(URDF_DIR, "objects", f"{name_or_path}.urdf")
+        named = os.path.join(URDF_DIR, "objects", f"{name_or_path}.urdf")
+        if name_or_path in BUILTIN_OBJECTS or (name_or_path.isidentifier() and os.path.isfile(named)):
+            return named
         if name_or_path.endswith(".urdf"):
             if not os.path.isfile(name_or_path):
                 raise SceneError(f"object URDF not found: {name_or_path}")
@@ -360,15 +361,16 @@ class Scene:
         p, q = self.link_pose("right_hand_camera_optical")
         return p, _quat_to_matrix(q)
 
-    def render(self, segmentation: bool = False):
+    def render(self, segmentation: bool = False, depth: bool = False):
         """The hand camera's image as an HxWx3 uint8 BGR array; with `segmentation`, also the HxW int32
-        array of the body unique id seen at each pixel (-1 for none), for ground truth."""
+        array of the body unique id seen at each pixel (-1 for none), for ground truth; with `depth` as well,
+        the HxW float64 depth along the optical axis in metres."""
         cfg, cam = self.cfg, self.camera
         p, r = self.camera_pose()
         view = pb.computeViewMatrix(p.tolist(), (p + r[:, 2]).tolist(), (-r[:, 1]).tolist())
         proj = pb.computeProjectionMatrixFOV(cfg.camera_fovy_deg, cam.width / cam.height, cfg.camera_near, cfg.camera_far)
         renderer = pb.ER_BULLET_HARDWARE_OPENGL if self._egl is not None else pb.ER_TINY_RENDERER
-        _, _, rgba, _, seg = pb.getCameraImage(cam.width, cam.height, view, proj, renderer=renderer, shadow=0,
+        _, _, rgba, zbuf, seg = pb.getCameraImage(cam.width, cam.height, view, proj, renderer=renderer, shadow=0,
                                              lightDirection=list(cfg.light_direction),
                                              lightAmbientCoeff=cfg.light_ambient, lightDiffuseCoeff=cfg.light_diffuse,
                                              lightSpecularCoeff=cfg.light_specular, physicsClientId=self.client)
@@ -379,6 +381,10 @@ class Scene:
             if cfg.camera_noise_std > 0:
                 f += self._noise_rng.standard_normal(f.shape, dtype=np.float32) * np.float32(cfg.camera_noise_std)
             bgr = np.clip(f, 0, 255).astype(np.uint8)
+        if segmentation and depth:
+            n, f = cfg.camera_near, cfg.camera_far
+            zb = np.asarray(zbuf, dtype=np.float64).reshape(cam.height, cam.width)
+            return bgr, np.asarray(seg, dtype=np.int32).reshape(cam.height, cam.width), f * n / (f - (f - n) * zb)
         if segmentation:
             return bgr, np.asarray(seg, dtype=np.int32).reshape(cam.height, cam.width)
         return bgr

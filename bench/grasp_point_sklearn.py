@@ -1,0 +1,108 @@
+#!/usr/bin/env python3
+"""scikit-learn (what the Baxter project used) on exactly Pincer's grasp-point features and labels.
+
+Exports the features with `pincer_grasp_point export` (the same balanced training rows Pincer trains on, and
+every held-out / never-trained patch), fits scikit-learn's LogisticRegression and an RBF SVC whose C and gamma
+come from the same 5x5 grid with the same stratified k-fold search (GridSearchCV), evaluates the same way
+(class-balanced patch accuracy per object, grasp-point success), and prints both side by side with Pincer's
+`results.json` from `pincer_grasp_point evaluate`, plus the training-time ratio.
+
+  python bench/grasp_point_sklearn.py --data out/grasp_point/data --models config/grasp_point --results docs/grasp_point/results.json
+"""
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("--data", required=True, help="dataset directory (pincer_sim.grasp_dataset)")
+    ap.add_argument("--models", default="config/grasp_point", help="Pincer's models (their JSON gives the grid and training time)")
+    ap.add_argument("--results", required=True, help="Pincer's results.json from `pincer_grasp_point evaluate` on the same data")
+    ap.add_argument("--bin", default=os.path.join(os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")), "pincer_grasp_point"))
+    ap.add_argument("--out", help="write the comparison as JSON here")
+    a = ap.parse_args(argv)
+    try:
+        from sklearn.linear_model import LogisticRegression
+        from sklearn.metrics import balanced_accuracy_score
+        from sklearn.model_selection import GridSearchCV, LeaveOneGroupOut
+        from sklearn.preprocessing import StandardScaler
+        from sklearn.svm import SVC
+    except ImportError:
+        sys.exit("scikit-learn is not installed: run launch_scripts/setup (it is in launch_scripts/requirements.txt)")
+    for p in (a.results, os.path.join(a.models, "svm.json"), a.bin):
+        if not os.path.exists(p):
+            sys.exit(f"missing {p}")
+    svm_meta = json.load(open(os.path.join(a.models, "svm.json")))
+    lr_meta = json.load(open(os.path.join(a.models, "lr.json")))
+    ours = json.load(open(a.results))
+    o = svm_meta["options"]
+    with tempfile.TemporaryDirectory() as tmp:
+        csv_path = os.path.join(tmp, "features.csv")
+        print("exporting features ...", file=sys.stderr)
+        subprocess.run([a.bin, "export", "--data", a.data, "--out", csv_path, "--max-per-class", str(svm_meta["train_samples"] // 2)],
+                       check=True, stderr=subprocess.DEVNULL)
+        rows = list(csv.reader(open(csv_path)))[1:]
+    split = np.array([r[0] for r in rows])
+    obj = np.array([r[1] for r in rows])
+    img = np.array([int(r[2]) for r in rows])
+    y = np.array([int(r[3]) for r in rows])
+    X = np.array([[float(v) for v in r[4:]] for r in rows], dtype=np.float64)
+    tr = split == "balanced_train"
+    scaler = StandardScaler().fit(X[tr])
+    Xs = scaler.transform(X)
+    grid = {"C": [o["c_min"] * o["c_step"] ** k for k in range(o["grid_points"])],
+            "gamma": [o["gamma_min"] * o["gamma_step"] ** k for k in range(o["grid_points"])]}
+    t0 = time.monotonic()
+    lr = LogisticRegression(max_iter=5000).fit(Xs[tr], y[tr])
+    t_lr = time.monotonic() - t0
+    print(f"sklearn LR trained in {t_lr:.2f} s; grid search {len(grid['C'])}x{len(grid['gamma'])}, leave-one-object-out ...", file=sys.stderr)
+    t0 = time.monotonic()
+    gs = GridSearchCV(SVC(kernel="rbf"), grid, cv=LeaveOneGroupOut(), scoring="balanced_accuracy", n_jobs=1).fit(Xs[tr], y[tr], groups=obj[tr])
+    t_svm = time.monotonic() - t0
+    print(f"sklearn SVC grid search + refit in {t_svm:.2f} s (C {gs.best_params_['C']}, gamma {gs.best_params_['gamma']})", file=sys.stderr)
+    out = {"sklearn_lr_seconds": t_lr, "sklearn_svm_seconds": t_svm, "pincer_lr_seconds": lr_meta["train_seconds"],
+           "pincer_svm_seconds": svm_meta["train_seconds"], "sklearn_svm_params": gs.best_params_, "rows": []}
+    print(f"\n| split | object | Pincer LR | sklearn LR | Pincer SVM | sklearn SVM (own grid search) | sklearn SVM (Pincer's C, gamma) | Pincer SVM grasp-point | sklearn SVM top patch is a grasp patch |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    worst = 0.0
+    # and at Pincer's own chosen C and gamma: the same algorithm (libsvm) on the same data should agree
+    same = SVC(kernel="rbf", C=svm_meta["c"], gamma=svm_meta["gamma"]).fit(Xs[tr], y[tr])
+    scores = {"lr": lr.decision_function(Xs), "svm": gs.best_estimator_.decision_function(Xs)}
+    preds = {"lr": lr.predict(Xs), "svm": gs.best_estimator_.predict(Xs), "same": same.predict(Xs)}
+    for (sp, ob) in sorted({(s, b) for s, b in zip(split, obj) if s != "balanced_train"}):
+        m = (split == sp) & (obj == ob)
+        mine = {k: next(r for r in ours[k] if r["split"] == sp and r["object"] == ob) for k in ("lr", "svm")}
+        theirs = {k: balanced_accuracy_score(y[m], preds[k][m]) for k in ("lr", "svm", "same")}
+        # grasp-point success: the top-scored patch of each image is a grasping point (its label), a proxy for
+        # the pixel-in-region test Pincer runs (the patch labels come from the same region)
+        hits, n = 0, 0
+        for i in sorted(set(img[m])):
+            mi = m & (img == i)
+            hits += int(y[mi][np.argmax(scores["svm"][mi])] == 1)
+            n += 1
+        worst = max(worst, abs(theirs["same"] - mine["svm"]["balanced_accuracy"]))
+        out["rows"].append(dict(split=sp, object=ob, pincer=dict((k, mine[k]["balanced_accuracy"]) for k in mine), sklearn=theirs,
+                                pincer_svm_grasp=mine["svm"]["grasp_success"], sklearn_svm_top_patch_label=hits / max(1, n)))
+        print(f"| {sp} | {ob} | {100 * mine['lr']['balanced_accuracy']:.2f} % | {100 * theirs['lr']:.2f} % | "
+              f"{100 * mine['svm']['balanced_accuracy']:.2f} % | {100 * theirs['svm']:.2f} % | {100 * theirs['same']:.2f} % | {100 * mine['svm']['grasp_success']:.1f} % | {100 * hits / max(1, n):.1f} % |")
+    out["max_svm_accuracy_gap_points"] = 100 * worst
+    print(f"\nlargest SVM accuracy gap at the same C and gamma: {100 * worst:.2f} points (sklearn's own search chose C {gs.best_params_['C']}, gamma {gs.best_params_['gamma']}; Pincer's C {svm_meta['c']}, gamma {svm_meta['gamma']})")
+    print(f"training time, Pincer / scikit-learn: LR {lr_meta['train_seconds']:.2f} s / {t_lr:.2f} s = {lr_meta['train_seconds'] / t_lr:.2f}x; "
+          f"SVM grid search {svm_meta['train_seconds']:.2f} s / {t_svm:.2f} s = {svm_meta['train_seconds'] / t_svm:.2f}x")
+    if a.out:
+        with open(a.out, "w") as f:
+            json.dump(out, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,11 @@
+# grasp_point: shape-context features of 10x10 px patches scored by a learned classifier (nodes/grasp_point).
+grasp_point:
+  ros__parameters:
+    use_sim_time: true
+    input_image: /pincer/camera/image
+    observation_topic: /pincer/object/observation
+    candidates_topic: /pincer/grasp/candidates
+    model_dir: config/grasp_point     # lr.json, svm.json + svm.yml (pincer_grasp_point train writes them)
+    classifier: svm                   # svm | lr
+    top_k: 5                          # candidates published per frame, best first
+    diagnostics_period_s: 1.0

@@ -1,0 +1,247 @@
+//! pincer_grasp_point: train, evaluate and apply the grasp-point classifiers (issue 5).
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use grasp_point::dataset::{self, ImageSamples};
+use grasp_point::eval::{best, evaluate, in_truth, ObjectScore};
+use grasp_point::features::{FeatureParams, FEATURE_LEN, PATCH_PX};
+use grasp_point::model::{Kind, Model, TrainOptions};
+use opencv::core::{self, Mat, Point, Rect, Scalar};
+use opencv::prelude::*;
+use opencv::{imgcodecs, imgproc};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(about = "Grasp-point classifiers (shape context + logistic regression / RBF-SVM): train, evaluate, export features, score an image",
+          after_help = "Write a dataset first: python -m pincer_sim.grasp_dataset --out DIR (launch_scripts/grasp_point_eval does all steps)")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Train LR and/or SVM on the dataset's `train` split (balanced, 5x5 grid search for the SVM), save the models
+    Train {
+        #[arg(long)] data: PathBuf,
+        #[arg(long, default_value = "config/grasp_point")] out: PathBuf,
+        /// lr, svm or both
+        #[arg(long, default_value = "both")] kind: String,
+        #[arg(long, default_value_t = 1)] seed: u64,
+        /// cap on training patches per class (0 = all)
+        #[arg(long, default_value_t = 3000)] max_per_class: usize,
+        #[arg(long, default_value_t = 5)] folds: i32,
+    },
+    /// Patch accuracy per object and grasp-point success on the `test` and `novel` splits; writes report.md, results.json, examples.png
+    Evaluate {
+        #[arg(long)] data: PathBuf,
+        #[arg(long, default_value = "config/grasp_point")] models: PathBuf,
+        #[arg(long)] report: PathBuf,
+    },
+    /// Features and labels as CSV (for the scikit-learn bench): split,object,image,label,f0..f59, plus the balanced training rows
+    Export {
+        #[arg(long)] data: PathBuf,
+        #[arg(long)] out: PathBuf,
+        #[arg(long, default_value_t = 1)] seed: u64,
+        #[arg(long, default_value_t = 3000)] max_per_class: usize,
+    },
+    /// Best grasp pixel of one image (the object found as the contour node finds it)
+    Score {
+        image: PathBuf,
+        #[arg(long, default_value = "config/grasp_point")] models: PathBuf,
+        #[arg(long, default_value = "svm")] kind: String,
+        #[arg(long, default_value_t = 5)] top: usize,
+    },
+}
+
+fn kinds(s: &str) -> Result<Vec<Kind>> {
+    if s == "both" { return Ok(vec![Kind::Lr, Kind::Svm]); }
+    Ok(vec![Kind::parse(s).map_err(anyhow::Error::msg)?])
+}
+
+fn main() {
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    opencv::core::set_num_threads(1).ok();
+    let fp = FeatureParams::default();
+    match cli.cmd {
+        Cmd::Train { data, out, kind, seed, max_per_class, folds } => {
+            let ks = kinds(&kind)?;
+            let (images, skipped) = dataset::load(&data, &["train"], &fp, 50)?;
+            if images.is_empty() { bail!("no training images in {}", data.display()); }
+            let (x, y, groups, objects) = dataset::balanced(&images, seed, max_per_class);
+            let all: usize = images.iter().map(|s| s.labels.len()).sum();
+            let pos: usize = images.iter().map(|s| s.labels.iter().filter(|&&l| l == 1).count()).sum();
+            eprintln!("train: {} images ({skipped} without an object), {all} patches, {pos} grasping points; balanced set {} patches of {}", images.len(), x.len(), objects.join(", "));
+            let opts = TrainOptions { folds, ..Default::default() };
+            for k in ks {
+                eprintln!("train {}: {}", k.name(), if k == Kind::Svm { format!("C in {:?}, gamma in {:?}, leave-one-object-out", opts.c_values(), opts.gamma_values()) } else { "batch gradient descent, L2".into() });
+                let m = Model::train(k, &x, &y, &groups, &fp, &opts, true)?;
+                m.save(&out)?;
+                eprintln!("  {} trained in {:.2} s{} -> {}", k.name(), m.meta.train_seconds,
+                    m.meta.c.map(|c| format!(" (C {c}, gamma {}, held-out-object balanced accuracy {:.2} %)", m.meta.gamma.unwrap_or(0.0), 100.0 * m.meta.cv_balanced_accuracy.unwrap_or(f64::NAN))).unwrap_or_default(), out.display());
+            }
+            Ok(())
+        }
+        Cmd::Evaluate { data, models, report } => {
+            let lr = Model::load(&models, Kind::Lr)?;
+            let svm = Model::load(&models, Kind::Svm)?;
+            let (images, skipped) = dataset::load(&data, &["test", "novel"], &fp, 50)?;
+            if images.is_empty() { bail!("no test or novel images in {}", data.display()); }
+            let t_lr = evaluate(&lr, &images)?;
+            let t_svm = evaluate(&svm, &images)?;
+            let timing = score_timing(&svm, &data, &images)?;
+            std::fs::create_dir_all(&report)?;
+            let md = report_md(&t_lr, &t_svm, &lr, &svm, skipped, &timing);
+            std::fs::write(report.join("report.md"), &md)?;
+            std::fs::write(report.join("results.json"), serde_json::to_string_pretty(&serde_json::json!({
+                "lr": t_lr, "svm": t_svm, "skipped_images": skipped, "score_ms": timing,
+                "lr_train_seconds": lr.meta.train_seconds, "svm_train_seconds": svm.meta.train_seconds,
+                "svm_c": svm.meta.c, "svm_gamma": svm.meta.gamma }))? + "\n")?;
+            let ex = examples(&svm, &data, &images)?;
+            imgcodecs::imwrite(&report.join("examples.png"), &ex, &core::Vector::new())?;
+            println!("{md}");
+            eprintln!("wrote {}/report.md, results.json, examples.png", report.display());
+            Ok(())
+        }
+        Cmd::Export { data, out, seed, max_per_class } => {
+            let (images, _) = dataset::load(&data, &["train", "test", "novel"], &fp, 50)?;
+            let tr: Vec<ImageSamples> = images.iter().filter(|s| s.rec.split == "train").map(|s| ImageSamples { rec: s.rec.clone(), patches: s.patches.clone(), feats: s.feats.clone(), labels: s.labels.clone(), grasp: Mat::default() }).collect();
+            let (x, y, groups, objects) = dataset::balanced(&tr, seed, max_per_class);
+            let mut f = std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("create {}", out.display()))?);
+            write!(f, "split,object,image,label")?;
+            for j in 0..FEATURE_LEN { write!(f, ",f{j}")?; }
+            writeln!(f)?;
+            for ((xi, yi), g) in x.iter().zip(&y).zip(&groups) {
+                write!(f, "balanced_train,{},-1,{yi}", objects[*g])?;
+                for v in xi { write!(f, ",{v}")?; }
+                writeln!(f)?;
+            }
+            for s in images.iter().filter(|s| s.rec.split != "train") {
+                for (xi, yi) in s.feats.iter().zip(&s.labels) {
+                    write!(f, "{},{},{},{yi}", s.rec.split, s.rec.object, s.rec.index)?;
+                    for v in xi { write!(f, ",{v}")?; }
+                    writeln!(f)?;
+                }
+            }
+            eprintln!("wrote {} ({} balanced training rows)", out.display(), x.len());
+            Ok(())
+        }
+        Cmd::Score { image, models, kind, top } => {
+            let m = Model::load(&models, Kind::parse(&kind).map_err(anyhow::Error::msg)?)?;
+            let bgr = imgcodecs::imread(&image, imgcodecs::IMREAD_COLOR)?;
+            if bgr.empty() { bail!("cannot read image {}", image.display()); }
+            let mut finder = contour::Finder::new(contour::Params::default())?;
+            let (mask, obs) = match dataset::object_mask(&bgr, &mut finder)? {
+                Ok(x) => x,
+                Err(s) => bail!("no object to score: {}", s.text()),
+            };
+            let c = grasp_point::score_frame(&m, &bgr, &mask, &fp)?;
+            println!("object: status {}, centroid ({:.1}, {:.1}), {} patches scored by {}", obs.status().name(), obs.centroid.0, obs.centroid.1, c.len(), kind);
+            for (i, x) in c.iter().take(top).enumerate() { println!("{:2}. pixel ({:.1}, {:.1}) score {:+.3}", i + 1, x.u, x.v, x.score); }
+            Ok(())
+        }
+    }
+}
+
+/// Per-frame scoring time (features + SVM over the object's bounding box, 640x400), median and p95 in ms.
+fn score_timing(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<serde_json::Value> {
+    let fp = &m.meta.features;
+    let mut finder = contour::Finder::new(contour::Params::default())?;
+    let mut t = vec![];
+    for s in images.iter().take(60) {
+        let bgr = imgcodecs::imread(&data.join(&s.rec.image), imgcodecs::IMREAD_COLOR)?;
+        let Ok((mask, _)) = dataset::object_mask(&bgr, &mut finder)? else { continue };
+        for _ in 0..3 {
+            let t0 = std::time::Instant::now();
+            let c = grasp_point::score_frame(m, &bgr, &mask, fp)?;
+            t.push(t0.elapsed().as_secs_f64() * 1e3);
+            std::hint::black_box(c);
+        }
+    }
+    t.sort_by(f64::total_cmp);
+    let q = |p: f64| if t.is_empty() { f64::NAN } else { t[((t.len() - 1) as f64 * p).round() as usize] };
+    Ok(serde_json::json!({ "median": q(0.5), "p95": q(0.95), "frames": t.len() }))
+}
+
+const BAXTER_LR: [(&str, f64); 5] = [("martini_glass", 77.34), ("eraser", 58.08), ("thick_pencil", 79.58), ("screwdriver", 76.84), ("cylinder", 77.42)];
+
+fn report_md(lr: &[ObjectScore], svm: &[ObjectScore], mlr: &Model, msvm: &Model, skipped: usize, timing: &serde_json::Value) -> String {
+    let pc = |x: f64| if x.is_nan() { "-".to_string() } else { format!("{:.2} %", 100.0 * x) };
+    let mut s = String::new();
+    s += "# Grasp-point classification: evaluation\n\n";
+    s += "Written by `pincer_grasp_point evaluate` (rerun: `launch_scripts/grasp_point_eval`). Patch accuracy on a class-balanced\n";
+    s += "test set (the mean of the two classes' recalls), as the Baxter project balanced its data; plain accuracy over all\n";
+    s += "patches in brackets. Grasp-point success: the share of images whose top-scored patch's pixel lies in the true grasp region.\n\n";
+    for (title, split) in [("Table I: held-out synthetic images of the training objects", "test"), ("Table II: objects never used in training", "novel")] {
+        s += &format!("## {title}\n\n| object | images | patches (grasp) | LR accuracy | SVM accuracy | LR grasp-point success | SVM grasp-point success | Baxter project LR |\n|---|---|---|---|---|---|---|---|\n");
+        for (a, b) in lr.iter().zip(svm).filter(|(a, _)| a.split == split) {
+            let baxter = BAXTER_LR.iter().find(|(o, _)| *o == a.object).map(|(_, v)| format!("{v:.2} %")).unwrap_or("-".into());
+            s += &format!("| {} | {} | {} ({}) | {} ({}) | {} ({}) | {} | {} | {} |\n", a.object, a.images, a.patches, a.positives,
+                pc(a.balanced_accuracy), pc(a.accuracy), pc(b.balanced_accuracy), pc(b.accuracy), pc(a.grasp_success), pc(b.grasp_success), baxter);
+        }
+        s += "\n";
+    }
+    s += &format!("Training: {} balanced patches; LR {:.2} s; SVM {:.2} s for the 5x5 grid search (C {:?}, gamma {:?}, leave-one-object-out) and the final fit, chosen C = {}, gamma = {} (held-out-object balanced accuracy {:.2} %).\n",
+        msvm.meta.train_samples, mlr.meta.train_seconds, msvm.meta.train_seconds, msvm.meta.options.c_values(), msvm.meta.options.gamma_values(),
+        msvm.meta.c.unwrap_or(f64::NAN), msvm.meta.gamma.unwrap_or(f64::NAN), 100.0 * msvm.meta.cv_balanced_accuracy.unwrap_or(f64::NAN));
+    s += &format!("Images where the contour algorithm found no object (left out): {skipped}.\n");
+    s += &format!("Scoring time per 640x400 frame (features + SVM over the object's box, one thread): median {:.2} ms, p95 {:.2} ms over {} runs.\n",
+        timing["median"].as_f64().unwrap_or(f64::NAN), timing["p95"].as_f64().unwrap_or(f64::NAN), timing["frames"]);
+    s += "\n![examples](examples.png)\n\nExamples (SVM): the true grasp region tinted green, patches shaded by score, the top patch boxed red (green box: inside the region).\n";
+    s
+}
+
+/// Up to two examples per (split, object): crops with the truth region, patch scores and the top patch.
+fn examples(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<Mat> {
+    let mut tiles: Vec<Mat> = vec![];
+    let mut seen: std::collections::BTreeMap<(String, String), usize> = Default::default();
+    const T: i32 = 220;
+    for s in images {
+        let n = seen.entry((s.rec.split.clone(), s.rec.object.clone())).or_default();
+        if *n >= 2 { continue; }
+        *n += 1;
+        let mut img = imgcodecs::imread(&data.join(&s.rec.image), imgcodecs::IMREAD_COLOR)?;
+        let scores = m.scores(&s.feats)?;
+        let (lo, hi) = scores.iter().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        for y in 0..img.rows() {
+            let g = s.grasp.at_row::<u8>(y)?.to_vec();
+            let row = img.at_row_mut::<core::Vec3b>(y)?;
+            for (x, px) in row.iter_mut().enumerate() { if g[x] == 255 { px[1] = px[1].saturating_add(90); } }
+        }
+        for (p, &sc) in s.patches.iter().zip(&scores) {
+            let t = ((sc - lo) / (hi - lo).max(1e-6)) as f64;
+            imgproc::rectangle(&mut img, Rect::new(p.x, p.y, PATCH_PX, PATCH_PX), Scalar::new(255.0 * (1.0 - t), 0.0, 255.0 * t, 0.0), 1, imgproc::LINE_8, 0)?;
+        }
+        let mut bb = Rect::new(0, 0, 0, 0);
+        if let Some((i, px, _)) = best(&s.patches, &scores) {
+            let p = &s.patches[i];
+            let ok = in_truth(s, px);
+            imgproc::rectangle(&mut img, Rect::new(p.x - 2, p.y - 2, PATCH_PX + 4, PATCH_PX + 4), if ok { Scalar::new(0.0, 255.0, 0.0, 0.0) } else { Scalar::new(0.0, 0.0, 255.0, 0.0) }, 2, imgproc::LINE_8, 0)?;
+        }
+        for p in &s.patches { bb = if bb.width == 0 { Rect::new(p.x, p.y, PATCH_PX, PATCH_PX) } else { bb | Rect::new(p.x, p.y, PATCH_PX, PATCH_PX) }; }
+        let side = bb.width.max(bb.height) + 30;
+        let cx = bb.x + bb.width / 2;
+        let cy = bb.y + bb.height / 2;
+        let r = Rect::new((cx - side / 2).clamp(0, (img.cols() - side).max(0)), (cy - side / 2).clamp(0, (img.rows() - side).max(0)), side.min(img.cols()), side.min(img.rows()));
+        let crop = Mat::roi(&img, r)?.try_clone()?;
+        let mut tile = Mat::default();
+        imgproc::resize(&crop, &mut tile, core::Size::new(T, T), 0.0, 0.0, imgproc::INTER_AREA)?;
+        imgproc::put_text(&mut tile, &format!("{} ({})", s.rec.object, s.rec.split), Point::new(4, 14), imgproc::FONT_HERSHEY_SIMPLEX, 0.42, Scalar::all(255.0), 1, imgproc::LINE_AA, false)?;
+        tiles.push(tile);
+    }
+    let cols = 4;
+    let rows = (tiles.len() as i32 + cols - 1) / cols;
+    let mut out = Mat::new_rows_cols_with_default(rows.max(1) * T, cols * T, core::CV_8UC3, Scalar::all(0.0))?;
+    for (i, t) in tiles.iter().enumerate() {
+        let (r, c) = (i as i32 / cols, i as i32 % cols);
+        let mut dst = Mat::roi_mut(&mut out, Rect::new(c * T, r * T, T, T))?;
+        t.copy_to(&mut dst)?;
+    }
+    Ok(out)
+}

@@ -1,0 +1,59 @@
+//! Scores of a classifier on labelled images: patch accuracy per object (plain and on a class-balanced set,
+//! i.e. the mean of the two classes' recalls, the accuracy a balanced test set has in expectation) and
+//! grasp-point success (the top-scored patch's pixel lies in the true grasp region).
+use crate::dataset::ImageSamples;
+use crate::features::Patch;
+use crate::model::{Model, ModelError};
+use opencv::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ObjectScore {
+    pub split: String,
+    pub object: String,
+    pub images: usize,
+    pub patches: usize,
+    pub positives: usize,
+    pub accuracy: f64,
+    pub balanced_accuracy: f64,
+    pub grasp_success: f64,
+    pub grasp_hits: usize,
+}
+
+/// The best patch of one image: index, its pixel (centroid of the patch's object pixels) and score.
+pub fn best(patches: &[Patch], scores: &[f32]) -> Option<(usize, (f64, f64), f32)> {
+    scores.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map(|(i, &s)| (i, (patches[i].u, patches[i].v), s))
+}
+
+pub fn in_truth(img: &ImageSamples, px: (f64, f64)) -> bool {
+    let (x, y) = (px.0.round() as i32, px.1.round() as i32);
+    if x < 0 || y < 0 || x >= img.grasp.cols() || y >= img.grasp.rows() { return false; }
+    img.grasp.at_2d::<u8>(y, x).map(|&v| v == 255).unwrap_or(false)
+}
+
+pub fn evaluate(model: &Model, images: &[ImageSamples]) -> Result<Vec<ObjectScore>, ModelError> {
+    let mut acc: BTreeMap<(String, String), (ObjectScore, [[usize; 2]; 2])> = BTreeMap::new();
+    for img in images {
+        let key = (img.rec.split.clone(), img.rec.object.clone());
+        let e = acc.entry(key.clone()).or_insert_with(|| (ObjectScore { split: key.0.clone(), object: key.1.clone(), ..Default::default() }, [[0; 2]; 2]));
+        let scores = model.scores(&img.feats)?;
+        e.0.images += 1;
+        for (s, &l) in scores.iter().zip(&img.labels) {
+            let p = (*s > model.meta.threshold) as usize;
+            e.1[l as usize][p] += 1;
+        }
+        if let Some((_, px, _)) = best(&img.patches, &scores) { if in_truth(img, px) { e.0.grasp_hits += 1; } }
+    }
+    Ok(acc.into_values().map(|(mut s, c)| {
+        let (n0, n1) = (c[0][0] + c[0][1], c[1][0] + c[1][1]);
+        s.patches = n0 + n1;
+        s.positives = n1;
+        s.accuracy = (c[0][0] + c[1][1]) as f64 / s.patches.max(1) as f64;
+        let r0 = if n0 > 0 { c[0][0] as f64 / n0 as f64 } else { f64::NAN };
+        let r1 = if n1 > 0 { c[1][1] as f64 / n1 as f64 } else { f64::NAN };
+        s.balanced_accuracy = match (n0 > 0, n1 > 0) { (true, true) => (r0 + r1) / 2.0, (true, false) => r0, _ => r1 };
+        s.grasp_success = s.grasp_hits as f64 / s.images.max(1) as f64;
+        s
+    }).collect())
+}

@@ -1,0 +1,24 @@
+//! Grasp points from shape context (issue 5): features ([`features`]), the two OpenCV classifiers
+//! ([`model`]), the synthetic dataset's labelled patches ([`dataset`]) and the evaluation ([`eval`]).
+//! No DDS here; the node (`src/main.rs`) is a thin shell over [`score_frame`].
+pub mod dataset;
+pub mod eval;
+pub mod features;
+pub mod model;
+
+use features::{describe, FeatureParams, Patch};
+use model::{Model, ModelError};
+use opencv::core::Mat;
+
+/// One scored candidate: the patch's pixel and its score (larger is better; > the model's threshold is "yes").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate { pub u: f64, pub v: f64, pub score: f32, pub patch: Patch }
+
+/// Scores every patch of the object in `mask` and returns the candidates best first.
+pub fn score_frame(model: &Model, img: &Mat, mask: &Mat, fp: &FeatureParams) -> Result<Vec<Candidate>, ModelError> {
+    let (patches, feats, _) = describe(img, mask, fp)?;
+    let scores = model.scores(&feats)?;
+    let mut c: Vec<Candidate> = patches.iter().zip(&scores).map(|(p, &s)| Candidate { u: p.u, v: p.v, score: s, patch: *p }).collect();
+    c.sort_by(|a, b| b.score.total_cmp(&a.score));
+    Ok(c)
+}

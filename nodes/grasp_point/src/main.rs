@@ -1,0 +1,107 @@
+//! grasp_point: for every checked frame with an object, scores the object's 10x10 px patches (shape context
+//! + the trained classifier) and publishes the best grasp pixels as pincer_msgs/GraspCandidates.
+use anyhow::Result;
+use clap::Parser;
+use futures::StreamExt;
+use grasp_point::features::{mask_from_contour, PATCH_PX};
+use grasp_point::model::{Kind, Model};
+use opencv::prelude::*;
+use pincer_common::image::to_mat;
+use pincer_common::msg::pincer::{GraspCandidate, GraspCandidates, ObjectObservation};
+use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::{NodeArgs, PincerNode};
+use ros2_client::ParameterValue as P;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(about = "Scores the object's patches with the grasp-point classifier (shape context + SVM or LR) and publishes the best grasp pixels")]
+struct Cli {
+    #[command(flatten)]
+    node: NodeArgs,
+}
+
+fn main() {
+    pincer_common::ros::run_node("grasp_point", run(Cli::parse()));
+}
+
+async fn run(cli: Cli) -> Result<()> {
+    let defaults = vec![
+        ("input_image", P::String("/pincer/camera/image".into())),
+        ("observation_topic", P::String("/pincer/object/observation".into())),
+        ("candidates_topic", P::String("/pincer/grasp/candidates".into())),
+        ("model_dir", P::String("config/grasp_point".into())),
+        ("classifier", P::String("svm".into())),
+        ("top_k", P::Integer(5)),
+        ("diagnostics_period_s", P::Double(1.0)),
+    ];
+    let mut n = PincerNode::start("grasp_point", &defaults, &cli.node)?;
+    let p = n.params.clone();
+    let kind = Kind::parse(&p.string("classifier")).map_err(anyhow::Error::msg)?;
+    let top_k = p.i64("top_k");
+    if top_k < 1 { anyhow::bail!("top_k must be >= 1, got {top_k}"); }
+    let model = Model::load(&PathBuf::from(p.string("model_dir")), kind)?;
+    let fp = model.meta.features.clone();
+    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
+    let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
+    let out = n.publisher::<GraspCandidates>(&p.string("candidates_topic"), GraspCandidates::TYPE, &qos::reliable(10))?;
+    let diag = diagnostics_publisher(&mut n)?;
+    n.log.info(format!("grasp_point up: {} classifier from {}, candidates on {}", kind.name(), p.string("model_dir"), p.string("candidates_topic")));
+    let (img_s, obs_s) = (img_sub.async_stream(), obs_sub.async_stream());
+    futures::pin_mut!(img_s, obs_s);
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    // frames wait here (by stamp) until both their image and their observation are in
+    let mut images: BTreeMap<i64, Image> = BTreeMap::new();
+    let mut observations: BTreeMap<i64, ObjectObservation> = BTreeMap::new();
+    let (mut frames, mut scored, mut errors, mut ms_sum, mut last_error) = (0u64, 0u64, 0u64, 0.0f64, String::new());
+    loop {
+        let t: i64;
+        tokio::select! {
+            _ = pincer_common::ros::shutdown_signal() => break,
+            Some(Ok((m, _))) = img_s.next() => { t = m.header.stamp.to_nanos(); images.insert(t, m); }
+            Some(Ok((m, _))) = obs_s.next() => { t = m.header.stamp.to_nanos(); observations.insert(t, m); }
+            _ = tick.tick() => {
+                let level = if errors > 0 || frames == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+                let msg = if !last_error.is_empty() { last_error.clone() } else if frames == 0 { "no frames yet".into() } else { format!("{scored} frames scored") };
+                let values = [("frames", frames.to_string()), ("scored", scored.to_string()), ("errors", errors.to_string()),
+                              ("mean_ms", format!("{:.2}", if scored > 0 { ms_sum / scored as f64 } else { 0.0 })), ("classifier", kind.name().to_string())];
+                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "grasp_point: candidates", &msg, &values)] }).await;
+                continue
+            }
+        }
+        while images.len() > 6 { images.pop_first(); }
+        while observations.len() > 6 { observations.pop_first(); }
+        if !(images.contains_key(&t) && observations.contains_key(&t)) { continue }
+        let (img, obs) = (images.remove(&t).unwrap(), observations.remove(&t).unwrap());
+        images.retain(|&k, _| k > t);
+        observations.retain(|&k, _| k > t);
+        frames += 1;
+        let mut msg = GraspCandidates { header: obs.header.clone(), classifier: kind.name().into(), threshold: model.meta.threshold,
+            observation_status: obs.status, patch_px: PATCH_PX as u32, patches: 0, scoring_ms: 0.0, candidates: vec![] };
+        let has_object = matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3;
+        if has_object {
+            let t0 = std::time::Instant::now();
+            let res = to_mat(&img).map_err(|e| anyhow::anyhow!("{e}")).and_then(|bgr| {
+                let contour: Vec<(i32, i32)> = obs.contour.iter().map(|q| (q.x.round() as i32, q.y.round() as i32)).collect();
+                let mask = mask_from_contour(bgr.cols(), bgr.rows(), &contour)?;
+                Ok(grasp_point::score_frame(&model, &bgr, &mask, &fp)?)
+            });
+            match res {
+                Ok(c) => {
+                    let ms = t0.elapsed().as_secs_f64() * 1e3;
+                    ms_sum += ms;
+                    scored += 1;
+                    msg.patches = c.len() as u32;
+                    msg.scoring_ms = ms as f32;
+                    msg.candidates = c.iter().take(top_k as usize).map(|x| GraspCandidate { u: x.u, v: x.v, patch_u: x.patch.x, patch_v: x.patch.y, score: x.score }).collect();
+                    last_error.clear();
+                }
+                Err(e) => { errors += 1; last_error = format!("frame not scored: {e:#}"); n.log.error(last_error.clone()); }
+            }
+        }
+        let _ = out.async_publish(msg).await;
+    }
+    n.log.info("grasp_point: shutting down");
+    Ok(())
+}

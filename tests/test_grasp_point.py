@@ -1,0 +1,155 @@
+"""Grasp-point classification (issue 5): a small seeded slice of the dataset, trained and evaluated end to end,
+the committed models on images they never saw, and the grasp_point node over DDS on the live camera stream.
+
+The full evaluation (560 images, Tables I and II) is `launch_scripts/grasp_point_eval`; this is its seeded slice."""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, start_graph
+
+BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
+TOOL = os.path.join(BIN, "pincer_grasp_point")
+MODELS = os.path.join(ROOT, "config", "grasp_point")
+
+
+def run(cmd, **kw):
+    return subprocess.run(cmd, check=True, cwd=ROOT, timeout=900, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+@pytest.fixture(scope="module")
+def slice_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("grasp_data")
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "nodes", "sim_bridge"))
+    run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(d), "--seed", "7", "--train", "10", "--test", "3",
+         "--novel", "5", "--ik", os.path.join(BIN, "pincer_ik")], env=env)
+    return d
+
+
+def results(d):
+    with open(d / "results.json") as f:
+        r = json.load(f)
+    return {(k, x["split"], x["object"]): x for k in ("lr", "svm") for x in r[k]}
+
+
+def test_masks_follow_the_grasp_region_rule(slice_dir):
+    recs = [json.loads(l) for l in open(slice_dir / "manifest.jsonl")]
+    assert {r["split"] for r in recs} == {"train", "test", "novel"}
+    assert {r["object"] for r in recs if r["split"] == "novel"} == {"screwdriver", "cylinder", "stapler"}
+    for r in recs:
+        assert 0 < r["grasp_px"] < r["object_px"], r
+        share = r["grasp_px"] / r["object_px"]
+        if r["object"] in ("pencil", "thick_pencil") and r["split"] != "train":
+            # a 40 mm band of a ~160 mm pencil, seen from above
+            assert 0.15 < share < 0.35, r
+        if r["object"] == "cylinder":
+            # inner 60 % of the radius of the top face, plus no side wall: (0.6)^2 of the top disc at most
+            assert share < 0.40, r
+
+
+def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path):
+    models, report = tmp_path / "models", tmp_path / "report"
+    out = run([TOOL, "train", "--data", str(slice_dir), "--out", str(models), "--max-per-class", "400"])
+    assert "grid search: C 5/5 done" in out.stderr and "leave-one-object-out" in out.stderr
+    svm = json.load(open(models / "svm.json"))
+    assert svm["c"] in [0.1 * 10 ** k for k in range(5)] or any(abs(svm["c"] - 0.1 * 10 ** k) < 1e-9 for k in range(5))
+    run([TOOL, "evaluate", "--data", str(slice_dir), "--models", str(models), "--report", str(report)])
+    r = results(report)
+    held = [r[("svm", "test", o)]["balanced_accuracy"] for o in ("pencil", "thick_pencil", "eraser", "martini_glass")]
+    assert np.mean(held) > 0.85, held
+    novel = [r[("svm", "novel", o)]["balanced_accuracy"] for o in ("screwdriver", "cylinder", "stapler")]
+    assert np.mean(novel) > 0.65, novel  # 40 training images here (the full run: 89-95 %); chance is 0.5
+    assert (report / "examples.png").stat().st_size > 10000
+    md = open(report / "report.md").read()
+    assert "Table I" in md and "Table II" in md and "77.34 %" in md
+
+
+def test_committed_models_on_images_they_never_saw(slice_dir, tmp_path):
+    """config/grasp_point was trained on seed 1's training split; seed 7's held-out and novel images are new."""
+    run([TOOL, "evaluate", "--data", str(slice_dir), "--models", MODELS, "--report", str(tmp_path)])
+    r = results(tmp_path)
+    for o in ("pencil", "thick_pencil", "eraser", "martini_glass", "screwdriver", "cylinder", "stapler"):
+        split = "novel" if o in ("screwdriver", "cylinder", "stapler") else "test"
+        assert r[("svm", split, o)]["balanced_accuracy"] > 0.80, (o, r[("svm", split, o)])
+    hits = sum(r[("svm", "novel", o)]["grasp_hits"] for o in ("screwdriver", "cylinder", "stapler"))
+    assert hits >= 12, f"top-scored pixel in the true grasp region on {hits} of 15 never-trained images"
+
+
+def test_bad_inputs_give_clear_errors(tmp_path):
+    p = subprocess.run([TOOL, "evaluate", "--data", str(tmp_path), "--models", MODELS, "--report", str(tmp_path / "r")],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1 and "manifest.jsonl" in p.stderr and "panicked" not in p.stderr
+    p = subprocess.run([TOOL, "score", str(tmp_path / "missing.png"), "--models", MODELS], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1 and "cannot read image" in p.stderr
+    (tmp_path / "m").mkdir()
+    (tmp_path / "m" / "svm.json").write_text(open(os.path.join(MODELS, "svm.json")).read().replace('"feature_version": 1', '"feature_version": 99'))
+    p = subprocess.run([TOOL, "score", os.path.join(ROOT, "urdf", "markers", "aruco_4x4_50_0.png"), "--models", str(tmp_path / "m")],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1 and "retrain" in p.stderr
+
+
+def ik_look_down(xyz, yaw):
+    from pincer_moves import look_down
+    sol = look_down([xyz], yaw)[0]
+    assert sol["ok"], sol
+    return sol["joint_names"], sol["joints"]
+
+
+def test_grasp_point_node_on_the_live_stream(probe):
+    """Over DDS: grasp_point scores the live frames and projection back-projects its best candidate; the grasp
+    lands in the object's true grasp region (judged in the object's own frame from the simulator's pose)."""
+    from pincer_msgs.msg import GraspCandidates, GraspTarget
+    from pincer_msgs.srv import ResetScene
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    from pincer_moves import reached, trajectory
+    from pincer_sim.perception_dataset import mat, object_parts
+    sys.path.insert(0, os.path.join(ROOT, "urdf"))
+    import generate_objects
+
+    nodes = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "grasp_point", "projection"]
+    g = start_graph(nodes, overrides=[("projection", "pixel_source:=grasp_point"), ("projection", "debug_image:=false")])
+    try:
+        cands, targets, js = [], [], []
+        probe.node.create_subscription(GraspCandidates, "/pincer/grasp/candidates", cands.append, 10)
+        probe.node.create_subscription(GraspTarget, "/pincer/grasp/target", targets.append, 10)
+        probe.node.create_subscription(JointState, "/robot/joint_states", js.append, 10)
+        pub = probe.node.create_publisher(JointTrajectory, "/robot/limb/right/joint_command", 10)
+        reset = probe.node.create_client(ResetScene, "/sim/reset")
+        assert probe.spin(40, lambda: reset.service_is_ready() and len(cands) > 0), {n: "".join(g.lines[n][-8:]) for n in nodes}
+        errors = []
+        for seed, obj in [(21, "screwdriver"), (22, "stapler"), (23, "cylinder")]:
+            fut = reset.call_async(ResetScene.Request(seed=seed, object_type=obj))
+            assert probe.spin(20, lambda: fut.done()) and fut.result().success, fut.result()
+            p = fut.result().pose
+            r = mat([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w])
+            parts = object_parts(obj)
+            link = np.array([p.position.x, p.position.y, p.position.z - 0.93]) - r @ np.array(parts[0][2])
+            region = generate_objects.grasp_region(parts)
+            xs = [xyz[0] + s * (size[0] if shape == "cylinder" else size[0] / 2) for shape, size, xyz in parts for s in (-1, 1)]
+            mid = link + r @ np.array([(min(xs) + max(xs)) / 2, 0.0, 0.0])
+            names, joints = ik_look_down((mid[0], mid[1], -0.196 + 0.32), math.atan2(r[1, 0], r[0, 0]) + 0.4)
+            pub.publish(trajectory(names, joints, 2.0))
+            assert probe.spin(15, lambda: reached(js, names, joints)), f"{obj}: arm did not reach the view"
+            probe.spin(1.0)
+            cands.clear(); targets.clear()
+            assert probe.spin(10, lambda: len(targets) >= 3 and len(cands) >= 3), (len(targets), len(cands))
+            c, t = cands[-1], targets[-1]
+            assert c.classifier == "svm" and c.patch_px == 10 and c.patches > 5 and len(c.candidates) == 5
+            assert all(a.score >= b.score for a, b in zip(c.candidates, c.candidates[1:]))
+            assert t.pixel_source == "svm"
+            local = r.T @ (np.array([t.pose.position.x, t.pose.position.y, t.pose.position.z]) - link)
+            tol = 0.006  # the pixel is projected onto the board plane + grasp_height, not the object's true top
+            inside = (math.hypot(local[0] - region[1], local[1] - region[2]) <= region[3] + tol) if region[0] == "disc" \
+                else (region[1] - tol <= local[0] <= region[2] + tol)
+            if not inside:
+                errors.append(dict(obj=obj, local_mm=(local * 1e3).round(1).tolist(), region=region, pixel=(t.pixel_u, t.pixel_v)))
+        assert not errors, errors
+        assert not g.dead(), g.dead()
+    finally:
+        g.stop()
