@@ -131,8 +131,8 @@ def test_grasp_point_node_on_the_live_stream(probe):
             parts = object_parts(obj)
             link = np.array([p.position.x, p.position.y, p.position.z - 0.93]) - r @ np.array(parts[0][2])
             region = generate_objects.grasp_region(parts)
-            xs = [xyz[0] + s * (size[0] if shape == "cylinder" else size[0] / 2) for shape, size, xyz in parts for s in (-1, 1)]
-            mid = link + r @ np.array([(min(xs) + max(xs)) / 2, 0.0, 0.0])
+            x0, x1, _, _ = generate_objects.footprint_box(parts)
+            mid = link + r @ np.array([(x0 + x1) / 2, 0.0, 0.0])
             names, joints = ik_look_down((mid[0], mid[1], -0.196 + 0.32), math.atan2(r[1, 0], r[0, 0]) + 0.4)
             pub.publish(trajectory(names, joints, 2.0))
             assert probe.spin(15, lambda: reached(js, names, joints)), f"{obj}: arm did not reach the view"

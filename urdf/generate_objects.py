@@ -39,20 +39,26 @@ OBJECTS = {
 GRIPPER_OPEN = 0.046  # widest object the open gripper takes, m (urdf/generate_baxter.py)
 
 
-def grasp_region(parts, name=""):
+def footprint_box(parts):
+    """(x_min, x_max, y_min, y_max) of the parts seen from above, link frame. parts: [(shape, size, xyz)]."""
+    xs, ys = [], []
+    for shape, size, xyz in parts:
+        r = (size[0], size[0]) if shape == "cylinder" else (size[0] / 2, size[1] / 2)
+        xs += [xyz[0] - r[0], xyz[0] + r[0]]
+        ys += [xyz[1] - r[1], xyz[1] + r[1]]
+    return min(xs), max(xs), min(ys), max(ys)
+
+
+def grasp_region(parts):
     """Where an object may be grasped (issue 5's ground truth), from its geometry by one rule, in its link frame
     seen from above: for an elongated footprint (long side >= 1.4 x short side) a band across the long axis,
     centred on the middle of its length, half-width min(20 mm, 20 % of the length), over the parts narrower
     than the open gripper: ("band", x_min, x_max, max_width); for a compact footprint the inner 60 % of it
     about its centre: ("disc", cx, cy, radius). A pixel of the object is a grasp pixel when the surface point
     it shows lies in the region. parts: [(shape, size, xyz)] with the long axis along x."""
-    xs, ys = [], []
-    for shape, size, xyz in parts:
-        r = (size[0], size[0]) if shape == "cylinder" else (size[0] / 2, size[1] / 2)
-        xs += [xyz[0] - r[0], xyz[0] + r[0]]
-        ys += [xyz[1] - r[1], xyz[1] + r[1]]
-    lx, ly = max(xs) - min(xs), max(ys) - min(ys)
-    cx, cy = (max(xs) + min(xs)) / 2, (max(ys) + min(ys)) / 2
+    x0, x1, y0, y1 = footprint_box(parts)
+    lx, ly = x1 - x0, y1 - y0
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     if lx >= 1.4 * ly:
         b = min(0.020, 0.2 * lx)
         return ("band", cx - b, cx + b, GRIPPER_OPEN)

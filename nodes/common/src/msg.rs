@@ -97,7 +97,8 @@ mod tests {
             ("msg/ObjectObservation.msg", ObjectObservation::FIELDS), ("msg/MarkerPose.msg", MarkerPose::FIELDS),
             ("msg/GraspTarget.msg", GraspTarget::FIELDS), ("msg/MarkerDetections.msg", MarkerDetections::FIELDS),
             ("msg/ApproachGoal.msg", ApproachGoal::FIELDS), ("msg/ApproachStep.msg", ApproachStep::FIELDS),
-            ("msg/ApproachResult.msg", ApproachResult::FIELDS),
+            ("msg/ApproachResult.msg", ApproachResult::FIELDS), ("msg/GraspCandidate.msg", GraspCandidate::FIELDS),
+            ("msg/GraspCandidates.msg", GraspCandidates::FIELDS),
         ];
         let mut files: Vec<_> = std::fs::read_dir(root.join("msg")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         files.sort();

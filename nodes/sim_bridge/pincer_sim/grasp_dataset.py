@@ -47,12 +47,8 @@ def generator():
 
 def box_centre(parts):
     """Centre of the footprint box in the link frame (where the camera looks, so long objects fit)."""
-    xs, ys = [], []
-    for shape, size, xyz in parts:
-        r = (size[0], size[0]) if shape == "cylinder" else (size[0] / 2, size[1] / 2)
-        xs += [xyz[0] - r[0], xyz[0] + r[0]]
-        ys += [xyz[1] - r[1], xyz[1] + r[1]]
-    return (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
+    x0, x1, y0, y1 = generator().footprint_box(parts)
+    return (x0 + x1) / 2, (y0 + y1) / 2
 
 
 def resized(obj, rng, tmpdir, length_range, width_range):
