@@ -8,4 +8,5 @@ grasp_point:
     model_dir: config/grasp_point     # lr.json, svm.json + svm.yml (pincer_grasp_point train writes them)
     classifier: svm                   # svm | lr
     top_k: 5                          # candidates published per frame, best first
+    consensus_k: 5                    # the grasp pixel is the mean of this many best candidates' pixels
     diagnostics_period_s: 1.0

@@ -77,7 +77,7 @@ def test_committed_models_on_images_they_never_saw(slice_dir, tmp_path):
         split = "novel" if o in ("screwdriver", "cylinder", "stapler") else "test"
         assert r[("svm", split, o)]["balanced_accuracy"] > 0.80, (o, r[("svm", split, o)])
     hits = sum(r[("svm", "novel", o)]["grasp_hits"] for o in ("screwdriver", "cylinder", "stapler"))
-    assert hits >= 12, f"top-scored pixel in the true grasp region on {hits} of 15 never-trained images"
+    assert hits >= 14, f"grasp pixel in the true grasp region on {hits} of 15 never-trained images"
 
 
 def test_bad_inputs_give_clear_errors(tmp_path):
@@ -142,7 +142,9 @@ def test_grasp_point_node_on_the_live_stream(probe):
             c, t = cands[-1], targets[-1]
             assert c.classifier == "svm" and c.patch_px == 10 and c.patches > 5 and len(c.candidates) == 5
             assert all(a.score >= b.score for a, b in zip(c.candidates, c.candidates[1:]))
-            assert t.pixel_source == "svm"
+            same = [x for x in cands if (x.header.stamp.sec, x.header.stamp.nanosec) == (t.header.stamp.sec, t.header.stamp.nanosec)]
+            assert t.pixel_source == "svm" and same and c.consensus_k == 5
+            assert math.hypot(t.pixel_u - same[0].grasp_u, t.pixel_v - same[0].grasp_v) < 1e-6, "projection used the frame's grasp pixel"
             local = r.T @ (np.array([t.pose.position.x, t.pose.position.y, t.pose.position.z]) - link)
             tol = 0.006  # the pixel is projected onto the board plane + grasp_height, not the object's true top
             inside = (math.hypot(local[0] - region[1], local[1] - region[2]) <= region[3] + tol) if region[0] == "disc" \

@@ -11,5 +11,10 @@ uint32 patch_px
 # patches scored this frame, and the time features + classifier took, milliseconds
 uint32 patches
 float32 scoring_ms
+# the grasp pixel: the mean of the best consensus_k candidates' pixels, or the best one's own pixel when that
+# mean falls off the object; meaningful only when there are candidates
+float64 grasp_u
+float64 grasp_v
+uint32 consensus_k
 # the best candidates, best first (at most the node's top_k)
 GraspCandidate[] candidates

@@ -22,6 +22,8 @@ pub struct ImageSamples {
     pub labels: Vec<i32>,
     /// truth: 255 where the image shows the object's grasp region
     pub grasp: Mat,
+    /// the object as the contour algorithm found it (non-zero)
+    pub object: Mat,
 }
 
 pub fn load_manifest(dir: &Path) -> anyhow::Result<Vec<Record>> {
@@ -70,7 +72,7 @@ pub fn image_samples(dir: &Path, rec: &Record, fp: &FeatureParams, finder: &mut 
     let Ok((object, _)) = object_mask(&bgr, finder)? else { return Ok(None) };
     let (patches, feats, _) = describe(&bgr, &object, fp)?;
     let labels = labels(&patches, &object, &truth)?;
-    Ok(Some(ImageSamples { rec: rec.clone(), patches, feats, labels, grasp: truth }))
+    Ok(Some(ImageSamples { rec: rec.clone(), patches, feats, labels, grasp: truth, object }))
 }
 
 /// All images of the given splits (progress on stderr every `progress` images, 0 = quiet).

@@ -1,6 +1,7 @@
 //! Scores of a classifier on labelled images: patch accuracy per object (plain and on a class-balanced set,
 //! i.e. the mean of the two classes' recalls, the accuracy a balanced test set has in expectation) and
-//! grasp-point success (the top-scored patch's pixel lies in the true grasp region).
+//! grasp-point success: the grasp pixel (the consensus of the best patches, what the node publishes) lies in the
+//! true grasp region, and the same for the single top-scored patch's pixel.
 use crate::dataset::ImageSamples;
 use crate::features::Patch;
 use crate::model::{Model, ModelError};
@@ -17,8 +18,12 @@ pub struct ObjectScore {
     pub positives: usize,
     pub accuracy: f64,
     pub balanced_accuracy: f64,
+    /// the grasp pixel (the consensus of the best `consensus_k` patches, as the node publishes it) in the region
     pub grasp_success: f64,
     pub grasp_hits: usize,
+    /// the single top-scored patch's pixel in the region
+    pub top1_success: f64,
+    pub top1_hits: usize,
 }
 
 /// The best patch of one image: index, its pixel (centroid of the patch's object pixels) and score.
@@ -32,7 +37,7 @@ pub fn in_truth(img: &ImageSamples, px: (f64, f64)) -> bool {
     img.grasp.at_2d::<u8>(y, x).map(|&v| v == 255).unwrap_or(false)
 }
 
-pub fn evaluate(model: &Model, images: &[ImageSamples]) -> Result<Vec<ObjectScore>, ModelError> {
+pub fn evaluate(model: &Model, images: &[ImageSamples], consensus_k: usize) -> Result<Vec<ObjectScore>, ModelError> {
     let mut acc: BTreeMap<(String, String), (ObjectScore, [[usize; 2]; 2])> = BTreeMap::new();
     for img in images {
         let key = (img.rec.split.clone(), img.rec.object.clone());
@@ -43,7 +48,10 @@ pub fn evaluate(model: &Model, images: &[ImageSamples]) -> Result<Vec<ObjectScor
             let p = (*s > model.meta.threshold) as usize;
             e.1[l as usize][p] += 1;
         }
-        if let Some((_, px, _)) = best(&img.patches, &scores) { if in_truth(img, px) { e.0.grasp_hits += 1; } }
+        if let Some((_, px, _)) = best(&img.patches, &scores) { if in_truth(img, px) { e.0.top1_hits += 1; } }
+        let mut c: Vec<crate::Candidate> = img.patches.iter().zip(&scores).map(|(p, &s)| crate::Candidate { u: p.u, v: p.v, score: s, patch: *p }).collect();
+        c.sort_by(|a, b| b.score.total_cmp(&a.score));
+        if let Some(px) = crate::grasp_pixel(&c, &img.object, consensus_k) { if in_truth(img, px) { e.0.grasp_hits += 1; } }
     }
     Ok(acc.into_values().map(|(mut s, c)| {
         let (n0, n1) = (c[0][0] + c[0][1], c[1][0] + c[1][1]);
@@ -54,6 +62,7 @@ pub fn evaluate(model: &Model, images: &[ImageSamples]) -> Result<Vec<ObjectScor
         let r1 = if n1 > 0 { c[1][1] as f64 / n1 as f64 } else { f64::NAN };
         s.balanced_accuracy = match (n0 > 0, n1 > 0) { (true, true) => (r0 + r1) / 2.0, (true, false) => r0, _ => r1 };
         s.grasp_success = s.grasp_hits as f64 / s.images.max(1) as f64;
+        s.top1_success = s.top1_hits as f64 / s.images.max(1) as f64;
         s
     }).collect())
 }

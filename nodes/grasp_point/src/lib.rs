@@ -22,3 +22,16 @@ pub fn score_frame(model: &Model, img: &Mat, mask: &Mat, fp: &FeatureParams) -> 
     c.sort_by(|a, b| b.score.total_cmp(&a.score));
     Ok(c)
 }
+
+/// The grasp pixel of a frame: the mean of the best `k` candidates' pixels (a consensus, robust to one stray
+/// top patch), or the best candidate's own pixel when that mean falls off the object (`mask` zero there).
+pub fn grasp_pixel(best_first: &[Candidate], mask: &Mat, k: usize) -> Option<(f64, f64)> {
+    use opencv::prelude::*;
+    let top = best_first.first()?;
+    let n = k.max(1).min(best_first.len());
+    let u = best_first[..n].iter().map(|c| c.u).sum::<f64>() / n as f64;
+    let v = best_first[..n].iter().map(|c| c.v).sum::<f64>() / n as f64;
+    let (x, y) = (u.round() as i32, v.round() as i32);
+    let on = x >= 0 && y >= 0 && x < mask.cols() && y < mask.rows() && mask.at_2d::<u8>(y, x).map(|&m| m != 0).unwrap_or(false);
+    Some(if on { (u, v) } else { (top.u, top.v) })
+}

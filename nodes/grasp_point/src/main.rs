@@ -34,6 +34,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("model_dir", P::String("config/grasp_point".into())),
         ("classifier", P::String("svm".into())),
         ("top_k", P::Integer(5)),
+        ("consensus_k", P::Integer(5)),
         ("diagnostics_period_s", P::Double(1.0)),
     ];
     let mut n = PincerNode::start("grasp_point", &defaults, &cli.node)?;
@@ -41,6 +42,8 @@ async fn run(cli: Cli) -> Result<()> {
     let kind = Kind::parse(&p.string("classifier")).map_err(anyhow::Error::msg)?;
     let top_k = p.i64("top_k");
     if top_k < 1 { anyhow::bail!("top_k must be >= 1, got {top_k}"); }
+    let consensus_k = p.i64("consensus_k");
+    if consensus_k < 1 { anyhow::bail!("consensus_k must be >= 1, got {consensus_k}"); }
     let model = Model::load(&PathBuf::from(p.string("model_dir")), kind)?;
     let fp = model.meta.features.clone();
     let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
@@ -78,17 +81,21 @@ async fn run(cli: Cli) -> Result<()> {
         observations.retain(|&k, _| k > t);
         frames += 1;
         let mut msg = GraspCandidates { header: obs.header.clone(), classifier: kind.name().into(), threshold: model.meta.threshold,
-            observation_status: obs.status, patch_px: PATCH_PX as u32, patches: 0, scoring_ms: 0.0, candidates: vec![] };
+            observation_status: obs.status, patch_px: PATCH_PX as u32, patches: 0, scoring_ms: 0.0,
+            grasp_u: 0.0, grasp_v: 0.0, consensus_k: consensus_k as u32, candidates: vec![] };
         let has_object = matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3;
         if has_object {
             let t0 = std::time::Instant::now();
             let res = to_mat(&img).map_err(|e| anyhow::anyhow!("{e}")).and_then(|bgr| {
                 let contour: Vec<(i32, i32)> = obs.contour.iter().map(|q| (q.x.round() as i32, q.y.round() as i32)).collect();
                 let mask = mask_from_contour(bgr.cols(), bgr.rows(), &contour)?;
-                Ok(grasp_point::score_frame(&model, &bgr, &mask, &fp)?)
+                let c = grasp_point::score_frame(&model, &bgr, &mask, &fp)?;
+                let g = grasp_point::grasp_pixel(&c, &mask, consensus_k as usize);
+                Ok((c, g))
             });
             match res {
-                Ok(c) => {
+                Ok((c, g)) => {
+                    if let Some((u, v)) = g { msg.grasp_u = u; msg.grasp_v = v; }
                     let ms = t0.elapsed().as_secs_f64() * 1e3;
                     ms_sum += ms;
                     scored += 1;

@@ -1,4 +1,4 @@
-//! projection: the grasp pixel (the object's centroid, or grasp_point's best candidate) back-projected with the pinhole model at a known
+//! projection: the grasp pixel (the object's centroid, or grasp_point's grasp pixel) back-projected with the pinhole model at a known
 //! depth into the base frame, grasp yaw from the minimum-area rectangle; publishes pincer_msgs/GraspTarget,
 //! the grasp as geometry_msgs/PoseStamped and the annotated debug image (sensor_msgs/CompressedImage).
 use anyhow::Result;
@@ -137,8 +137,8 @@ async fn run(cli: Cli) -> Result<()> {
             overlay.markers = dets.markers.iter().map(|m| { let iso = pose_to_iso(&m.pose); MarkerAxes { id: m.id, position: iso.translation.vector, rotation: iso.rotation, side: m.side } }).collect();
             let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
             if has_object {
-                // the grasp pixel: the classifier's best candidate when asked for and there is one, else the centroid
-                let best = cands.as_ref().and_then(|c| c.candidates.first().map(|b| ((b.u, b.v), c.classifier.clone())));
+                // the grasp pixel: grasp_point's (the consensus of its best candidates) when asked for and there is one, else the centroid
+                let best = cands.as_ref().filter(|c| !c.candidates.is_empty()).map(|c| ((c.grasp_u, c.grasp_v), c.classifier.clone()));
                 let (pixel, pixel_source) = best.unwrap_or(((obs.centroid_u, obs.centroid_v), "centroid".to_string()));
                 let rect = contour::RotRect { center: (obs.rect_center_u, obs.rect_center_v), long: obs.rect_long, short: obs.rect_short, angle: obs.rect_angle };
                 // depth: the plane of the marker nearest the grasp pixel, else the board plane raised by grasp_height

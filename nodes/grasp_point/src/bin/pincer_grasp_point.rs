@@ -37,6 +37,8 @@ enum Cmd {
         #[arg(long)] data: PathBuf,
         #[arg(long, default_value = "config/grasp_point")] models: PathBuf,
         #[arg(long)] report: PathBuf,
+        /// the grasp pixel is the mean of this many best patches (the node's consensus_k)
+        #[arg(long, default_value_t = 5)] consensus_k: usize,
     },
     /// Features and labels as CSV (for the scikit-learn bench): split,object,image,label,f0..f59, plus the balanced training rows
     Export {
@@ -88,19 +90,19 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Evaluate { data, models, report } => {
+        Cmd::Evaluate { data, models, report, consensus_k } => {
             let lr = Model::load(&models, Kind::Lr)?;
             let svm = Model::load(&models, Kind::Svm)?;
             let (images, skipped) = dataset::load(&data, &["test", "novel"], &fp, 50)?;
             if images.is_empty() { bail!("no test or novel images in {}", data.display()); }
-            let t_lr = evaluate(&lr, &images)?;
-            let t_svm = evaluate(&svm, &images)?;
+            let t_lr = evaluate(&lr, &images, consensus_k)?;
+            let t_svm = evaluate(&svm, &images, consensus_k)?;
             let timing = score_timing(&svm, &data, &images)?;
             std::fs::create_dir_all(&report)?;
-            let md = report_md(&t_lr, &t_svm, &lr, &svm, skipped, &timing);
+            let md = report_md(&t_lr, &t_svm, &lr, &svm, skipped, &timing, consensus_k);
             std::fs::write(report.join("report.md"), &md)?;
             std::fs::write(report.join("results.json"), serde_json::to_string_pretty(&serde_json::json!({
-                "lr": t_lr, "svm": t_svm, "skipped_images": skipped, "score_ms": timing,
+                "lr": t_lr, "svm": t_svm, "skipped_images": skipped, "score_ms": timing, "consensus_k": consensus_k,
                 "lr_train_seconds": lr.meta.train_seconds, "svm_train_seconds": svm.meta.train_seconds,
                 "svm_c": svm.meta.c, "svm_gamma": svm.meta.gamma }))? + "\n")?;
             let ex = examples(&svm, &data, &images)?;
@@ -111,7 +113,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Cmd::Export { data, out, seed, max_per_class } => {
             let (images, _) = dataset::load(&data, &["train", "test", "novel"], &fp, 50)?;
-            let tr: Vec<ImageSamples> = images.iter().filter(|s| s.rec.split == "train").map(|s| ImageSamples { rec: s.rec.clone(), patches: s.patches.clone(), feats: s.feats.clone(), labels: s.labels.clone(), grasp: Mat::default() }).collect();
+            let tr: Vec<ImageSamples> = images.iter().filter(|s| s.rec.split == "train").map(|s| ImageSamples { rec: s.rec.clone(), patches: s.patches.clone(), feats: s.feats.clone(), labels: s.labels.clone(), grasp: Mat::default(), object: Mat::default() }).collect();
             let (x, y, groups, objects) = dataset::balanced(&tr, seed, max_per_class);
             let mut f = std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("create {}", out.display()))?);
             write!(f, "split,object,image,label")?;
@@ -143,6 +145,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             let c = grasp_point::score_frame(&m, &bgr, &mask, &fp)?;
             println!("object: status {}, centroid ({:.1}, {:.1}), {} patches scored by {}", obs.status().name(), obs.centroid.0, obs.centroid.1, c.len(), kind);
+            if let Some(g) = grasp_point::grasp_pixel(&c, &mask, 5) { println!("grasp pixel (mean of the 5 best): ({:.1}, {:.1})", g.0, g.1); }
             for (i, x) in c.iter().take(top).enumerate() { println!("{:2}. pixel ({:.1}, {:.1}) score {:+.3}", i + 1, x.u, x.v, x.score); }
             Ok(())
         }
@@ -171,19 +174,20 @@ fn score_timing(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<serde
 
 const BAXTER_LR: [(&str, f64); 5] = [("martini_glass", 77.34), ("eraser", 58.08), ("thick_pencil", 79.58), ("screwdriver", 76.84), ("cylinder", 77.42)];
 
-fn report_md(lr: &[ObjectScore], svm: &[ObjectScore], mlr: &Model, msvm: &Model, skipped: usize, timing: &serde_json::Value) -> String {
+fn report_md(lr: &[ObjectScore], svm: &[ObjectScore], mlr: &Model, msvm: &Model, skipped: usize, timing: &serde_json::Value, k: usize) -> String {
     let pc = |x: f64| if x.is_nan() { "-".to_string() } else { format!("{:.2} %", 100.0 * x) };
     let mut s = String::new();
     s += "# Grasp-point classification: evaluation\n\n";
     s += "Written by `pincer_grasp_point evaluate` (rerun: `launch_scripts/grasp_point_eval`). Patch accuracy on a class-balanced\n";
     s += "test set (the mean of the two classes' recalls), as the Baxter project balanced its data; plain accuracy over all\n";
-    s += "patches in brackets. Grasp-point success: the share of images whose top-scored patch's pixel lies in the true grasp region.\n\n";
+    s += "patches in brackets. Grasp-point success: the share of images whose grasp pixel lies in the true grasp region; the grasp\n";
+    s += &format!("pixel is the mean of the {k} best patches' pixels (the node's consensus), in brackets the single top-scored patch's pixel.\n\n");
     for (title, split) in [("Table I: held-out synthetic images of the training objects", "test"), ("Table II: objects never used in training", "novel")] {
-        s += &format!("## {title}\n\n| object | images | patches (grasp) | LR accuracy | SVM accuracy | LR grasp-point success | SVM grasp-point success | Baxter project LR |\n|---|---|---|---|---|---|---|---|\n");
+        s += &format!("## {title}\n\n| object | images | patches (grasp) | LR accuracy | SVM accuracy | LR grasp-point success (top patch) | SVM grasp-point success (top patch) | Baxter project LR |\n|---|---|---|---|---|---|---|---|\n");
         for (a, b) in lr.iter().zip(svm).filter(|(a, _)| a.split == split) {
             let baxter = BAXTER_LR.iter().find(|(o, _)| *o == a.object).map(|(_, v)| format!("{v:.2} %")).unwrap_or("-".into());
-            s += &format!("| {} | {} | {} ({}) | {} ({}) | {} ({}) | {} | {} | {} |\n", a.object, a.images, a.patches, a.positives,
-                pc(a.balanced_accuracy), pc(a.accuracy), pc(b.balanced_accuracy), pc(b.accuracy), pc(a.grasp_success), pc(b.grasp_success), baxter);
+            s += &format!("| {} | {} | {} ({}) | {} ({}) | {} ({}) | {} ({}) | {} ({}) | {} |\n", a.object, a.images, a.patches, a.positives,
+                pc(a.balanced_accuracy), pc(a.accuracy), pc(b.balanced_accuracy), pc(b.accuracy), pc(a.grasp_success), pc(a.top1_success), pc(b.grasp_success), pc(b.top1_success), baxter);
         }
         s += "\n";
     }
@@ -193,7 +197,7 @@ fn report_md(lr: &[ObjectScore], svm: &[ObjectScore], mlr: &Model, msvm: &Model,
     s += &format!("Images where the contour algorithm found no object (left out): {skipped}.\n");
     s += &format!("Scoring time per 640x400 frame (features + SVM over the object's box, one thread): median {:.2} ms, p95 {:.2} ms over {} runs.\n",
         timing["median"].as_f64().unwrap_or(f64::NAN), timing["p95"].as_f64().unwrap_or(f64::NAN), timing["frames"]);
-    s += "\n![examples](examples.png)\n\nExamples (SVM): the true grasp region tinted green, patches shaded by score, the top patch boxed red (green box: inside the region).\n";
+    s += "\n![examples](examples.png)\n\nExamples (SVM): the true grasp region tinted green, patches shaded by score (blue low, red high), the top patch boxed, the grasp pixel crossed (green: inside the region, red: outside).\n";
     s
 }
 
@@ -222,7 +226,13 @@ fn examples(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<Mat> {
         if let Some((i, px, _)) = best(&s.patches, &scores) {
             let p = &s.patches[i];
             let ok = in_truth(s, px);
-            imgproc::rectangle(&mut img, Rect::new(p.x - 2, p.y - 2, PATCH_PX + 4, PATCH_PX + 4), if ok { Scalar::new(0.0, 255.0, 0.0, 0.0) } else { Scalar::new(0.0, 0.0, 255.0, 0.0) }, 2, imgproc::LINE_8, 0)?;
+            imgproc::rectangle(&mut img, Rect::new(p.x - 2, p.y - 2, PATCH_PX + 4, PATCH_PX + 4), if ok { Scalar::new(0.0, 255.0, 0.0, 0.0) } else { Scalar::new(0.0, 0.0, 255.0, 0.0) }, 1, imgproc::LINE_8, 0)?;
+        }
+        let mut c: Vec<grasp_point::Candidate> = s.patches.iter().zip(&scores).map(|(p, &v)| grasp_point::Candidate { u: p.u, v: p.v, score: v, patch: *p }).collect();
+        c.sort_by(|a, b| b.score.total_cmp(&a.score));
+        if let Some(px) = grasp_point::grasp_pixel(&c, &s.object, 5) {
+            let col = if in_truth(s, px) { Scalar::new(0.0, 255.0, 0.0, 0.0) } else { Scalar::new(0.0, 0.0, 255.0, 0.0) };
+            imgproc::draw_marker(&mut img, Point::new(px.0.round() as i32, px.1.round() as i32), col, imgproc::MARKER_CROSS, 14, 2, imgproc::LINE_8)?;
         }
         for p in &s.patches { bb = if bb.width == 0 { Rect::new(p.x, p.y, PATCH_PX, PATCH_PX) } else { bb | Rect::new(p.x, p.y, PATCH_PX, PATCH_PX) }; }
         let side = bb.width.max(bb.height) + 30;
