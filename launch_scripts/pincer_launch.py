@@ -20,6 +20,8 @@ import time
 ROOT = os.environ.get("PINCER_ROOT") or os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/pincer/target"), "release")
 ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "grasp_point", "projection", "approach"]
+# started only when named: tool_id needs a trained model (launch_scripts/tool_id_eval writes out/tool_id/model)
+OPTIONAL_NODES = ["tool_id"]
 
 
 def command(node: str, overrides):
@@ -112,9 +114,9 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=0.0, help="stop after S seconds (0 = until Ctrl-C)")
     a = ap.parse_args(argv)
     nodes = [n for n in a.nodes.split(",") if n]
-    unknown = [n for n in nodes if n not in ALL_NODES]
+    unknown = [n for n in nodes if n not in ALL_NODES + OPTIONAL_NODES]
     if unknown:
-        ap.error(f"unknown nodes {unknown}; known: {ALL_NODES}")
+        ap.error(f"unknown nodes {unknown}; known: {ALL_NODES + OPTIONAL_NODES}")
     overrides = []
     for s in a.set:
         node, _, rest = s.partition(":")

@@ -126,6 +126,7 @@ def test_grasp_point_node_on_the_live_stream(probe):
         for seed, obj in [(21, "screwdriver"), (22, "stapler"), (23, "cylinder")]:
             fut = reset.call_async(ResetScene.Request(seed=seed, object_type=obj))
             assert probe.spin(20, lambda: fut.done()) and fut.result().success, fut.result()
+            js.clear()  # the reset sent the arm to its start pose: judge only joint states from now on
             p = fut.result().pose
             r = mat([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w])
             parts = object_parts(obj)

@@ -36,6 +36,66 @@ OBJECTS = {
         for k, w in enumerate((0.016, 0.030, 0.044, 0.058, 0.072))]),
 }
 
+# Hand tools (issue 6): 7 types in 3 sizes, lying flat, x along the long axis. Parts: (name, shape, size, xyz, mass)
+# at the medium size; small and large scale every dimension. TOOL_GRASP_PARTS: the graspable part of each type
+# (what a correct grasp must land on).
+TOOL_SIZES = {"small": 0.75, "medium": 1.0, "large": 1.3}
+METAL = (0.62, 0.62, 0.66, 1)
+
+
+def _washer_parts(r_out=0.015, r_in=0.007, t=0.003):
+    """A flat ring of small square segments around the circle (URDF primitives have no annulus)."""
+    import math
+    r_mid, w = (r_out + r_in) / 2, r_out - r_in
+    k = int(math.ceil(2 * math.pi * r_mid / (w * 0.7)))
+    return [(f"ring{i}", "box", (w * 0.8, w * 0.8, t), (r_mid * math.cos(2 * math.pi * i / k), r_mid * math.sin(2 * math.pi * i / k), t / 2), 0.002)
+            for i in range(k)]
+
+
+TOOLS = {
+    "brush": ((0.70, 0.45, 0.20, 1), [("handle", "box", (0.110, 0.010, 0.010), (-0.025, 0, 0.005), 0.015),
+                                      ("head", "box", (0.050, 0.022, 0.008), (0.055, 0, 0.004), 0.010)], {"handle"}),
+    "hex_key": (METAL, [("long", "box", (0.090, 0.006, 0.006), (0, 0, 0.003), 0.015),
+                        ("short", "box", (0.006, 0.030, 0.006), (0.042, 0.012, 0.003), 0.005)], {"long"}),
+    "open_end_wrench": (METAL, [("shaft", "box", (0.110, 0.012, 0.005), (0, 0, 0.0025), 0.04),
+                                ("head_a", "box", (0.024, 0.032, 0.005), (-0.067, 0, 0.0025), 0.02),
+                                ("head_b", "box", (0.024, 0.028, 0.005), (0.067, 0, 0.0025), 0.02)], {"shaft"}),
+    "combination_wrench": (METAL, [("shaft", "box", (0.120, 0.012, 0.005), (0, 0, 0.0025), 0.04),
+                                   ("open_head", "box", (0.024, 0.032, 0.005), (-0.072, 0, 0.0025), 0.02),
+                                   ("ring_head", "cylinder", (0.015, 0.006), (0.072, 0, 0.003), 0.02)], {"shaft"}),
+    "nail": (METAL, [("shank", "box", (0.075, 0.005, 0.005), (0, 0, 0.0025), 0.006),
+                     ("head", "box", (0.002, 0.012, 0.012), (-0.0385, 0, 0.006), 0.002)], {"shank"}),
+    "washer": (METAL, None, {"ring"}),
+    "screwdriver": ((0.9, 0.35, 0.05, 1), [("handle", "box", (0.090, 0.024, 0.024), (-0.045, 0, 0.012), 0.06),
+                                           ("shaft", "box", (0.100, 0.006, 0.006), (0.050, 0, 0.003), 0.02)], {"handle"}),
+}
+
+
+def tool_parts(kind, size):
+    colour, parts, _ = TOOLS[kind]
+    f = TOOL_SIZES[size]
+    if parts is None:
+        parts = _washer_parts(0.015 * f, 0.007 * f, 0.003 * f)
+        f = 1.0
+    return colour, [(n, sh, tuple(v * f for v in sz), tuple(v * f for v in xyz), m * f ** 3) for n, sh, sz, xyz, m in parts]
+
+
+def tool_grasp_links(kind, size):
+    """Link names of the tool's graspable part (the URDF names a part's link `<tool>_<part>`, the first part's
+    link is the tool itself)."""
+    name = f"tool_{kind}_{size}"
+    _, parts = tool_parts(kind, size)
+    wanted = TOOLS[kind][2]
+    return [name if i == 0 else f"{name}_{p}" for i, (p, *_rest) in enumerate(parts)
+            if p in wanted or p.rstrip("0123456789") in wanted]
+
+
+for _kind in TOOLS:
+    for _size in TOOL_SIZES:
+        _colour, _parts = tool_parts(_kind, _size)
+        OBJECTS[f"tool_{_kind}_{_size}"] = (_colour, 0.8, _parts)
+
+
 GRIPPER_OPEN = 0.046  # widest object the open gripper takes, m (urdf/generate_baxter.py)
 
 

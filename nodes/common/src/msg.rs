@@ -98,7 +98,7 @@ mod tests {
             ("msg/GraspTarget.msg", GraspTarget::FIELDS), ("msg/MarkerDetections.msg", MarkerDetections::FIELDS),
             ("msg/ApproachGoal.msg", ApproachGoal::FIELDS), ("msg/ApproachStep.msg", ApproachStep::FIELDS),
             ("msg/ApproachResult.msg", ApproachResult::FIELDS), ("msg/GraspCandidate.msg", GraspCandidate::FIELDS),
-            ("msg/GraspCandidates.msg", GraspCandidates::FIELDS),
+            ("msg/GraspCandidates.msg", GraspCandidates::FIELDS), ("msg/ToolClassification.msg", ToolClassification::FIELDS),
         ];
         let mut files: Vec<_> = std::fs::read_dir(root.join("msg")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         files.sort();

@@ -361,10 +361,11 @@ class Scene:
         p, q = self.link_pose("right_hand_camera_optical")
         return p, _quat_to_matrix(q)
 
-    def render(self, segmentation: bool = False, depth: bool = False):
+    def render(self, segmentation: bool = False, depth: bool = False, link_index: bool = False):
         """The hand camera's image as an HxWx3 uint8 BGR array; with `segmentation`, also the HxW int32
         array of the body unique id seen at each pixel (-1 for none), for ground truth; with `depth` as well,
-        the HxW float64 depth along the optical axis in metres."""
+        the HxW float64 depth along the optical axis in metres. With `link_index` the segmentation holds
+        body id + ((link index + 1) << 24), as pybullet's ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX."""
         cfg, cam = self.cfg, self.camera
         p, r = self.camera_pose()
         view = pb.computeViewMatrix(p.tolist(), (p + r[:, 2]).tolist(), (-r[:, 1]).tolist())
@@ -373,7 +374,9 @@ class Scene:
         _, _, rgba, zbuf, seg = pb.getCameraImage(cam.width, cam.height, view, proj, renderer=renderer, shadow=0,
                                              lightDirection=list(cfg.light_direction),
                                              lightAmbientCoeff=cfg.light_ambient, lightDiffuseCoeff=cfg.light_diffuse,
-                                             lightSpecularCoeff=cfg.light_specular, physicsClientId=self.client)
+                                             lightSpecularCoeff=cfg.light_specular,
+                                             flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX if link_index else 0,
+                                             physicsClientId=self.client)
         img = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
         bgr = np.ascontiguousarray(img[:, :, 2::-1])
         if cfg.exposure != 1.0 or cfg.camera_noise_std > 0:

@@ -1,0 +1,110 @@
+//! tool_id: for every checked frame with an object, the tool's type (PCA + MLP), size class and rule-based grasp
+//! region, published as pincer_msgs/ToolClassification.
+use anyhow::Result;
+use clap::Parser;
+use futures::StreamExt;
+use grasp_point::features::mask_from_contour;
+use opencv::prelude::*;
+use pincer_common::image::to_mat;
+use pincer_common::msg::pincer::{ObjectObservation, ToolClassification};
+use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image, Point32};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::{NodeArgs, PincerNode};
+use ros2_client::ParameterValue as P;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use tool_id::model::Model;
+use tool_id::{grasp_region, preprocess, refine_mask, SIZES, TOOLS};
+
+#[derive(Parser)]
+#[command(about = "Recognises the hand tool on the board (PCA + MLP), its size class and grasp region")]
+struct Cli {
+    #[command(flatten)]
+    node: NodeArgs,
+}
+
+fn main() {
+    pincer_common::ros::run_node("tool_id", run(Cli::parse()));
+}
+
+async fn run(cli: Cli) -> Result<()> {
+    let defaults = vec![
+        ("input_image", P::String("/pincer/camera/image".into())),
+        ("observation_topic", P::String("/pincer/object/observation".into())),
+        ("classification_topic", P::String("/pincer/tool/classification".into())),
+        ("model_dir", P::String("out/tool_id/model".into())),
+        ("board_distance", P::Double(45.0)),
+        ("diagnostics_period_s", P::Double(1.0)),
+    ];
+    let mut n = PincerNode::start("tool_id", &defaults, &cli.node)?;
+    let p = n.params.clone();
+    let model = Model::load(&PathBuf::from(p.string("model_dir")))?;
+    let diff_threshold = p.f64("board_distance");
+    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
+    let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
+    let out = n.publisher::<ToolClassification>(&p.string("classification_topic"), ToolClassification::TYPE, &qos::reliable(10))?;
+    let diag = diagnostics_publisher(&mut n)?;
+    n.log.info(format!("tool_id up: model from {}, classifications on {}", p.string("model_dir"), p.string("classification_topic")));
+    let (img_s, obs_s) = (img_sub.async_stream(), obs_sub.async_stream());
+    futures::pin_mut!(img_s, obs_s);
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut images: BTreeMap<i64, Image> = BTreeMap::new();
+    let mut observations: BTreeMap<i64, ObjectObservation> = BTreeMap::new();
+    let (mut frames, mut classified, mut errors, mut last_error, mut last_tool) = (0u64, 0u64, 0u64, String::new(), String::new());
+    loop {
+        let t: i64;
+        tokio::select! {
+            _ = pincer_common::ros::shutdown_signal() => break,
+            Some(Ok((m, _))) = img_s.next() => { t = m.header.stamp.to_nanos(); images.insert(t, m); }
+            Some(Ok((m, _))) = obs_s.next() => { t = m.header.stamp.to_nanos(); observations.insert(t, m); }
+            _ = tick.tick() => {
+                let level = if errors > 0 || frames == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+                let msg = if !last_error.is_empty() { last_error.clone() } else if frames == 0 { "no frames yet".into() } else { format!("{classified} frames classified, last: {last_tool}") };
+                let values = [("frames", frames.to_string()), ("classified", classified.to_string()), ("errors", errors.to_string())];
+                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "tool_id: classification", &msg, &values)] }).await;
+                continue
+            }
+        }
+        while images.len() > 6 { images.pop_first(); }
+        while observations.len() > 6 { observations.pop_first(); }
+        if !(images.contains_key(&t) && observations.contains_key(&t)) { continue }
+        let (img, obs) = (images.remove(&t).unwrap(), observations.remove(&t).unwrap());
+        images.retain(|&k, _| k > t);
+        observations.retain(|&k, _| k > t);
+        frames += 1;
+        let mut msg = ToolClassification { header: obs.header.clone(), observation_status: obs.status, tool_names: TOOLS.iter().map(|s| s.to_string()).collect(), ..Default::default() };
+        if matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3 {
+            let res = to_mat(&img).map_err(|e| anyhow::anyhow!("{e}")).and_then(|bgr| {
+                let contour: Vec<(i32, i32)> = obs.contour.iter().map(|q| (q.x.round() as i32, q.y.round() as i32)).collect();
+                let filled = mask_from_contour(bgr.cols(), bgr.rows(), &contour)?;
+                let board = [obs.board_bgr[0] as f64, obs.board_bgr[1] as f64, obs.board_bgr[2] as f64];
+                let mask = refine_mask(&bgr, &filled, board, diff_threshold)?;
+                let Some((x, clean, frame, area)) = preprocess(&bgr, &mask, model.meta.options.min_area_px)? else { return Ok(None) };
+                let pr = model.predict(&x, area)?;
+                let r = grasp_region(TOOLS[pr.tool], &clean, &frame, model.meta.options.half_band_px)?;
+                Ok(Some((pr, r, area)))
+            });
+            match res {
+                Ok(Some((pr, r, area))) => {
+                    classified += 1;
+                    msg.has_tool = true;
+                    msg.tool = TOOLS[pr.tool].into();
+                    last_tool = msg.tool.clone();
+                    msg.scores = pr.scores.to_vec();
+                    msg.size = SIZES[pr.size].into();
+                    msg.area_px = area;
+                    (msg.grasp_u, msg.grasp_v) = r.point;
+                    msg.rule = r.rule.into();
+                    msg.region = r.corners.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect();
+                    msg.axis_angle = r.angle;
+                    last_error.clear();
+                }
+                Ok(None) => {}
+                Err(e) => { errors += 1; last_error = format!("frame not classified: {e:#}"); n.log.error(last_error.clone()); }
+            }
+        }
+        let _ = out.async_publish(msg).await;
+    }
+    n.log.info("tool_id: shutting down");
+    Ok(())
+}
