@@ -3,6 +3,7 @@
 pub mod image;
 pub mod kinematics;
 pub mod msg;
+pub mod pair;
 pub mod params;
 pub mod ros;
 pub mod tf;

@@ -10,9 +10,9 @@ use pincer_common::image::to_mat;
 use pincer_common::msg::pincer::{GraspCandidate, GraspCandidates, ObjectObservation};
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::pair::StampPairs;
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -55,15 +55,15 @@ async fn run(cli: Cli) -> Result<()> {
     futures::pin_mut!(img_s, obs_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     // frames wait here (by stamp) until both their image and their observation are in
-    let mut images: BTreeMap<i64, Image> = BTreeMap::new();
-    let mut observations: BTreeMap<i64, ObjectObservation> = BTreeMap::new();
+    // frames wait here (by stamp) until both their image and their observation are in
+    let mut pairs: StampPairs<Image, ObjectObservation> = StampPairs::new(6);
     let (mut frames, mut scored, mut errors, mut ms_sum, mut last_error) = (0u64, 0u64, 0u64, 0.0f64, String::new());
     loop {
-        let t: i64;
+        let pair: Option<(Image, ObjectObservation)>;
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some(Ok((m, _))) = img_s.next() => { t = m.header.stamp.to_nanos(); images.insert(t, m); }
-            Some(Ok((m, _))) = obs_s.next() => { t = m.header.stamp.to_nanos(); observations.insert(t, m); }
+            Some(Ok((m, _))) = img_s.next() => { pair = pairs.push_a(m.header.stamp.to_nanos(), m); }
+            Some(Ok((m, _))) = obs_s.next() => { pair = pairs.push_b(m.header.stamp.to_nanos(), m); }
             _ = tick.tick() => {
                 let level = if errors > 0 || frames == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
                 let msg = if !last_error.is_empty() { last_error.clone() } else if frames == 0 { "no frames yet".into() } else { format!("{scored} frames scored") };
@@ -73,12 +73,7 @@ async fn run(cli: Cli) -> Result<()> {
                 continue
             }
         }
-        while images.len() > 6 { images.pop_first(); }
-        while observations.len() > 6 { observations.pop_first(); }
-        if !(images.contains_key(&t) && observations.contains_key(&t)) { continue }
-        let (img, obs) = (images.remove(&t).unwrap(), observations.remove(&t).unwrap());
-        images.retain(|&k, _| k > t);
-        observations.retain(|&k, _| k > t);
+        let Some((img, obs)) = pair else { continue };
         frames += 1;
         let mut msg = GraspCandidates { header: obs.header.clone(), classifier: kind.name().into(), threshold: model.meta.threshold,
             observation_status: obs.status, patch_px: PATCH_PX as u32, patches: 0, scoring_ms: 0.0,

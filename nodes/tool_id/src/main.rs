@@ -9,9 +9,9 @@ use pincer_common::image::to_mat;
 use pincer_common::msg::pincer::{ObjectObservation, ToolClassification};
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image, Point32};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::pair::StampPairs;
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use tool_id::model::Model;
 use tool_id::{grasp_region, preprocess, refine_mask, SIZES, TOOLS};
@@ -48,15 +48,15 @@ async fn run(cli: Cli) -> Result<()> {
     let (img_s, obs_s) = (img_sub.async_stream(), obs_sub.async_stream());
     futures::pin_mut!(img_s, obs_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
-    let mut images: BTreeMap<i64, Image> = BTreeMap::new();
-    let mut observations: BTreeMap<i64, ObjectObservation> = BTreeMap::new();
+    // frames wait here (by stamp) until both their image and their observation are in
+    let mut pairs: StampPairs<Image, ObjectObservation> = StampPairs::new(6);
     let (mut frames, mut classified, mut errors, mut last_error, mut last_tool) = (0u64, 0u64, 0u64, String::new(), String::new());
     loop {
-        let t: i64;
+        let pair: Option<(Image, ObjectObservation)>;
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some(Ok((m, _))) = img_s.next() => { t = m.header.stamp.to_nanos(); images.insert(t, m); }
-            Some(Ok((m, _))) = obs_s.next() => { t = m.header.stamp.to_nanos(); observations.insert(t, m); }
+            Some(Ok((m, _))) = img_s.next() => { pair = pairs.push_a(m.header.stamp.to_nanos(), m); }
+            Some(Ok((m, _))) = obs_s.next() => { pair = pairs.push_b(m.header.stamp.to_nanos(), m); }
             _ = tick.tick() => {
                 let level = if errors > 0 || frames == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
                 let msg = if !last_error.is_empty() { last_error.clone() } else if frames == 0 { "no frames yet".into() } else { format!("{classified} frames classified, last: {last_tool}") };
@@ -65,12 +65,7 @@ async fn run(cli: Cli) -> Result<()> {
                 continue
             }
         }
-        while images.len() > 6 { images.pop_first(); }
-        while observations.len() > 6 { observations.pop_first(); }
-        if !(images.contains_key(&t) && observations.contains_key(&t)) { continue }
-        let (img, obs) = (images.remove(&t).unwrap(), observations.remove(&t).unwrap());
-        images.retain(|&k, _| k > t);
-        observations.retain(|&k, _| k > t);
+        let Some((img, obs)) = pair else { continue };
         frames += 1;
         let mut msg = ToolClassification { header: obs.header.clone(), observation_status: obs.status, tool_names: TOOLS.iter().map(|s| s.to_string()).collect(), ..Default::default() };
         if matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3 {
