@@ -26,6 +26,8 @@ enum Cmd {
     },
     /// Recognition, grasp detection and size class per tool on every split; report.md, results.json, confusion.png, examples.png
     Evaluate { #[arg(long)] data: PathBuf, #[arg(long, default_value = "out/tool_id/model")] model: PathBuf, #[arg(long)] report: PathBuf },
+    /// The preprocessed 500x200 images of every split as PNGs plus labels.csv (for the scikit-learn bench)
+    Export { #[arg(long)] data: PathBuf, #[arg(long)] out: PathBuf },
     /// Classify one image: tool, scores, size class, grasp region
     Classify { image: PathBuf, #[arg(long, default_value = "out/tool_id/model")] model: PathBuf, #[arg(long)] annotate: Option<PathBuf> },
 }
@@ -165,6 +167,19 @@ fn run(cli: Cli) -> Result<()> {
             for (i, t) in examples.iter().enumerate() { t.copy_to(&mut Mat::roi_mut(&mut grid, Rect::new((i % cols) as i32 * 200, (i / cols) as i32 * 200, 200, 200))?)?; }
             imgcodecs::imwrite(&report.join("examples.png"), &grid, &core::Vector::new())?;
             println!("{md}");
+            Ok(())
+        }
+        Cmd::Export { data, out } => {
+            let (s, skipped) = load(&data, &["train", "test", "random"], o.min_area_px)?;
+            std::fs::create_dir_all(&out)?;
+            let mut csv = String::from("file,split,tool,size,area_px\n");
+            for (i, x) in s.iter().enumerate() {
+                let name = format!("{i:04}.png");
+                imgcodecs::imwrite(&out.join(&name), &x.img, &core::Vector::new())?;
+                csv += &format!("{name},{},{},{},{}\n", x.rec.split, x.rec.tool, x.rec.size, x.area);
+            }
+            std::fs::write(out.join("labels.csv"), csv)?;
+            eprintln!("wrote {} preprocessed images ({skipped} without a tool) to {}", s.len(), out.display());
             Ok(())
         }
         Cmd::Classify { image, model, annotate } => {

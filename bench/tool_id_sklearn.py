@@ -1,0 +1,127 @@
+#!/usr/bin/env python3
+"""scikit-learn PCA + MLPClassifier on exactly Pincer's preprocessed tool images, side by side with Pincer.
+
+Exports the 500x200 images with `pincer_tool_id export` (the same preprocessing: outline minus holes, area
+opening, turned to the long axis, fitted into 500x200), trains scikit-learn's PCA(200) and an
+MLPClassifier(100 hidden, logistic units, SGD with momentum: backprop) on the training split in its four flips
+(as Pincer trains), predicts with the same four-flip average, and prints recognition per split next to
+Pincer's `results.json`, with both training times.
+
+  python bench/tool_id_sklearn.py --data out/tool_id/data --results docs/tool_id/results.json --model out/tool_id/model
+"""
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import zlib
+import struct
+
+import numpy as np
+
+TOOLS = ["brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver"]
+
+
+def read_grey_png(path):
+    d = open(path, "rb").read()
+    i, idat, w, h = 8, b"", None, None
+    while i < len(d):
+        n = struct.unpack(">I", d[i:i + 4])[0]
+        t, c = d[i + 4:i + 8], d[i + 8:i + 8 + n]
+        if t == b"IHDR":
+            w, h, _, ct = struct.unpack(">IIBB", c[:10])
+            if ct != 0:
+                raise SystemExit(f"{path}: not a grey PNG")
+        elif t == b"IDAT":
+            idat += c
+        i += 12 + n
+    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(h, w + 1)
+    out = np.zeros((h, w), np.int16)
+    prev = np.zeros(w, np.int16)
+    for y in range(h):  # undo the PNG row filters (OpenCV writes them)
+        f, row = raw[y, 0], raw[y, 1:].astype(np.int16)
+        if f == 1:
+            row = row.copy()
+            for x in range(1, w):
+                row[x] = (row[x] + row[x - 1]) & 255
+        elif f == 2:
+            row = (row + prev) & 255
+        elif f == 3:
+            row = row.copy()
+            for x in range(w):
+                row[x] = (row[x] + ((row[x - 1] if x else 0) + prev[x]) // 2) & 255
+        elif f == 4:
+            row = row.copy()
+            for x in range(w):
+                a, b, c = (row[x - 1] if x else 0), prev[x], (prev[x - 1] if x else 0)
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                row[x] = (row[x] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        out[y] = row
+        prev = row
+    return out.astype(np.float32) / 255.0
+
+
+def flips(img):
+    return [img, img[::-1, :], img[:, ::-1], img[::-1, ::-1]]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--results", required=True, help="Pincer's results.json (pincer_tool_id evaluate)")
+    ap.add_argument("--model", default="out/tool_id/model", help="Pincer's model (model.json gives its training time)")
+    ap.add_argument("--bin", default=os.path.join(os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")), "pincer_tool_id"))
+    ap.add_argument("--out", help="write the comparison as JSON here")
+    a = ap.parse_args(argv)
+    try:
+        from sklearn.decomposition import PCA
+        from sklearn.neural_network import MLPClassifier
+    except ImportError:
+        sys.exit("scikit-learn is not installed: run launch_scripts/setup")
+    ours = json.load(open(a.results))
+    meta = json.load(open(os.path.join(a.model, "model.json")))
+    with tempfile.TemporaryDirectory() as tmp:
+        print("exporting preprocessed images ...", file=sys.stderr)
+        subprocess.run([a.bin, "export", "--data", a.data, "--out", tmp], check=True, stderr=subprocess.DEVNULL)
+        rows = list(csv.DictReader(open(os.path.join(tmp, "labels.csv"))))
+        imgs = [read_grey_png(os.path.join(tmp, r["file"])) for r in rows]
+    split = np.array([r["split"] for r in rows])
+    y = np.array([TOOLS.index(r["tool"]) for r in rows])
+    tr = np.nonzero(split == "train")[0]
+    X = np.stack([f.ravel() for i in tr for f in flips(imgs[i])])
+    Y = np.repeat(y[tr], 4)
+    t0 = time.monotonic()
+    pca = PCA(n_components=min(200, len(X) - 1), random_state=1).fit(X)
+    Z = pca.transform(X)
+    scale = Z[:, 0].std()
+    mlp = MLPClassifier(hidden_layer_sizes=(100,), activation="logistic", solver="sgd", momentum=0.1, learning_rate_init=0.05,
+                        max_iter=3000, tol=1e-6, random_state=1).fit(Z / scale, Y)
+    t_train = time.monotonic() - t0
+    print(f"scikit-learn: PCA + MLP trained in {t_train:.1f} s ({mlp.n_iter_} iterations)", file=sys.stderr)
+    out = {"sklearn_train_seconds": t_train, "sklearn_iterations": int(mlp.n_iter_), "pincer_train_seconds": meta["train_seconds"],
+           "pincer_iterations": meta["iterations"], "splits": {}}
+    print("\n| split | images | Pincer recognition | scikit-learn recognition |\n|---|---|---|---|")
+    for sp in ("train", "test", "random"):
+        idx = np.nonzero(split == sp)[0]
+        if not len(idx):
+            continue
+        prob = np.mean([mlp.predict_proba(pca.transform(np.stack([flips(imgs[i])[k].ravel() for i in idx])) / scale) for k in range(4)], axis=0)
+        acc = float(np.mean(prob.argmax(1) == y[idx]))
+        t = ours["totals"][sp]
+        mine = t[1] / t[0]
+        out["splits"][sp] = dict(images=int(len(idx)), pincer=mine, sklearn=acc)
+        print(f"| {sp} | {len(idx)} | {100 * mine:.1f} % | {100 * acc:.1f} % |")
+    print(f"\ntraining time, Pincer / scikit-learn: {meta['train_seconds']:.1f} s / {t_train:.1f} s = {meta['train_seconds'] / t_train:.2f}x; "
+          f"iterations: Pincer {meta['iterations']}, scikit-learn {mlp.n_iter_}")
+    if a.out:
+        json.dump(out, open(a.out, "w"), indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
