@@ -67,8 +67,8 @@ fn load(dir: &Path, splits: &[&str], min_area: i32) -> Result<(Vec<Sample>, usiz
 
 fn idx(list: &[&str], s: &str) -> Result<usize> { list.iter().position(|x| *x == s).ok_or_else(|| anyhow::anyhow!("unknown class '{s}'")) }
 
-/// Grasp detection: the grasp point lies on the tool's graspable part (within 1 px) and the region holds no
-/// other object (the truth mask's object pixels outside this tool: none in these scenes, checked anyway).
+/// Grasp detection: the grasp point lies on the tool's graspable part (within 1 px). The second
+/// condition, no part of another object in the region, is not tested: every scene holds one tool.
 fn grasp_ok(truth: &Mat, r: &tool_id::GraspRegion) -> Result<bool> {
     let (x, y) = (r.point.0.round() as i32, r.point.1.round() as i32);
     let mut on = false;
