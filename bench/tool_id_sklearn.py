@@ -17,52 +17,10 @@ import subprocess
 import sys
 import tempfile
 import time
-import zlib
-import struct
 
 import numpy as np
 
 TOOLS = ["brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver"]
-
-
-def read_grey_png(path):
-    d = open(path, "rb").read()
-    i, idat, w, h = 8, b"", None, None
-    while i < len(d):
-        n = struct.unpack(">I", d[i:i + 4])[0]
-        t, c = d[i + 4:i + 8], d[i + 8:i + 8 + n]
-        if t == b"IHDR":
-            w, h, _, ct = struct.unpack(">IIBB", c[:10])
-            if ct != 0:
-                raise SystemExit(f"{path}: not a grey PNG")
-        elif t == b"IDAT":
-            idat += c
-        i += 12 + n
-    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(h, w + 1)
-    out = np.zeros((h, w), np.int16)
-    prev = np.zeros(w, np.int16)
-    for y in range(h):  # undo the PNG row filters (OpenCV writes them)
-        f, row = raw[y, 0], raw[y, 1:].astype(np.int16)
-        if f == 1:
-            row = row.copy()
-            for x in range(1, w):
-                row[x] = (row[x] + row[x - 1]) & 255
-        elif f == 2:
-            row = (row + prev) & 255
-        elif f == 3:
-            row = row.copy()
-            for x in range(w):
-                row[x] = (row[x] + ((row[x - 1] if x else 0) + prev[x]) // 2) & 255
-        elif f == 4:
-            row = row.copy()
-            for x in range(w):
-                a, b, c = (row[x - 1] if x else 0), prev[x], (prev[x - 1] if x else 0)
-                p = a + b - c
-                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
-                row[x] = (row[x] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
-        out[y] = row
-        prev = row
-    return out.astype(np.float32) / 255.0
 
 
 def flips(img):
@@ -89,7 +47,7 @@ def main(argv=None):
         print("exporting preprocessed images ...", file=sys.stderr)
         subprocess.run([a.bin, "export", "--data", a.data, "--out", tmp], check=True, stderr=subprocess.DEVNULL)
         rows = list(csv.DictReader(open(os.path.join(tmp, "labels.csv"))))
-        imgs = [read_grey_png(os.path.join(tmp, r["file"])) for r in rows]
+        imgs = np.fromfile(os.path.join(tmp, "images.u8"), np.uint8).reshape(len(rows), 200, 500).astype(np.float32) / 255.0
     split = np.array([r["split"] for r in rows])
     y = np.array([TOOLS.index(r["tool"]) for r in rows])
     tr = np.nonzero(split == "train")[0]

@@ -62,3 +62,11 @@ def probe(domain):
 def start_graph(nodes, overrides=(), log_dir=None):
     from pincer_launch import Graph
     return Graph(nodes, log_dir=log_dir, overrides=overrides, quiet=True).start()
+
+
+def ik_look_down(xyz, yaw):
+    """Joint names and angles that put the hand camera straight above `xyz` (base frame) at `yaw` (Rust IK)."""
+    from pincer_moves import look_down
+    sol = look_down([xyz], yaw)[0]
+    assert sol["ok"], sol
+    return sol["joint_names"], sol["joints"]

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, start_graph
+from conftest import ROOT, ik_look_down, start_graph
 
 BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
 TOOL = os.path.join(BIN, "pincer_grasp_point")
@@ -93,13 +93,6 @@ def test_bad_inputs_give_clear_errors(tmp_path):
     assert p.returncode == 1 and "retrain" in p.stderr
 
 
-def ik_look_down(xyz, yaw):
-    from pincer_moves import look_down
-    sol = look_down([xyz], yaw)[0]
-    assert sol["ok"], sol
-    return sol["joint_names"], sol["joints"]
-
-
 def test_grasp_point_node_on_the_live_stream(probe):
     """Over DDS: grasp_point scores the live frames and projection back-projects its best candidate; the grasp
     lands in the object's true grasp region (judged in the object's own frame from the simulator's pose)."""
@@ -108,9 +101,7 @@ def test_grasp_point_node_on_the_live_stream(probe):
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
     from pincer_moves import reached, trajectory
-    from pincer_sim.perception_dataset import mat, object_parts
-    sys.path.insert(0, os.path.join(ROOT, "urdf"))
-    import generate_objects
+    from pincer_sim.perception_dataset import generate_objects, mat, object_parts
 
     nodes = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "grasp_point", "projection"]
     g = start_graph(nodes, overrides=[("projection", "pixel_source:=grasp_point"), ("projection", "debug_image:=false")])
@@ -131,8 +122,8 @@ def test_grasp_point_node_on_the_live_stream(probe):
             r = mat([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w])
             parts = object_parts(obj)
             link = np.array([p.position.x, p.position.y, p.position.z - 0.93]) - r @ np.array(parts[0][2])
-            region = generate_objects.grasp_region(parts)
-            x0, x1, _, _ = generate_objects.footprint_box(parts)
+            region = generate_objects().grasp_region(parts)
+            x0, x1, _, _ = generate_objects().footprint_box(parts)
             mid = link + r @ np.array([(x0 + x1) / 2, 0.0, 0.0])
             names, joints = ik_look_down((mid[0], mid[1], -0.196 + 0.32), math.atan2(r[1, 0], r[0, 0]) + 0.4)
             pub.publish(trajectory(names, joints, 2.0))

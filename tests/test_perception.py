@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, start_graph
+from conftest import ROOT, ik_look_down, start_graph
 
 BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
 PERCEPTION = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection"]
@@ -95,13 +95,6 @@ def jpeg_size(data: bytes):
             return w, h
         i += 2 + length
     raise AssertionError("no SOF marker")
-
-
-def ik_look_down(xyz, yaw):
-    from pincer_moves import look_down
-    sol = look_down([xyz], yaw)[0]
-    assert sol["ok"], sol
-    return sol["joint_names"], sol["joints"]
 
 
 def test_perception_nodes_on_the_live_stream(probe):

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from conftest import ROOT, start_graph
+from conftest import ROOT, ik_look_down, start_graph
 
 BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
 TOOL = os.path.join(BIN, "pincer_tool_id")
@@ -85,7 +85,7 @@ def test_tool_id_node_on_the_live_stream(trained, probe):
     from pincer_msgs.srv import ResetScene
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
-    from pincer_moves import look_down, reached, trajectory
+    from pincer_moves import reached, trajectory
 
     nodes = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "tool_id"]
     g = start_graph(nodes, overrides=[("tool_id", f"model_dir:={trained['model']}")])
@@ -102,10 +102,9 @@ def test_tool_id_node_on_the_live_stream(trained, probe):
                                                       object_pose=Pose2D(x=0.58, y=-0.30, theta=yaw)))
             assert probe.spin(20, lambda: fut.done()) and fut.result().success, fut.result()
             js.clear()  # the reset sent the arm to its start pose: judge only joint states from now on
-            sol = look_down([(0.58, -0.30, -0.196 + 0.3048)], math.pi / 2)[0]
-            assert sol["ok"], sol
-            pub.publish(trajectory(sol["joint_names"], sol["joints"], 2.0))
-            assert probe.spin(15, lambda: reached(js, sol["joint_names"], sol["joints"])), f"{kind}: arm did not reach the view"
+            names, joints = ik_look_down((0.58, -0.30, -0.196 + 0.3048), math.pi / 2)
+            pub.publish(trajectory(names, joints, 2.0))
+            assert probe.spin(15, lambda: reached(js, names, joints)), f"{kind}: arm did not reach the view"
             probe.spin(1.0)
             got.clear()
             assert probe.spin(10, lambda: len(got) >= 3), len(got)

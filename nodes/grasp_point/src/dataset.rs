@@ -93,7 +93,7 @@ pub fn load(dir: &Path, splits: &[&str], fp: &FeatureParams, progress: usize) ->
 /// The training set: every patch of the images, the majority class subsampled (seeded) to the minority's
 /// size, each class capped at `max_per_class` (0 = no cap). Also returns each sample's group: the index of its
 /// object in `objects` (sorted names), for leave-one-object-out cross-validation.
-pub fn balanced(images: &[ImageSamples], seed: u64, max_per_class: usize) -> (Vec<Feature>, Vec<i32>, Vec<usize>, Vec<String>) {
+pub fn balanced(images: &[&ImageSamples], seed: u64, max_per_class: usize) -> (Vec<Feature>, Vec<i32>, Vec<usize>, Vec<String>) {
     let objects: Vec<String> = images.iter().map(|s| s.rec.object.clone()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
     let mut pos: Vec<(&Feature, usize)> = vec![];
     let mut neg: Vec<(&Feature, usize)> = vec![];

@@ -4,7 +4,7 @@
 //! true grasp region, and the same for the single top-scored patch's pixel.
 use crate::dataset::ImageSamples;
 use crate::features::Patch;
-use crate::model::{Model, ModelError};
+use crate::model::{balanced_of_counts, Model, ModelError};
 use opencv::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -49,18 +49,14 @@ pub fn evaluate(model: &Model, images: &[ImageSamples], consensus_k: usize) -> R
             e.1[l as usize][p] += 1;
         }
         if let Some((_, px, _)) = best(&img.patches, &scores) { if in_truth(img, px) { e.0.top1_hits += 1; } }
-        let mut c: Vec<crate::Candidate> = img.patches.iter().zip(&scores).map(|(p, &s)| crate::Candidate { u: p.u, v: p.v, score: s, patch: *p }).collect();
-        c.sort_by(|a, b| b.score.total_cmp(&a.score));
-        if let Some(px) = crate::grasp_pixel(&c, &img.object, consensus_k) { if in_truth(img, px) { e.0.grasp_hits += 1; } }
+        if let Some(px) = crate::grasp_pixel(&crate::candidates(&img.patches, &scores), &img.object, consensus_k) { if in_truth(img, px) { e.0.grasp_hits += 1; } }
     }
     Ok(acc.into_values().map(|(mut s, c)| {
         let (n0, n1) = (c[0][0] + c[0][1], c[1][0] + c[1][1]);
         s.patches = n0 + n1;
         s.positives = n1;
         s.accuracy = (c[0][0] + c[1][1]) as f64 / s.patches.max(1) as f64;
-        let r0 = if n0 > 0 { c[0][0] as f64 / n0 as f64 } else { f64::NAN };
-        let r1 = if n1 > 0 { c[1][1] as f64 / n1 as f64 } else { f64::NAN };
-        s.balanced_accuracy = match (n0 > 0, n1 > 0) { (true, true) => (r0 + r1) / 2.0, (true, false) => r0, _ => r1 };
+        s.balanced_accuracy = balanced_of_counts(&c);
         s.grasp_success = s.grasp_hits as f64 / s.images.max(1) as f64;
         s.top1_success = s.top1_hits as f64 / s.images.max(1) as f64;
         s

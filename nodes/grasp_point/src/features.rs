@@ -188,11 +188,10 @@ pub fn describe(img: &Mat, mask: &Mat, p: &FeatureParams) -> opencv::Result<(Vec
     let bbox = imgproc::bounding_rect(mask)?;
     if bbox.width == 0 || bbox.height == 0 { return Ok((vec![], vec![], None)); }
     let Some(frame) = object_frame(mask, bbox)? else { return Ok((vec![], vec![], None)) };
-    let grey = img;
     let m = p.margin_px;
     let roi = Rect::new((bbox.x - m).max(0), (bbox.y - m).max(0), 0, 0);
-    let roi = Rect::new(roi.x, roi.y, ((bbox.x + bbox.width + m).min(grey.cols()) - roi.x).max(1), ((bbox.y + bbox.height + m).min(grey.rows()) - roi.y).max(1));
-    let samples = sample_evenly(&edge_points(&grey, roi, p)?, p.samples);
+    let roi = Rect::new(roi.x, roi.y, ((bbox.x + bbox.width + m).min(img.cols()) - roi.x).max(1), ((bbox.y + bbox.height + m).min(img.rows()) - roi.y).max(1));
+    let samples = sample_evenly(&edge_points(img, roi, p)?, p.samples);
     let radii = [0, 1, 2].map(|i| p.scale_fractions[i] * frame.length);
     let cells = patches(mask, bbox, p)?;
     let feats = cells.iter().map(|c| {

@@ -17,10 +17,14 @@ pub struct Candidate { pub u: f64, pub v: f64, pub score: f32, pub patch: Patch 
 /// Scores every patch of the object in `mask` and returns the candidates best first.
 pub fn score_frame(model: &Model, img: &Mat, mask: &Mat, fp: &FeatureParams) -> Result<Vec<Candidate>, ModelError> {
     let (patches, feats, _) = describe(img, mask, fp)?;
-    let scores = model.scores(&feats)?;
-    let mut c: Vec<Candidate> = patches.iter().zip(&scores).map(|(p, &s)| Candidate { u: p.u, v: p.v, score: s, patch: *p }).collect();
+    Ok(candidates(&patches, &model.scores(&feats)?))
+}
+
+/// Patches with their scores as candidates, best first.
+pub fn candidates(patches: &[Patch], scores: &[f32]) -> Vec<Candidate> {
+    let mut c: Vec<Candidate> = patches.iter().zip(scores).map(|(p, &s)| Candidate { u: p.u, v: p.v, score: s, patch: *p }).collect();
     c.sort_by(|a, b| b.score.total_cmp(&a.score));
-    Ok(c)
+    c
 }
 
 /// The grasp pixel of a frame: the mean of the best `k` candidates' pixels (a consensus, robust to one stray

@@ -122,6 +122,11 @@ fn rows_of(m: &Mat, idx: &[usize]) -> Result<Mat, opencv::Error> {
 pub fn balanced_accuracy(truth: &[i32], pred: &[i32]) -> f64 {
     let mut c = [[0usize; 2]; 2];
     for (&t, &p) in truth.iter().zip(pred) { c[(t == 1) as usize][(p == 1) as usize] += 1; }
+    balanced_of_counts(&c)
+}
+
+/// The same from counts c[truth][predicted]; a class without samples is left out (NaN when both are empty).
+pub fn balanced_of_counts(c: &[[usize; 2]; 2]) -> f64 {
     let r = |k: usize| { let n = c[k][0] + c[k][1]; if n == 0 { f64::NAN } else { c[k][k] as f64 / n as f64 } };
     match (r(0).is_nan(), r(1).is_nan()) { (false, false) => (r(0) + r(1)) / 2.0, (false, true) => r(0), _ => r(1) }
 }
@@ -244,10 +249,6 @@ impl Model {
         if x.is_empty() { return Ok(vec![]); }
         let m = to_mat(x, &self.meta.mean, &self.meta.scale)?;
         Ok(self.raw(&m)?.into_iter().map(|r| r * self.meta.sign).collect())
-    }
-
-    pub fn predict(&self, x: &[Feature]) -> Result<Vec<i32>, ModelError> {
-        Ok(self.scores(x)?.into_iter().map(|s| (s > self.meta.threshold) as i32).collect())
     }
 
     pub fn save(&self, dir: &Path) -> Result<(), ModelError> {

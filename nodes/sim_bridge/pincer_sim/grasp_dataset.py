@@ -28,33 +28,24 @@ import time
 
 import numpy as np
 
-from .perception_dataset import DEFAULT_IK, Ik, hover_view, inside_pose, link_frame, mat, object_parts
+from .perception_dataset import DEFAULT_IK, Ik, generate_objects, hover_view, inside_pose, link_frame, mat, object_parts
 from .pngio import write_png, write_png_grey
-from .scene import REPO, Scene, SceneConfig
+from .scene import Scene, SceneConfig
 
 TRAIN_OBJECTS = ("pencil", "thick_pencil", "eraser", "martini_glass")
 NOVEL_OBJECTS = ("screwdriver", "cylinder", "stapler")
 
 
-def generator():
-    sys.path.insert(0, os.path.join(REPO, "urdf"))
-    try:
-        import generate_objects
-    finally:
-        sys.path.pop(0)
-    return generate_objects
-
-
 def box_centre(parts):
     """Centre of the footprint box in the link frame (where the camera looks, so long objects fit)."""
-    x0, x1, y0, y1 = generator().footprint_box(parts)
+    x0, x1, y0, y1 = generate_objects().footprint_box(parts)
     return (x0 + x1) / 2, (y0 + y1) / 2
 
 
 def resized(obj, rng, tmpdir, length_range, width_range):
     """A training object with its length scaled by one random factor and its cross-section by another (size
     randomisation: the classifier must not learn one pencil's proportions). Returns (urdf path, parts)."""
-    g = generator()
+    g = generate_objects()
     colour, friction, parts5 = g.OBJECTS[obj]
     sx, sw = rng.uniform(*length_range), rng.uniform(*width_range)
     scaled = []
@@ -131,7 +122,7 @@ def main(argv=None):
         ap.error("image counts must be >= 0")
     if not 0.1 <= a.min_height <= a.max_height <= 0.6:
         ap.error("need 0.1 <= --min-height <= --max-height <= 0.6")
-    g = generator()
+    g = generate_objects()
     train_objs = [o for o in a.objects.split(",") if o]
     novel_objs = [o for o in a.novel_objects.split(",") if o]
     for o in train_objs + novel_objs:

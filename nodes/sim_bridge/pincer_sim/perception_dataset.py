@@ -32,14 +32,19 @@ DEFAULT_IK = os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.expanduser(
 STATUS = {"ok": 0, "no_board": 1, "no_object": 2, "several_blobs": 3, "touches_edge": 4}
 
 
-def object_parts(name: str):
-    """[(shape, size, xyz)] of a built-in object, from urdf/generate_objects.py (the source of the URDFs)."""
+def generate_objects():
+    """urdf/generate_objects.py as a module: the source of the object URDFs, their parts and grasp rules."""
     sys.path.insert(0, os.path.join(REPO, "urdf"))
     try:
-        import generate_objects
+        import generate_objects as g
     finally:
         sys.path.pop(0)
-    _, _, parts = generate_objects.OBJECTS[name]
+    return g
+
+
+def object_parts(name: str):
+    """[(shape, size, xyz)] of a built-in object, from urdf/generate_objects.py (the source of the URDFs)."""
+    _, _, parts = generate_objects().OBJECTS[name]
     return [(shape, size, xyz) for _, shape, size, xyz, _ in parts]
 
 
@@ -212,11 +217,17 @@ def hover_view(scene, ik, rng, xy_base, height_above_board, yaw_spread, long_axi
         sol = ik.look_down((xy_base[0], xy_base[1], z), math.pi / 2, seed=scene.cfg.start_joints)
     if not sol["ok"]:
         return None
-    scene.reset_arm(sol["joints"])
+    return teleport_arm(scene, sol["joints"])
+
+
+def teleport_arm(scene, joints):
+    """Puts the arm at `joints` (a few steps to settle the gripper, then exactly there again: the camera must be
+    where the IK put it). Returns the joints."""
+    scene.reset_arm(joints)
     for _ in range(3):
         scene.step()
-    scene.reset_arm(sol["joints"])  # teleport again: the camera must be exactly where the IK put it
-    return sol["joints"]
+    scene.reset_arm(joints)
+    return joints
 
 
 def main(argv=None):

@@ -25,8 +25,8 @@ import time
 import numpy as np
 import pybullet as pb
 
-from .grasp_dataset import box_centre, generator
-from .perception_dataset import DEFAULT_IK, Ik, hover_view, inside_pose, link_frame, mat, object_parts
+from .grasp_dataset import box_centre
+from .perception_dataset import DEFAULT_IK, Ik, generate_objects, hover_view, inside_pose, link_frame, mat, object_parts, teleport_arm
 from .pngio import write_png, write_png_grey
 from .scene import Scene, SceneConfig
 
@@ -38,13 +38,7 @@ TEST_ANGLES = (45, 135, 225, 315)
 def look_from_above(scene, ik, xy_base, height):
     z = scene.board_top_z - scene.cfg.base_xyz[2] + height
     sol = ik.look_down((xy_base[0], xy_base[1], z), math.pi / 2, seed=scene.cfg.start_joints)
-    if not sol["ok"]:
-        return None
-    scene.reset_arm(sol["joints"])
-    for _ in range(3):
-        scene.step()
-    scene.reset_arm(sol["joints"])
-    return sol["joints"]
+    return teleport_arm(scene, sol["joints"]) if sol["ok"] else None
 
 
 def truth_mask(scene, grasp_links):
@@ -75,7 +69,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.repeats < 1 or a.random < 0:
         ap.error("--repeats must be >= 1 and --random >= 0")
-    g = generator()
+    g = generate_objects()
     kinds = [k for k in a.tools.split(",") if k] or list(g.TOOLS)
     for k in kinds:
         if k not in g.TOOLS:
@@ -97,7 +91,7 @@ def main(argv=None):
             cx, cy = box_centre(parts)
             scene.cfg.exposure = float(rng.uniform(0.7, 1.4)) if split == "random" else 1.0
             if split == "random":
-                x, y, yaw = inside_pose(scene, name, rng, parts=parts)
+                x, y, yaw = inside_pose(scene, name, rng)
             else:
                 yaw = math.radians(ang) + (math.radians(rng.uniform(-4, 4)) if split == "train" else 0.0)
                 jit = rng.uniform(-0.005, 0.005, 2) if split == "train" else (0.0, 0.0)

@@ -96,8 +96,7 @@ pub struct GraspRegion { pub point: (f64, f64), pub corners: [(f64, f64); 4], pu
 
 /// The paper's rules, on the cleaned mask and its frame.
 pub fn grasp_region(tool: &str, mask: &Mat, f: &ObjectFrame, half_band_px: f64) -> opencv::Result<GraspRegion> {
-    let pts = core::Vector::<core::Point>::new();
-    let mut nz = pts;
+    let mut nz = core::Vector::<core::Point>::new();
     core::find_non_zero(mask, &mut nz)?;
     let rect = imgproc::min_area_rect(&nz)?;
     let (point, rule) = match tool {

@@ -1,6 +1,6 @@
 //! PCA (OpenCV) + backprop MLP 200-100-7 (OpenCV ANN_MLP) + size classes; saved as `<dir>/model.json`,
 //! `<dir>/mlp.yml` and `<dir>/pca.bin` (mean and eigenvectors, little-endian f32).
-use crate::{OUT_H, OUT_W, SIZES, TOOLS};
+use crate::{OUT_H, OUT_W};
 use opencv::core::{self, Mat, Ptr, TermCriteria};
 use opencv::ml::{self, ANN_MLP, TrainData};
 use opencv::prelude::*;
@@ -78,7 +78,7 @@ impl Model {
         mlp.set_term_criteria(TermCriteria::new(core::TermCriteria_COUNT, 1, 0.0)?)?;
         let td = TrainData::create_def(&x, ml::ROW_SAMPLE, &y)?;
         mlp.train_with_data(&td, 0)?;
-        let (mut it, mut last, mut acc, mut converged) = (1usize, f64::MAX, 0.0, false);
+        let (mut it, mut acc, mut converged) = (1usize, 0.0, false);
         while it < o.max_iterations {
             mlp.train_with_data(&td, ml::ANN_MLP_UPDATE_WEIGHTS)?;
             it += 1;
@@ -97,8 +97,6 @@ impl Model {
                 if progress && it % 100 == 0 { eprintln!("  mlp iteration {it}: training error {mse:.5}, training accuracy {:.1} %", 100.0 * acc); }
                 // converged: every training image right and the mean squared error below `target_error`
                 if acc == 1.0 && mse < o.target_error { converged = true; break; }
-                let _ = last;
-                last = mse;
             }
         }
         // size classes: mean area of each (tool, size)
@@ -171,9 +169,6 @@ impl Model {
         let mlp = ANN_MLP::load(mp.to_string_lossy().as_ref())?;
         Ok(Model { meta, mean, vectors, mlp })
     }
-
-    pub fn tool_name(i: usize) -> &'static str { TOOLS[i] }
-    pub fn size_name(i: usize) -> &'static str { SIZES[i] }
 }
 
 /// The image and its flips about the long axis, the short axis and both: a tool's canonical direction from its

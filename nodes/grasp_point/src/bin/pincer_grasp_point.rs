@@ -76,7 +76,7 @@ fn run(cli: Cli) -> Result<()> {
             let ks = kinds(&kind)?;
             let (images, skipped) = dataset::load(&data, &["train"], &fp, 50)?;
             if images.is_empty() { bail!("no training images in {}", data.display()); }
-            let (x, y, groups, objects) = dataset::balanced(&images, seed, max_per_class);
+            let (x, y, groups, objects) = dataset::balanced(&images.iter().collect::<Vec<_>>(), seed, max_per_class);
             let all: usize = images.iter().map(|s| s.labels.len()).sum();
             let pos: usize = images.iter().map(|s| s.labels.iter().filter(|&&l| l == 1).count()).sum();
             eprintln!("train: {} images ({skipped} without an object), {all} patches, {pos} grasping points; balanced set {} patches of {}", images.len(), x.len(), objects.join(", "));
@@ -113,7 +113,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Cmd::Export { data, out, seed, max_per_class } => {
             let (images, _) = dataset::load(&data, &["train", "test", "novel"], &fp, 50)?;
-            let tr: Vec<ImageSamples> = images.iter().filter(|s| s.rec.split == "train").map(|s| ImageSamples { rec: s.rec.clone(), patches: s.patches.clone(), feats: s.feats.clone(), labels: s.labels.clone(), grasp: Mat::default(), object: Mat::default() }).collect();
+            let tr: Vec<&ImageSamples> = images.iter().filter(|s| s.rec.split == "train").collect();
             let (x, y, groups, objects) = dataset::balanced(&tr, seed, max_per_class);
             let mut f = std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("create {}", out.display()))?);
             write!(f, "split,object,image,label")?;
@@ -155,14 +155,12 @@ fn run(cli: Cli) -> Result<()> {
 /// Per-frame scoring time (features + SVM over the object's bounding box, 640x400), median and p95 in ms.
 fn score_timing(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<serde_json::Value> {
     let fp = &m.meta.features;
-    let mut finder = contour::Finder::new(contour::Params::default())?;
     let mut t = vec![];
     for s in images.iter().take(60) {
         let bgr = imgcodecs::imread(&data.join(&s.rec.image), imgcodecs::IMREAD_COLOR)?;
-        let Ok((mask, _)) = dataset::object_mask(&bgr, &mut finder)? else { continue };
         for _ in 0..3 {
             let t0 = std::time::Instant::now();
-            let c = grasp_point::score_frame(m, &bgr, &mask, fp)?;
+            let c = grasp_point::score_frame(m, &bgr, &s.object, fp)?;
             t.push(t0.elapsed().as_secs_f64() * 1e3);
             std::hint::black_box(c);
         }
@@ -228,9 +226,7 @@ fn examples(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<Mat> {
             let ok = in_truth(s, px);
             imgproc::rectangle(&mut img, Rect::new(p.x - 2, p.y - 2, PATCH_PX + 4, PATCH_PX + 4), if ok { Scalar::new(0.0, 255.0, 0.0, 0.0) } else { Scalar::new(0.0, 0.0, 255.0, 0.0) }, 1, imgproc::LINE_8, 0)?;
         }
-        let mut c: Vec<grasp_point::Candidate> = s.patches.iter().zip(&scores).map(|(p, &v)| grasp_point::Candidate { u: p.u, v: p.v, score: v, patch: *p }).collect();
-        c.sort_by(|a, b| b.score.total_cmp(&a.score));
-        if let Some(px) = grasp_point::grasp_pixel(&c, &s.object, 5) {
+        if let Some(px) = grasp_point::grasp_pixel(&grasp_point::candidates(&s.patches, &scores), &s.object, 5) {
             let col = if in_truth(s, px) { Scalar::new(0.0, 255.0, 0.0, 0.0) } else { Scalar::new(0.0, 0.0, 255.0, 0.0) };
             imgproc::draw_marker(&mut img, Point::new(px.0.round() as i32, px.1.round() as i32), col, imgproc::MARKER_CROSS, 14, 2, imgproc::LINE_8)?;
         }

@@ -26,7 +26,7 @@ enum Cmd {
     },
     /// Recognition, grasp detection and size class per tool on every split; report.md, results.json, confusion.png, examples.png
     Evaluate { #[arg(long)] data: PathBuf, #[arg(long, default_value = "out/tool_id/model")] model: PathBuf, #[arg(long)] report: PathBuf },
-    /// The preprocessed 500x200 images of every split as PNGs plus labels.csv (for the scikit-learn bench)
+    /// The preprocessed 500x200 images of every split as images.u8 (row after row, one byte per pixel) plus labels.csv (for the scikit-learn bench)
     Export { #[arg(long)] data: PathBuf, #[arg(long)] out: PathBuf },
     /// Classify one image: tool, scores, size class, grasp region
     Classify { image: PathBuf, #[arg(long, default_value = "out/tool_id/model")] model: PathBuf, #[arg(long)] annotate: Option<PathBuf> },
@@ -172,12 +172,13 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Export { data, out } => {
             let (s, skipped) = load(&data, &["train", "test", "random"], o.min_area_px)?;
             std::fs::create_dir_all(&out)?;
-            let mut csv = String::from("file,split,tool,size,area_px\n");
+            let mut csv = String::from("index,split,tool,size,area_px\n");
+            let mut bytes = Vec::with_capacity(s.len() * (tool_id::OUT_W * tool_id::OUT_H) as usize);
             for (i, x) in s.iter().enumerate() {
-                let name = format!("{i:04}.png");
-                imgcodecs::imwrite(&out.join(&name), &x.img, &core::Vector::new())?;
-                csv += &format!("{name},{},{},{},{}\n", x.rec.split, x.rec.tool, x.rec.size, x.area);
+                bytes.extend_from_slice(x.img.try_clone()?.data_bytes()?);
+                csv += &format!("{i},{},{},{},{}\n", x.rec.split, x.rec.tool, x.rec.size, x.area);
             }
+            std::fs::write(out.join("images.u8"), bytes)?;
             std::fs::write(out.join("labels.csv"), csv)?;
             eprintln!("wrote {} preprocessed images ({skipped} without a tool) to {}", s.len(), out.display());
             Ok(())
