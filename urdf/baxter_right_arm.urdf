@@ -237,17 +237,17 @@
   </joint>
   <link name="right_gripper_l_finger">
     <inertial>
-      <origin xyz="0 0.007 0.045" rpy="0 0 0"/>
+      <origin xyz="0 0.0055 0.045" rpy="0 0 0"/>
       <mass value="0.05"/>
       <inertia ixx="3.41667e-05" ixy="0" ixz="0" iyy="3.57667e-05" iyz="0" izz="2.43333e-06"/>
     </inertial>
     <visual>
-      <origin xyz="0 0.007 0.045" rpy="0 0 0"/>
+      <origin xyz="0 0.0055 0.045" rpy="0 0 0"/>
       <geometry><box size="0.022 0.01 0.09"/></geometry>
       <material name="silver"/>
     </visual>
     <collision>
-      <origin xyz="0 0.007 0.045" rpy="0 0 0"/>
+      <origin xyz="0 0.0055 0.045" rpy="0 0 0"/>
       <geometry><box size="0.022 0.01 0.09"/></geometry>
     </collision>
   </link>
@@ -256,22 +256,22 @@
     <child link="right_gripper_l_finger"/>
     <origin xyz="0 0 0.03" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0.021" effort="40" velocity="0.1"/>
+    <limit lower="0" upper="0.0225" effort="40" velocity="0.1"/>
     <dynamics damping="1.0" friction="0.0"/>
   </joint>
   <link name="right_gripper_r_finger">
     <inertial>
-      <origin xyz="0 -0.007 0.045" rpy="0 0 0"/>
+      <origin xyz="0 -0.0055 0.045" rpy="0 0 0"/>
       <mass value="0.05"/>
       <inertia ixx="3.41667e-05" ixy="0" ixz="0" iyy="3.57667e-05" iyz="0" izz="2.43333e-06"/>
     </inertial>
     <visual>
-      <origin xyz="0 -0.007 0.045" rpy="0 0 0"/>
+      <origin xyz="0 -0.0055 0.045" rpy="0 0 0"/>
       <geometry><box size="0.022 0.01 0.09"/></geometry>
       <material name="silver"/>
     </visual>
     <collision>
-      <origin xyz="0 -0.007 0.045" rpy="0 0 0"/>
+      <origin xyz="0 -0.0055 0.045" rpy="0 0 0"/>
       <geometry><box size="0.022 0.01 0.09"/></geometry>
     </collision>
   </link>
@@ -280,7 +280,7 @@
     <child link="right_gripper_r_finger"/>
     <origin xyz="0 0 0.03" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="0" upper="0.021" effort="40" velocity="0.1"/>
+    <limit lower="0" upper="0.0225" effort="40" velocity="0.1"/>
     <mimic joint="right_gripper_l_finger_joint" multiplier="1" offset="0"/>
     <dynamics damping="1.0" friction="0.0"/>
   </joint>

@@ -9,6 +9,7 @@ serves /sim/reset. Parameters: config/sim_bridge.yaml (pass --ros-args --params-
 """
 from __future__ import annotations
 
+import math
 import os
 import queue
 import sys
@@ -35,7 +36,7 @@ def main(argv=None):
     from builtin_interfaces.msg import Time
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Image, CameraInfo, JointState
-    from geometry_msgs.msg import WrenchStamped, PoseStamped
+    from geometry_msgs.msg import WrenchStamped, PoseStamped, Pose2D
     from trajectory_msgs.msg import JointTrajectory
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from pincer_msgs.msg import GripperState, GripperCommand
@@ -52,7 +53,7 @@ def main(argv=None):
                   joint_state_hz=100.0, clock_hz=100.0, gripper_state_hz=50.0, wrench_hz=50.0, ground_truth_hz=10.0,
                   diagnostics_period_s=2.0, gripper_max_force=40.0, base_xyz=list(defaults.base_xyz),
                   board_center=list(defaults.board_center), board_size=list(defaults.board_size),
-                  start_joints=list(defaults.start_joints), exposure=1.0)
+                  start_joints=list(defaults.start_joints), exposure=1.0, gui=False)
     P = {k: node.declare_parameter(k, v).value for k, v in params.items()}
     log = node.get_logger()
 
@@ -79,7 +80,7 @@ def main(argv=None):
                       camera_width=P["camera_width"], camera_height=P["camera_height"],
                       camera_fovy_deg=P["camera_fovy_deg"], renderer=P["renderer"],
                       gripper_max_force=P["gripper_max_force"], start_joints=tuple(P["start_joints"]),
-                      exposure=P["exposure"])
+                      exposure=P["exposure"], gui=bool(P["gui"]))
     try:
         scene = Scene(cfg)
     except SceneError as e:
@@ -113,6 +114,9 @@ def main(argv=None):
     def on_gripper(msg: GripperCommand):
         commands.put(("gripper", msg))
 
+    def on_displace(msg):
+        commands.put(("displace", msg))
+
     def on_reset(req, resp):
         done = threading.Event()
         box = {}
@@ -131,6 +135,8 @@ def main(argv=None):
     node.create_subscription(JointTrajectory, "/robot/limb/right/joint_command", on_trajectory, reliable)
     node.create_subscription(GripperCommand, "/robot/end_effector/right_gripper/command", on_gripper, reliable)
     node.create_service(ResetScene, "/sim/reset", on_reset)
+    # tests knock the object aside through this (dx, dy in the base frame, dtheta about z)
+    node.create_subscription(Pose2D, "/sim/displace_object", on_displace, reliable)
 
     def on_set_parameters(changes):
         from rcl_interfaces.msg import SetParametersResult
@@ -183,17 +189,23 @@ def main(argv=None):
                 follower.set(now, scene.joint_positions(), list(msg.joint_names), pts)
             except ValueError as e:
                 log.error(f"rejected joint trajectory: {e}")
+        elif kind == "displace":
+            m = cmd[1]
+            scene.displace_object(m.x, m.y, m.theta)
+            log.info(f"object displaced by ({m.x:.3f}, {m.y:.3f}) m, {math.degrees(m.theta):.1f} deg")
+            publish_ground_truth(stamp(scene.sim_time))
         elif kind == "gripper":
             scene.set_gripper(cmd[1].position, cmd[1].force_limit)
         elif kind == "reset":
             req, box, done = cmd[1], cmd[2], cmd[3]
             try:
                 pose = (req.object_pose.x, req.object_pose.y, req.object_pose.theta) if req.use_pose else None
-                pos, orn = scene.reset(seed=req.seed, obj=req.object_urdf or req.object_type or P["object"], pose=pose,
-                                       with_marker=req.with_marker, marker_id=req.marker_id)
+                got = scene.reset(seed=req.seed, obj=req.object_urdf or req.object_type or P["object"], pose=pose,
+                                  with_marker=req.with_marker, marker_id=req.marker_id)
                 follower.clear()
-                box.update(ok=True, message=f"scene reset: {scene.object_name} seed {req.seed}", name=scene.object_name,
-                           pose=(tuple(pos), tuple(orn)))
+                box.update(ok=True, message=f"scene reset: {scene.object_name} seed {req.seed}", name=scene.object_name)
+                if got is not None:
+                    box["pose"] = (tuple(got[0]), tuple(got[1]))
                 log.info(box["message"])
                 publish_ground_truth(stamp(scene.sim_time))
             except SceneError as e:

@@ -21,8 +21,8 @@ ROBOT_URDF = os.path.join(URDF_DIR, "baxter_right_arm.urdf")
 BUILTIN_OBJECTS = ("box", "cylinder", "screwdriver", "stapler")
 ARM_JOINTS = ("right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2")
 FINGER_JOINTS = ("right_gripper_l_finger_joint", "right_gripper_r_finger_joint")
-FINGER_INNER_GAP = 0.002  # must match urdf/generate_baxter.py
-FINGER_STROKE = 0.021
+FINGER_INNER_GAP = 0.0005 # must match urdf/generate_baxter.py
+FINGER_STROKE = 0.0225
 
 
 class SceneError(ValueError):
@@ -47,6 +47,7 @@ class SceneConfig:
     camera_near: float = 0.01
     camera_far: float = 3.0
     renderer: str = "egl"                             # egl (Mesa, ~3x faster) | tiny
+    gui: bool = False                                 # pybullet's GUI window (needs a display)
     # The EGL renderer ignores the ambient/diffuse/specular coefficients and lightColor (measured: no pixel
     # changes) and draws a specular streak through the image centre and a seam across the board for any light
     # from above; (0, 0, -1) gives an evenly lit board (pixel std 0.1 vs 25-38 for oblique lights).
@@ -98,9 +99,11 @@ def _quat_to_matrix(q):
 class Scene:
     def __init__(self, cfg: Optional[SceneConfig] = None):
         self.cfg = cfg or SceneConfig()
-        self.client = pb.connect(pb.DIRECT)
+        self.client = pb.connect(pb.GUI if self.cfg.gui else pb.DIRECT)
+        if self.client < 0:
+            raise SceneError("pybullet could not open its GUI (no display?); run headless")
         self._egl = None
-        if self.cfg.renderer == "egl":
+        if self.cfg.renderer == "egl" and not self.cfg.gui:
             self._load_egl()
         self.camera = camera_model(self.cfg)
         self._tmp = tempfile.TemporaryDirectory(prefix="pincer_sim_")
@@ -209,7 +212,7 @@ class Scene:
         moving = v > 1e-3 and abs(q[0] - self.gripper_target) > 5e-4
         return dict(position=opening, max_position=2 * FINGER_INNER_GAP + 2 * FINGER_STROKE, force=force,
                     max_force=self.cfg.gripper_max_force, force_limit=self.gripper_force_limit, moving=moving,
-                    gripping=force > 0.1 * self.cfg.gripper_max_force and q[0] > 1e-4)
+                    gripping=force > 0.1 * self.cfg.gripper_max_force and q[0] > 5e-5)
 
     def wrench(self):
         """Force/torque at the wrist (the right_hand joint), in the right_hand frame."""
@@ -243,8 +246,9 @@ class Scene:
 
     def reset(self, seed: int = 0, obj: str = "box", pose=None, with_marker=False, marker_id=0, settle_s=0.5):
         """Re-seed the scene: arm to its start pose, gripper open, the object placed on the board.
-        pose: (x, y, yaw) with x, y in the base frame, or None for a random pose from the seed."""
-        urdf = self.object_urdf(obj)
+        pose: (x, y, yaw) with x, y in the base frame, or None for a random pose from the seed.
+        obj "none" leaves the board empty (the object pose is then None)."""
+        urdf = None if obj == "none" else self.object_urdf(obj)
         if with_marker:
             marker_png = os.path.join(URDF_DIR, "markers", f"aruco_4x4_50_{int(marker_id)}.png")
             if not os.path.isfile(marker_png):
@@ -261,6 +265,11 @@ class Scene:
         self.gripper_force_limit = self.cfg.gripper_max_force
         self.reset_arm(self.cfg.start_joints)
         bx, by, bz = self.cfg.base_xyz
+        if urdf is None:
+            self.object_name, self.marker_id = "none", None
+            for _ in range(int(settle_s * self.cfg.physics_hz)):
+                self.step()
+            return None
         q = pb.getQuaternionFromEuler([0, 0, yaw])
         try:
             oid = pb.loadURDF(urdf, basePosition=[bx + x, by + y, self.board_top_z + 0.001], baseOrientation=q,
@@ -335,6 +344,8 @@ class Scene:
 
     def displace_object(self, dx: float, dy: float, dyaw: float = 0.0):
         """Move the object on the board (tests use it to knock it aside)."""
+        if self.object_id is None:
+            return
         pos, orn = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
         yaw = pb.getEulerFromQuaternion(orn)[2] + dyaw
         pb.resetBasePositionAndOrientation(self.object_id, [pos[0] + dx, pos[1] + dy, pos[2]],

@@ -1,0 +1,44 @@
+# grasp_exec: the grasp trial state machine (nodes/grasp_exec). Units: m, rad, s (sim time), N.
+grasp_exec:
+  ros__parameters:
+    use_sim_time: true
+    urdf: urdf/baxter_right_arm.urdf
+    board_plane_z: -0.196           # board top in base
+    grasp_height: 0.015             # the grasp pixel is back-projected onto the board plane raised by this
+    tcp_grasp_height: 0.011         # right_gripper above the board at the grasp: fingertips 1 mm above it
+    pregrasp_height: 0.10           # TCP above the board before the straight descent
+    lift_height: 0.12               # TCP above the board after the lift
+    approach_height: 0.35           # camera height of the approach (reach check)
+    descend_speed: 0.08             # m/s for the descent and the lift
+    force_fraction: 0.1             # the grip holds when force > this x the gripper's max force
+    closed_gap_m: 0.0011            # ... and the fingers are not closed on nothing
+    open_gap_m: 0.046
+    settle_s: 0.25                  # frames and forces are read this long after the arm stopped
+    observe_frames: 3               # grasp pixel: median over this many frames
+    frame_timeout_s: 3.0
+    no_object_frames: 3             # an empty board for this many frames ends the trial: no_object
+    approach_timeout_s: 60.0
+    motion_timeout_s: 15.0
+    close_timeout_s: 3.0
+    trial_timeout_s: 240.0
+    max_attempts: 5                 # then one visual-servo attempt
+    default_grasp_source: grasp_point   # grasp_point | tool_id (a TrialGoal may choose)
+    approach_policy: lspi
+    result_dir: out/trial/results   # <trial_id>.json per trial
+    track_half_window_px: 60        # SIFT grasp patch: window half side
+    track_min_inliers: 4
+    goal_topic: /pincer/trial/goal
+    event_topic: /pincer/trial/event
+    result_topic: /pincer/trial/result
+    observation_topic: /pincer/object/observation
+    candidates_topic: /pincer/grasp/candidates
+    tool_topic: /pincer/tool/classification
+    image_topic: /pincer/camera/image
+    camera_info_topic: /pincer/camera/camera_info
+    joint_states_topic: /robot/joint_states
+    gripper_state_topic: /robot/end_effector/right_gripper/state
+    gripper_command_topic: /robot/end_effector/right_gripper/command
+    approach_goal_topic: /pincer/approach/goal
+    approach_result_topic: /pincer/approach/result
+    motion_goal_topic: /pincer/motion/goal
+    motion_result_topic: /pincer/motion/result

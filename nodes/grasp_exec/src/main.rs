@@ -1,0 +1,555 @@
+//! grasp_exec: the grasp trial as an explicit state machine. On a TrialGoal (/pincer/trial/goal):
+//! check_reach (is there an object, can the camera and the gripper get to it) -> approach (the approach node's
+//! learned stepping) -> observe (grasp pixel from grasp_point or tool_id over a few frames, back-projected with
+//! the pinhole model, gripper yaw from the minimum-area rectangle; the grasp patch kept for SIFT) -> descend
+//! (motion node: pre-grasp, then a straight line down) -> close (force > 10 % of max, else the attempt failed)
+//! -> lift -> recheck (force still there: grasped). A failed attempt releases, re-approaches and re-tracks the
+//! patch with SIFT; after `max_attempts` failures one visual-servo attempt grasps under the optical axis once
+//! the approach has centred the object. Every wait is bounded on sim time; every trial ends with exactly one
+//! TrialResult, published and written to `result_dir/<trial_id>.json`.
+use anyhow::{anyhow, Result};
+use clap::Parser;
+use futures::StreamExt;
+use grasp_exec::track::{Patch, TrackOptions};
+use grasp_exec::trial::{grip_holds, median, median_axis, Attempt, Reason, Stage, TrialRecord};
+use motion::{look_down, Chain};
+use nalgebra::{Isometry3, Vector3};
+use opencv::core::{Mat, Point, Scalar, Vector as CvVector};
+use opencv::prelude::*;
+use pincer_common::image::{to_mat, Pinhole};
+use pincer_common::kinematics::Robot;
+use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, GraspCandidates, GripperCommand, GripperState, MotionGoal, MotionResult,
+                                 ObjectObservation, ToolClassification, TrialAttempt, TrialEvent, TrialGoal, TrialResult};
+use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, JointState, Point as PointMsg};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos, SimClock};
+use pincer_common::tf::to_pose;
+use pincer_common::{NodeArgs, PincerNode};
+use projection::DepthSource;
+use ros2_client::ParameterValue as P;
+use std::collections::{BTreeMap, HashMap};
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+#[derive(Parser)]
+#[command(about = "The grasp trial: approach, grasp point, descend, close, force check, lift, recheck, retries with SIFT re-tracking, visual-servo fallback")]
+struct Cli {
+    #[command(flatten)]
+    node: NodeArgs,
+}
+
+fn main() {
+    pincer_common::ros::run_node("grasp_exec", run(Cli::parse()));
+}
+
+const KEEP: usize = 30;
+
+#[derive(Default)]
+struct Latest {
+    joints: HashMap<String, f64>,
+    obs: BTreeMap<i64, ObjectObservation>,
+    cands: BTreeMap<i64, GraspCandidates>,
+    tools: BTreeMap<i64, ToolClassification>,
+    images: BTreeMap<i64, Image>,
+    info: Option<CameraInfo>,
+    gripper: Option<GripperState>,
+    approach: Vec<ApproachResult>,
+    motion: HashMap<u32, MotionResult>,
+    goals: Vec<TrialGoal>,
+}
+
+fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) { while m.len() > n { m.pop_first(); } }
+
+struct Cfg {
+    board_z: f64, plane_h: f64, tcp_h: f64, pregrasp_h: f64, lift_h: f64, approach_h: f64, descend_speed: f64,
+    force_fraction: f64, closed_gap: f64, open_gap: f64, settle: f64, observe_frames: usize, frame_timeout: f64,
+    no_object_frames: usize, approach_timeout: f64, motion_timeout: f64, close_timeout: f64, trial_timeout: f64,
+    max_attempts: u32, default_source: String, policy: String, result_dir: PathBuf,
+}
+
+struct Ctx {
+    cam_chain: Chain,
+    latest: Arc<Mutex<Latest>>,
+    clock: SimClock,
+    cfg: Cfg,
+    track: TrackOptions,
+    motion_pub: ros2_client::Publisher<MotionGoal>,
+    approach_pub: ros2_client::Publisher<ApproachGoal>,
+    gripper_pub: ros2_client::Publisher<GripperCommand>,
+    event_pub: ros2_client::Publisher<TrialEvent>,
+    log: pincer_common::ros::Logger,
+    next_motion: Mutex<u32>,
+}
+
+/// One camera frame's view of the object: observation, the chosen source's grasp pixel, the image.
+struct Frame { obs: ObjectObservation, pixel: Option<(f64, f64)>, tool: Option<String>, image: Option<Image> }
+
+fn has_object(o: &ObjectObservation) -> bool { matches!(o.status, 0 | 3 | 4) && o.area_px > 0.0 }
+
+fn now(c: &SimClock) -> f64 { c.now().to_sec() }
+
+async fn sleep_ms(ms: u64) { tokio::time::sleep(std::time::Duration::from_millis(ms)).await }
+
+impl Ctx {
+    fn joints(&self) -> Option<Vec<f64>> {
+        let l = self.latest.lock().unwrap();
+        self.cam_chain.joint_names.iter().map(|n| l.joints.get(n).copied()).collect()
+    }
+
+    async fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String) {
+        let _ = self.event_pub.async_publish(TrialEvent { header: header(&self.clock, "base"), trial_id: trial.into(), attempt,
+                                                          stage: stage.name().into(), message: message.clone() }).await;
+        self.log.info(format!("trial {trial} attempt {attempt}: {} {message}", stage.name()));
+    }
+
+    /// Sim-time wait until `f` gives Some, or None after `timeout` s.
+    async fn wait_for<T>(&self, timeout: f64, mut f: impl FnMut(&mut Latest) -> Option<T>) -> Option<T> {
+        let t0 = now(&self.clock);
+        loop {
+            if let Some(v) = f(&mut self.latest.lock().unwrap()) { return Some(v) }
+            if now(&self.clock) - t0 > timeout { return None }
+            sleep_ms(10).await;
+        }
+    }
+
+    /// The first frame whose observation is stamped at least `settle` s from now, with the source's pixel
+    /// (waited for up to 0.5 s more) and its image when asked for.
+    async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
+        let after = ((now(&self.clock) + self.cfg.settle) * 1e9) as i64;
+        let obs = self.wait_for(self.cfg.settle + self.cfg.frame_timeout, |l| l.obs.range(after..).next().map(|(_, o)| o.clone())).await?;
+        let t = obs.header.stamp.to_nanos();
+        let needs_pixel = source.is_some() && has_object(&obs);
+        let got = self.wait_for(0.5, |l| {
+            let (pixel, tool) = match source {
+                Some("tool_id") => match l.tools.get(&t) {
+                    Some(c) if c.has_tool => (Some(Some((c.grasp_u, c.grasp_v))), Some(c.tool.clone())),
+                    Some(_) => (Some(None), None),
+                    None => (None, None),
+                },
+                Some(_) => match l.cands.get(&t) {
+                    Some(c) if !c.candidates.is_empty() => (Some(Some((c.grasp_u, c.grasp_v))), None),
+                    Some(_) => (Some(None), None),
+                    None => (None, None),
+                },
+                None => (Some(None), None),
+            };
+            let image = l.images.get(&t).cloned();
+            let ready = (!needs_pixel || pixel.is_some()) && (!want_image || image.is_some());
+            ready.then(|| (pixel.flatten(), tool, image))
+        }).await;
+        let (pixel, tool, image) = got.unwrap_or((None, None, None));
+        Some(Frame { obs, pixel, tool, image })
+    }
+
+    async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
+        let id = { let mut n = self.next_motion.lock().unwrap(); *n += 1; *n };
+        let goal = MotionGoal { header: header(&self.clock, "base"), id, tip: tip.into(), pose: to_pose(pose), straight_line: straight, max_speed: speed, check_only };
+        if self.motion_pub.async_publish(goal).await.is_err() { return MotionResult { id, outcome: "failed".into(), message: "could not publish the goal".into(), ..Default::default() } }
+        self.wait_for(self.cfg.motion_timeout, |l| l.motion.remove(&id)).await
+            .unwrap_or(MotionResult { id, outcome: "failed".into(), message: format!("no answer from motion within {:.0} s", self.cfg.motion_timeout), ..Default::default() })
+    }
+
+    /// Commands the gripper and waits (sim time) until the fingers stop, at least 0.3 s; the state then.
+    async fn gripper(&self, opening: f64) -> Option<GripperState> {
+        let _ = self.gripper_pub.async_publish(GripperCommand { header: header(&self.clock, "right_gripper"), position: opening, force_limit: 0.0 }).await;
+        let t0 = now(&self.clock);
+        let clock = self.clock.clone();
+        self.wait_for(self.cfg.close_timeout, |l| l.gripper.as_ref().filter(|g| now(&clock) - t0 > 0.3 && !g.moving && g.header.stamp.to_sec() > t0 + 0.25).cloned()).await
+            .or_else(|| self.latest.lock().unwrap().gripper.clone())
+    }
+
+    async fn approach(&self) -> Option<ApproachResult> {
+        self.latest.lock().unwrap().approach.clear();
+        let g = ApproachGoal { header: header(&self.clock, "base"), policy: self.cfg.policy.clone(), max_steps: 0, use_marker: true };
+        if self.approach_pub.async_publish(g).await.is_err() { return None }
+        self.wait_for(self.cfg.approach_timeout, |l| l.approach.pop()).await
+    }
+
+    fn camera(&self) -> Option<Isometry3<f64>> { self.joints().map(|q| self.cam_chain.fk(&q)) }
+
+    fn intrinsics(&self) -> Option<Pinhole> {
+        let info = self.latest.lock().unwrap().info.clone();
+        info.and_then(|i| Pinhole::from_info(&i).ok())
+    }
+}
+
+fn header(c: &SimClock, frame: &str) -> pincer_common::msg::Header { pincer_common::msg::Header { stamp: c.now(), frame_id: frame.into() } }
+
+fn rect_of(o: &ObjectObservation) -> contour::RotRect {
+    contour::RotRect { center: (o.rect_center_u, o.rect_center_v), long: o.rect_long, short: o.rect_short, angle: o.rect_angle }
+}
+
+/// The object's outline filled and dilated by `grow` px: where the grasp patch's keypoints may come from.
+fn object_mask(o: &ObjectObservation, w: i32, h: i32, grow: i32) -> opencv::Result<Mat> {
+    let mut m = Mat::new_rows_cols_with_default(h, w, opencv::core::CV_8UC1, Scalar::all(0.0))?;
+    let pts: CvVector<Point> = o.contour.iter().map(|p| Point::new(p.x as i32, p.y as i32)).collect();
+    if pts.len() >= 3 {
+        let mut polys = CvVector::<CvVector<Point>>::new();
+        polys.push(pts);
+        opencv::imgproc::fill_poly_def(&mut m, &polys, Scalar::all(255.0))?;
+        let k = opencv::imgproc::get_structuring_element_def(opencv::imgproc::MORPH_ELLIPSE, opencv::core::Size::new(2 * grow + 1, 2 * grow + 1))?;
+        let mut d = Mat::default();
+        opencv::imgproc::dilate_def(&m, &mut d, &k)?;
+        m = d;
+    }
+    Ok(m)
+}
+
+/// The yaw equivalent to `yaw` modulo pi nearest `reference` (a parallel gripper is symmetric; this keeps the
+/// wrist from turning half a circle).
+fn nearest_equivalent(yaw: f64, reference: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let mut y = yaw;
+    while y - reference > pi / 2.0 { y -= pi }
+    while y - reference < -pi / 2.0 { y += pi }
+    y
+}
+
+struct Target { position: Vector3<f64>, yaw: f64, width: f64 }
+
+async fn run(cli: Cli) -> Result<()> {
+    let defaults = [
+        ("urdf", P::String("urdf/baxter_right_arm.urdf".into())),
+        ("board_plane_z", P::Double(-0.196)),
+        ("grasp_height", P::Double(0.015)),
+        ("tcp_grasp_height", P::Double(0.011)),
+        ("pregrasp_height", P::Double(0.10)),
+        ("lift_height", P::Double(0.12)),
+        ("approach_height", P::Double(0.35)),
+        ("descend_speed", P::Double(0.08)),
+        ("force_fraction", P::Double(0.1)),
+        ("closed_gap_m", P::Double(0.0011)),
+        ("open_gap_m", P::Double(0.046)),
+        ("settle_s", P::Double(0.25)),
+        ("observe_frames", P::Integer(3)),
+        ("frame_timeout_s", P::Double(3.0)),
+        ("no_object_frames", P::Integer(3)),
+        ("approach_timeout_s", P::Double(60.0)),
+        ("motion_timeout_s", P::Double(15.0)),
+        ("close_timeout_s", P::Double(3.0)),
+        ("trial_timeout_s", P::Double(240.0)),
+        ("max_attempts", P::Integer(5)),
+        ("default_grasp_source", P::String("grasp_point".into())),
+        ("approach_policy", P::String("lspi".into())),
+        ("result_dir", P::String("out/trial/results".into())),
+        ("track_half_window_px", P::Integer(60)),
+        ("track_min_inliers", P::Integer(4)),
+        ("goal_topic", P::String("/pincer/trial/goal".into())),
+        ("event_topic", P::String("/pincer/trial/event".into())),
+        ("result_topic", P::String("/pincer/trial/result".into())),
+        ("observation_topic", P::String("/pincer/object/observation".into())),
+        ("candidates_topic", P::String("/pincer/grasp/candidates".into())),
+        ("tool_topic", P::String("/pincer/tool/classification".into())),
+        ("image_topic", P::String("/pincer/camera/image".into())),
+        ("camera_info_topic", P::String("/pincer/camera/camera_info".into())),
+        ("joint_states_topic", P::String("/robot/joint_states".into())),
+        ("gripper_state_topic", P::String("/robot/end_effector/right_gripper/state".into())),
+        ("gripper_command_topic", P::String("/robot/end_effector/right_gripper/command".into())),
+        ("approach_goal_topic", P::String("/pincer/approach/goal".into())),
+        ("approach_result_topic", P::String("/pincer/approach/result".into())),
+        ("motion_goal_topic", P::String("/pincer/motion/goal".into())),
+        ("motion_result_topic", P::String("/pincer/motion/result".into())),
+    ];
+    let mut n = PincerNode::start("grasp_exec", &defaults, &cli.node)?;
+    let p = n.params.clone();
+    let robot = Robot::from_file(&PathBuf::from(p.string("urdf")))?;
+    let cam_chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;
+    let default_source = p.string("default_grasp_source");
+    if default_source != "grasp_point" && default_source != "tool_id" { anyhow::bail!("default_grasp_source must be grasp_point or tool_id, got '{default_source}'") }
+    let max_attempts = p.i64("max_attempts");
+    if !(1..=20).contains(&max_attempts) { anyhow::bail!("max_attempts must be 1..20, got {max_attempts}") }
+    let cfg = Cfg {
+        board_z: p.f64("board_plane_z"), plane_h: p.f64("grasp_height"), tcp_h: p.f64("tcp_grasp_height"), pregrasp_h: p.f64("pregrasp_height"),
+        lift_h: p.f64("lift_height"), approach_h: p.f64("approach_height"), descend_speed: p.f64("descend_speed"), force_fraction: p.f64("force_fraction"),
+        closed_gap: p.f64("closed_gap_m"), open_gap: p.f64("open_gap_m"), settle: p.f64("settle_s"), observe_frames: p.i64("observe_frames").max(1) as usize,
+        frame_timeout: p.f64("frame_timeout_s"), no_object_frames: p.i64("no_object_frames").max(1) as usize, approach_timeout: p.f64("approach_timeout_s"),
+        motion_timeout: p.f64("motion_timeout_s"), close_timeout: p.f64("close_timeout_s"), trial_timeout: p.f64("trial_timeout_s"),
+        max_attempts: max_attempts as u32, default_source, policy: p.string("approach_policy"), result_dir: PathBuf::from(p.string("result_dir")),
+    };
+    let track = TrackOptions { half_window: p.i64("track_half_window_px") as i32, min_inliers: p.i64("track_min_inliers") as usize, ..TrackOptions::default() };
+    let latest = Arc::new(Mutex::new(Latest::default()));
+    macro_rules! sub {
+        ($ty:ty, $topic:expr, $q:expr, |$l:ident, $m:ident| $body:expr) => {{
+            let s = n.subscribe::<$ty>(&p.string($topic), <$ty>::TYPE, &$q)?;
+            let l2 = latest.clone();
+            tokio::spawn(async move {
+                let st = s.async_stream();
+                futures::pin_mut!(st);
+                while let Some(m) = st.next().await { if let Ok(($m, _)) = m { let mut $l = l2.lock().unwrap(); $body; } }
+            });
+        }};
+    }
+    sub!(JointState, "joint_states_topic", qos::reliable(10), |l, m| for (k, v) in m.name.iter().zip(&m.position) { l.joints.insert(k.clone(), *v); });
+    sub!(ObjectObservation, "observation_topic", qos::reliable(10), |l, m| { l.obs.insert(m.header.stamp.to_nanos(), m); keep(&mut l.obs, KEEP) });
+    sub!(GraspCandidates, "candidates_topic", qos::reliable(10), |l, m| { l.cands.insert(m.header.stamp.to_nanos(), m); keep(&mut l.cands, KEEP) });
+    sub!(ToolClassification, "tool_topic", qos::reliable(10), |l, m| { l.tools.insert(m.header.stamp.to_nanos(), m); keep(&mut l.tools, KEEP) });
+    sub!(Image, "image_topic", qos::sensor(3), |l, m| { l.images.insert(m.header.stamp.to_nanos(), m); keep(&mut l.images, 5) });
+    sub!(CameraInfo, "camera_info_topic", qos::sensor(5), |l, m| l.info = Some(m));
+    sub!(GripperState, "gripper_state_topic", qos::reliable(10), |l, m| l.gripper = Some(m));
+    sub!(ApproachResult, "approach_result_topic", qos::reliable(10), |l, m| l.approach.push(m));
+    sub!(MotionResult, "motion_result_topic", qos::reliable(20), |l, m| { l.motion.insert(m.id, m); });
+    sub!(TrialGoal, "goal_topic", qos::reliable(10), |l, m| l.goals.push(m));
+    let motion_pub = n.publisher::<MotionGoal>(&p.string("motion_goal_topic"), MotionGoal::TYPE, &qos::reliable(20))?;
+    let approach_pub = n.publisher::<ApproachGoal>(&p.string("approach_goal_topic"), ApproachGoal::TYPE, &qos::reliable(10))?;
+    let gripper_pub = n.publisher::<GripperCommand>(&p.string("gripper_command_topic"), GripperCommand::TYPE, &qos::reliable(10))?;
+    let event_pub = n.publisher::<TrialEvent>(&p.string("event_topic"), TrialEvent::TYPE, &qos::reliable(50))?;
+    let result_pub = n.publisher::<TrialResult>(&p.string("result_topic"), TrialResult::TYPE, &qos::reliable(10))?;
+    let diag = diagnostics_publisher(&mut n)?;
+    std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
+    let ctx = Ctx { cam_chain, latest: latest.clone(), clock: n.clock.clone(), cfg, track, motion_pub, approach_pub, gripper_pub, event_pub,
+                    log: n.log.clone(), next_motion: Mutex::new(0) };
+    n.log.info(format!("grasp_exec up: trial goals on {}, results in {}", p.string("goal_topic"), ctx.cfg.result_dir.display()));
+    let (mut trials, mut grasped) = (0u64, 0u64);
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
+    loop {
+        let goal = tokio::select! {
+            _ = pincer_common::ros::shutdown_signal() => break,
+            _ = tick.tick() => {
+                let st = diag_status(DiagnosticStatus::OK, "grasp_exec", &format!("{trials} trials, {grasped} grasped"),
+                                     &[("trials", trials.to_string()), ("grasped", grasped.to_string())]);
+                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
+                continue
+            }
+            _ = sleep_ms(20) => {
+                let g = { let mut l = latest.lock().unwrap(); let g = l.goals.pop(); l.goals.clear(); g };
+                match g { Some(g) => g, None => continue }
+            }
+        };
+        let id = if goal.trial_id.is_empty() { format!("trial_{:04}", trials + 1) } else { goal.trial_id.clone() };
+        let source = if goal.grasp_source.is_empty() { ctx.cfg.default_source.clone() } else { goal.grasp_source.clone() };
+        let attempts = if goal.max_attempts == 0 { ctx.cfg.max_attempts } else { goal.max_attempts };
+        let t0 = now(&ctx.clock);
+        let mut rec = TrialRecord::new(&id, &source);
+        if source != "grasp_point" && source != "tool_id" {
+            rec.reason = Reason::Error;
+            rec.message = format!("grasp_source must be grasp_point or tool_id, got '{source}'");
+        } else {
+            let trial = run_trial(&ctx, &mut rec, &source, attempts);
+            let timeout = ctx.cfg.trial_timeout;
+            let clock = ctx.clock.clone();
+            let watchdog = async move { loop { sleep_ms(100).await; if now(&clock) - t0 > timeout { break } } };
+            tokio::select! {
+                r = trial => { let (reason, msg) = r; rec.reason = reason; rec.message = msg; }
+                _ = watchdog => { rec.reason = Reason::Timeout; rec.message = format!("the trial took more than {timeout:.0} s of sim time"); }
+                _ = pincer_common::ros::shutdown_signal() => { n.log.info("grasp_exec: shutting down mid-trial"); break }
+            }
+        }
+        rec.success = rec.reason == Reason::Grasped;
+        rec.sim_seconds = now(&ctx.clock) - t0;
+        trials += 1;
+        if rec.success { grasped += 1; }
+        ctx.event(&id, rec.attempts.len() as u32, Stage::Done, format!("{} after {} attempts ({})", rec.reason.name(), rec.attempts.len(), rec.message)).await;
+        let path = ctx.cfg.result_dir.join(format!("{id}.json"));
+        if let Err(e) = serde_json::to_string_pretty(&rec).map_err(anyhow::Error::from).and_then(|s| std::fs::write(&path, s).map_err(anyhow::Error::from)) {
+            n.log.error(format!("could not write {}: {e}", path.display()));
+        }
+        let totals = rec.stage_totals();
+        let msg = TrialResult {
+            header: n.header("base"), trial_id: id.clone(), success: rec.success, reason: rec.reason.name().into(), message: rec.message.clone(),
+            attempts: rec.attempts.len() as u32, used_fallback: rec.used_fallback,
+            attempt_log: rec.attempts.iter().map(|a| TrialAttempt { attempt: a.attempt, pixel_source: a.pixel_source.clone(), outcome: a.outcome.clone(),
+                message: a.message.clone(), position: PointMsg { x: a.position[0], y: a.position[1], z: a.position[2] }, yaw: a.yaw,
+                force_closed: a.force_closed, force_lifted: a.force_lifted }).collect(),
+            stage_names: totals.iter().map(|s| s.0.clone()).collect(), stage_seconds: totals.iter().map(|s| s.1).collect(),
+            sim_seconds: rec.sim_seconds, grasp_source: rec.grasp_source.clone(), tool: rec.tool.clone(),
+        };
+        let _ = result_pub.async_publish(msg).await;
+    }
+    n.log.info("grasp_exec: shutting down");
+    Ok(())
+}
+
+/// Times stages into the record.
+struct Stages { current: Option<(Stage, f64)> }
+impl Stages {
+    async fn enter(&mut self, ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, stage: Stage, msg: String) {
+        self.close(ctx, rec);
+        self.current = Some((stage, now(&ctx.clock)));
+        ctx.event(&rec.trial_id, attempt, stage, msg).await;
+    }
+    fn close(&mut self, ctx: &Ctx, rec: &mut TrialRecord) {
+        if let Some((s, t)) = self.current.take() { rec.stages.push((s.name().into(), now(&ctx.clock) - t)); }
+    }
+}
+
+/// The state machine of one trial; returns the reason it ended and a message. Attempts go into `rec`.
+async fn run_trial(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts: u32) -> (Reason, String) {
+    let mut st = Stages { current: None };
+    let r = trial_body(ctx, rec, source, max_attempts, &mut st).await;
+    st.close(ctx, rec);
+    r
+}
+
+async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts: u32, st: &mut Stages) -> (Reason, String) {
+    let c = &ctx.cfg;
+    // ---- check_reach: is there an object, and can the camera and the gripper get to it
+    st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
+    ctx.gripper(c.open_gap).await;
+    let mut seen = None;
+    for _ in 0..c.no_object_frames {
+        match ctx.frame(None, false).await {
+            None => return (Reason::Timeout, "no camera frames".into()),
+            Some(f) if has_object(&f.obs) => { seen = Some(f); break }
+            Some(_) => {}
+        }
+    }
+    let Some(first) = seen else { return (Reason::NoObject, format!("no object on the board in {} frames", c.no_object_frames)) };
+    let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
+        return (Reason::Error, "no calibrated camera_info or joint states".into());
+    };
+    let plane = c.board_z + c.plane_h;
+    let Ok(g0) = projection::grasp(&k, &cam, (first.obs.centroid_u, first.obs.centroid_v), &rect_of(&first.obs), plane, DepthSource::Board) else {
+        return (Reason::Error, "the object's centroid does not project onto the board".into());
+    };
+    let o = g0.pose.translation.vector;
+    let view = look_down(Vector3::new(o.x, o.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
+    let r = ctx.motion("right_hand_camera_optical", &view, false, 0.0, true).await;
+    if r.outcome != "reachable" { return (Reason::OutOfReach, format!("the camera cannot look down on the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message)) }
+    let grasp = look_down(Vector3::new(o.x, o.y, c.board_z + c.tcp_h), g0.yaw);
+    let r = ctx.motion("right_gripper", &grasp, false, 0.0, true).await;
+    if r.outcome != "reachable" { return (Reason::OutOfReach, format!("the gripper cannot reach the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message)) }
+
+    let mut patch: Option<Patch> = None;
+    for attempt in 1..=max_attempts + 1 {
+        let fallback = attempt > max_attempts;
+        // ---- approach: the learned policy centres the camera over the object (again after a failure)
+        st.enter(ctx, rec, attempt, Stage::Approach, String::new()).await;
+        let Some(ar) = ctx.approach().await else { return (Reason::Timeout, format!("no approach result within {:.0} s", c.approach_timeout)) };
+        match ar.outcome.as_str() {
+            "aligned" | "hover" | "budget" => {}
+            "lost" | "left_view" => return (Reason::NoObject, format!("approach {}: {}", ar.outcome, ar.message)),
+            "unreachable" => return (Reason::OutOfReach, format!("approach: {}", ar.message)),
+            _ => return (Reason::Timeout, format!("approach {}: {}", ar.outcome, ar.message)),
+        }
+        let mut a = Attempt { attempt, ..Default::default() };
+        // ---- observe (and on retries re-track the grasp patch; the fallback servos on the optical axis)
+        let stage = if fallback { Stage::Servo } else if patch.is_some() { Stage::Retrack } else { Stage::Observe };
+        st.enter(ctx, rec, attempt, stage, String::new()).await;
+        let target = match observe(ctx, source, stage, &mut patch, &mut a, rec).await {
+            Ok(t) => t,
+            Err(msg) => {
+                a.outcome = "no_target".into();
+                a.message = msg;
+                rec.attempts.push(a);
+                continue;
+            }
+        };
+        a.position = [target.position.x, target.position.y, target.position.z];
+        a.yaw = target.yaw;
+        rec.used_fallback = fallback;
+        // ---- descend: open, pre-grasp above the target, straight down
+        st.enter(ctx, rec, attempt, Stage::Descend, format!("to ({:.3}, {:.3}) yaw {:.1} deg, width {:.1} mm", target.position.x, target.position.y,
+                                                             target.yaw.to_degrees(), target.width * 1e3)).await;
+        ctx.gripper(c.open_gap).await;
+        let cam_yaw = ctx.camera().map(|t| { let x = t.rotation * Vector3::x(); x.y.atan2(x.x) }).unwrap_or(0.0);
+        // the gripper's x (the jaw line's normal) along the object's long side; the hand yaw nearest the camera's
+        let yaw = nearest_equivalent(target.yaw, cam_yaw - std::f64::consts::FRAC_PI_2);
+        let pre = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + c.pregrasp_h), yaw);
+        let down = look_down(target.position, yaw);
+        let r = ctx.motion("right_gripper", &pre, false, 0.0, false).await;
+        if r.outcome != "reached" {
+            a.outcome = if r.outcome == "unreachable" { "unreachable" } else { "timeout" }.into();
+            a.message = format!("pre-grasp: {}", r.message);
+            rec.attempts.push(a);
+            continue;
+        }
+        let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
+        if r.outcome != "reached" {
+            a.outcome = if r.outcome == "unreachable" { "unreachable" } else { "timeout" }.into();
+            a.message = format!("descent: {}", r.message);
+            release(ctx, rec, attempt, st, &pre).await;
+            rec.attempts.push(a);
+            continue;
+        }
+        // ---- close: the force must exceed force_fraction of the maximum
+        st.enter(ctx, rec, attempt, Stage::Close, String::new()).await;
+        let Some(gs) = ctx.gripper(0.0).await else { return (Reason::Timeout, "no gripper state".into()) };
+        a.force_closed = gs.force;
+        if !grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
+            a.outcome = "no_force".into();
+            a.message = format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force);
+            release(ctx, rec, attempt, st, &pre).await;
+            rec.attempts.push(a);
+            continue;
+        }
+        // ---- lift, then check the force again
+        st.enter(ctx, rec, attempt, Stage::Lift, format!("{:.1} N", gs.force)).await;
+        let up = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + c.lift_h), yaw);
+        let r = ctx.motion("right_gripper", &up, true, c.descend_speed, false).await;
+        st.enter(ctx, rec, attempt, Stage::Recheck, r.outcome.clone()).await;
+        let t_check = now(&ctx.clock) + c.settle;
+        let clock = ctx.clock.clone();
+        let gs = ctx.wait_for(c.close_timeout, |l| l.gripper.as_ref().filter(|g| g.header.stamp.to_sec() >= t_check && now(&clock) >= t_check).cloned()).await;
+        let Some(gs) = gs else { return (Reason::Timeout, "no gripper state after the lift".into()) };
+        a.force_lifted = gs.force;
+        if grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
+            a.outcome = "ok".into();
+            a.message = format!("holding with {:.1} N at {:.1} mm", gs.force, gs.position * 1e3);
+            rec.attempts.push(a);
+            return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
+        }
+        a.outcome = "dropped".into();
+        a.message = format!("force {:.1} N after the lift", gs.force);
+        release(ctx, rec, attempt, st, &pre).await;
+        rec.attempts.push(a);
+    }
+    (Reason::AttemptsExhausted, format!("{max_attempts} attempts and the visual-servo fallback failed"))
+}
+
+async fn release(ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, st: &mut Stages, pre: &Isometry3<f64>) {
+    st.enter(ctx, rec, attempt, Stage::Release, String::new()).await;
+    ctx.gripper(ctx.cfg.open_gap).await;
+    let _ = ctx.motion("right_gripper", pre, true, 0.0, false).await;
+}
+
+/// The grasp target of one attempt. Observe: the source's grasp pixel over `observe_frames` frames (median),
+/// and the grasp patch kept. Retrack: the patch found again by SIFT (the source's pixel when SIFT fails).
+/// Servo: the pixel on the optical axis (the approach has just centred the object there).
+async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch>, a: &mut Attempt, rec: &mut TrialRecord) -> Result<Target, String> {
+    let c = &ctx.cfg;
+    let want_image = stage != Stage::Servo;
+    let mut frames = vec![];
+    for _ in 0..c.observe_frames * 3 {
+        let Some(f) = ctx.frame(Some(source), want_image).await else { return Err("no camera frames".into()) };
+        if has_object(&f.obs) && (f.pixel.is_some() || stage == Stage::Servo) { frames.push(f); }
+        if frames.len() >= c.observe_frames { break }
+    }
+    let Some(last) = frames.last() else { return Err(format!("no {source} grasp pixel in {} frames", c.observe_frames * 3)) };
+    let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
+        return Err("no calibrated camera_info or joint states".into());
+    };
+    if let Some(t) = frames.iter().rev().find_map(|f| f.tool.clone()) { rec.tool = t; }
+    let mut pixel = match stage {
+        Stage::Servo => { a.pixel_source = "servo".into(); (k.cx, k.cy) }
+        _ => {
+            a.pixel_source = source.into();
+            let us: Vec<f64> = frames.iter().filter_map(|f| f.pixel.map(|p| p.0)).collect();
+            let vs: Vec<f64> = frames.iter().filter_map(|f| f.pixel.map(|p| p.1)).collect();
+            (median(&us), median(&vs))
+        }
+    };
+    if let Some(img) = last.image.as_ref().and_then(|i| to_mat(i).ok()) {
+        let mask = object_mask(&last.obs, img.cols(), img.rows(), 15).unwrap_or_default();
+        match (stage, patch.as_ref()) {
+            (Stage::Retrack, Some(pt)) => match pt.locate(&img, &Mat::default()) {
+                // the tracked patch must land on the object as it is now
+                Ok(l) if mask.at_2d::<u8>(l.pixel.1 as i32, l.pixel.0 as i32).map(|v| *v > 0).unwrap_or(false) => {
+                    a.pixel_source = "sift".into();
+                    a.message = format!("patch re-tracked: {} inliers of {} matches, turned {:.1} deg", l.inliers, l.matches, l.angle.to_degrees());
+                    pixel = l.pixel;
+                }
+                Ok(l) => a.message = format!("SIFT match off the object at ({:.0}, {:.0}); using {source}", l.pixel.0, l.pixel.1),
+                Err(e) => a.message = format!("SIFT: {e}; using {source}"),
+            },
+            (Stage::Observe, _) => match Patch::capture(&img, &mask, pixel, &ctx.track) {
+                Ok(pt) => { a.message = format!("grasp patch: {} SIFT keypoints", pt.keypoints()); *patch = Some(pt) }
+                Err(e) => a.message = format!("no grasp patch kept: {e}"),
+            },
+            _ => {}
+        }
+    }
+    let g = projection::grasp(&k, &cam, pixel, &rect_of(&last.obs), c.board_z + c.plane_h, DepthSource::Board).map_err(|e| e.to_string())?;
+    let yaws: Vec<f64> = frames.iter().filter_map(|f| projection::grasp(&k, &cam, pixel, &rect_of(&f.obs), c.board_z + c.plane_h, DepthSource::Board).ok().map(|g| g.yaw)).collect();
+    let yaw = if yaws.is_empty() { g.yaw } else { median_axis(&yaws) };
+    let p = g.pose.translation.vector;
+    Ok(Target { position: Vector3::new(p.x, p.y, c.board_z + c.tcp_h), yaw, width: g.width })
+}

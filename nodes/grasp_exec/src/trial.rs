@@ -1,0 +1,127 @@
+//! The trial record (one per trial: outcome, attempts with their reasons, stage times) and the grasp checks.
+use serde::Serialize;
+
+/// Stages of the state machine, in the order a first attempt runs them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage { CheckReach, Approach, Observe, Retrack, Descend, Close, Lift, Recheck, Release, Servo, Done }
+
+impl Stage {
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::CheckReach => "check_reach", Stage::Approach => "approach", Stage::Observe => "observe", Stage::Retrack => "retrack",
+            Stage::Descend => "descend", Stage::Close => "close", Stage::Lift => "lift", Stage::Recheck => "recheck",
+            Stage::Release => "release", Stage::Servo => "servo", Stage::Done => "done",
+        }
+    }
+}
+
+/// How a trial ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reason { Grasped, NoObject, OutOfReach, AttemptsExhausted, Timeout, Error }
+
+impl Reason {
+    pub fn name(self) -> &'static str {
+        match self {
+            Reason::Grasped => "grasped", Reason::NoObject => "no_object", Reason::OutOfReach => "out_of_reach",
+            Reason::AttemptsExhausted => "attempts_exhausted", Reason::Timeout => "timeout", Reason::Error => "error",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Attempt {
+    pub attempt: u32,
+    pub pixel_source: String,
+    /// ok, no_force, dropped, unreachable, no_target, timeout
+    pub outcome: String,
+    pub message: String,
+    pub position: [f64; 3],
+    pub yaw: f64,
+    pub force_closed: f64,
+    pub force_lifted: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct TrialRecord {
+    pub trial_id: String,
+    pub success: bool,
+    pub reason: Reason,
+    pub message: String,
+    pub attempts: Vec<Attempt>,
+    pub used_fallback: bool,
+    /// (stage, sim seconds) in the order they ran; a stage that ran several times appears several times
+    pub stages: Vec<(String, f64)>,
+    pub sim_seconds: f64,
+    pub grasp_source: String,
+    pub tool: String,
+}
+
+impl TrialRecord {
+    pub fn new(trial_id: &str, grasp_source: &str) -> Self {
+        TrialRecord { trial_id: trial_id.into(), success: false, reason: Reason::Error, message: String::new(), attempts: vec![],
+                      used_fallback: false, stages: vec![], sim_seconds: 0.0, grasp_source: grasp_source.into(), tool: String::new() }
+    }
+    /// Total sim seconds spent in each stage name, in first-run order.
+    pub fn stage_totals(&self) -> Vec<(String, f64)> {
+        let mut out: Vec<(String, f64)> = vec![];
+        for (n, s) in &self.stages {
+            match out.iter_mut().find(|(m, _)| m == n) { Some(e) => e.1 += s, None => out.push((n.clone(), *s)) }
+        }
+        out
+    }
+}
+
+/// The Baxter project's force test: the grip holds when the force exceeds `fraction` of the gripper's maximum
+/// and the fingers are not closed on nothing (opening above `closed_gap`).
+pub fn grip_holds(force: f64, max_force: f64, opening: f64, closed_gap: f64, fraction: f64) -> bool {
+    max_force > 0.0 && force > fraction * max_force && opening > closed_gap
+}
+
+/// Median of a non-empty slice (NaN-free).
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) }
+}
+
+/// Median of angles that are equivalent modulo pi (grasp yaws): each is unwrapped next to the first.
+pub fn median_axis(v: &[f64]) -> f64 {
+    let r = v[0];
+    let un: Vec<f64> = v.iter().map(|a| { let mut d = (a - r) % std::f64::consts::PI; if d > std::f64::consts::FRAC_PI_2 { d -= std::f64::consts::PI } if d < -std::f64::consts::FRAC_PI_2 { d += std::f64::consts::PI } r + d }).collect();
+    median(&un)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grip_needs_force_above_ten_percent_and_an_object_between_the_fingers() {
+        assert!(grip_holds(4.5, 40.0, 0.03, 0.0011, 0.1));
+        assert!(!grip_holds(3.9, 40.0, 0.03, 0.0011, 0.1));
+        assert!(!grip_holds(40.0, 40.0, 0.001, 0.0011, 0.1), "closed on nothing");
+        assert!(!grip_holds(10.0, 0.0, 0.03, 0.0011, 0.1), "no max force known");
+    }
+
+    #[test]
+    fn stage_totals_and_axis_median() {
+        let mut r = TrialRecord::new("t", "grasp_point");
+        r.stages = vec![("approach".into(), 3.0), ("descend".into(), 1.0), ("approach".into(), 2.0)];
+        assert_eq!(r.stage_totals(), vec![("approach".to_string(), 5.0), ("descend".to_string(), 1.0)]);
+        let pi = std::f64::consts::PI;
+        let m = median_axis(&[pi / 2.0 - 0.02, -pi / 2.0 + 0.01, pi / 2.0]);
+        assert!((m - pi / 2.0).abs() < 0.015, "{m}");
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+    }
+
+    #[test]
+    fn record_serialises_with_snake_case_reasons() {
+        let mut r = TrialRecord::new("t1", "tool_id");
+        r.reason = Reason::OutOfReach;
+        let j = serde_json::to_string(&r).unwrap();
+        assert!(j.contains("\"reason\":\"out_of_reach\""), "{j}");
+    }
+}
