@@ -25,7 +25,7 @@ grasp_exec:
     default_grasp_source: grasp_point   # grasp_point | tool_id (a TrialGoal may choose)
     approach_policy: lspi
     result_dir: out/trial/results   # <trial_id>.json per trial
-    track_half_window_px: 60        # SIFT grasp patch: window half side
+    track_half_window_px: 160       # SIFT grasp patch: window half side around the grasp pixel (inside the object outline + 15 px)
     track_min_inliers: 4
     goal_topic: /pincer/trial/goal
     event_topic: /pincer/trial/event

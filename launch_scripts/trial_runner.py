@@ -65,7 +65,8 @@ class Runner:
         from pincer_msgs.msg import TrialGoal, TrialResult, TrialEvent
         from pincer_msgs.srv import ResetScene
         self.rclpy = rclpy
-        if not rclpy.ok():
+        self._own = not rclpy.ok()
+        if self._own:
             rclpy.init()
         self.node = rclpy.create_node("trial_runner")
         rel = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
@@ -165,6 +166,8 @@ class Runner:
 
     def close(self):
         self.node.destroy_node()
+        if self._own:
+            self.rclpy.shutdown()
 
 
 def progress(i, n, t0, last):

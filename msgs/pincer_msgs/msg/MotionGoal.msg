@@ -1,6 +1,6 @@
 # A Cartesian move for the motion node (to /pincer/motion/goal): a pose of `tip` in header.frame_id (base).
 std_msgs/Header header
-# caller's id, echoed in the MotionResult
+# caller's id, echoed in the MotionResult (results go to every subscriber: keep ids apart from other clients')
 uint32 id
 # link to place at the pose: right_gripper (default when empty) or right_hand_camera_optical
 string tip

@@ -141,7 +141,8 @@ impl Ctx {
     }
 
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
-        let id = { let mut n = self.next_motion.lock().unwrap(); *n += 1; *n };
+        let id = { let mut n = self.next_motion.lock().unwrap(); *n = n.wrapping_add(1); *n };
+        self.latest.lock().unwrap().motion.remove(&id);
         let goal = MotionGoal { header: header(&self.clock, "base"), id, tip: tip.into(), pose: to_pose(pose), straight_line: straight, max_speed: speed, check_only };
         if self.motion_pub.async_publish(goal).await.is_err() { return MotionResult { id, outcome: "failed".into(), message: "could not publish the goal".into(), ..Default::default() } }
         self.wait_for(self.cfg.motion_timeout, |l| l.motion.remove(&id)).await
@@ -178,18 +179,14 @@ fn rect_of(o: &ObjectObservation) -> contour::RotRect {
     contour::RotRect { center: (o.rect_center_u, o.rect_center_v), long: o.rect_long, short: o.rect_short, angle: o.rect_angle }
 }
 
-/// The object's outline filled and dilated by `grow` px: where the grasp patch's keypoints may come from.
-fn object_mask(o: &ObjectObservation, w: i32, h: i32, grow: i32) -> opencv::Result<Mat> {
+/// The object's outline filled: where the grasp patch's keypoints may come from (the tracker grows it).
+fn object_mask(o: &ObjectObservation, w: i32, h: i32) -> opencv::Result<Mat> {
     let mut m = Mat::new_rows_cols_with_default(h, w, opencv::core::CV_8UC1, Scalar::all(0.0))?;
     let pts: CvVector<Point> = o.contour.iter().map(|p| Point::new(p.x as i32, p.y as i32)).collect();
     if pts.len() >= 3 {
         let mut polys = CvVector::<CvVector<Point>>::new();
         polys.push(pts);
         opencv::imgproc::fill_poly_def(&mut m, &polys, Scalar::all(255.0))?;
-        let k = opencv::imgproc::get_structuring_element_def(opencv::imgproc::MORPH_ELLIPSE, opencv::core::Size::new(2 * grow + 1, 2 * grow + 1))?;
-        let mut d = Mat::default();
-        opencv::imgproc::dilate_def(&m, &mut d, &k)?;
-        m = d;
     }
     Ok(m)
 }
@@ -231,7 +228,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("default_grasp_source", P::String("grasp_point".into())),
         ("approach_policy", P::String("lspi".into())),
         ("result_dir", P::String("out/trial/results".into())),
-        ("track_half_window_px", P::Integer(60)),
+        ("track_half_window_px", P::Integer(160)),
         ("track_min_inliers", P::Integer(4)),
         ("goal_topic", P::String("/pincer/trial/goal".into())),
         ("event_topic", P::String("/pincer/trial/event".into())),
@@ -296,7 +293,9 @@ async fn run(cli: Cli) -> Result<()> {
     let diag = diagnostics_publisher(&mut n)?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
     let ctx = Ctx { cam_chain, latest: latest.clone(), clock: n.clock.clone(), cfg, track, motion_pub, approach_pub, gripper_pub, event_pub,
-                    log: n.log.clone(), next_motion: Mutex::new(0) };
+                    log: n.log.clone(),
+                    // goal ids are the caller's to keep apart from other clients': start from this process's id
+                    next_motion: Mutex::new(std::process::id().wrapping_mul(65_536)) };
     n.log.info(format!("grasp_exec up: trial goals on {}, results in {}", p.string("goal_topic"), ctx.cfg.result_dir.display()));
     let (mut trials, mut grasped) = (0u64, 0u64);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
@@ -409,10 +408,18 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     if r.outcome != "reachable" { return (Reason::OutOfReach, format!("the gripper cannot reach the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message)) }
 
     let mut patch: Option<Patch> = None;
+    let mut last_seen = o;
     for attempt in 1..=max_attempts + 1 {
         let fallback = attempt > max_attempts;
         // ---- approach: the learned policy centres the camera over the object (again after a failure)
         st.enter(ctx, rec, attempt, Stage::Approach, String::new()).await;
+        if attempt > 1 {
+            // back to the view the policy was trained for (camera yaw 90 deg, approach height) over where the
+            // object was last seen: the grasp turned the hand, and the policy's steps assume that view
+            let v = look_down(Vector3::new(last_seen.x, last_seen.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
+            let r = ctx.motion("right_hand_camera_optical", &v, false, 0.0, false).await;
+            if r.outcome != "reached" { return (Reason::Timeout, format!("could not return to the approach view: {}", r.message)) }
+        }
         let Some(ar) = ctx.approach().await else { return (Reason::Timeout, format!("no approach result within {:.0} s", c.approach_timeout)) };
         match ar.outcome.as_str() {
             "aligned" | "hover" | "budget" => {}
@@ -428,12 +435,13 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
             Ok(t) => t,
             Err(msg) => {
                 a.outcome = "no_target".into();
-                a.message = msg;
+                a.note(msg);
                 rec.attempts.push(a);
                 continue;
             }
         };
         a.position = [target.position.x, target.position.y, target.position.z];
+        last_seen = target.position;
         a.yaw = target.yaw;
         rec.used_fallback = fallback;
         // ---- descend: open, pre-grasp above the target, straight down
@@ -448,14 +456,14 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         let r = ctx.motion("right_gripper", &pre, false, 0.0, false).await;
         if r.outcome != "reached" {
             a.outcome = if r.outcome == "unreachable" { "unreachable" } else { "timeout" }.into();
-            a.message = format!("pre-grasp: {}", r.message);
+            a.note(format!("pre-grasp: {}", r.message));
             rec.attempts.push(a);
             continue;
         }
         let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
         if r.outcome != "reached" {
             a.outcome = if r.outcome == "unreachable" { "unreachable" } else { "timeout" }.into();
-            a.message = format!("descent: {}", r.message);
+            a.note(format!("descent: {}", r.message));
             release(ctx, rec, attempt, st, &pre).await;
             rec.attempts.push(a);
             continue;
@@ -466,7 +474,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         a.force_closed = gs.force;
         if !grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
             a.outcome = "no_force".into();
-            a.message = format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force);
+            a.note(format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force));
             release(ctx, rec, attempt, st, &pre).await;
             rec.attempts.push(a);
             continue;
@@ -483,12 +491,12 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         a.force_lifted = gs.force;
         if grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
             a.outcome = "ok".into();
-            a.message = format!("holding with {:.1} N at {:.1} mm", gs.force, gs.position * 1e3);
+            a.note(format!("holding with {:.1} N at {:.1} mm", gs.force, gs.position * 1e3));
             rec.attempts.push(a);
             return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
         }
         a.outcome = "dropped".into();
-        a.message = format!("force {:.1} N after the lift", gs.force);
+        a.note(format!("force {:.1} N after the lift", gs.force));
         release(ctx, rec, attempt, st, &pre).await;
         rec.attempts.push(a);
     }
@@ -528,21 +536,21 @@ async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch
         }
     };
     if let Some(img) = last.image.as_ref().and_then(|i| to_mat(i).ok()) {
-        let mask = object_mask(&last.obs, img.cols(), img.rows(), 15).unwrap_or_default();
+        let mask = object_mask(&last.obs, img.cols(), img.rows()).unwrap_or_default();
         match (stage, patch.as_ref()) {
             (Stage::Retrack, Some(pt)) => match pt.locate(&img, &Mat::default()) {
                 // the tracked patch must land on the object as it is now
                 Ok(l) if mask.at_2d::<u8>(l.pixel.1 as i32, l.pixel.0 as i32).map(|v| *v > 0).unwrap_or(false) => {
                     a.pixel_source = "sift".into();
-                    a.message = format!("patch re-tracked: {} inliers of {} matches, turned {:.1} deg", l.inliers, l.matches, l.angle.to_degrees());
+                    a.note(format!("patch re-tracked: {} inliers of {} matches, moved to ({:.0}, {:.0}) px, turned {:.1} deg", l.inliers, l.matches, l.pixel.0, l.pixel.1, l.angle.to_degrees()));
                     pixel = l.pixel;
                 }
-                Ok(l) => a.message = format!("SIFT match off the object at ({:.0}, {:.0}); using {source}", l.pixel.0, l.pixel.1),
-                Err(e) => a.message = format!("SIFT: {e}; using {source}"),
+                Ok(l) => a.note(format!("SIFT match off the object at ({:.0}, {:.0}); using {source}", l.pixel.0, l.pixel.1)),
+                Err(e) => a.note(format!("SIFT: {e}; using {source}")),
             },
             (Stage::Observe, _) => match Patch::capture(&img, &mask, pixel, &ctx.track) {
-                Ok(pt) => { a.message = format!("grasp patch: {} SIFT keypoints", pt.keypoints()); *patch = Some(pt) }
-                Err(e) => a.message = format!("no grasp patch kept: {e}"),
+                Ok(pt) => { a.note(format!("grasp patch: {} SIFT keypoints", pt.keypoints())); *patch = Some(pt) }
+                Err(e) => a.note(format!("no grasp patch kept: {e}")),
             },
             _ => {}
         }

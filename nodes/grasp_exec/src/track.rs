@@ -1,11 +1,13 @@
 //! SIFT re-tracking of the grasp patch: the keypoints of a window around the grasp pixel (on the object) are
-//! matched into a later frame (Lowe's ratio test), a rotation + scale + translation is fitted with RANSAC
-//! (`estimateAffinePartial2D`), and the grasp pixel is carried through it. This is how a grasp that knocked
-//! the object aside finds it again.
+//! matched into a later frame (nearest neighbours, channel by channel: SIFT runs on each of B, G and R, since
+//! in grey the dark-grey stapler is as bright as the blue board), a rotation + translation is fitted with
+//! RANSAC, and the grasp pixel is carried through it. This is how a grasp that knocked the object aside finds
+//! it again. The motion model is rigid: grasp_exec looks again from the same camera pose, so the patch keeps
+//! its size.
 use opencv::core::{self, KeyPoint, Mat, Point2f, Ptr, Scalar, Vector};
 use opencv::features2d::{BFMatcher, Feature2DTrait, SIFT};
+use opencv::imgproc;
 use opencv::prelude::*;
-use opencv::{calib3d, imgproc};
 use thiserror::Error;
 
 #[derive(Debug, Error)]
@@ -18,8 +20,6 @@ pub enum TrackError {
     TooFewMatches(usize, usize),
     #[error("RANSAC kept {0} inliers (need at least {1})")]
     TooFewInliers(usize, usize),
-    #[error("implausible motion: scale {0:.2}")]
-    Implausible(f64),
 }
 
 #[derive(Debug, Clone)]
@@ -32,16 +32,18 @@ pub struct TrackOptions {
     pub ransac_px: f64,
     /// SIFT contrast threshold (OpenCV's default 0.04; Pincer's untextured objects need lower)
     pub contrast: f64,
+    /// the object mask is grown by this many px before it limits the patch's keypoints (its outline's corners)
+    pub mask_grow: i32,
 }
 
 impl Default for TrackOptions {
-    fn default() -> Self { TrackOptions { half_window: 60, ratio: 0.8, min_keypoints: 4, min_inliers: 4, ransac_px: 4.0, contrast: 0.02 } }
+    fn default() -> Self { TrackOptions { half_window: 60, ratio: 0.8, min_keypoints: 4, min_inliers: 4, ransac_px: 4.0, contrast: 0.02, mask_grow: 15 } }
 }
 
-/// The grasp patch: its keypoints (image coordinates of the frame it came from), descriptors and the grasp pixel.
+/// The grasp patch: per colour channel its keypoints (image coordinates of the frame it came from) and
+/// descriptors, and the grasp pixel.
 pub struct Patch {
-    points: Vec<Point2f>,
-    descriptors: Mat,
+    channels: Vec<(Vec<Point2f>, Mat)>,
     pub pixel: (f64, f64),
     opts: TrackOptions,
 }
@@ -50,79 +52,135 @@ pub struct Patch {
 #[derive(Debug, Clone)]
 pub struct Located {
     pub pixel: (f64, f64),
-    /// rotation of the patch, rad (image plane), and its scale
+    /// rotation of the patch, rad (image plane)
     pub angle: f64,
-    pub scale: f64,
     pub inliers: usize,
     pub matches: usize,
 }
 
 fn sift(o: &TrackOptions) -> Result<Ptr<SIFT>, TrackError> { Ok(SIFT::create(0, 3, o.contrast, 10.0, 1.6)?) }
 
-fn grey(img: &Mat) -> Result<Mat, TrackError> {
-    if img.channels() == 1 { return Ok(img.clone()) }
-    let mut g = Mat::default();
-    imgproc::cvt_color_def(img, &mut g, imgproc::COLOR_BGR2GRAY)?;
-    Ok(g)
+/// The image's channels (one for grey).
+fn planes(img: &Mat) -> Result<Vec<Mat>, TrackError> {
+    let mut v = Vector::<Mat>::new();
+    core::split(img, &mut v)?;
+    Ok(v.to_vec())
+}
+
+/// Keypoint positions and descriptors of one plane.
+fn detect(plane: &Mat, mask: &Mat, o: &TrackOptions) -> Result<(Vec<Point2f>, Mat), TrackError> {
+    let (mut kps, mut desc) = (Vector::<KeyPoint>::new(), Mat::default());
+    sift(o)?.detect_and_compute(plane, mask, &mut kps, &mut desc, false)?;
+    Ok((kps.iter().map(|k| k.pt()).collect(), desc))
 }
 
 impl Patch {
     /// Keypoints of `image` (BGR or grey) inside the window around `pixel` and inside `mask` (non-zero = object,
-    /// dilated by the caller as it sees fit; an empty Mat means no mask).
+    /// grown by `mask_grow`; an empty Mat means no mask).
     pub fn capture(image: &Mat, mask: &Mat, pixel: (f64, f64), opts: &TrackOptions) -> Result<Patch, TrackError> {
-        let g = grey(image)?;
-        let mut m = Mat::new_rows_cols_with_default(g.rows(), g.cols(), core::CV_8UC1, Scalar::all(0.0))?;
+        let mut m = Mat::new_rows_cols_with_default(image.rows(), image.cols(), core::CV_8UC1, Scalar::all(0.0))?;
         let h = opts.half_window;
-        let r = core::Rect::new(pixel.0 as i32 - h, pixel.1 as i32 - h, 2 * h, 2 * h) & core::Rect::new(0, 0, g.cols(), g.rows());
+        let r = core::Rect::new(pixel.0 as i32 - h, pixel.1 as i32 - h, 2 * h, 2 * h) & core::Rect::new(0, 0, image.cols(), image.rows());
         if r.width > 0 && r.height > 0 {
             let mut roi = Mat::roi_mut(&mut m, r)?;
             roi.set_to(&Scalar::all(255.0), &core::no_array())?;
         }
         if !mask.empty() {
-            let mut both = Mat::default();
-            core::bitwise_and(&m, mask, &mut both, &core::no_array())?;
+            let g = opts.mask_grow.max(0);
+            let k = imgproc::get_structuring_element_def(imgproc::MORPH_ELLIPSE, core::Size::new(2 * g + 1, 2 * g + 1))?;
+            let (mut grown, mut both) = (Mat::default(), Mat::default());
+            imgproc::dilate_def(mask, &mut grown, &k)?;
+            core::bitwise_and(&m, &grown, &mut both, &core::no_array())?;
             m = both;
         }
-        let (mut kps, mut desc) = (Vector::<KeyPoint>::new(), Mat::default());
-        sift(opts)?.detect_and_compute(&g, &m, &mut kps, &mut desc, false)?;
-        if kps.len() < opts.min_keypoints { return Err(TrackError::TooFewKeypoints(kps.len(), opts.min_keypoints)) }
-        Ok(Patch { points: kps.iter().map(|k| k.pt()).collect(), descriptors: desc, pixel, opts: opts.clone() })
+        let channels = planes(image)?.iter().map(|p| detect(p, &m, opts)).collect::<Result<Vec<_>, _>>()?;
+        let n: usize = channels.iter().map(|c| c.0.len()).sum();
+        if n < opts.min_keypoints { return Err(TrackError::TooFewKeypoints(n, opts.min_keypoints)) }
+        Ok(Patch { channels, pixel, opts: opts.clone() })
     }
 
-    pub fn keypoints(&self) -> usize { self.points.len() }
+    pub fn keypoints(&self) -> usize { self.channels.iter().map(|c| c.0.len()).sum() }
 
     /// Finds the patch in `image` (optionally only where `mask` is non-zero).
     pub fn locate(&self, image: &Mat, mask: &Mat) -> Result<Located, TrackError> {
         let o = &self.opts;
-        let g = grey(image)?;
-        let (mut kps, mut desc) = (Vector::<KeyPoint>::new(), Mat::default());
-        sift(o)?.detect_and_compute(&g, mask, &mut kps, &mut desc, false)?;
-        if kps.len() < 2 { return Err(TrackError::TooFewMatches(0, o.min_inliers)) }
+        let planes = planes(image)?;
+        if planes.len() != self.channels.len() { return Err(TrackError::TooFewMatches(0, o.min_inliers)) }
         let matcher = BFMatcher::create(core::NORM_L2, false)?;
-        let mut knn = Vector::<Vector<core::DMatch>>::new();
-        matcher.knn_train_match_def(&self.descriptors, &desc, &mut knn, 2)?;
-        let (mut from, mut to) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
-        for m in knn.iter() {
-            if m.len() < 2 { continue }
-            let (a, b) = (m.get(0)?, m.get(1)?);
-            if a.distance < o.ratio * b.distance {
-                from.push(self.points[a.query_idx as usize]);
-                to.push(kps.get(a.train_idx as usize)?.pt());
+        // candidate correspondences: each patch keypoint's two nearest neighbours in the frame, the second one
+        // only when it is nearly as good (symmetric objects: the true match may be either); RANSAC decides
+        let mut pairs: Vec<(Point2f, Point2f)> = vec![];
+        let mut distinct = 0usize;
+        for ((points, descriptors), plane) in self.channels.iter().zip(&planes) {
+            let (pts, desc) = detect(plane, mask, o)?;
+            if pts.len() < 2 || points.is_empty() { continue }
+            let mut knn = Vector::<Vector<core::DMatch>>::new();
+            matcher.knn_train_match_def(descriptors, &desc, &mut knn, 2)?;
+            for m in knn.iter() {
+                if m.len() < 2 { continue }
+                let (a, b) = (m.get(0)?, m.get(1)?);
+                pairs.push((points[a.query_idx as usize], pts[a.train_idx as usize]));
+                if a.distance < o.ratio * b.distance { distinct += 1 } else { pairs.push((points[b.query_idx as usize], pts[b.train_idx as usize])) }
             }
         }
-        if from.len() < o.min_inliers { return Err(TrackError::TooFewMatches(from.len(), o.min_inliers)) }
-        let mut inl = Mat::default();
-        let a = calib3d::estimate_affine_partial_2d(&from, &to, &mut inl, calib3d::RANSAC, o.ransac_px, 2000, 0.99, 10)?;
-        if a.empty() { return Err(TrackError::TooFewInliers(0, o.min_inliers)) }
-        let inliers = (0..inl.rows()).filter(|&i| *inl.at_2d::<u8>(i, 0).unwrap_or(&0) != 0).count();
+        if pairs.len() < o.min_inliers { return Err(TrackError::TooFewMatches(pairs.len(), o.min_inliers)) }
+        let (rot, t, inliers) = rigid_ransac(&pairs, o.ransac_px).ok_or(TrackError::TooFewInliers(0, o.min_inliers))?;
         if inliers < o.min_inliers { return Err(TrackError::TooFewInliers(inliers, o.min_inliers)) }
-        let at = |r: i32, c: i32| *a.at_2d::<f64>(r, c).unwrap();
-        let (a00, a01, a02, a10, a11, a12) = (at(0, 0), at(0, 1), at(0, 2), at(1, 0), at(1, 1), at(1, 2));
-        let scale = a00.hypot(a10);
-        if !(0.5..2.0).contains(&scale) { return Err(TrackError::Implausible(scale)) }
+        let (c, s) = (rot.cos(), rot.sin());
         let (u, v) = self.pixel;
-        Ok(Located { pixel: (a00 * u + a01 * v + a02, a10 * u + a11 * v + a12), angle: a10.atan2(a00), scale, inliers, matches: from.len() })
+        Ok(Located { pixel: (c * u - s * v + t.0, s * u + c * v + t.1), angle: rot, inliers, matches: distinct })
     }
+}
+
+/// Rotation + translation (the camera looks from the same view before and after, so no scale) that the most
+/// correspondences agree with within `tol` px: every pair of correspondences proposes one (deterministic), the
+/// best is refined by least squares on its inliers. Returns (angle, translation, inliers).
+fn rigid_ransac(pairs: &[(Point2f, Point2f)], tol: f64) -> Option<(f64, (f64, f64), usize)> {
+    let p = |q: &Point2f| (q.x as f64, q.y as f64);
+    let fit = |idx: &[usize]| -> Option<(f64, (f64, f64))> {
+        // 2-D Kabsch: centroids, then the angle that best turns one set onto the other
+        let n = idx.len() as f64;
+        if idx.len() < 2 { return None }
+        let (mut ax, mut ay, mut bx, mut by) = (0.0, 0.0, 0.0, 0.0);
+        for &i in idx { let (a, b) = (p(&pairs[i].0), p(&pairs[i].1)); ax += a.0; ay += a.1; bx += b.0; by += b.1; }
+        let (ax, ay, bx, by) = (ax / n, ay / n, bx / n, by / n);
+        let (mut sxx, mut sxy) = (0.0, 0.0);
+        for &i in idx {
+            let (a, b) = (p(&pairs[i].0), p(&pairs[i].1));
+            let (x1, y1, x2, y2) = (a.0 - ax, a.1 - ay, b.0 - bx, b.1 - by);
+            sxx += x1 * x2 + y1 * y2;
+            sxy += x1 * y2 - y1 * x2;
+        }
+        let th = sxy.atan2(sxx);
+        let (c, s) = (th.cos(), th.sin());
+        Some((th, (bx - (c * ax - s * ay), by - (s * ax + c * ay))))
+    };
+    let count = |th: f64, t: (f64, f64)| -> Vec<usize> {
+        let (c, s) = (th.cos(), th.sin());
+        (0..pairs.len()).filter(|&i| { let (a, b) = (p(&pairs[i].0), p(&pairs[i].1)); (c * a.0 - s * a.1 + t.0 - b.0).hypot(s * a.0 + c * a.1 + t.1 - b.1) <= tol }).collect()
+    };
+    let n = pairs.len();
+    let step = ((n * n / 2) / 4000).max(1);
+    let mut best: Vec<usize> = vec![];
+    let mut k = 0usize;
+    for i in 0..n {
+        for j in i + 1..n {
+            k += 1;
+            if k % step != 0 { continue }
+            let (a0, b0, a1, b1) = (p(&pairs[i].0), p(&pairs[i].1), p(&pairs[j].0), p(&pairs[j].1));
+            let (la, lb) = ((a1.0 - a0.0).hypot(a1.1 - a0.1), (b1.0 - b0.0).hypot(b1.1 - b0.1));
+            // a rigid motion keeps distances: the pair must be far enough apart to fix the angle and keep its length
+            if la < 8.0 || (la - lb).abs() > tol { continue }
+            if let Some((th, t)) = fit(&[i, j]) {
+                let inl = count(th, t);
+                if inl.len() > best.len() { best = inl; }
+            }
+        }
+    }
+    if best.len() < 2 { return None }
+    let (th, t) = fit(&best)?;
+    let inl = count(th, t);
+    Some((th, t, inl.len()))
 }
 
 #[cfg(test)]

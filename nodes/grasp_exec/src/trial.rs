@@ -43,6 +43,14 @@ pub struct Attempt {
     pub force_lifted: f64,
 }
 
+impl Attempt {
+    /// Appends to the attempt's message (what re-tracking found, then how the grasp went).
+    pub fn note(&mut self, msg: impl AsRef<str>) {
+        if !self.message.is_empty() { self.message.push_str("; ") }
+        self.message.push_str(msg.as_ref());
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct TrialRecord {
     pub trial_id: String,

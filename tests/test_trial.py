@@ -1,0 +1,142 @@
+"""Issue 7 over DDS: the motion node and full grasp trials (sim_bridge + every node), judged by the simulator's
+ground truth: a grasp, a grasp after the object was knocked aside by the first attempt (SIFT re-tracking), an
+empty board and an object out of reach. The seeded batch (`launch_scripts/trial --object @objects --trials 30
+--report`) is the long evaluation; this is its small slice."""
+import json
+import math
+import os
+import subprocess
+import time
+
+import pytest
+
+from conftest import ROOT, fresh_domain, start_graph
+
+BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
+pytestmark = pytest.mark.timeout(900)
+
+
+@pytest.fixture(scope="module")
+def trial_graph(tmp_path_factory):
+    """The whole graph in a domain of its own, and a trial runner in it."""
+    out = str(tmp_path_factory.mktemp("trials"))
+    old = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = str(fresh_domain())
+    from pincer_launch import ALL_NODES
+    from trial_runner import Runner
+    g = start_graph(ALL_NODES, overrides=[("projection", "pixel_source:=grasp_point"), ("grasp_exec", f"result_dir:={out}/results")],
+                    log_dir=os.path.join(out, "logs"))
+    runner = None
+    try:
+        runner = Runner(out)
+        runner.wait_ready(timeout=120)
+        yield runner, g, out
+    finally:
+        if runner:
+            runner.close()
+        g.stop()
+        if old is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = old
+
+
+def fk(names, joints):
+    line = json.dumps(dict(zip(names, joints)))
+    out = subprocess.run([os.path.join(BIN, "pincer_fk"), "--urdf", os.path.join(ROOT, "urdf", "baxter_right_arm.urdf"), "--links", "right_gripper"],
+                         input=line, capture_output=True, text=True, timeout=30, check=True)
+    return json.loads(out.stdout.splitlines()[0])
+
+
+def test_motion_reaches_straight_line_goals_and_refuses_unreachable_ones(trial_graph):
+    runner, g, _ = trial_graph
+    from geometry_msgs.msg import Pose
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from pincer_msgs.msg import MotionGoal, MotionResult
+    runner.reset("box", 1)
+    rel = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
+    pub = runner.node.create_publisher(MotionGoal, "/pincer/motion/goal", rel)
+    results, js = [], []
+    runner.node.create_subscription(MotionResult, "/pincer/motion/result", results.append, rel)
+    runner.node.create_subscription(JointState, "/robot/joint_states", js.append, rel)
+    runner.spin(20, until=lambda: pub.get_subscription_count() > 0 and js)
+
+    def goal(i, xyz, yaw=0.0, straight=True, check=False):
+        p = Pose()
+        p.position.x, p.position.y, p.position.z = xyz
+        # gripper z down, x at `yaw`: a rotation of pi about the axis (cos(yaw/2), sin(yaw/2), 0)
+        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = math.cos(yaw / 2), math.sin(yaw / 2), 0.0, 0.0
+        m = MotionGoal(id=i, tip="right_gripper", pose=p, straight_line=straight, check_only=check)
+        m.header.frame_id = "base"
+        pub.publish(m)
+        assert runner.spin(30, until=lambda: any(r.id == i for r in results)), f"no result for goal {i}"
+        return next(r for r in results if r.id == i)
+
+    r = goal(1, (0.55, -0.30, -0.10), straight=False)
+    assert r.outcome == "reached", r
+    r = goal(2, (0.55, -0.30, -0.17))
+    assert r.outcome == "reached" and r.waypoints >= 7, r
+    names, q = list(js[-1].name), list(js[-1].position)
+    tcp = fk(names, q)["right_gripper"][:3]  # x y z, then the quaternion
+    assert abs(tcp[0] - 0.55) < 0.003 and abs(tcp[1] + 0.30) < 0.003 and abs(tcp[2] + 0.17) < 0.003, tcp
+    # unreachable: refused with a reason, nothing sent (the arm stays where it is)
+    runner.spin(1.0)  # let the last move settle
+    before = list(js[-1].position)
+    t0 = time.monotonic()
+    r = goal(3, (1.40, -0.30, -0.18))
+    assert r.outcome == "unreachable" and "unreachable" in r.message, r
+    assert time.monotonic() - t0 < 10
+    runner.spin(1.0)
+    assert max(abs(a - b) for a, b in zip(before, js[-1].position)) < 2e-3
+    assert goal(4, (0.60, -0.25, -0.15), check=True).outcome == "reachable"
+
+
+def test_trial_grasps_the_screwdriver_and_the_ground_truth_agrees(trial_graph):
+    runner, g, out = trial_graph
+    r = runner.trial("t_screwdriver", "screwdriver", 4)
+    assert r["success"] and r["verified"] and r["reason"] == "grasped", r
+    assert r["lifted_m"] > 0.05
+    assert r["attempt_log"][0]["force_closed"] > 4.0
+    with open(os.path.join(out, "results", "t_screwdriver.json")) as f:
+        rec = json.load(f)
+    assert rec["success"] and rec["attempts"][0]["pixel_source"] == "grasp_point"
+    assert {"check_reach", "approach", "observe", "descend", "close", "lift", "recheck"} <= {s for s, _ in rec["stages"]}
+    # an annotated debug image was saved at the stage transitions
+    assert len(os.listdir(os.path.join(out, "frames", "t_screwdriver"))) >= 5
+
+
+def test_object_knocked_aside_by_the_first_attempt_is_found_again_by_sift(trial_graph):
+    runner, g, _ = trial_graph
+    from geometry_msgs.msg import Pose2D
+    knocked = []
+
+    def knock(ev):
+        # the first descent has started: push the object 6.5 cm across its long axis (clear of the open fingers)
+        # and turn it by 20 degrees, so the jaws close on nothing
+        if ev.stage == "descend" and ev.attempt == 1 and not knocked:
+            runner.displace_pub.publish(Pose2D(x=0.0, y=0.065, theta=0.35))
+            knocked.append(ev)
+
+    runner.on_event = knock
+    try:
+        r = runner.trial("t_knocked", "stapler", 5, pose=(0.60, -0.34, 0.0))
+    finally:
+        runner.on_event = None
+    assert knocked, "the trial never descended"
+    assert r["success"] and r["verified"], r
+    assert r["attempts"] >= 2, r
+    assert r["attempt_log"][0]["outcome"] in ("no_force", "dropped"), r["attempt_log"]
+    assert r["attempt_log"][1]["source"] == "sift", r["attempt_log"]
+
+
+def test_empty_board_and_object_out_of_reach_end_quickly_with_the_reason(trial_graph):
+    runner, g, _ = trial_graph
+    t0 = time.monotonic()
+    r = runner.trial("t_empty", "none", 1)
+    assert r["reason"] == "no_object" and not r["success"], r
+    assert r["sim_s"] < 5.0 and time.monotonic() - t0 < 30
+    # on the board's far edge: the camera cannot look down on it from the approach height
+    r = runner.trial("t_far", "stapler", 1, pose=(0.81, -0.30, math.pi / 2))
+    assert r["reason"] == "out_of_reach" and not r["success"], r
+    assert "cannot" in r["message"] and r["sim_s"] < 5.0, r
