@@ -6,10 +6,10 @@ grasp_exec:
     board_plane_z: -0.196           # board top in base
     grasp_height: 0.015             # the grasp pixel is back-projected onto the board plane raised by this
     tcp_grasp_height: 0.011         # right_gripper above the board at the grasp: fingertips 1 mm above it
-    pregrasp_height: 0.10           # TCP above the board before the straight descent
-    lift_height: 0.12               # TCP above the board after the lift
+    pregrasp_height: 0.10           # TCP above the board before the straight descent (fingertips above the 80 mm cylinder)
+    lift_height: 0.10               # TCP above the board after the lift
     approach_height: 0.35           # camera height of the approach (reach check)
-    descend_speed: 0.08             # m/s for the descent and the lift
+    descend_speed: 0.12             # m/s for the descent and the lift
     force_fraction: 0.1             # the grip holds when force > this x the gripper's max force
     closed_gap_m: 0.0011            # ... and the fingers are not closed on nothing
     open_gap_m: 0.046

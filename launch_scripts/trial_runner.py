@@ -7,8 +7,8 @@ the board), the annotated debug images at every stage transition saved.
                   [--gui] [--report] [--max-attempts N]
 
 --objects: built-in names (box, cylinder, screwdriver, stapler, tool_<type>_<size>, ...), URDF paths, or the
-groups @objects (screwdriver, cylinder, stapler), @tools (the 7 hand tools, medium) or @all_tools (7 x 3
-sizes). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
+groups @objects (screwdriver, cylinder, stapler), @tools (the 7 hand tools, sizes small, medium, large in
+turn over the trials), @all_tools (7 x 3 sizes) or @unseen (urdf/unseen/*.urdf, objects no training used). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
 --trials N runs N seeded trials per object (seeds S, S+1, ...). --graph brings the graph up itself (else it
 must be running in this ROS_DOMAIN_ID). --report writes report.md with PNG plots (success per object,
 attempts per trial as the Baxter project's Table III, failure reasons, time per trial).
@@ -24,12 +24,15 @@ import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+TOOL_TYPES = ("brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver")
+SIZES = ("small", "medium", "large")
 GROUPS = {
     "@objects": ["screwdriver", "cylinder", "stapler"],
-    "@tools": [f"tool_{t}_medium" for t in ("brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver")],
+    # a '*' size takes small, medium, large in turn over a tool's trials
+    "@tools": [f"tool_{t}_*" for t in TOOL_TYPES],
+    "@unseen": sorted(os.path.join("urdf", "unseen", f) for f in os.listdir(os.path.join(ROOT, "urdf", "unseen")) if f.endswith(".urdf")),
 }
-GROUPS["@all_tools"] = [f"tool_{t}_{s}" for t in ("brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver")
-                        for s in ("small", "medium", "large")]
+GROUPS["@all_tools"] = [f"tool_{t}_{s}" for t in TOOL_TYPES for s in SIZES]
 LIFTED_M = 0.05  # the object's base must end this much higher than it started
 TOOL_MODEL = os.path.join(ROOT, "out", "tool_id", "model")
 
@@ -51,7 +54,11 @@ def is_tool(obj: str) -> bool:
 
 
 def group_of(obj: str) -> str:
-    return "hand tools" if is_tool(obj) else os.path.splitext(os.path.basename(obj))[0]
+    if is_tool(obj):
+        return "hand tools"
+    if os.path.dirname(obj).endswith("unseen"):
+        return "never seen"
+    return os.path.splitext(os.path.basename(obj))[0]
 
 
 class Runner:
@@ -308,12 +315,14 @@ def main(argv=None):
     if a.graph:
         from pincer_launch import Graph, ALL_NODES
         nodes = list(ALL_NODES)
+        sets = [("projection", "pixel_source:=grasp_point"), ("grasp_exec", f"result_dir:={os.path.join(a.out, 'results')}"),
+                ("sim_bridge", f"object:={objects[0]}"), ("sim_bridge", f"seed:={a.seed}")]
         if any(is_tool(o) for o in objects):
+            # (a tool_* name with a '*' size is resolved per trial)
             if not os.path.isfile(os.path.join(TOOL_MODEL, "model.json")):
                 raise SystemExit(f"trial_runner: hand tools need the tool_id model in {TOOL_MODEL}: run launch_scripts/tool_id_eval first")
             nodes.append("tool_id")
-        sets = [("projection", "pixel_source:=grasp_point"), ("grasp_exec", f"result_dir:={os.path.join(a.out, 'results')}"),
-                ("sim_bridge", f"object:={objects[0]}"), ("sim_bridge", f"seed:={a.seed}")]
+            sets.append(("tool_id", "max_rate_hz:=3.0"))  # grasp_exec needs a few classified frames, not all
         if a.gui:
             sets.append(("sim_bridge", "gui:=true"))
         graph = Graph(nodes, log_dir=os.path.join(a.out, "logs"), overrides=sets, quiet=True).start()
@@ -323,7 +332,7 @@ def main(argv=None):
     try:
         runner = Runner(a.out)
         runner.wait_ready()
-        plan = [(o, a.seed + k) for o in objects for k in range(a.trials)]
+        plan = [(o.replace("*", SIZES[k % 3]), a.seed + k) for o in objects for k in range(a.trials)]
         t0 = time.monotonic()
         with open(os.path.join(a.out, "trials.jsonl"), "w") as f:
             for i, (obj, seed) in enumerate(plan):

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Writes the built-in object URDFs in urdf/objects/: box, cylinder, screwdriver, stapler.
+"""Writes the built-in object URDFs in urdf/objects/ (box, cylinder, screwdriver, stapler, the grasp-point
+training objects, the hand tools) and the never-seen trial objects in urdf/unseen/.
 
 Each object's origin is at the centre of its footprint on the table (z = 0 at its bottom), x along
 its long axis. Sizes fit the parallel gripper (fingertip gap 4..46 mm across the narrow side).
@@ -96,6 +97,19 @@ for _kind in TOOLS:
         OBJECTS[f"tool_{_kind}_{_size}"] = (_colour, 0.8, _parts)
 
 
+# Objects no Pincer training uses (issue 7's never-seen set), written to urdf/unseen/ so the trial loads them
+# by path, as a user's own URDF would be.
+UNSEEN = {
+    "remote": ((0.55, 0.10, 0.12, 1), 1.0, [("body", "box", (0.150, 0.040, 0.020), (0, 0, 0.010), 0.12),
+                                           ("keys", "box", (0.050, 0.022, 0.004), (0.030, 0, 0.022), 0.005)]),
+    "mug": ((0.20, 0.55, 0.35, 1), 1.0, [("body", "cylinder", (0.020, 0.070), (0, 0, 0.035), 0.10),
+                                        ("handle", "box", (0.022, 0.008, 0.040), (0.029, 0, 0.035), 0.01)]),
+    "bracket": ((0.85, 0.85, 0.20, 1), 0.9, [("long", "box", (0.090, 0.016, 0.016), (0, 0, 0.008), 0.04),
+                                            ("short", "box", (0.016, 0.050, 0.016), (-0.037, 0.017, 0.008), 0.02)]),
+    "glue_stick": ((0.95, 0.95, 0.95, 1), 1.0, [("body", "cylinder", (0.012, 0.075), (0, 0, 0.0375), 0.03),
+                                               ("cap", "cylinder", (0.013, 0.020), (0, 0, 0.065), 0.005)]),
+}
+
 GRIPPER_OPEN = 0.046  # widest object the open gripper takes, m (urdf/generate_baxter.py)
 
 
@@ -164,10 +178,11 @@ def build(name, colour, friction, parts):
 
 
 if __name__ == "__main__":
-    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "objects")
+    root = os.path.dirname(os.path.abspath(__file__))
     stale = []
-    for name, (colour, friction, parts) in OBJECTS.items():
-        path = os.path.join(here, f"{name}.urdf")
+    os.makedirs(os.path.join(root, "unseen"), exist_ok=True)
+    for folder, name, (colour, friction, parts) in [("objects", n, v) for n, v in OBJECTS.items()] + [("unseen", n, v) for n, v in UNSEEN.items()]:
+        path = os.path.join(root, folder, f"{name}.urdf")
         text = build(name, colour, friction, parts)
         if "--check" in sys.argv:
             if not os.path.exists(path) or open(path).read() != text:

@@ -111,33 +111,35 @@ impl Ctx {
         }
     }
 
-    /// The first frame whose observation is stamped at least `settle` s from now, with the source's pixel
-    /// (waited for up to 0.5 s more) and its image when asked for.
+    /// The first frame stamped at least `settle` s from now that has what is asked for: its observation, the
+    /// source's grasp pixel when the object is seen (grasp_point or tool_id may not answer every frame) and its
+    /// image. None after `frame_timeout` s.
     async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
         let after = ((now(&self.clock) + self.cfg.settle) * 1e9) as i64;
-        let obs = self.wait_for(self.cfg.settle + self.cfg.frame_timeout, |l| l.obs.range(after..).next().map(|(_, o)| o.clone())).await?;
-        let t = obs.header.stamp.to_nanos();
-        let needs_pixel = source.is_some() && has_object(&obs);
-        let got = self.wait_for(0.5, |l| {
-            let (pixel, tool) = match source {
-                Some("tool_id") => match l.tools.get(&t) {
-                    Some(c) if c.has_tool => (Some(Some((c.grasp_u, c.grasp_v))), Some(c.tool.clone())),
-                    Some(_) => (Some(None), None),
-                    None => (None, None),
-                },
-                Some(_) => match l.cands.get(&t) {
-                    Some(c) if !c.candidates.is_empty() => (Some(Some((c.grasp_u, c.grasp_v))), None),
-                    Some(_) => (Some(None), None),
-                    None => (None, None),
-                },
-                None => (Some(None), None),
-            };
-            let image = l.images.get(&t).cloned();
-            let ready = (!needs_pixel || pixel.is_some()) && (!want_image || image.is_some());
-            ready.then(|| (pixel.flatten(), tool, image))
-        }).await;
-        let (pixel, tool, image) = got.unwrap_or((None, None, None));
-        Some(Frame { obs, pixel, tool, image })
+        self.wait_for(self.cfg.settle + self.cfg.frame_timeout, |l| {
+            for (t, obs) in l.obs.range(after..) {
+                let image = l.images.get(t).cloned();
+                if want_image && image.is_none() { continue }
+                if source.is_none() || !has_object(obs) { return Some(Frame { obs: obs.clone(), pixel: None, tool: None, image }) }
+                let (pixel, tool) = match source {
+                    Some("tool_id") => match l.tools.get(t) {
+                        // the washer's region is its ring: a parallel gripper holds it by the rim, the jaws closing
+                        // across its diameter about its centre (the paper's rule for the washer)
+                        Some(c) if c.has_tool && c.rule == "ring" => (Some(Some((obs.centroid_u, obs.centroid_v))), Some(c.tool.clone())),
+                        Some(c) if c.has_tool => (Some(Some((c.grasp_u, c.grasp_v))), Some(c.tool.clone())),
+                        Some(_) => (Some(None), None),
+                        None => (None, None),
+                    },
+                    _ => match l.cands.get(t) {
+                        Some(c) if !c.candidates.is_empty() => (Some(Some((c.grasp_u, c.grasp_v))), None),
+                        Some(_) => (Some(None), None),
+                        None => (None, None),
+                    },
+                };
+                if let Some(pixel) = pixel { return Some(Frame { obs: obs.clone(), pixel, tool, image }) }
+            }
+            None
+        }).await
     }
 
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
@@ -210,9 +212,9 @@ async fn run(cli: Cli) -> Result<()> {
         ("grasp_height", P::Double(0.015)),
         ("tcp_grasp_height", P::Double(0.011)),
         ("pregrasp_height", P::Double(0.10)),
-        ("lift_height", P::Double(0.12)),
+        ("lift_height", P::Double(0.10)),
         ("approach_height", P::Double(0.35)),
-        ("descend_speed", P::Double(0.08)),
+        ("descend_speed", P::Double(0.12)),
         ("force_fraction", P::Double(0.1)),
         ("closed_gap_m", P::Double(0.0011)),
         ("open_gap_m", P::Double(0.046)),
@@ -483,6 +485,14 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         st.enter(ctx, rec, attempt, Stage::Lift, format!("{:.1} N", gs.force)).await;
         let up = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + c.lift_h), yaw);
         let r = ctx.motion("right_gripper", &up, true, c.descend_speed, false).await;
+        if r.outcome != "reached" {
+            // a grip that keeps the hand from rising is not a grasp (a finger pressing the object down)
+            a.outcome = "lift_blocked".into();
+            a.note(format!("lift: {} ({})", r.outcome, r.message));
+            release(ctx, rec, attempt, st, &pre).await;
+            rec.attempts.push(a);
+            continue;
+        }
         st.enter(ctx, rec, attempt, Stage::Recheck, r.outcome.clone()).await;
         let t_check = now(&ctx.clock) + c.settle;
         let clock = ctx.clock.clone();
@@ -517,7 +527,8 @@ async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch
     let want_image = stage != Stage::Servo;
     let mut frames = vec![];
     for _ in 0..c.observe_frames * 3 {
-        let Some(f) = ctx.frame(Some(source), want_image).await else { return Err("no camera frames".into()) };
+        // the fallback servos on the centroid: it needs no classifier's answer
+        let Some(f) = ctx.frame(if stage == Stage::Servo { None } else { Some(source) }, want_image).await else { return Err(format!("no frame with a {source} answer within {:.0} s", c.frame_timeout)) };
         if has_object(&f.obs) && (f.pixel.is_some() || stage == Stage::Servo) { frames.push(f); }
         if frames.len() >= c.observe_frames { break }
     }

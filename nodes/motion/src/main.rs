@@ -39,7 +39,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("default_tip", P::String("right_gripper".into())),
         ("waypoint_spacing_m", P::Double(0.01)),
         ("max_tip_speed", P::Double(0.15)),
-        ("max_joint_speed", P::Double(1.0)),
+        ("max_joint_speed", P::Double(1.5)),
         ("max_joint_step", P::Double(0.25)),
         ("min_duration_s", P::Double(0.3)),
         ("position_tol_m", P::Double(5e-4)),

@@ -34,12 +34,19 @@ async fn run(cli: Cli) -> Result<()> {
         ("classification_topic", P::String("/pincer/tool/classification".into())),
         ("model_dir", P::String("out/tool_id/model".into())),
         ("board_distance", P::Double(45.0)),
+        ("max_rate_hz", P::Double(0.0)),
         ("diagnostics_period_s", P::Double(1.0)),
     ];
     let mut n = PincerNode::start("tool_id", &defaults, &cli.node)?;
     let p = n.params.clone();
     let model = Model::load(&PathBuf::from(p.string("model_dir")))?;
     let diff_threshold = p.f64("board_distance");
+    // classifying costs ~40 ms of CPU a frame (PCA of 4 flips): a rate limit on the frames' stamps leaves the
+    // CPU to the simulator when nobody needs every frame (0 = every frame)
+    let rate = p.f64("max_rate_hz");
+    if !(rate >= 0.0 && rate.is_finite()) { anyhow::bail!("max_rate_hz must be >= 0, got {rate}") }
+    let min_gap_ns = if rate > 0.0 { (1e9 / rate) as i64 } else { 0 };
+    let mut last_stamp: Option<i64> = None;
     let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
     let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
     let out = n.publisher::<ToolClassification>(&p.string("classification_topic"), ToolClassification::TYPE, &qos::reliable(10))?;
@@ -66,6 +73,10 @@ async fn run(cli: Cli) -> Result<()> {
             }
         }
         let Some((img, obs)) = pair else { continue };
+        let t = obs.header.stamp.to_nanos();
+        // (a stamp going back means the simulation restarted)
+        if min_gap_ns > 0 && last_stamp.is_some_and(|l| t >= l && t - l < min_gap_ns) { continue }
+        last_stamp = Some(t);
         frames += 1;
         let mut msg = ToolClassification { header: obs.header.clone(), observation_status: obs.status, tool_names: TOOLS.iter().map(|s| s.to_string()).collect(), ..Default::default() };
         if matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3 {
