@@ -99,6 +99,9 @@ mod tests {
             ("msg/ApproachGoal.msg", ApproachGoal::FIELDS), ("msg/ApproachStep.msg", ApproachStep::FIELDS),
             ("msg/ApproachResult.msg", ApproachResult::FIELDS), ("msg/GraspCandidate.msg", GraspCandidate::FIELDS),
             ("msg/GraspCandidates.msg", GraspCandidates::FIELDS), ("msg/ToolClassification.msg", ToolClassification::FIELDS),
+            ("msg/MotionGoal.msg", MotionGoal::FIELDS), ("msg/MotionResult.msg", MotionResult::FIELDS),
+            ("msg/TrialGoal.msg", TrialGoal::FIELDS), ("msg/TrialEvent.msg", TrialEvent::FIELDS),
+            ("msg/TrialAttempt.msg", TrialAttempt::FIELDS), ("msg/TrialResult.msg", TrialResult::FIELDS),
         ];
         let mut files: Vec<_> = std::fs::read_dir(root.join("msg")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         files.sort();
