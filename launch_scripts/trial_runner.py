@@ -9,7 +9,8 @@ the board), the annotated debug images at every stage transition saved.
 --objects: built-in names (box, cylinder, screwdriver, stapler, tool_<type>_<size>, ...), URDF paths, or the
 groups @objects (screwdriver, cylinder, stapler), @tools (the 7 hand tools, sizes small, medium, large in
 turn over the trials), @all_tools (7 x 3 sizes) or @unseen (urdf/unseen/*.urdf, objects no training used). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
---trials N runs N seeded trials per object (seeds S, S+1, ...). --graph brings the graph up itself (else it
+--trials N runs N seeded trials per object (seeds S, S+1, ...); NAME:N sets N for one entry (@tools:10),
+NAME:N:S also its first seed. --report-only F.jsonl ... rewrites the report from earlier runs' trials. --graph brings the graph up itself (else it
 must be running in this ROS_DOMAIN_ID). --report writes report.md with PNG plots (success per object,
 attempts per trial as the Baxter project's Table III, failure reasons, time per trial).
 """
@@ -37,11 +38,16 @@ LIFTED_M = 0.05  # the object's base must end this much higher than it started
 TOOL_MODEL = os.path.join(ROOT, "out", "tool_id", "model")
 
 
-def expand(objects: str):
+def expand(objects: str, trials: int, seed: int):
+    """[(object, trials, first seed)]: an entry NAME:N overrides --trials for that name or group, NAME:N:S also
+    the first seed."""
     out = []
-    for o in [x for x in objects.split(",") if x]:
-        out += GROUPS.get(o, [o])
-    for o in out:
+    for entry in [x for x in objects.split(",") if x]:
+        name, n, s = (entry.split(":") + ["", ""])[:3]
+        if (n and not n.isdigit()) or (s and not s.isdigit()):
+            raise SystemExit(f"trial_runner: '{entry}': NAME, NAME:TRIALS or NAME:TRIALS:SEED with numbers")
+        out += [(o, int(n) if n else trials, int(s) if s else seed) for o in GROUPS.get(name, [name])]
+    for o, _, _ in out:
         if o.startswith("@"):
             raise SystemExit(f"trial_runner: unknown group {o}; known: {', '.join(GROUPS)}")
         if o.endswith(".urdf") and not os.path.isfile(o):
@@ -115,9 +121,13 @@ class Runner:
                 return True
         return False
 
-    def wait_ready(self, timeout=120.0):
-        if not self.reset_cli.wait_for_service(timeout_sec=timeout):
-            raise RuntimeError("/sim/reset did not appear")
+    def wait_ready(self, timeout=120.0, graph=None):
+        t0 = time.monotonic()
+        while not self.reset_cli.wait_for_service(timeout_sec=1.0):
+            if graph is not None and graph.dead():
+                raise RuntimeError(f"graph process died: {graph.dead()} (see its log)")
+            if time.monotonic() - t0 > timeout:
+                raise RuntimeError("/sim/reset did not appear")
         # grasp_exec subscribes the goal topic: wait until it is matched
         if not self.spin(timeout, until=lambda: self.goal_pub.get_subscription_count() > 0):
             raise RuntimeError("grasp_exec is not subscribed to /pincer/trial/goal")
@@ -306,17 +316,32 @@ def main(argv=None):
     ap.add_argument("--report", action="store_true", help="write report.md and report.png")
     ap.add_argument("--max-attempts", type=int, default=0, help="attempts before the fallback (0 = grasp_exec's default, 5)")
     ap.add_argument("--timeout", type=float, default=400.0, help="wall seconds per trial before giving up")
+    ap.add_argument("--report-only", nargs="+", metavar="TRIALS.jsonl", help="write the report from these trial files and stop")
     a = ap.parse_args(argv)
     if a.trials < 1:
         ap.error("--trials must be at least 1")
-    objects = expand(a.objects)
+    if a.report_only:
+        os.makedirs(a.out, exist_ok=True)
+        rows = []
+        for f in a.report_only:
+            with open(f) as fh:
+                rows += [json.loads(l) for l in fh if l.strip()]
+        if not rows:
+            ap.error("--report-only: no trials in " + ", ".join(a.report_only))
+        write_report(rows, a.out, f"Grasp trials: {len(rows)} from {', '.join(os.path.basename(f) for f in a.report_only)}")
+        for line in summarise(rows):
+            print(f"[trial] {line}")
+        print(f"[trial] report: {os.path.join(a.out, 'report.md')}")
+        return 0
+    entries = expand(a.objects, a.trials, a.seed)
+    objects = [o for o, _, _ in entries]
     os.makedirs(a.out, exist_ok=True)
     graph = None
     if a.graph:
         from pincer_launch import Graph, ALL_NODES
         nodes = list(ALL_NODES)
         sets = [("projection", "pixel_source:=grasp_point"), ("grasp_exec", f"result_dir:={os.path.join(a.out, 'results')}"),
-                ("sim_bridge", f"object:={objects[0]}"), ("sim_bridge", f"seed:={a.seed}")]
+                ("sim_bridge", f"object:={objects[0].replace('*', SIZES[0])}"), ("sim_bridge", f"seed:={a.seed}")]
         if any(is_tool(o) for o in objects):
             # (a tool_* name with a '*' size is resolved per trial)
             if not os.path.isfile(os.path.join(TOOL_MODEL, "model.json")):
@@ -331,8 +356,8 @@ def main(argv=None):
     rc = 0
     try:
         runner = Runner(a.out)
-        runner.wait_ready()
-        plan = [(o.replace("*", SIZES[k % 3]), a.seed + k) for o in objects for k in range(a.trials)]
+        runner.wait_ready(graph=graph)
+        plan = [(o.replace("*", SIZES[k % 3]), s0 + k) for o, n, s0 in entries for k in range(n)]
         t0 = time.monotonic()
         with open(os.path.join(a.out, "trials.jsonl"), "w") as f:
             for i, (obj, seed) in enumerate(plan):
@@ -340,6 +365,7 @@ def main(argv=None):
                     raise RuntimeError(f"graph process died: {graph.dead()}; logs in {a.out}/logs")
                 tid = f"{os.path.splitext(os.path.basename(obj))[0]}_s{seed}"
                 r = runner.trial(tid, obj, seed, max_attempts=a.max_attempts, timeout=a.timeout)
+                r["ended"] = time.strftime("%Y-%m-%dT%H:%M:%S")
                 rows.append(r)
                 f.write(json.dumps(r) + "\n")
                 f.flush()
@@ -356,7 +382,7 @@ def main(argv=None):
         for line in summarise(rows):
             print(f"[trial] {line}")
         if a.report:
-            write_report(rows, a.out, f"Grasp trials: {a.objects}, {a.trials} per object, seeds from {a.seed}")
+            write_report(rows, a.out, f"Grasp trials: {a.objects} (default {a.trials} per object), seeds from {a.seed}")
             print(f"[trial] report: {os.path.join(a.out, 'report.md')}")
         print(f"[trial] results: {a.out}/trials.jsonl, per-trial JSON in {a.out}/results, debug frames in {a.out}/frames")
         rc = 0 if all(r["success"] and r["verified"] for r in rows) else 1
