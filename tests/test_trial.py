@@ -136,7 +136,7 @@ def test_empty_board_and_object_out_of_reach_end_quickly_with_the_reason(trial_g
     r = runner.trial("t_empty", "none", 1)
     assert r["reason"] == "no_object" and not r["success"], r
     assert r["sim_s"] < 5.0 and time.monotonic() - t0 < 30
-    # on the board's far edge: the camera cannot look down on it from the approach height
-    r = runner.trial("t_far", "stapler", 1, pose=(0.81, -0.30, math.pi / 2))
+    # the board's far corner: in the start view, but the camera cannot look down on it from the approach height
+    r = runner.trial("t_far", "cylinder", 1, pose=(0.79, -0.46, 0.0))
     assert r["reason"] == "out_of_reach" and not r["success"], r
     assert "cannot" in r["message"] and r["sim_s"] < 5.0, r
