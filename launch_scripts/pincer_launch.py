@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Brings the Pincer graph up: each node its own supervised process, output prefixed and logged.
 
-  launch_scripts/launch [--help] [--nodes sim_bridge,state_publisher,camera_ingest,contour,aruco_pose,grasp_point,projection,approach] [--log-dir DIR]
+  launch_scripts/launch [--help] [--nodes sim_bridge,state_publisher,camera_ingest,contour,aruco_pose,grasp_point,projection,approach,motion,grasp_exec[,tool_id]] [--log-dir DIR]
                         [--set NODE:NAME:=VALUE ...] [--duration S]
 
 Ctrl-C (or SIGTERM) stops every process cleanly; if any process dies, the rest are stopped and the
