@@ -189,6 +189,9 @@ impl PincerNode {
         self.node.create_publisher::<M>(&t, Some(q.clone())).map_err(|e| anyhow!("publisher {name}: {e:?}"))
     }
 
+    /// The DDS participant underneath (untyped readers and writers, discovery data).
+    pub fn participant(&self) -> ros2_client::dds::rustdds::DomainParticipant { self._context.domain_participant() }
+
     pub fn header(&self, frame_id: &str) -> Header {
         Header { stamp: self.clock.now(), frame_id: frame_id.to_string() }
     }

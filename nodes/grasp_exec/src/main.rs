@@ -549,7 +549,7 @@ async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch
     if let Some(img) = last.image.as_ref().and_then(|i| to_mat(i).ok()) {
         let mask = object_mask(&last.obs, img.cols(), img.rows()).unwrap_or_default();
         match (stage, patch.as_ref()) {
-            (Stage::Retrack, Some(pt)) => match pt.locate(&img, &Mat::default()) {
+            (Stage::Retrack, Some(pt)) => match pt.locate_on(&img, &Mat::default(), &mask) {
                 // the tracked patch must land on the object as it is now
                 Ok(l) if mask.at_2d::<u8>(l.pixel.1 as i32, l.pixel.0 as i32).map(|v| *v > 0).unwrap_or(false) => {
                     a.pixel_source = "sift".into();

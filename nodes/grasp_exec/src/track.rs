@@ -102,7 +102,12 @@ impl Patch {
     pub fn keypoints(&self) -> usize { self.channels.iter().map(|c| c.0.len()).sum() }
 
     /// Finds the patch in `image` (optionally only where `mask` is non-zero).
-    pub fn locate(&self, image: &Mat, mask: &Mat) -> Result<Located, TrackError> {
+    pub fn locate(&self, image: &Mat, mask: &Mat) -> Result<Located, TrackError> { self.locate_on(image, mask, &Mat::default()) }
+
+    /// As [`Patch::locate`], but only motions that carry the grasp pixel onto `object` (non-zero = the object
+    /// as it is now; empty = anywhere) are considered. A nearly symmetric object (the stapler) otherwise lets
+    /// RANSAC settle on a motion whose grasp pixel lands beside the object.
+    pub fn locate_on(&self, image: &Mat, mask: &Mat, object: &Mat) -> Result<Located, TrackError> {
         let o = &self.opts;
         let planes = planes(image)?;
         if planes.len() != self.channels.len() { return Err(TrackError::TooFewMatches(0, o.min_inliers)) }
@@ -124,18 +129,25 @@ impl Patch {
             }
         }
         if pairs.len() < o.min_inliers { return Err(TrackError::TooFewMatches(pairs.len(), o.min_inliers)) }
-        let (rot, t, inliers) = rigid_ransac(&pairs, o.ransac_px).ok_or(TrackError::TooFewInliers(0, o.min_inliers))?;
-        if inliers < o.min_inliers { return Err(TrackError::TooFewInliers(inliers, o.min_inliers)) }
-        let (c, s) = (rot.cos(), rot.sin());
         let (u, v) = self.pixel;
-        Ok(Located { pixel: (c * u - s * v + t.0, s * u + c * v + t.1), angle: rot, inliers, matches: distinct })
+        let carry = |th: f64, t: (f64, f64)| { let (c, s) = (th.cos(), th.sin()); (c * u - s * v + t.0, s * u + c * v + t.1) };
+        let on_object = |th: f64, t: (f64, f64)| {
+            if object.empty() { return true }
+            let (x, y) = carry(th, t);
+            x >= 0.0 && y >= 0.0 && object.at_2d::<u8>(y as i32, x as i32).map(|m| *m > 0).unwrap_or(false)
+        };
+        let (rot, t, inliers) = rigid_ransac(&pairs, o.ransac_px, &on_object).ok_or(TrackError::TooFewInliers(0, o.min_inliers))?;
+        if inliers < o.min_inliers { return Err(TrackError::TooFewInliers(inliers, o.min_inliers)) }
+        Ok(Located { pixel: carry(rot, t), angle: rot, inliers, matches: distinct })
     }
 }
 
 /// Rotation + translation (the camera looks from the same view before and after, so no scale) that the most
 /// correspondences agree with within `tol` px: every pair of correspondences proposes one (deterministic), the
-/// best is refined by least squares on its inliers. Returns (angle, translation, inliers).
-fn rigid_ransac(pairs: &[(Point2f, Point2f)], tol: f64) -> Option<(f64, (f64, f64), usize)> {
+/// best is refined by least squares on its inliers. Only motions that `accept` allows count (the refined one
+/// too: if refining leaves what `accept` allows, the unrefined motion is kept). Returns (angle, translation,
+/// inliers).
+fn rigid_ransac(pairs: &[(Point2f, Point2f)], tol: f64, accept: &dyn Fn(f64, (f64, f64)) -> bool) -> Option<(f64, (f64, f64), usize)> {
     let p = |q: &Point2f| (q.x as f64, q.y as f64);
     let fit = |idx: &[usize]| -> Option<(f64, (f64, f64))> {
         // 2-D Kabsch: centroids, then the angle that best turns one set onto the other
@@ -162,6 +174,7 @@ fn rigid_ransac(pairs: &[(Point2f, Point2f)], tol: f64) -> Option<(f64, (f64, f6
     let n = pairs.len();
     let step = ((n * n / 2) / 4000).max(1);
     let mut best: Vec<usize> = vec![];
+    let mut best_fit = (0.0, (0.0, 0.0));
     let mut k = 0usize;
     for i in 0..n {
         for j in i + 1..n {
@@ -172,15 +185,17 @@ fn rigid_ransac(pairs: &[(Point2f, Point2f)], tol: f64) -> Option<(f64, (f64, f6
             // a rigid motion keeps distances: the pair must be far enough apart to fix the angle and keep its length
             if la < 8.0 || (la - lb).abs() > tol { continue }
             if let Some((th, t)) = fit(&[i, j]) {
+                if !accept(th, t) { continue }
                 let inl = count(th, t);
-                if inl.len() > best.len() { best = inl; }
+                if inl.len() > best.len() { best = inl; best_fit = (th, t); }
             }
         }
     }
     if best.len() < 2 { return None }
-    let (th, t) = fit(&best)?;
-    let inl = count(th, t);
-    Some((th, t, inl.len()))
+    match fit(&best) {
+        Some((th, t)) if accept(th, t) => { let n = count(th, t).len(); Some((th, t, n)) }
+        _ => Some((best_fit.0, best_fit.1, best.len())),
+    }
 }
 
 #[cfg(test)]
@@ -224,6 +239,33 @@ mod tests {
             let want = moved(grasp, off, ang);
             let err = (l.pixel.0 - want.0).hypot(l.pixel.1 - want.1);
             assert!(err < 3.0, "offset {off:?} angle {ang}: found {:?}, want {want:?} ({err:.1} px, {} inliers)", l.pixel, l.inliers);
+        }
+    }
+
+    #[test]
+    fn only_motions_that_land_on_the_object_count() {
+        let a = scene((0.0, 0.0), 0.0);
+        let grasp = (270.0, 198.0);
+        let patch = Patch::capture(&a, &Mat::default(), grasp, &TrackOptions::default()).unwrap();
+        let (off, ang) = ((40.0, 30.0), 20.0);
+        let b = scene(off, ang);
+        let want = moved(grasp, off, ang);
+        let disc = |c: (f64, f64)| {
+            let mut m = Mat::new_rows_cols_with_default(400, 640, core::CV_8UC1, Scalar::all(0.0)).unwrap();
+            imgproc::circle(&mut m, Point::new(c.0 as i32, c.1 as i32), 25, Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
+            m
+        };
+        let l = patch.locate_on(&b, &Mat::default(), &disc(want)).unwrap();
+        assert!((l.pixel.0 - want.0).hypot(l.pixel.1 - want.1) < 3.0, "{:?} vs {want:?}", l.pixel);
+        // an "object" away from where the patch went: the true motion is not allowed, so the answer is either
+        // an error or a weak motion that lands inside that disc, never the true spot
+        let elsewhere = (want.0 - 150.0, want.1 + 100.0);
+        match patch.locate_on(&b, &Mat::default(), &disc(elsewhere)) {
+            Err(_) => {}
+            Ok(w) => {
+                assert!((w.pixel.0 - elsewhere.0).hypot(w.pixel.1 - elsewhere.1) <= 26.0, "{:?}", w.pixel);
+                assert!(w.inliers < l.inliers, "{} vs {}", w.inliers, l.inliers);
+            }
         }
     }
 
