@@ -267,6 +267,7 @@ impl BagReader {
             let file = File::open(path).with_context(|| format!("opening {}", path.display()))?;
             // SAFETY: the map is read-only and dropped before returning; a bag is not modified while read
             let map = unsafe { memmap2::Mmap::map(&file) }.with_context(|| format!("mapping {}", path.display()))?;
+            if !map.starts_with(b"\x89MCAP0\r\n") { bail!("{}: not an MCAP file (bad magic)", path.display()) }
             let mut scan = Scan { messages: 0, channels: vec![], stopped: None, has_footer: mcap::read::footer(&map).is_ok() };
             let stream = mcap::MessageStream::new_with_options(&map, enumset::enum_set!(mcap::read::Options::IgnoreEndMagic))
                 .with_context(|| format!("{}: not an MCAP file", path.display()))?;
