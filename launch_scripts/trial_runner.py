@@ -4,7 +4,7 @@ grasp_exec, its TrialResult, judged against the simulator's ground truth (the ob
 the board), the annotated debug images at every stage transition saved.
 
   trial_runner.py [--help] [--objects NAME|PATH.urdf[,...]] [--trials N] [--seed S] [--out DIR] [--graph]
-                  [--gui] [--report] [--max-attempts N]
+                  [--gui] [--report] [--max-attempts N] [--record]
 
 --objects: built-in names (box, cylinder, screwdriver, stapler, tool_<type>_<size>, ...), URDF paths, or the
 groups @objects (screwdriver, cylinder, stapler), @tools (the 7 hand tools, sizes small, medium, large in
@@ -22,6 +22,8 @@ import math
 import os
 import sys
 import time
+
+BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/pincer/target"), "release")
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -70,7 +72,8 @@ def group_of(obj: str) -> str:
 class Runner:
     """An rclpy node that resets scenes, starts trials and collects what they publish."""
 
-    def __init__(self, out_dir: str):
+    def __init__(self, out_dir: str, record_dir: str | None = None):
+        self.record_dir = record_dir
         import rclpy
         from rclpy.qos import QoSProfile, DurabilityPolicy, ReliabilityPolicy, qos_profile_sensor_data
         from geometry_msgs.msg import PoseStamped, Pose2D
@@ -153,6 +156,40 @@ class Runner:
     def trial(self, trial_id: str, obj: str, seed: int, pose=None, max_attempts=0, timeout=400.0, source=None):
         """One trial; returns a dict with grasp_exec's result and the ground-truth verdict."""
         t0 = time.monotonic()
+        rec = self.start_recording(trial_id) if self.record_dir else None
+        try:
+            return self._trial(trial_id, obj, seed, pose, max_attempts, timeout, source, t0)
+        finally:
+            if rec:
+                self.stop_recording(rec)
+
+    def start_recording(self, trial_id):
+        """A rosbag2 (MCAP) bag of every topic but the raw camera stream (camera_ingest's checked copy of
+        each frame is kept), recorded by pincer_bag for the length of the trial."""
+        import subprocess
+        bag = os.path.join(self.record_dir, trial_id)
+        if os.path.exists(bag):
+            import shutil
+            shutil.rmtree(bag)
+        os.makedirs(self.record_dir, exist_ok=True)
+        p = subprocess.Popen([os.path.join(BIN, "pincer_bag"), "record", "-o", bag, "-x", "/cameras/right_hand_camera/image_raw"],
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.spin(1.5)   # discovery: the recorder subscribes to each topic as it finds it
+        return p, bag
+
+    def stop_recording(self, rec):
+        import signal
+        p, bag = rec
+        p.send_signal(signal.SIGINT)
+        try:
+            out = p.communicate(timeout=30)[0]
+        except Exception:
+            p.kill()
+            out = p.communicate()[0]
+        last = [l for l in out.splitlines() if "closed" in l]
+        print(f"[trial] bag: {last[-1].split('] ', 1)[-1] if last else bag}")
+
+    def _trial(self, trial_id, obj, seed, pose, max_attempts, timeout, source, t0):
         reply = self.reset(obj, seed, pose)
         none = obj == "none"
         self.gt = None
@@ -316,6 +353,7 @@ def main(argv=None):
     ap.add_argument("--report", action="store_true", help="write report.md and report.png")
     ap.add_argument("--max-attempts", type=int, default=0, help="attempts before the fallback (0 = grasp_exec's default, 5)")
     ap.add_argument("--timeout", type=float, default=400.0, help="wall seconds per trial before giving up")
+    ap.add_argument("--record", action="store_true", help="record each trial as a rosbag2 (MCAP) bag in OUT/bags/TRIAL_ID")
     ap.add_argument("--report-only", nargs="+", metavar="TRIALS.jsonl", help="write the report from these trial files and stop")
     a = ap.parse_args(argv)
     if a.trials < 1:
@@ -355,7 +393,7 @@ def main(argv=None):
     rows = []
     rc = 0
     try:
-        runner = Runner(a.out)
+        runner = Runner(a.out, os.path.join(a.out, "bags") if a.record else None)
         runner.wait_ready(graph=graph)
         plan = [(o.replace("*", SIZES[k % 3]), s0 + k) for o, n, s0 in entries for k in range(n)]
         t0 = time.monotonic()
