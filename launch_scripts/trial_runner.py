@@ -212,7 +212,7 @@ class Runner:
         z1 = self.gt_z()
         lifted = z0 is not None and z1 is not None and z1 - z0 > LIFTED_M
         return dict(trial_id=trial_id, object=obj, object_name=reply.object_name, seed=seed, grasp_source=r.grasp_source, tool=r.tool,
-                    success=bool(r.success), verified=bool(r.success) == lifted, lifted_m=(z1 - z0) if lifted or (z0 and z1) else None,
+                    success=bool(r.success), verified=bool(r.success) == lifted, lifted_m=(z1 - z0) if z0 is not None and z1 is not None else None,
                     reason=r.reason, message=r.message, attempts=int(r.attempts), used_fallback=bool(r.used_fallback),
                     attempt_log=[dict(attempt=a.attempt, source=a.pixel_source, outcome=a.outcome, message=a.message,
                                       force_closed=a.force_closed, force_lifted=a.force_lifted) for a in r.attempt_log],

@@ -77,6 +77,9 @@ def test_motion_reaches_straight_line_goals_and_refuses_unreachable_ones(trial_g
     assert r.outcome == "reached", r
     r = goal(2, (0.55, -0.30, -0.17))
     assert r.outcome == "reached" and r.waypoints >= 7, r
+    # "reached" is every joint within arrive_tol (3 mrad) of the plan's end, which allows a few mm at the
+    # tip while the position controller still converges: judge the pose once the arm has settled
+    runner.spin(0.5)
     names, q = list(js[-1].name), list(js[-1].position)
     tcp = fk(names, q)["right_gripper"][:3]  # x y z, then the quaternion
     assert abs(tcp[0] - 0.55) < 0.003 and abs(tcp[1] + 0.30) < 0.003 and abs(tcp[2] + 0.17) < 0.003, tcp

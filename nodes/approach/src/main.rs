@@ -11,8 +11,8 @@ use motion::{look_down, Chain, IkOptions};
 use nalgebra::{Isometry3, Point3, Vector3};
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, ObjectObservation};
-use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Duration, JointState, JointTrajectory, JointTrajectoryPoint};
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Duration, JointTrajectory, JointTrajectoryPoint};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache};
 use pincer_common::tf::{pose_to_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
@@ -33,7 +33,6 @@ fn main() {
 
 #[derive(Default)]
 struct Latest {
-    joints: HashMap<String, f64>,
     obs: Option<ObjectObservation>,
     dets: BTreeMap<i64, MarkerDetections>,
     goals: Vec<ApproachGoal>,
@@ -43,6 +42,7 @@ struct Latest {
 
 struct Ctx {
     chain: Chain,
+    joints: JointCache,
     latest: Arc<Mutex<Latest>>,
     clock: pincer_common::ros::SimClock,
     traj: ros2_client::Publisher<JointTrajectory>,
@@ -56,10 +56,7 @@ struct Ctx {
 fn now_s(c: &pincer_common::ros::SimClock) -> f64 { c.now().to_sec() }
 
 impl Ctx {
-    fn joints(&self) -> Option<Vec<f64>> {
-        let l = self.latest.lock().unwrap();
-        self.chain.joint_names.iter().map(|n| l.joints.get(n).copied()).collect()
-    }
+    fn joints(&self) -> Option<Vec<f64>> { self.joints.get(&self.chain.joint_names) }
 
     /// Sends the arm to `q` and waits (sim time) until the joint states are there; false on timeout.
     async fn move_to(&self, q: &[f64]) -> bool {
@@ -135,7 +132,7 @@ async fn run(cli: Cli) -> Result<()> {
         }
     }
     let latest = Arc::new(Mutex::new(Latest::default()));
-    let js_sub = n.subscribe::<JointState>(&p.string("joint_states_topic"), JointState::TYPE, &qos::reliable(10))?;
+    let joints = JointCache::subscribe(&mut n, &p.string("joint_states_topic"))?;
     let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
     let det_sub = n.subscribe::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
     let ci_sub = n.subscribe::<CameraInfo>(&p.string("camera_info_topic"), CameraInfo::TYPE, &qos::sensor(5))?;
@@ -145,14 +142,6 @@ async fn run(cli: Cli) -> Result<()> {
     let result_pub = n.publisher::<ApproachResult>(&p.string("result_topic"), ApproachResult::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
     {
-        let l = latest.clone();
-        tokio::spawn(async move {
-            let s = js_sub.async_stream();
-            futures::pin_mut!(s);
-            while let Some(m) = s.next().await {
-                if let Ok((m, _)) = m { let mut g = l.lock().unwrap(); for (k, v) in m.name.iter().zip(&m.position) { g.joints.insert(k.clone(), *v); } }
-            }
-        });
         let l = latest.clone();
         tokio::spawn(async move {
             let (a, b) = (obs_sub.async_stream(), det_sub.async_stream());
@@ -182,7 +171,7 @@ async fn run(cli: Cli) -> Result<()> {
             while let Some(m) = s.next().await { if let Ok((m, _)) = m { l.lock().unwrap().goals.push(m); } }
         });
     }
-    let ctx = Ctx { chain, latest: latest.clone(), clock: n.clock.clone(), traj, steps, board_z: p.f64("board_plane_z"),
+    let ctx = Ctx { chain, joints, latest: latest.clone(), clock: n.clock.clone(), traj, steps, board_z: p.f64("board_plane_z"),
                     move_time: p.f64("move_time_s"), settle: p.f64("settle_s"), wait_timeout: p.f64("wait_timeout_s") };
     let (step_m, approach_h, hover_h) = (p.f64("step_m"), p.f64("approach_height"), p.f64("hover_height"));
     let (max_default, lost_frames, marker_min) = (p.i64("max_steps") as u32, p.i64("lost_frames") as u32, p.f64("marker_min_side_px"));

@@ -1,6 +1,6 @@
 //! ROS plumbing shared by every Pincer node: context (ROS_DOMAIN_ID, loopback-or-not), node with
 //! YAML parameters declared on it, sim time from /clock, QoS presets, /rosout logging, /diagnostics.
-use crate::msg::{Clock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
+use crate::msg::{Clock, DiagnosticArray, DiagnosticStatus, Header, JointState, KeyValue, Time};
 use crate::params::Params;
 use anyhow::{anyhow, Context as _, Result};
 use futures::StreamExt;
@@ -206,6 +206,38 @@ impl PincerNode {
             tokio::time::sleep(std::time::Duration::from_millis(20)).await;
         }
         Ok(())
+    }
+}
+
+/// The latest position of every joint named on a JointState topic, kept current by a task of its own.
+#[derive(Clone, Default)]
+pub struct JointCache(Arc<std::sync::Mutex<std::collections::HashMap<String, f64>>>);
+
+impl JointCache {
+    /// Subscribes `topic` (reliable) on `node` and keeps the cache current.
+    pub fn subscribe(node: &mut PincerNode, topic: &str) -> Result<JointCache> {
+        let sub: Subscription<JointState> = node.subscribe(topic, JointState::TYPE, &qos::reliable(10))?;
+        let cache = JointCache::default();
+        let w = cache.clone();
+        tokio::spawn(async move {
+            let s = sub.async_stream();
+            futures::pin_mut!(s);
+            while let Some(m) = s.next().await {
+                if let Ok((m, _)) = m { w.update(&m) }
+            }
+        });
+        Ok(cache)
+    }
+
+    pub fn update(&self, m: &JointState) {
+        let mut g = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        for (k, v) in m.name.iter().zip(&m.position) { g.insert(k.clone(), *v); }
+    }
+
+    /// The positions of `names` in that order; None until every one has been heard of.
+    pub fn get(&self, names: &[String]) -> Option<Vec<f64>> {
+        let g = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        names.iter().map(|n| g.get(n).copied()).collect()
     }
 }
 

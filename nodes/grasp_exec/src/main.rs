@@ -10,7 +10,7 @@
 use anyhow::{anyhow, Result};
 use clap::Parser;
 use futures::StreamExt;
-use grasp_exec::track::{Patch, TrackOptions};
+use grasp_exec::track::{onto_long_axis, Patch, TrackOptions};
 use grasp_exec::trial::{grip_holds, median, median_axis, Attempt, Reason, Stage, TrialRecord};
 use motion::{look_down, Chain};
 use nalgebra::{Isometry3, Vector3};
@@ -20,8 +20,8 @@ use pincer_common::image::{to_mat, Pinhole};
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, GraspCandidates, GripperCommand, GripperState, MotionGoal, MotionResult,
                                  ObjectObservation, ToolClassification, TrialAttempt, TrialEvent, TrialGoal, TrialResult};
-use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, JointState, Point as PointMsg};
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos, SimClock};
+use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, Point as PointMsg};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
 use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
 use projection::DepthSource;
@@ -45,7 +45,6 @@ const KEEP: usize = 30;
 
 #[derive(Default)]
 struct Latest {
-    joints: HashMap<String, f64>,
     obs: BTreeMap<i64, ObjectObservation>,
     cands: BTreeMap<i64, GraspCandidates>,
     tools: BTreeMap<i64, ToolClassification>,
@@ -68,6 +67,7 @@ struct Cfg {
 
 struct Ctx {
     cam_chain: Chain,
+    joints: JointCache,
     latest: Arc<Mutex<Latest>>,
     clock: SimClock,
     cfg: Cfg,
@@ -90,10 +90,7 @@ fn now(c: &SimClock) -> f64 { c.now().to_sec() }
 async fn sleep_ms(ms: u64) { tokio::time::sleep(std::time::Duration::from_millis(ms)).await }
 
 impl Ctx {
-    fn joints(&self) -> Option<Vec<f64>> {
-        let l = self.latest.lock().unwrap();
-        self.cam_chain.joint_names.iter().map(|n| l.joints.get(n).copied()).collect()
-    }
+    fn joints(&self) -> Option<Vec<f64>> { self.joints.get(&self.cam_chain.joint_names) }
 
     async fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String) {
         let _ = self.event_pub.async_publish(TrialEvent { header: header(&self.clock, "base"), trial_id: trial.into(), attempt,
@@ -277,7 +274,7 @@ async fn run(cli: Cli) -> Result<()> {
             });
         }};
     }
-    sub!(JointState, "joint_states_topic", qos::reliable(10), |l, m| for (k, v) in m.name.iter().zip(&m.position) { l.joints.insert(k.clone(), *v); });
+    let joints = JointCache::subscribe(&mut n, &p.string("joint_states_topic"))?;
     sub!(ObjectObservation, "observation_topic", qos::reliable(10), |l, m| { l.obs.insert(m.header.stamp.to_nanos(), m); keep(&mut l.obs, KEEP) });
     sub!(GraspCandidates, "candidates_topic", qos::reliable(10), |l, m| { l.cands.insert(m.header.stamp.to_nanos(), m); keep(&mut l.cands, KEEP) });
     sub!(ToolClassification, "tool_topic", qos::reliable(10), |l, m| { l.tools.insert(m.header.stamp.to_nanos(), m); keep(&mut l.tools, KEEP) });
@@ -294,7 +291,7 @@ async fn run(cli: Cli) -> Result<()> {
     let result_pub = n.publisher::<TrialResult>(&p.string("result_topic"), TrialResult::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
-    let ctx = Ctx { cam_chain, latest: latest.clone(), clock: n.clock.clone(), cfg, track, motion_pub, approach_pub, gripper_pub, event_pub,
+    let ctx = Ctx { cam_chain, joints, latest: latest.clone(), clock: n.clock.clone(), cfg, track, motion_pub, approach_pub, gripper_pub, event_pub,
                     log: n.log.clone(),
                     // goal ids are the caller's to keep apart from other clients': start from this process's id
                     next_motion: Mutex::new(std::process::id().wrapping_mul(65_536)) };
@@ -457,17 +454,14 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         let down = look_down(target.position, yaw);
         let r = ctx.motion("right_gripper", &pre, false, 0.0, false).await;
         if r.outcome != "reached" {
-            a.outcome = if r.outcome == "unreachable" { "unreachable" } else { "timeout" }.into();
-            a.note(format!("pre-grasp: {}", r.message));
-            rec.attempts.push(a);
+            let o = if r.outcome == "unreachable" { "unreachable" } else { "timeout" };
+            fail_attempt(ctx, rec, st, a, o, format!("pre-grasp: {}", r.message), None).await;
             continue;
         }
         let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
         if r.outcome != "reached" {
-            a.outcome = if r.outcome == "unreachable" { "unreachable" } else { "timeout" }.into();
-            a.note(format!("descent: {}", r.message));
-            release(ctx, rec, attempt, st, &pre).await;
-            rec.attempts.push(a);
+            let o = if r.outcome == "unreachable" { "unreachable" } else { "timeout" };
+            fail_attempt(ctx, rec, st, a, o, format!("descent: {}", r.message), Some(&pre)).await;
             continue;
         }
         // ---- close: the force must exceed force_fraction of the maximum
@@ -475,10 +469,8 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         let Some(gs) = ctx.gripper(0.0).await else { return (Reason::Timeout, "no gripper state".into()) };
         a.force_closed = gs.force;
         if !grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
-            a.outcome = "no_force".into();
-            a.note(format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force));
-            release(ctx, rec, attempt, st, &pre).await;
-            rec.attempts.push(a);
+            let note = format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force);
+            fail_attempt(ctx, rec, st, a, "no_force", note, Some(&pre)).await;
             continue;
         }
         // ---- lift, then check the force again
@@ -487,10 +479,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         let r = ctx.motion("right_gripper", &up, true, c.descend_speed, false).await;
         if r.outcome != "reached" {
             // a grip that keeps the hand from rising is not a grasp (a finger pressing the object down)
-            a.outcome = "lift_blocked".into();
-            a.note(format!("lift: {} ({})", r.outcome, r.message));
-            release(ctx, rec, attempt, st, &pre).await;
-            rec.attempts.push(a);
+            fail_attempt(ctx, rec, st, a, "lift_blocked", format!("lift: {} ({})", r.outcome, r.message), Some(&pre)).await;
             continue;
         }
         st.enter(ctx, rec, attempt, Stage::Recheck, r.outcome.clone()).await;
@@ -505,12 +494,18 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
             rec.attempts.push(a);
             return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
         }
-        a.outcome = "dropped".into();
-        a.note(format!("force {:.1} N after the lift", gs.force));
-        release(ctx, rec, attempt, st, &pre).await;
-        rec.attempts.push(a);
+        fail_attempt(ctx, rec, st, a, "dropped", format!("force {:.1} N after the lift", gs.force), Some(&pre)).await;
     }
     (Reason::AttemptsExhausted, format!("{max_attempts} attempts and the visual-servo fallback failed"))
+}
+
+/// Ends a failed attempt: its outcome and note, the jaws opened and the hand back at the pre-grasp pose (when
+/// the descent had begun), the attempt recorded.
+async fn fail_attempt(ctx: &Ctx, rec: &mut TrialRecord, st: &mut Stages, mut a: Attempt, outcome: &str, note: String, pre: Option<&Isometry3<f64>>) {
+    a.outcome = outcome.into();
+    a.note(note);
+    if let Some(pre) = pre { release(ctx, rec, a.attempt, st, pre).await; }
+    rec.attempts.push(a);
 }
 
 async fn release(ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, st: &mut Stages, pre: &Isometry3<f64>) {
@@ -553,8 +548,9 @@ async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch
                 // the tracked patch must land on the object as it is now
                 Ok(l) if mask.at_2d::<u8>(l.pixel.1 as i32, l.pixel.0 as i32).map(|v| *v > 0).unwrap_or(false) => {
                     a.pixel_source = "sift".into();
-                    a.note(format!("patch re-tracked: {} inliers of {} matches, moved to ({:.0}, {:.0}) px, turned {:.1} deg", l.inliers, l.matches, l.pixel.0, l.pixel.1, l.angle.to_degrees()));
-                    pixel = l.pixel;
+                    pixel = onto_long_axis(l.pixel, &rect_of(&last.obs));
+                    a.note(format!("patch re-tracked: {} inliers of {} matches, moved to ({:.0}, {:.0}) px ({:.0}, {:.0} on the long axis), turned {:.1} deg",
+                        l.inliers, l.matches, l.pixel.0, l.pixel.1, pixel.0, pixel.1, l.angle.to_degrees()));
                 }
                 Ok(l) => a.note(format!("SIFT match off the object at ({:.0}, {:.0}); using {source}", l.pixel.0, l.pixel.1)),
                 Err(e) => a.note(format!("SIFT: {e}; using {source}")),

@@ -142,6 +142,17 @@ impl Patch {
     }
 }
 
+/// The re-tracked pixel moved onto the object's long axis (the line through its minimum-area rectangle's
+/// centre along its long side), keeping where along the object it is (clamped to the rectangle). A rigid fit
+/// on a handful of outline keypoints places the patch well along the object but can be several px off across
+/// it, and the open jaws clear a 36 mm stapler by only 5 mm a side: off the centreline, a finger lands on it.
+pub fn onto_long_axis(pixel: (f64, f64), rect: &contour::RotRect) -> (f64, f64) {
+    let (c, s) = (rect.angle.cos(), rect.angle.sin());
+    let (du, dv) = (pixel.0 - rect.center.0, pixel.1 - rect.center.1);
+    let along = (du * c + dv * s).clamp(-rect.long / 2.0, rect.long / 2.0);
+    (rect.center.0 + along * c, rect.center.1 + along * s)
+}
+
 /// Rotation + translation (the camera looks from the same view before and after, so no scale) that the most
 /// correspondences agree with within `tol` px: every pair of correspondences proposes one (deterministic), the
 /// best is refined by least squares on its inliers. Only motions that `accept` allows count (the refined one
@@ -240,6 +251,19 @@ mod tests {
             let err = (l.pixel.0 - want.0).hypot(l.pixel.1 - want.1);
             assert!(err < 3.0, "offset {off:?} angle {ang}: found {:?}, want {want:?} ({err:.1} px, {} inliers)", l.pixel, l.inliers);
         }
+    }
+
+    #[test]
+    fn a_pixel_beside_the_centreline_moves_onto_it_keeping_its_place_along_the_object() {
+        let r = contour::RotRect { center: (300.0, 200.0), long: 120.0, short: 36.0, angle: 30f64.to_radians() };
+        let (c, s) = (r.angle.cos(), r.angle.sin());
+        // 25 px along the axis and 7 px across it
+        let p = (300.0 + 25.0 * c - 7.0 * s, 200.0 + 25.0 * s + 7.0 * c);
+        let q = onto_long_axis(p, &r);
+        assert!((q.0 - (300.0 + 25.0 * c)).abs() < 1e-9 && (q.1 - (200.0 + 25.0 * s)).abs() < 1e-9, "{q:?}");
+        // beyond the rectangle's end: clamped to it
+        let far = onto_long_axis((300.0 + 200.0 * c, 200.0 + 200.0 * s), &r);
+        assert!(((far.0 - 300.0).hypot(far.1 - 200.0) - 60.0).abs() < 1e-9);
     }
 
     #[test]

@@ -9,8 +9,8 @@ use futures::StreamExt;
 use motion::{plan_joint, plan_line, Chain, IkOptions, PlanOptions};
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{MotionGoal, MotionResult};
-use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Duration, JointState, JointTrajectory, JointTrajectoryPoint};
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Duration, JointTrajectory, JointTrajectoryPoint};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache};
 use pincer_common::tf::pose_to_iso;
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
@@ -30,7 +30,7 @@ fn main() {
 }
 
 #[derive(Default)]
-struct Shared { joints: HashMap<String, f64>, goals: VecDeque<MotionGoal> }
+struct Shared { goals: VecDeque<MotionGoal> }
 
 async fn run(cli: Cli) -> Result<()> {
     let defaults = [
@@ -68,20 +68,12 @@ async fn run(cli: Cli) -> Result<()> {
     };
     let (arrive_tol, arrive_timeout) = (p.f64("arrive_tol_rad"), p.f64("arrive_timeout_s"));
     let shared = Arc::new(Mutex::new(Shared::default()));
-    let js_sub = n.subscribe::<JointState>(&p.string("joint_states_topic"), JointState::TYPE, &qos::reliable(10))?;
+    let joints = JointCache::subscribe(&mut n, &p.string("joint_states_topic"))?;
     let goal_sub = n.subscribe::<MotionGoal>(&p.string("goal_topic"), MotionGoal::TYPE, &qos::reliable(20))?;
     let traj_pub = n.publisher::<JointTrajectory>(&p.string("joint_command_topic"), JointTrajectory::TYPE, &qos::reliable(10))?;
     let result_pub = n.publisher::<MotionResult>(&p.string("result_topic"), MotionResult::TYPE, &qos::reliable(20))?;
     let diag = diagnostics_publisher(&mut n)?;
     {
-        let s = shared.clone();
-        tokio::spawn(async move {
-            let st = js_sub.async_stream();
-            futures::pin_mut!(st);
-            while let Some(m) = st.next().await {
-                if let Ok((m, _)) = m { let mut g = s.lock().unwrap(); for (k, v) in m.name.iter().zip(&m.position) { g.joints.insert(k.clone(), *v); } }
-            }
-        });
         let s = shared.clone();
         tokio::spawn(async move {
             let st = goal_sub.async_stream();
@@ -110,7 +102,7 @@ async fn run(cli: Cli) -> Result<()> {
         done += 1;
         let mut res = MotionResult { id: goal.id, ..Default::default() };
         let tip = if goal.tip.is_empty() { default_tip.clone() } else { goal.tip.clone() };
-        let q0: Option<Vec<f64>> = chains.get(&tip).and_then(|c| { let g = shared.lock().unwrap(); c.joint_names.iter().map(|j| g.joints.get(j).copied()).collect() });
+        let q0: Option<Vec<f64>> = chains.get(&tip).and_then(|c| joints.get(&c.joint_names));
         let outcome: Result<motion::Plan, String> = match (chains.get(&tip), q0) {
             (None, _) => Err(format!("unknown tip '{tip}' (right_gripper or right_hand_camera_optical)")),
             (_, None) => Err("no joint states yet".into()),
@@ -150,7 +142,7 @@ async fn run(cli: Cli) -> Result<()> {
                     let deadline = t0 + plan.duration() + arrive_timeout;
                     loop {
                         tokio::time::sleep(std::time::Duration::from_millis(10)).await;
-                        let q: Option<Vec<f64>> = { let g = shared.lock().unwrap(); chain.joint_names.iter().map(|j| g.joints.get(j).copied()).collect() };
+                        let q = joints.get(&chain.joint_names);
                         let t = now(&n.clock);
                         if let Some(q) = q {
                             if t - t0 >= plan.duration() && q.iter().zip(&goal_q).all(|(a, b)| (a - b).abs() < arrive_tol) {

@@ -31,6 +31,12 @@ enum Cmd {
         /// cap on training patches per class (0 = all)
         #[arg(long, default_value_t = 3000)] max_per_class: usize,
         #[arg(long, default_value_t = 5)] folds: i32,
+        /// smallest gamma of the 5-point grid (gamma_min * gamma_step^k, k = 0..4)
+        #[arg(long)] gamma_min: Option<f64>,
+        #[arg(long)] gamma_step: Option<f64>,
+        /// smallest C of the 5-point grid (c_min * c_step^k)
+        #[arg(long)] c_min: Option<f64>,
+        #[arg(long)] c_step: Option<f64>,
     },
     /// Patch accuracy per object and grasp-point success on the `test` and `novel` splits; writes report.md, results.json, examples.png
     Evaluate {
@@ -72,7 +78,7 @@ fn run(cli: Cli) -> Result<()> {
     opencv::core::set_num_threads(1).ok();
     let fp = FeatureParams::default();
     match cli.cmd {
-        Cmd::Train { data, out, kind, seed, max_per_class, folds } => {
+        Cmd::Train { data, out, kind, seed, max_per_class, folds, gamma_min, gamma_step, c_min, c_step } => {
             let ks = kinds(&kind)?;
             let (images, skipped) = dataset::load(&data, &["train"], &fp, 50)?;
             if images.is_empty() { bail!("no training images in {}", data.display()); }
@@ -80,7 +86,12 @@ fn run(cli: Cli) -> Result<()> {
             let all: usize = images.iter().map(|s| s.labels.len()).sum();
             let pos: usize = images.iter().map(|s| s.labels.iter().filter(|&&l| l == 1).count()).sum();
             eprintln!("train: {} images ({skipped} without an object), {all} patches, {pos} grasping points; balanced set {} patches of {}", images.len(), x.len(), objects.join(", "));
-            let opts = TrainOptions { folds, ..Default::default() };
+            let d = TrainOptions::default();
+            let opts = TrainOptions { folds, gamma_min: gamma_min.unwrap_or(d.gamma_min), gamma_step: gamma_step.unwrap_or(d.gamma_step),
+                                      c_min: c_min.unwrap_or(d.c_min), c_step: c_step.unwrap_or(d.c_step), ..d };
+            for (name, v) in [("gamma-min", opts.gamma_min), ("gamma-step", opts.gamma_step), ("c-min", opts.c_min), ("c-step", opts.c_step)] {
+                if !(v > 0.0) || !v.is_finite() { bail!("--{name} must be > 0, got {v}") }
+            }
             for k in ks {
                 eprintln!("train {}: {}", k.name(), if k == Kind::Svm { format!("C in {:?}, gamma in {:?}, leave-one-object-out", opts.c_values(), opts.gamma_values()) } else { "batch gradient descent, L2".into() });
                 let m = Model::train(k, &x, &y, &groups, &fp, &opts, true)?;
