@@ -205,12 +205,9 @@ def main(argv=None):
             ap.error("--frames must be >= 1")
         make(a.out, a.scenes, a.frames)
         return 0
-    overrides = []
-    for p in a.param:
-        node, _, rest = p.partition(":")
-        if not rest or ":=" not in rest:
-            ap.error(f"-p wants NODE:NAME:=VALUE, got {p!r}")
-        overrides.append((node, rest))
+    sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
+    from pincer_launch import parse_overrides
+    overrides = parse_overrides(a.param, "-p", ap.error)
     bad = 0
     for b in a.bags:
         if not os.path.isdir(b):

@@ -41,6 +41,17 @@ def command(node: str, overrides):
     return cmd
 
 
+def parse_overrides(items, flag, error):
+    """`NODE:NAME:=VALUE` strings as (node, "NAME:=VALUE") pairs for Graph; `error` reports a malformed one."""
+    out = []
+    for s in items:
+        node, _, rest = s.partition(":")
+        if not node or not rest or ":=" not in rest:
+            error(f"{flag} wants NODE:NAME:=VALUE, got {s!r}")
+        out.append((node, rest))
+    return out
+
+
 class Graph:
     """A set of node processes, started together and stopped together."""
 
@@ -117,12 +128,7 @@ def main(argv=None):
     unknown = [n for n in nodes if n not in ALL_NODES + OPTIONAL_NODES]
     if unknown:
         ap.error(f"unknown nodes {unknown}; known: {ALL_NODES + OPTIONAL_NODES}")
-    overrides = []
-    for s in a.set:
-        node, _, rest = s.partition(":")
-        if not rest or ":=" not in rest:
-            ap.error(f"--set wants NODE:NAME:=VALUE, got {s}")
-        overrides.append((node, rest))
+    overrides = parse_overrides(a.set, "--set", ap.error)
     g = Graph(nodes, a.log_dir, overrides)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
