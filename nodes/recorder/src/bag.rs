@@ -38,6 +38,14 @@ fn compression(name: &str) -> Result<Option<mcap::Compression>> {
     }
 }
 
+/// The MCAP channel metadata rosbag2 writes: the offered QoS profiles (YAML) and the type hash.
+fn channel_metadata(qos: &[Qos], type_hash: &str) -> BTreeMap<String, String> {
+    let mut md = BTreeMap::new();
+    md.insert("offered_qos_profiles".to_string(), metadata::qos_yaml(qos));
+    if !type_hash.is_empty() { md.insert("topic_type_hash".to_string(), type_hash.to_string()); }
+    md
+}
+
 fn mcap_options(o: &WriterOptions) -> Result<mcap::WriteOptions> {
     Ok(mcap::WriteOptions::new()
         .profile("ros2")
@@ -144,10 +152,7 @@ impl BagWriter {
         if let Some(&i) = self.by_name.get(name) { return Ok(i) }
         let w = self.w.as_mut().ok_or_else(|| anyhow!("bag already finished"))?;
         let schema = w.add_schema(type_name, "ros2msg", definition.as_bytes())?;
-        let mut md = BTreeMap::new();
-        md.insert("offered_qos_profiles".to_string(), metadata::qos_yaml(&qos));
-        if !type_hash.is_empty() { md.insert("topic_type_hash".to_string(), type_hash.to_string()); }
-        let ch = w.add_channel(schema, name, "cdr", &md)?;
+        let ch = w.add_channel(schema, name, "cdr", &channel_metadata(&qos, type_hash))?;
         self.channels.push(ch);
         self.tally.topics.push(TopicInfo { name: name.into(), type_name: type_name.into(), qos, type_hash: type_hash.into(), count: 0 });
         let i = self.channels.len() - 1;
@@ -261,7 +266,7 @@ impl BagReader {
 
     /// Reads every message in file order, calling `f` for each; stops at the first unreadable record (what
     /// a killed recorder leaves) and reports it in the returned scans. `f` returns false to stop early.
-    pub fn for_each(&self, mut f: impl FnMut(&BagMessage) -> bool) -> Result<Vec<Scan>> {
+    pub fn for_each(&self, mut f: impl FnMut(BagMessage) -> bool) -> Result<Vec<Scan>> {
         let mut scans = vec![];
         'files: for path in &self.files {
             let file = File::open(path).with_context(|| format!("opening {}", path.display()))?;
@@ -281,26 +286,11 @@ impl BagReader {
                 }).clone();
                 scan.messages += 1;
                 let msg = BagMessage { topic, type_name: ty, sequence: m.sequence, log_time: m.log_time, publish_time: m.publish_time, data: m.data.into_owned() };
-                if !f(&msg) { scans.push(scan); break 'files }
+                if !f(msg) { scans.push(scan); break 'files }
             }
             scans.push(scan);
         }
         Ok(scans)
-    }
-
-    /// All messages (small bags: tests and tools).
-    pub fn messages(&self) -> Result<Vec<BagMessage>> {
-        let mut v = vec![];
-        self.for_each(|m| { v.push(m.clone()); true })?;
-        Ok(v)
-    }
-
-    /// The channels of the bag with their schema text, from a full read.
-    pub fn channels(&self) -> Result<Vec<ChannelInfo>> {
-        let scans = self.for_each(|_| true)?;
-        let mut v: Vec<ChannelInfo> = vec![];
-        for c in scans.into_iter().flat_map(|s| s.channels) { if !v.iter().any(|x| x.topic == c.topic) { v.push(c) } }
-        Ok(v)
     }
 }
 
@@ -336,7 +326,6 @@ pub fn reindex(dir: &Path) -> Result<Reindexed> {
     let name = file.file_name().and_then(|s| s.to_str()).unwrap_or("bag_0.mcap").to_string();
     let tmp = dir.join(format!(".{name}.reindex"));
     let _ = std::fs::remove_file(&tmp);
-    let has_footer = { let f = File::open(file)?; let map = unsafe { memmap2::Mmap::map(&f) }?; mcap::read::footer(&map).is_ok() };
     // first pass: counts, times and channels (with their schema text and QoS) of everything readable
     let mut tally = Tally::default();
     let mut index: BTreeMap<String, usize> = BTreeMap::new();
@@ -351,16 +340,13 @@ pub fn reindex(dir: &Path) -> Result<Reindexed> {
     for c in &scan.channels {
         if let Some(&i) = index.get(&c.topic) { tally.topics[i].qos = c.qos.clone(); tally.topics[i].type_hash = c.type_hash.clone(); }
     }
-    let rewritten = !has_footer;
+    let rewritten = !scan.has_footer;
     if rewritten {
         let mut w = mcap_options(&WriterOptions::default())?.create(File::create(&tmp)?)?;
         let mut chans: BTreeMap<String, u16> = BTreeMap::new();
         for c in &scan.channels {
             let s = w.add_schema(&c.type_name, "ros2msg", c.definition.as_bytes())?;
-            let mut md = BTreeMap::new();
-            md.insert("offered_qos_profiles".to_string(), metadata::qos_yaml(&c.qos));
-            if !c.type_hash.is_empty() { md.insert("topic_type_hash".to_string(), c.type_hash.clone()); }
-            chans.insert(c.topic.clone(), w.add_channel(s, &c.topic, "cdr", &md)?);
+            chans.insert(c.topic.clone(), w.add_channel(s, &c.topic, "cdr", &channel_metadata(&c.qos, &c.type_hash))?);
         }
         let mut failed: Option<mcap::McapError> = None;
         reader.for_each(|m| {
@@ -376,10 +362,4 @@ pub fn reindex(dir: &Path) -> Result<Reindexed> {
     }
     tally.metadata(&name, "kilted").write(dir)?;
     Ok(Reindexed { messages: tally.count, rewritten, stopped: scan.stopped, bytes_before, bytes_after: std::fs::metadata(file)?.len() })
-}
-
-/// A CDR payload's encapsulation: true for little endian (plain CDR or XCDR), false for big endian.
-pub fn cdr_little_endian(data: &[u8]) -> Option<bool> {
-    if data.len() < 4 { return None }
-    match (data[0], data[1]) { (0, 0) | (0, 2) | (0, 6) | (0, 8) | (0, 10) | (0, 0x10) => Some(false), (0, 1) | (0, 3) | (0, 7) | (0, 9) | (0, 11) | (0, 0x11) => Some(true), _ => None }
 }

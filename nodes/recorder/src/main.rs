@@ -266,7 +266,7 @@ async fn play(path: PathBuf, rate: f64, only: Vec<String>, clock_hz: f64, wait_s
     // the bag is read on a thread and handed over with backpressure, so a long bag never sits in memory
     let (tx, mut rx) = tokio::sync::mpsc::channel::<pincer_bag::bag::BagMessage>(64);
     let keep: BTreeSet<String> = writers.keys().cloned().collect();
-    let reading = std::thread::spawn(move || reader.for_each(|m| !keep.contains(&*m.topic) || tx.blocking_send(m.clone()).is_ok()));
+    let reading = std::thread::spawn(move || reader.for_each(|m| !keep.contains(&*m.topic) || tx.blocking_send(m).is_ok()));
     let (mut first, t0) = (None::<u64>, Instant::now());
     let (mut sent, mut last_clock, mut last_note) = (0u64, Instant::now() - Duration::from_secs(1), Instant::now());
     let clock_period = if clock_hz > 0.0 { Duration::from_secs_f64(1.0 / clock_hz) } else { Duration::MAX };
