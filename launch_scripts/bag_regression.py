@@ -17,8 +17,10 @@ Tolerances (stated once, here): contour centroid, rectangle centre and sides 0.5
 angle 0.5 deg (mod 180), status and blob count exact; grasp_point pixel 1 px, top score 0.01, classifier,
 status and candidate count exact."""
 import argparse
+import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -26,8 +28,9 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = os.environ.get("PINCER_ROOT") or os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/pincer/target"), "release")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pincer_launch import BIN, ROOT, Graph, parse_overrides  # noqa: E402
+
 BAG = os.path.join(BIN, "pincer_bag")
 INPUTS = ["/clock", "/pincer/camera/image", "/pincer/camera/camera_info"]
 OUTPUTS = {"/pincer/object/observation": "contour", "/pincer/grasp/candidates": "grasp_point"}
@@ -115,8 +118,6 @@ def _domain():
 def check(bag, overrides=(), log=print):
     """Replays `bag`'s inputs through contour and grasp_point in a fresh domain, records their outputs and
     compares them with the bag's. Returns (checked, problems)."""
-    sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
-    from pincer_launch import Graph
     stored = read_bag(bag)
     if not any(stored.get(t) for t in OUTPUTS):
         raise SystemExit(f"{bag}: no stored outputs ({', '.join(OUTPUTS)}) to compare with")
@@ -151,14 +152,11 @@ def check(bag, overrides=(), log=print):
 def make(out_dir, scenes, frames, log=print):
     """Records one bag per scene: the recorder starts before the graph, so the bag holds every frame's
     inputs and outputs from the nodes' first frame on; it stops once `frames` grasp candidates are in."""
-    sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
-    from pincer_launch import Graph
     os.makedirs(out_dir, exist_ok=True)
     for sc in scenes.split(","):
         obj, seed = sc.split(":")
         bag = os.path.join(out_dir, f"{obj}_s{seed}")
         if os.path.exists(bag):
-            import shutil
             shutil.rmtree(bag)
         env = dict(os.environ, ROS_DOMAIN_ID=_domain())
         rec = subprocess.Popen([BAG, "record", "-o", bag, *INPUTS, *OUTPUTS, "-p", "progress_every_s:=60.0", "-p", "chunk_max_age_s:=0.1"], env=env,
@@ -172,7 +170,6 @@ def make(out_dir, scenes, frames, log=print):
                 time.sleep(0.05)
                 r = subprocess.run([BAG, "info", "--json", bag], capture_output=True, text=True, env=env)
                 if r.returncode == 0:
-                    import json
                     topics = {t["name"]: t["count"] for t in json.loads(r.stdout)["topics"]}
                     if topics.get("/pincer/grasp/candidates", 0) >= frames:
                         break
@@ -205,8 +202,6 @@ def main(argv=None):
             ap.error("--frames must be >= 1")
         make(a.out, a.scenes, a.frames)
         return 0
-    sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
-    from pincer_launch import parse_overrides
     overrides = parse_overrides(a.param, "-p", ap.error)
     bad = 0
     for b in a.bags:

@@ -23,10 +23,9 @@ import os
 import sys
 import time
 
-BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/pincer/target"), "release")
-
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pincer_launch import BIN  # noqa: E402
 TOOL_TYPES = ("brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver")
 SIZES = ("small", "medium", "large")
 GROUPS = {
