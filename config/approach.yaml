@@ -12,8 +12,8 @@ approach:
     board_plane_z: -0.196
     marker_min_side_px: 30.0      # smaller markers are not used for the hand-off
     lost_frames: 3                # frames without an object before "lost"
-    move_time_s: 0.3              # duration of each step's trajectory (sim time)
-    settle_s: 0.2                 # wait after arriving before the frame that decides the next step
+    move_time_s: 0.15             # duration of each step's trajectory (sim time): 1 cm in 0.15 s
+    settle_s: 0.1                 # wait after arriving before the frame that decides the next step
     wait_timeout_s: 5.0
     goal_topic: /pincer/approach/goal
     step_topic: /pincer/approach/step

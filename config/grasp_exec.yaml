@@ -11,8 +11,10 @@ grasp_exec:
     approach_height: 0.35           # camera height of the approach (reach check)
     descend_speed: 0.12             # m/s for the descent and the lift
     force_fraction: 0.1             # the grip holds when force > this x the gripper's max force
+    grip_force_n: 20.0              # the jaws close with this force limit: 40 N (the maximum) squeezed a thin washer
+                                    # out of the jaws in 2 of 9 scripted lifts, 20 N in 0 of 9
     closed_gap_m: 0.0011            # ... and the fingers are not closed on nothing
-    open_gap_m: 0.046
+    open_gap_m: 0.056                # the jaws fully open (urdf/generate_baxter.py)
     settle_s: 0.25                  # frames and forces are read this long after the arm stopped
     observe_frames: 3               # grasp pixel: median over this many frames
     frame_timeout_s: 3.0

@@ -6,7 +6,7 @@ motion:
     base_frame: base
     default_tip: right_gripper      # right_gripper | right_hand_camera_optical
     waypoint_spacing_m: 0.01        # straight lines: one IK waypoint per cm of tip travel
-    max_tip_speed: 0.15             # m/s (a goal may ask for less, or up to 4x more)
+    max_tip_speed: 0.25             # m/s (a goal may ask for less, or up to 4x more)
     max_joint_speed: 1.5            # rad/s, every joint
     max_joint_step: 0.25            # rad between waypoints; more means the IK changed branch: refused
     min_duration_s: 0.3

@@ -25,7 +25,7 @@ import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pincer_launch import BIN  # noqa: E402
+from pincer_launch import BIN, parse_overrides  # noqa: E402
 TOOL_TYPES = ("brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver")
 SIZES = ("small", "medium", "large")
 GROUPS = {
@@ -353,6 +353,8 @@ def main(argv=None):
     ap.add_argument("--max-attempts", type=int, default=0, help="attempts before the fallback (0 = grasp_exec's default, 5)")
     ap.add_argument("--timeout", type=float, default=400.0, help="wall seconds per trial before giving up")
     ap.add_argument("--record", action="store_true", help="record each trial as a rosbag2 (MCAP) bag in OUT/bags/TRIAL_ID")
+    ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                    help="a node parameter over its config/NODE.yaml value (with --graph), e.g. approach:settle_s:=0.1")
     ap.add_argument("--report-only", nargs="+", metavar="TRIALS.jsonl", help="write the report from these trial files and stop")
     a = ap.parse_args(argv)
     if a.trials < 1:
@@ -370,6 +372,9 @@ def main(argv=None):
             print(f"[trial] {line}")
         print(f"[trial] report: {os.path.join(a.out, 'report.md')}")
         return 0
+    extra = parse_overrides(a.set, "--set", ap.error)
+    if extra and not a.graph:
+        ap.error("--set needs --graph (the nodes read their parameters when they start)")
     entries = expand(a.objects, a.trials, a.seed)
     objects = [o for o, _, _ in entries]
     os.makedirs(a.out, exist_ok=True)
@@ -387,6 +392,7 @@ def main(argv=None):
             sets.append(("tool_id", "max_rate_hz:=3.0"))  # grasp_exec needs a few classified frames, not all
         if a.gui:
             sets.append(("sim_bridge", "gui:=true"))
+        sets += extra
         graph = Graph(nodes, log_dir=os.path.join(a.out, "logs"), overrides=sets, quiet=True).start()
     runner = None
     rows = []

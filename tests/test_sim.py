@@ -124,7 +124,7 @@ def test_gripper_closes_on_object_and_reports_force():
     try:
         s.reset(seed=0, obj="box", pose=(0.58, -0.30, 0.0))
         g = s.gripper_state()
-        assert abs(g["position"] - 0.046) < 1e-3 and g["force"] == 0.0
+        assert abs(g["position"] - 0.056) < 1e-3 and g["force"] == 0.0
         # put the fingers around the box's narrow side by moving the object between them
         tcp, q = s.link_pose("right_gripper")
         import pybullet as p
@@ -141,6 +141,52 @@ def test_gripper_closes_on_object_and_reports_force():
         assert g["force"] > 0.1 * g["max_force"] and g["gripping"], g
     finally:
         s.close()
+
+
+BOARD_Z = -0.196  # board top in base (config/grasp_exec.yaml board_plane_z)
+
+
+def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011):
+    """grasp_exec's descent, close and lift without the graph: the gripper straight down onto (x, y) at hand
+    yaw `hand_yaw`, closed with `force` N, lifted 9 cm. Returns (force after the lift, object rise in m)."""
+    from pincer_moves import look_down
+    s.reset(seed=0, obj=obj, pose=(x, y, obj_yaw))
+    pre, down = look_down([(x, y, BOARD_Z + 0.10), (x, y, BOARD_Z + tcp_h)], yaw=hand_yaw, tip="right_gripper")
+    assert pre["ok"] and down["ok"], (pre, down)
+    s.reset_arm(pre["joints"])
+    for _ in range(120):
+        s.step()
+    z0 = s.object_pose()[0][2]
+    a, b = np.array(pre["joints"]), np.array(down["joints"])
+    for path in ((a, b), (b, a)):   # 0.75 s down, close, 0.75 s up
+        for i in range(181):
+            s.set_arm_target(list(path[0] + (path[1] - path[0]) * i / 180))
+            s.step()
+        for _ in range(60):
+            s.step()
+        if path[0] is a:
+            s.set_gripper(0.0, force)
+            for _ in range(120):
+                s.step()
+    return s.gripper_state()["force"], s.object_pose()[0][2] - z0
+
+
+def test_jaws_hold_a_thin_washer_at_the_grasp_force():
+    """The washer (3 mm thick, 13 linked segments) held at grasp_exec's grip_force_n in every one of nine
+    hand and washer yaws; at the gripper's 40 N maximum pybullet squeezes it out of the jaws in some of them
+    (2 of these 9 here), which is why grasp_exec does not close at full force."""
+    import yaml
+    with open(os.path.join(ROOT, "config", "grasp_exec.yaml")) as f:
+        grip = yaml.safe_load(f)["grasp_exec"]["ros__parameters"]["grip_force_n"]
+    s = Scene(SceneConfig(renderer="tiny"))
+    try:
+        lifts = {force: [scripted_lift(s, "tool_washer_medium", 0.465, -0.42, oy, hy, force)
+                         for oy in (0.0, 0.4, 1.0) for hy in (1.164, 1.164 - math.pi, -0.246)] for force in (grip, 40.0)}
+    finally:
+        s.close()
+    held = {f: sum(rise > 0.05 and force > 4.0 for force, rise in v) for f, v in lifts.items()}
+    assert held[grip] == 9, lifts[grip]
+    assert held[40.0] < 9, "full force no longer drops the washer: grip_force_n's reason is gone"
 
 
 def test_trajectory_follower_interpolates_and_validates():

@@ -256,7 +256,7 @@
     <child link="right_gripper_l_finger"/>
     <origin xyz="0 0 0.03" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="0.0225" effort="40" velocity="0.1"/>
+    <limit lower="0" upper="0.0275" effort="40" velocity="0.1"/>
     <dynamics damping="1.0" friction="0.0"/>
   </joint>
   <link name="right_gripper_r_finger">
@@ -280,7 +280,7 @@
     <child link="right_gripper_r_finger"/>
     <origin xyz="0 0 0.03" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="0" upper="0.0225" effort="40" velocity="0.1"/>
+    <limit lower="0" upper="0.0275" effort="40" velocity="0.1"/>
     <mimic joint="right_gripper_l_finger_joint" multiplier="1" offset="0"/>
     <dynamics damping="1.0" friction="0.0"/>
   </joint>

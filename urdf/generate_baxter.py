@@ -3,8 +3,8 @@
 
 Kinematics (joint origins, axes, limits) are Baxter's published values (baxter_description);
 geometry is simple primitives so pybullet's tiny renderer stays fast. The gripper is an
-electric parallel gripper with two prismatic fingers (0..22.5 mm each, 45 mm total stroke,
-fingertip gap 1..46 mm). The hand camera looks along the hand's z axis, offset 70 mm along
+electric parallel gripper with two prismatic fingers (0..27.5 mm each, 55 mm total stroke,
+fingertip gap 1..56 mm). The hand camera looks along the hand's z axis, offset 70 mm along
 the hand's x axis so the fingers stay out of its view.
 
 Run `python3 urdf/generate_baxter.py` after editing; a test checks the committed file is current.
@@ -37,7 +37,7 @@ ARM_LINKS = {
     "right_wrist": (0.35, 0.035, (0, 0, 0.09)),
 }
 
-FINGER_STROKE = 0.0225     # each finger, metres
+FINGER_STROKE = 0.0275     # each finger, metres
 FINGER_INNER_GAP = 0.0005  # inner face offset from the centre line when closed
 FINGER_SIZE = (0.022, 0.010, 0.090)  # x (depth), y (thickness), z (length)
 GRIPPER_BASE_Z = 0.030     # fingers hang from here (hand frame)

@@ -3,7 +3,7 @@
 training objects, the hand tools) and the never-seen trial objects in urdf/unseen/.
 
 Each object's origin is at the centre of its footprint on the table (z = 0 at its bottom), x along
-its long axis. Sizes fit the parallel gripper (fingertip gap 4..46 mm across the narrow side).
+its long axis. Sizes fit a 46 mm jaw opening across the narrow side (the gripper opens to 56 mm).
 Run `python3 urdf/generate_objects.py` after editing; a test checks the committed files are current.
 """
 import os
@@ -110,7 +110,10 @@ UNSEEN = {
                                                ("cap", "cylinder", (0.013, 0.020), (0, 0, 0.065), 0.005)]),
 }
 
-GRIPPER_OPEN = 0.046  # widest object the open gripper takes, m (urdf/generate_baxter.py)
+# widest cross-section a grasp label admits, m: the 46 mm opening the objects were sized and labelled for.
+# The simulated gripper now opens to 56 mm (urdf/generate_baxter.py): every labelled region fits with at
+# least 5 mm to spare on each side, which is the margin the grasp's position error needs.
+GRIPPER_OPEN = 0.046
 
 
 def footprint_box(parts):

@@ -140,7 +140,7 @@ mod tests {
         assert!((e1.lower + 0.05).abs() < 1e-9 && (e1.upper - 2.618).abs() < 1e-9);
         // 45 mm total stroke: two fingers of 22.5 mm
         let f = r.joint("right_gripper_l_finger_joint").unwrap();
-        assert!((f.upper - f.lower - 0.0225).abs() < 1e-9);
+        assert!((f.upper - f.lower - 0.0275).abs() < 1e-9);
         assert!(r.joint("right_gripper_r_finger_joint").unwrap().mimic.is_some());
     }
 

@@ -60,7 +60,7 @@ fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) { while m.len() > n { m.pop_first
 
 struct Cfg {
     board_z: f64, plane_h: f64, tcp_h: f64, pregrasp_h: f64, lift_h: f64, approach_h: f64, descend_speed: f64,
-    force_fraction: f64, closed_gap: f64, open_gap: f64, settle: f64, observe_frames: usize, frame_timeout: f64,
+    force_fraction: f64, grip_force: f64, closed_gap: f64, open_gap: f64, settle: f64, observe_frames: usize, frame_timeout: f64,
     no_object_frames: usize, approach_timeout: f64, motion_timeout: f64, close_timeout: f64, trial_timeout: f64,
     max_attempts: u32, default_source: String, policy: String, result_dir: PathBuf,
 }
@@ -148,9 +148,10 @@ impl Ctx {
             .unwrap_or(MotionResult { id, outcome: "failed".into(), message: format!("no answer from motion within {:.0} s", self.cfg.motion_timeout), ..Default::default() })
     }
 
-    /// Commands the gripper and waits (sim time) until the fingers stop, at least 0.3 s; the state then.
-    async fn gripper(&self, opening: f64) -> Option<GripperState> {
-        let _ = self.gripper_pub.async_publish(GripperCommand { header: header(&self.clock, "right_gripper"), position: opening, force_limit: 0.0 }).await;
+    /// Commands the gripper (`force_limit` N, 0 = the gripper's maximum) and waits (sim time) until the fingers
+    /// stop, at least 0.3 s; the state then.
+    async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
+        let _ = self.gripper_pub.async_publish(GripperCommand { header: header(&self.clock, "right_gripper"), position: opening, force_limit }).await;
         let t0 = now(&self.clock);
         let clock = self.clock.clone();
         self.wait_for(self.cfg.close_timeout, |l| l.gripper.as_ref().filter(|g| now(&clock) - t0 > 0.3 && !g.moving && g.header.stamp.to_sec() > t0 + 0.25).cloned()).await
@@ -213,8 +214,9 @@ async fn run(cli: Cli) -> Result<()> {
         ("approach_height", P::Double(0.35)),
         ("descend_speed", P::Double(0.12)),
         ("force_fraction", P::Double(0.1)),
+        ("grip_force_n", P::Double(20.0)),
         ("closed_gap_m", P::Double(0.0011)),
-        ("open_gap_m", P::Double(0.046)),
+        ("open_gap_m", P::Double(0.056)),
         ("settle_s", P::Double(0.25)),
         ("observe_frames", P::Integer(3)),
         ("frame_timeout_s", P::Double(3.0)),
@@ -253,9 +255,12 @@ async fn run(cli: Cli) -> Result<()> {
     if default_source != "grasp_point" && default_source != "tool_id" { anyhow::bail!("default_grasp_source must be grasp_point or tool_id, got '{default_source}'") }
     let max_attempts = p.i64("max_attempts");
     if !(1..=20).contains(&max_attempts) { anyhow::bail!("max_attempts must be 1..20, got {max_attempts}") }
+    let grip_force = p.f64("grip_force_n");
+    if !(grip_force > 0.0 && grip_force.is_finite()) { anyhow::bail!("grip_force_n must be a positive force in N, got {grip_force}") }
     let cfg = Cfg {
         board_z: p.f64("board_plane_z"), plane_h: p.f64("grasp_height"), tcp_h: p.f64("tcp_grasp_height"), pregrasp_h: p.f64("pregrasp_height"),
         lift_h: p.f64("lift_height"), approach_h: p.f64("approach_height"), descend_speed: p.f64("descend_speed"), force_fraction: p.f64("force_fraction"),
+        grip_force,
         closed_gap: p.f64("closed_gap_m"), open_gap: p.f64("open_gap_m"), settle: p.f64("settle_s"), observe_frames: p.i64("observe_frames").max(1) as usize,
         frame_timeout: p.f64("frame_timeout_s"), no_object_frames: p.i64("no_object_frames").max(1) as usize, approach_timeout: p.f64("approach_timeout_s"),
         motion_timeout: p.f64("motion_timeout_s"), close_timeout: p.f64("close_timeout_s"), trial_timeout: p.f64("trial_timeout_s"),
@@ -381,7 +386,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     let c = &ctx.cfg;
     // ---- check_reach: is there an object, and can the camera and the gripper get to it
     st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
-    ctx.gripper(c.open_gap).await;
+    ctx.gripper(c.open_gap, 0.0).await;
     let mut seen = None;
     for _ in 0..c.no_object_frames {
         match ctx.frame(None, false).await {
@@ -446,7 +451,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         // ---- descend: open, pre-grasp above the target, straight down
         st.enter(ctx, rec, attempt, Stage::Descend, format!("to ({:.3}, {:.3}) yaw {:.1} deg, width {:.1} mm", target.position.x, target.position.y,
                                                              target.yaw.to_degrees(), target.width * 1e3)).await;
-        ctx.gripper(c.open_gap).await;
+        ctx.gripper(c.open_gap, 0.0).await;
         let cam_yaw = ctx.camera().map(|t| { let x = t.rotation * Vector3::x(); x.y.atan2(x.x) }).unwrap_or(0.0);
         // the gripper's x (the jaw line's normal) along the object's long side; the hand yaw nearest the camera's
         let yaw = nearest_equivalent(target.yaw, cam_yaw - std::f64::consts::FRAC_PI_2);
@@ -466,7 +471,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         }
         // ---- close: the force must exceed force_fraction of the maximum
         st.enter(ctx, rec, attempt, Stage::Close, String::new()).await;
-        let Some(gs) = ctx.gripper(0.0).await else { return (Reason::Timeout, "no gripper state".into()) };
+        let Some(gs) = ctx.gripper(0.0, c.grip_force).await else { return (Reason::Timeout, "no gripper state".into()) };
         a.force_closed = gs.force;
         if !grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
             let note = format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force);
@@ -510,7 +515,7 @@ async fn fail_attempt(ctx: &Ctx, rec: &mut TrialRecord, st: &mut Stages, mut a: 
 
 async fn release(ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, st: &mut Stages, pre: &Isometry3<f64>) {
     st.enter(ctx, rec, attempt, Stage::Release, String::new()).await;
-    ctx.gripper(ctx.cfg.open_gap).await;
+    ctx.gripper(ctx.cfg.open_gap, 0.0).await;
     let _ = ctx.motion("right_gripper", pre, true, 0.0, false).await;
 }
 

@@ -38,7 +38,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("base_frame", P::String("base".into())),
         ("default_tip", P::String("right_gripper".into())),
         ("waypoint_spacing_m", P::Double(0.01)),
-        ("max_tip_speed", P::Double(0.15)),
+        ("max_tip_speed", P::Double(0.25)),
         ("max_joint_speed", P::Double(1.5)),
         ("max_joint_step", P::Double(0.25)),
         ("min_duration_s", P::Double(0.3)),

@@ -22,11 +22,23 @@ BUILTIN_OBJECTS = ("box", "cylinder", "screwdriver", "stapler")
 ARM_JOINTS = ("right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2")
 FINGER_JOINTS = ("right_gripper_l_finger_joint", "right_gripper_r_finger_joint")
 FINGER_INNER_GAP = 0.0005 # must match urdf/generate_baxter.py
-FINGER_STROKE = 0.0225
+FINGER_STROKE = 0.0275  # must match urdf/generate_baxter.py
 
 
 class SceneError(ValueError):
     """A bad request to the scene (unknown object, missing file, ...): the caller reports it."""
+
+
+
+def _gauss_quantiles(n: int = 256) -> np.ndarray:
+    """n equal-probability quantiles of the standard normal, scaled to unit variance: sampling one with a
+    uniform random byte draws from a 256-level Gaussian."""
+    from statistics import NormalDist
+    q = np.array([NormalDist().inv_cdf((k + 0.5) / n) for k in range(n)], dtype=np.float64)
+    return (q / q.std()).astype(np.float32)
+
+
+_GAUSS_LUT = _gauss_quantiles()
 
 
 @dataclasses.dataclass
@@ -386,14 +398,17 @@ class Scene:
                                              lightDirection=list(cfg.light_direction),
                                              lightAmbientCoeff=cfg.light_ambient, lightDiffuseCoeff=cfg.light_diffuse,
                                              lightSpecularCoeff=cfg.light_specular,
-                                             flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX if link_index else 0,
+                                             flags=self._render_flags(segmentation, link_index),
                                              physicsClientId=self.client)
         img = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
         bgr = np.ascontiguousarray(img[:, :, 2::-1])
         if cfg.exposure != 1.0 or cfg.camera_noise_std > 0:
             f = bgr.astype(np.float32) * np.float32(cfg.exposure) + np.float32(0.5)
             if cfg.camera_noise_std > 0:
-                f += self._noise_rng.standard_normal(f.shape, dtype=np.float32) * np.float32(cfg.camera_noise_std)
+                # one random byte per pixel channel through the Gaussian's quantile table: the same
+                # distribution to within the table's 256 steps, at a fifth of standard_normal's cost (bench/render_cost.py)
+                idx = np.frombuffer(self._noise_rng.bytes(f.size), dtype=np.uint8).reshape(f.shape)
+                f += np.take(_GAUSS_LUT * np.float32(cfg.camera_noise_std), idx)
             bgr = np.clip(f, 0, 255).astype(np.uint8)
         if segmentation and depth:
             n, f = cfg.camera_near, cfg.camera_far
@@ -402,6 +417,14 @@ class Scene:
         if segmentation:
             return bgr, np.asarray(seg, dtype=np.int32).reshape(cam.height, cam.width)
         return bgr
+
+    @staticmethod
+    def _render_flags(segmentation: bool, link_index: bool) -> int:
+        """pybullet renders the segmentation mask in a second pass unless told not to: skipping it when no
+        mask is wanted saves a quarter of a 640x400 EGL frame here (bench/render_cost.py)."""
+        if not segmentation:
+            return pb.ER_NO_SEGMENTATION_MASK
+        return pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX if link_index else 0
 
     def project(self, world_point):
         """Pixel (u, v) of a world point through the published camera model, or None behind the camera."""

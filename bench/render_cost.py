@@ -1,0 +1,62 @@
+#!/usr/bin/env python3
+"""Cost of one hand-camera frame in the simulator: the render and the sensor noise, each against the
+way it was done before, measured in the same run.
+
+- render: the bridge's live camera renders with ER_NO_SEGMENTATION_MASK (no mask is published); the
+  dataset generators still ask for pybullet's second, segmentation pass.
+- noise: one random byte per channel through a 256-level Gaussian quantile table, against numpy's
+  standard_normal for every channel.
+
+usage: bench/render_cost.py [--frames N] [--renderer egl|tiny] [--object NAME]
+"""
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "nodes", "sim_bridge"))
+from pincer_sim.scene import _GAUSS_LUT, Scene, SceneConfig  # noqa: E402
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--frames", type=int, default=30, help="frames per variant (default 30)")
+    ap.add_argument("--renderer", default="egl", choices=["egl", "tiny"])
+    ap.add_argument("--object", default="cylinder")
+    a = ap.parse_args(argv)
+    if a.frames < 3:
+        ap.error("--frames must be at least 3")
+    s = Scene(SceneConfig(renderer=a.renderer))
+    s.reset(seed=1, obj=a.object)
+    def median_ms(fn):
+        ts = []
+        for _ in range(a.frames + 2):
+            t = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t)
+        return float(np.median(ts[2:])) * 1e3   # the first two warm the renderer up
+
+    noise_std = s.cfg.camera_noise_std
+    s.cfg.camera_noise_std = 0.0
+    rows = [("render with the segmentation pass", median_ms(lambda: s.render(segmentation=True))),
+            ("render, image only (the bridge)", median_ms(lambda: s.render()))]
+    s.cfg.camera_noise_std = noise_std
+    bgr = s.render()
+    rng = np.random.default_rng(1)
+    f = bgr.astype(np.float32)
+    rows += [("noise: standard_normal (before)", median_ms(lambda: f + rng.standard_normal(f.shape, dtype=np.float32) * np.float32(noise_std))),
+             ("noise: quantile table (now)", median_ms(lambda: f + np.take(_GAUSS_LUT * np.float32(noise_std),
+                                                                           np.frombuffer(rng.bytes(f.size), np.uint8).reshape(f.shape))))]
+    for name, ms in rows:
+        print(f"{name:36s} median {ms:6.1f} ms over {a.frames} frames ({a.renderer}, {s.camera.width}x{s.camera.height})")
+    print(f"ratio render image-only / with segmentation: {rows[1][1] / rows[0][1]:.2f}")
+    print(f"ratio noise quantile table / standard_normal: {rows[3][1] / rows[2][1]:.2f}")
+    print(f"whole frame as the bridge renders it: {median_ms(lambda: s.render()):.1f} ms")
+    s.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
