@@ -119,6 +119,23 @@ def test_same_seed_same_scene_and_image():
     assert np.array_equal(imgs[0][0], imgs[1][0]) and np.array_equal(imgs[0][1], imgs[1][1])
 
 
+def test_sensor_noise_is_gaussian_with_the_configured_std():
+    """The quantile-table noise: zero mean, unit variance, a Gaussian's kurtosis; two frames of one still view
+    differ by the noise of both (std 2 x sqrt 2 for camera_noise_std 2, plus rounding)."""
+    from pincer_sim.scene import _GAUSS_LUT
+    q = _GAUSS_LUT.astype(np.float64)
+    assert abs(q.mean()) < 1e-6 and abs(q.std() - 1.0) < 1e-6
+    assert 2.7 < np.mean(q ** 4) < 3.0   # 3 for the normal; the 256-level table trims the far tails
+    s = Scene(SceneConfig(renderer="tiny", camera_noise_std=2.0))
+    try:
+        s.reset(seed=3, obj="box")
+        a, b = s.render().astype(np.float64), s.render().astype(np.float64)
+    finally:
+        s.close()
+    d = (a - b)[(a > 10) & (a < 245)]   # away from the clipping
+    assert abs(d.mean()) < 0.05 and abs(d.std() - math.sqrt(8 + 1 / 6)) < 0.15, (d.mean(), d.std())
+
+
 def test_gripper_closes_on_object_and_reports_force():
     s = Scene(SceneConfig())
     try:
@@ -146,12 +163,14 @@ def test_gripper_closes_on_object_and_reports_force():
 BOARD_Z = -0.196  # board top in base (config/grasp_exec.yaml board_plane_z)
 
 
-def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011):
-    """grasp_exec's descent, close and lift without the graph: the gripper straight down onto (x, y) at hand
-    yaw `hand_yaw`, closed with `force` N, lifted 9 cm. Returns (force after the lift, object rise in m)."""
+def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011, off=(0.0, 0.0)):
+    """grasp_exec's descent, close and lift without the graph: the object at (x, y), the gripper straight down
+    onto (x, y) + `off` at hand yaw `hand_yaw`, closed with `force` N, lifted 9 cm. Returns (force after the
+    lift, object rise in m)."""
     from pincer_moves import look_down
     s.reset(seed=0, obj=obj, pose=(x, y, obj_yaw))
-    pre, down = look_down([(x, y, BOARD_Z + 0.10), (x, y, BOARD_Z + tcp_h)], yaw=hand_yaw, tip="right_gripper")
+    gx, gy = x + off[0], y + off[1]
+    pre, down = look_down([(gx, gy, BOARD_Z + 0.10), (gx, gy, BOARD_Z + tcp_h)], yaw=hand_yaw, tip="right_gripper")
     assert pre["ok"] and down["ok"], (pre, down)
     s.reset_arm(pre["joints"])
     for _ in range(120):
@@ -169,6 +188,19 @@ def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011):
             for _ in range(120):
                 s.step()
     return s.gripper_state()["force"], s.object_pose()[0][2] - z0
+
+
+def test_open_jaws_take_the_cylinder_7_mm_off_its_axis():
+    """The 35 mm cylinder, the gripper off its axis along the jaws' closing line (base x at hand yaw 90 deg):
+    the 56 mm opening still lands both fingers beside it. With the 46 mm opening of before, 5 mm off put a
+    finger on the rim and tipped it over."""
+    s = Scene(SceneConfig(renderer="tiny"))
+    try:
+        for off in (0.0, 0.004, -0.007, 0.007):
+            force, rise = scripted_lift(s, "cylinder", 0.46, -0.42, 0.0, math.pi / 2, 20.0, off=(off, 0.0))
+            assert rise > 0.05 and force > 4.0, (off, force, rise)
+    finally:
+        s.close()
 
 
 def test_jaws_hold_a_thin_washer_at_the_grasp_force():

@@ -554,8 +554,8 @@ async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch
                 Ok(l) if mask.at_2d::<u8>(l.pixel.1 as i32, l.pixel.0 as i32).map(|v| *v > 0).unwrap_or(false) => {
                     a.pixel_source = "sift".into();
                     pixel = onto_long_axis(l.pixel, &rect_of(&last.obs));
-                    a.note(format!("patch re-tracked: {} inliers of {} matches, moved to ({:.0}, {:.0}) px ({:.0}, {:.0} on the long axis), turned {:.1} deg",
-                        l.inliers, l.matches, l.pixel.0, l.pixel.1, pixel.0, pixel.1, l.angle.to_degrees()));
+                    a.note(format!("patch re-tracked: {} of {} candidate matches agree ({} distinctive), moved to ({:.0}, {:.0}) px ({:.0}, {:.0} on the long axis), turned {:.1} deg",
+                        l.inliers, l.candidates, l.distinctive, l.pixel.0, l.pixel.1, pixel.0, pixel.1, l.angle.to_degrees()));
                 }
                 Ok(l) => a.note(format!("SIFT match off the object at ({:.0}, {:.0}); using {source}", l.pixel.0, l.pixel.1)),
                 Err(e) => a.note(format!("SIFT: {e}; using {source}")),

@@ -54,8 +54,12 @@ pub struct Located {
     pub pixel: (f64, f64),
     /// rotation of the patch, rad (image plane)
     pub angle: f64,
+    /// candidate correspondences the rigid motion agrees with
     pub inliers: usize,
-    pub matches: usize,
+    /// candidate correspondences tried (a keypoint's second-nearest neighbour too, when nearly as good)
+    pub candidates: usize,
+    /// candidates that passed the ratio test on their own
+    pub distinctive: usize,
 }
 
 fn sift(o: &TrackOptions) -> Result<Ptr<SIFT>, TrackError> { Ok(SIFT::create(0, 3, o.contrast, 10.0, 1.6)?) }
@@ -138,7 +142,7 @@ impl Patch {
         };
         let (rot, t, inliers) = rigid_ransac(&pairs, o.ransac_px, &on_object).ok_or(TrackError::TooFewInliers(0, o.min_inliers))?;
         if inliers < o.min_inliers { return Err(TrackError::TooFewInliers(inliers, o.min_inliers)) }
-        Ok(Located { pixel: carry(rot, t), angle: rot, inliers, matches: distinct })
+        Ok(Located { pixel: carry(rot, t), angle: rot, inliers, candidates: pairs.len(), distinctive: distinct })
     }
 }
 

@@ -29,7 +29,6 @@ class SceneError(ValueError):
     """A bad request to the scene (unknown object, missing file, ...): the caller reports it."""
 
 
-
 def _gauss_quantiles(n: int = 256) -> np.ndarray:
     """n equal-probability quantiles of the standard normal, scaled to unit variance: sampling one with a
     uniform random byte draws from a 256-level Gaussian."""

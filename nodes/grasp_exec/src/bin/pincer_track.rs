@@ -44,8 +44,8 @@ fn main() {
     let o = TrackOptions { half_window: cli.half_window, mask_grow: cli.mask_grow, contrast: cli.contrast, ..TrackOptions::default() };
     let patch = Patch::capture(&a, &mask, (cli.pixel[0], cli.pixel[1]), &o).unwrap_or_else(|e| fail(e.to_string()));
     match patch.locate(&b, &Mat::default()) {
-        Ok(l) => println!("{{\"ok\": true, \"keypoints\": {}, \"pixel\": [{:.2}, {:.2}], \"angle_deg\": {:.2}, \"inliers\": {}, \"matches\": {}}}",
-                          patch.keypoints(), l.pixel.0, l.pixel.1, l.angle.to_degrees(), l.inliers, l.matches),
+        Ok(l) => println!("{{\"ok\": true, \"keypoints\": {}, \"pixel\": [{:.2}, {:.2}], \"angle_deg\": {:.2}, \"inliers\": {}, \"candidates\": {}, \"distinctive\": {}}}",
+                          patch.keypoints(), l.pixel.0, l.pixel.1, l.angle.to_degrees(), l.inliers, l.candidates, l.distinctive),
         Err(e) => println!("{{\"ok\": false, \"keypoints\": {}, \"error\": \"{e}\"}}", patch.keypoints()),
     }
 }
