@@ -29,6 +29,8 @@ grasp_exec:
     result_dir: out/trial/results   # <trial_id>.json per trial
     track_half_window_px: 160       # SIFT grasp patch: window half side around the grasp pixel (inside the object outline + 15 px)
     track_min_inliers: 4
+    track_contrast: 0.005           # SIFT contrast threshold. 25 renders of the plain stapler knocked aside: at 0.005
+                                    # 45-92 keypoints, found within 8 px in 23; at 0.02 9-26 keypoints, 20 (one not found)
     goal_topic: /pincer/trial/goal
     event_topic: /pincer/trial/event
     result_topic: /pincer/trial/result

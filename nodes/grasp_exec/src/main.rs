@@ -231,6 +231,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("result_dir", P::String("out/trial/results".into())),
         ("track_half_window_px", P::Integer(160)),
         ("track_min_inliers", P::Integer(4)),
+        ("track_contrast", P::Double(0.005)),
         ("goal_topic", P::String("/pincer/trial/goal".into())),
         ("event_topic", P::String("/pincer/trial/event".into())),
         ("result_topic", P::String("/pincer/trial/result".into())),
@@ -266,7 +267,10 @@ async fn run(cli: Cli) -> Result<()> {
         motion_timeout: p.f64("motion_timeout_s"), close_timeout: p.f64("close_timeout_s"), trial_timeout: p.f64("trial_timeout_s"),
         max_attempts: max_attempts as u32, default_source, policy: p.string("approach_policy"), result_dir: PathBuf::from(p.string("result_dir")),
     };
-    let track = TrackOptions { half_window: p.i64("track_half_window_px") as i32, min_inliers: p.i64("track_min_inliers") as usize, ..TrackOptions::default() };
+    let contrast = p.f64("track_contrast");
+    if !(contrast > 0.0 && contrast < 1.0) { anyhow::bail!("track_contrast must be in (0, 1), got {contrast}") }
+    let track = TrackOptions { half_window: p.i64("track_half_window_px") as i32, min_inliers: p.i64("track_min_inliers") as usize,
+                                contrast, ..TrackOptions::default() };
     let latest = Arc::new(Mutex::new(Latest::default()));
     macro_rules! sub {
         ($ty:ty, $topic:expr, $q:expr, |$l:ident, $m:ident| $body:expr) => {{

@@ -37,7 +37,7 @@ pub struct TrackOptions {
 }
 
 impl Default for TrackOptions {
-    fn default() -> Self { TrackOptions { half_window: 60, ratio: 0.8, min_keypoints: 4, min_inliers: 4, ransac_px: 4.0, contrast: 0.02, mask_grow: 15 } }
+    fn default() -> Self { TrackOptions { half_window: 60, ratio: 0.8, min_keypoints: 4, min_inliers: 4, ransac_px: 4.0, contrast: 0.005, mask_grow: 15 } }
 }
 
 /// The grasp patch: per colour channel its keypoints (image coordinates of the frame it came from) and

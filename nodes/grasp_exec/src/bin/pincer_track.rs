@@ -25,7 +25,7 @@ struct Cli {
     #[arg(long, default_value_t = 15)]
     mask_grow: i32,
     /// SIFT contrast threshold
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, default_value_t = 0.005)]
     contrast: f64,
 }
 
