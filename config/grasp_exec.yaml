@@ -31,6 +31,7 @@ grasp_exec:
     track_min_inliers: 4
     track_contrast: 0.005           # SIFT contrast threshold. 25 renders of the plain stapler knocked aside: at 0.005
                                     # 45-92 keypoints, found within 8 px in 23; at 0.02 9-26 keypoints, 20 (one not found)
+                                    # (bench/track_knocked.py)
     goal_topic: /pincer/trial/goal
     event_topic: /pincer/trial/event
     result_topic: /pincer/trial/result
