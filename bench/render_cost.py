@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "nodes", "sim_bridge"))
-from pincer_sim.scene import _GAUSS_LUT, Scene, SceneConfig  # noqa: E402
+from pincer_sim.scene import Scene, SceneConfig, sensor_noise  # noqa: E402
 
 
 def main(argv=None):
@@ -30,6 +30,7 @@ def main(argv=None):
         ap.error("--frames must be at least 3")
     s = Scene(SceneConfig(renderer=a.renderer))
     s.reset(seed=1, obj=a.object)
+
     def median_ms(fn):
         ts = []
         for _ in range(a.frames + 2):
@@ -47,8 +48,7 @@ def main(argv=None):
     rng = np.random.default_rng(1)
     f = bgr.astype(np.float32)
     rows += [("noise: standard_normal (before)", median_ms(lambda: f + rng.standard_normal(f.shape, dtype=np.float32) * np.float32(noise_std))),
-             ("noise: quantile table (now)", median_ms(lambda: f + np.take(_GAUSS_LUT * np.float32(noise_std),
-                                                                           np.frombuffer(rng.bytes(f.size), np.uint8).reshape(f.shape))))]
+             ("noise: quantile table (now)", median_ms(lambda: f + sensor_noise(rng, f.shape, noise_std)))]
     for name, ms in rows:
         print(f"{name:36s} median {ms:6.1f} ms over {a.frames} frames ({a.renderer}, {s.camera.width}x{s.camera.height})")
     print(f"ratio render image-only / with segmentation: {rows[1][1] / rows[0][1]:.2f}")

@@ -27,8 +27,6 @@ from pincer_moves import BIN, look_down  # noqa: E402
 from pincer_sim.pngio import write_png, write_png_grey  # noqa: E402
 from pincer_sim.scene import Scene, SceneConfig  # noqa: E402
 
-BOARD_Z = -0.196   # board top in base (config/grasp_exec.yaml)
-
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -48,13 +46,14 @@ def main(argv=None):
         sys.exit(f"track_knocked: {tool} missing: run launch_scripts/setup")
     s = Scene(SceneConfig())
     base = np.array(s.cfg.base_xyz)
+    board_z = s.board_top_z - base[2]
     rng = np.random.default_rng(0)
     tmp = tempfile.mkdtemp(prefix="pincer_track_")
     ia, ib, im = (os.path.join(tmp, n) for n in ("a.png", "b.png", "mask.png"))
 
     def view_over(pos):
         j = rng.uniform(-0.004, 0.004, 2)
-        r = look_down([(pos[0] - base[0] + j[0], pos[1] - base[1] + j[1], BOARD_Z + 0.35)], yaw=math.pi / 2)[0]
+        r = look_down([(pos[0] - base[0] + j[0], pos[1] - base[1] + j[1], board_z + 0.35)], yaw=math.pi / 2)[0]
         if not r["ok"]:
             sys.exit(f"track_knocked: camera view unreachable: {r}")
         s.reset_arm(r["joints"])

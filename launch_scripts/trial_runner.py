@@ -23,9 +23,8 @@ import os
 import sys
 import time
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pincer_launch import BIN, parse_overrides  # noqa: E402
+from pincer_launch import BIN, ROOT, parse_overrides  # noqa: E402
 TOOL_TYPES = ("brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver")
 SIZES = ("small", "medium", "large")
 GROUPS = {

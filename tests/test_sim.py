@@ -160,17 +160,14 @@ def test_gripper_closes_on_object_and_reports_force():
         s.close()
 
 
-BOARD_Z = -0.196  # board top in base (config/grasp_exec.yaml board_plane_z)
-
-
 def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011, off=(0.0, 0.0)):
     """grasp_exec's descent, close and lift without the graph: the object at (x, y), the gripper straight down
     onto (x, y) + `off` at hand yaw `hand_yaw`, closed with `force` N, lifted 9 cm. Returns (force after the
     lift, object rise in m)."""
     from pincer_moves import look_down
     s.reset(seed=0, obj=obj, pose=(x, y, obj_yaw))
-    gx, gy = x + off[0], y + off[1]
-    pre, down = look_down([(gx, gy, BOARD_Z + 0.10), (gx, gy, BOARD_Z + tcp_h)], yaw=hand_yaw, tip="right_gripper")
+    gx, gy, board_z = x + off[0], y + off[1], s.board_top_z - s.cfg.base_xyz[2]
+    pre, down = look_down([(gx, gy, board_z + 0.10), (gx, gy, board_z + tcp_h)], yaw=hand_yaw, tip="right_gripper")
     assert pre["ok"] and down["ok"], (pre, down)
     s.reset_arm(pre["joints"])
     for _ in range(120):

@@ -138,7 +138,7 @@ mod tests {
         assert_eq!(&names[..7], &["right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2"]);
         let e1 = r.joint("right_e1").unwrap();
         assert!((e1.lower + 0.05).abs() < 1e-9 && (e1.upper - 2.618).abs() < 1e-9);
-        // 45 mm total stroke: two fingers of 22.5 mm
+        // 55 mm total stroke: two fingers of 27.5 mm
         let f = r.joint("right_gripper_l_finger_joint").unwrap();
         assert!((f.upper - f.lower - 0.0275).abs() < 1e-9);
         assert!(r.joint("right_gripper_r_finger_joint").unwrap().mimic.is_some());

@@ -40,6 +40,14 @@ def _gauss_quantiles(n: int = 256) -> np.ndarray:
 _GAUSS_LUT = _gauss_quantiles()
 
 
+def sensor_noise(rng: np.random.Generator, shape, std: float) -> np.ndarray:
+    """Gaussian noise of `std` grey levels as float32: one random byte per value through the quantile table,
+    the same distribution to within the table's 256 steps at a fifth of standard_normal's cost
+    (bench/render_cost.py)."""
+    idx = np.frombuffer(rng.bytes(int(np.prod(shape))), dtype=np.uint8).reshape(shape)
+    return np.take(_GAUSS_LUT * np.float32(std), idx)
+
+
 @dataclasses.dataclass
 class SceneConfig:
     physics_hz: float = 240.0
@@ -404,10 +412,7 @@ class Scene:
         if cfg.exposure != 1.0 or cfg.camera_noise_std > 0:
             f = bgr.astype(np.float32) * np.float32(cfg.exposure) + np.float32(0.5)
             if cfg.camera_noise_std > 0:
-                # one random byte per pixel channel through the Gaussian's quantile table: the same
-                # distribution to within the table's 256 steps, at a fifth of standard_normal's cost (bench/render_cost.py)
-                idx = np.frombuffer(self._noise_rng.bytes(f.size), dtype=np.uint8).reshape(f.shape)
-                f += np.take(_GAUSS_LUT * np.float32(cfg.camera_noise_std), idx)
+                f += sensor_noise(self._noise_rng, f.shape, cfg.camera_noise_std)
             bgr = np.clip(f, 0, 255).astype(np.uint8)
         if segmentation and depth:
             n, f = cfg.camera_near, cfg.camera_far
