@@ -120,7 +120,10 @@ def test_perception_nodes_on_the_live_stream(probe):
         probe.node.create_subscription(JointState, "/robot/joint_states", js.append, 10)
         pub = probe.node.create_publisher(JointTrajectory, "/robot/limb/right/joint_command", 10)
         reset = probe.node.create_client(ResetScene, "/sim/reset")
-        assert probe.spin(40, lambda: reset.service_is_ready() and len(targets) > 0), {n: "".join(g.lines[n][-8:]) for n in PERCEPTION}
+        # every publisher matched before the first scene: a CI run once got projection's targets but not one
+        # of aruco_pose's per-frame detections in the 10 s below
+        assert probe.spin(40, lambda: reset.service_is_ready() and len(targets) > 0 and len(dets) > 0), \
+            {n: "".join(g.lines[n][-8:]) for n in PERCEPTION}
         errors = []
         for seed, obj, marker_id in [(11, "box", 3), (12, "stapler", 7), (13, "cylinder", 1)]:
             req = ResetScene.Request(seed=seed, object_type=obj, with_marker=True, marker_id=marker_id)
