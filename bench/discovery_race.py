@@ -1,24 +1,74 @@
 #!/usr/bin/env python3
-"""Measures the node-name discovery race: how often an rclpy probe misses the Rust nodes' names.
+"""Measures the discovery race between an rclpy (Fast DDS) probe and starting ros2-client (RustDDS) nodes.
 
-  python bench/discovery_race.py DELAY N   (after . launch_scripts/env.sh, from the repo root)
-DELAY >= 0: probe starts DELAY s after the nodes; DELAY < 0: probe starts -DELAY s before them.
+  python bench/discovery_race.py [--join before|with|up] [--runs N] [--wait S]   (after . launch_scripts/env.sh)
+
+Each run starts the perception graph's ros2-client nodes (state_publisher, camera_ingest, contour, aruco_pose,
+projection; no simulator, discovery only) in a fresh domain, and an rclpy probe: `before` = the probe's participant
+exists 1 s before the nodes start; `with` = it starts just before them (as a test's probe fixture did);
+`up` = once every node has logged its "up" line (what tests/conftest.py does now). A run
+fails when, within --wait s, the probe's graph does not show each node's main writer under that node's name
+(a missed ros_discovery_info shows the writer as _CREATED_BY_BARE_DDS_APP_; a missed publication shows nothing,
+and a subscription to it receives nothing). Prints each failure and the count.
 """
-import os, sys, time
-sys.path.insert(0, 'tests'); sys.path.insert(0, 'launch_scripts')
-from conftest import RosProbe
-from pincer_launch import Graph
-delay = float(sys.argv[1]); n = int(sys.argv[2]); miss = 0
-for i in range(n):
-    d = 150 + i % 50
-    os.environ['ROS_DOMAIN_ID'] = str(d)
-    if delay < 0:
-        p = RosProbe(d); time.sleep(-delay)
-    g = Graph(['state_publisher', 'camera_ingest'], quiet=True, overrides=[('state_publisher','use_sim_time:=false'),('camera_ingest','use_sim_time:=false')]).start()
-    if delay >= 0:
-        time.sleep(delay); p = RosProbe(d)
-    ok = p.spin(10, lambda: {'state_publisher','camera_ingest'} <= {x for x, _ in p.node.get_node_names_and_namespaces()})
-    names = {x for x, _ in p.node.get_node_names_and_namespaces()}
-    if not ok: miss += 1; print('miss', i, names, flush=True)
-    p.close(); g.stop()
-print('delay', delay, 'misses', miss, 'of', n)
+import argparse
+import os
+import sys
+import time
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(ROOT, "tests"))
+sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
+
+# one writer per node that the probe must see under that node's name
+WRITERS = {"state_publisher": "/tf_static", "camera_ingest": "/pincer/camera/image",
+           "contour": "/pincer/object/observation", "aruco_pose": "/pincer/marker/detections", "projection": "/pincer/grasp/target"}
+
+
+def missing(probe):
+    out = []
+    for node, topic in WRITERS.items():
+        names = {i.node_name for i in probe.node.get_publishers_info_by_topic(topic)}
+        if node not in names:
+            out.append(f"{node}:{topic} (seen from {sorted(names) or 'nobody'})")
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("--join", choices=["before", "with", "up"], default="up")
+    ap.add_argument("--runs", type=int, default=20)
+    ap.add_argument("--wait", type=float, default=20.0, help="seconds a run may take to see every writer")
+    a = ap.parse_args()
+    from conftest import RosProbe
+    from pincer_launch import Graph
+    fails = 0
+    for i in range(a.runs):
+        d = 150 + (os.getpid() + i) % 70
+        os.environ["ROS_DOMAIN_ID"] = str(d)
+        p = RosProbe(d)
+        if a.join in ("before", "with"):
+            p.node  # noqa: B018 (creates the participant)
+            time.sleep(1.0 if a.join == "before" else 0.0)
+        g = Graph(list(WRITERS), quiet=True, overrides=[(n, "use_sim_time:=false") for n in WRITERS]).start()
+        try:
+            late = g.wait_up(40.0)
+            if late:
+                raise SystemExit(f"run {i}: not up: {late}; dead: {g.dead()}")
+            t0 = time.monotonic()
+            ok = p.spin(a.wait, lambda: not missing(p))
+            if not ok:
+                fails += 1
+                print(f"run {i} (domain {d}): after {a.wait:.0f} s the probe does not see {missing(p)}", flush=True)
+            else:
+                print(f"run {i}: all writers seen {time.monotonic() - t0:.1f} s after the graph was up", flush=True)
+        finally:
+            p.close()
+            g.stop()
+    print(f"join {a.join}: {fails} of {a.runs} runs missed a writer")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

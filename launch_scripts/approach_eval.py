@@ -142,6 +142,10 @@ def main(argv=None):
         from pincer_launch import Graph
         g = Graph(["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "approach"], quiet=True,
                   overrides=[("projection", "debug_image:=false")]).start()
+        late = g.wait_up(60.0)  # the probe's participant joins after the nodes' endpoints exist
+        if late:
+            g.stop()
+            raise SystemExit(f"approach_eval: nodes not up after 60 s: {late}; dead: {g.dead()}")
     try:
         rep = run(a, probe)
     finally:

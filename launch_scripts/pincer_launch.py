@@ -89,6 +89,17 @@ class Graph:
         if f:
             f.close()
 
+    def not_up(self):
+        """Nodes that have not yet logged their "<node> up: ..." line (each logs it once its endpoints exist)."""
+        return [n for n in self.nodes if not any(f"{n} up" in line for line in list(self.lines[n]))]
+
+    def wait_up(self, timeout=30.0):
+        """Blocks until every node is up, one has died, or `timeout` s pass; returns the nodes not up."""
+        t0 = time.monotonic()
+        while self.not_up() and not self.dead() and time.monotonic() - t0 < timeout:
+            time.sleep(0.05)
+        return self.not_up()
+
     def dead(self):
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
 

@@ -25,20 +25,32 @@ def domain(monkeypatch):
 
 
 class RosProbe:
-    """An rclpy node in the test process (in the test's domain)."""
+    """An rclpy node in the test process (in the test's domain). Its DDS participant is created on first use, so a
+    test that starts its graph first (start_graph waits for every node's "up" line) joins a graph whose endpoints
+    all exist. A Fast DDS participant that is already running while RustDDS participants start sometimes never
+    shows some of their writers (acked on the wire, missing from its graph: 5 of 90 starts in
+    bench/dds_discovery_race.py), and a subscription to such a writer gets nothing."""
 
     def __init__(self, domain_id: int):
-        import rclpy
-        from rclpy.context import Context
-        self.rclpy = rclpy
-        self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=domain_id)
-        self.node = rclpy.create_node(f"test_probe_{os.getpid()}", context=self.ctx)
-        from rclpy.executors import SingleThreadedExecutor
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
+        self.domain_id = domain_id
+        self._node = None
+
+    @property
+    def node(self):
+        if self._node is None:
+            import rclpy
+            from rclpy.context import Context
+            from rclpy.executors import SingleThreadedExecutor
+            self.rclpy = rclpy
+            self.ctx = Context()
+            rclpy.init(context=self.ctx, domain_id=self.domain_id)
+            self._node = rclpy.create_node(f"test_probe_{os.getpid()}", context=self.ctx)
+            self.ex = SingleThreadedExecutor(context=self.ctx)
+            self.ex.add_node(self._node)
+        return self._node
 
     def spin(self, seconds: float, until=None):
+        self.node  # noqa: B018 (creates the participant)
         t0 = time.monotonic()
         while time.monotonic() - t0 < seconds:
             self.ex.spin_once(timeout_sec=0.05)
@@ -47,6 +59,8 @@ class RosProbe:
         return until() if until is not None else True
 
     def close(self):
+        if self._node is None:
+            return
         self.ex.shutdown()
         self.node.destroy_node()
         self.rclpy.shutdown(context=self.ctx)
@@ -59,9 +73,16 @@ def probe(domain):
     p.close()
 
 
-def start_graph(nodes, overrides=(), log_dir=None):
+def start_graph(nodes, overrides=(), log_dir=None, up_timeout=40.0):
+    """Starts `nodes` and waits until each has logged its "up" line (its DDS endpoints exist)."""
     from pincer_launch import Graph
-    return Graph(nodes, log_dir=log_dir, overrides=overrides, quiet=True).start()
+    g = Graph(nodes, log_dir=log_dir, overrides=overrides, quiet=True).start()
+    late = g.wait_up(up_timeout)
+    if late:
+        g.stop()
+        raise AssertionError(f"not up after {up_timeout} s: {late}; dead: {g.dead()}; "
+                             + str({n: "".join(g.lines[n][-6:]) for n in late}))
+    return g
 
 
 def ik_look_down(xyz, yaw):

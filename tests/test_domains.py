@@ -13,7 +13,7 @@ def test_two_graphs_isolated_by_domain(monkeypatch):
         for k, z in enumerate((0.93, 1.50)):
             d = fresh_domain()
             monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
-            p = RosProbe(d)  # before the graph: see test_graph.py's graph fixture
+            p = RosProbe(d)  # its participant joins at first use, after the graph is up (conftest)
             probes.append(p)
             graphs.append(start_graph(["state_publisher"], overrides=[("state_publisher", f"base_xyz:=[0.0, 0.0, {z}]"),
                                                                      ("state_publisher", "use_sim_time:=false")]))

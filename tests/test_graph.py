@@ -27,8 +27,8 @@ NODES = ["sim_bridge", "state_publisher", "camera_ingest"]
 
 @pytest.fixture
 def graph(probe):
-    # The probe joins the domain before the graph starts: an rclpy participant that appears at the same moment
-    # as a ros2-client node misses its ros_discovery_info (node name) about 1 time in 10 (measured; see README).
+    # The probe's participant joins once every node is up (conftest.start_graph waits, the probe is lazy): one
+    # that starts before or with ros2-client nodes sometimes misses their writers (bench/discovery_race.py; README).
     g = start_graph(NODES)
     yield g
     g.stop()

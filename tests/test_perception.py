@@ -120,10 +120,10 @@ def test_perception_nodes_on_the_live_stream(probe):
         probe.node.create_subscription(JointState, "/robot/joint_states", js.append, 10)
         pub = probe.node.create_publisher(JointTrajectory, "/robot/limb/right/joint_command", 10)
         reset = probe.node.create_client(ResetScene, "/sim/reset")
-        # every publisher matched before the first scene: a CI run once got projection's targets but not one
-        # of aruco_pose's per-frame detections in the 10 s below
-        assert probe.spin(40, lambda: reset.service_is_ready() and len(targets) > 0 and len(dets) > 0), \
-            {n: "".join(g.lines[n][-8:]) for n in PERCEPTION}
+        # every stream flowing before the first scene (two CI runs got targets but no detections, or no
+        # observations: the discovery race in bench/discovery_race.py, avoided since the probe joins late)
+        assert probe.spin(40, lambda: reset.service_is_ready() and targets and dets and obs), \
+            (len(targets), len(dets), len(obs), {n: "".join(g.lines[n][-8:]) for n in PERCEPTION})
         errors = []
         for seed, obj, marker_id in [(11, "box", 3), (12, "stapler", 7), (13, "cylinder", 1)]:
             req = ResetScene.Request(seed=seed, object_type=obj, with_marker=True, marker_id=marker_id)
@@ -139,7 +139,7 @@ def test_perception_nodes_on_the_live_stream(probe):
             assert probe.spin(15, lambda: reached(js, names, joints)), f"{obj}: arm did not reach the hover pose"
             probe.spin(1.0)  # settle
             targets.clear(); dets.clear(); obs.clear()
-            assert probe.spin(10, lambda: len(targets) >= 5 and len(dets) >= 5), (len(targets), len(dets))
+            assert probe.spin(10, lambda: len(targets) >= 5 and len(dets) >= 5 and obs), (obj, len(targets), len(dets), len(obs))
             t = targets[-1]
             got = np.array([t.pose.position.x, t.pose.position.y, t.pose.position.z])
             err = float(np.linalg.norm(got - top)) * 1e3
