@@ -12,9 +12,9 @@ approach:
     board_plane_z: -0.196
     marker_min_side_px: 30.0      # smaller markers are not used for the hand-off
     lost_frames: 3                # frames without an object before "lost"
-    move_time_s: 0.15             # duration of each step's trajectory (sim time): 1 cm in 0.15 s
+    move_time_s: 0.15             # each step's duration asked of motion (sim time): 1 cm in 0.15 s
     settle_s: 0.1                 # wait after arriving before the frame that decides the next step
-    wait_timeout_s: 5.0
+    wait_timeout_s: 10.0          # longest wait for motion's answer or a fresh frame (sim time)
     goal_topic: /pincer/approach/goal
     step_topic: /pincer/approach/step
     result_topic: /pincer/approach/result
@@ -22,4 +22,5 @@ approach:
     detections_topic: /pincer/marker/detections
     joint_states_topic: /robot/joint_states
     camera_info_topic: /pincer/camera/camera_info
-    joint_command_topic: /robot/limb/right/joint_command
+    motion_goal_topic: /pincer/motion/goal
+    motion_result_topic: /pincer/motion/result

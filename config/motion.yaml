@@ -9,7 +9,7 @@ motion:
     max_tip_speed: 0.25             # m/s (a goal may ask for less, or up to 4x more)
     max_joint_speed: 1.5            # rad/s, every joint
     max_joint_step: 0.25            # rad between waypoints; more means the IK changed branch: refused
-    min_duration_s: 0.3
+    min_duration_s: 0.15            # shortest move (approach's 1 cm steps take 0.15 s)
     position_tol_m: 0.0005
     orientation_tol_rad: 0.003
     arrive_tol_rad: 0.003           # reached: every joint this close to the plan's last point

@@ -140,7 +140,7 @@ def main(argv=None):
     probe = RosProbe(int(os.environ.get("ROS_DOMAIN_ID", "0")))
     if a.graph:
         from pincer_launch import Graph
-        g = Graph(["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "approach"], quiet=True,
+        g = Graph(["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "motion", "approach"], quiet=True,
                   overrides=[("projection", "debug_image:=false")]).start()
         late = g.wait_up(60.0)  # the probe's participant joins after the nodes' endpoints exist
         if late:

@@ -9,7 +9,7 @@ import pytest
 from conftest import ROOT, start_graph
 
 sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
-GRAPH = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "approach"]
+GRAPH = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "motion", "approach"]
 
 
 @pytest.fixture

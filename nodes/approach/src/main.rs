@@ -1,17 +1,18 @@
 //! approach: on a goal (/pincer/approach/goal), steps the hand over the object with a learned policy
 //! (LSPI or Q-learning, loaded from config/policies) until the camera centre is over the centroid, handing
 //! off to a detected ArUco marker at once (then straight to `hover_height` above it). Every step is a
-//! 1 cm Cartesian move of the camera (IK on the URDF chain, joint limits) sent as a JointTrajectory.
+//! 1 cm Cartesian move of the camera, sent to the motion node as a MotionGoal (its IK on the URDF chain, joint
+//! limits, the only publisher of joint commands); the next frame is taken once motion reports the arm there.
 //! Publishes each step and one result per goal; every wait is bounded on sim time.
 use anyhow::{anyhow, Result};
 use approach::Policy;
 use clap::Parser;
 use futures::StreamExt;
-use motion::{look_down, Chain, IkOptions};
+use motion::{look_down, Chain};
 use nalgebra::{Isometry3, Point3, Vector3};
 use pincer_common::kinematics::Robot;
-use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, ObjectObservation};
-use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Duration, JointTrajectory, JointTrajectoryPoint};
+use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MotionGoal, MotionResult, ObjectObservation};
+use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Header};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache};
 use pincer_common::tf::{pose_to_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
@@ -36,6 +37,9 @@ struct Latest {
     obs: Option<ObjectObservation>,
     dets: BTreeMap<i64, MarkerDetections>,
     goals: Vec<ApproachGoal>,
+    /// motion's answer to our goal `waiting` (others' results are ignored)
+    waiting: Option<u32>,
+    motion: Option<MotionResult>,
     /// principal point of the live camera_info: the image centre the state is measured from
     center: Option<(f64, f64)>,
 }
@@ -45,7 +49,8 @@ struct Ctx {
     joints: JointCache,
     latest: Arc<Mutex<Latest>>,
     clock: pincer_common::ros::SimClock,
-    traj: ros2_client::Publisher<JointTrajectory>,
+    motion: ros2_client::Publisher<MotionGoal>,
+    next_id: Mutex<u32>,
     steps: ros2_client::Publisher<ApproachStep>,
     board_z: f64,
     move_time: f64,
@@ -58,18 +63,29 @@ fn now_s(c: &pincer_common::ros::SimClock) -> f64 { c.now().to_sec() }
 impl Ctx {
     fn joints(&self) -> Option<Vec<f64>> { self.joints.get(&self.chain.joint_names) }
 
-    /// Sends the arm to `q` and waits (sim time) until the joint states are there; false on timeout.
-    async fn move_to(&self, q: &[f64]) -> bool {
-        let pt = JointTrajectoryPoint { positions: q.to_vec(), time_from_start: Duration::from_sec(self.move_time), ..Default::default() };
-        let msg = JointTrajectory { joint_names: self.chain.joint_names.clone(), points: vec![pt], ..Default::default() };
-        if self.traj.async_publish(msg).await.is_err() { return false }
+    /// Asks motion to put the camera at `target` (one joint-space move; `step_m` > 0: a step of that length, timed
+    /// to take `move_time`) and waits for its answer. Ok once motion reports the arm there; Err(("unreachable" |
+    /// "timeout", why)) otherwise.
+    async fn move_to(&self, target: &Isometry3<f64>, step_m: f64) -> Result<(), (&'static str, String)> {
+        let id = { let mut n = self.next_id.lock().unwrap(); *n = n.wrapping_add(1); *n };
+        { let mut l = self.latest.lock().unwrap(); l.waiting = Some(id); l.motion = None; }
+        // motion's duration is 1.5 x length / speed (its smooth profile's peak)
+        let max_speed = if step_m > 0.0 { 1.5 * step_m / self.move_time } else { 0.0 };
+        let goal = MotionGoal { header: Header { stamp: self.clock.now(), frame_id: "base".into() }, id, tip: "right_hand_camera_optical".into(),
+                                pose: to_pose(target), straight_line: false, max_speed, check_only: false };
+        if self.motion.async_publish(goal).await.is_err() { return Err(("timeout", "could not publish the motion goal".into())) }
         let t0 = now_s(&self.clock);
         loop {
-            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
-            if let Some(j) = self.joints() {
-                if j.iter().zip(q).all(|(a, b)| (a - b).abs() < 2e-3) { return true }
+            tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+            let r = self.latest.lock().unwrap().motion.take();
+            if let Some(r) = r {
+                return match r.outcome.as_str() {
+                    "reached" => Ok(()),
+                    "unreachable" => Err(("unreachable", r.message)),
+                    _ => Err(("timeout", r.message)),
+                };
             }
-            if now_s(&self.clock) - t0 > self.move_time + self.wait_timeout { return false }
+            if now_s(&self.clock) - t0 > self.wait_timeout { return Err(("timeout", format!("no answer from motion within {:.0} s", self.wait_timeout))) }
         }
     }
 
@@ -106,7 +122,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("lost_frames", P::Integer(3)),
         ("move_time_s", P::Double(0.15)),
         ("settle_s", P::Double(0.1)),
-        ("wait_timeout_s", P::Double(5.0)),
+        ("wait_timeout_s", P::Double(10.0)),
         ("goal_topic", P::String("/pincer/approach/goal".into())),
         ("step_topic", P::String("/pincer/approach/step".into())),
         ("result_topic", P::String("/pincer/approach/result".into())),
@@ -114,7 +130,8 @@ async fn run(cli: Cli) -> Result<()> {
         ("detections_topic", P::String("/pincer/marker/detections".into())),
         ("joint_states_topic", P::String("/robot/joint_states".into())),
         ("camera_info_topic", P::String("/pincer/camera/camera_info".into())),
-        ("joint_command_topic", P::String("/robot/limb/right/joint_command".into())),
+        ("motion_goal_topic", P::String("/pincer/motion/goal".into())),
+        ("motion_result_topic", P::String("/pincer/motion/result".into())),
     ];
     let mut n = PincerNode::start("approach", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -137,7 +154,8 @@ async fn run(cli: Cli) -> Result<()> {
     let det_sub = n.subscribe::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
     let ci_sub = n.subscribe::<CameraInfo>(&p.string("camera_info_topic"), CameraInfo::TYPE, &qos::sensor(5))?;
     let goal_sub = n.subscribe::<ApproachGoal>(&p.string("goal_topic"), ApproachGoal::TYPE, &qos::reliable(10))?;
-    let traj = n.publisher::<JointTrajectory>(&p.string("joint_command_topic"), JointTrajectory::TYPE, &qos::reliable(10))?;
+    let motion_sub = n.subscribe::<MotionResult>(&p.string("motion_result_topic"), MotionResult::TYPE, &qos::reliable(20))?;
+    let motion_pub = n.publisher::<MotionGoal>(&p.string("motion_goal_topic"), MotionGoal::TYPE, &qos::reliable(20))?;
     let steps = n.publisher::<ApproachStep>(&p.string("step_topic"), ApproachStep::TYPE, &qos::reliable(50))?;
     let result_pub = n.publisher::<ApproachResult>(&p.string("result_topic"), ApproachResult::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
@@ -166,12 +184,22 @@ async fn run(cli: Cli) -> Result<()> {
         });
         let l = latest.clone();
         tokio::spawn(async move {
+            let s = motion_sub.async_stream();
+            futures::pin_mut!(s);
+            while let Some(m) = s.next().await {
+                if let Ok((m, _)) = m { let mut g = l.lock().unwrap(); if g.waiting == Some(m.id) { g.waiting = None; g.motion = Some(m); } }
+            }
+        });
+        let l = latest.clone();
+        tokio::spawn(async move {
             let s = goal_sub.async_stream();
             futures::pin_mut!(s);
             while let Some(m) = s.next().await { if let Ok((m, _)) = m { l.lock().unwrap().goals.push(m); } }
         });
     }
-    let ctx = Ctx { chain, joints, latest: latest.clone(), clock: n.clock.clone(), traj, steps, board_z: p.f64("board_plane_z"),
+    // ids apart from grasp_exec's (which starts from its pid the same way)
+    let ctx = Ctx { chain, joints, latest: latest.clone(), clock: n.clock.clone(), motion: motion_pub,
+                    next_id: Mutex::new(std::process::id().wrapping_mul(65_536)), steps, board_z: p.f64("board_plane_z"),
                     move_time: p.f64("move_time_s"), settle: p.f64("settle_s"), wait_timeout: p.f64("wait_timeout_s") };
     let (step_m, approach_h, hover_h) = (p.f64("step_m"), p.f64("approach_height"), p.f64("hover_height"));
     let (max_default, lost_frames, marker_min) = (p.i64("max_steps") as u32, p.i64("lost_frames") as u32, p.f64("marker_min_side_px"));
@@ -229,17 +257,13 @@ async fn run(cli: Cli) -> Result<()> {
 async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool, step_m: f64, approach_h: f64, hover_h: f64,
                        lost_frames: u32, marker_min: f64) -> (&'static str, u32, f64, i32, String) {
     let Some(mut q) = ctx.joints() else { return ("timeout", 0, 0.0, -1, "no joint states".into()) };
-    // 1 mm / 0.3 deg is plenty for a camera move (the next frame measures where it went); the default
-    // 0.1 mm refused one hover in 100 at 0.8 mm (measured)
-    let ik = IkOptions { position_tol: 1e-3, orientation_tol: 5e-3, ..IkOptions::default() };
     // look straight down from approach_height above the board, where the policy's step model holds
     let cam = ctx.chain.fk(&q);
     let yaw = { let x = cam.rotation * Vector3::x(); x.y.atan2(x.x) };
-    let mut target = look_down(Vector3::new(cam.translation.x, cam.translation.y, ctx.board_z + approach_h), yaw);
-    match ctx.chain.solve(&target, &q, &ik) {
-        Ok(s) => { if !ctx.move_to(&s.joints).await { return ("timeout", 0, 0.0, -1, "arm did not reach the approach height".into()) } q = s.joints; }
-        Err(e) => return ("unreachable", 0, 0.0, -1, format!("approach height: {e}")),
-    }
+    let target = look_down(Vector3::new(cam.translation.x, cam.translation.y, ctx.board_z + approach_h), yaw);
+    if let Err((outcome, e)) = ctx.move_to(&target, 0.0).await { return (outcome, 0, 0.0, -1, format!("approach height: {e}")) }
+    let Some(q1) = ctx.joints() else { return ("timeout", 0, 0.0, -1, "no joint states".into()) };
+    q = q1;
     let mdp = pol.mdp;
     let model_step_px = mdp.model.step_px() * (step_m / mdp.model.step_m);
     let (mut lost, mut steps, mut last_touch_border) = (0u32, 0u32, false);
@@ -259,10 +283,9 @@ async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool
             })) {
                 let mp = cam * Point3::from(pose_to_iso(&m.pose).translation.vector);
                 let t = look_down(Vector3::new(mp.x, mp.y, mp.z + hover_h), yaw);
-                return match ctx.chain.solve(&t, &q, &ik) {
-                    Ok(s) => if ctx.move_to(&s.joints).await { ("hover", steps, 0.0, m.id, format!("marker {} at base ({:.3}, {:.3}, {:.3})", m.id, mp.x, mp.y, mp.z)) }
-                             else { ("timeout", steps, 0.0, m.id, "arm did not reach the hover pose".into()) },
-                    Err(e) => ("unreachable", steps, 0.0, m.id, format!("hover above marker {}: {e}", m.id)),
+                return match ctx.move_to(&t, 0.0).await {
+                    Ok(()) => ("hover", steps, 0.0, m.id, format!("marker {} at base ({:.3}, {:.3}, {:.3})", m.id, mp.x, mp.y, mp.z)),
+                    Err((outcome, e)) => (outcome, steps, 0.0, m.id, format!("hover above marker {}: {e}", m.id)),
                 };
             }
         }
@@ -298,14 +321,13 @@ async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool
         last = Some((s, a));
         let (dx, dy) = a.base_dir();
         // q has not changed since `cam` was computed for this frame
-        target = Isometry3::from_parts(nalgebra::Translation3::new(cam.translation.x + dx * step_m, cam.translation.y + dy * step_m, cam.translation.z), cam.rotation);
+        let target = Isometry3::from_parts(nalgebra::Translation3::new(cam.translation.x + dx * step_m, cam.translation.y + dy * step_m, cam.translation.z), cam.rotation);
         let msg = ApproachStep { header: obs.header.clone(), step: steps + 1, state_u: s.0, state_v: s.1, scaled_u: ss.0, scaled_v: ss.1,
                                  action: a.name().into(), camera_height: z_now, px_per_step: px_per_step.unwrap_or(from_board) };
         let _ = ctx.steps.async_publish(msg).await;
-        match ctx.chain.solve(&target, &q, &ik) {
-            Ok(sol) => { if !ctx.move_to(&sol.joints).await { return ("timeout", steps, err, -1, "arm did not finish a step".into()) } q = sol.joints; }
-            Err(e) => return ("unreachable", steps, err, -1, format!("step {}: {e}", steps + 1)),
-        }
+        if let Err((outcome, e)) = ctx.move_to(&target, step_m).await { return (outcome, steps, err, -1, format!("step {}: {e}", steps + 1)) }
+        let Some(q1) = ctx.joints() else { return ("timeout", steps, err, -1, "no joint states".into()) };
+        q = q1;
         steps += 1;
     }
 }

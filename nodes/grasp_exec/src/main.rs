@@ -53,6 +53,8 @@ struct Latest {
     gripper: Option<GripperState>,
     approach: Vec<ApproachResult>,
     motion: HashMap<u32, MotionResult>,
+    /// ids of our motion goals still waiting for an answer (approach's results are not kept)
+    motion_pending: std::collections::HashSet<u32>,
     goals: Vec<TrialGoal>,
 }
 
@@ -141,11 +143,12 @@ impl Ctx {
 
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
         let id = { let mut n = self.next_motion.lock().unwrap(); *n = n.wrapping_add(1); *n };
-        self.latest.lock().unwrap().motion.remove(&id);
+        { let mut l = self.latest.lock().unwrap(); l.motion.remove(&id); l.motion_pending.insert(id); }
         let goal = MotionGoal { header: header(&self.clock, "base"), id, tip: tip.into(), pose: to_pose(pose), straight_line: straight, max_speed: speed, check_only };
-        if self.motion_pub.async_publish(goal).await.is_err() { return MotionResult { id, outcome: "failed".into(), message: "could not publish the goal".into(), ..Default::default() } }
-        self.wait_for(self.cfg.motion_timeout, |l| l.motion.remove(&id)).await
-            .unwrap_or(MotionResult { id, outcome: "failed".into(), message: format!("no answer from motion within {:.0} s", self.cfg.motion_timeout), ..Default::default() })
+        let r = if self.motion_pub.async_publish(goal).await.is_err() { None }
+                else { self.wait_for(self.cfg.motion_timeout, |l| l.motion.remove(&id)).await };
+        self.latest.lock().unwrap().motion_pending.remove(&id);
+        r.unwrap_or(MotionResult { id, outcome: "failed".into(), message: format!("no answer from motion within {:.0} s (or the goal could not be published)", self.cfg.motion_timeout), ..Default::default() })
     }
 
     /// Commands the gripper (`force_limit` N, 0 = the gripper's maximum) and waits (sim time) until the fingers
@@ -291,7 +294,7 @@ async fn run(cli: Cli) -> Result<()> {
     sub!(CameraInfo, "camera_info_topic", qos::sensor(5), |l, m| l.info = Some(m));
     sub!(GripperState, "gripper_state_topic", qos::reliable(10), |l, m| l.gripper = Some(m));
     sub!(ApproachResult, "approach_result_topic", qos::reliable(10), |l, m| l.approach.push(m));
-    sub!(MotionResult, "motion_result_topic", qos::reliable(20), |l, m| { l.motion.insert(m.id, m); });
+    sub!(MotionResult, "motion_result_topic", qos::reliable(20), |l, m| { if l.motion_pending.contains(&m.id) { l.motion.insert(m.id, m); } });
     sub!(TrialGoal, "goal_topic", qos::reliable(10), |l, m| l.goals.push(m));
     let motion_pub = n.publisher::<MotionGoal>(&p.string("motion_goal_topic"), MotionGoal::TYPE, &qos::reliable(20))?;
     let approach_pub = n.publisher::<ApproachGoal>(&p.string("approach_goal_topic"), ApproachGoal::TYPE, &qos::reliable(10))?;

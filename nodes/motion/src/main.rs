@@ -41,7 +41,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("max_tip_speed", P::Double(0.25)),
         ("max_joint_speed", P::Double(1.5)),
         ("max_joint_step", P::Double(0.25)),
-        ("min_duration_s", P::Double(0.3)),
+        ("min_duration_s", P::Double(0.15)),
         ("position_tol_m", P::Double(5e-4)),
         ("orientation_tol_rad", P::Double(3e-3)),
         ("arrive_tol_rad", P::Double(3e-3)),
