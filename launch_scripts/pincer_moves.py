@@ -5,8 +5,7 @@ import math
 import os
 import subprocess
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/pincer/target"), "release")
+from pincer_launch import BIN, ROOT
 
 
 def look_down(targets, yaw=math.pi / 2, tip=None):

@@ -8,6 +8,7 @@ import pytest
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
 sys.path.insert(0, os.path.join(ROOT, "nodes", "sim_bridge"))
+from pincer_launch import BIN  # noqa: E402,F401  (re-exported: the release binaries, $PINCER_BIN or the shared target dir)
 
 _next = [100 + (os.getpid() % 50) * 2]
 

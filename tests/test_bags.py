@@ -13,9 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import RosProbe, fresh_domain
+from conftest import BIN, RosProbe, fresh_domain
 
-BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
 BAG = os.path.join(BIN, "pincer_bag")
 pytestmark = pytest.mark.timeout(300)
 

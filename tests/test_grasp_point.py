@@ -11,9 +11,8 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, ik_look_down, start_graph
+from conftest import BIN, ROOT, ik_look_down, start_graph
 
-BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
 TOOL = os.path.join(BIN, "pincer_grasp_point")
 MODELS = os.path.join(ROOT, "config", "grasp_point")
 

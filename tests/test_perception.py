@@ -15,9 +15,8 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, ik_look_down, start_graph
+from conftest import BIN, ROOT, ik_look_down, start_graph
 
-BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
 PERCEPTION = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection"]
 
 

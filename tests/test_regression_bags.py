@@ -2,7 +2,6 @@
 `launch_scripts/bag_regression make`) is replayed through contour and grasp_point over DDS; their outputs
 must match the outputs stored in the same bag within the tolerances stated in bag_regression.py. A
 perception parameter changed on purpose must make the check fail."""
-import os
 from pathlib import Path
 
 import pytest
@@ -14,7 +13,7 @@ BAGS = sorted(p for p in Path(ROOT, "tests", "bags").iterdir() if (p / "metadata
 
 
 def test_the_bags_are_small_and_hold_inputs_and_outputs():
-    from bag_regression import INPUTS, OUTPUTS, read_bag
+    from bag_regression import OUTPUTS, read_bag
     assert len(BAGS) >= 3
     total = sum(f.stat().st_size for b in BAGS for f in b.iterdir())
     assert total < 10e6, total

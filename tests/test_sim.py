@@ -9,11 +9,10 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from conftest import ROOT
+from conftest import BIN, ROOT
 from pincer_sim.scene import Scene, SceneConfig, ARM_JOINTS
 from pincer_sim.trajectory import TrajectoryFollower
 
-BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
 
 
 @pytest.mark.parametrize("renderer", ["egl", "tiny"])

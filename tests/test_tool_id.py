@@ -10,9 +10,8 @@ import sys
 
 import pytest
 
-from conftest import ROOT, ik_look_down, start_graph
+from conftest import BIN, ROOT, ik_look_down, start_graph
 
-BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
 TOOL = os.path.join(BIN, "pincer_tool_id")
 
 
@@ -79,7 +78,6 @@ def test_classify_and_bad_inputs(trained, tmp_path):
 def test_tool_id_node_on_the_live_stream(trained, probe):
     """Over DDS: reset the simulator with a tool, look at it from 0.3048 m, and check the node's class, size
     class and grasp point (on the tool's graspable part: judged in the tool's frame from the simulator's pose)."""
-    import numpy as np
     from geometry_msgs.msg import Pose2D
     from pincer_msgs.msg import ToolClassification
     from pincer_msgs.srv import ResetScene

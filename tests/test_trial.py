@@ -10,9 +10,8 @@ import time
 
 import pytest
 
-from conftest import ROOT, fresh_domain, start_graph
+from conftest import BIN, ROOT, fresh_domain, start_graph
 
-BIN = os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release"))
 pytestmark = pytest.mark.timeout(900)
 
 
