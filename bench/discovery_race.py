@@ -53,9 +53,7 @@ def main():
             time.sleep(1.0 if a.join == "before" else 0.0)
         g = Graph(list(WRITERS), quiet=True, overrides=[(n, "use_sim_time:=false") for n in WRITERS]).start()
         try:
-            late = g.wait_up(40.0)
-            if late:
-                raise SystemExit(f"run {i}: not up: {late}; dead: {g.dead()}")
+            g.require_up(40.0)
             t0 = time.monotonic()
             ok = p.spin(a.wait, lambda: not missing(p))
             if not ok:

@@ -140,12 +140,11 @@ def main(argv=None):
     probe = RosProbe(int(os.environ.get("ROS_DOMAIN_ID", "0")))
     if a.graph:
         from pincer_launch import Graph
-        g = Graph(["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "motion", "approach"], quiet=True,
-                  overrides=[("projection", "debug_image:=false")]).start()
-        late = g.wait_up(60.0)  # the probe's participant joins after the nodes' endpoints exist
-        if late:
-            g.stop()
-            raise SystemExit(f"approach_eval: nodes not up after 60 s: {late}; dead: {g.dead()}")
+        try:  # the probe's participant joins after the nodes' endpoints exist
+            g = Graph(["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "motion", "approach"], quiet=True,
+                      overrides=[("projection", "debug_image:=false")]).start().require_up(60.0)
+        except RuntimeError as e:
+            raise SystemExit(f"approach_eval: {e}")
     try:
         rep = run(a, probe)
     finally:

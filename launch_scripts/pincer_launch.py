@@ -100,6 +100,17 @@ class Graph:
             time.sleep(0.05)
         return self.not_up()
 
+    def require_up(self, timeout=40.0):
+        """wait_up(); when a node is not up, stops the graph and raises RuntimeError naming it (last log lines
+        too). Returns the graph, for `Graph(...).start().require_up()`."""
+        late = self.wait_up(timeout)
+        if late:
+            dead = self.dead()
+            self.stop()
+            raise RuntimeError(f"nodes not up after {timeout:.0f} s: {late}; dead: {dead}; "
+                               + str({n: "".join(self.lines[n][-6:]) for n in late}))
+        return self
+
     def dead(self):
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
 

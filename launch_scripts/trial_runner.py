@@ -398,9 +398,7 @@ def main(argv=None):
     try:
         if graph is not None:
             # the runner's rclpy participant joins once every node's endpoints exist (see bench/discovery_race.py)
-            late = graph.wait_up(60.0)
-            if late:
-                raise RuntimeError(f"nodes not up after 60 s: {late}; dead: {graph.dead()}; logs in {a.out}/logs")
+            graph.require_up(60.0)
         runner = Runner(a.out, os.path.join(a.out, "bags") if a.record else None)
         runner.wait_ready(graph=graph)
         plan = [(o.replace("*", SIZES[k % 3]), s0 + k) for o, n, s0 in entries for k in range(n)]

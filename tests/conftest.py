@@ -28,9 +28,9 @@ def domain(monkeypatch):
 class RosProbe:
     """An rclpy node in the test process (in the test's domain). Its DDS participant is created on first use, so a
     test that starts its graph first (start_graph waits for every node's "up" line) joins a graph whose endpoints
-    all exist. A Fast DDS participant that is already running while RustDDS participants start sometimes never
-    shows some of their writers (acked on the wire, missing from its graph: 5 of 90 starts in
-    bench/dds_discovery_race.py), and a subscription to such a writer gets nothing."""
+    all exist. A Fast DDS participant that starts with RustDDS participants sometimes never shows some of their
+    writers (acked on the wire, missing from its graph: 27 of 40 runs of `bench/discovery_race.py --join with`,
+    0 of 40 with `--join up`), and a subscription to such a writer gets nothing."""
 
     def __init__(self, domain_id: int):
         self.domain_id = domain_id
@@ -77,13 +77,7 @@ def probe(domain):
 def start_graph(nodes, overrides=(), log_dir=None, up_timeout=40.0):
     """Starts `nodes` and waits until each has logged its "up" line (its DDS endpoints exist)."""
     from pincer_launch import Graph
-    g = Graph(nodes, log_dir=log_dir, overrides=overrides, quiet=True).start()
-    late = g.wait_up(up_timeout)
-    if late:
-        g.stop()
-        raise AssertionError(f"not up after {up_timeout} s: {late}; dead: {g.dead()}; "
-                             + str({n: "".join(g.lines[n][-6:]) for n in late}))
-    return g
+    return Graph(nodes, log_dir=log_dir, overrides=overrides, quiet=True).start().require_up(up_timeout)
 
 
 def ik_look_down(xyz, yaw):

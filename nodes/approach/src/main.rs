@@ -8,10 +8,10 @@ use anyhow::{anyhow, Result};
 use approach::Policy;
 use clap::Parser;
 use futures::StreamExt;
-use motion::{look_down, Chain};
+use motion::{look_down, Chain, MotionClient};
 use nalgebra::{Isometry3, Point3, Vector3};
 use pincer_common::kinematics::Robot;
-use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MotionGoal, MotionResult, ObjectObservation};
+use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MotionGoal, ObjectObservation};
 use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Header};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache};
 use pincer_common::tf::{pose_to_iso, to_pose};
@@ -37,9 +37,6 @@ struct Latest {
     obs: Option<ObjectObservation>,
     dets: BTreeMap<i64, MarkerDetections>,
     goals: Vec<ApproachGoal>,
-    /// motion's answer to our goal `waiting` (others' results are ignored)
-    waiting: Option<u32>,
-    motion: Option<MotionResult>,
     /// principal point of the live camera_info: the image centre the state is measured from
     center: Option<(f64, f64)>,
 }
@@ -49,8 +46,7 @@ struct Ctx {
     joints: JointCache,
     latest: Arc<Mutex<Latest>>,
     clock: pincer_common::ros::SimClock,
-    motion: ros2_client::Publisher<MotionGoal>,
-    next_id: Mutex<u32>,
+    motion: MotionClient,
     steps: ros2_client::Publisher<ApproachStep>,
     board_z: f64,
     move_time: f64,
@@ -64,28 +60,18 @@ impl Ctx {
     fn joints(&self) -> Option<Vec<f64>> { self.joints.get(&self.chain.joint_names) }
 
     /// Asks motion to put the camera at `target` (one joint-space move; `step_m` > 0: a step of that length, timed
-    /// to take `move_time`) and waits for its answer. Ok once motion reports the arm there; Err(("unreachable" |
-    /// "timeout", why)) otherwise.
-    async fn move_to(&self, target: &Isometry3<f64>, step_m: f64) -> Result<(), (&'static str, String)> {
-        let id = { let mut n = self.next_id.lock().unwrap(); *n = n.wrapping_add(1); *n };
-        { let mut l = self.latest.lock().unwrap(); l.waiting = Some(id); l.motion = None; }
+    /// to take `move_time`) and waits for its answer. The joints once motion reports the arm there;
+    /// Err(("unreachable" | "timeout", why)) otherwise.
+    async fn move_to(&self, target: &Isometry3<f64>, step_m: f64) -> Result<Vec<f64>, (&'static str, String)> {
         // motion's duration is 1.5 x length / speed (its smooth profile's peak)
         let max_speed = if step_m > 0.0 { 1.5 * step_m / self.move_time } else { 0.0 };
-        let goal = MotionGoal { header: Header { stamp: self.clock.now(), frame_id: "base".into() }, id, tip: "right_hand_camera_optical".into(),
+        let goal = MotionGoal { header: Header { stamp: self.clock.now(), frame_id: "base".into() }, id: 0, tip: "right_hand_camera_optical".into(),
                                 pose: to_pose(target), straight_line: false, max_speed, check_only: false };
-        if self.motion.async_publish(goal).await.is_err() { return Err(("timeout", "could not publish the motion goal".into())) }
-        let t0 = now_s(&self.clock);
-        loop {
-            tokio::time::sleep(std::time::Duration::from_millis(5)).await;
-            let r = self.latest.lock().unwrap().motion.take();
-            if let Some(r) = r {
-                return match r.outcome.as_str() {
-                    "reached" => Ok(()),
-                    "unreachable" => Err(("unreachable", r.message)),
-                    _ => Err(("timeout", r.message)),
-                };
-            }
-            if now_s(&self.clock) - t0 > self.wait_timeout { return Err(("timeout", format!("no answer from motion within {:.0} s", self.wait_timeout))) }
+        match self.motion.request(goal, self.wait_timeout).await {
+            None => Err(("timeout", format!("no answer from motion within {:.0} s", self.wait_timeout))),
+            Some(r) if r.outcome == "reached" => self.joints().ok_or(("timeout", "no joint states".into())),
+            Some(r) if r.outcome == "unreachable" => Err(("unreachable", r.message)),
+            Some(r) => Err(("timeout", r.message)),
         }
     }
 
@@ -154,8 +140,7 @@ async fn run(cli: Cli) -> Result<()> {
     let det_sub = n.subscribe::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
     let ci_sub = n.subscribe::<CameraInfo>(&p.string("camera_info_topic"), CameraInfo::TYPE, &qos::sensor(5))?;
     let goal_sub = n.subscribe::<ApproachGoal>(&p.string("goal_topic"), ApproachGoal::TYPE, &qos::reliable(10))?;
-    let motion_sub = n.subscribe::<MotionResult>(&p.string("motion_result_topic"), MotionResult::TYPE, &qos::reliable(20))?;
-    let motion_pub = n.publisher::<MotionGoal>(&p.string("motion_goal_topic"), MotionGoal::TYPE, &qos::reliable(20))?;
+    let motion = MotionClient::new(&mut n, &p.string("motion_goal_topic"), &p.string("motion_result_topic"))?;
     let steps = n.publisher::<ApproachStep>(&p.string("step_topic"), ApproachStep::TYPE, &qos::reliable(50))?;
     let result_pub = n.publisher::<ApproachResult>(&p.string("result_topic"), ApproachResult::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
@@ -184,22 +169,12 @@ async fn run(cli: Cli) -> Result<()> {
         });
         let l = latest.clone();
         tokio::spawn(async move {
-            let s = motion_sub.async_stream();
-            futures::pin_mut!(s);
-            while let Some(m) = s.next().await {
-                if let Ok((m, _)) = m { let mut g = l.lock().unwrap(); if g.waiting == Some(m.id) { g.waiting = None; g.motion = Some(m); } }
-            }
-        });
-        let l = latest.clone();
-        tokio::spawn(async move {
             let s = goal_sub.async_stream();
             futures::pin_mut!(s);
             while let Some(m) = s.next().await { if let Ok((m, _)) = m { l.lock().unwrap().goals.push(m); } }
         });
     }
-    // ids apart from grasp_exec's (which starts from its pid the same way)
-    let ctx = Ctx { chain, joints, latest: latest.clone(), clock: n.clock.clone(), motion: motion_pub,
-                    next_id: Mutex::new(std::process::id().wrapping_mul(65_536)), steps, board_z: p.f64("board_plane_z"),
+    let ctx = Ctx { chain, joints, latest: latest.clone(), clock: n.clock.clone(), motion, steps, board_z: p.f64("board_plane_z"),
                     move_time: p.f64("move_time_s"), settle: p.f64("settle_s"), wait_timeout: p.f64("wait_timeout_s") };
     let (step_m, approach_h, hover_h) = (p.f64("step_m"), p.f64("approach_height"), p.f64("hover_height"));
     let (max_default, lost_frames, marker_min) = (p.i64("max_steps") as u32, p.i64("lost_frames") as u32, p.f64("marker_min_side_px"));
@@ -261,9 +236,7 @@ async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool
     let cam = ctx.chain.fk(&q);
     let yaw = { let x = cam.rotation * Vector3::x(); x.y.atan2(x.x) };
     let target = look_down(Vector3::new(cam.translation.x, cam.translation.y, ctx.board_z + approach_h), yaw);
-    if let Err((outcome, e)) = ctx.move_to(&target, 0.0).await { return (outcome, 0, 0.0, -1, format!("approach height: {e}")) }
-    let Some(q1) = ctx.joints() else { return ("timeout", 0, 0.0, -1, "no joint states".into()) };
-    q = q1;
+    q = match ctx.move_to(&target, 0.0).await { Ok(q) => q, Err((outcome, e)) => return (outcome, 0, 0.0, -1, format!("approach height: {e}")) };
     let mdp = pol.mdp;
     let model_step_px = mdp.model.step_px() * (step_m / mdp.model.step_m);
     let (mut lost, mut steps, mut last_touch_border) = (0u32, 0u32, false);
@@ -284,7 +257,7 @@ async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool
                 let mp = cam * Point3::from(pose_to_iso(&m.pose).translation.vector);
                 let t = look_down(Vector3::new(mp.x, mp.y, mp.z + hover_h), yaw);
                 return match ctx.move_to(&t, 0.0).await {
-                    Ok(()) => ("hover", steps, 0.0, m.id, format!("marker {} at base ({:.3}, {:.3}, {:.3})", m.id, mp.x, mp.y, mp.z)),
+                    Ok(_) => ("hover", steps, 0.0, m.id, format!("marker {} at base ({:.3}, {:.3}, {:.3})", m.id, mp.x, mp.y, mp.z)),
                     Err((outcome, e)) => (outcome, steps, 0.0, m.id, format!("hover above marker {}: {e}", m.id)),
                 };
             }
@@ -325,9 +298,7 @@ async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool
         let msg = ApproachStep { header: obs.header.clone(), step: steps + 1, state_u: s.0, state_v: s.1, scaled_u: ss.0, scaled_v: ss.1,
                                  action: a.name().into(), camera_height: z_now, px_per_step: px_per_step.unwrap_or(from_board) };
         let _ = ctx.steps.async_publish(msg).await;
-        if let Err((outcome, e)) = ctx.move_to(&target, step_m).await { return (outcome, steps, err, -1, format!("step {}: {e}", steps + 1)) }
-        let Some(q1) = ctx.joints() else { return ("timeout", steps, err, -1, "no joint states".into()) };
-        q = q1;
+        q = match ctx.move_to(&target, step_m).await { Ok(q) => q, Err((outcome, e)) => return (outcome, steps, err, -1, format!("step {}: {e}", steps + 1)) };
         steps += 1;
     }
 }

@@ -12,7 +12,7 @@ use clap::Parser;
 use futures::StreamExt;
 use grasp_exec::track::{onto_long_axis, Patch, TrackOptions};
 use grasp_exec::trial::{grip_holds, median, median_axis, Attempt, Reason, Stage, TrialRecord};
-use motion::{look_down, Chain};
+use motion::{look_down, Chain, MotionClient};
 use nalgebra::{Isometry3, Vector3};
 use opencv::core::{Mat, Point, Scalar, Vector as CvVector};
 use opencv::prelude::*;
@@ -26,7 +26,7 @@ use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
 use projection::DepthSource;
 use ros2_client::ParameterValue as P;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
@@ -52,9 +52,6 @@ struct Latest {
     info: Option<CameraInfo>,
     gripper: Option<GripperState>,
     approach: Vec<ApproachResult>,
-    motion: HashMap<u32, MotionResult>,
-    /// ids of our motion goals still waiting for an answer (approach's results are not kept)
-    motion_pending: std::collections::HashSet<u32>,
     goals: Vec<TrialGoal>,
 }
 
@@ -74,12 +71,11 @@ struct Ctx {
     clock: SimClock,
     cfg: Cfg,
     track: TrackOptions,
-    motion_pub: ros2_client::Publisher<MotionGoal>,
+    motion: MotionClient,
     approach_pub: ros2_client::Publisher<ApproachGoal>,
     gripper_pub: ros2_client::Publisher<GripperCommand>,
     event_pub: ros2_client::Publisher<TrialEvent>,
     log: pincer_common::ros::Logger,
-    next_motion: Mutex<u32>,
 }
 
 /// One camera frame's view of the object: observation, the chosen source's grasp pixel, the image.
@@ -142,13 +138,8 @@ impl Ctx {
     }
 
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
-        let id = { let mut n = self.next_motion.lock().unwrap(); *n = n.wrapping_add(1); *n };
-        { let mut l = self.latest.lock().unwrap(); l.motion.remove(&id); l.motion_pending.insert(id); }
-        let goal = MotionGoal { header: header(&self.clock, "base"), id, tip: tip.into(), pose: to_pose(pose), straight_line: straight, max_speed: speed, check_only };
-        let r = if self.motion_pub.async_publish(goal).await.is_err() { None }
-                else { self.wait_for(self.cfg.motion_timeout, |l| l.motion.remove(&id)).await };
-        self.latest.lock().unwrap().motion_pending.remove(&id);
-        r.unwrap_or(MotionResult { id, outcome: "failed".into(), message: format!("no answer from motion within {:.0} s (or the goal could not be published)", self.cfg.motion_timeout), ..Default::default() })
+        let goal = MotionGoal { header: header(&self.clock, "base"), id: 0, tip: tip.into(), pose: to_pose(pose), straight_line: straight, max_speed: speed, check_only };
+        self.motion.request(goal, self.cfg.motion_timeout).await.unwrap_or(MotionResult { outcome: "failed".into(), message: format!("no answer from motion within {:.0} s (or the goal could not be published)", self.cfg.motion_timeout), ..Default::default() })
     }
 
     /// Commands the gripper (`force_limit` N, 0 = the gripper's maximum) and waits (sim time) until the fingers
@@ -294,19 +285,16 @@ async fn run(cli: Cli) -> Result<()> {
     sub!(CameraInfo, "camera_info_topic", qos::sensor(5), |l, m| l.info = Some(m));
     sub!(GripperState, "gripper_state_topic", qos::reliable(10), |l, m| l.gripper = Some(m));
     sub!(ApproachResult, "approach_result_topic", qos::reliable(10), |l, m| l.approach.push(m));
-    sub!(MotionResult, "motion_result_topic", qos::reliable(20), |l, m| { if l.motion_pending.contains(&m.id) { l.motion.insert(m.id, m); } });
     sub!(TrialGoal, "goal_topic", qos::reliable(10), |l, m| l.goals.push(m));
-    let motion_pub = n.publisher::<MotionGoal>(&p.string("motion_goal_topic"), MotionGoal::TYPE, &qos::reliable(20))?;
+    let motion = MotionClient::new(&mut n, &p.string("motion_goal_topic"), &p.string("motion_result_topic"))?;
     let approach_pub = n.publisher::<ApproachGoal>(&p.string("approach_goal_topic"), ApproachGoal::TYPE, &qos::reliable(10))?;
     let gripper_pub = n.publisher::<GripperCommand>(&p.string("gripper_command_topic"), GripperCommand::TYPE, &qos::reliable(10))?;
     let event_pub = n.publisher::<TrialEvent>(&p.string("event_topic"), TrialEvent::TYPE, &qos::reliable(50))?;
     let result_pub = n.publisher::<TrialResult>(&p.string("result_topic"), TrialResult::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
-    let ctx = Ctx { cam_chain, joints, latest: latest.clone(), clock: n.clock.clone(), cfg, track, motion_pub, approach_pub, gripper_pub, event_pub,
-                    log: n.log.clone(),
-                    // goal ids are the caller's to keep apart from other clients': start from this process's id
-                    next_motion: Mutex::new(std::process::id().wrapping_mul(65_536)) };
+    let ctx = Ctx { cam_chain, joints, latest: latest.clone(), clock: n.clock.clone(), cfg, track, motion, approach_pub, gripper_pub, event_pub,
+                    log: n.log.clone() };
     n.log.info(format!("grasp_exec up: trial goals on {}, results in {}", p.string("goal_topic"), ctx.cfg.result_dir.display()));
     let (mut trials, mut grasped) = (0u64, 0u64);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
