@@ -2,7 +2,8 @@
 """How the grasp-point SVM's choices play out on the never-trained objects (analysis, not model selection).
 
 For each (C, gamma) of a wider grid than training's, fits scikit-learn's RBF SVC (it reproduces Pincer's OpenCV
-SVM numbers on the same rows: cylinder 88.92 % at C 10, gamma 0.0002) on Pincer's exported features, and prints
+SVM numbers on the same rows: cylinder 88.92 % at C 10, gamma 0.0002 on the renders the committed models were
+trained on; 88.42 % on today's, where the committed models give 88.77 %) on Pincer's exported features, and prints
 the leave-one-training-object-out balanced accuracy (what `pincer_grasp_point train` selects by) beside each
 never-trained object's balanced patch accuracy. Then, at --c/--gamma, a decision threshold chosen to maximise the
 leave-one-object-out score instead of 0. Shows whether any setting the selection could reach meets issue 5's
@@ -48,7 +49,7 @@ def main():
     split = np.array([r[0] for r in rows])
     obj = np.array([r[1] for r in rows])
     lab = np.array([int(r[3]) for r in rows])
-    fx = np.array([[float(v) for v in r[4:]] for r in rows])
+    fx = np.array([[float(v) for v in r[4:64]] for r in rows])
     k = split == "balanced_train"
     x, y, g = fx[k], lab[k], obj[k]
     mu, sd = x.mean(0), np.maximum(x.std(0), 1e-3)  # Pincer's standardisation (model.rs)

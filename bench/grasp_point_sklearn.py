@@ -55,7 +55,7 @@ def main(argv=None):
     obj = np.array([r[1] for r in rows])
     img = np.array([int(r[2]) for r in rows])
     y = np.array([int(r[3]) for r in rows])
-    X = np.array([[float(v) for v in r[4:]] for r in rows], dtype=np.float64)
+    X = np.array([[float(v) for v in r[4:64]] for r in rows], dtype=np.float64)
     tr = split == "balanced_train"
     scaler = StandardScaler().fit(X[tr])
     Xs = scaler.transform(X)

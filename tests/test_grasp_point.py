@@ -51,6 +51,32 @@ def test_masks_follow_the_grasp_region_rule(slice_dir):
             assert share < 0.40, r
 
 
+def test_the_band_compact_rule_and_the_export_options(tmp_path):
+    """`--compact-rule band` (bench/grasp_point_variants.py): a compact footprint's region is the band's own
+    half-width in every direction; `export` writes each patch's pixel and takes the descriptor options."""
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "nodes", "sim_bridge"))
+    d = tmp_path / "data"
+    run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(d), "--seed", "3", "--train", "0", "--test", "0", "--novel", "2",
+         "--novel-objects", "cylinder,stapler", "--compact-rule", "band", "--ik", os.path.join(BIN, "pincer_ik")], env=env)
+    recs = [json.loads(l) for l in open(d / "manifest.jsonl")]
+    for r in recs:
+        share = r["grasp_px"] / r["object_px"]
+        if r["object"] == "cylinder":
+            # 7 mm (20 % of the 35 mm diameter) of the top face's 17.5 mm radius: (0.4)^2 of the top disc at most
+            assert r["region"][0] == "disc" and abs(r["region"][3] - 0.007) < 1e-9 and 0.08 < share < 0.16, r
+        else:
+            assert r["region"][0] == "band" and 0.15 < share < 0.45, r  # the same band as with the default rule
+    for opts in ([], ["--compact-ratio", "1.4", "--centred-bins"]):
+        out = tmp_path / f"f{len(opts)}.csv"
+        run([TOOL, "export", "--data", str(d), "--out", str(out)] + opts)
+        rows = [l.split(",") for l in open(out).read().splitlines()]
+        assert rows[0][:4] == ["split", "object", "image", "label"] and rows[0][-2:] == ["u", "v"] and len(rows[0]) == 66
+        assert len(rows) > 20 and all(0 <= float(r[64]) < 640 and 0 <= float(r[65]) < 400 for r in rows[1:])
+    p = subprocess.run([TOOL, "export", "--data", str(d), "--out", str(tmp_path / "x.csv"), "--compact-ratio=-1"],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1 and "compact_ratio must be >= 0" in p.stderr and "panicked" not in p.stderr
+
+
 def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path):
     models, report = tmp_path / "models", tmp_path / "report"
     out = run([TOOL, "train", "--data", str(slice_dir), "--out", str(models), "--max-per-class", "400"])

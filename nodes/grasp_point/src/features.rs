@@ -8,12 +8,21 @@
 //!   concatenated to 60 values. Radius bins are [0, R/16), [R/16, R/8), [R/8, R/4), [R/4, R/2), [R/2, R];
 //!   samples beyond R are not counted. Counts are divided by the number of samples.
 //!
-//! Two choices the description leaves open, made for invariance (documented in the README):
+//! Choices the description leaves open, made for invariance (documented in the README):
 //! * R of each scale is a fraction (`scale_fractions`, default 0.15, 0.4, 1.0) of the object's length along its
 //!   principal axis, so the descriptor does not change with camera height;
 //! * angles are measured in the object's own frame: from its principal axis (second moments of the mask)
 //!   toward its normal, both pointed from the patch toward the object's centre, so the descriptor does not
-//!   change with yaw, and mirror-image patches of a symmetric object look alike.
+//!   change with yaw, and mirror-image patches of a symmetric object look alike;
+//!
+//! Two options, off by default (the committed models do not use them; `bench/grasp_point_variants.py` measures
+//! them, README "Targets not yet met"):
+//! * `compact_ratio` (try 1.4, the grasp-region rule's own threshold): a compact object (its extents along the
+//!   two axes within that ratio) has no principal axis, since the second moments of a disc point anywhere. Its
+//!   patches then measure angles from the direction toward the object's centre, which is what the principal
+//!   axis is for a patch on an elongated object's axis;
+//! * `centred_bins`: the 4 angle bins centred on those axes (toward the centre, to one side, away, to the other
+//!   side) instead of bounded by them, where an elongated object's long edges, along its axis, fall.
 use opencv::core::{self, Mat, Rect};
 use opencv::imgproc;
 use opencv::prelude::*;
@@ -37,11 +46,19 @@ pub struct FeatureParams {
     pub scale_fractions: [f64; SCALES],
     pub margin_px: i32,
     pub min_object_fraction: f64,
+    /// angle bins centred on the patch frame's axes (toward the centre, sideways, away) instead of bounded by them
+    /// (absent in models saved before the option existed: false, as they were computed)
+    #[serde(default)]
+    pub centred_bins: bool,
+    /// a compact object (extents along its two axes within this ratio) has no principal axis: measure angles
+    /// from the direction toward its centre instead (0 = always the principal axis)
+    #[serde(default)]
+    pub compact_ratio: f64,
 }
 
 impl Default for FeatureParams {
     fn default() -> Self {
-        FeatureParams { canny_low: 40.0, canny_high: 120.0, samples: 300, scale_fractions: [0.15, 0.4, 1.0], margin_px: 6, min_object_fraction: 0.25 }
+        FeatureParams { canny_low: 40.0, canny_high: 120.0, samples: 300, scale_fractions: [0.15, 0.4, 1.0], margin_px: 6, min_object_fraction: 0.25, centred_bins: false, compact_ratio: 0.0 }
     }
 }
 
@@ -52,14 +69,15 @@ impl FeatureParams {
         if self.scale_fractions.iter().any(|f| !(*f > 0.0 && f.is_finite())) { return Err("scale_fractions must be > 0".into()); }
         if !(0.0..=1.0).contains(&self.min_object_fraction) { return Err("min_object_fraction must be in [0, 1]".into()); }
         if self.margin_px < 0 { return Err("margin_px must be >= 0".into()); }
+        if !(self.compact_ratio >= 0.0 && self.compact_ratio.is_finite()) { return Err("compact_ratio must be >= 0".into()); }
         Ok(())
     }
 }
 
 /// The object's frame in the image: centre, unit principal axis and the unit normal (both signed by the
-/// third moment), length along the axis.
+/// third moment), extents along the axis (length) and the normal (width).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ObjectFrame { pub centre: (f64, f64), pub axis: (f64, f64), pub normal: (f64, f64), pub length: f64 }
+pub struct ObjectFrame { pub centre: (f64, f64), pub axis: (f64, f64), pub normal: (f64, f64), pub length: f64, pub width: f64 }
 
 /// Frame of the pixels of `mask` (non-zero) inside `roi`.
 pub fn object_frame(mask: &Mat, roi: Rect) -> opencv::Result<Option<ObjectFrame>> {
@@ -81,24 +99,31 @@ pub fn frame_of_points(pts: &[(f64, f64)]) -> Option<ObjectFrame> {
     let th = 0.5 * (2.0 * sxy).atan2(sxx - syy);
     let mut axis = (th.cos(), th.sin());
     let mut normal = (-axis.1, axis.0);
-    let (mut s3a, mut s3n, mut lo, mut hi) = (0.0, 0.0, f64::MAX, f64::MIN);
+    let (mut s3a, mut s3n, mut lo, mut hi, mut nlo, mut nhi) = (0.0, 0.0, f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for p in pts {
         let (dx, dy) = (p.0 - mx, p.1 - my);
         let a = dx * axis.0 + dy * axis.1;
         let b = dx * normal.0 + dy * normal.1;
         s3a += a * a * a; s3n += b * b * b;
         lo = lo.min(a); hi = hi.max(a);
+        nlo = nlo.min(b); nhi = nhi.max(b);
     }
     if s3a < 0.0 { axis = (-axis.0, -axis.1); }
     if s3n < 0.0 { normal = (-normal.0, -normal.1); }
-    Some(ObjectFrame { centre: (mx, my), axis, normal, length: (hi - lo + 1.0).max(1.0) })
+    Some(ObjectFrame { centre: (mx, my), axis, normal, length: (hi - lo + 1.0).max(1.0), width: (nhi - nlo + 1.0).max(1.0) })
 }
 
 /// The axes a patch at `at` measures angles in: the object's principal axis and its normal, each pointed from
 /// the patch toward the object's centre (kept as they are within 1 px of it), so that mirror-image patches
-/// (about either of the object's axes) get the same descriptor.
-pub fn patch_frame(f: &ObjectFrame, at: (f64, f64)) -> ((f64, f64), (f64, f64)) {
+/// (about either of the object's axes) get the same descriptor. For a compact object (`length < compact_ratio
+/// x width`) the axis is the direction toward the centre itself (the principal axis within 1 px of it).
+pub fn patch_frame(f: &ObjectFrame, at: (f64, f64), compact_ratio: f64) -> ((f64, f64), (f64, f64)) {
     let (dx, dy) = (f.centre.0 - at.0, f.centre.1 - at.1);
+    let d = dx.hypot(dy);
+    if f.length < compact_ratio * f.width && d >= 1.0 {
+        let axis = (dx / d, dy / d);
+        return (axis, (-axis.1, axis.0));
+    }
     let flip = |a: (f64, f64)| { let d = dx * a.0 + dy * a.1; if d < -1.0 { (-a.0, -a.1) } else { a } };
     (flip(f.axis), flip(f.normal))
 }
@@ -133,8 +158,10 @@ pub fn sample_evenly(points: &[(f32, f32)], n: usize) -> Vec<(f32, f32)> {
     (0..n).map(|i| points[i * points.len() / n]).collect()
 }
 
-/// The 60-value descriptor of `samples` around `centre`, angles from `axis` toward `normal`, outer radii `radii`.
-pub fn shape_context(samples: &[(f32, f32)], centre: (f64, f64), axis: (f64, f64), normal: (f64, f64), radii: [f64; SCALES]) -> Feature {
+/// The 60-value descriptor of `samples` around `centre`, angles from `axis` toward `normal`, outer radii `radii`;
+/// with `centred` the angle bins are centred on the axes (bin 0 is +-45 degrees about `axis`), else bounded by
+/// them (bin 0 is 0..90 degrees).
+pub fn shape_context(samples: &[(f32, f32)], centre: (f64, f64), axis: (f64, f64), normal: (f64, f64), radii: [f64; SCALES], centred: bool) -> Feature {
     let mut h = [0f32; FEATURE_LEN];
     if samples.is_empty() { return h; }
     let w = 1.0 / samples.len() as f32;
@@ -144,7 +171,7 @@ pub fn shape_context(samples: &[(f32, f32)], centre: (f64, f64), axis: (f64, f64
         let a = dx * axis.0 + dy * axis.1;
         let b = dx * normal.0 + dy * normal.1;
         let r = a.hypot(b);
-        let th = b.atan2(a).rem_euclid(std::f64::consts::TAU);
+        let th = (b.atan2(a) + if centred { sector / 2.0 } else { 0.0 }).rem_euclid(std::f64::consts::TAU);
         let ab = ((th / sector) as usize).min(ANGLE_BINS - 1);
         for (s, &rmax) in radii.iter().enumerate() {
             if r > rmax { continue; }
@@ -195,8 +222,8 @@ pub fn describe(img: &Mat, mask: &Mat, p: &FeatureParams) -> opencv::Result<(Vec
     let radii = [0, 1, 2].map(|i| p.scale_fractions[i] * frame.length);
     let cells = patches(mask, bbox, p)?;
     let feats = cells.iter().map(|c| {
-        let (axis, normal) = patch_frame(&frame, (c.u, c.v));
-        shape_context(&samples, (c.u, c.v), axis, normal, radii)
+        let (axis, normal) = patch_frame(&frame, (c.u, c.v), p.compact_ratio);
+        shape_context(&samples, (c.u, c.v), axis, normal, radii, p.centred_bins)
     }).collect();
     Ok((cells, feats, Some(frame)))
 }
@@ -224,7 +251,7 @@ mod tests {
     #[test]
     fn one_point_lands_in_its_angle_and_radius_bin_at_every_scale_that_reaches_it() {
         // a point 10 px right of the centre and slightly below (+v): angle ~0 -> bin 0
-        let h = shape_context(&[(110.0, 100.5)], (100.0, 100.0), AX, NO, [8.0, 20.0, 160.0]);
+        let h = shape_context(&[(110.0, 100.5)], (100.0, 100.0), AX, NO, [8.0, 20.0, 160.0], false);
         // scale 0 (R = 8): beyond R, not counted
         assert!(h[0..20].iter().all(|&x| x == 0.0));
         // scale 1 (R = 20): r/R = 0.5 -> bin 4 ([R/2, R])
@@ -239,7 +266,7 @@ mod tests {
         // image axes: +u (0), +v (pi/2, bin 1), -u (bin 2), -v (bin 3); nudged into each sector's interior
         let c = (50.0, 50.0);
         let pts = [(60.0, 50.5), (49.5, 60.0), (40.0, 49.5), (50.5, 40.0)];
-        let h = shape_context(&pts, c, AX, NO, [100.0; 3]);
+        let h = shape_context(&pts, c, AX, NO, [100.0; 3], false);
         for ab in 0..4 { assert_eq!(h[idx(0, 1, ab)], 0.25, "angle bin {ab}: {:?}", &h[0..20]); } // r/R = 0.1: [R/16, R/8)
     }
 
@@ -247,10 +274,10 @@ mod tests {
     fn radius_bins_are_log_spaced_octaves() {
         let r = 160.0;
         for (dist, bin) in [(5.0, 0), (9.9, 0), (10.0, 1), (19.9, 1), (20.0, 2), (40.0, 3), (80.0, 4), (159.0, 4)] {
-            let h = shape_context(&[(dist as f32, 0.25)], (0.0, 0.0), AX, NO, [r; 3]);
+            let h = shape_context(&[(dist as f32, 0.25)], (0.0, 0.0), AX, NO, [r; 3], false);
             assert_eq!(h[idx(0, bin, 0)], 1.0, "distance {dist} -> bin {bin}: {:?}", &h[0..20]);
         }
-        let h = shape_context(&[(160.5, 0.0)], (0.0, 0.0), AX, NO, [r; 3]);
+        let h = shape_context(&[(160.5, 0.0)], (0.0, 0.0), AX, NO, [r; 3], false);
         assert_eq!(h.iter().sum::<f32>(), 0.0, "beyond R is not counted");
     }
 
@@ -265,7 +292,7 @@ mod tests {
         let (f0, f1) = (frame_of_points(&pts).unwrap(), frame_of_points(&turned).unwrap());
         assert!((f0.length - f1.length).abs() < 1e-6);
         let as32 = |v: &[(f64, f64)]| v.iter().map(|&(x, y)| (x as f32, y as f32)).collect::<Vec<_>>();
-        let probe = |f: &ObjectFrame, p: (f64, f64)| shape_context(&as32(if p.0 > 250.0 { &turned } else { &pts }), p, f.axis, f.normal, [10.0, 30.0, 80.0]);
+        let probe = |f: &ObjectFrame, p: (f64, f64)| shape_context(&as32(if p.0 > 250.0 { &turned } else { &pts }), p, f.axis, f.normal, [10.0, 30.0, 80.0], false);
         let p0 = (10.0, 3.0);
         let p1 = (300.0 + c * p0.0 - s * p0.1, 200.0 + s * p0.0 + c * p0.1);
         let (h0, h1) = (probe(&f0, p0), probe(&f1, p1));
@@ -286,6 +313,48 @@ mod tests {
         // and an end differs from the middle
         let mid: f32 = feats[0].iter().zip(&feats[9]).map(|(a, b)| (a - b).abs()).sum();
         assert!(mid > 0.5, "end and middle differ by only {mid}");
+    }
+
+    #[test]
+    fn centred_bins_put_the_axes_in_the_middle_of_a_bin() {
+        // along the axis (toward the centre), the normal, away, the other side; and just either side of the axis
+        let c = (50.0, 50.0);
+        for (p, bin) in [((60.0, 50.0), 0), ((50.0, 60.0), 1), ((40.0, 50.0), 2), ((50.0, 40.0), 3), ((60.0, 50.5), 0), ((60.0, 49.5), 0)] {
+            let h = shape_context(&[p], c, AX, NO, [100.0; 3], true);
+            assert_eq!(h[idx(0, 1, bin)], 1.0, "{p:?} -> bin {bin}: {:?}", &h[0..20]);
+        }
+        // bounded bins split the two points just either side of the axis
+        let h = shape_context(&[(60.0, 50.5), (60.0, 49.5)], c, AX, NO, [100.0; 3], false);
+        assert_eq!((h[idx(0, 1, 0)], h[idx(0, 1, 3)]), (0.5, 0.5));
+    }
+
+    #[test]
+    fn a_compact_object_measures_angles_toward_its_centre() {
+        // a drawn disc: its second moments give no axis worth the name, so a patch right of the centre and one
+        // below it (the same patch turned by 90 degrees) should look alike, as they do in the radial frame
+        let mut img = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(40.0)).unwrap();
+        let mut mask = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(0.0)).unwrap();
+        imgproc::circle(&mut img, core::Point::new(150, 100), 40, core::Scalar::all(220.0), -1, imgproc::LINE_8, 0).unwrap();
+        imgproc::circle(&mut mask, core::Point::new(150, 100), 40, core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
+        let pair = |p: &FeatureParams| {
+            let (cells, feats, frame) = describe(&img, &mask, p).unwrap();
+            let f = frame.unwrap();
+            assert!(f.length < 1.05 * f.width, "a disc: {f:?}");
+            let at = |x, y| cells.iter().position(|c| c.x == x && c.y == y).unwrap();
+            let (a, b) = (&feats[at(170, 100)], &feats[at(150, 120)]);
+            a.iter().zip(b.iter()).map(|(x, y)| (x - y).abs()).sum::<f32>()
+        };
+        let radial = pair(&FeatureParams { compact_ratio: 1.4, ..FeatureParams::default() });
+        let principal = pair(&FeatureParams::default());
+        // measured: 0.16 in the radial frame, 0.87 in the principal-axis one (a disc's largest total is 6)
+        assert!(radial < 0.25, "turned patches differ by {radial} in the radial frame");
+        assert!(principal > 3.0 * radial, "in the principal-axis frame they differ by {principal} (radial {radial})");
+        // an elongated object keeps its principal axis
+        let f = ObjectFrame { centre: (0.0, 0.0), axis: (1.0, 0.0), normal: (0.0, 1.0), length: 200.0, width: 20.0 };
+        assert_eq!(patch_frame(&f, (30.0, 5.0), 1.4), ((-1.0, 0.0), (0.0, -1.0)));
+        let g = ObjectFrame { length: 40.0, width: 38.0, ..f };
+        let (ax, _) = patch_frame(&g, (30.0, 0.0), 1.4);
+        assert!((ax.0 + 1.0).abs() < 1e-9 && ax.1.abs() < 1e-9, "toward the centre: {ax:?}");
     }
 
     #[test]

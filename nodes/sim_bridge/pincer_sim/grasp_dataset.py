@@ -63,13 +63,18 @@ def part_width(shape, size):
 
 
 def grasp_pixels(region, parts, local):
-    """Which surface points (3xN, link frame) lie in the region: the band's x range on a part narrower than
-    the open gripper (the part a point lies on: the nearest box or cylinder), or the disc."""
+    """Which surface points (3xN, link frame) lie in the region (`grasp_region`): within the band's x range or
+    the disc, on a part narrower than the open gripper (the part a point lies on: the nearest box or cylinder)."""
     x, y, z = local
     if region[0] == "disc":
-        _, cx, cy, r = region
-        return (x - cx) ** 2 + (y - cy) ** 2 <= r * r
-    _, x0, x1, max_w = region
+        _, cx, cy, r, *rest = region
+        near = (x - cx) ** 2 + (y - cy) ** 2 <= r * r
+        if not rest:  # the "inner60" rule: every part
+            return near
+        max_w = rest[0]
+    else:
+        _, x0, x1, max_w = region
+        near = (x >= x0) & (x <= x1)
     dist = []
     for shape, size, xyz in parts:
         if shape == "cylinder":
@@ -79,7 +84,7 @@ def grasp_pixels(region, parts, local):
         dist.append(d)
     part = np.argmin(np.array(dist), axis=0)
     narrow = np.array([part_width(sh, sz) <= max_w for sh, sz, _ in parts])
-    return (x >= x0) & (x <= x1) & narrow[part]
+    return near & narrow[part]
 
 
 def truth_mask(scene: Scene, region, parts):
@@ -115,6 +120,8 @@ def main(argv=None):
     ap.add_argument("--max-height", type=float, default=0.40, help="(default 0.40)")
     ap.add_argument("--size-spread", type=float, default=0.3,
                     help="training images only: length scaled by 1 +- spread/2, cross-section by 1-spread..1+2 spread (default 0.3)")
+    ap.add_argument("--compact-rule", default="inner60", choices=["inner60", "band"],
+                    help="grasp region of a compact footprint (grasp_region in urdf/generate_objects.py; default inner60)")
     ap.add_argument("--renderer", default="egl", choices=["egl", "tiny"])
     ap.add_argument("--ik", default=DEFAULT_IK, help=f"pincer_ik binary (default {DEFAULT_IK})")
     a = ap.parse_args(argv)
@@ -154,7 +161,7 @@ def main(argv=None):
             if joints is None:
                 print(f"image {i}: viewpoint unreachable, skipped", file=sys.stderr)
                 continue
-            region = g.grasp_region(parts)
+            region = g.grasp_region(parts, a.compact_rule)
             bgr, mask = truth_mask(scene, region, parts)
             name = f"{i:04d}"
             write_png(os.path.join(a.out, name + ".png"), bgr)

@@ -19,6 +19,23 @@ struct Cli {
     cmd: Cmd,
 }
 
+/// Descriptor choices beyond the defaults (saved with the model; see features.rs)
+#[derive(clap::Args, Clone, Copy)]
+struct FeatureArgs {
+    /// compact objects (extents within this ratio) measure angles from the direction to their centre (0 = never)
+    #[arg(long, default_value_t = 0.0)] compact_ratio: f64,
+    /// angle bins centred on the patch frame's axes instead of bounded by them
+    #[arg(long)] centred_bins: bool,
+}
+
+impl FeatureArgs {
+    fn params(self) -> Result<FeatureParams> {
+        let p = FeatureParams { compact_ratio: self.compact_ratio, centred_bins: self.centred_bins, ..FeatureParams::default() };
+        p.validate().map_err(|e| anyhow::anyhow!("bad feature option: {e}"))?;
+        Ok(p)
+    }
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Train LR and/or SVM on the dataset's `train` split (balanced, 5x5 grid search for the SVM), save the models
@@ -37,6 +54,7 @@ enum Cmd {
         /// smallest C of the 5-point grid (c_min * c_step^k)
         #[arg(long)] c_min: Option<f64>,
         #[arg(long)] c_step: Option<f64>,
+        #[command(flatten)] features: FeatureArgs,
     },
     /// Patch accuracy per object and grasp-point success on the `test` and `novel` splits; writes report.md, results.json, examples.png
     Evaluate {
@@ -46,12 +64,13 @@ enum Cmd {
         /// the grasp pixel is the mean of this many best patches (the node's consensus_k)
         #[arg(long, default_value_t = 5)] consensus_k: usize,
     },
-    /// Features and labels as CSV (for the scikit-learn bench): split,object,image,label,f0..f59, plus the balanced training rows
+    /// Features and labels as CSV (for the scikit-learn benches): split,object,image,label,f0..f59,u,v (u, v: the patch's pixel, -1 on the balanced training rows)
     Export {
         #[arg(long)] data: PathBuf,
         #[arg(long)] out: PathBuf,
         #[arg(long, default_value_t = 1)] seed: u64,
         #[arg(long, default_value_t = 3000)] max_per_class: usize,
+        #[command(flatten)] features: FeatureArgs,
     },
     /// Best grasp pixel of one image (the object found as the contour node finds it)
     Score {
@@ -76,9 +95,9 @@ fn main() {
 
 fn run(cli: Cli) -> Result<()> {
     opencv::core::set_num_threads(1).ok();
-    let fp = FeatureParams::default();
     match cli.cmd {
-        Cmd::Train { data, out, kind, seed, max_per_class, folds, gamma_min, gamma_step, c_min, c_step } => {
+        Cmd::Train { data, out, kind, seed, max_per_class, folds, gamma_min, gamma_step, c_min, c_step, features } => {
+            let fp = features.params()?;
             let ks = kinds(&kind)?;
             let (images, skipped) = dataset::load(&data, &["train"], &fp, 50)?;
             if images.is_empty() { bail!("no training images in {}", data.display()); }
@@ -104,6 +123,8 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Evaluate { data, models, report, consensus_k } => {
             let lr = Model::load(&models, Kind::Lr)?;
             let svm = Model::load(&models, Kind::Svm)?;
+            if lr.meta.features != svm.meta.features { bail!("{}: lr and svm were trained on different feature parameters", models.display()); }
+            let fp = svm.meta.features.clone();
             let (images, skipped) = dataset::load(&data, &["test", "novel"], &fp, 50)?;
             if images.is_empty() { bail!("no test or novel images in {}", data.display()); }
             let t_lr = evaluate(&lr, &images, consensus_k)?;
@@ -122,24 +143,25 @@ fn run(cli: Cli) -> Result<()> {
             eprintln!("wrote {}/report.md, results.json, examples.png", report.display());
             Ok(())
         }
-        Cmd::Export { data, out, seed, max_per_class } => {
+        Cmd::Export { data, out, seed, max_per_class, features } => {
+            let fp = features.params()?;
             let (images, _) = dataset::load(&data, &["train", "test", "novel"], &fp, 50)?;
             let tr: Vec<&ImageSamples> = images.iter().filter(|s| s.rec.split == "train").collect();
             let (x, y, groups, objects) = dataset::balanced(&tr, seed, max_per_class);
             let mut f = std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("create {}", out.display()))?);
             write!(f, "split,object,image,label")?;
             for j in 0..FEATURE_LEN { write!(f, ",f{j}")?; }
-            writeln!(f)?;
+            writeln!(f, ",u,v")?;
             for ((xi, yi), g) in x.iter().zip(&y).zip(&groups) {
                 write!(f, "balanced_train,{},-1,{yi}", objects[*g])?;
                 for v in xi { write!(f, ",{v}")?; }
-                writeln!(f)?;
+                writeln!(f, ",-1,-1")?;
             }
             for s in images.iter().filter(|s| s.rec.split != "train") {
-                for (xi, yi) in s.feats.iter().zip(&s.labels) {
+                for ((xi, yi), p) in s.feats.iter().zip(&s.labels).zip(&s.patches) {
                     write!(f, "{},{},{},{yi}", s.rec.split, s.rec.object, s.rec.index)?;
                     for v in xi { write!(f, ",{v}")?; }
-                    writeln!(f)?;
+                    writeln!(f, ",{:.2},{:.2}", p.u, p.v)?;
                 }
             }
             eprintln!("wrote {} ({} balanced training rows)", out.display(), x.len());
@@ -154,7 +176,7 @@ fn run(cli: Cli) -> Result<()> {
                 Ok(x) => x,
                 Err(s) => bail!("no object to score: {}", s.text()),
             };
-            let c = grasp_point::score_frame(&m, &bgr, &mask, &fp)?;
+            let c = grasp_point::score_frame(&m, &bgr, &mask, &m.meta.features)?;
             println!("object: status {}, centroid ({:.1}, {:.1}), {} patches scored by {}", obs.status().name(), obs.centroid.0, obs.centroid.1, c.len(), kind);
             if let Some(g) = grasp_point::grasp_pixel(&c, &mask, 5) { println!("grasp pixel (mean of the 5 best): ({:.1}, {:.1})", g.0, g.1); }
             for (i, x) in c.iter().take(top).enumerate() { println!("{:2}. pixel ({:.1}, {:.1}) score {:+.3}", i + 1, x.u, x.v, x.score); }

@@ -1,0 +1,142 @@
+#!/usr/bin/env python3
+"""Issue 5's cylinder target under two label rules and three descriptor variants, on several dataset seeds
+(analysis, not model selection: nothing here changes the committed models).
+
+For each seed it renders the dataset twice (`pincer_sim.grasp_dataset --compact-rule inner60 | band`: the grasp
+region of a compact footprint, see grasp_region in urdf/generate_objects.py) and exports Pincer's features three
+ways (`pincer_grasp_point export`: the principal axis; `--compact-ratio 1.4`, the direction toward the centre on
+compact objects; that plus `--centred-bins`). For each variant, scikit-learn's RBF SVC (it reproduces Pincer's
+OpenCV SVM on the same rows) runs the 5x5 leave-one-training-object-out grid search, and the setting with the
+best mean and the one with the best worst held-out object are each scored on the never-trained objects: balanced
+patch accuracy and grasp-point success (the node's consensus: the mean of the 5 best patches' pixels, the best
+patch's own pixel when that mean falls off the object).
+
+  python bench/grasp_point_variants.py --out out/grasp_point/variants [--seeds 1,2] [--only inner60]   (after . launch_scripts/env.sh)
+"""
+import argparse
+import csv
+import itertools
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+VARIANTS = [  # (name, compact rule of the labels, export options)
+    ("inner60 principal (committed)", "inner60", []),
+    ("inner60 radial", "inner60", ["--compact-ratio", "1.4"]),
+    ("band principal", "band", []),
+    ("band radial", "band", ["--compact-ratio", "1.4"]),
+    ("band radial centred", "band", ["--compact-ratio", "1.4", "--centred-bins"]),
+]
+
+
+def balanced(t, p):
+    return 0.5 * ((p[t == 1] == 1).mean() + (p[t == 0] == 0).mean())
+
+
+def read_png_grey(path):
+    import matplotlib.image as mpimg
+    m = mpimg.imread(path)
+    if m.ndim == 3:
+        m = m[..., 0]
+    return (m * 255).round().astype(int) if m.dtype != np.uint8 else m.astype(int)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("--out", required=True, help="work directory: datasets, features, results.json (kept, reused)")
+    ap.add_argument("--seeds", default="1,2", help="dataset seeds, comma-separated (default 1,2)")
+    ap.add_argument("--c-values", default="0.1,1,10,100,1000")
+    ap.add_argument("--gamma-values", default="0.00002,0.0001,0.0005,0.0025,0.0125",
+                    help="default: the training grid shifted down a decade (its best settings sat on its lowest gamma)")
+    ap.add_argument("--bin", default=os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")))
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--only", default="", help="run only the variants whose names contain one of these, comma-separated")
+    a = ap.parse_args()
+    try:
+        from joblib import Parallel, delayed
+        from sklearn.svm import SVC
+    except ImportError:
+        sys.exit("scikit-learn is not installed: run launch_scripts/setup")
+    seeds = [int(s) for s in a.seeds.split(",") if s]
+    cs, gs = [float(v) for v in a.c_values.split(",")], [float(v) for v in a.gamma_values.split(",")]
+    grid = list(itertools.product(cs, gs))
+    os.makedirs(a.out, exist_ok=True)
+    t0 = time.monotonic()
+    results = []
+    out_json = os.path.join(a.out, "results_only.json" if a.only else "results.json")
+    print(f"{'seed':<4} {'variant':<30} {'select':<6} {'C':>6} {'gamma':>8} {'LOO mean':>8} {'LOO min':>7}   never-trained: accuracy (grasp-point success)", flush=True)
+    for seed in seeds:
+        for rule in ("inner60", "band"):
+            data = os.path.join(a.out, f"seed{seed}_{rule}")
+            if not os.path.exists(os.path.join(data, "manifest.jsonl")):
+                print(f"[variants] dataset seed {seed}, compact rule {rule} -> {data} ({time.monotonic() - t0:.0f} s)", file=sys.stderr, flush=True)
+                subprocess.run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", data, "--seed", str(seed), "--compact-rule", rule,
+                                "--ik", os.path.join(a.bin, "pincer_ik")], check=True, stderr=subprocess.DEVNULL, timeout=3600)
+        for name, rule, opts in VARIANTS:
+            if a.only and not any(w in name for w in a.only.split(",")):
+                continue
+            data = os.path.join(a.out, f"seed{seed}_{rule}")
+            path = os.path.join(a.out, f"seed{seed}_{name.split(' (')[0].replace(' ', '_')}.csv")
+            subprocess.run([os.path.join(a.bin, "pincer_grasp_point"), "export", "--data", data, "--out", path] + opts,
+                           check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=1800)
+            with open(path) as f:
+                rows = list(csv.reader(f))[1:]
+            split = np.array([r[0] for r in rows])
+            obj = np.array([r[1] for r in rows])
+            img = np.array([int(r[2]) for r in rows])
+            lab = np.array([int(r[3]) for r in rows])
+            fx = np.array([[float(v) for v in r[4:64]] for r in rows])
+            uv = np.array([[float(r[64]), float(r[65])] for r in rows])
+            k = split == "balanced_train"
+            x, y, g = fx[k], lab[k], obj[k]
+            mu, sd = x.mean(0), np.maximum(x.std(0), 1e-3)  # Pincer's standardisation (model.rs)
+            z = lambda m: (m - mu) / sd
+            groups = sorted(set(g))
+            folds = lambda c, gm: [balanced(y[g == o], SVC(C=c, gamma=gm).fit(z(x[g != o]), y[g != o]).predict(z(x[g == o]))) for o in groups]
+            loo = np.array(Parallel(n_jobs=a.jobs)(delayed(folds)(c, gm) for c, gm in grid))
+            man = {}
+            with open(os.path.join(data, "manifest.jsonl")) as f:
+                for line in f:
+                    r = json.loads(line)
+                    man[r["index"]] = r
+            novel = sorted(set(obj[split == "novel"]))
+            for sel, i in (("mean", int(np.argmax(loo.mean(1)))), ("worst", int(np.argmax(loo.min(1))))):
+                c, gm = grid[i]
+                m = SVC(C=c, gamma=gm).fit(z(x), y)
+                per = {}
+                for o in novel:
+                    kk = (split == "novel") & (obj == o)
+                    s = m.decision_function(z(fx[kk]))
+                    hits = 0
+                    for im in sorted(set(img[kk])):
+                        q = img[kk] == im
+                        best = uv[kk][q][np.argsort(-s[q])]
+                        mask = read_png_grey(os.path.join(data, man[int(im)]["mask"]))
+                        at = lambda p: mask[int(round(p[1])), int(round(p[0]))]
+                        px = best[:5].mean(0)
+                        if at(px) == 0:
+                            px = best[0]
+                        hits += at(px) == 255
+                    t, p = lab[kk], (s > 0).astype(int)
+                    per[o] = dict(accuracy=balanced(t, p), grasp=hits / len(set(img[kk])),
+                                  recall_grasp=(p[t == 1] == 1).mean(), recall_other=(p[t == 0] == 0).mean())
+                held = {o: balanced(lab[(split == "test") & (obj == o)], m.predict(z(fx[(split == "test") & (obj == o)]))) for o in groups}
+                results.append(dict(seed=seed, variant=name, select=sel, C=c, gamma=gm, loo_mean=loo[i].mean(), loo_min=loo[i].min(),
+                                    novel=per, held_out=held))
+                print(f"{seed:<4} {name:<30} {sel:<6} {c:>6g} {gm:>8g} {100 * loo[i].mean():7.2f}% {100 * loo[i].min():6.2f}%   "
+                      + "  ".join(f"{o} {100 * v['accuracy']:.2f} % ({100 * v['grasp']:.0f} %)" for o, v in per.items())
+                      + f"   min {100 * min(v['accuracy'] for v in per.values()):.2f} %"
+                      + (f"   cylinder recall: grasp {per['cylinder']['recall_grasp']:.3f}, other {per['cylinder']['recall_other']:.3f}" if "cylinder" in per else ""), flush=True)
+            with open(out_json, "w") as f:
+                json.dump(results, f, indent=1)
+    print(f"[variants] done in {time.monotonic() - t0:.0f} s; {out_json}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
