@@ -12,17 +12,12 @@ leave-one-object-out score instead of 0. Shows whether any setting the selection
   python bench/grasp_point_landscape.py --data out/grasp_point/data        (after . launch_scripts/env.sh)
 """
 import argparse
-import csv
 import os
-import subprocess
 import sys
-import tempfile
 
 import numpy as np
 
-
-def balanced(t, p):
-    return 0.5 * ((p[t == 1] == 1).mean() + (p[t == 0] == 0).mean())
+from grasp_point_rows import balanced, export, standardiser
 
 
 def main():
@@ -41,19 +36,10 @@ def main():
         sys.exit("scikit-learn is not installed: run launch_scripts/setup")
     if not os.path.isdir(a.data):
         sys.exit(f"no dataset at {a.data}: run launch_scripts/grasp_point_eval first")
-    with tempfile.TemporaryDirectory() as tmp:
-        path = os.path.join(tmp, "features.csv")
-        subprocess.run([a.bin, "export", "--data", a.data, "--out", path], check=True, stdout=subprocess.DEVNULL)
-        with open(path) as f:
-            rows = list(csv.reader(f))[1:]
-    split = np.array([r[0] for r in rows])
-    obj = np.array([r[1] for r in rows])
-    lab = np.array([int(r[3]) for r in rows])
-    fx = np.array([[float(v) for v in r[4:64]] for r in rows])
-    k = split == "balanced_train"
+    rows = export(a.bin, a.data)
+    split, obj, lab, fx, k = rows.split, rows.obj, rows.lab, rows.fx, rows.train
     x, y, g = fx[k], lab[k], obj[k]
-    mu, sd = x.mean(0), np.maximum(x.std(0), 1e-3)  # Pincer's standardisation (model.rs)
-    z = lambda m: (m - mu) / sd
+    z = standardiser(x)
     novel = sorted(set(obj[split == "novel"]))
     print("C        gamma     LOO %   " + "  ".join(f"{o:>11}" for o in novel) + "   all >= 90 %")
     for c in [float(v) for v in a.c_values.split(",")]:

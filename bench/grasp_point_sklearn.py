@@ -10,15 +10,14 @@ come from the same 5x5 grid with the same stratified k-fold search (GridSearchCV
   python bench/grasp_point_sklearn.py --data out/grasp_point/data --models config/grasp_point --results docs/grasp_point/results.json
 """
 import argparse
-import csv
 import json
 import os
-import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
+
+from grasp_point_rows import export
 
 
 def main(argv=None):
@@ -45,18 +44,9 @@ def main(argv=None):
     lr_meta = json.load(open(os.path.join(a.models, "lr.json")))
     ours = json.load(open(a.results))
     o = svm_meta["options"]
-    with tempfile.TemporaryDirectory() as tmp:
-        csv_path = os.path.join(tmp, "features.csv")
-        print("exporting features ...", file=sys.stderr)
-        subprocess.run([a.bin, "export", "--data", a.data, "--out", csv_path, "--max-per-class", str(svm_meta["train_samples"] // 2)],
-                       check=True, stderr=subprocess.DEVNULL)
-        rows = list(csv.reader(open(csv_path)))[1:]
-    split = np.array([r[0] for r in rows])
-    obj = np.array([r[1] for r in rows])
-    img = np.array([int(r[2]) for r in rows])
-    y = np.array([int(r[3]) for r in rows])
-    X = np.array([[float(v) for v in r[4:64]] for r in rows], dtype=np.float64)
-    tr = split == "balanced_train"
+    print("exporting features ...", file=sys.stderr)
+    rows = export(a.bin, a.data, ["--max-per-class", str(svm_meta["train_samples"] // 2)])
+    split, obj, img, y, X, tr = rows.split, rows.obj, rows.img, rows.lab, rows.fx, rows.train
     scaler = StandardScaler().fit(X[tr])
     Xs = scaler.transform(X)
     grid = {"C": [o["c_min"] * o["c_step"] ** k for k in range(o["grid_points"])],

@@ -8,13 +8,13 @@ ways (`pincer_grasp_point export`: the principal axis; `--compact-ratio 1.4`, th
 compact objects; that plus `--centred-bins`). For each variant, scikit-learn's RBF SVC (it reproduces Pincer's
 OpenCV SVM on the same rows) runs the 5x5 leave-one-training-object-out grid search, and the setting with the
 best mean and the one with the best worst held-out object are each scored on the never-trained objects: balanced
-patch accuracy and grasp-point success (the node's consensus: the mean of the 5 best patches' pixels, the best
-patch's own pixel when that mean falls off the object).
+patch accuracy and grasp-point success (the node's consensus, `grasp_point::grasp_pixel`: the mean of the 5 best
+patches' pixels, the best patch's own pixel when that mean falls off the object, here off the truth mask's object
+rather than the contour's).
 
   python bench/grasp_point_variants.py --out out/grasp_point/variants [--seeds 1,2] [--only inner60]   (after . launch_scripts/env.sh)
 """
 import argparse
-import csv
 import itertools
 import json
 import os
@@ -24,6 +24,8 @@ import time
 
 import numpy as np
 
+from grasp_point_rows import balanced, export, standardiser
+
 VARIANTS = [  # (name, compact rule of the labels, export options)
     ("inner60 principal (committed)", "inner60", []),
     ("inner60 radial", "inner60", ["--compact-ratio", "1.4"]),
@@ -31,10 +33,6 @@ VARIANTS = [  # (name, compact rule of the labels, export options)
     ("band radial", "band", ["--compact-ratio", "1.4"]),
     ("band radial centred", "band", ["--compact-ratio", "1.4", "--centred-bins"]),
 ]
-
-
-def balanced(t, p):
-    return 0.5 * ((p[t == 1] == 1).mean() + (p[t == 0] == 0).mean())
 
 
 def read_png_grey(path):
@@ -82,20 +80,10 @@ def main():
                 continue
             data = os.path.join(a.out, f"seed{seed}_{rule}")
             path = os.path.join(a.out, f"seed{seed}_{name.split(' (')[0].replace(' ', '_')}.csv")
-            subprocess.run([os.path.join(a.bin, "pincer_grasp_point"), "export", "--data", data, "--out", path] + opts,
-                           check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=1800)
-            with open(path) as f:
-                rows = list(csv.reader(f))[1:]
-            split = np.array([r[0] for r in rows])
-            obj = np.array([r[1] for r in rows])
-            img = np.array([int(r[2]) for r in rows])
-            lab = np.array([int(r[3]) for r in rows])
-            fx = np.array([[float(v) for v in r[4:64]] for r in rows])
-            uv = np.array([[float(r[64]), float(r[65])] for r in rows])
-            k = split == "balanced_train"
+            rows = export(os.path.join(a.bin, "pincer_grasp_point"), data, opts, keep=path)
+            split, obj, img, lab, fx, uv, k = rows.split, rows.obj, rows.img, rows.lab, rows.fx, rows.uv, rows.train
             x, y, g = fx[k], lab[k], obj[k]
-            mu, sd = x.mean(0), np.maximum(x.std(0), 1e-3)  # Pincer's standardisation (model.rs)
-            z = lambda m: (m - mu) / sd
+            z = standardiser(x)
             groups = sorted(set(g))
             folds = lambda c, gm: [balanced(y[g == o], SVC(C=c, gamma=gm).fit(z(x[g != o]), y[g != o]).predict(z(x[g == o]))) for o in groups]
             loo = np.array(Parallel(n_jobs=a.jobs)(delayed(folds)(c, gm) for c, gm in grid))

@@ -13,7 +13,7 @@
 //!   principal axis, so the descriptor does not change with camera height;
 //! * angles are measured in the object's own frame: from its principal axis (second moments of the mask)
 //!   toward its normal, both pointed from the patch toward the object's centre, so the descriptor does not
-//!   change with yaw, and mirror-image patches of a symmetric object look alike;
+//!   change with yaw, and mirror-image patches of a symmetric object look alike.
 //!
 //! Two options, off by default (the committed models do not use them; `bench/grasp_point_variants.py` measures
 //! them, README "Targets not yet met"):

@@ -120,7 +120,7 @@ def main(argv=None):
     ap.add_argument("--max-height", type=float, default=0.40, help="(default 0.40)")
     ap.add_argument("--size-spread", type=float, default=0.3,
                     help="training images only: length scaled by 1 +- spread/2, cross-section by 1-spread..1+2 spread (default 0.3)")
-    ap.add_argument("--compact-rule", default="inner60", choices=["inner60", "band"],
+    ap.add_argument("--compact-rule", default="inner60", choices=generate_objects().COMPACT_RULES,
                     help="grasp region of a compact footprint (grasp_region in urdf/generate_objects.py; default inner60)")
     ap.add_argument("--renderer", default="egl", choices=["egl", "tiny"])
     ap.add_argument("--ik", default=DEFAULT_IK, help=f"pincer_ik binary (default {DEFAULT_IK})")

@@ -1,0 +1,52 @@
+"""Pincer's grasp-point features as arrays, for the scikit-learn benches: `pincer_grasp_point export` into a
+CSV (kept at `keep` when given, else in a temporary directory) and read back by column name."""
+import csv
+import os
+import subprocess
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Rows:
+    split: np.ndarray  # balanced_train | test | novel
+    obj: np.ndarray
+    img: np.ndarray    # the image index (-1 on the balanced training rows)
+    lab: np.ndarray
+    fx: np.ndarray     # the 60 features
+    uv: np.ndarray     # the patch's pixel (-1 on the balanced training rows)
+
+    @property
+    def train(self):
+        return self.split == "balanced_train"
+
+
+def export(tool, data, extra=(), keep=None):
+    """Rows of `tool export --data data` (extra: more export options, e.g. --max-per-class, --compact-ratio)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = keep or os.path.join(tmp, "features.csv")
+        subprocess.run([tool, "export", "--data", data, "--out", path, *extra], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=1800)
+        with open(path) as f:
+            rd = csv.reader(f)
+            head = next(rd)
+            rows = list(rd)
+    col = {n: i for i, n in enumerate(head)}
+    feats = [col[n] for n in head if n.startswith("f") and n[1:].isdigit()]
+    pick = lambda name, conv: np.array([conv(r[col[name]]) for r in rows])
+    return Rows(split=pick("split", str), obj=pick("object", str), img=pick("image", int), lab=pick("label", int),
+                fx=np.array([[float(r[i]) for i in feats] for r in rows], dtype=np.float64),
+                uv=np.array([[float(r[col["u"]]), float(r[col["v"]])] for r in rows]))
+
+
+def balanced(t, p):
+    """Balanced accuracy: the mean of the two classes' recalls."""
+    return 0.5 * ((p[t == 1] == 1).mean() + (p[t == 0] == 0).mean())
+
+
+def standardiser(x):
+    """Pincer's standardisation (model.rs): the training rows' mean and deviation, the deviation at least 1e-3."""
+    mu, sd = x.mean(0), np.maximum(x.std(0), 1e-3)
+    return lambda m: (m - mu) / sd
