@@ -17,6 +17,7 @@ class Rows:
     lab: np.ndarray
     fx: np.ndarray     # the 60 features
     uv: np.ndarray     # the patch's pixel (-1 on the balanced training rows)
+    cell: np.ndarray   # the top-left corner of the patch's 10x10 cell (-1 on the balanced training rows)
 
     @property
     def train(self):
@@ -38,7 +39,8 @@ def export(tool, data, extra=(), keep=None):
     pick = lambda name, conv: np.array([conv(r[col[name]]) for r in rows])
     return Rows(split=pick("split", str), obj=pick("object", str), img=pick("image", int), lab=pick("label", int),
                 fx=np.array([[float(r[i]) for i in feats] for r in rows], dtype=np.float64),
-                uv=np.array([[float(r[col["u"]]), float(r[col["v"]])] for r in rows]))
+                uv=np.array([[float(r[col["u"]]), float(r[col["v"]])] for r in rows]),
+                cell=np.array([[int(r[col["x"]]), int(r[col["y"]])] for r in rows]))
 
 
 def balanced(t, p):

@@ -12,7 +12,8 @@ patch accuracy and grasp-point success (the node's consensus, `grasp_point::gras
 patches' pixels, the best patch's own pixel when that mean falls off the object, here off the truth mask's object
 rather than the contour's).
 
-  python bench/grasp_point_variants.py --out out/grasp_point/variants [--seeds 1,2] [--only inner60]   (after . launch_scripts/env.sh)
+  python bench/grasp_point_variants.py --out out/grasp_point/variants [--seeds 1,2] [--only 'inner60 principal,band radial']
+      [--train 80] [--max-per-class 3000] [--cv loo|kfold]   (after . launch_scripts/env.sh)
 """
 import argparse
 import itertools
@@ -53,10 +54,15 @@ def main():
                     help="default: the training grid shifted down a decade (its best settings sat on its lowest gamma)")
     ap.add_argument("--bin", default=os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")))
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--only", default="", help="run only the variants whose names contain one of these, comma-separated")
+    ap.add_argument("--only", default="", help="run only these variants (their names without the bracket), comma-separated")
+    ap.add_argument("--cv", default="loo", choices=["loo", "kfold"],
+                    help="grid-search folds: loo, one training object held out each (Pincer's, default); kfold, stratified 5-fold over the patches (GridSearchCV's default)")
+    ap.add_argument("--train", type=int, default=80, help="training images per training object (default 80, the committed dataset's)")
+    ap.add_argument("--max-per-class", type=int, default=3000, help="balanced training patches per class (default 3000, the committed models')")
     a = ap.parse_args()
     try:
         from joblib import Parallel, delayed
+        from sklearn.model_selection import StratifiedKFold
         from sklearn.svm import SVC
     except ImportError:
         sys.exit("scikit-learn is not installed: run launch_scripts/setup")
@@ -66,26 +72,33 @@ def main():
     os.makedirs(a.out, exist_ok=True)
     t0 = time.monotonic()
     results = []
-    out_json = os.path.join(a.out, "results_only.json" if a.only else "results.json")
-    print(f"{'seed':<4} {'variant':<30} {'select':<6} {'C':>6} {'gamma':>8} {'LOO mean':>8} {'LOO min':>7}   never-trained: accuracy (grasp-point success)", flush=True)
+    tag = "" if a.train == 80 else f"_train{a.train}"  # the default dataset keeps its old directory name
+    cap = "" if a.max_per_class == 3000 else f"_cap{a.max_per_class}"
+    out_json = os.path.join(a.out, ("results_only" if a.only else "results") + tag + cap + ("" if a.cv == "loo" else "_kfold") + ".json")
+    print(f"{'seed':<4} {'variant':<30} {'select':<6} {'C':>6} {'gamma':>8} {'CV mean':>8} {'CV min':>7}   never-trained: accuracy (grasp-point success)", flush=True)
     for seed in seeds:
         for rule in ("inner60", "band"):
-            data = os.path.join(a.out, f"seed{seed}_{rule}")
+            data = os.path.join(a.out, f"seed{seed}_{rule}{tag}")
             if not os.path.exists(os.path.join(data, "manifest.jsonl")):
                 print(f"[variants] dataset seed {seed}, compact rule {rule} -> {data} ({time.monotonic() - t0:.0f} s)", file=sys.stderr, flush=True)
-                subprocess.run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", data, "--seed", str(seed), "--compact-rule", rule,
+                subprocess.run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", data, "--seed", str(seed), "--compact-rule", rule, "--train", str(a.train),
                                 "--ik", os.path.join(a.bin, "pincer_ik")], check=True, stderr=subprocess.DEVNULL, timeout=3600)
         for name, rule, opts in VARIANTS:
-            if a.only and not any(w in name for w in a.only.split(",")):
+            if a.only and name.split(" (")[0] not in a.only.split(","):
                 continue
-            data = os.path.join(a.out, f"seed{seed}_{rule}")
-            path = os.path.join(a.out, f"seed{seed}_{name.split(' (')[0].replace(' ', '_')}.csv")
-            rows = export(os.path.join(a.bin, "pincer_grasp_point"), data, opts, keep=path)
+            data = os.path.join(a.out, f"seed{seed}_{rule}{tag}")
+            path = os.path.join(a.out, f"seed{seed}_{name.split(' (')[0].replace(' ', '_')}{tag}{cap}.csv")
+            rows = export(os.path.join(a.bin, "pincer_grasp_point"), data, opts + ["--max-per-class", str(a.max_per_class)], keep=path)
             split, obj, img, lab, fx, uv, k = rows.split, rows.obj, rows.img, rows.lab, rows.fx, rows.uv, rows.train
             x, y, g = fx[k], lab[k], obj[k]
             z = standardiser(x)
             groups = sorted(set(g))
-            folds = lambda c, gm: [balanced(y[g == o], SVC(C=c, gamma=gm).fit(z(x[g != o]), y[g != o]).predict(z(x[g == o]))) for o in groups]
+            if a.cv == "loo":  # Pincer's: each fold holds one training object out
+                splits = [(g != o, g == o) for o in groups]
+            else:  # scikit-learn GridSearchCV's default: stratified 5-fold over the patches
+                splits = [(np.isin(np.arange(len(y)), te, invert=True), np.isin(np.arange(len(y)), te))
+                          for _, te in StratifiedKFold(5, shuffle=True, random_state=seed).split(x, y)]
+            folds = lambda c, gm: [balanced(y[te], SVC(C=c, gamma=gm).fit(z(x[tr]), y[tr]).predict(z(x[te]))) for tr, te in splits]
             loo = np.array(Parallel(n_jobs=a.jobs)(delayed(folds)(c, gm) for c, gm in grid))
             man = {}
             with open(os.path.join(data, "manifest.jsonl")) as f:
@@ -114,7 +127,7 @@ def main():
                     per[o] = dict(accuracy=balanced(t, p), grasp=hits / len(set(img[kk])),
                                   recall_grasp=(p[t == 1] == 1).mean(), recall_other=(p[t == 0] == 0).mean())
                 held = {o: balanced(lab[(split == "test") & (obj == o)], m.predict(z(fx[(split == "test") & (obj == o)]))) for o in groups}
-                results.append(dict(seed=seed, variant=name, select=sel, C=c, gamma=gm, loo_mean=loo[i].mean(), loo_min=loo[i].min(),
+                results.append(dict(seed=seed, variant=name, train_images=a.train, cv=a.cv, max_per_class=a.max_per_class, select=sel, C=c, gamma=gm, loo_mean=loo[i].mean(), loo_min=loo[i].min(),
                                     novel=per, held_out=held))
                 print(f"{seed:<4} {name:<30} {sel:<6} {c:>6g} {gm:>8g} {100 * loo[i].mean():7.2f}% {100 * loo[i].min():6.2f}%   "
                       + "  ".join(f"{o} {100 * v['accuracy']:.2f} % ({100 * v['grasp']:.0f} %)" for o, v in per.items())

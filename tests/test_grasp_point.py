@@ -51,6 +51,41 @@ def test_masks_follow_the_grasp_region_rule(slice_dir):
             assert share < 0.40, r
 
 
+def test_training_objects_are_rendered_at_their_randomised_size(tmp_path):
+    """With `--size-spread` each training image scales its object (`scale`: length, cross-section); the render
+    must show that size, not the first one pybullet loaded (it caches a URDF by its path): the object's pixel
+    area, divided by its scaled top face and multiplied by the squared distance to that face, is the same in
+    every image."""
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "nodes", "sim_bridge"))
+    run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(tmp_path), "--seed", "5", "--train", "6", "--test", "0",
+         "--novel", "0", "--objects", "pencil,eraser", "--size-spread", "0.3", "--ik", os.path.join(BIN, "pincer_ik")], env=env)
+    recs = [json.loads(l) for l in open(tmp_path / "manifest.jsonl")]
+    for obj, (length, width, top) in {"pencil": (0.155, 0.007, 0.007), "eraser": (0.056, 0.022, 0.014)}.items():
+        rr = [r for r in recs if r["object"] == obj and r["split"] == "train"]
+        scales = [r["scale"][0] * r["scale"][1] for r in rr]
+        assert max(scales) / min(scales) > 1.3, scales  # the sizes do vary
+        k = [r["object_px"] * (r["height"] - top * r["scale"][1]) ** 2 / (length * width * r["scale"][0] * r["scale"][1]) for r in rr]
+        assert max(k) / min(k) < 1.25, (obj, k)
+
+
+def test_a_render_that_is_not_the_labelled_object_is_refused(tmp_path):
+    sys.path.insert(0, os.path.join(ROOT, "nodes", "sim_bridge"))
+    from pincer_sim.grasp_dataset import check_rendered
+    from pincer_sim.perception_dataset import object_parts
+    from pincer_sim.scene import Scene, SceneConfig
+    scene = Scene(SceneConfig(renderer="tiny"))
+    try:
+        scene.reset(seed=1, obj="eraser")
+        check_rendered(scene, object_parts("eraser"))
+        shape, size, xyz = object_parts("eraser")[0]
+        with pytest.raises(SystemExit, match="not the object the labels describe"):
+            check_rendered(scene, [(shape, (size[0] * 1.2, size[1], size[2]), xyz)])
+        with pytest.raises(SystemExit, match="not the object the labels describe"):
+            check_rendered(scene, object_parts("pencil"))
+    finally:
+        scene.close()
+
+
 def test_the_band_compact_rule_and_the_export_options(tmp_path):
     """`--compact-rule band` (bench/grasp_point_variants.py): a compact footprint's region is the band's own
     half-width in every direction; `export` writes each patch's pixel and takes the descriptor options."""
@@ -70,8 +105,11 @@ def test_the_band_compact_rule_and_the_export_options(tmp_path):
         out = tmp_path / f"f{len(opts)}.csv"
         run([TOOL, "export", "--data", str(d), "--out", str(out)] + opts)
         rows = [l.split(",") for l in open(out).read().splitlines()]
-        assert rows[0][:4] == ["split", "object", "image", "label"] and rows[0][-2:] == ["u", "v"] and len(rows[0]) == 66
-        assert len(rows) > 20 and all(0 <= float(r[64]) < 640 and 0 <= float(r[65]) < 400 for r in rows[1:])
+        assert rows[0][:4] == ["split", "object", "image", "label"] and rows[0][-4:] == ["u", "v", "x", "y"] and len(rows[0]) == 68
+        test = [r for r in rows[1:] if r[0] != "balanced_train"]
+        assert len(test) > 20 and all(0 <= float(r[64]) < 640 and 0 <= float(r[65]) < 400 for r in test)
+        # the patch's pixel (the mean of its object pixels) lies in its 10x10 cell
+        assert all(int(r[66]) <= float(r[64]) < int(r[66]) + 10 and int(r[67]) <= float(r[65]) < int(r[67]) + 10 for r in test)
     p = subprocess.run([TOOL, "export", "--data", str(d), "--out", str(tmp_path / "x.csv"), "--compact-ratio=-1"],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 1 and "compact_ratio must be >= 0" in p.stderr and "panicked" not in p.stderr

@@ -5,8 +5,10 @@ Training objects (the Baxter project's): pencil, thick_pencil, eraser, martini_g
 images for training and `--test` held-out images. Never-trained objects: screwdriver, cylinder, stapler,
 `--novel` images each, never used in training. Every image: a random pose on the board, the camera looking
 straight down from a random height (`--min-height`..`--max-height` above the board), within 3 cm of the
-object's centre, at a random yaw, with the simulator's light and sensor noise. Training images randomise each
-object's length and cross-section (`--size-spread`); held-out and never-trained images use the real sizes.
+object's centre, at a random yaw, with the simulator's light and sensor noise. Every image shows the object at
+its real size unless `--size-spread S` > 0, which scales each training image's object (length by 1 +- S/2,
+cross-section by 1-S..1+2S; held-out and never-trained images keep the real sizes). The default is 0: with
+0.3 the leave-one-object-out grid search scored 89.42 % against 91.83 % (README, issue 5).
 
 Written per image: `NNNN.png` (BGR render), `NNNN_mask.png` (0 elsewhere, 128 object, 255 grasp region) and
 a line of `manifest.jsonl` (object, split, seed, camera height and intrinsics, pixel counts). The grasp
@@ -42,9 +44,11 @@ def box_centre(parts):
     return (x0 + x1) / 2, (y0 + y1) / 2
 
 
-def resized(obj, rng, tmpdir, length_range, width_range):
+def resized(obj, rng, tmpdir, length_range, width_range, tag):
     """A training object with its length scaled by one random factor and its cross-section by another (size
-    randomisation: the classifier must not learn one pencil's proportions). Returns (urdf path, parts)."""
+    randomisation: the classifier must not learn one pencil's proportions). Returns (urdf path, parts, scales).
+    Each call writes its own file (`tag` in the name): pybullet caches a URDF by its path for the life of the
+    client, so a file rewritten in place is loaded at the size it had the first time."""
     g = generate_objects()
     colour, friction, parts5 = g.OBJECTS[obj]
     sx, sw = rng.uniform(*length_range), rng.uniform(*width_range)
@@ -52,7 +56,7 @@ def resized(obj, rng, tmpdir, length_range, width_range):
     for name, shape, size, xyz, mass in parts5:
         size = (size[0] * sx, size[1] * sw, size[2] * sw) if shape == "box" else (size[0] * sw, size[1] * sw)
         scaled.append((name, shape, size, (xyz[0] * sx, xyz[1] * sw, xyz[2] * sw), mass))
-    path = os.path.join(tmpdir, f"{obj}.urdf")
+    path = os.path.join(tmpdir, f"{obj}_{tag}.urdf")
     with open(path, "w") as f:
         f.write(g.build(obj, colour, friction, scaled))
     return path, [(shape, size, xyz) for _, shape, size, xyz, _ in scaled], (sx, sw)
@@ -106,6 +110,20 @@ def truth_mask(scene: Scene, region, parts):
     return bgr, mask
 
 
+def check_rendered(scene: Scene, parts):
+    """The body pybullet loaded has the parts the grasp region is computed from (the same shapes and sizes, in
+    order); raises SystemExit otherwise, so labels can never describe another geometry than the render."""
+    import pybullet as pb
+    latest = {}  # with the EGL renderer the list keeps the shapes of removed bodies that had this id: the last per link is this body's
+    for v in pb.getVisualShapeData(scene.object_id, physicsClientId=scene.client):
+        latest[v[1]] = (v[2], v[3])
+    got = [latest.get(k) for k in range(-1, pb.getNumJoints(scene.object_id, physicsClientId=scene.client))]
+    want = [(pb.GEOM_CYLINDER, (size[1], size[0])) if shape == "cylinder" else (pb.GEOM_BOX, tuple(size)) for shape, size, _ in parts]
+    if len(got) != len(want) or any(g is None or g[0] != w[0] or not np.allclose(g[1][:len(w[1])], w[1], atol=1e-6) for g, w in zip(got, want)):
+        raise SystemExit(f"the rendered {scene.object_name} is not the object the labels describe: pybullet loaded {got}, "
+                         f"the parts are {want}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
@@ -118,8 +136,8 @@ def main(argv=None):
     ap.add_argument("--novel-objects", default=",".join(NOVEL_OBJECTS), help="never-trained objects, comma-separated")
     ap.add_argument("--min-height", type=float, default=0.25, help="camera height above the board, m (default 0.25)")
     ap.add_argument("--max-height", type=float, default=0.40, help="(default 0.40)")
-    ap.add_argument("--size-spread", type=float, default=0.3,
-                    help="training images only: length scaled by 1 +- spread/2, cross-section by 1-spread..1+2 spread (default 0.3)")
+    ap.add_argument("--size-spread", type=float, default=0.0,
+                    help="training images only: length scaled by 1 +- spread/2, cross-section by 1-spread..1+2 spread (default 0: real sizes)")
     ap.add_argument("--compact-rule", default="inner60", choices=generate_objects().COMPACT_RULES,
                     help="grasp region of a compact footprint (grasp_region in urdf/generate_objects.py; default inner60)")
     ap.add_argument("--renderer", default="egl", choices=["egl", "tiny"])
@@ -152,8 +170,9 @@ def main(argv=None):
             urdf, parts, scale = obj, object_parts(obj), (1.0, 1.0)
             if split == "train" and a.size_spread > 0:
                 urdf, parts, scale = resized(obj, rng, tmp.name, (1 - a.size_spread / 2, 1 + a.size_spread / 2),
-                                             (1 - a.size_spread, 1 + 2 * a.size_spread))
+                                             (1 - a.size_spread, 1 + 2 * a.size_spread), i)
             scene.reset(seed=seed, obj=urdf, pose=inside_pose(scene, obj, rng, parts=parts))
+            check_rendered(scene, parts)
             lp, lq = link_frame(scene)
             centre = lp + mat(lq) @ np.array([*box_centre(parts), 0.0]) - np.array(scene.cfg.base_xyz)
             h = float(rng.uniform(a.min_height, a.max_height))

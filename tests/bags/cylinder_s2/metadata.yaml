@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 769696977
+    nanoseconds: 557690226
   starting_time:
-    nanoseconds_since_epoch: 1797184791404963435
-  message_count: 92
+    nanoseconds_since_epoch: 1797229118101443446
+  message_count: 74
   topics_with_message_count:
   - topic_metadata:
       name: /pincer/camera/camera_info
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_b3dfd68ff46c9d56c80fd3bd4ed22c7a4ddce8c8348f2f59c299e73118e7e275
-    message_count: 5
+    message_count: 4
   - topic_metadata:
       name: /pincer/camera/image
       type: sensor_msgs/msg/Image
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_d31d41a9a4c4bc8eae9be757b0beed306564f7526c88ea6a4588fb9582527d47
-    message_count: 5
+    message_count: 4
   - topic_metadata:
       name: /pincer/grasp/candidates
       type: pincer_msgs/msg/GraspCandidates
@@ -72,7 +72,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_98ddcfd118564700a7b8cea80dbbabd9257eb0c1d387e4645c88195c1b67a996
-    message_count: 5
+    message_count: 4
   - topic_metadata:
       name: /pincer/object/observation
       type: pincer_msgs/msg/ObjectObservation
@@ -94,7 +94,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_7430ce476867d51bd2b77f9fbb1a8df94603124f9af26b211762e00c7bfa983b
-    message_count: 5
+    message_count: 4
   - topic_metadata:
       name: /clock
       type: rosgraph_msgs/msg/Clock
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 72
+    message_count: 58
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -124,9 +124,9 @@ rosbag2_bagfile_information:
   files:
   - path: cylinder_s2_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797184791404963435
+      nanoseconds_since_epoch: 1797229118101443446
     duration:
-      nanoseconds: 769696977
-    message_count: 92
+      nanoseconds: 557690226
+    message_count: 74
   custom_data: null
   ros_distro: kilted

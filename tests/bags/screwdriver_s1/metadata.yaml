@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 731974080
+    nanoseconds: 589453919
   starting_time:
-    nanoseconds_since_epoch: 1797184788472324858
+    nanoseconds_since_epoch: 1797229115483244943
   message_count: 76
   topics_with_message_count:
   - topic_metadata:
@@ -124,9 +124,9 @@ rosbag2_bagfile_information:
   files:
   - path: screwdriver_s1_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797184788472324858
+      nanoseconds_since_epoch: 1797229115483244943
     duration:
-      nanoseconds: 731974080
+      nanoseconds: 589453919
     message_count: 76
   custom_data: null
   ros_distro: kilted

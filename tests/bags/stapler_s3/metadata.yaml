@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 339627689
+    nanoseconds: 749950101
   starting_time:
-    nanoseconds_since_epoch: 1797184794670152910
-  message_count: 64
+    nanoseconds_since_epoch: 1797229120980078181
+  message_count: 72
   topics_with_message_count:
   - topic_metadata:
       name: /pincer/camera/camera_info
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 48
+    message_count: 56
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -124,9 +124,9 @@ rosbag2_bagfile_information:
   files:
   - path: stapler_s3_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797184794670152910
+      nanoseconds_since_epoch: 1797229120980078181
     duration:
-      nanoseconds: 339627689
-    message_count: 64
+      nanoseconds: 749950101
+    message_count: 72
   custom_data: null
   ros_distro: kilted

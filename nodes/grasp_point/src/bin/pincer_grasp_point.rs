@@ -64,7 +64,7 @@ enum Cmd {
         /// the grasp pixel is the mean of this many best patches (the node's consensus_k)
         #[arg(long, default_value_t = 5)] consensus_k: usize,
     },
-    /// Features and labels as CSV (for the scikit-learn benches): split,object,image,label,f0..f59,u,v (u, v: the patch's pixel, -1 on the balanced training rows)
+    /// Features and labels as CSV (for the scikit-learn benches): split,object,image,label,f0..f59,u,v,x,y (u, v: the patch's pixel, the mean of its object pixels; x, y: its 10x10 cell's top-left corner; -1 on the balanced training rows)
     Export {
         #[arg(long)] data: PathBuf,
         #[arg(long)] out: PathBuf,
@@ -151,17 +151,17 @@ fn run(cli: Cli) -> Result<()> {
             let mut f = std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("create {}", out.display()))?);
             write!(f, "split,object,image,label")?;
             for j in 0..FEATURE_LEN { write!(f, ",f{j}")?; }
-            writeln!(f, ",u,v")?;
+            writeln!(f, ",u,v,x,y")?;
             for ((xi, yi), g) in x.iter().zip(&y).zip(&groups) {
                 write!(f, "balanced_train,{},-1,{yi}", objects[*g])?;
                 for v in xi { write!(f, ",{v}")?; }
-                writeln!(f, ",-1,-1")?;
+                writeln!(f, ",-1,-1,-1,-1")?;
             }
             for s in images.iter().filter(|s| s.rec.split != "train") {
                 for ((xi, yi), p) in s.feats.iter().zip(&s.labels).zip(&s.patches) {
                     write!(f, "{},{},{},{yi}", s.rec.split, s.rec.object, s.rec.index)?;
                     for v in xi { write!(f, ",{v}")?; }
-                    writeln!(f, ",{:.2},{:.2}", p.u, p.v)?;
+                    writeln!(f, ",{:.2},{:.2},{},{}", p.u, p.v, p.x, p.y)?;
                 }
             }
             eprintln!("wrote {} ({} balanced training rows)", out.display(), x.len());

@@ -1,0 +1,81 @@
+#!/usr/bin/env python3
+"""Where the grasp-point classifier's patch errors lie (issue 5): on patches that straddle the edge of the true
+grasp region, or away from it.
+
+A patch is labelled a grasping point when at least half of its object pixels are grasp pixels (dataset.rs), so a
+patch that holds both grasp and other object pixels has a label decided by a few pixels. This bench exports
+Pincer's features (`pincer_grasp_point export`), fits scikit-learn's RBF SVC at one setting (default: the
+committed model's C and gamma, read from its svm.json; scikit-learn reproduces Pincer's OpenCV SVM to within
+0.65 points, bench/grasp_point_sklearn.py) and splits each test and never-trained object's patches into
+"edge" (its 10x10 box, in the truth mask, holds both grasp and other object pixels) and "inside" (only one kind),
+printing the balanced accuracy of each and the edge patches' share.
+
+  python bench/grasp_point_boundary.py --data out/grasp_point/data [--models config/grasp_point] [--out F.json]
+"""
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from grasp_point_rows import balanced, export, standardiser
+from grasp_point_variants import read_png_grey
+
+PATCH = 10
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("--data", required=True, help="a dataset of python -m pincer_sim.grasp_dataset")
+    ap.add_argument("--models", default="config/grasp_point", help="where svm.json is (its C, gamma and feature options)")
+    ap.add_argument("--c", type=float, help="C instead of the model's")
+    ap.add_argument("--gamma", type=float, help="gamma instead of the model's")
+    ap.add_argument("--out", help="write the table as JSON here too")
+    ap.add_argument("--bin", default=os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")))
+    a = ap.parse_args()
+    try:
+        from sklearn.svm import SVC
+    except ImportError:
+        sys.exit("scikit-learn is not installed: run launch_scripts/setup")
+    if not os.path.exists(os.path.join(a.data, "manifest.jsonl")):
+        sys.exit(f"no dataset at {a.data} (write one with python -m pincer_sim.grasp_dataset --out {a.data})")
+    meta = json.load(open(os.path.join(a.models, "svm.json")))
+    f = meta["features"]
+    opts = (["--compact-ratio", str(f["compact_ratio"])] if f.get("compact_ratio") else []) + (["--centred-bins"] if f.get("centred_bins") else [])
+    c, gm = a.c if a.c is not None else meta["c"], a.gamma if a.gamma is not None else meta["gamma"]
+    rows = export(os.path.join(a.bin, "pincer_grasp_point"), a.data, opts + ["--max-per-class", str(meta["train_positives"])])
+    z = standardiser(rows.fx[rows.train])
+    m = SVC(C=c, gamma=gm).fit(z(rows.fx[rows.train]), rows.lab[rows.train])
+    masks, cache = {}, {}
+    with open(os.path.join(a.data, "manifest.jsonl")) as fh:
+        for line in fh:
+            r = json.loads(line)
+            masks[r["index"]] = r["mask"]
+    print(f"C {c:g}, gamma {gm:g}, {rows.train.sum()} training patches")
+    print(f"{'object':<14} {'split':<6} {'patches':>7} {'edge':>6} {'all':>8} {'inside':>8} {'edge':>8}")
+    table = []
+    for split in ("test", "novel"):
+        for o in sorted(set(rows.obj[rows.split == split])):
+            k = (rows.split == split) & (rows.obj == o)
+            pred = m.predict(z(rows.fx[k]))
+            edge = np.zeros(k.sum(), bool)
+            for j, (im, (x0, y0)) in enumerate(zip(rows.img[k], rows.cell[k])):
+                if int(im) not in cache:
+                    cache[int(im)] = read_png_grey(os.path.join(a.data, masks[int(im)]))
+                box = cache[int(im)][y0:y0 + PATCH, x0:x0 + PATCH]
+                edge[j] = (box == 255).any() and (box == 128).any()
+            t = rows.lab[k]
+            row = dict(object=o, split=split, patches=int(k.sum()), edge_share=float(edge.mean()), all=balanced(t, pred),
+                       inside=balanced(t[~edge], pred[~edge]), edge=balanced(t[edge], pred[edge]))
+            table.append(row)
+            print(f"{o:<14} {split:<6} {row['patches']:>7} {100 * row['edge_share']:5.1f}% {100 * row['all']:7.2f}% {100 * row['inside']:7.2f}% {100 * row['edge']:7.2f}%")
+    if a.out:
+        with open(a.out, "w") as fh:
+            json.dump(dict(c=c, gamma=gm, rows=table), fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
