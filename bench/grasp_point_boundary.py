@@ -19,8 +19,7 @@ import sys
 
 import numpy as np
 
-from grasp_point_rows import balanced, export, standardiser
-from grasp_point_variants import read_png_grey
+from grasp_point_rows import balanced, export, export_options, manifest, read_png_grey, standardiser
 
 PATCH = 10
 
@@ -42,17 +41,11 @@ def main():
     if not os.path.exists(os.path.join(a.data, "manifest.jsonl")):
         sys.exit(f"no dataset at {a.data} (write one with python -m pincer_sim.grasp_dataset --out {a.data})")
     meta = json.load(open(os.path.join(a.models, "svm.json")))
-    f = meta["features"]
-    opts = (["--compact-ratio", str(f["compact_ratio"])] if f.get("compact_ratio") else []) + (["--centred-bins"] if f.get("centred_bins") else [])
     c, gm = a.c if a.c is not None else meta["c"], a.gamma if a.gamma is not None else meta["gamma"]
-    rows = export(os.path.join(a.bin, "pincer_grasp_point"), a.data, opts + ["--max-per-class", str(meta["train_positives"])])
+    rows = export(os.path.join(a.bin, "pincer_grasp_point"), a.data, export_options(meta))
     z = standardiser(rows.fx[rows.train])
     m = SVC(C=c, gamma=gm).fit(z(rows.fx[rows.train]), rows.lab[rows.train])
-    masks, cache = {}, {}
-    with open(os.path.join(a.data, "manifest.jsonl")) as fh:
-        for line in fh:
-            r = json.loads(line)
-            masks[r["index"]] = r["mask"]
+    man, masks = manifest(a.data), {}
     print(f"C {c:g}, gamma {gm:g}, {rows.train.sum()} training patches")
     print(f"{'object':<14} {'split':<6} {'patches':>7} {'edge':>6} {'all':>8} {'inside':>8} {'edge':>8}")
     table = []
@@ -62,9 +55,9 @@ def main():
             pred = m.predict(z(rows.fx[k]))
             edge = np.zeros(k.sum(), bool)
             for j, (im, (x0, y0)) in enumerate(zip(rows.img[k], rows.cell[k])):
-                if int(im) not in cache:
-                    cache[int(im)] = read_png_grey(os.path.join(a.data, masks[int(im)]))
-                box = cache[int(im)][y0:y0 + PATCH, x0:x0 + PATCH]
+                if int(im) not in masks:
+                    masks[int(im)] = read_png_grey(os.path.join(a.data, man[int(im)]["mask"]))
+                box = masks[int(im)][y0:y0 + PATCH, x0:x0 + PATCH]
                 edge[j] = (box == 255).any() and (box == 128).any()
             t = rows.lab[k]
             row = dict(object=o, split=split, patches=int(k.sum()), edge_share=float(edge.mean()), all=balanced(t, pred),

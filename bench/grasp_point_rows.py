@@ -1,6 +1,7 @@
 """Pincer's grasp-point features as arrays, for the scikit-learn benches: `pincer_grasp_point export` into a
 CSV (kept at `keep` when given, else in a temporary directory) and read back by column name."""
 import csv
+import json
 import os
 import subprocess
 import tempfile
@@ -52,3 +53,26 @@ def standardiser(x):
     """Pincer's standardisation (model.rs): the training rows' mean and deviation, the deviation at least 1e-3."""
     mu, sd = x.mean(0), np.maximum(x.std(0), 1e-3)
     return lambda m: (m - mu) / sd
+
+
+def export_options(meta):
+    """The export options that reproduce a saved model's training rows (its svm.json / lr.json): its descriptor
+    options and its balanced patches per class."""
+    f = meta["features"]
+    return ((["--compact-ratio", str(f["compact_ratio"])] if f.get("compact_ratio") else [])
+            + (["--centred-bins"] if f.get("centred_bins") else []) + ["--max-per-class", str(meta["train_positives"])])
+
+
+def manifest(data):
+    """The dataset's manifest.jsonl as {image index: record}."""
+    with open(os.path.join(data, "manifest.jsonl")) as f:
+        return {r["index"]: r for r in (json.loads(line) for line in f if line.strip())}
+
+
+def read_png_grey(path):
+    """A grey PNG (a truth mask) as integers 0..255."""
+    import matplotlib.image as mpimg
+    m = mpimg.imread(path)
+    if m.ndim == 3:
+        m = m[..., 0]
+    return (m * 255).round().astype(int) if m.dtype != np.uint8 else m.astype(int)

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from grasp_point_rows import export
+from grasp_point_rows import export, export_options
 
 
 def main(argv=None):
@@ -45,7 +45,7 @@ def main(argv=None):
     ours = json.load(open(a.results))
     o = svm_meta["options"]
     print("exporting features ...", file=sys.stderr)
-    rows = export(a.bin, a.data, ["--max-per-class", str(svm_meta["train_samples"] // 2)])
+    rows = export(a.bin, a.data, export_options(svm_meta))
     split, obj, img, y, X, tr = rows.split, rows.obj, rows.img, rows.lab, rows.fx, rows.train
     scaler = StandardScaler().fit(X[tr])
     Xs = scaler.transform(X)

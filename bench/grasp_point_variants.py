@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from grasp_point_rows import balanced, export, standardiser
+from grasp_point_rows import balanced, export, manifest, read_png_grey, standardiser
 
 VARIANTS = [  # (name, compact rule of the labels, export options)
     ("inner60 principal (committed)", "inner60", []),
@@ -34,14 +34,6 @@ VARIANTS = [  # (name, compact rule of the labels, export options)
     ("band radial", "band", ["--compact-ratio", "1.4"]),
     ("band radial centred", "band", ["--compact-ratio", "1.4", "--centred-bins"]),
 ]
-
-
-def read_png_grey(path):
-    import matplotlib.image as mpimg
-    m = mpimg.imread(path)
-    if m.ndim == 3:
-        m = m[..., 0]
-    return (m * 255).round().astype(int) if m.dtype != np.uint8 else m.astype(int)
 
 
 def main():
@@ -94,17 +86,12 @@ def main():
             z = standardiser(x)
             groups = sorted(set(g))
             if a.cv == "loo":  # Pincer's: each fold holds one training object out
-                splits = [(g != o, g == o) for o in groups]
+                splits = [(np.flatnonzero(g != o), np.flatnonzero(g == o)) for o in groups]
             else:  # scikit-learn GridSearchCV's default: stratified 5-fold over the patches
-                splits = [(np.isin(np.arange(len(y)), te, invert=True), np.isin(np.arange(len(y)), te))
-                          for _, te in StratifiedKFold(5, shuffle=True, random_state=seed).split(x, y)]
+                splits = list(StratifiedKFold(5, shuffle=True, random_state=seed).split(x, y))
             folds = lambda c, gm: [balanced(y[te], SVC(C=c, gamma=gm).fit(z(x[tr]), y[tr]).predict(z(x[te]))) for tr, te in splits]
             loo = np.array(Parallel(n_jobs=a.jobs)(delayed(folds)(c, gm) for c, gm in grid))
-            man = {}
-            with open(os.path.join(data, "manifest.jsonl")) as f:
-                for line in f:
-                    r = json.loads(line)
-                    man[r["index"]] = r
+            man = manifest(data)
             novel = sorted(set(obj[split == "novel"]))
             for sel, i in (("mean", int(np.argmax(loo.mean(1)))), ("worst", int(np.argmax(loo.min(1))))):
                 c, gm = grid[i]
