@@ -14,11 +14,12 @@ import numpy as np
 class Rows:
     split: np.ndarray  # balanced_train | test | novel
     obj: np.ndarray
-    img: np.ndarray    # the image index (-1 on the balanced training rows)
+    img: np.ndarray    # the image index in the manifest
     lab: np.ndarray
     fx: np.ndarray     # the 60 features
-    uv: np.ndarray     # the patch's pixel (-1 on the balanced training rows)
-    cell: np.ndarray   # the top-left corner of the patch's 10x10 cell (-1 on the balanced training rows)
+    uv: np.ndarray     # the patch's pixel (the mean of its object pixels)
+    cell: np.ndarray   # the top-left corner of the patch's 10x10 cell
+    frac: np.ndarray   # the share of the patch's object pixels in the grasp region (lab is frac >= 0.5)
 
     @property
     def train(self):
@@ -41,7 +42,8 @@ def export(tool, data, extra=(), keep=None):
     return Rows(split=pick("split", str), obj=pick("object", str), img=pick("image", int), lab=pick("label", int),
                 fx=np.array([[float(r[i]) for i in feats] for r in rows], dtype=np.float64),
                 uv=np.array([[float(r[col["u"]]), float(r[col["v"]])] for r in rows]),
-                cell=np.array([[int(r[col["x"]]), int(r[col["y"]])] for r in rows]))
+                cell=np.array([[int(r[col["x"]]), int(r[col["y"]])] for r in rows]),
+                frac=pick("grasp_fraction", float))
 
 
 def balanced(t, p):
@@ -57,10 +59,12 @@ def standardiser(x):
 
 def export_options(meta):
     """The export options that reproduce a saved model's training rows (its svm.json / lr.json): its descriptor
-    options and its balanced patches per class."""
-    f = meta["features"]
+    options, how its rows were balanced and its cap per class (models saved before those were recorded: over
+    all patches, the cap being its positives)."""
+    f, o = meta["features"], meta.get("options", {})
     return ((["--compact-ratio", str(f["compact_ratio"])] if f.get("compact_ratio") else [])
-            + (["--centred-bins"] if f.get("centred_bins") else []) + ["--max-per-class", str(meta["train_positives"])])
+            + (["--centred-bins"] if f.get("centred_bins") else [])
+            + ["--balance", o.get("balance", "global"), "--max-per-class", str(o.get("max_per_class", meta["train_positives"]))])
 
 
 def manifest(data):

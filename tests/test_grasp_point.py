@@ -105,14 +105,42 @@ def test_the_band_compact_rule_and_the_export_options(tmp_path):
         out = tmp_path / f"f{len(opts)}.csv"
         run([TOOL, "export", "--data", str(d), "--out", str(out)] + opts)
         rows = [l.split(",") for l in open(out).read().splitlines()]
-        assert rows[0][:4] == ["split", "object", "image", "label"] and rows[0][-4:] == ["u", "v", "x", "y"] and len(rows[0]) == 68
+        assert rows[0][:4] == ["split", "object", "image", "label"] and rows[0][-5:] == ["u", "v", "x", "y", "grasp_fraction"]
+        assert len(rows[0]) == 69
         test = [r for r in rows[1:] if r[0] != "balanced_train"]
         assert len(test) > 20 and all(0 <= float(r[64]) < 640 and 0 <= float(r[65]) < 400 for r in test)
         # the patch's pixel (the mean of its object pixels) lies in its 10x10 cell
         assert all(int(r[66]) <= float(r[64]) < int(r[66]) + 10 and int(r[67]) <= float(r[65]) < int(r[67]) + 10 for r in test)
+        # the label is the grasp share's threshold; both classes and patches between 0 and 1 occur
+        frac = [float(r[68]) for r in test]
+        assert all(0 <= f <= 1 and int(r[3]) == (f >= 0.5) for r, f in zip(test, frac)), "label is not grasp_fraction >= 0.5"
+        assert any(f == 0 for f in frac) and any(f >= 0.5 for f in frac) and any(0 < f < 1 for f in frac)
     p = subprocess.run([TOOL, "export", "--data", str(d), "--out", str(tmp_path / "x.csv"), "--compact-ratio=-1"],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 1 and "compact_ratio must be >= 0" in p.stderr and "panicked" not in p.stderr
+
+
+def test_a_standing_martini_glass_is_a_compact_training_pose(tmp_path):
+    """`--upright-share` (README, "Targets not yet met"): that share of the martini glass's training and held-out
+    images shows it standing on its foot, a compact footprint labelled by the compact rule; never-trained objects
+    are untouched, and a share with size randomisation is refused."""
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "nodes", "sim_bridge"))
+    d = tmp_path / "data"
+    run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(d), "--seed", "3", "--train", "2", "--test", "2", "--novel", "1",
+         "--objects", "martini_glass", "--novel-objects", "cylinder", "--upright-share", "0.5", "--ik", os.path.join(BIN, "pincer_ik")], env=env)
+    recs = [json.loads(l) for l in open(d / "manifest.jsonl")]
+    glass = [r for r in recs if r["object"] == "martini_glass"]
+    assert [r["urdf"] for r in glass] == ["martini_glass", "martini_glass_upright"] * 2, glass
+    for r in glass:
+        if r["urdf"] == "martini_glass_upright":  # the 72 mm bowl from above: the inner 60 % of its radius
+            assert r["region"][0] == "disc" and abs(r["region"][3] - 0.3 * 0.072) < 1e-9, r
+        else:
+            assert r["region"][0] == "band", r
+        assert 0.05 < r["grasp_px"] / r["object_px"] < 0.5, r
+    assert [r["urdf"] for r in recs if r["object"] == "cylinder"] == ["cylinder"]
+    p = subprocess.run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(tmp_path / "x"), "--upright-share", "0.5",
+                        "--size-spread", "0.3"], env=env, capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "--upright-share needs --size-spread 0" in p.stderr
 
 
 def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path):

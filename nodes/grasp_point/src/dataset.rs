@@ -20,6 +20,8 @@ pub struct ImageSamples {
     pub patches: Vec<Patch>,
     pub feats: Vec<Feature>,
     pub labels: Vec<i32>,
+    /// the share of each patch's object pixels that are grasp pixels (its label is 1 when this is at least 0.5)
+    pub fractions: Vec<f32>,
     /// truth: 255 where the image shows the object's grasp region
     pub grasp: Mat,
     /// the object as the contour algorithm found it (non-zero)
@@ -46,16 +48,26 @@ pub fn object_mask(bgr: &Mat, finder: &mut Finder) -> anyhow::Result<Result<(Mat
     }
 }
 
-/// Labels of `patches`: 1 when at least half of the patch's object pixels are grasp pixels of `truth`.
-pub fn labels(patches: &[Patch], object: &Mat, truth: &Mat) -> opencv::Result<Vec<i32>> {
+/// Per patch of `patches`: (grasp pixels, object pixels) among its object pixels, with `truth`.
+fn grasp_counts(patches: &[Patch], object: &Mat, truth: &Mat) -> opencv::Result<Vec<(u32, u32)>> {
     patches.iter().map(|p| {
         let mut g = 0u32;
         for y in p.y..(p.y + PATCH_PX).min(object.rows()) {
             let (o, t) = (object.at_row::<u8>(y)?, truth.at_row::<u8>(y)?);
             for x in p.x..(p.x + PATCH_PX).min(object.cols()) { if o[x as usize] != 0 && t[x as usize] == 255 { g += 1; } }
         }
-        Ok((2 * g >= p.object_px) as i32)
+        Ok((g, p.object_px))
     }).collect()
+}
+
+/// Labels of `patches`: 1 when at least half of the patch's object pixels are grasp pixels of `truth`.
+pub fn labels(patches: &[Patch], object: &Mat, truth: &Mat) -> opencv::Result<Vec<i32>> {
+    Ok(grasp_counts(patches, object, truth)?.into_iter().map(|(g, n)| (2 * g >= n) as i32).collect())
+}
+
+/// The share of each patch's object pixels that are grasp pixels of `truth` (0 for a patch without object pixels).
+pub fn grasp_fractions(patches: &[Patch], object: &Mat, truth: &Mat) -> opencv::Result<Vec<f32>> {
+    Ok(grasp_counts(patches, object, truth)?.into_iter().map(|(g, n)| if n == 0 { 0.0 } else { g as f32 / n as f32 }).collect())
 }
 
 /// One image's labelled patches; `Ok(None)` when the contour node would not see an object in it.
@@ -72,7 +84,8 @@ pub fn image_samples(dir: &Path, rec: &Record, fp: &FeatureParams, finder: &mut 
     let Ok((object, _)) = object_mask(&bgr, finder)? else { return Ok(None) };
     let (patches, feats, _) = describe(&bgr, &object, fp)?;
     let labels = labels(&patches, &object, &truth)?;
-    Ok(Some(ImageSamples { rec: rec.clone(), patches, feats, labels, grasp: truth, object }))
+    let fractions = grasp_fractions(&patches, &object, &truth)?;
+    Ok(Some(ImageSamples { rec: rec.clone(), patches, feats, labels, fractions, grasp: truth, object }))
 }
 
 /// All images of the given splits (progress on stderr every `progress` images, 0 = quiet).
@@ -90,23 +103,100 @@ pub fn load(dir: &Path, splits: &[&str], fp: &FeatureParams, progress: usize) ->
     Ok((out, skipped))
 }
 
-/// The training set: every patch of the images, the majority class subsampled (seeded) to the minority's
-/// size, each class capped at `max_per_class` (0 = no cap). Also returns each sample's group: the index of its
-/// object in `objects` (sorted names), for leave-one-object-out cross-validation.
-pub fn balanced(images: &[&ImageSamples], seed: u64, max_per_class: usize) -> (Vec<Feature>, Vec<i32>, Vec<usize>, Vec<String>) {
+/// The class-balanced training set of `balanced`.
+pub struct Balanced {
+    pub x: Vec<Feature>,
+    pub y: Vec<i32>,
+    /// each sample's group: the index of its object in `objects`, for leave-one-object-out cross-validation
+    pub groups: Vec<usize>,
+    /// the training objects' names, sorted
+    pub objects: Vec<String>,
+    /// each sample's source: (index into the images given, index of the patch in that image)
+    pub refs: Vec<(usize, usize)>,
+}
+
+/// How `balanced` evens out the classes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Balance {
+    /// the majority class subsampled over all patches, so each object weighs by its number of patches
+    Global,
+    /// each object gives as many grasping points as other patches (the majority subsampled), at most
+    /// max_per_class / objects of each: objects with many patches do not outweigh the rest
+    Object,
+}
+
+/// The training set: every patch of the images, the majority class subsampled (seeded), per object or over
+/// all (`balance`), each class capped at `max_per_class` in all (0 = no cap).
+pub fn balanced(images: &[&ImageSamples], seed: u64, max_per_class: usize, balance: Balance) -> Balanced {
     let objects: Vec<String> = images.iter().map(|s| s.rec.object.clone()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-    let mut pos: Vec<(&Feature, usize)> = vec![];
-    let mut neg: Vec<(&Feature, usize)> = vec![];
-    for s in images {
+    let n_pools = if balance == Balance::Object { objects.len() } else { 1 };
+    // (positives, negatives) per pool: per object, or one pool of all
+    let mut pools: Vec<(Vec<(usize, usize, usize)>, Vec<(usize, usize, usize)>)> = vec![(vec![], vec![]); n_pools];
+    for (i, s) in images.iter().enumerate() {
         let g = objects.iter().position(|o| *o == s.rec.object).unwrap();
-        for (f, &l) in s.feats.iter().zip(&s.labels) { if l == 1 { pos.push((f, g)) } else { neg.push((f, g)) } }
+        let pool = &mut pools[if balance == Balance::Object { g } else { 0 }];
+        for (k, &l) in s.labels.iter().enumerate() { if l == 1 { pool.0.push((i, k, g)) } else { pool.1.push((i, k, g)) } }
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let mut n = pos.len().min(neg.len());
-    if max_per_class > 0 { n = n.min(max_per_class); }
-    pos.shuffle(&mut rng);
-    neg.shuffle(&mut rng);
-    let (mut x, mut y, mut g) = (Vec::with_capacity(2 * n), Vec::with_capacity(2 * n), Vec::with_capacity(2 * n));
-    for i in 0..n { x.push(*pos[i].0); y.push(1); g.push(pos[i].1); x.push(*neg[i].0); y.push(0); g.push(neg[i].1); }
-    (x, y, g, objects)
+    let cap = if max_per_class > 0 { max_per_class / n_pools } else { usize::MAX };
+    let picked: Vec<_> = pools.into_iter().map(|(mut pos, mut neg)| {
+        pos.shuffle(&mut rng);
+        neg.shuffle(&mut rng);
+        let n = pos.len().min(neg.len()).min(cap);
+        (pos, neg, n)
+    }).collect();
+    let total: usize = picked.iter().map(|p| 2 * p.2).sum();
+    let mut b = Balanced { x: Vec::with_capacity(total), y: Vec::with_capacity(total), groups: Vec::with_capacity(total), objects, refs: Vec::with_capacity(total) };
+    for (pos, neg, n) in &picked {
+        for i in 0..*n {
+            for (&(im, k, g), l) in [(&pos[i], 1), (&neg[i], 0)] {
+                b.x.push(images[im].feats[k]);
+                b.y.push(l);
+                b.groups.push(g);
+                b.refs.push((im, k));
+            }
+        }
+    }
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn image(object: &str, labels: Vec<i32>) -> ImageSamples {
+        let n = labels.len();
+        ImageSamples { rec: Record { index: 0, image: String::new(), mask: String::new(), object: object.into(), split: "train".into(), seed: 0, height: 0.3 },
+                       patches: vec![], feats: (0..n).map(|i| [i as f32; crate::features::FEATURE_LEN]).collect(), labels,
+                       fractions: vec![0.0; n], grasp: Mat::default(), object: Mat::default() }
+    }
+
+    fn count(b: &Balanced, g: usize, l: i32) -> usize { b.groups.iter().zip(&b.y).filter(|&(&h, &y)| h == g && y == l).count() }
+
+    #[test]
+    fn balancing_per_object_or_over_all_and_the_cap() {
+        // object a: 10 grasping points, 50 others; object b: 40 and 40
+        let a = image("a", (0..60).map(|i| (i < 10) as i32).collect());
+        let b = image("b", (0..80).map(|i| (i < 40) as i32).collect());
+        let imgs = [&a, &b];
+        let per = balanced(&imgs, 1, 0, Balance::Object);
+        assert_eq!((count(&per, 0, 1), count(&per, 0, 0), count(&per, 1, 1), count(&per, 1, 0)), (10, 10, 40, 40));
+        let all = balanced(&imgs, 1, 0, Balance::Global);
+        assert_eq!(all.y.iter().filter(|&&l| l == 1).count(), 50);
+        assert_eq!(all.y.len(), 100);
+        // the cap is per class in all: 30 per class over two objects is 15 of each per object, fewer where fewer exist
+        let capped = balanced(&imgs, 1, 30, Balance::Object);
+        assert_eq!((count(&capped, 0, 1), count(&capped, 1, 1), count(&capped, 1, 0)), (10, 15, 15));
+        assert_eq!(balanced(&imgs, 1, 30, Balance::Global).y.len(), 60);
+        // every row is the patch it refers to, with its label; the draw is seeded
+        for bal in [&per, &all, &capped] {
+            for ((x, &y), &(im, k)) in bal.x.iter().zip(&bal.y).zip(&bal.refs) {
+                assert_eq!(x[0], imgs[im].feats[k][0]);
+                assert_eq!(y, imgs[im].labels[k]);
+            }
+        }
+        assert_eq!(balanced(&imgs, 1, 30, Balance::Object).refs, capped.refs);
+        assert_ne!(balanced(&imgs, 2, 30, Balance::Object).refs, capped.refs);
+    }
 }

@@ -6,6 +6,7 @@
 //!
 //! Saved as `<dir>/<kind>.yml` (OpenCV's own format) next to `<dir>/<kind>.json` (standardisation, score sign,
 //! the feature parameters and version, the chosen hyper-parameters and training statistics).
+use crate::dataset::Balance;
 use crate::features::{Feature, FeatureParams, FEATURE_LEN, FEATURE_VERSION};
 use opencv::core::{self, Mat, Ptr, TermCriteria};
 use opencv::ml::{self, LogisticRegression, ParamGrid, TrainData, SVM};
@@ -35,11 +36,21 @@ pub struct TrainOptions {
     pub folds: i32,
     pub lr_learning_rate: f64,
     pub lr_iterations: i32,
+    /// how the training rows were drawn (dataset::balanced); recorded so benches can export the same rows
+    #[serde(default = "global")]
+    pub balance: Balance,
+    #[serde(default = "cap_3000")]
+    pub max_per_class: usize,
 }
+
+// what models saved before these options existed were trained with
+fn global() -> Balance { Balance::Global }
+fn cap_3000() -> usize { 3000 }
 
 impl Default for TrainOptions {
     fn default() -> Self {
-        TrainOptions { c_min: 0.1, c_step: 10.0, gamma_min: 0.0002, gamma_step: 5.0, grid_points: 5, folds: 5, lr_learning_rate: 1.0, lr_iterations: 3000 }
+        TrainOptions { c_min: 0.1, c_step: 10.0, gamma_min: 0.0002, gamma_step: 5.0, grid_points: 5, folds: 5, lr_learning_rate: 1.0, lr_iterations: 3000,
+                       balance: Balance::Global, max_per_class: 3000 }
     }
 }
 

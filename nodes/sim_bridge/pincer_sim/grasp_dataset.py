@@ -8,7 +8,9 @@ straight down from a random height (`--min-height`..`--max-height` above the boa
 object's centre, at a random yaw, with the simulator's light and sensor noise. Every image shows the object at
 its real size unless `--size-spread S` > 0, which scales each training image's object (length by 1 +- S/2,
 cross-section by 1-S..1+2S; held-out and never-trained images keep the real sizes). The default is 0: with
-0.3 the leave-one-object-out grid search scored 89.42 % against 91.83 % (README, issue 5).
+0.3 the leave-one-object-out grid search scored 89.42 % against 91.83 % (README, issue 5). With
+`--upright-share S` that share of the martini glass's training and held-out images shows it standing on its
+foot (a compact footprint); the default 0 is what the committed models were trained on.
 
 Written per image: `NNNN.png` (BGR render), `NNNN_mask.png` (0 elsewhere, 128 object, 255 grasp region) and
 a line of `manifest.jsonl` (object, split, seed, camera height and intrinsics, pixel counts). The grasp
@@ -36,6 +38,14 @@ from .scene import Scene, SceneConfig
 
 TRAIN_OBJECTS = ("pencil", "thick_pencil", "eraser", "martini_glass")
 NOVEL_OBJECTS = ("screwdriver", "cylinder", "stapler")
+# training objects that also stand up (urdf/generate_objects.py builds the standing variant)
+UPRIGHT = {"martini_glass": "martini_glass_upright"}
+
+
+def stands(k, share):
+    """Whether image k of an object is one of the `share` that stand up: spread evenly over k, no random draw
+    (so the other images' poses do not change with the share)."""
+    return math.floor((k + 1) * share + 1e-9) > math.floor(k * share + 1e-9)
 
 
 def box_centre(parts):
@@ -138,6 +148,8 @@ def main(argv=None):
     ap.add_argument("--max-height", type=float, default=0.40, help="(default 0.40)")
     ap.add_argument("--size-spread", type=float, default=0.0,
                     help="training images only: length scaled by 1 +- spread/2, cross-section by 1-spread..1+2 spread (default 0: real sizes)")
+    ap.add_argument("--upright-share", type=float, default=0.0,
+                    help=f"share of the training and held-out images of {', '.join(UPRIGHT)} standing up instead of lying (default 0)")
     ap.add_argument("--compact-rule", default="inner60", choices=generate_objects().COMPACT_RULES,
                     help="grasp region of a compact footprint (grasp_region in urdf/generate_objects.py; default inner60)")
     ap.add_argument("--renderer", default="egl", choices=["egl", "tiny"])
@@ -147,6 +159,10 @@ def main(argv=None):
         ap.error("image counts must be >= 0")
     if not 0.1 <= a.min_height <= a.max_height <= 0.6:
         ap.error("need 0.1 <= --min-height <= --max-height <= 0.6")
+    if not 0 <= a.upright_share <= 1:
+        ap.error("--upright-share must be in 0..1")
+    if a.upright_share > 0 and a.size_spread > 0:
+        ap.error("--upright-share needs --size-spread 0 (a standing object's long axis is vertical)")
     g = generate_objects()
     train_objs = [o for o in a.objects.split(",") if o]
     novel_objs = [o for o in a.novel_objects.split(",") if o]
@@ -168,6 +184,9 @@ def main(argv=None):
             seed = a.seed * 1000003 + split_code[split] * 100003 + (train_objs + novel_objs).index(obj) * 10007 + k
             rng = np.random.default_rng(seed)
             urdf, parts, scale = obj, object_parts(obj), (1.0, 1.0)
+            if obj in UPRIGHT and split != "novel" and stands(k, a.upright_share):
+                urdf = UPRIGHT[obj]
+                parts = object_parts(urdf)
             if split == "train" and a.size_spread > 0:
                 urdf, parts, scale = resized(obj, rng, tmp.name, (1 - a.size_spread / 2, 1 + a.size_spread / 2),
                                              (1 - a.size_spread, 1 + 2 * a.size_spread), i)
@@ -187,7 +206,7 @@ def main(argv=None):
             write_png_grey(os.path.join(a.out, name + "_mask.png"), mask)
             cam = scene.camera
             man.write(json.dumps(dict(index=i, image=name + ".png", mask=name + "_mask.png", object=obj, split=split,
-                                      seed=seed, height=h, scale=scale, region=list(region), camera=dict(fx=cam.fx, fy=cam.fy, cx=cam.cx, cy=cam.cy,
+                                      seed=seed, height=h, scale=scale, urdf=urdf, region=list(region), camera=dict(fx=cam.fx, fy=cam.fy, cx=cam.cx, cy=cam.cy,
                                                                        width=cam.width, height=cam.height),
                                       object_px=int((mask > 0).sum()), grasp_px=int((mask == 255).sum()))) + "\n")
             n += 1

@@ -1,7 +1,7 @@
 //! pincer_grasp_point: train, evaluate and apply the grasp-point classifiers (issue 5).
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
-use grasp_point::dataset::{self, ImageSamples};
+use grasp_point::dataset::{self, Balance, ImageSamples};
 use grasp_point::eval::{best, evaluate, in_truth, ObjectScore};
 use grasp_point::features::{FeatureParams, FEATURE_LEN, PATCH_PX};
 use grasp_point::model::{Kind, Model, TrainOptions};
@@ -45,8 +45,11 @@ enum Cmd {
         /// lr, svm or both
         #[arg(long, default_value = "both")] kind: String,
         #[arg(long, default_value_t = 1)] seed: u64,
-        /// cap on training patches per class (0 = all)
+        /// cap on training patches per class, in all (0 = all)
         #[arg(long, default_value_t = 3000)] max_per_class: usize,
+        /// classes balanced over all patches (the committed models) or within each object (each at most
+        /// max-per-class / objects; measured in the README's "Targets not yet met")
+        #[arg(long, value_enum, default_value_t = Balance::Global)] balance: Balance,
         #[arg(long, default_value_t = 5)] folds: i32,
         /// smallest gamma of the 5-point grid (gamma_min * gamma_step^k, k = 0..4)
         #[arg(long)] gamma_min: Option<f64>,
@@ -64,12 +67,14 @@ enum Cmd {
         /// the grasp pixel is the mean of this many best patches (the node's consensus_k)
         #[arg(long, default_value_t = 5)] consensus_k: usize,
     },
-    /// Features and labels as CSV (for the scikit-learn benches): split,object,image,label,f0..f59,u,v,x,y (u, v: the patch's pixel, the mean of its object pixels; x, y: its 10x10 cell's top-left corner; -1 on the balanced training rows)
+    /// Features and labels as CSV (for the scikit-learn benches): split,object,image,label,f0..f59,u,v,x,y,grasp_fraction (u, v: the patch's pixel, the mean of its object pixels; x, y: its 10x10 cell's top-left corner; grasp_fraction: the share of its object pixels in the grasp region)
     Export {
         #[arg(long)] data: PathBuf,
         #[arg(long)] out: PathBuf,
         #[arg(long, default_value_t = 1)] seed: u64,
         #[arg(long, default_value_t = 3000)] max_per_class: usize,
+        /// as for train
+        #[arg(long, value_enum, default_value_t = Balance::Global)] balance: Balance,
         #[command(flatten)] features: FeatureArgs,
     },
     /// Best grasp pixel of one image (the object found as the contour node finds it)
@@ -96,18 +101,20 @@ fn main() {
 fn run(cli: Cli) -> Result<()> {
     opencv::core::set_num_threads(1).ok();
     match cli.cmd {
-        Cmd::Train { data, out, kind, seed, max_per_class, folds, gamma_min, gamma_step, c_min, c_step, features } => {
+        Cmd::Train { data, out, kind, seed, max_per_class, balance, folds, gamma_min, gamma_step, c_min, c_step, features } => {
             let fp = features.params()?;
             let ks = kinds(&kind)?;
             let (images, skipped) = dataset::load(&data, &["train"], &fp, 50)?;
             if images.is_empty() { bail!("no training images in {}", data.display()); }
-            let (x, y, groups, objects) = dataset::balanced(&images.iter().collect::<Vec<_>>(), seed, max_per_class);
+            let dataset::Balanced { x, y, groups, objects, .. } = dataset::balanced(&images.iter().collect::<Vec<_>>(), seed, max_per_class, balance);
             let all: usize = images.iter().map(|s| s.labels.len()).sum();
             let pos: usize = images.iter().map(|s| s.labels.iter().filter(|&&l| l == 1).count()).sum();
-            eprintln!("train: {} images ({skipped} without an object), {all} patches, {pos} grasping points; balanced set {} patches of {}", images.len(), x.len(), objects.join(", "));
+            let per: Vec<String> = objects.iter().enumerate().map(|(g, o)| format!("{o} {}", groups.iter().filter(|&&h| h == g).count())).collect();
+            eprintln!("train: {} images ({skipped} without an object), {all} patches, {pos} grasping points; balanced ({}) set {} patches: {}",
+                      images.len(), if balance == Balance::Object { "per object" } else { "over all" }, x.len(), per.join(", "));
             let d = TrainOptions::default();
             let opts = TrainOptions { folds, gamma_min: gamma_min.unwrap_or(d.gamma_min), gamma_step: gamma_step.unwrap_or(d.gamma_step),
-                                      c_min: c_min.unwrap_or(d.c_min), c_step: c_step.unwrap_or(d.c_step), ..d };
+                                      c_min: c_min.unwrap_or(d.c_min), c_step: c_step.unwrap_or(d.c_step), balance, max_per_class, ..d };
             for (name, v) in [("gamma-min", opts.gamma_min), ("gamma-step", opts.gamma_step), ("c-min", opts.c_min), ("c-step", opts.c_step)] {
                 if !(v > 0.0) || !v.is_finite() { bail!("--{name} must be > 0, got {v}") }
             }
@@ -143,27 +150,26 @@ fn run(cli: Cli) -> Result<()> {
             eprintln!("wrote {}/report.md, results.json, examples.png", report.display());
             Ok(())
         }
-        Cmd::Export { data, out, seed, max_per_class, features } => {
+        Cmd::Export { data, out, seed, max_per_class, balance, features } => {
             let fp = features.params()?;
             let (images, _) = dataset::load(&data, &["train", "test", "novel"], &fp, 50)?;
             let tr: Vec<&ImageSamples> = images.iter().filter(|s| s.rec.split == "train").collect();
-            let (x, y, groups, objects) = dataset::balanced(&tr, seed, max_per_class);
+            let b = dataset::balanced(&tr, seed, max_per_class, balance);
             let mut f = std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("create {}", out.display()))?);
             write!(f, "split,object,image,label")?;
             for j in 0..FEATURE_LEN { write!(f, ",f{j}")?; }
-            writeln!(f, ",u,v,x,y")?;
-            for ((xi, yi), g) in x.iter().zip(&y).zip(&groups) {
-                write!(f, "balanced_train,{},-1,{yi}", objects[*g])?;
-                for v in xi { write!(f, ",{v}")?; }
-                writeln!(f, ",-1,-1,-1,-1")?;
-            }
+            writeln!(f, ",u,v,x,y,grasp_fraction")?;
+            let row = |f: &mut std::io::BufWriter<std::fs::File>, split: &str, s: &ImageSamples, k: usize| -> std::io::Result<()> {
+                let p = &s.patches[k];
+                write!(f, "{split},{},{},{}", s.rec.object, s.rec.index, s.labels[k])?;
+                for v in &s.feats[k] { write!(f, ",{v}")?; }
+                writeln!(f, ",{:.2},{:.2},{},{},{:.4}", p.u, p.v, p.x, p.y, s.fractions[k])
+            };
+            for &(im, k) in &b.refs { row(&mut f, "balanced_train", tr[im], k)?; }
             for s in images.iter().filter(|s| s.rec.split != "train") {
-                for ((xi, yi), p) in s.feats.iter().zip(&s.labels).zip(&s.patches) {
-                    write!(f, "{},{},{},{yi}", s.rec.split, s.rec.object, s.rec.index)?;
-                    for v in xi { write!(f, ",{v}")?; }
-                    writeln!(f, ",{:.2},{:.2},{},{}", p.u, p.v, p.x, p.y)?;
-                }
+                for k in 0..s.patches.len() { row(&mut f, &s.rec.split, s, k)?; }
             }
+            let x = &b.x;
             eprintln!("wrote {} ({} balanced training rows)", out.display(), x.len());
             Ok(())
         }
