@@ -6,40 +6,29 @@ A patch is labelled a grasping point when at least half of its object pixels are
 patch that holds both grasp and other object pixels has a label decided by a few pixels. This bench exports
 Pincer's features (`pincer_grasp_point export`), fits scikit-learn's RBF SVC at one setting (default: the
 committed model's C and gamma, read from its svm.json; scikit-learn reproduces Pincer's OpenCV SVM to within
-0.65 points, bench/grasp_point_sklearn.py) and splits each test and never-trained object's patches into
+0.08 points, bench/grasp_point_sklearn.py) and splits each test and never-trained object's patches into
 "edge" (its 10x10 box, in the truth mask, holds both grasp and other object pixels) and "inside" (only one kind),
 printing the balanced accuracy of each and the edge patches' share.
 
   python bench/grasp_point_boundary.py --data out/grasp_point/data [--models config/grasp_point] [--out F.json]
 """
-import argparse
 import json
 import os
 import sys
 
 import numpy as np
 
-from grasp_point_rows import balanced, export, export_options, manifest, read_png_grey, standardiser
+from grasp_point_rows import balanced, bench_parser, export, export_options, manifest, read_png_grey, sklearn_svc, standardiser
 
 PATCH = 10
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog=__doc__.split("\n\n", 1)[1])
-    ap.add_argument("--data", required=True, help="a dataset of python -m pincer_sim.grasp_dataset")
-    ap.add_argument("--models", default="config/grasp_point", help="where svm.json is (its C, gamma and feature options)")
+    ap = bench_parser(__doc__, "where svm.json is (its C, gamma and feature options)")
     ap.add_argument("--c", type=float, help="C instead of the model's")
     ap.add_argument("--gamma", type=float, help="gamma instead of the model's")
-    ap.add_argument("--out", help="write the table as JSON here too")
-    ap.add_argument("--bin", default=os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")))
     a = ap.parse_args()
-    try:
-        from sklearn.svm import SVC
-    except ImportError:
-        sys.exit("scikit-learn is not installed: run launch_scripts/setup")
-    if not os.path.exists(os.path.join(a.data, "manifest.jsonl")):
-        sys.exit(f"no dataset at {a.data} (write one with python -m pincer_sim.grasp_dataset --out {a.data})")
+    SVC = sklearn_svc(a.data)
     meta = json.load(open(os.path.join(a.models, "svm.json")))
     c, gm = a.c if a.c is not None else meta["c"], a.gamma if a.gamma is not None else meta["gamma"]
     rows = export(os.path.join(a.bin, "pincer_grasp_point"), a.data, export_options(meta))

@@ -13,7 +13,6 @@ for every margin.
 
   python bench/grasp_point_ignore.py --data out/grasp_point/data [--margins 0,0.2,0.35,0.5] [--out F.json]
 """
-import argparse
 import json
 import os
 import sys
@@ -21,32 +20,22 @@ import time
 
 import numpy as np
 
-from grasp_point_rows import balanced, export, export_options, standardiser
+from grasp_point_rows import balanced, bench_parser, export, export_options, sklearn_svc, standardiser
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog=__doc__.split("\n\n", 1)[1])
-    ap.add_argument("--data", required=True, help="a dataset of python -m pincer_sim.grasp_dataset")
-    ap.add_argument("--models", default="config/grasp_point", help="where svm.json is (its grid and export options)")
+    ap = bench_parser(__doc__, "where svm.json is (its grid and export options)")
     ap.add_argument("--margins", default="0,0.2,0.35,0.5", help="comma-separated margins; 0.5 leaves out every patch "
                     "holding both grasp and other object pixels")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--out", help="write the table as JSON here too")
-    ap.add_argument("--bin", default=os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")))
     a = ap.parse_args()
-    try:
-        from sklearn.svm import SVC
-    except ImportError:
-        sys.exit("scikit-learn is not installed: run launch_scripts/setup")
     try:
         margins = [float(m) for m in a.margins.split(",")]
     except ValueError:
         sys.exit(f"--margins: not a list of numbers: {a.margins}")
     if any(not 0 <= m <= 0.5 for m in margins):
         sys.exit("--margins: each must be in 0..0.5")
-    if not os.path.exists(os.path.join(a.data, "manifest.jsonl")):
-        sys.exit(f"no dataset at {a.data} (write one with python -m pincer_sim.grasp_dataset --out {a.data})")
+    SVC = sklearn_svc(a.data)
     meta = json.load(open(os.path.join(a.models, "svm.json")))
     o = meta["options"]
     cs = [o["c_min"] * o["c_step"] ** k for k in range(o["grid_points"])]

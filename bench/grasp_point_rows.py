@@ -1,9 +1,11 @@
 """Pincer's grasp-point features as arrays, for the scikit-learn benches: `pincer_grasp_point export` into a
 CSV (kept at `keep` when given, else in a temporary directory) and read back by column name."""
+import argparse
 import csv
 import json
 import os
 import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass
 
@@ -80,3 +82,26 @@ def read_png_grey(path):
     if m.ndim == 3:
         m = m[..., 0]
     return (m * 255).round().astype(int) if m.dtype != np.uint8 else m.astype(int)
+
+
+def bench_parser(doc, models_help):
+    """The options every scikit-learn bench on a saved model takes (--data, --models, --out, --bin), the usage from
+    the script's docstring."""
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=doc.split("\n\n", 1)[1])
+    ap.add_argument("--data", required=True, help="a dataset of python -m pincer_sim.grasp_dataset")
+    ap.add_argument("--models", default="config/grasp_point", help=models_help)
+    ap.add_argument("--out", help="write the table as JSON here too")
+    ap.add_argument("--bin", default=os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")))
+    return ap
+
+
+def sklearn_svc(data):
+    """scikit-learn's SVC, after checking it is installed and `data` holds a dataset (else a clear exit)."""
+    try:
+        from sklearn.svm import SVC
+    except ImportError:
+        sys.exit("scikit-learn is not installed: run launch_scripts/setup")
+    if not os.path.exists(os.path.join(data, "manifest.jsonl")):
+        sys.exit(f"no dataset at {data} (write one with python -m pincer_sim.grasp_dataset --out {data})")
+    return SVC

@@ -5,14 +5,18 @@ Exports the features with `pincer_grasp_point export` (the same balanced trainin
 every held-out / never-trained patch), fits scikit-learn's LogisticRegression and an RBF SVC whose C and gamma
 come from the same 5x5 grid with the same stratified k-fold search (GridSearchCV), evaluates the same way
 (class-balanced patch accuracy per object, grasp-point success), and prints both side by side with Pincer's
-`results.json` from `pincer_grasp_point evaluate`, plus the training-time ratio.
+`results.json` from `pincer_grasp_point evaluate`, plus the training-time ratio. Pincer's training is timed in the
+same run (`pincer_grasp_point train` with the saved models' options, into a temporary directory, so the machine
+and its load are the same for both); `--stored-times` uses the times saved with the models instead.
 
   python bench/grasp_point_sklearn.py --data out/grasp_point/data --models config/grasp_point --results docs/grasp_point/results.json
 """
 import argparse
 import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -28,6 +32,8 @@ def main(argv=None):
     ap.add_argument("--results", required=True, help="Pincer's results.json from `pincer_grasp_point evaluate` on the same data")
     ap.add_argument("--bin", default=os.path.join(os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")), "pincer_grasp_point"))
     ap.add_argument("--out", help="write the comparison as JSON here")
+    ap.add_argument("--stored-times", action="store_true", help="Pincer's training times as saved with the models, "
+                    "instead of training again in this run")
     a = ap.parse_args(argv)
     try:
         from sklearn.linear_model import LogisticRegression
@@ -59,8 +65,21 @@ def main(argv=None):
     gs = GridSearchCV(SVC(kernel="rbf"), grid, cv=LeaveOneGroupOut(), scoring="balanced_accuracy", n_jobs=1).fit(Xs[tr], y[tr], groups=obj[tr])
     t_svm = time.monotonic() - t0
     print(f"sklearn SVC grid search + refit in {t_svm:.2f} s (C {gs.best_params_['C']}, gamma {gs.best_params_['gamma']})", file=sys.stderr)
-    out = {"sklearn_lr_seconds": t_lr, "sklearn_svm_seconds": t_svm, "pincer_lr_seconds": lr_meta["train_seconds"],
-           "pincer_svm_seconds": svm_meta["train_seconds"], "sklearn_svm_params": gs.best_params_, "rows": []}
+    t_ours = {"lr": lr_meta["train_seconds"], "svm": svm_meta["train_seconds"]}
+    if not a.stored_times:
+        print("Pincer: training both classifiers again with the saved models' options, for the time ...", file=sys.stderr)
+        grid_opts = [f"--{k.replace('_', '-')}={o[k]}" for k in ("c_min", "c_step", "gamma_min", "gamma_step")]
+        with tempfile.TemporaryDirectory() as tmp:
+            subprocess.run([a.bin, "train", "--data", a.data, "--out", tmp, *export_options(svm_meta), *grid_opts], check=True,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=3600)
+            again = {k: json.load(open(os.path.join(tmp, f"{k}.json"))) for k in ("lr", "svm")}
+        if (again["svm"]["c"], again["svm"]["gamma"]) != (svm_meta["c"], svm_meta["gamma"]):
+            print(f"warning: training again chose C {again['svm']['c']}, gamma {again['svm']['gamma']}, not the saved "
+                  f"C {svm_meta['c']}, gamma {svm_meta['gamma']}: the models were trained on other data or options", file=sys.stderr)
+        t_ours = {k: again[k]["train_seconds"] for k in ("lr", "svm")}
+    out = {"sklearn_lr_seconds": t_lr, "sklearn_svm_seconds": t_svm, "pincer_lr_seconds": t_ours["lr"],
+           "pincer_svm_seconds": t_ours["svm"], "pincer_times": "stored with the models" if a.stored_times else "this run",
+           "sklearn_svm_params": gs.best_params_, "rows": []}
     print(f"\n| split | object | Pincer LR | sklearn LR | Pincer SVM | sklearn SVM (own grid search) | sklearn SVM (Pincer's C, gamma) | Pincer SVM grasp-point | sklearn SVM top patch is a grasp patch |")
     print("|---|---|---|---|---|---|---|---|---|")
     worst = 0.0
@@ -86,8 +105,8 @@ def main(argv=None):
               f"{100 * mine['svm']['balanced_accuracy']:.2f} % | {100 * theirs['svm']:.2f} % | {100 * theirs['same']:.2f} % | {100 * mine['svm']['grasp_success']:.1f} % | {100 * hits / max(1, n):.1f} % |")
     out["max_svm_accuracy_gap_points"] = 100 * worst
     print(f"\nlargest SVM accuracy gap at the same C and gamma: {100 * worst:.2f} points (sklearn's own search chose C {gs.best_params_['C']}, gamma {gs.best_params_['gamma']}; Pincer's C {svm_meta['c']}, gamma {svm_meta['gamma']})")
-    print(f"training time, Pincer / scikit-learn: LR {lr_meta['train_seconds']:.2f} s / {t_lr:.2f} s = {lr_meta['train_seconds'] / t_lr:.2f}x; "
-          f"SVM grid search {svm_meta['train_seconds']:.2f} s / {t_svm:.2f} s = {svm_meta['train_seconds'] / t_svm:.2f}x")
+    print(f"training time ({out['pincer_times']}), Pincer / scikit-learn: LR {t_ours['lr']:.2f} s / {t_lr:.2f} s = {t_ours['lr'] / t_lr:.2f}x; "
+          f"SVM grid search {t_ours['svm']:.2f} s / {t_svm:.2f} s = {t_ours['svm'] / t_svm:.2f}x")
     if a.out:
         with open(a.out, "w") as f:
             json.dump(out, f, indent=2)

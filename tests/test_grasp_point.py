@@ -158,6 +158,13 @@ def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path
     assert (report / "examples.png").stat().st_size > 10000
     md = open(report / "report.md").read()
     assert "Table I" in md and "Table II" in md and "77.34 %" in md
+    # scikit-learn on the same rows (the bench): within 1 point at Pincer's C and gamma, both timed here
+    sk = tmp_path / "sklearn.json"
+    run([sys.executable, os.path.join(ROOT, "bench", "grasp_point_sklearn.py"), "--data", str(slice_dir), "--models", str(models),
+         "--results", str(report / "results.json"), "--out", str(sk)])
+    sk = json.load(open(sk))
+    assert sk["max_svm_accuracy_gap_points"] <= 1.0 and len(sk["rows"]) == 7, sk
+    assert sk["pincer_times"] == "this run" and sk["pincer_svm_seconds"] > 0 and sk["sklearn_svm_seconds"] > 0
 
 
 def test_committed_models_on_images_they_never_saw(slice_dir, tmp_path):
