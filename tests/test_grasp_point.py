@@ -165,6 +165,19 @@ def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path
     sk = json.load(open(sk))
     assert sk["max_svm_accuracy_gap_points"] <= 1.0 and len(sk["rows"]) == 7, sk
     assert sk["pincer_times"] == "this run" and sk["pincer_svm_seconds"] > 0 and sk["sklearn_svm_seconds"] > 0
+    # the analysis benches on the same models: at margin 0 / the model's own setting they reproduce its accuracies
+    pincer = {(x["split"], x["object"]): x["balanced_accuracy"] for x in json.load(open(report / "results.json"))["svm"]}
+    ig = tmp_path / "ignore.json"
+    run([sys.executable, os.path.join(ROOT, "bench", "grasp_point_ignore.py"), "--data", str(slice_dir), "--models", str(models),
+         "--margins", "0,0.5", "--out", str(ig)])
+    ig = json.load(open(ig))
+    m0, m5 = ig["rows"]
+    assert (m0["c"], m0["gamma"]) == (svm["c"], svm["gamma"]) and m5["fit_rows"] < m0["fit_rows"], ig
+    assert all(abs(m0["objects"][o] - pincer[(sp, o)]) <= 0.01 for sp, o in pincer), (m0["objects"], pincer)
+    bd = tmp_path / "boundary.json"
+    run([sys.executable, os.path.join(ROOT, "bench", "grasp_point_boundary.py"), "--data", str(slice_dir), "--models", str(models), "--out", str(bd)])
+    bd = json.load(open(bd))["rows"]
+    assert len(bd) == 7 and all(abs(r["all"] - pincer[(r["split"], r["object"])]) <= 0.01 and 0 < r["edge_share"] < 1 for r in bd), bd
 
 
 def test_committed_models_on_images_they_never_saw(slice_dir, tmp_path):
