@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from grasp_point_rows import balanced, bench_parser, export, export_options, sklearn_svc, standardiser
+from grasp_point_rows import balanced, bench_parser, export, export_options, sklearn_svc, standardiser, svm_grid
 
 
 def main():
@@ -37,9 +37,7 @@ def main():
         sys.exit("--margins: each must be in 0..0.5")
     SVC = sklearn_svc(a.data)
     meta = json.load(open(os.path.join(a.models, "svm.json")))
-    o = meta["options"]
-    cs = [o["c_min"] * o["c_step"] ** k for k in range(o["grid_points"])]
-    gs = [o["gamma_min"] * o["gamma_step"] ** k for k in range(o["grid_points"])]
+    cs, gs = svm_grid(meta["options"])
     r = export(os.path.join(a.bin, "pincer_grasp_point"), a.data, export_options(meta))
     tr = r.train
     x, y, g, frac = r.fx[tr], r.lab[tr], r.obj[tr], r.frac[tr]
@@ -48,7 +46,7 @@ def main():
     table = []
     for m in margins:
         t0 = time.time()
-        keep = np.abs(frac - 0.5) >= m if m > 0 else np.ones(len(y), bool)
+        keep = np.abs(frac - 0.5) >= m
         pos, neg = np.flatnonzero(keep & (y == 1)), np.flatnonzero(keep & (y == 0))
         n = min(len(pos), len(neg))
         fit = np.sort(np.concatenate([rng.permutation(pos)[:n], rng.permutation(neg)[:n]]))

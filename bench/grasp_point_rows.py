@@ -69,6 +69,12 @@ def export_options(meta):
             + ["--balance", o.get("balance", "global"), "--max-per-class", str(o.get("max_per_class", meta["train_positives"]))])
 
 
+def svm_grid(options):
+    """The C and gamma values of a saved model's grid search (its `options`: c_min * c_step^k, k < grid_points)."""
+    return ([options["c_min"] * options["c_step"] ** k for k in range(options["grid_points"])],
+            [options["gamma_min"] * options["gamma_step"] ** k for k in range(options["grid_points"])])
+
+
 def manifest(data):
     """The dataset's manifest.jsonl as {image index: record}."""
     with open(os.path.join(data, "manifest.jsonl")) as f:

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from grasp_point_rows import export, export_options
+from grasp_point_rows import export, export_options, svm_grid
 
 
 def main(argv=None):
@@ -55,8 +55,8 @@ def main(argv=None):
     split, obj, img, y, X, tr = rows.split, rows.obj, rows.img, rows.lab, rows.fx, rows.train
     scaler = StandardScaler().fit(X[tr])
     Xs = scaler.transform(X)
-    grid = {"C": [o["c_min"] * o["c_step"] ** k for k in range(o["grid_points"])],
-            "gamma": [o["gamma_min"] * o["gamma_step"] ** k for k in range(o["grid_points"])]}
+    cs, gs = svm_grid(o)
+    grid = {"C": cs, "gamma": gs}
     t0 = time.monotonic()
     lr = LogisticRegression(max_iter=5000).fit(Xs[tr], y[tr])
     t_lr = time.monotonic() - t0

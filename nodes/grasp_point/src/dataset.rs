@@ -48,7 +48,8 @@ pub fn object_mask(bgr: &Mat, finder: &mut Finder) -> anyhow::Result<Result<(Mat
     }
 }
 
-/// Per patch of `patches`: (grasp pixels, object pixels) among its object pixels, with `truth`.
+/// Per patch of `patches`: (grasp pixels, object pixels) among its object pixels, with `truth`. A patch is a
+/// grasping point (label 1) when at least half of its object pixels are grasp pixels.
 fn grasp_counts(patches: &[Patch], object: &Mat, truth: &Mat) -> opencv::Result<Vec<(u32, u32)>> {
     patches.iter().map(|p| {
         let mut g = 0u32;
@@ -58,16 +59,6 @@ fn grasp_counts(patches: &[Patch], object: &Mat, truth: &Mat) -> opencv::Result<
         }
         Ok((g, p.object_px))
     }).collect()
-}
-
-/// Labels of `patches`: 1 when at least half of the patch's object pixels are grasp pixels of `truth`.
-pub fn labels(patches: &[Patch], object: &Mat, truth: &Mat) -> opencv::Result<Vec<i32>> {
-    Ok(grasp_counts(patches, object, truth)?.into_iter().map(|(g, n)| (2 * g >= n) as i32).collect())
-}
-
-/// The share of each patch's object pixels that are grasp pixels of `truth` (0 for a patch without object pixels).
-pub fn grasp_fractions(patches: &[Patch], object: &Mat, truth: &Mat) -> opencv::Result<Vec<f32>> {
-    Ok(grasp_counts(patches, object, truth)?.into_iter().map(|(g, n)| if n == 0 { 0.0 } else { g as f32 / n as f32 }).collect())
 }
 
 /// One image's labelled patches; `Ok(None)` when the contour node would not see an object in it.
@@ -83,8 +74,9 @@ pub fn image_samples(dir: &Path, rec: &Record, fp: &FeatureParams, finder: &mut 
     if truth.size()? != bgr.size()? { anyhow::bail!("{}: mask size differs from the image", rec.mask); }
     let Ok((object, _)) = object_mask(&bgr, finder)? else { return Ok(None) };
     let (patches, feats, _) = describe(&bgr, &object, fp)?;
-    let labels = labels(&patches, &object, &truth)?;
-    let fractions = grasp_fractions(&patches, &object, &truth)?;
+    let counts = grasp_counts(&patches, &object, &truth)?;
+    let labels = counts.iter().map(|&(g, n)| (2 * g >= n) as i32).collect();
+    let fractions = counts.iter().map(|&(g, n)| if n == 0 { 0.0 } else { g as f32 / n as f32 }).collect();
     Ok(Some(ImageSamples { rec: rec.clone(), patches, feats, labels, fractions, grasp: truth, object }))
 }
 
