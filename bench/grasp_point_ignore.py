@@ -9,7 +9,8 @@ with |share - 0.5| < m out of the fit (the classes rebalanced, seeded), while ev
 (scikit-learn's RBF SVC) is still scored leave-one-object-out on all of the held-out object's balanced patches,
 so the scores of different margins compare. The margin is chosen by that score alone, before the test and
 never-trained objects are looked at; their accuracies (on all of their patches, the usual measure) are printed
-for every margin.
+for every margin. It studies the elongated-footprint model (`svm.json`): only its training rows, and only the
+patches it scores (an object Pincer routes to its compact-footprint model is left out of the table).
 
   python bench/grasp_point_ignore.py --data out/grasp_point/data [--margins 0,0.2,0.35,0.5] [--out F.json]
 """
@@ -39,7 +40,8 @@ def main():
     meta = json.load(open(os.path.join(a.models, "svm.json")))
     cs, gs = svm_grid(meta["options"])
     r = export(os.path.join(a.bin, "pincer_grasp_point"), a.data, export_options(meta))
-    tr = r.train
+    el = r.route() == "elongated"
+    tr = r.train & el
     x, y, g, frac = r.fx[tr], r.lab[tr], r.obj[tr], r.frac[tr]
     groups = sorted(set(g))
     rng = np.random.default_rng(a.seed)
@@ -67,8 +69,8 @@ def main():
         svc = SVC(C=c, gamma=gm).fit(z(x[fit]), y[fit])
         per = {}
         for split in ("test", "novel"):
-            for ob in sorted(set(r.obj[r.split == split])):
-                k = (r.split == split) & (r.obj == ob)
+            for ob in sorted(set(r.shown[(r.split == split) & el])):
+                k = (r.split == split) & (r.shown == ob) & el
                 per[ob] = balanced(r.lab[k], svc.predict(z(r.fx[k])))
         row = dict(margin=m, fit_rows=int(len(fit)), c=c, gamma=gm, loo=loo, objects=per, seconds=time.time() - t0)
         table.append(row)

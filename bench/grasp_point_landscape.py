@@ -7,7 +7,8 @@ trained on; 88.42 % on today's, where the committed models give 88.77 %) on Pinc
 the leave-one-training-object-out balanced accuracy (what `pincer_grasp_point train` selects by) beside each
 never-trained object's balanced patch accuracy. Then, at --c/--gamma, a decision threshold chosen to maximise the
 leave-one-object-out score instead of 0. Shows whether any setting the selection could reach meets issue 5's
-90 % on every object.
+90 % on every object. It studies one SVM for every object (the elongated-footprint model's training rows), as
+Pincer had before its compact-footprint model.
 
   python bench/grasp_point_landscape.py --data out/grasp_point/data        (after . launch_scripts/env.sh)
 """
@@ -37,7 +38,8 @@ def main():
     if not os.path.isdir(a.data):
         sys.exit(f"no dataset at {a.data}: run launch_scripts/grasp_point_eval first")
     rows = export(a.bin, a.data)
-    split, obj, lab, fx, k = rows.split, rows.obj, rows.lab, rows.fx, rows.train
+    # the elongated-footprint model's rows: one SVM scores every novel object here, as before the compact model
+    split, obj, lab, fx, k = rows.split, rows.obj, rows.lab, rows.fx, rows.train & (rows.footprint == "elongated")
     x, y, g = fx[k], lab[k], obj[k]
     z = standardiser(x)
     novel = sorted(set(obj[split == "novel"]))

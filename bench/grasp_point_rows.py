@@ -22,10 +22,22 @@ class Rows:
     uv: np.ndarray     # the patch's pixel (the mean of its object pixels)
     cell: np.ndarray   # the top-left corner of the patch's 10x10 cell
     frac: np.ndarray   # the share of the patch's object pixels in the grasp region (lab is frac >= 0.5)
+    footprint: np.ndarray  # elongated | compact: which of Pincer's two models scores the patch
+    group: np.ndarray  # a training row's cross-validation group (object index, or fold for compact rows); -1 others
+    shown: np.ndarray  # the object as Pincer's report names it (martini_glass_standing for the standing glass)
 
     @property
     def train(self):
         return self.split == "balanced_train"
+
+    def footprints(self):
+        """The footprints with training rows: elongated, and compact when Pincer trained a compact model."""
+        return [f for f in ("elongated", "compact") if (self.train & (self.footprint == f)).any()]
+
+    def route(self):
+        """The model that scores each row, as Pincer's Classifier picks it: its footprint's, or the elongated
+        model when no compact one was trained."""
+        return np.where(np.isin(self.footprint, self.footprints()), self.footprint, "elongated")
 
 
 def export(tool, data, extra=(), keep=None):
@@ -45,7 +57,8 @@ def export(tool, data, extra=(), keep=None):
                 fx=np.array([[float(r[i]) for i in feats] for r in rows], dtype=np.float64),
                 uv=np.array([[float(r[col["u"]]), float(r[col["v"]])] for r in rows]),
                 cell=np.array([[int(r[col["x"]]), int(r[col["y"]])] for r in rows]),
-                frac=pick("grasp_fraction", float))
+                frac=pick("grasp_fraction", float), footprint=pick("footprint", str), group=pick("group", int),
+                shown=pick("shown_as", str))
 
 
 def balanced(t, p):
@@ -61,12 +74,39 @@ def standardiser(x):
 
 def export_options(meta):
     """The export options that reproduce a saved model's training rows (its svm.json / lr.json): its descriptor
-    options, how its rows were balanced and its cap per class (models saved before those were recorded: over
-    all patches, the cap being its positives)."""
+    options, how its rows were balanced, its cap per class (models saved before those were recorded: over all
+    patches, the cap being its positives) and its folds (the compact-footprint rows' groups)."""
     f, o = meta["features"], meta.get("options", {})
     return ((["--compact-ratio", str(f["compact_ratio"])] if f.get("compact_ratio") else [])
             + (["--centred-bins"] if f.get("centred_bins") else [])
-            + ["--balance", o.get("balance", "global"), "--max-per-class", str(o.get("max_per_class", meta["train_positives"]))])
+            + ["--balance", o.get("balance", "global"), "--max-per-class", str(o.get("max_per_class", meta["train_positives"])),
+               "--folds", str(o.get("folds", 5))])
+
+
+def load_models(models):
+    """{footprint: {"svm": svm.json, "lr": lr.json}} of a saved model directory: elongated, plus compact when
+    svm_compact.json is there (the compact-footprint model)."""
+    out = {}
+    for fp, suffix in (("elongated", ""), ("compact", "_compact")):
+        if os.path.exists(os.path.join(models, f"svm{suffix}.json")):
+            out[fp] = {k: json.load(open(os.path.join(models, f"{k}{suffix}.json"))) for k in ("svm", "lr")}
+    if "elongated" not in out:
+        sys.exit(f"missing {os.path.join(models, 'svm.json')} (train with pincer_grasp_point train)")
+    return out
+
+
+def fit_footprints(rows, metas, SVC, c=None, gamma=None):
+    """Pincer's SVM of each footprint (`load_models`) fitted again with scikit-learn on its own training rows, at
+    its C and gamma (or `c`, `gamma` for every footprint): the predictions for every row, each by the model its
+    footprint selects, as Pincer scores it."""
+    pred = np.zeros(len(rows.lab), dtype=int)
+    for fp in rows.footprints():
+        meta = metas[fp]["svm"]
+        t, at = rows.train & (rows.footprint == fp), rows.route() == fp
+        z = standardiser(rows.fx[t])
+        m = SVC(C=meta["c"] if c is None else c, gamma=meta["gamma"] if gamma is None else gamma).fit(z(rows.fx[t]), rows.lab[t])
+        pred[at] = m.predict(z(rows.fx[at]))
+    return pred
 
 
 def svm_grid(options):

@@ -3,9 +3,11 @@
 
 Exports the features with `pincer_grasp_point export` (the same balanced training rows Pincer trains on, and
 every held-out / never-trained patch), fits scikit-learn's LogisticRegression and an RBF SVC whose C and gamma
-come from the same 5x5 grid with the same stratified k-fold search (GridSearchCV), evaluates the same way
+come from the same 5x5 grid with the same leave-one-object-out search (GridSearchCV), evaluates the same way
 (class-balanced patch accuracy per object, grasp-point success), and prints both side by side with Pincer's
-`results.json` from `pincer_grasp_point evaluate`, plus the training-time ratio. Pincer's training is timed in the
+`results.json` from `pincer_grasp_point evaluate`, plus the training-time ratio. Like Pincer, it fits one pair of
+models per footprint (elongated, and compact when Pincer has a compact-footprint model), each scoring the patches
+Pincer's export routes to it; the compact SVC's grid search folds by image as Pincer's does. Pincer's training is timed in the
 same run (`pincer_grasp_point train` with the saved models' options, into a temporary directory, so the machine
 and its load are the same for both); `--stored-times` uses the times saved with the models instead.
 
@@ -21,7 +23,7 @@ import time
 
 import numpy as np
 
-from grasp_point_rows import export, export_options, svm_grid
+from grasp_point_rows import export, export_options, load_models, svm_grid
 
 
 def main(argv=None):
@@ -43,52 +45,67 @@ def main(argv=None):
         from sklearn.svm import SVC
     except ImportError:
         sys.exit("scikit-learn is not installed: run launch_scripts/setup (it is in launch_scripts/requirements.txt)")
-    for p in (a.results, os.path.join(a.models, "svm.json"), a.bin):
+    for p in (a.results, a.bin):
         if not os.path.exists(p):
             sys.exit(f"missing {p}")
-    svm_meta = json.load(open(os.path.join(a.models, "svm.json")))
-    lr_meta = json.load(open(os.path.join(a.models, "lr.json")))
+    metas = load_models(a.models)
+    svm_meta = metas["elongated"]["svm"]
     ours = json.load(open(a.results))
     o = svm_meta["options"]
     print("exporting features ...", file=sys.stderr)
     rows = export(a.bin, a.data, export_options(svm_meta))
-    split, obj, img, y, X, tr = rows.split, rows.obj, rows.img, rows.lab, rows.fx, rows.train
-    scaler = StandardScaler().fit(X[tr])
-    Xs = scaler.transform(X)
-    cs, gs = svm_grid(o)
-    grid = {"C": cs, "gamma": gs}
-    t0 = time.monotonic()
-    lr = LogisticRegression(max_iter=5000).fit(Xs[tr], y[tr])
-    t_lr = time.monotonic() - t0
-    print(f"sklearn LR trained in {t_lr:.2f} s; grid search {len(grid['C'])}x{len(grid['gamma'])}, leave-one-object-out ...", file=sys.stderr)
-    t0 = time.monotonic()
-    gs = GridSearchCV(SVC(kernel="rbf"), grid, cv=LeaveOneGroupOut(), scoring="balanced_accuracy", n_jobs=1).fit(Xs[tr], y[tr], groups=obj[tr])
-    t_svm = time.monotonic() - t0
-    print(f"sklearn SVC grid search + refit in {t_svm:.2f} s (C {gs.best_params_['C']}, gamma {gs.best_params_['gamma']})", file=sys.stderr)
-    t_ours = {"lr": lr_meta["train_seconds"], "svm": svm_meta["train_seconds"]}
+    split, img, y, X, tr, shown = rows.split, rows.img, rows.lab, rows.fx, rows.train, rows.shown
+    if set(rows.footprints()) != set(metas):
+        sys.exit(f"the export has training rows for {rows.footprints()}, the models are {sorted(metas)}: trained on other data?")
+    # one model per footprint, as Pincer has (model.rs, Classifier): each scores the patches its footprint routes to it
+    scores = {k: np.zeros(len(y)) for k in ("lr", "svm")}
+    preds = {k: np.zeros(len(y), dtype=int) for k in ("lr", "svm", "same")}
+    t_lr = t_svm = 0.0
+    params = {}
+    for fp in rows.footprints():
+        meta = metas[fp]["svm"]
+        t_fp, at = tr & (rows.footprint == fp), rows.route() == fp
+        scaler = StandardScaler().fit(X[t_fp])
+        Xt, Xa = scaler.transform(X[t_fp]), scaler.transform(X[at])
+        cs, gs = svm_grid(meta["options"])
+        t0 = time.monotonic()
+        lr = LogisticRegression(max_iter=5000).fit(Xt, y[t_fp])
+        t_lr += time.monotonic() - t0
+        how = "leave-one-object-out" if fp == "elongated" else f"{meta['options']['folds']} folds by image"
+        print(f"{fp}: sklearn LR fitted; grid search {len(cs)}x{len(gs)}, {how} ...", file=sys.stderr)
+        t0 = time.monotonic()
+        search = GridSearchCV(SVC(kernel="rbf"), {"C": cs, "gamma": gs}, cv=LeaveOneGroupOut(), scoring="balanced_accuracy",
+                              n_jobs=1).fit(Xt, y[t_fp], groups=rows.group[t_fp])
+        t_svm += time.monotonic() - t0
+        params[fp] = search.best_params_
+        print(f"{fp}: sklearn SVC grid search + refit (C {search.best_params_['C']}, gamma {search.best_params_['gamma']}; "
+              f"Pincer's C {meta['c']}, gamma {meta['gamma']})", file=sys.stderr)
+        # and at Pincer's own chosen C and gamma: the same algorithm (libsvm) on the same data should agree
+        same = SVC(kernel="rbf", C=meta["c"], gamma=meta["gamma"]).fit(Xt, y[t_fp])
+        scores["lr"][at], scores["svm"][at] = lr.decision_function(Xa), search.best_estimator_.decision_function(Xa)
+        preds["lr"][at], preds["svm"][at], preds["same"][at] = lr.predict(Xa), search.best_estimator_.predict(Xa), same.predict(Xa)
+    t_ours = {k: sum(metas[fp][k]["train_seconds"] for fp in metas) for k in ("lr", "svm")}
     if not a.stored_times:
         print("Pincer: training both classifiers again with the saved models' options, for the time ...", file=sys.stderr)
         grid_opts = [f"--{k.replace('_', '-')}={o[k]}" for k in ("c_min", "c_step", "gamma_min", "gamma_step")]
         with tempfile.TemporaryDirectory() as tmp:
             subprocess.run([a.bin, "train", "--data", a.data, "--out", tmp, *export_options(svm_meta), *grid_opts], check=True,
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=3600)
-            again = {k: json.load(open(os.path.join(tmp, f"{k}.json"))) for k in ("lr", "svm")}
-        if (again["svm"]["c"], again["svm"]["gamma"]) != (svm_meta["c"], svm_meta["gamma"]):
-            print(f"warning: training again chose C {again['svm']['c']}, gamma {again['svm']['gamma']}, not the saved "
-                  f"C {svm_meta['c']}, gamma {svm_meta['gamma']}: the models were trained on other data or options", file=sys.stderr)
-        t_ours = {k: again[k]["train_seconds"] for k in ("lr", "svm")}
+            again = load_models(tmp)
+        for fp in metas:
+            s_, m_ = again.get(fp, {}).get("svm", {}), metas[fp]["svm"]
+            if (s_.get("c"), s_.get("gamma")) != (m_["c"], m_["gamma"]):
+                print(f"warning: training again chose C {s_.get('c')}, gamma {s_.get('gamma')} for {fp} footprints, not the saved "
+                      f"C {m_['c']}, gamma {m_['gamma']}: the models were trained on other data or options", file=sys.stderr)
+        t_ours = {k: sum(again[fp][k]["train_seconds"] for fp in again) for k in ("lr", "svm")}
     out = {"sklearn_lr_seconds": t_lr, "sklearn_svm_seconds": t_svm, "pincer_lr_seconds": t_ours["lr"],
            "pincer_svm_seconds": t_ours["svm"], "pincer_times": "stored with the models" if a.stored_times else "this run",
-           "sklearn_svm_params": gs.best_params_, "rows": []}
+           "sklearn_svm_params": params.get("elongated"), "sklearn_svm_params_by_footprint": params, "rows": []}
     print(f"\n| split | object | Pincer LR | sklearn LR | Pincer SVM | sklearn SVM (own grid search) | sklearn SVM (Pincer's C, gamma) | Pincer SVM grasp-point | sklearn SVM top patch is a grasp patch |")
     print("|---|---|---|---|---|---|---|---|---|")
     worst = 0.0
-    # and at Pincer's own chosen C and gamma: the same algorithm (libsvm) on the same data should agree
-    same = SVC(kernel="rbf", C=svm_meta["c"], gamma=svm_meta["gamma"]).fit(Xs[tr], y[tr])
-    scores = {"lr": lr.decision_function(Xs), "svm": gs.best_estimator_.decision_function(Xs)}
-    preds = {"lr": lr.predict(Xs), "svm": gs.best_estimator_.predict(Xs), "same": same.predict(Xs)}
-    for (sp, ob) in sorted({(s, b) for s, b in zip(split, obj) if s != "balanced_train"}):
-        m = (split == sp) & (obj == ob)
+    for (sp, ob) in sorted({(s, b) for s, b in zip(split, shown) if s != "balanced_train"}):
+        m = (split == sp) & (shown == ob)
         mine = {k: next(r for r in ours[k] if r["split"] == sp and r["object"] == ob) for k in ("lr", "svm")}
         theirs = {k: balanced_accuracy_score(y[m], preds[k][m]) for k in ("lr", "svm", "same")}
         # grasp-point success: the top-scored patch of each image is a grasping point (its label), a proxy for
@@ -104,8 +121,9 @@ def main(argv=None):
         print(f"| {sp} | {ob} | {100 * mine['lr']['balanced_accuracy']:.2f} % | {100 * theirs['lr']:.2f} % | "
               f"{100 * mine['svm']['balanced_accuracy']:.2f} % | {100 * theirs['svm']:.2f} % | {100 * theirs['same']:.2f} % | {100 * mine['svm']['grasp_success']:.1f} % | {100 * hits / max(1, n):.1f} % |")
     out["max_svm_accuracy_gap_points"] = 100 * worst
-    print(f"\nlargest SVM accuracy gap at the same C and gamma: {100 * worst:.2f} points (sklearn's own search chose C {gs.best_params_['C']}, gamma {gs.best_params_['gamma']}; Pincer's C {svm_meta['c']}, gamma {svm_meta['gamma']})")
-    print(f"training time ({out['pincer_times']}), Pincer / scikit-learn: LR {t_ours['lr']:.2f} s / {t_lr:.2f} s = {t_ours['lr'] / t_lr:.2f}x; "
+    chosen = "; ".join(f"{fp} C {p['C']}, gamma {p['gamma']} (Pincer's C {metas[fp]['svm']['c']}, gamma {metas[fp]['svm']['gamma']})" for fp, p in params.items())
+    print(f"\nlargest SVM accuracy gap at the same C and gamma: {100 * worst:.2f} points (sklearn's own search chose {chosen})")
+    print(f"training time ({out['pincer_times']}, both footprints), Pincer / scikit-learn: LR {t_ours['lr']:.2f} s / {t_lr:.2f} s = {t_ours['lr'] / t_lr:.2f}x; "
           f"SVM grid search {t_ours['svm']:.2f} s / {t_svm:.2f} s = {t_ours['svm'] / t_svm:.2f}x")
     if a.out:
         with open(a.out, "w") as f:

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Issue 5's cylinder target under two label rules and three descriptor variants, on several dataset seeds
-(analysis, not model selection: nothing here changes the committed models).
+(analysis, not model selection: nothing here changes the committed models). One SVM for every footprint, as
+Pincer had before its compact-footprint model: the datasets have no standing martini glass.
 
 For each seed it renders the dataset twice (`pincer_sim.grasp_dataset --compact-rule inner60 | band`: the grasp
 region of a compact footprint, see grasp_region in urdf/generate_objects.py) and exports Pincer's features three
@@ -73,7 +74,7 @@ def main():
             data = os.path.join(a.out, f"seed{seed}_{rule}{tag}")
             if not os.path.exists(os.path.join(data, "manifest.jsonl")):
                 print(f"[variants] dataset seed {seed}, compact rule {rule} -> {data} ({time.monotonic() - t0:.0f} s)", file=sys.stderr, flush=True)
-                subprocess.run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", data, "--seed", str(seed), "--compact-rule", rule, "--train", str(a.train),
+                subprocess.run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", data, "--seed", str(seed), "--compact-rule", rule, "--standing-train", "0", "--standing-test", "0", "--train", str(a.train),
                                 "--ik", os.path.join(a.bin, "pincer_ik")], check=True, stderr=subprocess.DEVNULL, timeout=3600)
         for name, rule, opts in VARIANTS:
             if a.only and name.split(" (")[0] not in a.only.split(","):

@@ -5,7 +5,7 @@ grasp_point:
     input_image: /pincer/camera/image
     observation_topic: /pincer/object/observation
     candidates_topic: /pincer/grasp/candidates
-    model_dir: config/grasp_point     # lr.json, svm.json + svm.yml (pincer_grasp_point train writes them)
+    model_dir: config/grasp_point     # lr.json, svm.json + svm.yml, and the compact-footprint models lr_compact.json, svm_compact.* (pincer_grasp_point train writes them)
     classifier: svm                   # svm | lr
     top_k: 5                          # candidates published per frame, best first
     consensus_k: 5                    # the grasp pixel is the mean of this many best candidates' pixels

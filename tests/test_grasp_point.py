@@ -1,7 +1,7 @@
 """Grasp-point classification (issue 5): a small seeded slice of the dataset, trained and evaluated end to end,
 the committed models on images they never saw, and the grasp_point node over DDS on the live camera stream.
 
-The full evaluation (560 images, Tables I and II) is `launch_scripts/grasp_point_eval`; this is its seeded slice."""
+The full evaluation (630 images, Tables I and II) is `launch_scripts/grasp_point_eval`; this is its seeded slice."""
 import json
 import math
 import os
@@ -26,7 +26,7 @@ def slice_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("grasp_data")
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "nodes", "sim_bridge"))
     run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(d), "--seed", "7", "--train", "10", "--test", "3",
-         "--novel", "5", "--ik", os.path.join(BIN, "pincer_ik")], env=env)
+         "--novel", "5", "--standing-train", "5", "--standing-test", "3", "--ik", os.path.join(BIN, "pincer_ik")], env=env)
     return d
 
 
@@ -92,7 +92,8 @@ def test_the_band_compact_rule_and_the_export_options(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "nodes", "sim_bridge"))
     d = tmp_path / "data"
     run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(d), "--seed", "3", "--train", "0", "--test", "0", "--novel", "2",
-         "--novel-objects", "cylinder,stapler", "--compact-rule", "band", "--ik", os.path.join(BIN, "pincer_ik")], env=env)
+         "--novel-objects", "cylinder,stapler", "--compact-rule", "band", "--standing-train", "0", "--standing-test", "0",
+         "--ik", os.path.join(BIN, "pincer_ik")], env=env)
     recs = [json.loads(l) for l in open(d / "manifest.jsonl")]
     for r in recs:
         share = r["grasp_px"] / r["object_px"]
@@ -105,8 +106,11 @@ def test_the_band_compact_rule_and_the_export_options(tmp_path):
         out = tmp_path / f"f{len(opts)}.csv"
         run([TOOL, "export", "--data", str(d), "--out", str(out)] + opts)
         rows = [l.split(",") for l in open(out).read().splitlines()]
-        assert rows[0][:4] == ["split", "object", "image", "label"] and rows[0][-5:] == ["u", "v", "x", "y", "grasp_fraction"]
-        assert len(rows[0]) == 69
+        assert rows[0][:4] == ["split", "object", "image", "label"]
+        assert rows[0][-8:] == ["u", "v", "x", "y", "grasp_fraction", "footprint", "group", "shown_as"] and len(rows[0]) == 72
+        # no training images here, so no compact model: the cylinder's patches are still marked as a compact footprint
+        assert {r[69] for r in rows[1:] if r[1] == "cylinder"} == {"compact"} and {r[69] for r in rows[1:] if r[1] == "stapler"} == {"elongated"}
+        assert all(r[70] == "-1" and r[71] == r[1] for r in rows[1:])
         test = [r for r in rows[1:] if r[0] != "balanced_train"]
         assert len(test) > 20 and all(0 <= float(r[64]) < 640 and 0 <= float(r[65]) < 400 for r in test)
         # the patch's pixel (the mean of its object pixels) lies in its 10x10 cell
@@ -121,23 +125,36 @@ def test_the_band_compact_rule_and_the_export_options(tmp_path):
 
 
 def test_a_standing_martini_glass_is_a_compact_training_pose(tmp_path):
-    """`--upright-share` (README, "Targets not yet met"): that share of the martini glass's training and held-out
-    images shows it standing on its foot, a compact footprint labelled by the compact rule; never-trained objects
-    are untouched, and a share with size randomisation is refused."""
+    """`--standing-train N --standing-test M` add images of the martini glass standing on its foot after all the
+    others, which stay as they were (image for image); a standing glass is a compact footprint labelled by the
+    disc rule, with round parts. `--upright-share` (docs/grasp_point/history.md) instead turns that share of its
+    lying images into standing ones; never-trained objects are untouched, and a share with size randomisation
+    is refused."""
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "nodes", "sim_bridge"))
-    d = tmp_path / "data"
-    run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(d), "--seed", "3", "--train", "2", "--test", "2", "--novel", "1",
-         "--objects", "martini_glass", "--novel-objects", "cylinder", "--upright-share", "0.5", "--ik", os.path.join(BIN, "pincer_ik")], env=env)
-    recs = [json.loads(l) for l in open(d / "manifest.jsonl")]
-    glass = [r for r in recs if r["object"] == "martini_glass"]
+    base = ["--seed", "3", "--train", "2", "--test", "2", "--novel", "1", "--objects", "martini_glass", "--novel-objects", "cylinder",
+            "--ik", os.path.join(BIN, "pincer_ik")]
+    gen = lambda d, *extra: run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(d), *base, *extra], env=env)
+    gen(tmp_path / "lying", "--standing-train", "0", "--standing-test", "0")
+    gen(tmp_path / "added", "--standing-train", "2", "--standing-test", "1")
+    gen(tmp_path / "share", "--standing-train", "0", "--standing-test", "0", "--upright-share", "0.5")
+    man = lambda d: [json.loads(l) for l in open(tmp_path / d / "manifest.jsonl")]
+    lying, added, share = man("lying"), man("added"), man("share")
+    assert [(r["split"], r["urdf"]) for r in added[len(lying):]] == [("train", "martini_glass_upright")] * 2 + [("test", "martini_glass_upright")]
+    for a, b in zip(lying, added):
+        assert a == b
+        for f in (a["image"], a["mask"]):
+            assert open(tmp_path / "lying" / f, "rb").read() == open(tmp_path / "added" / f, "rb").read(), f
+    glass = [r for r in share if r["object"] == "martini_glass"]
     assert [r["urdf"] for r in glass] == ["martini_glass", "martini_glass_upright"] * 2, glass
-    for r in glass:
+    for r in glass + added[len(lying):]:
         if r["urdf"] == "martini_glass_upright":  # the 72 mm bowl from above: the inner 60 % of its radius
             assert r["region"][0] == "disc" and abs(r["region"][3] - 0.3 * 0.072) < 1e-9, r
         else:
             assert r["region"][0] == "band", r
         assert 0.05 < r["grasp_px"] / r["object_px"] < 0.5, r
-    assert [r["urdf"] for r in recs if r["object"] == "cylinder"] == ["cylinder"]
+    assert [r["urdf"] for r in share if r["object"] == "cylinder"] == ["cylinder"]
+    urdf = open(os.path.join(ROOT, "urdf", "objects", "martini_glass_upright.urdf")).read()
+    assert urdf.count("<cylinder") == 2 * 7 and "<box" not in urdf, "foot, stem and 5 bowl steps are discs (visual + collision)"
     p = subprocess.run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(tmp_path / "x"), "--upright-share", "0.5",
                         "--size-spread", "0.3"], env=env, capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "--upright-share needs --size-spread 0" in p.stderr
@@ -148,6 +165,11 @@ def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path
     out = run([TOOL, "train", "--data", str(slice_dir), "--out", str(models), "--max-per-class", "400"])
     assert "grid search: C 5/5 done" in out.stderr and "leave-one-object-out" in out.stderr
     svm = json.load(open(models / "svm.json"))
+    # the standing glasses (the disc rule's 5 training images) train the compact-footprint models, 5 folds by image
+    assert "5 images labelled by the compact footprints' disc rule" in out.stderr and "40 labelled by the band rule" in out.stderr
+    compact = json.load(open(models / "svm_compact.json"))
+    assert compact["footprint"] == "compact" and "footprint" not in svm and (models / "lr_compact.json").is_file()
+    assert svm["train_samples"] <= 800 and compact["train_samples"] <= 800
     assert svm["c"] in [0.1 * 10 ** k for k in range(5)] or any(abs(svm["c"] - 0.1 * 10 ** k) < 1e-9 for k in range(5))
     run([TOOL, "evaluate", "--data", str(slice_dir), "--models", str(models), "--report", str(report)])
     r = results(report)
@@ -157,13 +179,18 @@ def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path
     assert np.mean(novel) > 0.65, novel  # 40 training images here (the full run: 89-95 %); chance is 0.5
     assert (report / "examples.png").stat().st_size > 10000
     md = open(report / "report.md").read()
-    assert "Table I" in md and "Table II" in md and "77.34 %" in md
+    assert "Table I" in md and "Table II" in md and "77.34 %" in md and "compact-footprint models" in md
+    # the cylinder (a disc from above) is routed to the compact model, the stapler and screwdriver are not
+    routed = {o: r[("svm", "novel", o)]["compact_images"] for o in ("screwdriver", "cylinder", "stapler")}
+    assert routed == {"screwdriver": 0, "cylinder": 5, "stapler": 0}, routed
+    assert r[("svm", "test", "martini_glass_standing")]["compact_images"] >= 2
     # scikit-learn on the same rows (the issue's bench): within 1 point at Pincer's C and gamma, both timed here
     sk = tmp_path / "sklearn.json"
     run([sys.executable, os.path.join(ROOT, "bench", "grasp_point_sklearn.py"), "--data", str(slice_dir), "--models", str(models),
          "--results", str(report / "results.json"), "--out", str(sk)])
     sk = json.load(open(sk))
-    assert sk["max_svm_accuracy_gap_points"] <= 1.0 and len(sk["rows"]) == 7, sk
+    assert sk["max_svm_accuracy_gap_points"] <= 1.0 and len(sk["rows"]) == 8, sk
+    assert set(sk["sklearn_svm_params_by_footprint"]) == {"elongated", "compact"}, sk
     assert sk["pincer_times"] == "this run" and sk["pincer_svm_seconds"] > 0 and sk["sklearn_svm_seconds"] > 0
     # the analysis benches on the same models: at margin 0 / the model's own setting they reproduce its accuracies
     pincer = {(x["split"], x["object"]): x["balanced_accuracy"] for x in json.load(open(report / "results.json"))["svm"]}
@@ -173,18 +200,20 @@ def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path
     ig = json.load(open(ig))
     m0, m5 = ig["rows"]
     assert (m0["c"], m0["gamma"]) == (svm["c"], svm["gamma"]) and m5["fit_rows"] < m0["fit_rows"], ig
-    assert all(abs(m0["objects"][o] - pincer[(sp, o)]) <= 0.01 for sp, o in pincer), (m0["objects"], pincer)
+    # it studies the elongated model alone: the objects that model scores entirely
+    alone = {(sp, o) for sp, o in pincer if r[("svm", sp, o)]["compact_images"] == 0}
+    assert len(alone) >= 5 and all(abs(m0["objects"][o] - pincer[(sp, o)]) <= 0.01 for sp, o in alone), (m0["objects"], pincer)
     bd = tmp_path / "boundary.json"
     run([sys.executable, os.path.join(ROOT, "bench", "grasp_point_boundary.py"), "--data", str(slice_dir), "--models", str(models), "--out", str(bd)])
     bd = json.load(open(bd))["rows"]
-    assert len(bd) == 7 and all(abs(r["all"] - pincer[(r["split"], r["object"])]) <= 0.01 and 0 < r["edge_share"] < 1 for r in bd), bd
+    assert len(bd) == 8 and all(abs(r["all"] - pincer[(r["split"], r["object"])]) <= 0.01 and 0 < r["edge_share"] < 1 for r in bd), bd
 
 
 def test_committed_models_on_images_they_never_saw(slice_dir, tmp_path):
     """config/grasp_point was trained on seed 1's training split; seed 7's held-out and novel images are new."""
     run([TOOL, "evaluate", "--data", str(slice_dir), "--models", MODELS, "--report", str(tmp_path)])
     r = results(tmp_path)
-    for o in ("pencil", "thick_pencil", "eraser", "martini_glass", "screwdriver", "cylinder", "stapler"):
+    for o in ("pencil", "thick_pencil", "eraser", "martini_glass", "martini_glass_standing", "screwdriver", "cylinder", "stapler"):
         split = "novel" if o in ("screwdriver", "cylinder", "stapler") else "test"
         assert r[("svm", split, o)]["balanced_accuracy"] > 0.80, (o, r[("svm", split, o)])
     hits = sum(r[("svm", "novel", o)]["grasp_hits"] for o in ("screwdriver", "cylinder", "stapler"))
@@ -206,7 +235,9 @@ def test_bad_inputs_give_clear_errors(tmp_path):
 
 def test_grasp_point_node_on_the_live_stream(probe):
     """Over DDS: grasp_point scores the live frames and projection back-projects its best candidate; the grasp
-    lands in the object's true grasp region (judged in the object's own frame from the simulator's pose)."""
+    lands in the object's true grasp region (judged in the object's own frame from the simulator's pose). The
+    cylinder, a compact footprint, is scored by the compact-footprint model (the node's diagnostics count it)."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from pincer_msgs.msg import GraspCandidates, GraspTarget
     from pincer_msgs.srv import ResetScene
     from sensor_msgs.msg import JointState
@@ -221,6 +252,9 @@ def test_grasp_point_node_on_the_live_stream(probe):
         probe.node.create_subscription(GraspCandidates, "/pincer/grasp/candidates", cands.append, 10)
         probe.node.create_subscription(GraspTarget, "/pincer/grasp/target", targets.append, 10)
         probe.node.create_subscription(JointState, "/robot/joint_states", js.append, 10)
+        compact = []  # grasp_point's count of frames its compact-footprint model scored, as its diagnostics report it
+        probe.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: compact.extend(
+            int(dict((v.key, v.value) for v in st.values)["compact_frames"]) for st in m.status if st.name == "grasp_point: candidates"), 50)
         pub = probe.node.create_publisher(JointTrajectory, "/robot/limb/right/joint_command", 10)
         reset = probe.node.create_client(ResetScene, "/sim/reset")
         assert probe.spin(40, lambda: reset.service_is_ready() and len(cands) > 0), {n: "".join(g.lines[n][-8:]) for n in nodes}
@@ -240,8 +274,10 @@ def test_grasp_point_node_on_the_live_stream(probe):
             pub.publish(trajectory(names, joints, 2.0))
             assert probe.spin(15, lambda: reached(js, names, joints)), f"{obj}: arm did not reach the view"
             probe.spin(1.0)
-            cands.clear(); targets.clear()
+            cands.clear(); targets.clear(); compact.clear()
             assert probe.spin(10, lambda: len(targets) >= 3 and len(cands) >= 3), (len(targets), len(cands))
+            if obj == "cylinder":
+                assert probe.spin(5, lambda: len(compact) >= 2 and compact[-1] > compact[0]), f"no frame scored by the compact model: {compact}"
             c, t = cands[-1], targets[-1]
             assert c.classifier == "svm" and c.patch_px == 10 and c.patches > 5 and len(c.candidates) == 5
             assert all(a.score >= b.score for a, b in zip(c.candidates, c.candidates[1:]))

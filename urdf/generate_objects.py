@@ -37,9 +37,11 @@ OBJECTS = {
         for k, w in enumerate((0.016, 0.030, 0.044, 0.058, 0.072))]),
 }
 
-def upright(parts):
+def upright(parts, round_=False):
     """The parts of an object lying with its long axis along x, stood on the end at x_min: x becomes z (up),
-    y stays y and z becomes x, the bottom at z = 0 (the footprint centred on the origin)."""
+    y stays y and z becomes x, the bottom at z = 0 (the footprint centred on the origin). round_: each part of
+    square cross-section becomes a cylinder of that width (a lathe-turned object, as a glass is, whose lying
+    silhouette the boxes give)."""
     x0 = min(xyz[0] - size[0] / 2 for _, shape, size, xyz, _ in parts)
     zc = [xyz[2] for _, _, _, xyz, _ in parts]
     z_mid = (min(zc) + max(zc)) / 2
@@ -47,12 +49,17 @@ def upright(parts):
     for name, shape, size, xyz, mass in parts:
         if shape != "box":
             raise ValueError(f"upright() handles boxes only, {name} is a {shape}")
-        out.append((name, "box", (size[2], size[1], size[0]), (xyz[2] - z_mid, xyz[1], xyz[0] - x0), mass))
+        at = (xyz[2] - z_mid, xyz[1], xyz[0] - x0)
+        if round_ and abs(size[1] - size[2]) < 1e-9:
+            out.append((name, "cylinder", (size[1] / 2, size[0]), at, mass))
+        else:
+            out.append((name, "box", (size[2], size[1], size[0]), at, mass))
     return out
 
 
-# the martini glass standing on its foot (issue 5: a pose of a training object whose footprint is compact)
-OBJECTS["martini_glass_upright"] = (OBJECTS["martini_glass"][0], OBJECTS["martini_glass"][1], upright(OBJECTS["martini_glass"][2]))
+# the martini glass standing on its foot (issue 5: a pose of a training object whose footprint is compact); its
+# foot, stem and bowl steps are discs, as a glass's are (lying, the boxes above give the same silhouette)
+OBJECTS["martini_glass_upright"] = (OBJECTS["martini_glass"][0], OBJECTS["martini_glass"][1], upright(OBJECTS["martini_glass"][2], round_=True))
 
 # Hand tools (issue 6): 7 types in 3 sizes, lying flat, x along the long axis. Parts: (name, shape, size, xyz, mass)
 # at the medium size; small and large scale every dimension. TOOL_GRASP_PARTS: the graspable part of each type

@@ -4,50 +4,50 @@
   <material name="martini_glass_upright_colour"><color rgba="0.85 0.88 0.9 1"/></material>
   <link name="martini_glass_upright">
     <contact><lateral_friction value="0.8"/><rolling_friction value="0.001"/><spinning_friction value="0.001"/></contact>
-    <inertial><origin xyz="0 0 0.003"/><mass value="0.04"/><inertia ixx="1.212e-05" ixy="0" ixz="0" iyy="1.212e-05" iyz="0" izz="2.4e-05"/></inertial>
-    <visual><origin xyz="0 0 0.003"/><geometry><box size="0.06 0.06 0.006"/></geometry><material name="martini_glass_upright_colour"/></visual>
-    <collision><origin xyz="0 0 0.003"/><geometry><box size="0.06 0.06 0.006"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.003"/><mass value="0.04"/><inertia ixx="9.12e-06" ixy="0" ixz="0" iyy="9.12e-06" iyz="0" izz="1.8e-05"/></inertial>
+    <visual><origin xyz="0 0 0.003"/><geometry><cylinder radius="0.03" length="0.006"/></geometry><material name="martini_glass_upright_colour"/></visual>
+    <collision><origin xyz="0 0 0.003"/><geometry><cylinder radius="0.03" length="0.006"/></geometry></collision>
   </link>
   <link name="martini_glass_upright_stem">
     <contact><lateral_friction value="0.8"/><rolling_friction value="0.001"/><spinning_friction value="0.001"/></contact>
-    <inertial><origin xyz="0 0 0.041"/><mass value="0.02"/><inertia ixx="8.248e-06" ixy="0" ixz="0" iyy="8.248e-06" iyz="0" izz="1.633e-07"/></inertial>
-    <visual><origin xyz="0 0 0.041"/><geometry><box size="0.007 0.007 0.07"/></geometry><material name="martini_glass_upright_colour"/></visual>
-    <collision><origin xyz="0 0 0.041"/><geometry><box size="0.007 0.007 0.07"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.041"/><mass value="0.02"/><inertia ixx="8.228e-06" ixy="0" ixz="0" iyy="8.228e-06" iyz="0" izz="1.225e-07"/></inertial>
+    <visual><origin xyz="0 0 0.041"/><geometry><cylinder radius="0.0035" length="0.07"/></geometry><material name="martini_glass_upright_colour"/></visual>
+    <collision><origin xyz="0 0 0.041"/><geometry><cylinder radius="0.0035" length="0.07"/></geometry></collision>
   </link>
   <joint name="martini_glass_upright_stem_joint" type="fixed"><parent link="martini_glass_upright"/><child link="martini_glass_upright_stem"/><origin xyz="0 0 0"/></joint>
   <link name="martini_glass_upright_bowl0">
     <contact><lateral_friction value="0.8"/><rolling_friction value="0.001"/><spinning_friction value="0.001"/></contact>
-    <inertial><origin xyz="0 0 0.084"/><mass value="0.01"/><inertia ixx="4.267e-07" ixy="0" ixz="0" iyy="4.267e-07" iyz="0" izz="4.267e-07"/></inertial>
-    <visual><origin xyz="0 0 0.084"/><geometry><box size="0.016 0.016 0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
-    <collision><origin xyz="0 0 0.084"/><geometry><box size="0.016 0.016 0.016"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.084"/><mass value="0.01"/><inertia ixx="3.733e-07" ixy="0" ixz="0" iyy="3.733e-07" iyz="0" izz="3.2e-07"/></inertial>
+    <visual><origin xyz="0 0 0.084"/><geometry><cylinder radius="0.008" length="0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
+    <collision><origin xyz="0 0 0.084"/><geometry><cylinder radius="0.008" length="0.016"/></geometry></collision>
   </link>
   <joint name="martini_glass_upright_bowl0_joint" type="fixed"><parent link="martini_glass_upright"/><child link="martini_glass_upright_bowl0"/><origin xyz="0 0 0"/></joint>
   <link name="martini_glass_upright_bowl1">
     <contact><lateral_friction value="0.8"/><rolling_friction value="0.001"/><spinning_friction value="0.001"/></contact>
-    <inertial><origin xyz="0 0 0.1"/><mass value="0.01"/><inertia ixx="9.633e-07" ixy="0" ixz="0" iyy="9.633e-07" iyz="0" izz="1.5e-06"/></inertial>
-    <visual><origin xyz="0 0 0.1"/><geometry><box size="0.03 0.03 0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
-    <collision><origin xyz="0 0 0.1"/><geometry><box size="0.03 0.03 0.016"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.1"/><mass value="0.01"/><inertia ixx="7.758e-07" ixy="0" ixz="0" iyy="7.758e-07" iyz="0" izz="1.125e-06"/></inertial>
+    <visual><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.015" length="0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
+    <collision><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.015" length="0.016"/></geometry></collision>
   </link>
   <joint name="martini_glass_upright_bowl1_joint" type="fixed"><parent link="martini_glass_upright"/><child link="martini_glass_upright_bowl1"/><origin xyz="0 0 0"/></joint>
   <link name="martini_glass_upright_bowl2">
     <contact><lateral_friction value="0.8"/><rolling_friction value="0.001"/><spinning_friction value="0.001"/></contact>
-    <inertial><origin xyz="0 0 0.116"/><mass value="0.01"/><inertia ixx="1.827e-06" ixy="0" ixz="0" iyy="1.827e-06" iyz="0" izz="3.227e-06"/></inertial>
-    <visual><origin xyz="0 0 0.116"/><geometry><box size="0.044 0.044 0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
-    <collision><origin xyz="0 0 0.116"/><geometry><box size="0.044 0.044 0.016"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.116"/><mass value="0.01"/><inertia ixx="1.423e-06" ixy="0" ixz="0" iyy="1.423e-06" iyz="0" izz="2.42e-06"/></inertial>
+    <visual><origin xyz="0 0 0.116"/><geometry><cylinder radius="0.022" length="0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
+    <collision><origin xyz="0 0 0.116"/><geometry><cylinder radius="0.022" length="0.016"/></geometry></collision>
   </link>
   <joint name="martini_glass_upright_bowl2_joint" type="fixed"><parent link="martini_glass_upright"/><child link="martini_glass_upright_bowl2"/><origin xyz="0 0 0"/></joint>
   <link name="martini_glass_upright_bowl3">
     <contact><lateral_friction value="0.8"/><rolling_friction value="0.001"/><spinning_friction value="0.001"/></contact>
-    <inertial><origin xyz="0 0 0.132"/><mass value="0.01"/><inertia ixx="3.017e-06" ixy="0" ixz="0" iyy="3.017e-06" iyz="0" izz="5.607e-06"/></inertial>
-    <visual><origin xyz="0 0 0.132"/><geometry><box size="0.058 0.058 0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
-    <collision><origin xyz="0 0 0.132"/><geometry><box size="0.058 0.058 0.016"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.132"/><mass value="0.01"/><inertia ixx="2.316e-06" ixy="0" ixz="0" iyy="2.316e-06" iyz="0" izz="4.205e-06"/></inertial>
+    <visual><origin xyz="0 0 0.132"/><geometry><cylinder radius="0.029" length="0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
+    <collision><origin xyz="0 0 0.132"/><geometry><cylinder radius="0.029" length="0.016"/></geometry></collision>
   </link>
   <joint name="martini_glass_upright_bowl3_joint" type="fixed"><parent link="martini_glass_upright"/><child link="martini_glass_upright_bowl3"/><origin xyz="0 0 0"/></joint>
   <link name="martini_glass_upright_bowl4">
     <contact><lateral_friction value="0.8"/><rolling_friction value="0.001"/><spinning_friction value="0.001"/></contact>
-    <inertial><origin xyz="0 0 0.148"/><mass value="0.01"/><inertia ixx="4.533e-06" ixy="0" ixz="0" iyy="4.533e-06" iyz="0" izz="8.64e-06"/></inertial>
-    <visual><origin xyz="0 0 0.148"/><geometry><box size="0.072 0.072 0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
-    <collision><origin xyz="0 0 0.148"/><geometry><box size="0.072 0.072 0.016"/></geometry></collision>
+    <inertial><origin xyz="0 0 0.148"/><mass value="0.01"/><inertia ixx="3.453e-06" ixy="0" ixz="0" iyy="3.453e-06" iyz="0" izz="6.48e-06"/></inertial>
+    <visual><origin xyz="0 0 0.148"/><geometry><cylinder radius="0.036" length="0.016"/></geometry><material name="martini_glass_upright_colour"/></visual>
+    <collision><origin xyz="0 0 0.148"/><geometry><cylinder radius="0.036" length="0.016"/></geometry></collision>
   </link>
   <joint name="martini_glass_upright_bowl4_joint" type="fixed"><parent link="martini_glass_upright"/><child link="martini_glass_upright_bowl4"/><origin xyz="0 0 0"/></joint>
 </robot>

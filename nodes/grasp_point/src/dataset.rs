@@ -13,7 +13,35 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Record { pub index: u32, pub image: String, pub mask: String, pub object: String, pub split: String, pub seed: u64, pub height: f64 }
+pub struct Record {
+    pub index: u32, pub image: String, pub mask: String, pub object: String, pub split: String, pub seed: u64,
+    /// the camera's height above the board, m
+    pub height: f64,
+    #[serde(default)]
+    pub camera: Option<CameraRecord>,
+    /// the URDF rendered (`martini_glass_upright`: the glass standing on its foot)
+    #[serde(default)]
+    pub urdf: Option<String>,
+    /// the ground truth's grasp region: its rule ("band" or "disc") and parameters
+    #[serde(default)]
+    pub region: Option<Vec<serde_json::Value>>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CameraRecord { pub fx: f64 }
+
+impl Record {
+    /// Pixels per metre at the board plane (fx / height), when the manifest gives the camera.
+    pub fn px_per_m(&self) -> Option<f64> { self.camera.as_ref().map(|c| c.fx / self.height) }
+
+    /// Whether the ground truth labelled this image by its compact-footprint rule (a disc), when the manifest says.
+    pub fn disc_rule(&self) -> Option<bool> { self.region.as_ref()?.first()?.as_str().map(|r| r == "disc") }
+
+    /// The object as the evaluation tables name it: `<object>_standing` for an object rendered standing up.
+    pub fn shown_as(&self) -> String {
+        match &self.urdf { Some(u) if u.ends_with("_upright") => format!("{}_standing", self.object), _ => self.object.clone() }
+    }
+}
 
 pub struct ImageSamples {
     pub rec: Record,
@@ -26,6 +54,8 @@ pub struct ImageSamples {
     pub grasp: Mat,
     /// the object as the contour algorithm found it (non-zero)
     pub object: Mat,
+    /// its footprint is compact (`features::is_compact`): the compact-footprint classifier scores it
+    pub compact: bool,
 }
 
 pub fn load_manifest(dir: &Path) -> anyhow::Result<Vec<Record>> {
@@ -73,11 +103,13 @@ pub fn image_samples(dir: &Path, rec: &Record, fp: &FeatureParams, finder: &mut 
     let truth = read(&rec.mask, imgcodecs::IMREAD_GRAYSCALE)?;
     if truth.size()? != bgr.size()? { anyhow::bail!("{}: mask size differs from the image", rec.mask); }
     let Ok((object, _)) = object_mask(&bgr, finder)? else { return Ok(None) };
-    let (patches, feats, _) = describe(&bgr, &object, fp)?;
+    if fp.metric() && rec.px_per_m().is_none() { anyhow::bail!("{}: metric scales need the manifest's camera (fx)", rec.image); }
+    let (patches, feats, frame) = describe(&bgr, &object, fp, rec.px_per_m())?;
+    let compact = frame.as_ref().is_some_and(crate::features::is_compact);
     let counts = grasp_counts(&patches, &object, &truth)?;
     let labels = counts.iter().map(|&(g, n)| (2 * g >= n) as i32).collect();
     let fractions = counts.iter().map(|&(g, n)| if n == 0 { 0.0 } else { g as f32 / n as f32 }).collect();
-    Ok(Some(ImageSamples { rec: rec.clone(), patches, feats, labels, fractions, grasp: truth, object }))
+    Ok(Some(ImageSamples { rec: rec.clone(), patches, feats, labels, fractions, grasp: truth, object, compact }))
 }
 
 /// All images of the given splits (progress on stderr every `progress` images, 0 = quiet).
@@ -153,15 +185,38 @@ pub fn balanced(images: &[&ImageSamples], seed: u64, max_per_class: usize, balan
     b
 }
 
+/// The training rows of the two footprint models (model.rs, `Classifier`), each with the images its `refs`
+/// index into. A training image goes to the model of the rule that labelled it (the manifest's region: band or
+/// disc; by its mask's footprint when the manifest does not say), so each model learns one rule; at run time
+/// the mask's footprint picks the model.
+pub struct TrainSets<'a> {
+    /// images labelled by the band rule: balanced as asked, grouped by object (leave-one-object-out)
+    pub elongated: (Vec<&'a ImageSamples>, Balanced),
+    /// images labelled by the disc rule, when there are at least `folds` of them: balanced over all, grouped into
+    /// `folds` folds by image (round robin), since one training object has a compact footprint
+    pub compact: Option<(Vec<&'a ImageSamples>, Balanced)>,
+}
+
+pub fn train_sets<'a>(images: &[&'a ImageSamples], seed: u64, max_per_class: usize, balance: Balance, folds: usize) -> TrainSets<'a> {
+    let (el, co): (Vec<&ImageSamples>, Vec<&ImageSamples>) = images.iter().copied().partition(|s| !s.rec.disc_rule().unwrap_or(s.compact));
+    let elongated = balanced(&el, seed, max_per_class, balance);
+    let compact = (folds >= 2 && co.len() >= folds).then(|| {
+        let mut b = balanced(&co, seed, max_per_class, Balance::Global);
+        b.groups = b.refs.iter().map(|&(im, _)| im % folds).collect();
+        (co, b)
+    }).filter(|(_, b)| !b.y.is_empty());
+    TrainSets { elongated: (el, elongated), compact }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn image(object: &str, labels: Vec<i32>) -> ImageSamples {
         let n = labels.len();
-        ImageSamples { rec: Record { index: 0, image: String::new(), mask: String::new(), object: object.into(), split: "train".into(), seed: 0, height: 0.3 },
+        ImageSamples { rec: Record { index: 0, image: String::new(), mask: String::new(), object: object.into(), split: "train".into(), seed: 0, height: 0.3, camera: None, urdf: None, region: None },
                        patches: vec![], feats: (0..n).map(|i| [i as f32; crate::features::FEATURE_LEN]).collect(), labels,
-                       fractions: vec![0.0; n], grasp: Mat::default(), object: Mat::default() }
+                       fractions: vec![0.0; n], grasp: Mat::default(), object: Mat::default(), compact: false }
     }
 
     fn count(b: &Balanced, g: usize, l: i32) -> usize { b.groups.iter().zip(&b.y).filter(|&(&h, &y)| h == g && y == l).count() }
@@ -190,5 +245,40 @@ mod tests {
         }
         assert_eq!(balanced(&imgs, 1, 30, Balance::Object).refs, capped.refs);
         assert_ne!(balanced(&imgs, 2, 30, Balance::Object).refs, capped.refs);
+    }
+
+    #[test]
+    fn each_rule_trains_its_own_model_and_compact_rows_fold_by_image() {
+        let with = |object: &str, rule: Option<&str>, mask_compact: bool| {
+            let mut s = image(object, (0..20).map(|i| (i < 8) as i32).collect());
+            s.rec.region = rule.map(|r| vec![serde_json::json!(r)]);
+            s.compact = mask_compact;
+            s
+        };
+        // a standing glass whose mask came out elongated still trains the disc rule's model, a lying one the band's;
+        // without a region in the manifest the mask decides
+        let imgs: Vec<ImageSamples> = vec![with("pencil", Some("band"), false), with("glass", Some("band"), true),
+            with("glass", Some("disc"), false), with("glass", Some("disc"), true), with("glass", Some("disc"), true),
+            with("cup", None, true), with("pen", None, false)];
+        let refs: Vec<&ImageSamples> = imgs.iter().collect();
+        let sets = train_sets(&refs, 1, 0, Balance::Global, 2);
+        let (el, _) = &sets.elongated;
+        assert_eq!(el.iter().map(|s| (s.rec.object.as_str(), s.rec.disc_rule())).collect::<Vec<_>>(),
+                   [("pencil", Some(false)), ("glass", Some(false)), ("pen", None)]);
+        let (co, b) = sets.compact.as_ref().expect("4 disc-rule images and 2 folds");
+        assert_eq!(co.len(), 4);
+        assert_eq!(b.y.len(), 2 * 4 * 8);
+        for (&(im, _), &g) in b.refs.iter().zip(&b.groups) { assert_eq!(g, im % 2, "round robin over images"); }
+        // too few disc-rule images for the folds: no compact model
+        assert!(train_sets(&refs, 1, 0, Balance::Global, 5).compact.is_none());
+        assert!(train_sets(&refs[..2], 1, 0, Balance::Global, 2).compact.is_none());
+    }
+
+    #[test]
+    fn a_standing_object_is_named_apart() {
+        let mut s = image("martini_glass", vec![1, 0]);
+        assert_eq!(s.rec.shown_as(), "martini_glass");
+        s.rec.urdf = Some("martini_glass_upright".into());
+        assert_eq!(s.rec.shown_as(), "martini_glass_standing");
     }
 }

@@ -4,7 +4,7 @@
 //! true grasp region, and the same for the single top-scored patch's pixel.
 use crate::dataset::ImageSamples;
 use crate::features::Patch;
-use crate::model::{balanced_of_counts, Model, ModelError};
+use crate::model::{balanced_of_counts, Classifier, ModelError};
 use opencv::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -24,6 +24,8 @@ pub struct ObjectScore {
     /// the single top-scored patch's pixel in the region
     pub top1_success: f64,
     pub top1_hits: usize,
+    /// images whose footprint was compact (scored by the compact-footprint model, when there is one)
+    pub compact_images: usize,
 }
 
 /// The best patch of one image: index, its pixel (centroid of the patch's object pixels) and score.
@@ -37,13 +39,16 @@ pub fn in_truth(img: &ImageSamples, px: (f64, f64)) -> bool {
     img.grasp.at_2d::<u8>(y, x).map(|&v| v == 255).unwrap_or(false)
 }
 
-pub fn evaluate(model: &Model, images: &[ImageSamples], consensus_k: usize) -> Result<Vec<ObjectScore>, ModelError> {
+/// Per (split, object as `Record::shown_as` names it), each image scored by the model its footprint selects.
+pub fn evaluate(clf: &Classifier, images: &[ImageSamples], consensus_k: usize) -> Result<Vec<ObjectScore>, ModelError> {
     let mut acc: BTreeMap<(String, String), (ObjectScore, [[usize; 2]; 2])> = BTreeMap::new();
     for img in images {
-        let key = (img.rec.split.clone(), img.rec.object.clone());
+        let key = (img.rec.split.clone(), img.rec.shown_as());
         let e = acc.entry(key.clone()).or_insert_with(|| (ObjectScore { split: key.0.clone(), object: key.1.clone(), ..Default::default() }, [[0; 2]; 2]));
+        let model = clf.for_footprint(img.compact);
         let scores = model.scores(&img.feats)?;
         e.0.images += 1;
+        e.0.compact_images += img.compact as usize;
         for (s, &l) in scores.iter().zip(&img.labels) {
             let p = (*s > model.meta.threshold) as usize;
             e.1[l as usize][p] += 1;

@@ -16,7 +16,7 @@
 //!   change with yaw, and mirror-image patches of a symmetric object look alike.
 //!
 //! Two options, off by default (the committed models do not use them; `bench/grasp_point_variants.py` measures
-//! them, README "Targets not yet met"):
+//! them, docs/grasp_point/history.md):
 //! * `compact_ratio` (try 1.4, the grasp-region rule's own threshold): a compact object (its extents along the
 //!   two axes within that ratio) has no principal axis, since the second moments of a disc point anywhere. Its
 //!   patches then measure angles from the direction toward the object's centre, which is what the principal
@@ -54,15 +54,35 @@ pub struct FeatureParams {
     /// from the direction toward its centre instead (0 = always the principal axis)
     #[serde(default)]
     pub compact_ratio: f64,
+    /// R of each scale in metres at the board plane instead of a fraction of the object's length (all 0 = off,
+    /// as in models saved before the option existed); needs the image's pixels per metre at the board
+    #[serde(default, skip_serializing_if = "all_zero")]
+    pub metric_scales_m: [f64; SCALES],
 }
+
+fn all_zero(r: &[f64; SCALES]) -> bool { r.iter().all(|v| *v == 0.0) }
 
 impl Default for FeatureParams {
     fn default() -> Self {
-        FeatureParams { canny_low: 40.0, canny_high: 120.0, samples: 300, scale_fractions: [0.15, 0.4, 1.0], margin_px: 6, min_object_fraction: 0.25, centred_bins: false, compact_ratio: 0.0 }
+        FeatureParams { canny_low: 40.0, canny_high: 120.0, samples: 300, scale_fractions: [0.15, 0.4, 1.0], margin_px: 6, min_object_fraction: 0.25, centred_bins: false, compact_ratio: 0.0, metric_scales_m: [0.0; SCALES] }
     }
 }
 
 impl FeatureParams {
+    /// Whether the scales are metric (`metric_scales_m`), so describing an image needs its pixels per metre.
+    pub fn metric(&self) -> bool { self.metric_scales_m.iter().any(|r| *r != 0.0) }
+
+    /// R of each scale in pixels, for an object `length_px` long in an image of `px_per_m` pixels per metre at the
+    /// board (needed only by metric scales).
+    pub fn radii(&self, length_px: f64, px_per_m: Option<f64>) -> Result<[f64; SCALES], String> {
+        if !self.metric() { return Ok(self.scale_fractions.map(|f| f * length_px)); }
+        match px_per_m {
+            Some(k) if k > 0.0 && k.is_finite() => Ok(self.metric_scales_m.map(|r| r * k)),
+            Some(k) => Err(format!("pixels per metre must be > 0, got {k}")),
+            None => Err("metric scales need the image's pixels per metre (camera fx / height above the board)".into()),
+        }
+    }
+
     pub fn validate(&self) -> Result<(), String> {
         if self.samples < 10 { return Err(format!("samples must be >= 10, got {}", self.samples)); }
         if !(self.canny_low > 0.0 && self.canny_high > self.canny_low) { return Err("need 0 < canny_low < canny_high".into()); }
@@ -70,6 +90,10 @@ impl FeatureParams {
         if !(0.0..=1.0).contains(&self.min_object_fraction) { return Err("min_object_fraction must be in [0, 1]".into()); }
         if self.margin_px < 0 { return Err("margin_px must be >= 0".into()); }
         if !(self.compact_ratio >= 0.0 && self.compact_ratio.is_finite()) { return Err("compact_ratio must be >= 0".into()); }
+        let m = &self.metric_scales_m;
+        if m.iter().any(|r| !(*r >= 0.0 && r.is_finite())) || (self.metric() && m.iter().any(|r| *r == 0.0)) {
+            return Err(format!("metric_scales_m must be all > 0 (or all 0 = off), got {m:?}"));
+        }
         Ok(())
     }
 }
@@ -78,6 +102,15 @@ impl FeatureParams {
 /// third moment), extents along the axis (length) and the normal (width).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObjectFrame { pub centre: (f64, f64), pub axis: (f64, f64), pub normal: (f64, f64), pub length: f64, pub width: f64 }
+
+/// The ground truth's own threshold between its two grasp-region rules (`grasp_region` in
+/// urdf/generate_objects.py): a footprint whose long side is under this many times its short side is compact (a
+/// disc about its centre), any other elongated (a band across its long axis).
+pub const COMPACT_RATIO: f64 = 1.4;
+
+/// Whether an object's mask is a compact footprint: its extents along its principal axes within
+/// [`COMPACT_RATIO`]. The compact-footprint classifier scores such objects (model.rs, `Classifier`).
+pub fn is_compact(f: &ObjectFrame) -> bool { f.length < COMPACT_RATIO * f.width }
 
 /// Frame of the pixels of `mask` (non-zero) inside `roi`.
 pub fn object_frame(mask: &Mat, roi: Rect) -> opencv::Result<Option<ObjectFrame>> {
@@ -211,7 +244,8 @@ pub fn patches(mask: &Mat, bbox: Rect, p: &FeatureParams) -> opencv::Result<Vec<
 
 /// Candidate patches of the object in `mask` (CV_8UC1, non-zero = object) and their descriptors, from the
 /// BGR (or grey) image `img`. Empty when the mask holds no object.
-pub fn describe(img: &Mat, mask: &Mat, p: &FeatureParams) -> opencv::Result<(Vec<Patch>, Vec<Feature>, Option<ObjectFrame>)> {
+/// `px_per_m`: the image's pixels per metre at the board plane, used only by metric scales.
+pub fn describe(img: &Mat, mask: &Mat, p: &FeatureParams, px_per_m: Option<f64>) -> opencv::Result<(Vec<Patch>, Vec<Feature>, Option<ObjectFrame>)> {
     let bbox = imgproc::bounding_rect(mask)?;
     if bbox.width == 0 || bbox.height == 0 { return Ok((vec![], vec![], None)); }
     let Some(frame) = object_frame(mask, bbox)? else { return Ok((vec![], vec![], None)) };
@@ -219,7 +253,7 @@ pub fn describe(img: &Mat, mask: &Mat, p: &FeatureParams) -> opencv::Result<(Vec
     let roi = Rect::new((bbox.x - m).max(0), (bbox.y - m).max(0), 0, 0);
     let roi = Rect::new(roi.x, roi.y, ((bbox.x + bbox.width + m).min(img.cols()) - roi.x).max(1), ((bbox.y + bbox.height + m).min(img.rows()) - roi.y).max(1));
     let samples = sample_evenly(&edge_points(img, roi, p)?, p.samples);
-    let radii = [0, 1, 2].map(|i| p.scale_fractions[i] * frame.length);
+    let radii = p.radii(frame.length, px_per_m).map_err(|e| opencv::Error::new(core::StsBadArg, e))?;
     let cells = patches(mask, bbox, p)?;
     let feats = cells.iter().map(|c| {
         let (axis, normal) = patch_frame(&frame, (c.u, c.v), p.compact_ratio);
@@ -305,7 +339,7 @@ mod tests {
         let mut img = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(40.0)).unwrap();
         let mut mask = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(0.0)).unwrap();
         for m in [&mut img, &mut mask] { imgproc::rectangle(m, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap(); }
-        let (cells, feats, _) = describe(&img, &mask, &FeatureParams::default()).unwrap();
+        let (cells, feats, _) = describe(&img, &mask, &FeatureParams::default(), None).unwrap();
         // cell 0 (left end, top row) and cell 19 (right end, top row) mirror each other about the bar's middle
         assert_eq!((cells[0].y, cells[19].y), (90, 90));
         let diff: f32 = feats[0].iter().zip(&feats[19]).map(|(a, b)| (a - b).abs()).sum();
@@ -337,7 +371,7 @@ mod tests {
         imgproc::circle(&mut img, core::Point::new(150, 100), 40, core::Scalar::all(220.0), -1, imgproc::LINE_8, 0).unwrap();
         imgproc::circle(&mut mask, core::Point::new(150, 100), 40, core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
         let pair = |p: &FeatureParams| {
-            let (cells, feats, frame) = describe(&img, &mask, p).unwrap();
+            let (cells, feats, frame) = describe(&img, &mask, p, None).unwrap();
             let f = frame.unwrap();
             assert!(f.length < 1.05 * f.width, "a disc: {f:?}");
             let at = |x, y| cells.iter().position(|c| c.x == x && c.y == y).unwrap();
@@ -368,13 +402,51 @@ mod tests {
     }
 
     #[test]
+    fn a_footprint_is_compact_under_the_ground_truths_ratio() {
+        let rect = |w: i32, h: i32| -> ObjectFrame {
+            let pts: Vec<(f64, f64)> = (0..w).flat_map(|x| (0..h).map(move |y| (x as f64, y as f64))).collect();
+            frame_of_points(&pts).unwrap()
+        };
+        assert!(is_compact(&rect(40, 40)));
+        assert!(is_compact(&rect(55, 40)), "1.375");
+        assert!(!is_compact(&rect(57, 40)), "1.425");
+        assert!(!is_compact(&rect(200, 20)));
+        assert!(is_compact(&rect(40, 55)), "either way round");
+    }
+
+    #[test]
+    fn metric_scales_follow_the_pixels_per_metre_not_the_object() {
+        let rel = FeatureParams::default();
+        assert_eq!(rel.radii(200.0, None).unwrap(), [30.0, 80.0, 200.0]);
+        let m = FeatureParams { metric_scales_m: [0.02, 0.05, 0.1], ..FeatureParams::default() };
+        assert!(m.validate().is_ok() && m.metric());
+        let r = m.radii(200.0, Some(1000.0)).unwrap();
+        assert!((r[0] - 20.0).abs() < 1e-9 && (r[2] - 100.0).abs() < 1e-9, "{r:?}");
+        assert_eq!(m.radii(50.0, Some(1000.0)).unwrap(), r, "the object's length does not matter");
+        assert!(m.radii(200.0, None).unwrap_err().contains("pixels per metre"));
+        assert!(m.radii(200.0, Some(0.0)).is_err());
+        assert!(FeatureParams { metric_scales_m: [0.02, 0.0, 0.1], ..FeatureParams::default() }.validate().is_err());
+        // describing an image with metric scales but no scale is an error, not a panic
+        let mut img = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(40.0)).unwrap();
+        let mut mask = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(0.0)).unwrap();
+        for x in [&mut img, &mut mask] { imgproc::rectangle(x, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap(); }
+        assert!(describe(&img, &mask, &m, None).is_err());
+        let (b, fb, frame) = describe(&img, &mask, &FeatureParams { scale_fractions: [0.2, 0.5, 1.0], ..FeatureParams::default() }, None).unwrap();
+        let length = frame.unwrap().length;  // about 200 px
+        let (a, fa, _) = describe(&img, &mask, &m, Some(length / 0.1)).unwrap();
+        assert_eq!(a, b);
+        let diff: f32 = fa.iter().flatten().zip(fb.iter().flatten()).map(|(x, y)| (x - y).abs()).sum();
+        assert!(diff < 1e-4, "0.02/0.05/0.1 m at length/0.1 px per metre are the bar's 0.2/0.5/1.0 of its length: {diff}");
+    }
+
+    #[test]
     fn a_drawn_bar_gives_patches_edges_and_full_histograms() {
         let mut img = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(40.0)).unwrap();
         imgproc::rectangle(&mut img, Rect::new(50, 90, 200, 20), core::Scalar::all(220.0), -1, imgproc::LINE_8, 0).unwrap();
         let mut mask = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(0.0)).unwrap();
         imgproc::rectangle(&mut mask, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
         let p = FeatureParams::default();
-        let (cells, feats, frame) = describe(&img, &mask, &p).unwrap();
+        let (cells, feats, frame) = describe(&img, &mask, &p, None).unwrap();
         assert_eq!(cells.len(), 20 * 2, "a 200x20 bar is 20x2 full cells");
         let f = frame.unwrap();
         assert!((f.length - 200.0).abs() < 1.0 && f.axis.0.abs() > 0.999);

@@ -6,18 +6,24 @@ pub mod eval;
 pub mod features;
 pub mod model;
 
-use features::{describe, FeatureParams, Patch};
-use model::{Model, ModelError};
+use features::{describe, Patch};
+use model::{Classifier, ModelError};
 use opencv::core::Mat;
 
 /// One scored candidate: the patch's pixel and its score (larger is better; > the model's threshold is "yes").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Candidate { pub u: f64, pub v: f64, pub score: f32, pub patch: Patch }
 
-/// Scores every patch of the object in `mask` and returns the candidates best first.
-pub fn score_frame(model: &Model, img: &Mat, mask: &Mat, fp: &FeatureParams) -> Result<Vec<Candidate>, ModelError> {
-    let (patches, feats, _) = describe(img, mask, fp)?;
-    Ok(candidates(&patches, &model.scores(&feats)?))
+/// A scored frame: its candidates best first, and whether its footprint was compact (scored by the compact
+/// model, when the classifier has one).
+pub struct Scored { pub candidates: Vec<Candidate>, pub compact: bool }
+
+/// Scores every patch of the object in `mask` with the model its footprint selects and returns the candidates
+/// best first. `px_per_m`: the image's pixels per metre at the board plane (needed only by metric scales).
+pub fn score_frame(clf: &Classifier, img: &Mat, mask: &Mat, px_per_m: Option<f64>) -> Result<Scored, ModelError> {
+    let (patches, feats, frame) = describe(img, mask, clf.features(), px_per_m)?;
+    let compact = frame.as_ref().is_some_and(features::is_compact);
+    Ok(Scored { candidates: candidates(&patches, &clf.for_footprint(compact).scores(&feats)?), compact })
 }
 
 /// Patches with their scores as candidates, best first.

@@ -4,7 +4,7 @@ use anyhow::Result;
 use clap::Parser;
 use futures::StreamExt;
 use grasp_point::features::{mask_from_contour, PATCH_PX};
-use grasp_point::model::{Kind, Model};
+use grasp_point::model::{Classifier, Kind};
 use opencv::prelude::*;
 use pincer_common::image::to_mat;
 use pincer_common::msg::pincer::{GraspCandidate, GraspCandidates, ObjectObservation};
@@ -44,13 +44,14 @@ async fn run(cli: Cli) -> Result<()> {
     if top_k < 1 { anyhow::bail!("top_k must be >= 1, got {top_k}"); }
     let consensus_k = p.i64("consensus_k");
     if consensus_k < 1 { anyhow::bail!("consensus_k must be >= 1, got {consensus_k}"); }
-    let model = Model::load(&PathBuf::from(p.string("model_dir")), kind)?;
-    let fp = model.meta.features.clone();
+    let model = Classifier::load(&PathBuf::from(p.string("model_dir")), kind)?;
+    if model.features().metric() { anyhow::bail!("{}: this model's scales are metric, which the node does not support (it has no camera height)", p.string("model_dir")); }
     let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
     let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
     let out = n.publisher::<GraspCandidates>(&p.string("candidates_topic"), GraspCandidates::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
-    n.log.info(format!("grasp_point up: {} classifier from {}, candidates on {}", kind.name(), p.string("model_dir"), p.string("candidates_topic")));
+    n.log.info(format!("grasp_point up: {} classifier{} from {}, candidates on {}", kind.name(),
+        if model.compact.is_some() { " (and its compact-footprint model)" } else { "" }, p.string("model_dir"), p.string("candidates_topic")));
     let (img_s, obs_s) = (img_sub.async_stream(), obs_sub.async_stream());
     futures::pin_mut!(img_s, obs_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
@@ -58,6 +59,7 @@ async fn run(cli: Cli) -> Result<()> {
     // frames wait here (by stamp) until both their image and their observation are in
     let mut pairs: StampPairs<Image, ObjectObservation> = StampPairs::new(6);
     let (mut frames, mut scored, mut errors, mut ms_sum, mut last_error) = (0u64, 0u64, 0u64, 0.0f64, String::new());
+    let mut compact_frames = 0u64;
     loop {
         let pair: Option<(Image, ObjectObservation)>;
         tokio::select! {
@@ -68,14 +70,14 @@ async fn run(cli: Cli) -> Result<()> {
                 let level = if errors > 0 || frames == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
                 let msg = if !last_error.is_empty() { last_error.clone() } else if frames == 0 { "no frames yet".into() } else { format!("{scored} frames scored") };
                 let values = [("frames", frames.to_string()), ("scored", scored.to_string()), ("errors", errors.to_string()),
-                              ("mean_ms", format!("{:.2}", if scored > 0 { ms_sum / scored as f64 } else { 0.0 })), ("classifier", kind.name().to_string())];
+                              ("mean_ms", format!("{:.2}", if scored > 0 { ms_sum / scored as f64 } else { 0.0 })), ("classifier", kind.name().to_string()), ("compact_frames", compact_frames.to_string())];
                 let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "grasp_point: candidates", &msg, &values)] }).await;
                 continue
             }
         }
         let Some((img, obs)) = pair else { continue };
         frames += 1;
-        let mut msg = GraspCandidates { header: obs.header.clone(), classifier: kind.name().into(), threshold: model.meta.threshold,
+        let mut msg = GraspCandidates { header: obs.header.clone(), classifier: kind.name().into(), threshold: model.elongated.meta.threshold,
             observation_status: obs.status, patch_px: PATCH_PX as u32, patches: 0, scoring_ms: 0.0,
             grasp_u: 0.0, grasp_v: 0.0, consensus_k: consensus_k as u32, candidates: vec![] };
         let has_object = matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3;
@@ -84,12 +86,14 @@ async fn run(cli: Cli) -> Result<()> {
             let res = to_mat(&img).map_err(|e| anyhow::anyhow!("{e}")).and_then(|bgr| {
                 let contour: Vec<(i32, i32)> = obs.contour.iter().map(|q| (q.x.round() as i32, q.y.round() as i32)).collect();
                 let mask = mask_from_contour(bgr.cols(), bgr.rows(), &contour)?;
-                let c = grasp_point::score_frame(&model, &bgr, &mask, &fp)?;
-                let g = grasp_point::grasp_pixel(&c, &mask, consensus_k as usize);
-                Ok((c, g))
+                let s = grasp_point::score_frame(&model, &bgr, &mask, None)?;
+                let g = grasp_point::grasp_pixel(&s.candidates, &mask, consensus_k as usize);
+                Ok((s, g))
             });
             match res {
-                Ok((c, g)) => {
+                Ok((s, g)) => {
+                    let c = s.candidates;
+                    if s.compact && model.compact.is_some() { compact_frames += 1; }
                     if let Some((u, v)) = g { msg.grasp_u = u; msg.grasp_v = v; }
                     let ms = t0.elapsed().as_secs_f64() * 1e3;
                     ms_sum += ms;

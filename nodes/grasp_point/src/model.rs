@@ -6,6 +6,11 @@
 //!
 //! Saved as `<dir>/<kind>.yml` (OpenCV's own format) next to `<dir>/<kind>.json` (standardisation, score sign,
 //! the feature parameters and version, the chosen hyper-parameters and training statistics).
+//!
+//! The ground truth has two rules, chosen by the footprint's aspect ratio (`features::COMPACT_RATIO`): a band
+//! across an elongated object's long axis, a disc about a compact one's centre. A [`Classifier`] holds one model
+//! per rule: `<kind>.*` for elongated footprints and, when the training images hold compact ones,
+//! `<kind>_compact.*`; each object is scored by the one its mask's footprint selects.
 use crate::dataset::Balance;
 use crate::features::{Feature, FeatureParams, FEATURE_LEN, FEATURE_VERSION};
 use opencv::core::{self, Mat, Ptr, TermCriteria};
@@ -79,6 +84,10 @@ pub struct Meta {
     pub train_positives: usize,
     pub train_seconds: f64,
     pub options: TrainOptions,
+    /// `compact` for the compact-footprint model (its grid search folds over images: it has one training
+    /// object); absent for the elongated one
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub footprint: Option<String>,
 }
 
 pub struct Model { pub meta: Meta, svm: Option<Ptr<SVM>>, lr_theta: Vec<f64> }
@@ -187,7 +196,7 @@ impl Model {
         let (mean, scale) = standardisation(x);
         let samples = to_mat(x, &mean, &scale)?;
         let mut meta = Meta { kind, feature_version: FEATURE_VERSION, features: features.clone(), mean, scale, sign: 1.0, threshold: 0.0,
-            c: None, gamma: None, cv_balanced_accuracy: None, train_samples: x.len(), train_positives: pos, train_seconds: 0.0, options: o.clone() };
+            c: None, gamma: None, cv_balanced_accuracy: None, train_samples: x.len(), train_positives: pos, train_seconds: 0.0, options: o.clone(), footprint: None };
         let mut model = match kind {
             Kind::Svm => {
                 let responses = Mat::from_slice(y)?.t()?.to_mat()?;
@@ -262,9 +271,12 @@ impl Model {
         Ok(self.raw(&m)?.into_iter().map(|r| r * self.meta.sign).collect())
     }
 
+    /// The file stem: `<kind>`, or `<kind>_compact` for the compact-footprint model.
+    pub fn stem(kind: Kind, compact: bool) -> String { if compact { format!("{}_compact", kind.name()) } else { kind.name().to_string() } }
+
     pub fn save(&self, dir: &Path) -> Result<(), ModelError> {
         std::fs::create_dir_all(dir).map_err(|e| ModelError::Io(format!("{}: {e}", dir.display())))?;
-        let k = self.meta.kind.name();
+        let k = Model::stem(self.meta.kind, self.meta.footprint.is_some());
         if let Some(svm) = &self.svm { svm.save(dir.join(format!("{k}.yml")).to_string_lossy().as_ref())?; }
         let mut v = serde_json::to_value(&self.meta).map_err(|e| ModelError::Io(e.to_string()))?;
         if self.meta.kind == Kind::Lr { v["theta"] = serde_json::json!(self.lr_theta); }
@@ -272,8 +284,12 @@ impl Model {
         Ok(())
     }
 
-    pub fn load(dir: &Path, kind: Kind) -> Result<Model, ModelError> {
-        let k = kind.name();
+    pub fn load(dir: &Path, kind: Kind) -> Result<Model, ModelError> { Model::load_stem(dir, kind, false) }
+
+    /// `<dir>/<kind>.*`, or `<dir>/<kind>_compact.*` when `compact`.
+    pub fn load_stem(dir: &Path, kind: Kind, compact: bool) -> Result<Model, ModelError> {
+        let k = Model::stem(kind, compact);
+        let k = k.as_str();
         let jp = dir.join(format!("{k}.json"));
         let text = std::fs::read_to_string(&jp).map_err(|e| ModelError::Io(format!("cannot read {}: {e} (train with `pincer_grasp_point train`)", jp.display())))?;
         let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| ModelError::Io(format!("{}: {e}", jp.display())))?;
@@ -281,7 +297,7 @@ impl Model {
         if meta.feature_version != FEATURE_VERSION {
             return Err(ModelError::Bad(format!("{} was trained on feature version {}, this build computes version {FEATURE_VERSION}: retrain", jp.display(), meta.feature_version)));
         }
-        if meta.kind != kind || meta.mean.len() != FEATURE_LEN || meta.scale.len() != FEATURE_LEN {
+        if meta.kind != kind || meta.footprint.is_some() != compact || meta.mean.len() != FEATURE_LEN || meta.scale.len() != FEATURE_LEN {
             return Err(ModelError::Bad(format!("{}: not a {k} model of {FEATURE_LEN} features", jp.display())));
         }
         match kind {
@@ -298,5 +314,73 @@ impl Model {
                 Ok(Model { meta, svm: None, lr_theta: theta })
             }
         }
+    }
+}
+
+/// One classifier kind as the node and the evaluation use it: the elongated-footprint model and, when one was
+/// trained, the compact-footprint model; [`Classifier::for_footprint`] picks by the object's mask.
+pub struct Classifier { pub kind: Kind, pub elongated: Model, pub compact: Option<Model> }
+
+impl Classifier {
+    /// `<dir>/<kind>.*` and, if present, `<dir>/<kind>_compact.*` (both on the same feature parameters).
+    pub fn load(dir: &Path, kind: Kind) -> Result<Classifier, ModelError> {
+        let elongated = Model::load(dir, kind)?;
+        let compact = if dir.join(format!("{}.json", Model::stem(kind, true))).is_file() { Some(Model::load_stem(dir, kind, true)?) } else { None };
+        if let Some(c) = &compact {
+            if c.meta.features != elongated.meta.features {
+                return Err(ModelError::Bad(format!("{}: {} and its compact model were trained on different feature parameters", dir.display(), kind.name())));
+            }
+        }
+        Ok(Classifier { kind, elongated, compact })
+    }
+
+    /// The model for an object whose footprint is (`compact`) or is not compact; the elongated one when no
+    /// compact model was trained.
+    pub fn for_footprint(&self, compact: bool) -> &Model {
+        match (&self.compact, compact) { (Some(c), true) => c, _ => &self.elongated }
+    }
+
+    pub fn features(&self) -> &FeatureParams { &self.elongated.meta.features }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(n: usize, shift: f32) -> (Vec<Feature>, Vec<i32>) {
+        let x = (0..n).map(|i| { let mut f = [0f32; FEATURE_LEN]; f[0] = (i % 2) as f32 + shift; f[1] = (i % 7) as f32 * 0.1; f }).collect();
+        (x, (0..n).map(|i| (i % 2) as i32).collect())
+    }
+
+    #[test]
+    fn a_classifier_routes_compact_footprints_to_its_compact_model() {
+        let dir = std::env::temp_dir().join(format!("pincer_clf_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let fp = FeatureParams::default();
+        let o = TrainOptions { lr_iterations: 200, ..TrainOptions::default() };
+        let (x, y) = rows(40, 0.0);
+        Model::train(Kind::Lr, &x, &y, &vec![0; 40], &fp, &o, false).unwrap().save(&dir).unwrap();
+        let only = Classifier::load(&dir, Kind::Lr).unwrap();
+        assert!(only.compact.is_none());
+        assert!(only.for_footprint(true).meta.footprint.is_none(), "no compact model: the elongated one scores all");
+        let (x2, y2) = rows(40, 5.0);
+        let mut c = Model::train(Kind::Lr, &x2, &y2, &vec![0; 40], &fp, &o, false).unwrap();
+        c.meta.footprint = Some("compact".into());
+        c.save(&dir).unwrap();
+        assert!(dir.join("lr_compact.json").is_file() && dir.join("lr.json").is_file());
+        let both = Classifier::load(&dir, Kind::Lr).unwrap();
+        assert_eq!(both.for_footprint(true).meta.footprint.as_deref(), Some("compact"));
+        assert!(both.for_footprint(false).meta.footprint.is_none());
+        assert_ne!(both.for_footprint(true).meta.mean[0], both.for_footprint(false).meta.mean[0]);
+        // the elongated file is not a compact model and the compact file is not an elongated one
+        assert!(Model::load_stem(&dir, Kind::Lr, true).is_ok() && Model::load_stem(&dir, Kind::Lr, false).is_ok());
+        std::fs::copy(dir.join("lr.json"), dir.join("lr_compact.json")).unwrap();
+        assert!(Classifier::load(&dir, Kind::Lr).is_err());
+        // models of different feature parameters do not pair
+        let mut c = Model::train(Kind::Lr, &x2, &y2, &vec![0; 40], &FeatureParams { compact_ratio: 1.4, ..fp.clone() }, &o, false).unwrap();
+        c.meta.footprint = Some("compact".into());
+        c.save(&dir).unwrap();
+        assert!(Classifier::load(&dir, Kind::Lr).err().unwrap().to_string().contains("different feature parameters"));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

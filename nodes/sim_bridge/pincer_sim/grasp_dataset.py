@@ -10,7 +10,10 @@ its real size unless `--size-spread S` > 0, which scales each training image's o
 cross-section by 1-S..1+2S; held-out and never-trained images keep the real sizes). The default is 0: with
 0.3 the leave-one-object-out grid search scored 89.42 % against 91.83 % (README, issue 5). With
 `--upright-share S` that share of the martini glass's training and held-out images shows it standing on its
-foot (a compact footprint); the default 0 is what the committed models were trained on.
+foot (a compact footprint) instead of lying; the default 0 is what the committed models use. Separately,
+`--standing-train N` and `--standing-test M` (default 40 and 30) add N training and M held-out images of each
+of those objects standing, after all the others (the other images and their seeds do not change): they train
+and test the compact-footprint classifier (README, issue 5).
 
 Written per image: `NNNN.png` (BGR render), `NNNN_mask.png` (0 elsewhere, 128 object, 255 grasp region) and
 a line of `manifest.jsonl` (object, split, seed, camera height and intrinsics, pixel counts). The grasp
@@ -150,12 +153,15 @@ def main(argv=None):
                     help="training images only: length scaled by 1 +- spread/2, cross-section by 1-spread..1+2 spread (default 0: real sizes)")
     ap.add_argument("--upright-share", type=float, default=0.0,
                     help=f"share of the training and held-out images of {', '.join(UPRIGHT)} standing up instead of lying (default 0)")
+    ap.add_argument("--standing-train", type=int, default=40,
+                    help=f"extra training images of {', '.join(UPRIGHT)} standing, for the compact-footprint classifier (default 40)")
+    ap.add_argument("--standing-test", type=int, default=30, help="extra held-out images of it standing (default 30)")
     ap.add_argument("--compact-rule", default="inner60", choices=generate_objects().COMPACT_RULES,
                     help="grasp region of a compact footprint (grasp_region in urdf/generate_objects.py; default inner60)")
     ap.add_argument("--renderer", default="egl", choices=["egl", "tiny"])
     ap.add_argument("--ik", default=DEFAULT_IK, help=f"pincer_ik binary (default {DEFAULT_IK})")
     a = ap.parse_args(argv)
-    if min(a.train, a.test, a.novel) < 0:
+    if min(a.train, a.test, a.novel, a.standing_train, a.standing_test) < 0:
         ap.error("image counts must be >= 0")
     if not 0.1 <= a.min_height <= a.max_height <= 0.6:
         ap.error("need 0.1 <= --min-height <= --max-height <= 0.6")
@@ -169,9 +175,12 @@ def main(argv=None):
     for o in train_objs + novel_objs:
         if o not in g.OBJECTS:
             ap.error(f"unknown object '{o}' (known: {', '.join(sorted(g.OBJECTS))})")
-    jobs = [(o, "train", k) for o in train_objs for k in range(a.train)]
-    jobs += [(o, "test", k) for o in train_objs for k in range(a.test)]
-    jobs += [(o, "novel", k) for o in novel_objs for k in range(a.novel)]
+    jobs = [(o, "train", k, False) for o in train_objs for k in range(a.train)]
+    jobs += [(o, "test", k, False) for o in train_objs for k in range(a.test)]
+    jobs += [(o, "novel", k, False) for o in novel_objs for k in range(a.novel)]
+    # the standing images come last, numbered on from each split's own (their seeds differ from all others')
+    jobs += [(o, "train", a.train + k, True) for o in train_objs if o in UPRIGHT for k in range(a.standing_train)]
+    jobs += [(o, "test", a.test + k, True) for o in train_objs if o in UPRIGHT for k in range(a.standing_test)]
     os.makedirs(a.out, exist_ok=True)
     ik = Ik(a.ik)
     tmp = tempfile.TemporaryDirectory(prefix="pincer_grasp_")
@@ -180,14 +189,14 @@ def main(argv=None):
     n = 0
     split_code = {"train": 0, "test": 1, "novel": 2}
     with open(os.path.join(a.out, "manifest.jsonl"), "w") as man:
-        for i, (obj, split, k) in enumerate(jobs):
+        for i, (obj, split, k, standing) in enumerate(jobs):
             seed = a.seed * 1000003 + split_code[split] * 100003 + (train_objs + novel_objs).index(obj) * 10007 + k
             rng = np.random.default_rng(seed)
             urdf, parts, scale = obj, object_parts(obj), (1.0, 1.0)
-            if obj in UPRIGHT and split != "novel" and stands(k, a.upright_share):
+            if standing or (obj in UPRIGHT and split != "novel" and stands(k, a.upright_share)):
                 urdf = UPRIGHT[obj]
                 parts = object_parts(urdf)
-            if split == "train" and a.size_spread > 0:
+            if split == "train" and a.size_spread > 0 and not standing:
                 urdf, parts, scale = resized(obj, rng, tmp.name, (1 - a.size_spread / 2, 1 + a.size_spread / 2),
                                              (1 - a.size_spread, 1 + 2 * a.size_spread), i)
             scene.reset(seed=seed, obj=urdf, pose=inside_pose(scene, obj, rng, parts=parts))

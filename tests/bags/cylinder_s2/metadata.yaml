@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 557690226
+    nanoseconds: 515186088
   starting_time:
-    nanoseconds_since_epoch: 1797229118101443446
-  message_count: 74
+    nanoseconds_since_epoch: 1797315450673927635
+  message_count: 76
   topics_with_message_count:
   - topic_metadata:
       name: /pincer/camera/camera_info
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 58
+    message_count: 60
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -124,9 +124,9 @@ rosbag2_bagfile_information:
   files:
   - path: cylinder_s2_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797229118101443446
+      nanoseconds_since_epoch: 1797315450673927635
     duration:
-      nanoseconds: 557690226
-    message_count: 74
+      nanoseconds: 515186088
+    message_count: 76
   custom_data: null
   ros_distro: kilted

@@ -3,8 +3,8 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use grasp_point::dataset::{self, Balance, ImageSamples};
 use grasp_point::eval::{best, evaluate, in_truth, ObjectScore};
-use grasp_point::features::{FeatureParams, FEATURE_LEN, PATCH_PX};
-use grasp_point::model::{Kind, Model, TrainOptions};
+use grasp_point::features::{FeatureParams, COMPACT_RATIO, FEATURE_LEN, PATCH_PX};
+use grasp_point::model::{Classifier, Kind, Model, TrainOptions};
 use opencv::core::{self, Mat, Point, Rect, Scalar};
 use opencv::prelude::*;
 use opencv::{imgcodecs, imgproc};
@@ -20,17 +20,24 @@ struct Cli {
 }
 
 /// Descriptor choices beyond the defaults (saved with the model; see features.rs)
-#[derive(clap::Args, Clone, Copy)]
+#[derive(clap::Args, Clone)]
 struct FeatureArgs {
     /// compact objects (extents within this ratio) measure angles from the direction to their centre (0 = never)
     #[arg(long, default_value_t = 0.0)] compact_ratio: f64,
     /// angle bins centred on the patch frame's axes instead of bounded by them
     #[arg(long)] centred_bins: bool,
+    /// R of the 3 scales in metres at the board ("0.02,0.054,0.135") instead of fractions of the object's length
+    #[arg(long, value_delimiter = ',', value_name = "R1,R2,R3")] metric_scales: Option<Vec<f64>>,
 }
 
 impl FeatureArgs {
     fn params(self) -> Result<FeatureParams> {
-        let p = FeatureParams { compact_ratio: self.compact_ratio, centred_bins: self.centred_bins, ..FeatureParams::default() };
+        let metric_scales_m = match self.metric_scales.as_deref() {
+            None => [0.0; 3],
+            Some([a, b, c]) => [*a, *b, *c],
+            Some(v) => bail!("--metric-scales takes 3 values, got {}", v.len()),
+        };
+        let p = FeatureParams { compact_ratio: self.compact_ratio, centred_bins: self.centred_bins, metric_scales_m, ..FeatureParams::default() };
         p.validate().map_err(|e| anyhow::anyhow!("bad feature option: {e}"))?;
         Ok(p)
     }
@@ -48,7 +55,7 @@ enum Cmd {
         /// cap on training patches per class, in all (0 = all)
         #[arg(long, default_value_t = 3000)] max_per_class: usize,
         /// classes balanced over all patches (the committed models) or within each object (each at most
-        /// max-per-class / objects; measured in the README's "Targets not yet met")
+        /// max-per-class / objects; measured in docs/grasp_point/history.md)
         #[arg(long, value_enum, default_value_t = Balance::Global)] balance: Balance,
         #[arg(long, default_value_t = 5)] folds: i32,
         /// smallest gamma of the 5-point grid (gamma_min * gamma_step^k, k = 0..4)
@@ -67,7 +74,7 @@ enum Cmd {
         /// the grasp pixel is the mean of this many best patches (the node's consensus_k)
         #[arg(long, default_value_t = 5)] consensus_k: usize,
     },
-    /// Features and labels as CSV (for the scikit-learn benches): split,object,image,label,f0..f59,u,v,x,y,grasp_fraction (u, v: the patch's pixel, the mean of its object pixels; x, y: its 10x10 cell's top-left corner; grasp_fraction: the share of its object pixels in the grasp region)
+    /// Features and labels as CSV (for the scikit-learn benches): split,object,image,label,f0..f59,u,v,x,y,grasp_fraction,footprint,group,shown_as (u, v: the patch's pixel, the mean of its object pixels; x, y: its 10x10 cell's top-left corner; grasp_fraction: the share of its object pixels in the grasp region; footprint: elongated or compact, the model a training row trains (the rule that labelled it) or that scores another row (its mask's footprint); group: a training row's cross-validation group, the object's index for elongated rows and the fold for compact ones, -1 for others; shown_as: the object as the report names it)
     Export {
         #[arg(long)] data: PathBuf,
         #[arg(long)] out: PathBuf,
@@ -75,6 +82,8 @@ enum Cmd {
         #[arg(long, default_value_t = 3000)] max_per_class: usize,
         /// as for train
         #[arg(long, value_enum, default_value_t = Balance::Global)] balance: Balance,
+        /// as for train: the compact-footprint rows' folds (their `group`)
+        #[arg(long, default_value_t = 5)] folds: usize,
         #[command(flatten)] features: FeatureArgs,
     },
     /// Best grasp pixel of one image (the object found as the contour node finds it)
@@ -83,7 +92,16 @@ enum Cmd {
         #[arg(long, default_value = "config/grasp_point")] models: PathBuf,
         #[arg(long, default_value = "svm")] kind: String,
         #[arg(long, default_value_t = 5)] top: usize,
+        /// the camera's height above the board, m (needed by a model with metric scales)
+        #[arg(long)] camera_height: Option<f64>,
+        /// the camera's focal length, px (the hand camera's by default)
+        #[arg(long, default_value_t = 428.90138410191173)] fx: f64,
     },
+}
+
+fn report_trained(m: &Model, cv: &str, out: &Path) {
+    eprintln!("  {}{} trained in {:.2} s{} -> {}", m.meta.kind.name(), if m.meta.footprint.is_some() { " (compact)" } else { "" }, m.meta.train_seconds,
+        m.meta.c.map(|c| format!(" (C {c}, gamma {}, {cv} balanced accuracy {:.2} %)", m.meta.gamma.unwrap_or(0.0), 100.0 * m.meta.cv_balanced_accuracy.unwrap_or(f64::NAN))).unwrap_or_default(), out.display());
 }
 
 fn kinds(s: &str) -> Result<Vec<Kind>> {
@@ -106,32 +124,53 @@ fn run(cli: Cli) -> Result<()> {
             let ks = kinds(&kind)?;
             let (images, skipped) = dataset::load(&data, &["train"], &fp, 50)?;
             if images.is_empty() { bail!("no training images in {}", data.display()); }
-            let dataset::Balanced { x, y, groups, objects, .. } = dataset::balanced(&images.iter().collect::<Vec<_>>(), seed, max_per_class, balance);
-            let all: usize = images.iter().map(|s| s.labels.len()).sum();
-            let pos: usize = images.iter().map(|s| s.labels.iter().filter(|&&l| l == 1).count()).sum();
+            if folds < 2 { bail!("--folds must be >= 2, got {folds}"); }
+            let sets = dataset::train_sets(&images.iter().collect::<Vec<_>>(), seed, max_per_class, balance, folds as usize);
+            let (el, dataset::Balanced { x, y, groups, objects, .. }) = &sets.elongated;
+            let all: usize = el.iter().map(|s| s.labels.len()).sum();
+            let pos: usize = el.iter().map(|s| s.labels.iter().filter(|&&l| l == 1).count()).sum();
             let per: Vec<String> = objects.iter().enumerate().map(|(g, o)| format!("{o} {}", groups.iter().filter(|&&h| h == g).count())).collect();
-            eprintln!("train: {} images ({skipped} without an object), {all} patches, {pos} grasping points; balanced ({}) set {} patches: {}",
-                      images.len(), if balance == Balance::Object { "per object" } else { "over all" }, x.len(), per.join(", "));
+            eprintln!("train: {} images ({skipped} without an object), {} labelled by the band rule: {all} patches, {pos} grasping points; balanced ({}) set {} patches: {}",
+                      images.len(), el.len(), if balance == Balance::Object { "per object" } else { "over all" }, x.len(), per.join(", "));
             let d = TrainOptions::default();
             let opts = TrainOptions { folds, gamma_min: gamma_min.unwrap_or(d.gamma_min), gamma_step: gamma_step.unwrap_or(d.gamma_step),
                                       c_min: c_min.unwrap_or(d.c_min), c_step: c_step.unwrap_or(d.c_step), balance, max_per_class, ..d };
             for (name, v) in [("gamma-min", opts.gamma_min), ("gamma-step", opts.gamma_step), ("c-min", opts.c_min), ("c-step", opts.c_step)] {
                 if !(v > 0.0) || !v.is_finite() { bail!("--{name} must be > 0, got {v}") }
             }
+            match &sets.compact {
+                Some((co, b)) => eprintln!("train: {} images labelled by the compact footprints' disc rule ({}): balanced set {} patches, {folds} folds by image",
+                                           co.len(), b.objects.join(", "), b.x.len()),
+                None => eprintln!("train: fewer than {folds} images labelled by the disc rule: no compact-footprint model (compact objects use the elongated one)"),
+            }
             for k in ks {
                 eprintln!("train {}: {}", k.name(), if k == Kind::Svm { format!("C in {:?}, gamma in {:?}, leave-one-object-out", opts.c_values(), opts.gamma_values()) } else { "batch gradient descent, L2".into() });
-                let m = Model::train(k, &x, &y, &groups, &fp, &opts, true)?;
+                let m = Model::train(k, x, y, groups, &fp, &opts, true)?;
                 m.save(&out)?;
-                eprintln!("  {} trained in {:.2} s{} -> {}", k.name(), m.meta.train_seconds,
-                    m.meta.c.map(|c| format!(" (C {c}, gamma {}, held-out-object balanced accuracy {:.2} %)", m.meta.gamma.unwrap_or(0.0), 100.0 * m.meta.cv_balanced_accuracy.unwrap_or(f64::NAN))).unwrap_or_default(), out.display());
+                report_trained(&m, "held-out-object", &out);
+                let stale = out.join(format!("{}.json", Model::stem(k, true)));
+                match &sets.compact {
+                    Some((_, b)) => {
+                        eprintln!("train {} for compact footprints: {}", k.name(), if k == Kind::Svm { format!("the same grid, {folds} folds by image") } else { "as above".into() });
+                        let mut m = Model::train(k, &b.x, &b.y, &b.groups, &fp, &opts, true)?;
+                        m.meta.footprint = Some("compact".into());
+                        m.save(&out)?;
+                        report_trained(&m, "held-out-image", &out);
+                    }
+                    None if stale.is_file() => {
+                        for ext in ["json", "yml"] { let _ = std::fs::remove_file(out.join(format!("{}.{ext}", Model::stem(k, true)))); }
+                        eprintln!("  removed the earlier {} from {}", stale.display(), out.display());
+                    }
+                    None => {}
+                }
             }
             Ok(())
         }
         Cmd::Evaluate { data, models, report, consensus_k } => {
-            let lr = Model::load(&models, Kind::Lr)?;
-            let svm = Model::load(&models, Kind::Svm)?;
-            if lr.meta.features != svm.meta.features { bail!("{}: lr and svm were trained on different feature parameters", models.display()); }
-            let fp = svm.meta.features.clone();
+            let lr = Classifier::load(&models, Kind::Lr)?;
+            let svm = Classifier::load(&models, Kind::Svm)?;
+            if lr.features() != svm.features() { bail!("{}: lr and svm were trained on different feature parameters", models.display()); }
+            let fp = svm.features().clone();
             let (images, skipped) = dataset::load(&data, &["test", "novel"], &fp, 50)?;
             if images.is_empty() { bail!("no test or novel images in {}", data.display()); }
             let t_lr = evaluate(&lr, &images, consensus_k)?;
@@ -142,39 +181,49 @@ fn run(cli: Cli) -> Result<()> {
             std::fs::write(report.join("report.md"), &md)?;
             std::fs::write(report.join("results.json"), serde_json::to_string_pretty(&serde_json::json!({
                 "lr": t_lr, "svm": t_svm, "skipped_images": skipped, "score_ms": timing, "consensus_k": consensus_k,
-                "lr_train_seconds": lr.meta.train_seconds, "svm_train_seconds": svm.meta.train_seconds,
-                "svm_c": svm.meta.c, "svm_gamma": svm.meta.gamma }))? + "\n")?;
+                "lr_train_seconds": lr.elongated.meta.train_seconds, "svm_train_seconds": svm.elongated.meta.train_seconds,
+                "svm_c": svm.elongated.meta.c, "svm_gamma": svm.elongated.meta.gamma,
+                "compact": svm.compact.as_ref().map(|c| serde_json::json!({ "svm_c": c.meta.c, "svm_gamma": c.meta.gamma,
+                    "svm_train_seconds": c.meta.train_seconds, "lr_train_seconds": lr.compact.as_ref().map(|l| l.meta.train_seconds),
+                    "cv_balanced_accuracy": c.meta.cv_balanced_accuracy, "train_samples": c.meta.train_samples })) }))? + "\n")?;
             let ex = examples(&svm, &data, &images)?;
             imgcodecs::imwrite(&report.join("examples.png"), &ex, &core::Vector::new())?;
             println!("{md}");
             eprintln!("wrote {}/report.md, results.json, examples.png", report.display());
             Ok(())
         }
-        Cmd::Export { data, out, seed, max_per_class, balance, features } => {
+        Cmd::Export { data, out, seed, max_per_class, balance, folds, features } => {
             let fp = features.params()?;
             let (images, _) = dataset::load(&data, &["train", "test", "novel"], &fp, 50)?;
-            let tr: Vec<&ImageSamples> = images.iter().filter(|s| s.rec.split == "train").collect();
-            let b = dataset::balanced(&tr, seed, max_per_class, balance);
+            let train: Vec<&ImageSamples> = images.iter().filter(|s| s.rec.split == "train").collect();
+            let sets = dataset::train_sets(&train, seed, max_per_class, balance, folds);
             let mut f = std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("create {}", out.display()))?);
             write!(f, "split,object,image,label")?;
             for j in 0..FEATURE_LEN { write!(f, ",f{j}")?; }
-            writeln!(f, ",u,v,x,y,grasp_fraction")?;
-            let row = |f: &mut std::io::BufWriter<std::fs::File>, split: &str, s: &ImageSamples, k: usize| -> std::io::Result<()> {
+            writeln!(f, ",u,v,x,y,grasp_fraction,footprint,group,shown_as")?;
+            // footprint: a training row's model (the rule that labelled it), another row's (its mask, as at run time)
+            let row = |f: &mut std::io::BufWriter<std::fs::File>, split: &str, s: &ImageSamples, k: usize, group: i64, compact: bool| -> std::io::Result<()> {
                 let p = &s.patches[k];
                 write!(f, "{split},{},{},{}", s.rec.object, s.rec.index, s.labels[k])?;
                 for v in &s.feats[k] { write!(f, ",{v}")?; }
-                writeln!(f, ",{:.2},{:.2},{},{},{:.4}", p.u, p.v, p.x, p.y, s.fractions[k])
+                writeln!(f, ",{:.2},{:.2},{},{},{:.4},{},{group},{}", p.u, p.v, p.x, p.y, s.fractions[k], if compact { "compact" } else { "elongated" }, s.rec.shown_as())
             };
-            for &(im, k) in &b.refs { row(&mut f, "balanced_train", tr[im], k)?; }
-            for s in images.iter().filter(|s| s.rec.split != "train") {
-                for k in 0..s.patches.len() { row(&mut f, &s.rec.split, s, k)?; }
+            let mut n = 0;
+            for ((imgs, b), compact) in [(&sets.elongated, false)].into_iter().chain(sets.compact.as_ref().map(|c| (c, true))) {
+                for (&(im, k), &g) in b.refs.iter().zip(&b.groups) { row(&mut f, "balanced_train", imgs[im], k, g as i64, compact)?; }
+                n += b.refs.len();
             }
-            let x = &b.x;
-            eprintln!("wrote {} ({} balanced training rows)", out.display(), x.len());
+            for s in images.iter().filter(|s| s.rec.split != "train") {
+                for k in 0..s.patches.len() { row(&mut f, &s.rec.split, s, k, -1, s.compact)?; }
+            }
+            eprintln!("wrote {} ({n} balanced training rows, {} of them compact footprints)", out.display(), sets.compact.as_ref().map_or(0, |c| c.1.refs.len()));
             Ok(())
         }
-        Cmd::Score { image, models, kind, top } => {
-            let m = Model::load(&models, Kind::parse(&kind).map_err(anyhow::Error::msg)?)?;
+        Cmd::Score { image, models, kind, top, camera_height, fx } => {
+            let m = Classifier::load(&models, Kind::parse(&kind).map_err(anyhow::Error::msg)?)?;
+            if m.features().metric() && camera_height.is_none() { bail!("this model's scales are metric: give --camera-height (m above the board)"); }
+            if let Some(h) = camera_height { if !(h > 0.0 && h.is_finite()) { bail!("--camera-height must be > 0, got {h}"); } }
+            let px_per_m = camera_height.map(|h| fx / h);
             let bgr = imgcodecs::imread(&image, imgcodecs::IMREAD_COLOR)?;
             if bgr.empty() { bail!("cannot read image {}", image.display()); }
             let mut finder = contour::Finder::new(contour::Params::default())?;
@@ -182,8 +231,10 @@ fn run(cli: Cli) -> Result<()> {
                 Ok(x) => x,
                 Err(s) => bail!("no object to score: {}", s.text()),
             };
-            let c = grasp_point::score_frame(&m, &bgr, &mask, &m.meta.features)?;
-            println!("object: status {}, centroid ({:.1}, {:.1}), {} patches scored by {}", obs.status().name(), obs.centroid.0, obs.centroid.1, c.len(), kind);
+            let scored = grasp_point::score_frame(&m, &bgr, &mask, px_per_m)?;
+            let c = scored.candidates;
+            println!("object: status {}, centroid ({:.1}, {:.1}), {} patches scored by {}{}", obs.status().name(), obs.centroid.0, obs.centroid.1, c.len(), kind,
+                     if scored.compact && m.compact.is_some() { " (compact footprint model)" } else { "" });
             if let Some(g) = grasp_point::grasp_pixel(&c, &mask, 5) { println!("grasp pixel (mean of the 5 best): ({:.1}, {:.1})", g.0, g.1); }
             for (i, x) in c.iter().take(top).enumerate() { println!("{:2}. pixel ({:.1}, {:.1}) score {:+.3}", i + 1, x.u, x.v, x.score); }
             Ok(())
@@ -192,14 +243,13 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 /// Per-frame scoring time (features + SVM over the object's bounding box, 640x400), median and p95 in ms.
-fn score_timing(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<serde_json::Value> {
-    let fp = &m.meta.features;
+fn score_timing(m: &Classifier, data: &Path, images: &[ImageSamples]) -> Result<serde_json::Value> {
     let mut t = vec![];
     for s in images.iter().take(60) {
         let bgr = imgcodecs::imread(&data.join(&s.rec.image), imgcodecs::IMREAD_COLOR)?;
         for _ in 0..3 {
             let t0 = std::time::Instant::now();
-            let c = grasp_point::score_frame(m, &bgr, &s.object, fp)?;
+            let c = grasp_point::score_frame(m, &bgr, &s.object, s.rec.px_per_m())?;
             t.push(t0.elapsed().as_secs_f64() * 1e3);
             std::hint::black_box(c);
         }
@@ -211,7 +261,8 @@ fn score_timing(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<serde
 
 const BAXTER_LR: [(&str, f64); 5] = [("martini_glass", 77.34), ("eraser", 58.08), ("thick_pencil", 79.58), ("screwdriver", 76.84), ("cylinder", 77.42)];
 
-fn report_md(lr: &[ObjectScore], svm: &[ObjectScore], mlr: &Model, msvm: &Model, skipped: usize, timing: &serde_json::Value, k: usize) -> String {
+fn report_md(lr: &[ObjectScore], svm: &[ObjectScore], clr: &Classifier, csvm: &Classifier, skipped: usize, timing: &serde_json::Value, k: usize) -> String {
+    let (mlr, msvm) = (&clr.elongated, &csvm.elongated);
     let pc = |x: f64| if x.is_nan() { "-".to_string() } else { format!("{:.2} %", 100.0 * x) };
     let mut s = String::new();
     s += "# Grasp-point classification: evaluation\n\n";
@@ -231,6 +282,16 @@ fn report_md(lr: &[ObjectScore], svm: &[ObjectScore], mlr: &Model, msvm: &Model,
     s += &format!("Training: {} balanced patches; LR {:.2} s; SVM {:.2} s for the 5x5 grid search (C {:?}, gamma {:?}, leave-one-object-out) and the final fit, chosen C = {}, gamma = {} (held-out-object balanced accuracy {:.2} %).\n",
         msvm.meta.train_samples, mlr.meta.train_seconds, msvm.meta.train_seconds, msvm.meta.options.c_values(), msvm.meta.options.gamma_values(),
         msvm.meta.c.unwrap_or(f64::NAN), msvm.meta.gamma.unwrap_or(f64::NAN), 100.0 * msvm.meta.cv_balanced_accuracy.unwrap_or(f64::NAN));
+    match (&csvm.compact, &clr.compact) {
+        (Some(c), l) => {
+            s += &format!("Compact footprints (mask extents within {COMPACT_RATIO}, the ground truth's own threshold between its band and disc rules) are scored by the compact-footprint models, trained on the training images the ground truth labelled by its disc rule: {} balanced patches; LR {}; SVM {:.2} s for the same grid with {} folds by image, chosen C = {}, gamma = {} (held-out-image balanced accuracy {:.2} %).\n",
+                c.meta.train_samples, l.as_ref().map_or("none (the elongated LR scores them)".to_string(), |l| format!("{:.2} s", l.meta.train_seconds)), c.meta.train_seconds, c.meta.options.folds,
+                c.meta.c.unwrap_or(f64::NAN), c.meta.gamma.unwrap_or(f64::NAN), 100.0 * c.meta.cv_balanced_accuracy.unwrap_or(f64::NAN));
+            let routed: Vec<String> = svm.iter().map(|o| format!("{} {}/{}", o.object, o.compact_images, o.images)).collect();
+            s += &format!("Images scored as compact, per object: {}.\n", routed.join(", "));
+        }
+        (None, _) => s += "No compact-footprint model (no compact training images): every object is scored by the models above.\n",
+    }
     s += &format!("Images where the contour algorithm found no object (left out): {skipped}.\n");
     s += &format!("Scoring time per 640x400 frame (features + SVM over the object's box, one thread): median {:.2} ms, p95 {:.2} ms over {} runs.\n",
         timing["median"].as_f64().unwrap_or(f64::NAN), timing["p95"].as_f64().unwrap_or(f64::NAN), timing["frames"]);
@@ -239,14 +300,15 @@ fn report_md(lr: &[ObjectScore], svm: &[ObjectScore], mlr: &Model, msvm: &Model,
 }
 
 /// Up to two examples per (split, object): crops with the truth region, patch scores and the top patch.
-fn examples(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<Mat> {
+fn examples(clf: &Classifier, data: &Path, images: &[ImageSamples]) -> Result<Mat> {
     let mut tiles: Vec<Mat> = vec![];
     let mut seen: std::collections::BTreeMap<(String, String), usize> = Default::default();
     const T: i32 = 220;
     for s in images {
-        let n = seen.entry((s.rec.split.clone(), s.rec.object.clone())).or_default();
+        let n = seen.entry((s.rec.split.clone(), s.rec.shown_as())).or_default();
         if *n >= 2 { continue; }
         *n += 1;
+        let m = clf.for_footprint(s.compact);
         let mut img = imgcodecs::imread(&data.join(&s.rec.image), imgcodecs::IMREAD_COLOR)?;
         let scores = m.scores(&s.feats)?;
         let (lo, hi) = scores.iter().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
@@ -277,7 +339,7 @@ fn examples(m: &Model, data: &Path, images: &[ImageSamples]) -> Result<Mat> {
         let crop = Mat::roi(&img, r)?.try_clone()?;
         let mut tile = Mat::default();
         imgproc::resize(&crop, &mut tile, core::Size::new(T, T), 0.0, 0.0, imgproc::INTER_AREA)?;
-        imgproc::put_text(&mut tile, &format!("{} ({})", s.rec.object, s.rec.split), Point::new(4, 14), imgproc::FONT_HERSHEY_SIMPLEX, 0.42, Scalar::all(255.0), 1, imgproc::LINE_AA, false)?;
+        imgproc::put_text(&mut tile, &format!("{} ({})", s.rec.shown_as(), s.rec.split), Point::new(4, 14), imgproc::FONT_HERSHEY_SIMPLEX, 0.42, Scalar::all(255.0), 1, imgproc::LINE_AA, false)?;
         tiles.push(tile);
     }
     let cols = 4;
