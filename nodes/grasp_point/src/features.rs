@@ -15,14 +15,19 @@
 //!   toward its normal, both pointed from the patch toward the object's centre, so the descriptor does not
 //!   change with yaw, and mirror-image patches of a symmetric object look alike.
 //!
-//! Two options, off by default (the committed models do not use them; `bench/grasp_point_variants.py` measures
-//! them, docs/grasp_point/history.md):
+//! Three options, off by default (the committed models do not use them; `bench/grasp_point_variants.py` measures
+//! the first two, docs/grasp_point/history.md; the README the third):
 //! * `compact_ratio` (try 1.4, the grasp-region rule's own threshold): a compact object (its extents along the
 //!   two axes within that ratio) has no principal axis, since the second moments of a disc point anywhere. Its
 //!   patches then measure angles from the direction toward the object's centre, which is what the principal
 //!   axis is for a patch on an elongated object's axis;
 //! * `centred_bins`: the 4 angle bins centred on those axes (toward the centre, to one side, away, to the other
-//!   side) instead of bounded by them, where an elongated object's long edges, along its axis, fall.
+//!   side) instead of bounded by them, where an elongated object's long edges, along its axis, fall;
+//! * `metric_scales_m`: R of each scale in metres at the board plane (the image's pixels per metre from the
+//!   camera's height), so the descriptor sees the object's absolute size.
+//!
+//! [`is_compact`] tells which of the ground truth's two rules an object's footprint falls under; the classifier
+//! keeps one model per rule (model.rs, `Classifier`).
 use opencv::core::{self, Mat, Rect};
 use opencv::imgproc;
 use opencv::prelude::*;

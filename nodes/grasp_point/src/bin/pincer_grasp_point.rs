@@ -45,7 +45,7 @@ impl FeatureArgs {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Train LR and/or SVM on the dataset's `train` split (balanced, 5x5 grid search for the SVM), save the models
+    /// Train LR and/or SVM on the dataset's `train` split (balanced, 5x5 grid search for the SVM), one pair on the band rule's images and, when there are disc-rule images, one for compact footprints; save the models
     Train {
         #[arg(long)] data: PathBuf,
         #[arg(long, default_value = "config/grasp_point")] out: PathBuf,
@@ -86,7 +86,7 @@ enum Cmd {
         #[arg(long, default_value_t = 5)] folds: usize,
         #[command(flatten)] features: FeatureArgs,
     },
-    /// Best grasp pixel of one image (the object found as the contour node finds it)
+    /// Best grasp pixel of one image (the object found as the contour node finds it, scored by the model its footprint selects)
     Score {
         image: PathBuf,
         #[arg(long, default_value = "config/grasp_point")] models: PathBuf,
