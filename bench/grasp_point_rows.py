@@ -100,9 +100,10 @@ def fit_footprints(rows, metas, SVC, c=None, gamma=None):
     its C and gamma (or `c`, `gamma` for every footprint): the predictions for every row, each by the model its
     footprint selects, as Pincer scores it."""
     pred = np.zeros(len(rows.lab), dtype=int)
+    route = rows.route()
     for fp in rows.footprints():
         meta = metas[fp]["svm"]
-        t, at = rows.train & (rows.footprint == fp), rows.route() == fp
+        t, at = rows.train & (rows.footprint == fp), route == fp
         z = standardiser(rows.fx[t])
         m = SVC(C=meta["c"] if c is None else c, gamma=meta["gamma"] if gamma is None else gamma).fit(z(rows.fx[t]), rows.lab[t])
         pred[at] = m.predict(z(rows.fx[at]))

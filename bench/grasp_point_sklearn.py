@@ -62,9 +62,10 @@ def main(argv=None):
     preds = {k: np.zeros(len(y), dtype=int) for k in ("lr", "svm", "same")}
     t_lr = t_svm = 0.0
     params = {}
+    route = rows.route()
     for fp in rows.footprints():
         meta = metas[fp]["svm"]
-        t_fp, at = tr & (rows.footprint == fp), rows.route() == fp
+        t_fp, at = tr & (rows.footprint == fp), route == fp
         scaler = StandardScaler().fit(X[t_fp])
         Xt, Xa = scaler.transform(X[t_fp]), scaler.transform(X[at])
         cs, gs = svm_grid(meta["options"])

@@ -14,16 +14,16 @@ use opencv::core::Mat;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Candidate { pub u: f64, pub v: f64, pub score: f32, pub patch: Patch }
 
-/// A scored frame: its candidates best first, and whether its footprint was compact (scored by the compact
-/// model, when the classifier has one).
-pub struct Scored { pub candidates: Vec<Candidate>, pub compact: bool }
+/// A scored frame: its candidates best first, and whether the compact-footprint model scored it (its footprint
+/// was compact and the classifier has one).
+pub struct Scored { pub candidates: Vec<Candidate>, pub by_compact_model: bool }
 
 /// Scores every patch of the object in `mask` with the model its footprint selects and returns the candidates
 /// best first. `px_per_m`: the image's pixels per metre at the board plane (needed only by metric scales).
 pub fn score_frame(clf: &Classifier, img: &Mat, mask: &Mat, px_per_m: Option<f64>) -> Result<Scored, ModelError> {
     let (patches, feats, frame) = describe(img, mask, clf.features(), px_per_m)?;
     let compact = frame.as_ref().is_some_and(features::is_compact);
-    Ok(Scored { candidates: candidates(&patches, &clf.for_footprint(compact).scores(&feats)?), compact })
+    Ok(Scored { candidates: candidates(&patches, &clf.for_footprint(compact).scores(&feats)?), by_compact_model: compact && clf.compact.is_some() })
 }
 
 /// Patches with their scores as candidates, best first.

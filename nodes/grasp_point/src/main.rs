@@ -93,7 +93,7 @@ async fn run(cli: Cli) -> Result<()> {
             match res {
                 Ok((s, g)) => {
                     let c = s.candidates;
-                    if s.compact && model.compact.is_some() { compact_frames += 1; }
+                    if s.by_compact_model { compact_frames += 1; }
                     if let Some((u, v)) = g { msg.grasp_u = u; msg.grasp_v = v; }
                     let ms = t0.elapsed().as_secs_f64() * 1e3;
                     ms_sum += ms;

@@ -148,18 +148,19 @@ fn run(cli: Cli) -> Result<()> {
                 let m = Model::train(k, x, y, groups, &fp, &opts, true)?;
                 m.save(&out)?;
                 report_trained(&m, "held-out-object", &out);
-                let stale = out.join(format!("{}.json", Model::stem(k, true)));
+                let stem = Model::stem(k, true);
                 match &sets.compact {
                     Some((_, b)) => {
                         eprintln!("train {} for compact footprints: {}", k.name(), if k == Kind::Svm { format!("the same grid, {folds} folds by image") } else { "as above".into() });
-                        let mut m = Model::train(k, &b.x, &b.y, &b.groups, &fp, &opts, true)?;
+                        // its rows are always balanced over all (dataset::train_sets), whatever --balance says
+                        let mut m = Model::train(k, &b.x, &b.y, &b.groups, &fp, &TrainOptions { balance: Balance::Global, ..opts.clone() }, true)?;
                         m.meta.footprint = Some("compact".into());
                         m.save(&out)?;
                         report_trained(&m, "held-out-image", &out);
                     }
-                    None if stale.is_file() => {
-                        for ext in ["json", "yml"] { let _ = std::fs::remove_file(out.join(format!("{}.{ext}", Model::stem(k, true)))); }
-                        eprintln!("  removed the earlier {} from {}", stale.display(), out.display());
+                    None if out.join(format!("{stem}.json")).is_file() => {
+                        for ext in ["json", "yml"] { let _ = std::fs::remove_file(out.join(format!("{stem}.{ext}"))); }
+                        eprintln!("  removed the earlier {stem} model from {}", out.display());
                     }
                     None => {}
                 }
@@ -234,7 +235,7 @@ fn run(cli: Cli) -> Result<()> {
             let scored = grasp_point::score_frame(&m, &bgr, &mask, px_per_m)?;
             let c = scored.candidates;
             println!("object: status {}, centroid ({:.1}, {:.1}), {} patches scored by {}{}", obs.status().name(), obs.centroid.0, obs.centroid.1, c.len(), kind,
-                     if scored.compact && m.compact.is_some() { " (compact footprint model)" } else { "" });
+                     if scored.by_compact_model { " (compact footprint model)" } else { "" });
             if let Some(g) = grasp_point::grasp_pixel(&c, &mask, 5) { println!("grasp pixel (mean of the 5 best): ({:.1}, {:.1})", g.0, g.1); }
             for (i, x) in c.iter().take(top).enumerate() { println!("{:2}. pixel ({:.1}, {:.1}) score {:+.3}", i + 1, x.u, x.v, x.score); }
             Ok(())
