@@ -108,6 +108,55 @@ def test_every_builtin_object_loads_and_rests_on_the_board():
         s.close()
 
 
+PEN_WITHOUT_CONTACT = """<?xml version="1.0"?>
+<robot name="pen"><link name="pen">
+  <inertial><origin xyz="0 0 0.005" rpy="0 1.5708 0"/><mass value="0.01"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1.6e-5" iyz="0" izz="1.6e-5"/></inertial>
+  <visual><origin xyz="0 0 0.005" rpy="0 1.5708 0"/><geometry><cylinder radius="0.005" length="0.14"/></geometry></visual>
+  <collision><origin xyz="0 0 0.005" rpy="0 1.5708 0"/><geometry><cylinder radius="0.005" length="0.14"/></geometry></collision>
+</link></robot>
+"""
+
+
+@pytest.mark.parametrize("who", ["default", "board_only", "none"])
+def test_lying_cylinder_rests(tmp_path, who):
+    """A pen lying on its side, from a URDF that sets no contact values (a user's), stays within 2 mm over 10 s of
+    sim time at 5 seeded poses; with pybullet's zero rolling friction on both sides it rolls away (the check can fail)."""
+    urdf = tmp_path / "pen.urdf"
+    urdf.write_text(PEN_WITHOUT_CONTACT)
+    cfg = SceneConfig(renderer="tiny") if who != "none" else SceneConfig(renderer="tiny", contact_rolling_friction=0.0, contact_spinning_friction=0.0)
+    s = Scene(cfg)
+    try:
+        drift = []
+        for seed in range(5):
+            s.reset(seed=seed, obj=str(urdf), settle_s=0.0)
+            if who == "board_only":  # the object keeps pybullet's zero: the board's own value holds it
+                pb.changeDynamics(s.object_id, -1, rollingFriction=0.0, spinningFriction=0.0, physicsClientId=s.client)
+            p0 = np.array(s.object_pose()[0])
+            for _ in range(int(10 * s.cfg.physics_hz)):
+                s.step()
+            drift.append(float(np.linalg.norm((np.array(s.object_pose()[0]) - p0)[:2])))
+        if who == "none":
+            assert max(drift) > 0.05, drift
+        else:
+            assert max(drift) < 0.002, drift
+    finally:
+        s.close()
+
+
+def test_urdf_contact_values_are_kept(tmp_path):
+    from pincer_sim.scene import urdf_contact_keys
+    s = Scene(SceneConfig(renderer="tiny"))
+    try:
+        s.reset(seed=0, obj="cylinder")
+        own = urdf_contact_keys(s.object_urdf("cylinder"))
+        assert own["cylinder"] >= {"rolling_friction", "spinning_friction", "lateral_friction"}
+        info = pb.getDynamicsInfo(s.object_id, -1, physicsClientId=s.client)
+        assert info[6] == pytest.approx(0.001) and info[7] == pytest.approx(0.001)  # rolling, spinning: the URDF's
+        assert pb.getDynamicsInfo(s.board_id, -1, physicsClientId=s.client)[6] == pytest.approx(s.cfg.contact_rolling_friction)
+    finally:
+        s.close()
+
+
 def test_same_seed_same_scene_and_image():
     imgs = []
     for _ in range(2):

@@ -25,6 +25,17 @@ FINGER_INNER_GAP = 0.0005 # must match urdf/generate_baxter.py
 FINGER_STROKE = 0.0275  # must match urdf/generate_baxter.py
 
 
+def urdf_contact_keys(path: str) -> dict:
+    """{link name: the <contact> child tags its URDF sets} (rolling_friction, spinning_friction, ...)."""
+    import xml.etree.ElementTree as ET
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return {}
+    return {link.get("name"): {child.tag for contact in link.findall("contact") for child in contact}
+            for link in root.findall("link")}
+
+
 class SceneError(ValueError):
     """A bad request to the scene (unknown object, missing file, ...): the caller reports it."""
 
@@ -59,6 +70,12 @@ class SceneConfig:
     board_size: Sequence[float] = (0.50, 0.40)
     board_thickness: float = 0.004
     board_rgba: Sequence[float] = (0.10, 0.22, 0.80, 1.0)
+    # Rolling and spinning friction of the board, and of every object link whose URDF sets none (pybullet's
+    # default is 0: a pen lying on its side rolled 0.5-1.7 m in 10 s). With 0.001 on the board alone or on the
+    # pen alone it moved at most 0.05 mm in 10 s (tests/test_sim.py::test_lying_cylinder_rests). A URDF's own
+    # <contact> values are kept.
+    contact_rolling_friction: float = 0.001
+    contact_spinning_friction: float = 0.001
     placement_margin: float = 0.08                    # keep random objects this far inside the board edge
     camera_width: int = 640
     camera_height: int = 400
@@ -162,6 +179,8 @@ class Scene:
         self.board_top_z = cfg.table_top_z + cfg.board_thickness
         self.board_id = self._static_box((bx + gx, by + gy, cfg.table_top_z + cfg.board_thickness / 2),
                                          (cfg.board_size[0], cfg.board_size[1], cfg.board_thickness), cfg.board_rgba)
+        pb.changeDynamics(self.board_id, -1, rollingFriction=cfg.contact_rolling_friction,
+                          spinningFriction=cfg.contact_spinning_friction, physicsClientId=c)
         self.robot = pb.loadURDF(ROBOT_URDF, basePosition=cfg.base_xyz, useFixedBase=True,
                                  flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
         self.joint_index = {}
@@ -297,6 +316,7 @@ class Scene:
             raise SceneError(f"pybullet could not load {urdf}: {e}") from None
         self.object_id = oid
         self.object_name = os.path.splitext(os.path.basename(urdf))[0]
+        self._default_contact(oid, urdf)
         # drop it onto the board: lowest point of its AABB 1 mm above the board
         lo, hi = self._body_aabb(oid)
         pos, orn = pb.getBasePositionAndOrientation(oid, physicsClientId=self.client)
@@ -308,6 +328,22 @@ class Scene:
         for _ in range(int(settle_s * self.cfg.physics_hz)):
             self.step()
         return self.object_pose()
+
+    def _default_contact(self, body, urdf):
+        """Rolling and spinning friction for each link whose URDF <contact> sets none (see SceneConfig)."""
+        own = urdf_contact_keys(urdf)
+        links = {pb.getBodyInfo(body, physicsClientId=self.client)[0].decode(): -1}
+        for j in range(pb.getNumJoints(body, physicsClientId=self.client)):
+            links[pb.getJointInfo(body, j, physicsClientId=self.client)[12].decode()] = j
+        for name, index in links.items():
+            keys = own.get(name, set())
+            kw = {}
+            if "rolling_friction" not in keys:
+                kw["rollingFriction"] = self.cfg.contact_rolling_friction
+            if "spinning_friction" not in keys:
+                kw["spinningFriction"] = self.cfg.contact_spinning_friction
+            if kw:
+                pb.changeDynamics(body, index, physicsClientId=self.client, **kw)
 
     def _body_aabb(self, body):
         lo, hi = [np.array(v) for v in pb.getAABB(body, -1, physicsClientId=self.client)]
