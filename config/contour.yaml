@@ -5,11 +5,13 @@ contour:
     input_image: /pincer/camera/image
     observation_topic: /pincer/object/observation
     workspace_topic: /pincer/workspace/polygon
-    board_hue_range: [100, 130]   # OpenCV HSV hue (0..180) of the blue board
+    # board_rgb comes from config/scene.yaml (shared with the simulator)
+    board_hue_tolerance: 15       # board filter: hues within this of board_rgb's (OpenCV H 0..180)
     board_saturation_min: 100
     board_value_min: 25
     min_board_fraction: 0.05      # less board than this share of the image = "no board"
     diff_threshold: 45.0          # B,G,R distance from the board colour model that makes a pixel "object"
+    faint_fraction: 0.33          # a blob of pixels farther than this x diff_threshold, but no object: status LOW_CONTRAST
     min_blob_area_px: 80.0
     edge_margin_px: 3             # band inside the hull boundary that is not searched
     model_alpha: 0.3              # EMA rate of the board colour model

@@ -32,6 +32,13 @@ grasp_exec:
     track_contrast: 0.005           # SIFT contrast threshold. 25 renders of the plain stapler knocked aside: at 0.005
                                     # 45-92 keypoints, found within 8 px in 23; at 0.02 9-26 keypoints, 20 (one not found)
                                     # (bench/track_knocked.py)
+    # grasp planner (nodes/grasp_planner; docs/grasp_planner.md). The gripper: open_gap_m above and
+    grasp_margin_m: 0.005           # clearance the object must leave beside each open finger (the grasp's position error)
+    finger_width_m: 0.022           # finger extent across the jaw line (urdf/generate_baxter.py FINGER_SIZE x)
+    finger_thickness_m: 0.010       # finger extent along the jaw line (FINGER_SIZE y)
+    friction_cone_deg: 25.0         # contact normals within this of the jaw line
+    parallax_shift_m: 0.04          # sideways camera move at check_reach that measures the object's height (0 = off)
+    max_object_height: 0.20         # a parallax height above this (or below -1 cm) is not trusted
     goal_topic: /pincer/trial/goal
     event_topic: /pincer/trial/event
     result_topic: /pincer/trial/result
@@ -47,3 +54,5 @@ grasp_exec:
     approach_result_topic: /pincer/approach/result
     motion_goal_topic: /pincer/motion/goal
     motion_result_topic: /pincer/motion/result
+    workspace_topic: /pincer/workspace/polygon
+    plan_topic: /pincer/grasp/plan

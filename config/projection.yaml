@@ -12,6 +12,8 @@ projection:
     candidates_topic: /pincer/grasp/candidates
     pose_topic: /pincer/grasp/pose
     debug_topic: /pincer/debug/image/compressed
+    plan_topic: /pincer/grasp/plan   # grasp_exec's grasp plans, drawn on the debug image
+    plan_draw_top: 3                # the plan's best this many grasps are drawn (the chosen one in yellow)
     base_frame: base
     board_plane_z: -0.196         # board top in base (table 0.73 + board 0.004 - base 0.93)
     grasp_height: 0.015           # without a marker: project onto the board plane raised by this

@@ -24,4 +24,5 @@ sim_bridge:
     board_size: [0.50, 0.40]
     start_joints: [0.5404, -1.2782, 0.2351, 1.6175, -0.0711, 1.2397, 0.0035]
     exposure: 1.0               # camera gain on the render (the light level); settable at run time
+    slip_closes: 0              # tests: the next N closes of the jaws slip (a grasp that fails in place); settable at run time
     gui: false                  # pybullet's GUI window (needs a display); the trial's --gui sets it

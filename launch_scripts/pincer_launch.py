@@ -26,16 +26,18 @@ OPTIONAL_NODES = ["tool_id"]
 
 def command(node: str, overrides):
     cfg = os.path.join(ROOT, "config", f"{node}.yaml")
+    # the shared scene values first (ROS 2's /** section: each node takes what it declares), then the node's own
+    shared = os.path.join(ROOT, "config", "scene.yaml")
     sets = [o for n, o in overrides if n == node]
     if node == "sim_bridge":
-        cmd = [sys.executable, "-u", os.path.join(ROOT, "nodes", "sim_bridge", "sim_bridge.py"), "--ros-args", "--params-file", cfg]
+        cmd = [sys.executable, "-u", os.path.join(ROOT, "nodes", "sim_bridge", "sim_bridge.py"), "--ros-args", "--params-file", shared, "--params-file", cfg]
         for s in sets:
             cmd += ["-p", s]
         return cmd
     exe = os.path.join(BIN, node)
     if not os.path.exists(exe):
         raise SystemExit(f"launch: {exe} not built (run launch_scripts/setup)")
-    cmd = [exe, "--params-file", cfg]
+    cmd = [exe, "--params-file", shared, "--params-file", cfg]
     for s in sets:
         cmd += ["-p", s]
     return cmd

@@ -8,7 +8,9 @@ the board), the annotated debug images at every stage transition saved.
 
 --objects: built-in names (box, cylinder, screwdriver, stapler, tool_<type>_<size>, ...), URDF paths, or the
 groups @objects (screwdriver, cylinder, stapler), @tools (the 7 hand tools, sizes small, medium, large in
-turn over the trials), @all_tools (7 x 3 sizes) or @unseen (urdf/unseen/*.urdf, objects no training used). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
+turn over the trials), @all_tools (7 x 3 sizes), @unseen (urdf/unseen/*.urdf, objects no training used) or @hard
+(urdf/hard/*.urdf: non-convex, lying round, thin, mesh and too-wide objects; those in urdf/hard/ungraspable.txt must
+end with no_grasp). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
 --trials N runs N seeded trials per object (seeds S, S+1, ...); NAME:N sets N for one entry (@tools:10),
 NAME:N:S also its first seed. --report-only F.jsonl ... rewrites the report from earlier runs' trials. --graph brings the graph up itself (else it
 must be running in this ROS_DOMAIN_ID). --report writes report.md with PNG plots (success per object,
@@ -31,7 +33,11 @@ GROUPS = {
     # a '*' size takes small, medium, large in turn over a tool's trials
     "@tools": [f"tool_{t}_*" for t in TOOL_TYPES],
     "@unseen": sorted(os.path.join("urdf", "unseen", f) for f in os.listdir(os.path.join(ROOT, "urdf", "unseen")) if f.endswith(".urdf")),
+    # Pincer's harder set (urdf/generate_objects.py HARD): shapes nobody trained on, some ungraspable
+    "@hard": sorted(os.path.join("urdf", "hard", f) for f in os.listdir(os.path.join(ROOT, "urdf", "hard")) if f.endswith(".urdf")),
 }
+# objects no parallel-jaw grasp from above fits: their trial must end with no_grasp
+UNGRASPABLE = {l.strip() for l in open(os.path.join(ROOT, "urdf", "hard", "ungraspable.txt")) if l.strip() and not l.startswith("#")}
 GROUPS["@all_tools"] = [f"tool_{t}_{s}" for t in TOOL_TYPES for s in SIZES]
 LIFTED_M = 0.05  # the object's base must end this much higher than it started
 TOOL_MODEL = os.path.join(ROOT, "out", "tool_id", "model")
@@ -58,9 +64,22 @@ def is_tool(obj: str) -> bool:
     return os.path.basename(obj).startswith("tool_")
 
 
+def expects_no_grasp(obj: str) -> bool:
+    return os.path.splitext(os.path.basename(obj))[0] in UNGRASPABLE
+
+
+def correct(r) -> bool:
+    """Grasped and lifted (ground truth agrees), or, for an object no grasp fits, ended with no_grasp untouched."""
+    if expects_no_grasp(r["object"]):
+        return r["reason"] == "no_grasp" and not r["success"]
+    return bool(r["success"] and r["verified"])
+
+
 def group_of(obj: str) -> str:
     if is_tool(obj):
         return "hand tools"
+    if os.path.dirname(obj).endswith("hard"):
+        return "hard (ungraspable)" if expects_no_grasp(obj) else "hard"
     if os.path.dirname(obj).endswith("unseen"):
         return "never seen"
     return os.path.splitext(os.path.basename(obj))[0]
@@ -212,7 +231,8 @@ class Runner:
                     success=bool(r.success), verified=bool(r.success) == lifted, lifted_m=(z1 - z0) if z0 is not None and z1 is not None else None,
                     reason=r.reason, message=r.message, attempts=int(r.attempts), used_fallback=bool(r.used_fallback),
                     attempt_log=[dict(attempt=a.attempt, source=a.pixel_source, outcome=a.outcome, message=a.message,
-                                      force_closed=a.force_closed, force_lifted=a.force_lifted) for a in r.attempt_log],
+                                      force_closed=a.force_closed, force_lifted=a.force_lifted, yaw=a.yaw,
+                                      position=[a.position.x, a.position.y, a.position.z]) for a in r.attempt_log],
                     stages=dict(zip(r.stage_names, r.stage_seconds)), sim_s=r.sim_seconds, wall_s=wall)
 
     def close(self):
@@ -236,11 +256,17 @@ def summarise(rows):
         by.setdefault(group_of(r["object"]), []).append(r)
     for g, rs in by.items():
         n = len(rs)
+        nog = [r for r in rs if r["reason"] == "no_grasp"]
+        if all(expects_no_grasp(r["object"]) for r in rs):
+            t = sorted(r["wall_s"] for r in nog)
+            lines.append(f"{g}: {len(nog)}/{n} ended no_grasp as expected" + (f" (wall median {t[len(t) // 2]:.1f} s, max {t[-1]:.1f} s)" if t else ""))
+            continue
         first = sum(1 for r in rs if r["success"] and r["attempts"] == 1)
         ok = sum(1 for r in rs if r["success"])
-        lines.append(f"{g}: {ok}/{n} grasped ({100 * ok / n:.1f} %), {first}/{n} on the first attempt ({100 * first / n:.1f} %)")
+        lines.append(f"{g}: {ok}/{n} grasped ({100 * ok / n:.1f} %), {first}/{n} on the first attempt ({100 * first / n:.1f} %)"
+                     + (f", {len(nog)} no_grasp" if nog else ""))
     wall = sorted(r["wall_s"] for r in rows)
-    lines.append(f"median wall time per trial {wall[len(wall) // 2]:.1f} s (headless, {len(rows)} trials)")
+    lines.append(f"median wall time per trial {wall[len(wall) // 2]:.1f} s, p95 {wall[min(len(wall) - 1, int(0.95 * len(wall)))]:.1f} s (headless, {len(rows)} trials)")
     bad = [r for r in rows if not r["verified"]]
     lines.append(f"ground truth disagrees with grasp_exec on {len(bad)} trials" + (": " + ", ".join(r["trial_id"] for r in bad) if bad else ""))
     return lines
@@ -257,8 +283,9 @@ def write_report(rows, out_dir, title):
     md = [f"# {title}", "", f"{len(rows)} trials, written by `launch_scripts/trial_runner.py` ({time.strftime('%Y-%m-%d %H:%M')}).",
           "A trial succeeds when grasp_exec reports the grasp (force > 10 % of max after closing and after the lift) **and** the",
           f"simulator's ground truth has the object's base more than {LIFTED_M * 100:.0f} cm above where it started.", "",
-          "## Per object", "", "| object | trials | first attempt | within the retries | with the fallback | failed | median wall s |",
-          "|---|---|---|---|---|---|---|"]
+          "An object of `urdf/hard/ungraspable.txt` succeeds when its trial ends with `no_grasp`.", "",
+          "## Per object", "", "| object | trials | first attempt | within the retries | with the fallback | no_grasp | failed | median wall s |",
+          "|---|---|---|---|---|---|---|---|"]
     for name in names:
         rs = by[name]
         n = len(rs)
@@ -267,7 +294,9 @@ def write_report(rows, out_dir, title):
         fb = sum(1 for r in ok if r.get("used_fallback"))
         within = len(ok) - fb
         wall = sorted(r["wall_s"] for r in rs)[n // 2]
-        md.append(f"| {name} | {n} | {first} ({100 * first / n:.0f} %) | {within} ({100 * within / n:.0f} %) | {len(ok)} ({100 * len(ok) / n:.0f} %) | {n - len(ok)} | {wall:.1f} |")
+        nog = sum(1 for r in rs if r["reason"] == "no_grasp")
+        bad = sum(1 for r in rs if not correct(r))
+        md.append(f"| {name} | {n} | {first} ({100 * first / n:.0f} %) | {within} ({100 * within / n:.0f} %) | {len(ok)} ({100 * len(ok) / n:.0f} %) | {nog} | {bad} | {wall:.1f} |")
     groups = {}
     for r in rows:
         groups.setdefault(group_of(r["object"]), []).append(r)
@@ -309,7 +338,7 @@ def write_report(rows, out_dir, title):
     for s in stage_names:
         v = sorted(r["stages"].get(s, 0.0) for r in rows)
         md.append(f"| {s} | {v[len(v) // 2]:.2f} |")
-    bad = [r for r in rows if not (r["success"] and r["verified"])]
+    bad = [r for r in rows if not correct(r)]
     if bad:
         md += ["", "## Failed trials", "", "| trial | object | seed | reason | message |", "|---|---|---|---|---|"]
         md += [f"| {r['trial_id']} | {r['object']} | {r['seed']} | {r['reason']} | {r['message']} |" for r in bad]
@@ -413,7 +442,7 @@ def main(argv=None):
                 rows.append(r)
                 f.write(json.dumps(r) + "\n")
                 f.flush()
-                verdict = "grasped" if r["success"] and r["verified"] else r["reason"]
+                verdict = ("grasped" if r["success"] else r["reason"]) + ("" if correct(r) else " (wrong)")
                 if len(plan) > 1:
                     progress(i + 1, len(plan), t0, f"{tid} {verdict} in {r['attempts']} ({r['wall_s']:.0f} s)")
                 else:
@@ -429,7 +458,7 @@ def main(argv=None):
             write_report(rows, a.out, f"Grasp trials: {a.objects} (default {a.trials} per object), seeds from {a.seed}")
             print(f"[trial] report: {os.path.join(a.out, 'report.md')}")
         print(f"[trial] results: {a.out}/trials.jsonl, per-trial JSON in {a.out}/results, debug frames in {a.out}/frames")
-        rc = 0 if all(r["success"] and r["verified"] for r in rows) else 1
+        rc = 0 if all(correct(r) for r in rows) else 1
     except (RuntimeError, KeyboardInterrupt) as e:
         print(f"\n[trial] stopped: {e}", file=sys.stderr)
         rc = 2

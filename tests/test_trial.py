@@ -142,3 +142,44 @@ def test_empty_board_and_object_out_of_reach_end_quickly_with_the_reason(trial_g
     r = runner.trial("t_far", "cylinder", 1, pose=(0.79, -0.46, 0.0))
     assert r["reason"] == "out_of_reach" and not r["success"], r
     assert "cannot" in r["message"] and r["sim_s"] < 5.0, r
+
+
+def set_sim_param(runner, name, value):
+    """sim_bridge's run-time parameter over its ROS 2 parameter service, as `ros2 param set` would."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    cli = runner.node.create_client(SetParameters, "/sim_bridge/set_parameters")
+    assert cli.wait_for_service(timeout_sec=10.0)
+    fut = cli.call_async(SetParameters.Request(parameters=[
+        Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=int(value)))]))
+    runner.spin(10.0, until=fut.done)
+    assert fut.done() and fut.result().results[0].successful, fut.result()
+
+
+def test_a_grasp_that_fails_in_place_is_not_repeated(trial_graph):
+    """Issue 20: the simulator makes the first close slip (the object stays where it lies); the retry takes the
+    planner's next distinct grasp, at least 1 cm or 20 degrees from the failed one."""
+    runner, g, _ = trial_graph
+    set_sim_param(runner, "slip_closes", 1)
+    try:
+        r = runner.trial("t_slip", "stapler", 6)
+    finally:
+        set_sim_param(runner, "slip_closes", 0)
+    assert r["attempts"] >= 2, r
+    a1, a2 = r["attempt_log"][0], r["attempt_log"][1]
+    assert a1["outcome"] in ("no_force", "dropped"), r["attempt_log"]
+    moved = math.hypot(a1["position"][0] - a2["position"][0], a1["position"][1] - a2["position"][1])
+    turned = abs((a1["yaw"] - a2["yaw"] + math.pi / 2) % math.pi - math.pi / 2)
+    assert moved >= 0.01 or math.degrees(turned) >= 20.0, (moved, math.degrees(turned), r["attempt_log"])
+    assert r["success"] and r["verified"], r
+
+
+def test_hard_shapes_a_tee_is_grasped_and_a_wide_disc_is_no_grasp(trial_graph):
+    """Issue 20's planner on two of urdf/hard: a T (the jaws on one arm, not across the bar) and a disc wider
+    than the open jaws, which must end with no_grasp within 5 s of sim time."""
+    runner, g, _ = trial_graph
+    r = runner.trial("t_tee", os.path.join(ROOT, "urdf", "hard", "tee.urdf"), 2)
+    assert r["success"] and r["verified"] and r["attempts"] == 1, r
+    r = runner.trial("t_big_disc", os.path.join(ROOT, "urdf", "hard", "big_disc.urdf"), 2)
+    assert r["reason"] == "no_grasp" and not r["success"] and r["lifted_m"] < 0.01, r
+    assert r["sim_s"] < 5.0 and "no grasp fits" in r["message"], r

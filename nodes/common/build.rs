@@ -40,7 +40,22 @@ fn fields(text: &str) -> Vec<(String, String)> {
         .collect()
 }
 
-fn emit(out: &mut String, name: &str, ros_type: &str, fs_: &[(String, String)], type_name: (&str, &str)) {
+/// (type, name, value) of each constant (`TYPE NAME=VALUE`); a string constant's value runs to the end of the line.
+fn constants(text: &str) -> Vec<(String, String, String)> {
+    text.lines()
+        .filter_map(|l| {
+            let l = l.trim();
+            if l.starts_with('#') { return None }
+            let (t, rest) = l.split_once(char::is_whitespace)?;
+            let (n, v) = rest.split_once('=')?;
+            let v = if t == "string" { v.trim().to_string() } else { v.split('#').next().unwrap().trim().to_string() };
+            Some((t.to_string(), n.trim().to_string(), v))
+        })
+        .collect()
+}
+
+fn emit(out: &mut String, name: &str, ros_type: &str, text: &str, type_name: (&str, &str)) {
+    let fs_ = &fields(text);
     writeln!(out, "/// Twin of `{ros_type}` (generated from the .msg file).").unwrap();
     writeln!(out, "#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]").unwrap();
     writeln!(out, "pub struct {name} {{").unwrap();
@@ -52,6 +67,13 @@ fn emit(out: &mut String, name: &str, ros_type: &str, fs_: &[(String, String)], 
     }
     writeln!(out, "}}\nimpl ros2_client::Message for {name} {{}}").unwrap();
     writeln!(out, "impl {name} {{\n    pub const TYPE: (&'static str, &'static str) = ({:?}, {:?});", type_name.0, type_name.1).unwrap();
+    for (t, n, v) in constants(text) {
+        if t == "string" {
+            writeln!(out, "    pub const {n}: &'static str = {v:?};").unwrap();
+        } else {
+            writeln!(out, "    pub const {n}: {} = {v};", rust_type(&t)).unwrap();
+        }
+    }
     let list: Vec<String> = fs_.iter().map(|(t, n)| format!("({t:?}, {n:?})")).collect();
     writeln!(out, "    /// (ROS type, name) of each field, as in the .msg file.\n    pub const FIELDS: &'static [(&'static str, &'static str)] = &[{}];\n}}\n", list.join(", ")).unwrap();
 }
@@ -72,11 +94,11 @@ fn main() {
             let name = f.file_stem().unwrap().to_str().unwrap().to_string();
             let text = fs::read_to_string(&f).unwrap();
             if ext == "msg" {
-                emit(&mut out, &name, &format!("pincer_msgs/msg/{name}"), &fields(&text), ("pincer_msgs", &name));
+                emit(&mut out, &name, &format!("pincer_msgs/msg/{name}"), &text, ("pincer_msgs", &name));
             } else {
                 let (req, resp) = text.split_once("\n---").expect("srv without ---");
-                emit(&mut out, &format!("{name}Request"), &format!("pincer_msgs/srv/{name}_Request"), &fields(req), ("pincer_msgs", &format!("{name}_Request")));
-                emit(&mut out, &format!("{name}Response"), &format!("pincer_msgs/srv/{name}_Response"), &fields(resp), ("pincer_msgs", &format!("{name}_Response")));
+                emit(&mut out, &format!("{name}Request"), &format!("pincer_msgs/srv/{name}_Request"), req, ("pincer_msgs", &format!("{name}_Request")));
+                emit(&mut out, &format!("{name}Response"), &format!("pincer_msgs/srv/{name}_Response"), resp, ("pincer_msgs", &format!("{name}_Response")));
             }
         }
     }

@@ -53,7 +53,8 @@ def main(argv=None):
                   joint_state_hz=100.0, clock_hz=100.0, gripper_state_hz=50.0, wrench_hz=50.0, ground_truth_hz=10.0,
                   diagnostics_period_s=2.0, gripper_max_force=40.0, base_xyz=list(defaults.base_xyz),
                   board_center=list(defaults.board_center), board_size=list(defaults.board_size),
-                  start_joints=list(defaults.start_joints), exposure=1.0, gui=False)
+                  start_joints=list(defaults.start_joints), exposure=1.0, gui=False, slip_closes=0,
+                  board_rgb=list(defaults.board_rgba[:3]))
     P = {k: node.declare_parameter(k, v).value for k, v in params.items()}
     log = node.get_logger()
 
@@ -74,13 +75,15 @@ def main(argv=None):
         return bad(f"parameter exposure must be in (0, 10], got {P['exposure']}")
     if len(P["start_joints"]) != 7:
         return bad("start_joints needs 7 values (s0 s1 e0 e1 w0 w1 w2)")
+    if len(P["board_rgb"]) != 3 or not all(0.0 <= float(c) <= 1.0 for c in P["board_rgb"]):
+        return bad(f"board_rgb needs three values in 0..1, got {list(P['board_rgb'])}")
 
     cfg = SceneConfig(physics_hz=P["physics_hz"], base_xyz=tuple(P["base_xyz"]), board_center=tuple(P["board_center"]),
                       table_center=tuple(P["board_center"]), board_size=tuple(P["board_size"]),
                       camera_width=P["camera_width"], camera_height=P["camera_height"],
                       camera_fovy_deg=P["camera_fovy_deg"], renderer=P["renderer"],
                       gripper_max_force=P["gripper_max_force"], start_joints=tuple(P["start_joints"]),
-                      exposure=P["exposure"], gui=bool(P["gui"]))
+                      exposure=P["exposure"], gui=bool(P["gui"]), board_rgba=(*[float(c) for c in P["board_rgb"]], 1.0))
     try:
         scene = Scene(cfg)
     except SceneError as e:
@@ -144,12 +147,18 @@ def main(argv=None):
             if c.name == "exposure":
                 if not 0.0 < float(c.value) <= 10.0:
                     return SetParametersResult(successful=False, reason="exposure must be in (0, 10]")
+            elif c.name == "slip_closes":
+                if not 0 <= int(c.value) <= 100:
+                    return SetParametersResult(successful=False, reason="slip_closes must be in [0, 100]")
             elif c.name in P and c.value != P[c.name]:
                 return SetParametersResult(successful=False, reason=f"{c.name} is read at start-up only; restart to change it")
         for c in changes:
             if c.name == "exposure":
                 scene.cfg.exposure = float(c.value)  # read by the next render: the light level changes live
                 log.info(f"exposure set to {scene.cfg.exposure}")
+            elif c.name == "slip_closes":
+                scene.slip_closes = int(c.value)  # tests: the next N closes slip (the grasp fails, the object stays)
+                log.info(f"the next {scene.slip_closes} closes of the jaws slip")
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set_parameters)

@@ -9,6 +9,9 @@ uint8 STATUS_NO_OBJECT=2
 uint8 STATUS_SEVERAL_BLOBS=3
 # the object crosses the board's edge or the image border: the visible part is reported
 uint8 STATUS_TOUCHES_EDGE=4
+# no object, but something on the board differs from it too little to be segmented (an object of nearly the
+# board's colour): choose another board colour (config/scene.yaml board_rgb)
+uint8 STATUS_LOW_CONTRAST=5
 std_msgs/Header header
 uint8 status
 string status_text

@@ -2,6 +2,8 @@
 # also written to result_dir/<trial_id>.json).
 string REASON_GRASPED=grasped
 string REASON_NO_OBJECT=no_object
+# the object is seen, but no parallel-jaw grasp from above fits it (the grasp planner's summary in message)
+string REASON_NO_GRASP=no_grasp
 string REASON_OUT_OF_REACH=out_of_reach
 string REASON_ATTEMPTS_EXHAUSTED=attempts_exhausted
 string REASON_TIMEOUT=timeout

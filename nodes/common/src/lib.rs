@@ -6,6 +6,7 @@ pub mod msg;
 pub mod pair;
 pub mod params;
 pub mod ros;
+pub mod scene;
 pub mod tf;
 
 pub use ros::{NodeArgs, PincerNode};

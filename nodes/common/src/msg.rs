@@ -102,6 +102,7 @@ mod tests {
             ("msg/MotionGoal.msg", MotionGoal::FIELDS), ("msg/MotionResult.msg", MotionResult::FIELDS),
             ("msg/TrialGoal.msg", TrialGoal::FIELDS), ("msg/TrialEvent.msg", TrialEvent::FIELDS),
             ("msg/TrialAttempt.msg", TrialAttempt::FIELDS), ("msg/TrialResult.msg", TrialResult::FIELDS),
+            ("msg/PlannedGrasp.msg", PlannedGrasp::FIELDS), ("msg/GraspPlan.msg", GraspPlan::FIELDS),
         ];
         let mut files: Vec<_> = std::fs::read_dir(root.join("msg")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         files.sort();
@@ -119,5 +120,8 @@ mod tests {
         let m = MarkerPose { corners: [1.0; 8], ..Default::default() };
         let o = ObjectObservation { board_bgr: [0.5; 3], ..Default::default() };
         assert_eq!((m.corners.len(), o.board_bgr.len()), (8, 3));
+        // the .msg files' constants are on the twins, numbers typed and strings as written
+        assert_eq!((ObjectObservation::STATUS_OK, ObjectObservation::STATUS_LOW_CONTRAST), (0u8, 5u8));
+        assert_eq!((TrialResult::REASON_NO_GRASP, MotionResult::OUTCOME_REACHED), ("no_grasp", "reached"));
     }
 }

@@ -67,6 +67,9 @@ impl Params {
         Ok(ignored)
     }
 
+    /// Merge a params file's text. Names under the node's own key must be declared (a typo is an error); names
+    /// under `/**` address every node, so each node takes those it declares and leaves the rest (a shared file
+    /// such as config/scene.yaml), as ROS 2 does.
     pub fn load_str(&mut self, text: &str, node_name: &str) -> Result<()> {
         let doc: serde_yaml::Value = serde_yaml::from_str(text).context("not valid YAML")?;
         for key in ["/**", node_name, &format!("/{node_name}")] {
@@ -74,6 +77,7 @@ impl Params {
             let map = p.as_mapping().ok_or_else(|| anyhow!("{key}.ros__parameters is not a mapping"))?;
             for (k, v) in map {
                 let k = k.as_str().ok_or_else(|| anyhow!("parameter name is not a string"))?;
+                if key == "/**" && !self.values.contains_key(k) { continue }
                 self.set(k, from_yaml(v).with_context(|| format!("parameter {k}"))?)?;
             }
         }
@@ -139,5 +143,9 @@ mod tests {
         assert!(p.apply_override("nope:=1").unwrap_err().to_string().contains("unknown parameter"));
         assert!(p.apply_override("rate:=abc").is_err());
         assert!(p.load_str("n:\n  ros__parameters:\n    typo: 1\n", "n").is_err());
+        // a shared file: every node takes the `/**` names it declares and leaves the others
+        p.load_str("/**:\n  ros__parameters:\n    rate: 4.5\n    other_nodes_value: 1\n", "n").unwrap();
+        assert_eq!(p.f64("rate"), 4.5);
+        assert!(p.load_str("/**:\n  ros__parameters:\n    rate: abc\n", "n").is_err(), "a declared name still has its type");
     }
 }

@@ -18,9 +18,10 @@ use std::sync::Arc;
 /// Command-line options every Rust node takes (ROS-like: `--params-file FILE`, `-p name:=value`).
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct NodeArgs {
-    /// ROS-style parameter file (`node_name: ros__parameters: ...`), e.g. config/camera_ingest.yaml
+    /// ROS-style parameter file (`node_name: ros__parameters: ...` or `/**: ros__parameters: ...`), e.g.
+    /// config/scene.yaml then config/camera_ingest.yaml; repeatable, later files win
     #[arg(long = "params-file", value_name = "FILE")]
-    pub params_file: Option<PathBuf>,
+    pub params_file: Vec<PathBuf>,
     /// Parameter override `name:=value` (YAML value syntax); repeatable
     #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE")]
     pub overrides: Vec<String>,
@@ -135,7 +136,7 @@ impl PincerNode {
         let mut all: Vec<(&str, ParameterValue)> = vec![("use_sim_time", ParameterValue::Boolean(true))];
         all.extend(defaults.iter().cloned());
         let mut params = Params::new(&all);
-        if let Some(f) = &args.params_file {
+        for f in &args.params_file {
             params.load_file(f, name)?;
         }
         for o in &args.overrides {

@@ -34,8 +34,10 @@ pub enum ContourError {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
-    /// board colour filter, OpenCV HSV (H 0..180)
-    pub board_h: (u8, u8),
+    /// the board's colour, RGB 0..1 (config/scene.yaml, shared with the simulator)
+    pub board_rgb: [f64; 3],
+    /// board colour filter: hues within this of the board colour's (OpenCV H, 0..180), saturation and value above these
+    pub board_hue_tolerance: u8,
     pub board_s_min: u8,
     pub board_v_min: u8,
     /// the board must cover at least this share of the image
@@ -46,6 +48,9 @@ pub struct Params {
     pub min_blob_area_px: f64,
     /// pixels this close to the hull boundary are not searched (board edge)
     pub edge_margin_px: i32,
+    /// pixels farther than this share of diff_threshold from the model, but not object, that still form a blob
+    /// make the status LowContrast when no object is found
+    pub faint_fraction: f64,
     /// EMA rate of the board colour model (1 = this frame only)
     pub model_alpha: f64,
     /// relative lightness jump that resets the model
@@ -57,8 +62,8 @@ pub struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            board_h: (100, 130), board_s_min: 100, board_v_min: 25, min_board_fraction: 0.05, diff_threshold: 45.0,
-            min_blob_area_px: 80.0, edge_margin_px: 3, model_alpha: 0.3, relight_jump: 0.15, max_contour_points: 400,
+            board_rgb: pincer_common::scene::Scene::defaults().board_rgb, board_hue_tolerance: 15, board_s_min: 100, board_v_min: 25, min_board_fraction: 0.05, diff_threshold: 45.0,
+            min_blob_area_px: 80.0, edge_margin_px: 3, faint_fraction: 0.33, model_alpha: 0.3, relight_jump: 0.15, max_contour_points: 400,
         }
     }
 }
@@ -68,13 +73,15 @@ pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
     use ros2_client::ParameterValue as P;
     let d = Params::default();
     vec![
-        ("board_hue_range", P::IntegerArray(vec![d.board_h.0 as i64, d.board_h.1 as i64])),
+        ("board_rgb", P::DoubleArray(d.board_rgb.to_vec())),
+        ("board_hue_tolerance", P::Integer(d.board_hue_tolerance as i64)),
         ("board_saturation_min", P::Integer(d.board_s_min as i64)),
         ("board_value_min", P::Integer(d.board_v_min as i64)),
         ("min_board_fraction", P::Double(d.min_board_fraction)),
         ("diff_threshold", P::Double(d.diff_threshold)),
         ("min_blob_area_px", P::Double(d.min_blob_area_px)),
         ("edge_margin_px", P::Integer(d.edge_margin_px as i64)),
+        ("faint_fraction", P::Double(d.faint_fraction)),
         ("model_alpha", P::Double(d.model_alpha)),
         ("relight_jump", P::Double(d.relight_jump)),
         ("max_contour_points", P::Integer(d.max_contour_points as i64)),
@@ -82,20 +89,30 @@ pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
 }
 
 impl Params {
+    /// The board filter's hue intervals (OpenCV H, 0..180): the board colour's hue +- the tolerance, split in
+    /// two where it wraps past 0 or 180 (a red board).
+    pub fn board_hues(&self) -> Vec<(f64, f64)> {
+        let (h, _, _) = pincer_common::scene::opencv_hsv(self.board_rgb);
+        let (lo, hi) = (h - self.board_hue_tolerance as f64, h + self.board_hue_tolerance as f64);
+        if lo < 0.0 { vec![(0.0, hi), (lo + 180.0, 180.0)] } else if hi > 180.0 { vec![(lo, 180.0), (0.0, hi - 180.0)] } else { vec![(lo, hi)] }
+    }
+
     pub fn from_ros(p: &pincer_common::params::Params) -> Result<Params, ContourError> {
         let byte = |k: &str, v: f64| -> Result<u8, ContourError> {
             if (0.0..=255.0).contains(&v) { Ok(v as u8) } else { Err(ContourError::Param(format!("{k} must be 0..255, got {v}"))) }
         };
-        let h = p.f64s("board_hue_range");
-        if h.len() != 2 { return Err(ContourError::Param("board_hue_range needs [lo, hi]".into())); }
+        let rgb = p.f64s("board_rgb");
+        if rgb.len() != 3 { return Err(ContourError::Param(format!("board_rgb needs [r, g, b] in 0..1, got {rgb:?}"))); }
         let out = Params {
-            board_h: (byte("board_hue_range", h[0])?, byte("board_hue_range", h[1])?),
+            board_rgb: [rgb[0], rgb[1], rgb[2]],
+            board_hue_tolerance: byte("board_hue_tolerance", p.f64("board_hue_tolerance"))?,
             board_s_min: byte("board_saturation_min", p.f64("board_saturation_min"))?,
             board_v_min: byte("board_value_min", p.f64("board_value_min"))?,
             min_board_fraction: p.f64("min_board_fraction"),
             diff_threshold: p.f64("diff_threshold"),
             min_blob_area_px: p.f64("min_blob_area_px"),
             edge_margin_px: p.i64("edge_margin_px") as i32,
+            faint_fraction: p.f64("faint_fraction"),
             model_alpha: p.f64("model_alpha"),
             relight_jump: p.f64("relight_jump"),
             max_contour_points: p.i64("max_contour_points").max(0) as usize,
@@ -106,23 +123,31 @@ impl Params {
 
     pub fn validate(&self) -> Result<(), ContourError> {
         let bad = |m: &str| Err(ContourError::Param(m.to_string()));
-        if self.board_h.0 > self.board_h.1 || self.board_h.1 > 180 { return bad("board_h must be lo <= hi <= 180"); }
+        if !self.board_rgb.iter().all(|c| (0.0..=1.0).contains(c)) { return bad("board_rgb must be three values in 0..1"); }
+        if self.board_hue_tolerance == 0 || self.board_hue_tolerance > 60 { return bad("board_hue_tolerance must be 1..60 (OpenCV hue units)"); }
+        let (_, s, v) = pincer_common::scene::opencv_hsv(self.board_rgb);
+        if s <= self.board_s_min as f64 || v <= self.board_v_min as f64 {
+            return Err(ContourError::Param(format!("board_rgb {:?} has saturation {s:.0} and value {v:.0} (0..255): the board filter needs more than \
+                board_saturation_min {} and board_value_min {}; choose a stronger colour", self.board_rgb, self.board_s_min, self.board_v_min)));
+        }
         if !(0.0..1.0).contains(&self.min_board_fraction) { return bad("min_board_fraction must be in [0, 1)"); }
         if !(self.diff_threshold > 0.0) { return bad("diff_threshold must be > 0"); }
         if !(self.model_alpha > 0.0 && self.model_alpha <= 1.0) { return bad("model_alpha must be in (0, 1]"); }
         if self.edge_margin_px < 0 { return bad("edge_margin_px must be >= 0"); }
+        if !(self.faint_fraction > 0.0 && self.faint_fraction < 1.0) { return bad("faint_fraction must be in (0, 1)"); }
         if self.max_contour_points < 4 { return bad("max_contour_points must be >= 4"); }
         Ok(())
     }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Status { Ok = 0, NoBoard = 1, NoObject = 2, SeveralBlobs = 3, TouchesEdge = 4 }
+pub enum Status { Ok = 0, NoBoard = 1, NoObject = 2, SeveralBlobs = 3, TouchesEdge = 4, LowContrast = 5 }
 
 impl Status {
     /// Short name used in reports and tests.
     pub fn name(self) -> &'static str {
-        match self { Status::Ok => "ok", Status::NoBoard => "no_board", Status::NoObject => "no_object", Status::SeveralBlobs => "several_blobs", Status::TouchesEdge => "touches_edge" }
+        match self { Status::Ok => "ok", Status::NoBoard => "no_board", Status::NoObject => "no_object", Status::SeveralBlobs => "several_blobs", Status::TouchesEdge => "touches_edge",
+                 Status::LowContrast => "low_contrast" }
     }
     pub fn text(self) -> &'static str {
         match self {
@@ -131,6 +156,7 @@ impl Status {
             Status::NoObject => "board seen, no object on it",
             Status::SeveralBlobs => "several blobs on the board: the largest is reported",
             Status::TouchesEdge => "object crosses the board edge or the image border: the visible part is reported",
+            Status::LowContrast => "something on the board is too close to the board's colour to be told from it: choose another board_rgb (config/scene.yaml)",
         }
     }
 }
@@ -213,8 +239,11 @@ impl Finder {
         let mut hsv = Mat::default();
         imgproc::cvt_color_def(&small, &mut hsv, imgproc::COLOR_BGR2HSV)?;
         let mut mask = Mat::default();
-        core::in_range(&hsv, &Scalar::new(p.board_h.0 as f64, p.board_s_min as f64, p.board_v_min as f64, 0.0),
-                       &Scalar::new(p.board_h.1 as f64, 255.0, 255.0, 0.0), &mut mask)?;
+        for (k, (lo, hi)) in p.board_hues().into_iter().enumerate() {
+            let mut part = Mat::default();
+            core::in_range(&hsv, &Scalar::new(lo, p.board_s_min as f64, p.board_v_min as f64, 0.0), &Scalar::new(hi, 255.0, 255.0, 0.0), &mut part)?;
+            if k == 0 { mask = part } else { let prev = mask.clone(); core::bitwise_or(&prev, &part, &mut mask, &core::no_array())?; }
+        }
         let mut opened = Mat::default();
         imgproc::morphology_ex(&mask, &mut opened, imgproc::MORPH_OPEN, &self.kernel3, Point::new(-1, -1), 1,
                                core::BORDER_CONSTANT, imgproc::morphology_default_border_value()?)?;
@@ -241,6 +270,19 @@ impl Finder {
         let up = |v: i32, n: i32, full: i32| if v <= 0 { 0 } else if v >= n - 1 { full - 1 } else { 2 * v + 1 };
         let hull: Vector<Point> = hull_small.iter().map(|q| Point::new(up(q.x, sw, w), up(q.y, sh, h))).collect();
         Ok(Some((hull, samples, frac)))
+    }
+
+    /// Whether a mask holds a blob of at least min_blob_area_px after the 3x3 opening.
+    fn has_blob(&self, mask: &Mat) -> Result<bool, ContourError> {
+        let mut opened = Mat::default();
+        imgproc::morphology_ex(mask, &mut opened, imgproc::MORPH_OPEN, &self.kernel3, Point::new(-1, -1), 1,
+                               core::BORDER_CONSTANT, imgproc::morphology_default_border_value()?)?;
+        let mut contours: Vector<Vector<Point>> = Vector::new();
+        imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_SIMPLE, Point::new(0, 0))?;
+        for c in contours.iter() {
+            if imgproc::contour_area(&c, false)? + imgproc::arc_length(&c, true)? / 2.0 + 1.0 >= self.params.min_blob_area_px { return Ok(true) }
+        }
+        Ok(false)
     }
 
     /// One frame: the board, the object on it and the updated board model.
@@ -285,16 +327,20 @@ impl Finder {
         obs.board_bgr = model;
         // object pixels: far from the board colour, inside the search region (integer distance)
         let thr2 = (p.diff_threshold * p.diff_threshold) as i32;
+        let faint2 = (p.diff_threshold * p.faint_fraction).powi(2) as i32;
         let mi = model.map(|v| v.round() as i32);
         let img = bgr.data_bytes()?;
         let mut fg = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0))?;
+        let mut faint = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0))?;
         {
             let sm = search.data_bytes()?;
             let f = fg.data_bytes_mut()?;
+            let fa = faint.data_bytes_mut()?;
             for i in 0..(w * h) as usize {
                 if sm[i] == 0 { continue; }
                 let (d0, d1, d2) = (img[3 * i] as i32 - mi[0], img[3 * i + 1] as i32 - mi[1], img[3 * i + 2] as i32 - mi[2]);
-                if d0 * d0 + d1 * d1 + d2 * d2 > thr2 { f[i] = 255; }
+                let d2sum = d0 * d0 + d1 * d1 + d2 * d2;
+                if d2sum > thr2 { f[i] = 255; } else if d2sum > faint2 { fa[i] = 255; }
             }
         }
         let mut opened = Mat::default();
@@ -311,7 +357,7 @@ impl Finder {
         blobs.sort_by(|a, b| b.0.total_cmp(&a.0));
         obs.blob_count = blobs.len();
         let Some((_, contour)) = blobs.into_iter().next() else {
-            obs.status = Some(Status::NoObject);
+            obs.status = Some(if self.has_blob(&faint)? { Status::LowContrast } else { Status::NoObject });
             return Ok(obs);
         };
         // the blob's own pixels (its outer contour filled, holes kept as in the mask) in its bounding box
@@ -371,8 +417,37 @@ mod tests {
     fn ros_parameters_map_and_validate() {
         let mut rp = pincer_common::params::Params::new(&ros_defaults());
         assert_eq!(Params::from_ros(&rp).unwrap(), Params::default());
-        rp.apply_override("board_hue_range:=[90, 300]").unwrap();
+        // the committed board colour's filter is the hue band the blue board always had (about 115 +- 15)
+        let (lo, hi) = Params::default().board_hues()[0];
+        assert!((lo - 100.0).abs() < 1.0 && (hi - 130.0).abs() < 1.0, "{lo} {hi}");
+        rp.apply_override("board_rgb:=[0.1, 1.5, 0.2]").unwrap();
         assert!(Params::from_ros(&rp).is_err());
+        rp.apply_override("board_rgb:=[0.5, 0.5, 0.5]").unwrap();
+        assert!(Params::from_ros(&rp).unwrap_err().to_string().contains("saturation"), "a grey board cannot be told by its hue");
+        // a red board wraps around hue 0
+        let red = Params { board_rgb: [0.85, 0.1, 0.12], ..Params::default() };
+        assert_eq!(red.board_hues().len(), 2);
+    }
+
+    #[test]
+    fn statuses_are_the_message_constants() {
+        use pincer_common::msg::pincer::ObjectObservation as O;
+        for (st, c) in [(Status::Ok, O::STATUS_OK), (Status::NoBoard, O::STATUS_NO_BOARD), (Status::NoObject, O::STATUS_NO_OBJECT),
+                        (Status::SeveralBlobs, O::STATUS_SEVERAL_BLOBS), (Status::TouchesEdge, O::STATUS_TOUCHES_EDGE), (Status::LowContrast, O::STATUS_LOW_CONTRAST)] {
+            assert_eq!(st as u8, c, "{}", st.name());
+        }
+    }
+
+    #[test]
+    fn an_object_of_nearly_the_board_colour_is_low_contrast_not_absent() {
+        let mut f = Finder::new(Params::default()).unwrap();
+        assert_eq!(f.observe(&scene(1.0)).unwrap().status(), Status::NoObject);
+        let mut img = scene(1.0);
+        // 20 grey levels from the board (137, 38, 17): under diff_threshold 45, over its third
+        fill_rot_rect(&mut img, (300.0, 180.0), (80.0, 40.0), 10.0, (120, 45, 25)).unwrap();
+        let mut f = Finder::new(Params::default()).unwrap();
+        let o = f.observe(&img).unwrap();
+        assert_eq!((o.status(), o.blob_count), (Status::LowContrast, 0), "{o:?}");
     }
 
     #[test]

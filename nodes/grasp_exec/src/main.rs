@@ -10,17 +10,19 @@
 use anyhow::{anyhow, Result};
 use clap::Parser;
 use futures::StreamExt;
+use grasp_exec::planning::{choose, parallax_height, Choice, FailedGrasps};
 use grasp_exec::track::{onto_long_axis, Patch, TrackOptions};
-use grasp_exec::trial::{grip_holds, median, median_axis, Attempt, Reason, Stage, TrialRecord};
+use grasp_planner::{Gripper, Plan, PlannerParams, Scene, P2};
+use grasp_exec::trial::{grip_holds, median, Attempt, Reason, Stage, TrialRecord};
 use motion::{look_down, Chain, MotionClient};
 use nalgebra::{Isometry3, Vector3};
 use opencv::core::{Mat, Point, Scalar, Vector as CvVector};
 use opencv::prelude::*;
 use pincer_common::image::{to_mat, Pinhole};
 use pincer_common::kinematics::Robot;
-use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, GraspCandidates, GripperCommand, GripperState, MotionGoal, MotionResult,
+use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal, MotionResult, PlannedGrasp,
                                  ObjectObservation, ToolClassification, TrialAttempt, TrialEvent, TrialGoal, TrialResult};
-use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, Point as PointMsg};
+use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
 use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
@@ -49,6 +51,7 @@ struct Latest {
     cands: BTreeMap<i64, GraspCandidates>,
     tools: BTreeMap<i64, ToolClassification>,
     images: BTreeMap<i64, Image>,
+    hulls: BTreeMap<i64, PolygonStamped>,
     info: Option<CameraInfo>,
     gripper: Option<GripperState>,
     approach: Vec<ApproachResult>,
@@ -62,6 +65,7 @@ struct Cfg {
     force_fraction: f64, grip_force: f64, closed_gap: f64, open_gap: f64, settle: f64, observe_frames: usize, frame_timeout: f64,
     no_object_frames: usize, approach_timeout: f64, motion_timeout: f64, close_timeout: f64, trial_timeout: f64,
     max_attempts: u32, default_source: String, policy: String, result_dir: PathBuf,
+    gripper: Gripper, planner: PlannerParams, parallax_shift: f64, max_object_height: f64,
 }
 
 struct Ctx {
@@ -75,13 +79,16 @@ struct Ctx {
     approach_pub: ros2_client::Publisher<ApproachGoal>,
     gripper_pub: ros2_client::Publisher<GripperCommand>,
     event_pub: ros2_client::Publisher<TrialEvent>,
+    plan_pub: ros2_client::Publisher<GraspPlan>,
     log: pincer_common::ros::Logger,
 }
 
 /// One camera frame's view of the object: observation, the chosen source's grasp pixel, the image.
-struct Frame { obs: ObjectObservation, pixel: Option<(f64, f64)>, tool: Option<String>, image: Option<Image> }
+struct Frame { obs: ObjectObservation, pixel: Option<(f64, f64)>, tool: Option<String>, image: Option<Image>, hull: Vec<(f64, f64)> }
 
-fn has_object(o: &ObjectObservation) -> bool { matches!(o.status, 0 | 3 | 4) && o.area_px > 0.0 }
+fn has_object(o: &ObjectObservation) -> bool {
+    matches!(o.status, ObjectObservation::STATUS_OK | ObjectObservation::STATUS_SEVERAL_BLOBS | ObjectObservation::STATUS_TOUCHES_EDGE) && o.area_px > 0.0
+}
 
 fn now(c: &SimClock) -> f64 { c.now().to_sec() }
 
@@ -115,7 +122,8 @@ impl Ctx {
             for (t, obs) in l.obs.range(after..) {
                 let image = l.images.get(t).cloned();
                 if want_image && image.is_none() { continue }
-                if source.is_none() || !has_object(obs) { return Some(Frame { obs: obs.clone(), pixel: None, tool: None, image }) }
+                let hull: Vec<(f64, f64)> = l.hulls.get(t).map(|h| h.polygon.points.iter().map(|q| (q.x as f64, q.y as f64)).collect()).unwrap_or_default();
+                if source.is_none() || !has_object(obs) { return Some(Frame { obs: obs.clone(), pixel: None, tool: None, image, hull }) }
                 let (pixel, tool) = match source {
                     Some("tool_id") => match l.tools.get(t) {
                         // the washer's region is its ring: a parallel gripper holds it by the rim, the jaws closing
@@ -131,7 +139,7 @@ impl Ctx {
                         None => (None, None),
                     },
                 };
-                if let Some(pixel) = pixel { return Some(Frame { obs: obs.clone(), pixel, tool, image }) }
+                if let Some(pixel) = pixel { return Some(Frame { obs: obs.clone(), pixel, tool, image, hull }) }
             }
             None
         }).await
@@ -160,6 +168,41 @@ impl Ctx {
     }
 
     fn camera(&self) -> Option<Isometry3<f64>> { self.joints().map(|q| self.cam_chain.fk(&q)) }
+
+    /// Publishes a plan (for inspection and projection's debug image): its grasps on the plane `z`, the chosen one.
+    async fn publish_plan(&self, trial: &str, attempt: u32, f: &Frame, pl: &Plan, z: f64, chosen: Option<usize>, height: f64) {
+        let grasps = pl.grasps.iter().map(|g| PlannedGrasp { x: g.center[0], y: g.center[1], z, closing_angle: g.angle, gripper_yaw: g.gripper_yaw(),
+                                                             width: g.width, score: g.score, reason: g.reason.clone() }).collect();
+        let header = pincer_common::msg::Header { stamp: f.obs.header.stamp.clone(), frame_id: "base".into() };
+        let _ = self.plan_pub.async_publish(GraspPlan { header, trial_id: trial.into(), attempt, chosen: chosen.map(|c| c as i32).unwrap_or(-1),
+                                                        object_height: height, jaw_opening: self.cfg.gripper.open_gap, finger_width: self.cfg.gripper.finger_width,
+                                                        finger_thickness: self.cfg.gripper.finger_thickness, summary: pl.summary(), grasps }).await;
+    }
+
+    /// The object's height above the board from motion parallax: the camera moves `parallax_shift` m along its
+    /// image x (its height and orientation kept) and the object's centroid is triangulated from the two views
+    /// with their FK poses. Returns the height (None when unmeasured: no shift asked, the move failed, the object
+    /// left the view or touches an edge, or the height falls outside [-1 cm, max_object_height]) and the newest
+    /// frame.
+    async fn parallax(&self, first: &Frame, k: &Pinhole, cam: &Isometry3<f64>) -> (Option<f64>, Frame) {
+        let c = &self.cfg;
+        let none = |f: Frame| (None, f);
+        let same = |f: &Frame| Frame { obs: f.obs.clone(), pixel: f.pixel, tool: f.tool.clone(), image: None, hull: f.hull.clone() };
+        if c.parallax_shift <= 0.0 { return none(same(first)) }
+        let shifted = Isometry3::from_parts((cam.translation.vector + cam.rotation * Vector3::x() * c.parallax_shift).into(), cam.rotation);
+        if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED { return none(same(first)) }
+        let Some(after) = self.frame(None, false).await else { return none(same(first)) };
+        let Some(cam2) = self.camera() else { return none(after) };
+        let ok = |f: &Frame| has_object(&f.obs) && f.obs.status == ObjectObservation::STATUS_OK;
+        if !(ok(first) && ok(&after)) { return none(after) }
+        let est = parallax_height(k, cam, (first.obs.centroid_u, first.obs.centroid_v), &cam2, (after.obs.centroid_u, after.obs.centroid_v), c.board_z);
+        let h = est.map(|(h, _)| h).filter(|h| *h >= -0.01 && *h <= c.max_object_height);
+        self.log.info(format!("parallax: camera moved {:.1} mm, object {:.1} px: height {} (rays {:.1} mm apart)",
+                              (cam2.translation.vector - cam.translation.vector).norm() * 1e3,
+                              (after.obs.centroid_u - first.obs.centroid_u).hypot(after.obs.centroid_v - first.obs.centroid_v),
+                              h.map(|h| format!("{:.1} mm", h * 1e3)).unwrap_or_else(|| "not measured".into()), est.map(|e| e.1 * 1e3).unwrap_or(f64::NAN)));
+        (h.map(|h| h.max(0.0)), after)
+    }
 
     fn intrinsics(&self) -> Option<Pinhole> {
         let info = self.latest.lock().unwrap().info.clone();
@@ -195,7 +238,27 @@ fn nearest_equivalent(yaw: f64, reference: f64) -> f64 {
     y
 }
 
-struct Target { position: Vector3<f64>, yaw: f64, width: f64 }
+struct Target { position: Vector3<f64>, yaw: f64, width: f64, center: P2, angle: f64, centroid: P2, rank: usize }
+
+/// Why an observation gave no target: try again (no frame, no pixel), or end the trial.
+enum NoTarget { Retry(String), NoGrasp(String), Exhausted(String) }
+
+/// Image pixels onto the horizontal plane `plane_z` of the base frame (x, y); None when a ray misses it.
+fn on_plane(k: &Pinhole, cam: &Isometry3<f64>, px: impl Iterator<Item = (f64, f64)>, plane_z: f64) -> Option<Vec<P2>> {
+    px.map(|(u, v)| projection::depth_on_plane(k, cam, u, v, plane_z).ok().map(|z| { let p = projection::to_base(k, cam, u, v, z); [p.x, p.y] })).collect()
+}
+
+/// The planner's view of one frame: the object's outline and the board hull on their planes, the priors.
+fn plan_frame(k: &Pinhole, cam: &Isometry3<f64>, f: &Frame, object_z: f64, board_z: f64, priors: &[(f64, f64)], gripper: &Gripper,
+              params: &PlannerParams) -> Result<Plan, String> {
+    let object = on_plane(k, cam, f.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)), object_z).ok_or("the outline does not project onto the board")?;
+    // the hull is clipped by the image border: only a hull that lies inside the image bounds the fingers
+    let (w, h) = (k.width as f64, k.height as f64);
+    let clipped = f.hull.iter().any(|&(u, v)| u <= 1.0 || v <= 1.0 || u >= w - 2.0 || v >= h - 2.0);
+    let workspace = if f.hull.len() >= 3 && !clipped { on_plane(k, cam, f.hull.iter().copied(), board_z) } else { None };
+    let priors = on_plane(k, cam, priors.iter().copied(), object_z).unwrap_or_default();
+    grasp_planner::plan(&Scene { object, obstacles: vec![], workspace, priors }, gripper, params).map_err(|e| e.to_string())
+}
 
 async fn run(cli: Cli) -> Result<()> {
     let defaults = [
@@ -226,6 +289,14 @@ async fn run(cli: Cli) -> Result<()> {
         ("track_half_window_px", P::Integer(160)),
         ("track_min_inliers", P::Integer(4)),
         ("track_contrast", P::Double(0.005)),
+        ("grasp_margin_m", P::Double(Gripper::default().margin)),
+        ("finger_width_m", P::Double(Gripper::default().finger_width)),
+        ("finger_thickness_m", P::Double(Gripper::default().finger_thickness)),
+        ("friction_cone_deg", P::Double(Gripper::default().friction_cone_deg)),
+        ("parallax_shift_m", P::Double(0.02)),
+        ("max_object_height", P::Double(0.20)),
+        ("workspace_topic", P::String("/pincer/workspace/polygon".into())),
+        ("plan_topic", P::String("/pincer/grasp/plan".into())),
         ("goal_topic", P::String("/pincer/trial/goal".into())),
         ("event_topic", P::String("/pincer/trial/event".into())),
         ("result_topic", P::String("/pincer/trial/result".into())),
@@ -260,7 +331,14 @@ async fn run(cli: Cli) -> Result<()> {
         frame_timeout: p.f64("frame_timeout_s"), no_object_frames: p.i64("no_object_frames").max(1) as usize, approach_timeout: p.f64("approach_timeout_s"),
         motion_timeout: p.f64("motion_timeout_s"), close_timeout: p.f64("close_timeout_s"), trial_timeout: p.f64("trial_timeout_s"),
         max_attempts: max_attempts as u32, default_source, policy: p.string("approach_policy"), result_dir: PathBuf::from(p.string("result_dir")),
+        gripper: Gripper { open_gap: p.f64("open_gap_m"), margin: p.f64("grasp_margin_m"), finger_width: p.f64("finger_width_m"),
+                           finger_thickness: p.f64("finger_thickness_m"), friction_cone_deg: p.f64("friction_cone_deg") },
+        planner: PlannerParams::default(), parallax_shift: p.f64("parallax_shift_m"), max_object_height: p.f64("max_object_height"),
     };
+    // the planner checks its gripper: a bad one is refused here, not at the first trial
+    grasp_planner::plan(&Scene { object: grasp_planner::shapes::rect([0.0, 0.0], 0.02, 0.01, 0.0), ..Default::default() }, &cfg.gripper, &cfg.planner)
+        .map_err(|e| anyhow!("grasp planner settings: {e}"))?;
+    if !(cfg.parallax_shift >= 0.0 && cfg.parallax_shift <= 0.1) { anyhow::bail!("parallax_shift_m must be in [0, 0.1], got {}", cfg.parallax_shift) }
     let contrast = p.f64("track_contrast");
     if !(contrast > 0.0 && contrast < 1.0) { anyhow::bail!("track_contrast must be in (0, 1), got {contrast}") }
     let track = TrackOptions { half_window: p.i64("track_half_window_px") as i32, min_inliers: p.i64("track_min_inliers") as usize,
@@ -283,6 +361,7 @@ async fn run(cli: Cli) -> Result<()> {
     sub!(ToolClassification, "tool_topic", qos::reliable(10), |l, m| { l.tools.insert(m.header.stamp.to_nanos(), m); keep(&mut l.tools, KEEP) });
     sub!(Image, "image_topic", qos::sensor(3), |l, m| { l.images.insert(m.header.stamp.to_nanos(), m); keep(&mut l.images, 5) });
     sub!(CameraInfo, "camera_info_topic", qos::sensor(5), |l, m| l.info = Some(m));
+    sub!(PolygonStamped, "workspace_topic", qos::reliable(10), |l, m| { l.hulls.insert(m.header.stamp.to_nanos(), m); keep(&mut l.hulls, KEEP) });
     sub!(GripperState, "gripper_state_topic", qos::reliable(10), |l, m| l.gripper = Some(m));
     sub!(ApproachResult, "approach_result_topic", qos::reliable(10), |l, m| l.approach.push(m));
     sub!(TrialGoal, "goal_topic", qos::reliable(10), |l, m| l.goals.push(m));
@@ -290,11 +369,12 @@ async fn run(cli: Cli) -> Result<()> {
     let approach_pub = n.publisher::<ApproachGoal>(&p.string("approach_goal_topic"), ApproachGoal::TYPE, &qos::reliable(10))?;
     let gripper_pub = n.publisher::<GripperCommand>(&p.string("gripper_command_topic"), GripperCommand::TYPE, &qos::reliable(10))?;
     let event_pub = n.publisher::<TrialEvent>(&p.string("event_topic"), TrialEvent::TYPE, &qos::reliable(50))?;
+    let plan_pub = n.publisher::<GraspPlan>(&p.string("plan_topic"), GraspPlan::TYPE, &qos::reliable(10))?;
     let result_pub = n.publisher::<TrialResult>(&p.string("result_topic"), TrialResult::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
     let ctx = Ctx { cam_chain, joints, latest: latest.clone(), clock: n.clock.clone(), cfg, track, motion, approach_pub, gripper_pub, event_pub,
-                    log: n.log.clone() };
+                    plan_pub, log: n.log.clone() };
     n.log.info(format!("grasp_exec up: trial goals on {}, results in {}", p.string("goal_topic"), ctx.cfg.result_dir.display()));
     let (mut trials, mut grasped) = (0u64, 0u64);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
@@ -383,14 +463,15 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
     ctx.gripper(c.open_gap, 0.0).await;
     let mut seen = None;
+    let mut last_status = String::new();
     for _ in 0..c.no_object_frames {
         match ctx.frame(None, false).await {
             None => return (Reason::Timeout, "no camera frames".into()),
             Some(f) if has_object(&f.obs) => { seen = Some(f); break }
-            Some(_) => {}
+            Some(f) => last_status = f.obs.status_text,
         }
     }
-    let Some(first) = seen else { return (Reason::NoObject, format!("no object on the board in {} frames", c.no_object_frames)) };
+    let Some(first) = seen else { return (Reason::NoObject, format!("no object on the board in {} frames (contour: {last_status})", c.no_object_frames)) };
     let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
         return (Reason::Error, "no calibrated camera_info or joint states".into());
     };
@@ -405,10 +486,31 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     let grasp = look_down(Vector3::new(o.x, o.y, c.board_z + c.tcp_h), g0.yaw);
     let r = ctx.motion("right_gripper", &grasp, false, 0.0, true).await;
     if r.outcome != "reachable" { return (Reason::OutOfReach, format!("the gripper cannot reach the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message)) }
+    // the object's height from a sideways camera move, then: can any grasp fit it at all (no margin)?
+    let (height, latest) = ctx.parallax(&first, &k, &cam).await;
+    rec.object_height = height.unwrap_or(f64::NAN);
+    let object_z = c.board_z + height.unwrap_or(c.plane_h);
+    if latest.obs.status == ObjectObservation::STATUS_OK {
+        if let Some(cam) = ctx.camera() {
+            let loose = Gripper { margin: 0.0, ..c.gripper };
+            match plan_frame(&k, &cam, &latest, object_z, c.board_z, &[], &loose, &c.planner) {
+                Ok(pl) if pl.grasps.is_empty() => {
+                    ctx.publish_plan(&rec.trial_id, 0, &latest, &pl, object_z, None, rec.object_height).await;
+                    return (Reason::NoGrasp, pl.summary())
+                }
+                Ok(_) => {}
+                Err(e) => return (Reason::Error, format!("grasp planner: {e}")),
+            }
+        }
+    }
 
     let mut patch: Option<Patch> = None;
     let mut last_seen = o;
+    let mut failed = FailedGrasps::default();
+    let mut tried: Option<(P2, P2, f64)> = None;
     for attempt in 1..=max_attempts + 1 {
+        // the previous attempt's grasp failed (a success returns): remembered where the object lay
+        if let Some((centroid, center, angle)) = tried.take() { failed.record(centroid, center, angle); }
         let fallback = attempt > max_attempts;
         // ---- approach: the learned policy centres the camera over the object (again after a failure)
         st.enter(ctx, rec, attempt, Stage::Approach, String::new()).await;
@@ -430,15 +532,21 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         // ---- observe (and on retries re-track the grasp patch; the fallback servos on the optical axis)
         let stage = if fallback { Stage::Servo } else if patch.is_some() { Stage::Retrack } else { Stage::Observe };
         st.enter(ctx, rec, attempt, stage, String::new()).await;
-        let target = match observe(ctx, source, stage, &mut patch, &mut a, rec).await {
+        let target = match observe(ctx, source, stage, &mut patch, &mut a, rec, object_z, &mut failed).await {
             Ok(t) => t,
-            Err(msg) => {
+            Err(NoTarget::Retry(msg)) => {
                 a.outcome = "no_target".into();
                 a.note(msg);
                 rec.attempts.push(a);
                 continue;
             }
+            Err(NoTarget::NoGrasp(msg)) => { a.outcome = "no_grasp".into(); a.note(&msg); rec.attempts.push(a); return (Reason::NoGrasp, msg) }
+            Err(NoTarget::Exhausted(msg)) => { a.outcome = "exhausted".into(); a.note(&msg); rec.attempts.push(a); return (Reason::AttemptsExhausted, msg) }
         };
+        tried = Some((target.centroid, target.center, target.angle));
+        a.width = target.width;
+        a.grasp_rank = target.rank + 1;
+        a.object_height = rec.object_height;
         a.position = [target.position.x, target.position.y, target.position.z];
         last_seen = target.position;
         a.yaw = target.yaw;
@@ -517,19 +625,21 @@ async fn release(ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, st: &mut Stages
 /// The grasp target of one attempt. Observe: the source's grasp pixel over `observe_frames` frames (median),
 /// and the grasp patch kept. Retrack: the patch found again by SIFT (the source's pixel when SIFT fails).
 /// Servo: the pixel on the optical axis (the approach has just centred the object there).
-async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch>, a: &mut Attempt, rec: &mut TrialRecord) -> Result<Target, String> {
+#[allow(clippy::too_many_arguments)]
+async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch>, a: &mut Attempt, rec: &mut TrialRecord, object_z: f64,
+                 failed: &mut FailedGrasps) -> Result<Target, NoTarget> {
     let c = &ctx.cfg;
     let want_image = stage != Stage::Servo;
     let mut frames = vec![];
     for _ in 0..c.observe_frames * 3 {
         // the fallback servos on the centroid: it needs no classifier's answer
-        let Some(f) = ctx.frame(if stage == Stage::Servo { None } else { Some(source) }, want_image).await else { return Err(format!("no frame with a {source} answer within {:.0} s", c.frame_timeout)) };
+        let Some(f) = ctx.frame(if stage == Stage::Servo { None } else { Some(source) }, want_image).await else { return Err(NoTarget::Retry(format!("no frame with a {source} answer within {:.0} s", c.frame_timeout))) };
         if has_object(&f.obs) && (f.pixel.is_some() || stage == Stage::Servo) { frames.push(f); }
         if frames.len() >= c.observe_frames { break }
     }
-    let Some(last) = frames.last() else { return Err(format!("no {source} grasp pixel in {} frames", c.observe_frames * 3)) };
+    let Some(last) = frames.last() else { return Err(NoTarget::Retry(format!("no {source} grasp pixel in {} frames", c.observe_frames * 3))) };
     let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
-        return Err("no calibrated camera_info or joint states".into());
+        return Err(NoTarget::Retry("no calibrated camera_info or joint states".into()));
     };
     if let Some(t) = frames.iter().rev().find_map(|f| f.tool.clone()) { rec.tool = t; }
     let mut pixel = match stage {
@@ -562,9 +672,19 @@ async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch
             _ => {}
         }
     }
-    let g = projection::grasp(&k, &cam, pixel, &rect_of(&last.obs), c.board_z + c.plane_h, DepthSource::Board).map_err(|e| e.to_string())?;
-    let yaws: Vec<f64> = frames.iter().filter_map(|f| projection::grasp(&k, &cam, pixel, &rect_of(&f.obs), c.board_z + c.plane_h, DepthSource::Board).ok().map(|g| g.yaw)).collect();
-    let yaw = if yaws.is_empty() { g.yaw } else { median_axis(&yaws) };
-    let p = g.pose.translation.vector;
-    Ok(Target { position: Vector3::new(p.x, p.y, c.board_z + c.tcp_h), yaw, width: g.width })
+    // the planner: grasps over the object's outline on the plane of its top, the source's (or SIFT's) pixel as the prior
+    let pl = plan_frame(&k, &cam, last, object_z, c.board_z, &[pixel], &c.gripper, &c.planner).map_err(NoTarget::Retry)?;
+    let failed_here = failed.for_object(pl.centroid, c.planner.distinct_dist / 2.0);
+    let n_failed = failed_here.len();
+    let choice = choose(&pl, failed_here, &c.planner);
+    let chosen = if let Choice::Grasp(_, rank) = choice { Some(rank) } else { None };
+    ctx.publish_plan(&rec.trial_id, a.attempt, last, &pl, object_z, chosen, rec.object_height).await;
+    let (g, rank) = match choice {
+        Choice::Grasp(g, rank) => (g, rank),
+        Choice::NoGrasp => return Err(NoTarget::NoGrasp(pl.summary())),
+        Choice::Exhausted => return Err(NoTarget::Exhausted(format!("all {} distinct grasps failed on the object where it lies ({} failed)", pl.grasps.len(), n_failed))),
+    };
+    a.note(format!("planner: {}; took {}", pl.summary(), g.reason));
+    Ok(Target { position: Vector3::new(g.center[0], g.center[1], c.board_z + c.tcp_h), yaw: g.gripper_yaw(), width: g.width, center: g.center,
+                angle: g.angle, centroid: pl.centroid, rank })
 }

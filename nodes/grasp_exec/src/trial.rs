@@ -19,13 +19,16 @@ impl Stage {
 /// How a trial ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Reason { Grasped, NoObject, OutOfReach, AttemptsExhausted, Timeout, Error }
+pub enum Reason { Grasped, NoObject, NoGrasp, OutOfReach, AttemptsExhausted, Timeout, Error }
 
 impl Reason {
+    /// The TrialResult.REASON_* constant of this reason.
     pub fn name(self) -> &'static str {
+        use pincer_common::msg::pincer::TrialResult as R;
         match self {
-            Reason::Grasped => "grasped", Reason::NoObject => "no_object", Reason::OutOfReach => "out_of_reach",
-            Reason::AttemptsExhausted => "attempts_exhausted", Reason::Timeout => "timeout", Reason::Error => "error",
+            Reason::Grasped => R::REASON_GRASPED, Reason::NoObject => R::REASON_NO_OBJECT, Reason::NoGrasp => R::REASON_NO_GRASP,
+            Reason::OutOfReach => R::REASON_OUT_OF_REACH, Reason::AttemptsExhausted => R::REASON_ATTEMPTS_EXHAUSTED,
+            Reason::Timeout => R::REASON_TIMEOUT, Reason::Error => R::REASON_ERROR,
         }
     }
 }
@@ -41,6 +44,11 @@ pub struct Attempt {
     pub yaw: f64,
     pub force_closed: f64,
     pub force_lifted: f64,
+    /// the planned grasp: the object's extent between the jaws (m), its rank in the plan (1 = best), and the
+    /// object's height from parallax (m, NaN when not measured)
+    pub width: f64,
+    pub grasp_rank: usize,
+    pub object_height: f64,
 }
 
 impl Attempt {
@@ -64,12 +72,14 @@ pub struct TrialRecord {
     pub sim_seconds: f64,
     pub grasp_source: String,
     pub tool: String,
+    /// the object's height above the board from motion parallax at the first view, m (NaN: not measured)
+    pub object_height: f64,
 }
 
 impl TrialRecord {
     pub fn new(trial_id: &str, grasp_source: &str) -> Self {
         TrialRecord { trial_id: trial_id.into(), success: false, reason: Reason::Error, message: String::new(), attempts: vec![],
-                      used_fallback: false, stages: vec![], sim_seconds: 0.0, grasp_source: grasp_source.into(), tool: String::new() }
+                      used_fallback: false, stages: vec![], sim_seconds: 0.0, grasp_source: grasp_source.into(), tool: String::new(), object_height: f64::NAN }
     }
     /// Total sim seconds spent in each stage name, in first-run order.
     pub fn stage_totals(&self) -> Vec<(String, f64)> {

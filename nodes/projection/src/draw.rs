@@ -21,6 +21,9 @@ pub struct Overlay {
     /// the two fingertip positions in pixels
     pub jaws: Option<((f64, f64), (f64, f64))>,
     pub lines: Vec<String>,
+    /// the grasp planner's top grasps: the two finger footprints (4 pixel corners each), their rank, and
+    /// whether it is the one the attempt takes
+    pub planned: Vec<([[(f64, f64); 4]; 2], usize, bool)>,
 }
 
 /// Pixel of a base-frame point seen from the optical frame at `cam` (pose in base).
@@ -69,6 +72,14 @@ pub fn annotate(img: &Mat, k: &Pinhole, o: &Overlay) -> opencv::Result<Mat> {
         imgproc::line(&mut out, pt(a), pt(b), bgr(255.0, 0.0, 255.0), 2, imgproc::LINE_AA, 0)?;
         for p in [a, b] { imgproc::circle(&mut out, pt(p), 4, bgr(255.0, 0.0, 255.0), -1, imgproc::LINE_AA, 0)?; }
     }
+    for (feet, rank, chosen) in &o.planned {
+        let col = if *chosen { bgr(0.0, 255.0, 255.0) } else { bgr(200.0, 120.0, 255.0) };
+        for f in feet { poly(&mut out, &f.iter().map(|&p| { let q = pt(p); (q.x, q.y) }).collect::<Vec<_>>(), true, col, if *chosen { 2 } else { 1 })?; }
+        let mid = |f: &[(f64, f64); 4]| ((f[0].0 + f[2].0) / 2.0, (f[0].1 + f[2].1) / 2.0);
+        let (a, b) = (mid(&feet[0]), mid(&feet[1]));
+        imgproc::line(&mut out, pt(a), pt(b), col, 1, imgproc::LINE_AA, 0)?;
+        imgproc::put_text(&mut out, &format!("{}", rank + 1), pt((a.0 + 4.0, a.1 - 4.0)), imgproc::FONT_HERSHEY_SIMPLEX, 0.45, col, 1, imgproc::LINE_AA, false)?;
+    }
     if let Some(g) = o.grasp_pixel {
         imgproc::circle(&mut out, pt(g), 6, bgr(255.0, 255.0, 255.0), 2, imgproc::LINE_AA, 0)?;
     }
@@ -103,6 +114,7 @@ mod tests {
             centroid: Some((320.0, 200.0)), rect: Some(contour::RotRect { center: (320.0, 200.0), long: 40.0, short: 20.0, angle: 0.3 }),
             markers: vec![MarkerAxes { id: 4, position: Vector3::new(0.0, 0.0, 0.2), rotation: UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0), side: 0.03 }],
             grasp_pixel: Some((320.0, 200.0)), jaws: Some(((320.0, 180.0), (320.0, 220.0))), lines: vec!["test".into()],
+            planned: vec![([[(400.0, 100.0), (420.0, 100.0), (420.0, 130.0), (400.0, 130.0)], [(400.0, 300.0), (420.0, 300.0), (420.0, 330.0), (400.0, 330.0)]], 0, true)],
         };
         let a = annotate(&img, &k, &o).unwrap();
         let mut diff = Mat::default();
@@ -112,6 +124,9 @@ mod tests {
         // the jaw line is magenta at its midpoint's side
         let px = *a.at_2d::<core::Vec3b>(185, 320).unwrap();
         assert_eq!((px[0], px[1], px[2]), (255, 0, 255));
+        // the chosen planned grasp's finger footprint is drawn in yellow
+        let px = *a.at_2d::<core::Vec3b>(100, 410).unwrap();
+        assert_eq!((px[0], px[1], px[2]), (0, 255, 255));
         let jpg = encode(&a, "jpeg", 80).unwrap();
         assert_eq!(&jpg[..2], &[0xff, 0xd8]);
         let back = imgcodecs::imdecode(&Vector::from_slice(&jpg), imgcodecs::IMREAD_COLOR).unwrap();

@@ -6,7 +6,7 @@ use clap::Parser;
 use futures::StreamExt;
 use nalgebra::Vector3;
 use pincer_common::image::{to_mat, Pinhole};
-use pincer_common::msg::pincer::{GraspCandidates, GraspTarget, MarkerDetections, ObjectObservation};
+use pincer_common::msg::pincer::{GraspCandidates, GraspPlan, GraspTarget, MarkerDetections, ObjectObservation};
 use pincer_common::msg::{Bytes, CameraInfo, CompressedImage, DiagnosticArray, DiagnosticStatus, Header, Image, PolygonStamped, PoseStamped, TFMessage, Time};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::tf::{pose_to_iso, to_pose, TfBuffer};
@@ -42,6 +42,8 @@ async fn run(cli: Cli) -> Result<()> {
         ("candidates_topic", P::String("/pincer/grasp/candidates".into())),
         ("pose_topic", P::String("/pincer/grasp/pose".into())),
         ("debug_topic", P::String("/pincer/debug/image/compressed".into())),
+        ("plan_topic", P::String("/pincer/grasp/plan".into())),
+        ("plan_draw_top", P::Integer(3)),
         ("base_frame", P::String("base".into())),
         ("tf_tolerance_s", P::Double(0.1)),
         ("debug_image", P::Boolean(true)),
@@ -68,6 +70,8 @@ async fn run(cli: Cli) -> Result<()> {
     let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
     let ci_sub = n.subscribe::<CameraInfo>(&p.string("input_camera_info"), CameraInfo::TYPE, &qos::sensor(5))?;
     let tf_sub = n.subscribe::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
+    let plan_sub = n.subscribe::<GraspPlan>(&p.string("plan_topic"), GraspPlan::TYPE, &qos::reliable(10))?;
+    let draw_top = p.i64("plan_draw_top").max(0) as usize;
     let tfs_sub = n.subscribe::<TFMessage>("/tf_static", TFMessage::TYPE, &qos::latched())?;
     let target_pub = n.publisher::<GraspTarget>(&p.string("target_topic"), GraspTarget::TYPE, &qos::reliable(10))?;
     let pose_pub = n.publisher::<PoseStamped>(&p.string("pose_topic"), PoseStamped::TYPE, &qos::reliable(10))?;
@@ -75,8 +79,10 @@ async fn run(cli: Cli) -> Result<()> {
     let diag = diagnostics_publisher(&mut n)?;
     n.log.info(format!("projection up: grasp targets on {} in '{base}'", p.string("target_topic")));
     let (obs_s, det_s, img_s, ci_s, tf_s, tfs_s) = (obs_sub.async_stream(), det_sub.async_stream(), img_sub.async_stream(), ci_sub.async_stream(), tf_sub.async_stream(), tfs_sub.async_stream());
-    let (ws_s, cand_s) = (ws_sub.async_stream(), cand_sub.async_stream());
-    futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s, cand_s);
+    let (ws_s, cand_s, plan_s) = (ws_sub.async_stream(), cand_sub.async_stream(), plan_sub.async_stream());
+    futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s, cand_s, plan_s);
+    // grasp_exec's newest plan: drawn on every frame until the next one (it is in base, so any view can show it)
+    let mut plan: Option<GraspPlan> = None;
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     let mut tf = TfBuffer::default();
     let mut info: Option<CameraInfo> = None;
@@ -89,6 +95,7 @@ async fn run(cli: Cli) -> Result<()> {
             Some(Ok((m, _))) = tf_s.next() => { tf.insert_msg(&m, false); continue }
             Some(Ok((m, _))) = tfs_s.next() => { tf.insert_msg(&m, true); continue }
             Some(Ok((m, _))) = ci_s.next() => { info = Some(m); continue }
+            Some(Ok((m, _))) = plan_s.next() => { plan = Some(m); continue }
             Some(Ok((m, _))) = ws_s.next() => {
                 if debug { pending.entry(m.header.stamp.to_nanos()).or_default().hull = m.polygon.points.iter().map(|q| (q.x as i32, q.y as i32)).collect(); }
                 continue
@@ -134,6 +141,24 @@ async fn run(cli: Cli) -> Result<()> {
                 hull: std::mem::take(&mut e.hull), contour: obs.contour.iter().map(|p| (p.x as i32, p.y as i32)).collect(),
                 lines: vec![format!("t={:.2}  {}", Time::to_sec(&obs.header.stamp), obs.status_text)], ..Default::default()
             };
+            if let Some(pl) = &plan {
+                for (i, g) in pl.grasps.iter().enumerate().take(draw_top) {
+                    let (d, e) = (Vector3::new(g.closing_angle.cos(), g.closing_angle.sin(), 0.0), Vector3::new(-g.closing_angle.sin(), g.closing_angle.cos(), 0.0));
+                    let c = Vector3::new(g.x, g.y, g.z);
+                    let foot = |sign: f64| -> Option<[(f64, f64); 4]> {
+                        let (s0, s1, hw) = (sign * pl.jaw_opening / 2.0, sign * (pl.jaw_opening / 2.0 + pl.finger_thickness), pl.finger_width / 2.0);
+                        let q = |s: f64, t: f64| project_base(&k, &cam, &(c + d * s + e * t));
+                        Some([q(s0, -hw)?, q(s1, -hw)?, q(s1, hw)?, q(s0, hw)?])
+                    };
+                    if let (Some(a), Some(b)) = (foot(1.0), foot(-1.0)) { overlay.planned.push(([a, b], i, pl.chosen == i as i32)); }
+                }
+                if let Some(g) = usize::try_from(pl.chosen).ok().and_then(|i| pl.grasps.get(i)) {
+                    overlay.lines.push(format!("plan ({} att {}): grasp {} of {}, width {:.1} mm, height {}", pl.trial_id, pl.attempt, pl.chosen + 1, pl.grasps.len(),
+                        g.width * 1e3, if pl.object_height.is_finite() { format!("{:.0} mm", pl.object_height * 1e3) } else { "?".into() }));
+                } else if !pl.summary.is_empty() {
+                    overlay.lines.push(format!("plan ({} att {}): {}", pl.trial_id, pl.attempt, pl.summary.chars().take(90).collect::<String>()));
+                }
+            }
             overlay.markers = dets.markers.iter().map(|m| { let iso = pose_to_iso(&m.pose); MarkerAxes { id: m.id, position: iso.translation.vector, rotation: iso.rotation, side: m.side } }).collect();
             let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
             if has_object {

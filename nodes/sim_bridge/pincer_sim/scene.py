@@ -36,6 +36,16 @@ def urdf_contact_keys(path: str) -> dict:
             for link in root.findall("link")}
 
 
+def shared_scene() -> dict:
+    """config/scene.yaml's values (shared with the Rust nodes: their one source)."""
+    import yaml
+    with open(os.path.join(REPO, "config", "scene.yaml")) as f:
+        return yaml.safe_load(f)["/**"]["ros__parameters"]
+
+
+SHARED = shared_scene()
+
+
 class SceneError(ValueError):
     """A bad request to the scene (unknown object, missing file, ...): the caller reports it."""
 
@@ -69,7 +79,7 @@ class SceneConfig:
     board_center: Sequence[float] = (0.58, -0.30)     # base frame x, y (every placement reachable top-down)
     board_size: Sequence[float] = (0.50, 0.40)
     board_thickness: float = 0.004
-    board_rgba: Sequence[float] = (0.10, 0.22, 0.80, 1.0)
+    board_rgba: Sequence[float] = (*SHARED["board_rgb"], 1.0)    # config/scene.yaml board_rgb
     # Rolling and spinning friction of the board, and of every object link whose URDF sets none (pybullet's
     # default is 0: a pen lying on its side rolled 0.5-1.7 m in 10 s). With 0.001 on the board alone or on the
     # pen alone it moved at most 0.05 mm in 10 s (tests/test_sim.py::test_lying_cylinder_rests). A URDF's own
@@ -144,6 +154,8 @@ class Scene:
         self.camera = camera_model(self.cfg)
         self._tmp = tempfile.TemporaryDirectory(prefix="pincer_sim_")
         self.object_id: Optional[int] = None
+        self.slip_closes = 0      # the next this many closes of the jaws slip (tests: a grasp that fails in place)
+        self._slipping = None
         self.object_name = ""
         self.marker_id: Optional[int] = None
         self.marker_body: Optional[int] = None
@@ -229,6 +241,19 @@ class Scene:
         self.gripper_target = min(max(q, 0.0), FINGER_STROKE)
         limit = self.cfg.gripper_max_force if force_limit <= 0 else min(force_limit, self.cfg.gripper_max_force)
         self.gripper_force_limit = limit
+        closing = q < FINGER_STROKE / 2
+        if closing and self.slip_closes > 0 and self.object_id is not None and self._slipping is None:
+            # a test's failed grasp: the object loses its grip friction until the jaws open again
+            self.slip_closes -= 1
+            self._slipping = [(j, pb.getDynamicsInfo(self.object_id, j, physicsClientId=self.client)[1])
+                              for j in range(-1, pb.getNumJoints(self.object_id, physicsClientId=self.client))]
+            for j, _ in self._slipping:
+                pb.changeDynamics(self.object_id, j, lateralFriction=0.0, physicsClientId=self.client)
+        elif not closing and self._slipping is not None:
+            if self.object_id is not None:
+                for j, mu in self._slipping:
+                    pb.changeDynamics(self.object_id, j, lateralFriction=mu, physicsClientId=self.client)
+            self._slipping = None
 
     def joint_positions(self, names=ARM_JOINTS):
         return [pb.getJointState(self.robot, self.joint_index[n], physicsClientId=self.client)[0] for n in names]
@@ -301,6 +326,7 @@ class Scene:
             self.object_id = None
         self.gripper_target = FINGER_STROKE
         self.gripper_force_limit = self.cfg.gripper_max_force
+        self._slipping = None
         self.reset_arm(self.cfg.start_joints)
         bx, by, bz = self.cfg.base_xyz
         if urdf is None:
