@@ -10,7 +10,7 @@ the board), the annotated debug images at every stage transition saved.
 groups @objects (screwdriver, cylinder, stapler), @tools (the 7 hand tools, sizes small, medium, large in
 turn over the trials), @all_tools (7 x 3 sizes), @unseen (urdf/unseen/*.urdf, objects no training used) or @hard
 (urdf/hard/*.urdf: non-convex, lying round, thin, mesh and too-wide objects; those in urdf/hard/ungraspable.txt must
-end with no_grasp). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
+end with no_grasp) or @meshes (a fixed sample of 40 of pybullet_data's random mesh objects). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
 --trials N runs N seeded trials per object (seeds S, S+1, ...); NAME:N sets N for one entry (@tools:10),
 NAME:N:S also its first seed. --report-only F.jsonl ... rewrites the report from earlier runs' trials. --graph brings the graph up itself (else it
 must be running in this ROS_DOMAIN_ID). --report writes report.md with PNG plots (success per object,
@@ -36,6 +36,15 @@ GROUPS = {
     # Pincer's harder set (urdf/generate_objects.py HARD): shapes nobody trained on, some ungraspable
     "@hard": sorted(os.path.join("urdf", "hard", f) for f in os.listdir(os.path.join(ROOT, "urdf", "hard")) if f.endswith(".urdf")),
 }
+# pybullet_data's 1000 procedurally generated mesh objects (random_urdfs/NNN/NNN.urdf), which no one here modelled:
+# @meshes is a fixed seeded sample of 40 of them (run it as @meshes:1)
+try:
+    import numpy as _np
+    import pybullet_data as _pbd
+    _all = sorted(os.path.join(_pbd.getDataPath(), "random_urdfs", d, f"{d}.urdf") for d in os.listdir(os.path.join(_pbd.getDataPath(), "random_urdfs")))
+    GROUPS["@meshes"] = [_all[i] for i in sorted(_np.random.default_rng(20).permutation(len(_all))[:40])]
+except (ImportError, OSError):
+    GROUPS["@meshes"] = []
 # objects no parallel-jaw grasp from above fits: their trial must end with no_grasp
 UNGRASPABLE = {l.strip() for l in open(os.path.join(ROOT, "urdf", "hard", "ungraspable.txt")) if l.strip() and not l.startswith("#")}
 GROUPS["@all_tools"] = [f"tool_{t}_{s}" for t in TOOL_TYPES for s in SIZES]
@@ -78,6 +87,8 @@ def correct(r) -> bool:
 def group_of(obj: str) -> str:
     if is_tool(obj):
         return "hand tools"
+    if "random_urdfs" in obj:
+        return "pybullet meshes"
     if os.path.dirname(obj).endswith("hard"):
         return "hard (ungraspable)" if expects_no_grasp(obj) else "hard"
     if os.path.dirname(obj).endswith("unseen"):

@@ -461,6 +461,9 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     let c = &ctx.cfg;
     // ---- check_reach: is there an object, and can the camera and the gripper get to it
     st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
+    // a new trial has no plan yet: an empty one clears the last trial's from the debug image
+    let _ = ctx.plan_pub.async_publish(GraspPlan { header: header(&ctx.clock, "base"), trial_id: rec.trial_id.clone(), chosen: -1,
+                                                   object_height: f64::NAN, summary: "planning".into(), ..Default::default() }).await;
     ctx.gripper(c.open_gap, 0.0).await;
     let mut seen = None;
     let mut last_status = String::new();

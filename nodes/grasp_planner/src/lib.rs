@@ -187,8 +187,8 @@ impl Plan {
     /// One line saying why no grasp fits (or how many do).
     pub fn summary(&self) -> String {
         let r = &self.rejected;
-        let what = format!("{} candidates: {} wider than the open jaws, {} without the {}margin, {} not antipodal, {} off the workspace, {} on another object, {} empty",
-                           self.candidates, r.wider_than_jaws, r.no_margin, "", r.not_antipodal, r.off_workspace, r.on_obstacle, r.empty);
+        let what = format!("{} candidates: {} wider than the open jaws, {} without the margin, {} not antipodal, {} off the workspace, {} on another object, {} empty",
+                           self.candidates, r.wider_than_jaws, r.no_margin, r.not_antipodal, r.off_workspace, r.on_obstacle, r.empty);
         if self.grasps.is_empty() {
             format!("no grasp fits the {:.0} x {:.0} mm outline ({what})", self.extent.0 * 1e3, self.extent.1 * 1e3)
         } else {
