@@ -63,7 +63,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             board_rgb: pincer_common::scene::Scene::defaults().board_rgb, board_hue_tolerance: 15, board_s_min: 100, board_v_min: 25, min_board_fraction: 0.05, diff_threshold: 45.0,
-            min_blob_area_px: 80.0, edge_margin_px: 3, faint_fraction: 0.33, model_alpha: 0.3, relight_jump: 0.15, max_contour_points: 400,
+            min_blob_area_px: 80.0, edge_margin_px: 3, faint_fraction: 0.5, model_alpha: 0.3, relight_jump: 0.15, max_contour_points: 400,
         }
     }
 }
@@ -443,11 +443,15 @@ mod tests {
         let mut f = Finder::new(Params::default()).unwrap();
         assert_eq!(f.observe(&scene(1.0)).unwrap().status(), Status::NoObject);
         let mut img = scene(1.0);
-        // 20 grey levels from the board (137, 38, 17): under diff_threshold 45, over its third
-        fill_rot_rect(&mut img, (300.0, 180.0), (80.0, 40.0), 10.0, (120, 45, 25)).unwrap();
+        // 32 grey levels from the board (137, 38, 17): under diff_threshold 45, over half of it
+        fill_rot_rect(&mut img, (300.0, 180.0), (80.0, 40.0), 10.0, (110, 50, 30)).unwrap();
         let mut f = Finder::new(Params::default()).unwrap();
         let o = f.observe(&img).unwrap();
         assert_eq!((o.status(), o.blob_count), (Status::LowContrast, 0), "{o:?}");
+        // 15 levels off (a soft shadow's depth): still just the board
+        let mut img = scene(1.0);
+        fill_rot_rect(&mut img, (300.0, 180.0), (80.0, 40.0), 10.0, (125, 45, 22)).unwrap();
+        assert_eq!(Finder::new(Params::default()).unwrap().observe(&img).unwrap().status(), Status::NoObject);
     }
 
     #[test]
