@@ -12,8 +12,8 @@ use clap::Parser;
 use futures::StreamExt;
 use grasp_exec::planning::{choose, parallax_height, Choice, FailedGrasps};
 use grasp_exec::track::{onto_long_axis, Patch, TrackOptions};
-use grasp_planner::{Gripper, Plan, PlannerParams, Scene, P2};
 use grasp_exec::trial::{grip_holds, median, Attempt, Reason, Stage, TrialRecord};
+use grasp_planner::{Gripper, Plan, PlannerParams, Scene, P2};
 use motion::{look_down, Chain, MotionClient};
 use nalgebra::{Isometry3, Vector3};
 use opencv::core::{Mat, Point, Scalar, Vector as CvVector};
@@ -293,7 +293,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("finger_width_m", P::Double(Gripper::default().finger_width)),
         ("finger_thickness_m", P::Double(Gripper::default().finger_thickness)),
         ("friction_cone_deg", P::Double(Gripper::default().friction_cone_deg)),
-        ("parallax_shift_m", P::Double(0.02)),
+        ("parallax_shift_m", P::Double(0.04)),
         ("max_object_height", P::Double(0.20)),
         ("workspace_topic", P::String("/pincer/workspace/polygon".into())),
         ("plan_topic", P::String("/pincer/grasp/plan".into())),

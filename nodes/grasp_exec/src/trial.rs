@@ -105,13 +105,6 @@ pub fn median(v: &[f64]) -> f64 {
     if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) }
 }
 
-/// Median of angles that are equivalent modulo pi (grasp yaws): each is unwrapped next to the first.
-pub fn median_axis(v: &[f64]) -> f64 {
-    let r = v[0];
-    let un: Vec<f64> = v.iter().map(|a| { let mut d = (a - r) % std::f64::consts::PI; if d > std::f64::consts::FRAC_PI_2 { d -= std::f64::consts::PI } if d < -std::f64::consts::FRAC_PI_2 { d += std::f64::consts::PI } r + d }).collect();
-    median(&un)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -125,13 +118,10 @@ mod tests {
     }
 
     #[test]
-    fn stage_totals_and_axis_median() {
+    fn stage_totals_and_median() {
         let mut r = TrialRecord::new("t", "grasp_point");
         r.stages = vec![("approach".into(), 3.0), ("descend".into(), 1.0), ("approach".into(), 2.0)];
         assert_eq!(r.stage_totals(), vec![("approach".to_string(), 5.0), ("descend".to_string(), 1.0)]);
-        let pi = std::f64::consts::PI;
-        let m = median_axis(&[pi / 2.0 - 0.02, -pi / 2.0 + 0.01, pi / 2.0]);
-        assert!((m - pi / 2.0).abs() < 0.015, "{m}");
         assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
     }
 
