@@ -340,7 +340,7 @@ fn edge_samples(poly: &[P2], step: f64) -> Vec<(P2, P2, f64)> {
 /// Mean angle (degrees) between `dir` and the outward normals of the edge within `depth` of the contact at
 /// `s_contact` (along `dir`, inside the finger's width), weighted by edge length; 90 when there is no such edge.
 /// A flat face or the tip of a smooth curve gives a small angle; a corner, the angle of its two sides.
-fn contact_normal_deg(edges: &[(P2, P2, f64)], c: P2, dir: P2, e: P2, s_contact: f64, depth: f64, hw: f64, res: f64) -> f64 {
+fn contact_normal_deg(edges: &[(P2, P2, f64)], c: P2, (dir, e): (P2, P2), s_contact: f64, depth: f64, hw: f64, res: f64) -> f64 {
     let (mut sum, mut wsum) = (0.0, 0.0);
     for (p, n, w) in edges {
         let r = sub(*p, c);
@@ -420,8 +420,8 @@ pub fn plan(scene: &Scene, g: &Gripper, p: &PlannerParams) -> Result<Plan, PlanE
             if st.under_finger { rej.wider_than_jaws += 1; continue }
             let width = st.s_max - st.s_min + res; // cell centres: the material reaches half a cell further
             if width > usable || st.s_max.max(-st.s_min) + res / 2.0 > usable / 2.0 { rej.no_margin += 1; continue }
-            let np = contact_normal_deg(&edges, c, d, e, st.s_max, p.patch_depth, hw, res);
-            let nm = contact_normal_deg(&edges, c, scale(d, -1.0), e, -st.s_min, p.patch_depth, hw, res);
+            let np = contact_normal_deg(&edges, c, (d, e), st.s_max, p.patch_depth, hw, res);
+            let nm = contact_normal_deg(&edges, c, (scale(d, -1.0), e), -st.s_min, p.patch_depth, hw, res);
             if np > g.friction_cone_deg || nm > g.friction_cone_deg { rej.not_antipodal += 1; continue }
             let grasp = Grasp { center: c, angle: a, width, score: 0.0, terms: Terms::default(), reason: String::new() };
             let feet = grasp.finger_footprints(g);
