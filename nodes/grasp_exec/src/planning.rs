@@ -69,7 +69,7 @@ pub enum Choice<'a> {
 pub fn choose<'a>(plan: &'a Plan, failed: &[(P2, f64)], p: &PlannerParams) -> Choice<'a> {
     if plan.grasps.is_empty() { return Choice::NoGrasp }
     match plan.next_distinct(failed, p) {
-        Some(g) => Choice::Grasp(g, plan.grasps.iter().position(|h| std::ptr::eq(h, g)).unwrap_or(0)),
+        Some((rank, g)) => Choice::Grasp(g, rank),
         None => Choice::Exhausted,
     }
 }

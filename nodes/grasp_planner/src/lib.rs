@@ -197,9 +197,9 @@ impl Plan {
     }
 
     /// The best grasp that differs from every failed one (centre, closing angle) by at least the distinct
-    /// distance or angle.
-    pub fn next_distinct(&self, failed: &[(P2, f64)], p: &PlannerParams) -> Option<&Grasp> {
-        self.grasps.iter().find(|g| !failed.iter().any(|&(c, a)| g.same_as(c, a, p.distinct_dist, p.distinct_angle_deg)))
+    /// distance or angle, with its rank (0 = best).
+    pub fn next_distinct(&self, failed: &[(P2, f64)], p: &PlannerParams) -> Option<(usize, &Grasp)> {
+        self.grasps.iter().enumerate().find(|(_, g)| !failed.iter().any(|&(c, a)| g.same_as(c, a, p.distinct_dist, p.distinct_angle_deg)))
     }
 }
 
@@ -603,7 +603,8 @@ mod tests {
         }
         // the next distinct grasp after a failure differs by >= 1 cm or 20 degrees
         let first = &a.grasps[0];
-        let next = a.next_distinct(&[(first.center, first.angle)], &p).unwrap();
+        let (rank, next) = a.next_distinct(&[(first.center, first.angle)], &p).unwrap();
+        assert!(rank > 0);
         assert!(norm(sub(next.center, first.center)) >= 0.01 || half_turn_error(next.angle, first.angle).to_degrees() >= 20.0);
     }
 
