@@ -6,8 +6,11 @@ grasp_exec:
     board_plane_z: -0.196           # board top in base
     grasp_height: 0.015             # the grasp pixel is back-projected onto the board plane raised by this
     tcp_grasp_height: 0.011         # right_gripper above the board at the grasp: fingertips 1 mm above it
-    pregrasp_height: 0.10           # TCP above the board before the straight descent (fingertips above the 80 mm cylinder)
-    lift_height: 0.10               # TCP above the board after the lift
+    pregrasp_height: 0.10           # TCP above the board before the straight descent, for a flat object
+    lift_height: 0.10               # TCP above the board after the lift, for a flat object (a tall one: as far above its grasp)
+    finger_above_tcp_m: 0.08        # finger length above the TCP, to the palm (urdf/generate_baxter.py: 90 mm fingers,
+    fingertip_below_tcp_m: 0.01     #   TCP 10 mm above their tips): a tall object is gripped as low as the palm allows
+    top_clearance_m: 0.015          # palm and fingertips keep this from the object's top (its parallax height)
     approach_height: 0.35           # camera height of the approach (reach check)
     descend_speed: 0.12             # m/s for the descent and the lift
     force_fraction: 0.1             # the grip holds when force > this x the gripper's max force
@@ -37,7 +40,8 @@ grasp_exec:
     finger_width_m: 0.022           # finger extent across the jaw line (urdf/generate_baxter.py FINGER_SIZE x)
     finger_thickness_m: 0.010       # finger extent along the jaw line (FINGER_SIZE y)
     friction_cone_deg: 25.0         # contact normals within this of the jaw line
-    parallax_shift_m: 0.04          # sideways camera move at check_reach that measures the object's height (0 = off)
+    parallax_shift_m: 0.06          # sideways camera move at check_reach that measures the object's height (0 = off):
+                                    # about 74 px of shift at the board from 0.35 m
     max_object_height: 0.20         # a parallax height above this (or below -1 cm) is not trusted
     goal_topic: /pincer/trial/goal
     event_topic: /pincer/trial/event

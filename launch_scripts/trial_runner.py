@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -45,8 +46,16 @@ try:
     GROUPS["@meshes"] = [_all[i] for i in sorted(_np.random.default_rng(20).permutation(len(_all))[:40])]
 except (ImportError, OSError):
     GROUPS["@meshes"] = []
+
+
+def _names(list_file):
+    return [l.strip() for l in open(os.path.join(ROOT, "urdf", "hard", list_file)) if l.strip() and not l.startswith("#")]
+
+
 # objects no parallel-jaw grasp from above fits: their trial must end with no_grasp
-UNGRASPABLE = {l.strip() for l in open(os.path.join(ROOT, "urdf", "hard", "ungraspable.txt")) if l.strip() and not l.startswith("#")}
+UNGRASPABLE = set(_names("ungraspable.txt"))
+# standing objects 50-150 mm tall (height from parallax, grasps below the top)
+GROUPS["@tall"] = [os.path.join("urdf", "hard", f"{n}.urdf") for n in _names("tall.txt")]
 GROUPS["@all_tools"] = [f"tool_{t}_{s}" for t in TOOL_TYPES for s in SIZES]
 LIFTED_M = 0.05  # the object's base must end this much higher than it started
 TOOL_MODEL = os.path.join(ROOT, "out", "tool_id", "model")
@@ -244,12 +253,33 @@ class Runner:
                     attempt_log=[dict(attempt=a.attempt, source=a.pixel_source, outcome=a.outcome, message=a.message,
                                       force_closed=a.force_closed, force_lifted=a.force_lifted, yaw=a.yaw,
                                       position=[a.position.x, a.position.y, a.position.z]) for a in r.attempt_log],
-                    stages=dict(zip(r.stage_names, r.stage_seconds)), sim_s=r.sim_seconds, wall_s=wall)
+                    stages=dict(zip(r.stage_names, r.stage_seconds)), sim_s=r.sim_seconds, wall_s=wall,
+                    true_height=finite(reply.object_height), object_height=finite(r.object_height),
+                    object_height_sigma=finite(r.object_height_sigma))
 
     def close(self):
         self.node.destroy_node()
         if self._own:
             self.rclpy.shutdown()
+
+
+def finite(x):
+    """x as a float, or None for NaN and infinities (JSON has no NaN)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def height_lines(rows):
+    """The parallax height against the simulator's ground truth: error median and p95 (mm), and coverage."""
+    have = [r for r in rows if r.get("true_height") is not None]
+    err = sorted(abs(r["object_height"] - r["true_height"]) for r in have if r.get("object_height") is not None)
+    if not have:
+        return []
+    line = f"object height from parallax: measured in {len(err)}/{len(have)} trials"
+    if err:
+        p95 = err[min(len(err) - 1, int(0.95 * len(err)))]
+        line += f", |error| median {1e3 * err[len(err) // 2]:.1f} mm, p95 {1e3 * p95:.1f} mm, max {1e3 * err[-1]:.1f} mm"
+    return [line]
 
 
 def progress(i, n, t0, last):
@@ -278,6 +308,7 @@ def summarise(rows):
                      + (f", {len(nog)} no_grasp" if nog else ""))
     wall = sorted(r["wall_s"] for r in rows)
     lines.append(f"median wall time per trial {wall[len(wall) // 2]:.1f} s, p95 {wall[min(len(wall) - 1, int(0.95 * len(wall)))]:.1f} s (headless, {len(rows)} trials)")
+    lines += height_lines(rows)
     bad = [r for r in rows if not r["verified"]]
     lines.append(f"ground truth disagrees with grasp_exec on {len(bad)} trials" + (": " + ", ".join(r["trial_id"] for r in bad) if bad else ""))
     return lines

@@ -183,3 +183,18 @@ def test_hard_shapes_a_tee_is_grasped_and_a_wide_disc_is_no_grasp(trial_graph):
     r = runner.trial("t_big_disc", os.path.join(ROOT, "urdf", "hard", "big_disc.urdf"), 2)
     assert r["reason"] == "no_grasp" and not r["success"] and r["lifted_m"] < 0.01, r
     assert r["sim_s"] < 5.0 and "no grasp fits" in r["message"], r
+
+
+def test_a_tall_object_is_measured_by_parallax_and_gripped_below_its_top(trial_graph):
+    """Issue 25: a standing post 150 mm tall (24 mm across): its height from the sideways camera move within
+    5 mm of the simulator's ray-cast top, the grasp below the top with the palm clear, lifted first time."""
+    runner, g, _ = trial_graph
+    r = runner.trial("t_tall_post", os.path.join(ROOT, "urdf", "hard", "tall_post.urdf"), 3)
+    assert r["true_height"] is not None and abs(r["true_height"] - 0.15) < 0.002, r
+    assert r["object_height"] is not None and abs(r["object_height"] - r["true_height"]) < 0.005, r
+    assert 0.0 < r["object_height_sigma"] < 0.01, r
+    assert r["success"] and r["verified"] and r["attempts"] == 1, r
+    # the TCP went well above the flat-object grasp height (11 mm above the board), still below the top
+    board_z = -0.196
+    z = r["attempt_log"][0]["position"][2] - board_z
+    assert 0.05 < z < 0.15, z

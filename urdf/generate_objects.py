@@ -153,6 +153,7 @@ HARD_MESHES = {
     "tri_prism": _prism(3, 0.024, 0.025, "tri_prism"),           # a triangle of 42 mm sides
     "oval_puck": _prism(16, 0.040, 0.018, "oval_puck", 0.45),    # 80 x 36 mm, rounded
     "octagon_big": _prism(8, 0.052, 0.020, "octagon_big"),       # 96 mm across flats: too wide
+    "tall_hex": _prism(6, 0.020, 0.130, "tall_hex"),             # 35 mm across flats, 130 mm tall
 }
 
 HARD = {
@@ -176,7 +177,14 @@ HARD = {
     "tri_prism": ((0.95, 0.70, 0.30, 1), 1.0, [("body", "mesh", "tri_prism", (0, 0, 0), 0.04)]),
     "oval_puck": ((0.55, 0.35, 0.25, 1), 1.0, [("body", "mesh", "oval_puck", (0, 0, 0), 0.05)]),
     "octagon_big": ((0.85, 0.85, 0.30, 1), 1.0, [("body", "mesh", "octagon_big", (0, 0, 0), 0.12)]),
+    # standing objects of several heights, each at least 10 mm narrower than the open jaws (issue 25)
+    "tall_can": ((0.85, 0.25, 0.25, 1), 1.0, [("body", "cylinder", (0.021, 0.120), (0, 0, 0.060), 0.15)]),
+    "tall_post": ((0.35, 0.55, 0.85, 1), 1.0, [("body", "cylinder", (0.012, 0.150), (0, 0, 0.075), 0.08)]),
+    "tall_block": ((0.70, 0.45, 0.80, 1), 1.0, [("body", "box", (0.044, 0.032, 0.090), (0, 0, 0.045), 0.12)]),
+    "mid_block": ((0.95, 0.60, 0.20, 1), 1.0, [("body", "box", (0.030, 0.030, 0.050), (0, 0, 0.025), 0.05)]),
+    "tall_hex": ((0.30, 0.80, 0.75, 1), 1.0, [("body", "mesh", "tall_hex", (0, 0, 0), 0.12)]),
 }
+HARD_TALL = ("tall_can", "tall_post", "tall_block", "mid_block", "tall_hex")
 HARD_UNGRASPABLE = ("big_square", "big_disc", "octagon_big")
 
 # widest cross-section a grasp label admits, m: the 46 mm opening the objects were sized and labelled for.
@@ -281,6 +289,8 @@ if __name__ == "__main__":
     texts += [(os.path.join(root, "hard", "meshes", f"{name}.obj"), obj) for name, obj in HARD_MESHES.items()]
     texts.append((os.path.join(root, "hard", "ungraspable.txt"),
                   "# hard-set objects too wide for the jaws in every direction: a trial must end with no_grasp\n" + "\n".join(HARD_UNGRASPABLE) + "\n"))
+    texts.append((os.path.join(root, "hard", "tall.txt"),
+                  "# hard-set objects that stand tall (the @tall group): heights from parallax, grasps below the top\n" + "\n".join(HARD_TALL) + "\n"))
     for path, text in texts:
         if "--check" in sys.argv:
             if not os.path.exists(path) or open(path).read() != text:

@@ -129,6 +129,7 @@ def main(argv=None):
             return resp
         resp.success, resp.message = box["ok"], box["message"]
         resp.object_name = box.get("name", "")
+        resp.object_height = float("nan") if box.get("height") is None else box["height"]
         if "pose" in box:
             (px, py, pz), (qx, qy, qz, qw) = box["pose"]
             resp.pose.position.x, resp.pose.position.y, resp.pose.position.z = px, py, pz
@@ -215,6 +216,7 @@ def main(argv=None):
                 box.update(ok=True, message=f"scene reset: {scene.object_name} seed {req.seed}", name=scene.object_name)
                 if got is not None:
                     box["pose"] = (tuple(got[0]), tuple(got[1]))
+                    box["height"] = scene.object_top_height()
                 log.info(box["message"])
                 publish_ground_truth(stamp(scene.sim_time))
             except SceneError as e:

@@ -5,8 +5,10 @@ string trial_id
 uint32 attempt
 # index into grasps of the one the attempt takes; -1 when it takes none
 int32 chosen
-# the object's height above the board from motion parallax, metres (NaN: not measured)
+# the object's height above the board from motion parallax and its one-sigma uncertainty, metres (NaN: not
+# measured); the grasps lie on the plane of the object's top
 float64 object_height
+float64 object_height_sigma
 # the gripper planned for: fingertip gap when open, each finger's extent across and along the jaw line, metres
 float64 jaw_opening
 float64 finger_width

@@ -25,3 +25,7 @@ float64 sim_seconds
 # what grasped: grasp_point's classifier or tool_id's tool and rule
 string grasp_source
 string tool
+# the object's height above the board from motion parallax at check_reach, and its one-sigma uncertainty, m
+# (NaN: not measured)
+float64 object_height
+float64 object_height_sigma

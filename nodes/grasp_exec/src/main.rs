@@ -10,7 +10,7 @@
 use anyhow::{anyhow, Result};
 use clap::Parser;
 use futures::StreamExt;
-use grasp_exec::planning::{choose, parallax_height, Choice, FailedGrasps};
+use grasp_exec::planning::{choose, edge_height, far_edge_match, Choice, FailedGrasps, GripHeights};
 use grasp_exec::track::{onto_long_axis, Patch, TrackOptions};
 use grasp_exec::trial::{grip_holds, median, Attempt, Reason, Stage, TrialRecord};
 use grasp_planner::{Gripper, Plan, PlannerParams, Scene, P2};
@@ -61,7 +61,7 @@ struct Latest {
 fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) { while m.len() > n { m.pop_first(); } }
 
 struct Cfg {
-    board_z: f64, plane_h: f64, tcp_h: f64, pregrasp_h: f64, lift_h: f64, approach_h: f64, descend_speed: f64,
+    board_z: f64, plane_h: f64, tcp_h: f64, heights: GripHeights, approach_h: f64, descend_speed: f64,
     force_fraction: f64, grip_force: f64, closed_gap: f64, open_gap: f64, settle: f64, observe_frames: usize, frame_timeout: f64,
     no_object_frames: usize, approach_timeout: f64, motion_timeout: f64, close_timeout: f64, trial_timeout: f64,
     max_attempts: u32, default_source: String, policy: String, result_dir: PathBuf,
@@ -170,38 +170,62 @@ impl Ctx {
     fn camera(&self) -> Option<Isometry3<f64>> { self.joints().map(|q| self.cam_chain.fk(&q)) }
 
     /// Publishes a plan (for inspection and projection's debug image): its grasps on the plane `z`, the chosen one.
-    async fn publish_plan(&self, trial: &str, attempt: u32, f: &Frame, pl: &Plan, z: f64, chosen: Option<usize>, height: f64) {
+    async fn publish_plan(&self, trial: &str, attempt: u32, f: &Frame, pl: &Plan, z: f64, chosen: Option<usize>, height: (f64, f64)) {
         let grasps = pl.grasps.iter().map(|g| PlannedGrasp { x: g.center[0], y: g.center[1], z, closing_angle: g.angle, gripper_yaw: g.gripper_yaw(),
                                                              width: g.width, score: g.score, reason: g.reason.clone() }).collect();
         let header = pincer_common::msg::Header { stamp: f.obs.header.stamp.clone(), frame_id: "base".into() };
         let _ = self.plan_pub.async_publish(GraspPlan { header, trial_id: trial.into(), attempt, chosen: chosen.map(|c| c as i32).unwrap_or(-1),
-                                                        object_height: height, jaw_opening: self.cfg.gripper.open_gap, finger_width: self.cfg.gripper.finger_width,
+                                                        object_height: height.0, object_height_sigma: height.1, jaw_opening: self.cfg.gripper.open_gap, finger_width: self.cfg.gripper.finger_width,
                                                         finger_thickness: self.cfg.gripper.finger_thickness, summary: pl.summary(), grasps }).await;
     }
 
-    /// The object's height above the board from motion parallax: the camera moves `parallax_shift` m along its
-    /// image x (its height and orientation kept) and the object's centroid is triangulated from the two views
-    /// with their FK poses. Returns the height (None when unmeasured: no shift asked, the move failed, the object
-    /// left the view or touches an edge, or the height falls outside [-1 cm, max_object_height]) and the newest
-    /// frame.
-    async fn parallax(&self, first: &Frame, k: &Pinhole, cam: &Isometry3<f64>) -> (Option<f64>, Frame) {
+    /// The object's height above the board from motion parallax, with its one-sigma uncertainty: the camera
+    /// moves `parallax_shift` m along its image x (height and orientation kept), away from the side of the
+    /// image the object is on (towards it when the object would leave the view), and the object's far edge
+    /// (see [`far_edge_match`]) is triangulated from the two views with their FK poses. Returns the estimate
+    /// (None when unmeasured: no shift asked, the move failed, the object left the view or touches an edge,
+    /// or the height falls outside [-1 cm, max_object_height]) and the newest frame.
+    async fn parallax(&self, first: &Frame, k: &Pinhole, cam: &Isometry3<f64>) -> (Option<(f64, f64)>, Frame) {
         let c = &self.cfg;
         let none = |f: Frame| (None, f);
         let same = |f: &Frame| Frame { obs: f.obs.clone(), pixel: f.pixel, tool: f.tool.clone(), image: None, hull: f.hull.clone() };
-        if c.parallax_shift <= 0.0 { return none(same(first)) }
-        let shifted = Isometry3::from_parts((cam.translation.vector + cam.rotation * Vector3::x() * c.parallax_shift).into(), cam.rotation);
-        if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED { return none(same(first)) }
-        let Some(after) = self.frame(None, false).await else { return none(same(first)) };
-        let Some(cam2) = self.camera() else { return none(after) };
         let ok = |f: &Frame| has_object(&f.obs) && f.obs.status == ObjectObservation::STATUS_OK;
-        if !(ok(first) && ok(&after)) { return none(after) }
-        let est = parallax_height(k, cam, (first.obs.centroid_u, first.obs.centroid_v), &cam2, (after.obs.centroid_u, after.obs.centroid_v), c.board_z);
-        let h = est.map(|(h, _)| h).filter(|h| *h >= -0.01 && *h <= c.max_object_height);
-        self.log.info(format!("parallax: camera moved {:.1} mm, object {:.1} px: height {} (rays {:.1} mm apart)",
+        if c.parallax_shift <= 0.0 || !ok(first) { return none(same(first)) }
+        let outline = |f: &Frame| f.obs.contour.iter().map(|p| (p.x as f64, p.y as f64)).collect::<Vec<_>>();
+        let a = outline(first);
+        let side = if first.obs.centroid_u >= k.cx { 1.0 } else { -1.0 };
+        // the image moves by about f T / Z: outward unless the far edge would leave the view
+        let depth = (cam.translation.vector.z - c.board_z).max(0.05);
+        let moves = k.fx * c.parallax_shift / depth;
+        let far = a.iter().map(|p| side * p.0).fold(f64::NEG_INFINITY, f64::max) * side;
+        let outward = if side > 0.0 { far + moves < k.width as f64 - 8.0 } else { far - moves > 8.0 };
+        let image_dir = if outward { side } else { -side };
+        // the camera's +x moves the image towards -u
+        let shifted = Isometry3::from_parts((cam.translation.vector - cam.rotation * Vector3::x() * (image_dir * c.parallax_shift)).into(), cam.rotation);
+        if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED { return none(same(first)) }
+        // a frame taken while the arm still settles would pair an image with the wrong pose: the pose before
+        // and after the frame must agree within 0.2 mm
+        let mut got = None;
+        for _ in 0..3 {
+            let before = self.camera();
+            let Some(f) = self.frame(None, false).await else { return none(same(first)) };
+            let after = self.camera();
+            match (before, after) {
+                (Some(p), Some(q)) if (p.translation.vector - q.translation.vector).norm() < 2e-4 => { got = Some((f, q)); break }
+                _ => got = None,
+            }
+        }
+        let Some((after, cam2)) = got else { return none(same(first)) };
+        if !ok(&after) { return none(after) }
+        let m = far_edge_match(&a, &outline(&after), side, k.cx);
+        let est = m.as_ref().and_then(|m| edge_height(k, cam, &cam2, m, c.board_z, 0.3));
+        let h = est.filter(|(h, _)| *h >= -0.01 && *h <= c.max_object_height);
+        self.log.info(format!("parallax: camera moved {:.1} mm, far edge {} over {} rows: height {}",
                               (cam2.translation.vector - cam.translation.vector).norm() * 1e3,
-                              (after.obs.centroid_u - first.obs.centroid_u).hypot(after.obs.centroid_v - first.obs.centroid_v),
-                              h.map(|h| format!("{:.1} mm", h * 1e3)).unwrap_or_else(|| "not measured".into()), est.map(|e| e.1 * 1e3).unwrap_or(f64::NAN)));
-        (h.map(|h| h.max(0.0)), after)
+                              m.map(|m| format!("{:.1} px (spread {:.1})", m.b.0 - m.a.0, m.spread)).unwrap_or_else(|| "unmatched".into()),
+                              m.map(|m| m.rows).unwrap_or(0),
+                              h.map(|(h, s)| format!("{:.1} +- {:.1} mm", h * 1e3, s * 1e3)).unwrap_or_else(|| "not measured".into())));
+        (h.map(|(h, s)| (h.max(0.0), s)), after)
     }
 
     fn intrinsics(&self) -> Option<Pinhole> {
@@ -268,6 +292,9 @@ async fn run(cli: Cli) -> Result<()> {
         ("tcp_grasp_height", P::Double(0.011)),
         ("pregrasp_height", P::Double(0.10)),
         ("lift_height", P::Double(0.10)),
+        ("finger_above_tcp_m", P::Double(0.08)),
+        ("fingertip_below_tcp_m", P::Double(0.01)),
+        ("top_clearance_m", P::Double(0.015)),
         ("approach_height", P::Double(0.35)),
         ("descend_speed", P::Double(0.12)),
         ("force_fraction", P::Double(0.1)),
@@ -293,7 +320,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("finger_width_m", P::Double(Gripper::default().finger_width)),
         ("finger_thickness_m", P::Double(Gripper::default().finger_thickness)),
         ("friction_cone_deg", P::Double(Gripper::default().friction_cone_deg)),
-        ("parallax_shift_m", P::Double(0.04)),
+        ("parallax_shift_m", P::Double(0.06)),
         ("max_object_height", P::Double(0.20)),
         ("workspace_topic", P::String("/pincer/workspace/polygon".into())),
         ("plan_topic", P::String("/pincer/grasp/plan".into())),
@@ -324,8 +351,11 @@ async fn run(cli: Cli) -> Result<()> {
     let grip_force = p.f64("grip_force_n");
     if !(grip_force > 0.0 && grip_force.is_finite()) { anyhow::bail!("grip_force_n must be a positive force in N, got {grip_force}") }
     let cfg = Cfg {
-        board_z: p.f64("board_plane_z"), plane_h: p.f64("grasp_height"), tcp_h: p.f64("tcp_grasp_height"), pregrasp_h: p.f64("pregrasp_height"),
-        lift_h: p.f64("lift_height"), approach_h: p.f64("approach_height"), descend_speed: p.f64("descend_speed"), force_fraction: p.f64("force_fraction"),
+        board_z: p.f64("board_plane_z"), plane_h: p.f64("grasp_height"), tcp_h: p.f64("tcp_grasp_height"), 
+        heights: GripHeights { grasp: p.f64("tcp_grasp_height"), pregrasp: p.f64("pregrasp_height"), lift: p.f64("lift_height"),
+                               finger_above_tcp: p.f64("finger_above_tcp_m"), tip_below_tcp: p.f64("fingertip_below_tcp_m"),
+                               clearance: p.f64("top_clearance_m") },
+        approach_h: p.f64("approach_height"), descend_speed: p.f64("descend_speed"), force_fraction: p.f64("force_fraction"),
         grip_force,
         closed_gap: p.f64("closed_gap_m"), open_gap: p.f64("open_gap_m"), settle: p.f64("settle_s"), observe_frames: p.i64("observe_frames").max(1) as usize,
         frame_timeout: p.f64("frame_timeout_s"), no_object_frames: p.i64("no_object_frames").max(1) as usize, approach_timeout: p.f64("approach_timeout_s"),
@@ -429,6 +459,7 @@ async fn run(cli: Cli) -> Result<()> {
                 force_closed: a.force_closed, force_lifted: a.force_lifted }).collect(),
             stage_names: totals.iter().map(|s| s.0.clone()).collect(), stage_seconds: totals.iter().map(|s| s.1).collect(),
             sim_seconds: rec.sim_seconds, grasp_source: rec.grasp_source.clone(), tool: rec.tool.clone(),
+            object_height: rec.object_height, object_height_sigma: rec.object_height_sigma,
         };
         let _ = result_pub.async_publish(msg).await;
     }
@@ -463,7 +494,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
     // a new trial has no plan yet: an empty one clears the last trial's from the debug image
     let _ = ctx.plan_pub.async_publish(GraspPlan { header: header(&ctx.clock, "base"), trial_id: rec.trial_id.clone(), chosen: -1,
-                                                   object_height: f64::NAN, summary: "planning".into(), ..Default::default() }).await;
+                                                   object_height: f64::NAN, object_height_sigma: f64::NAN, summary: "planning".into(), ..Default::default() }).await;
     ctx.gripper(c.open_gap, 0.0).await;
     let mut seen = None;
     let mut last_status = String::new();
@@ -490,15 +521,17 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     let r = ctx.motion("right_gripper", &grasp, false, 0.0, true).await;
     if r.outcome != "reachable" { return (Reason::OutOfReach, format!("the gripper cannot reach the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message)) }
     // the object's height from a sideways camera move, then: can any grasp fit it at all (no margin)?
-    let (height, latest) = ctx.parallax(&first, &k, &cam).await;
+    let (est, latest) = ctx.parallax(&first, &k, &cam).await;
+    let height = est.map(|e| e.0);
     rec.object_height = height.unwrap_or(f64::NAN);
+    rec.object_height_sigma = est.map(|e| e.1).unwrap_or(f64::NAN);
     let object_z = c.board_z + height.unwrap_or(c.plane_h);
     if latest.obs.status == ObjectObservation::STATUS_OK {
         if let Some(cam) = ctx.camera() {
             let loose = Gripper { margin: 0.0, ..c.gripper };
             match plan_frame(&k, &cam, &latest, object_z, c.board_z, &[], &loose, &c.planner) {
                 Ok(pl) if pl.grasps.is_empty() => {
-                    ctx.publish_plan(&rec.trial_id, 0, &latest, &pl, object_z, None, rec.object_height).await;
+                    ctx.publish_plan(&rec.trial_id, 0, &latest, &pl, object_z, None, (rec.object_height, rec.object_height_sigma)).await;
                     return (Reason::NoGrasp, pl.summary())
                 }
                 Ok(_) => {}
@@ -549,7 +582,6 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         tried = Some((target.centroid, target.center, target.angle));
         a.width = target.width;
         a.grasp_rank = target.rank + 1;
-        a.object_height = rec.object_height;
         a.position = [target.position.x, target.position.y, target.position.z];
         last_seen = target.position;
         a.yaw = target.yaw;
@@ -561,7 +593,8 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         let cam_yaw = ctx.camera().map(|t| { let x = t.rotation * Vector3::x(); x.y.atan2(x.x) }).unwrap_or(0.0);
         // the gripper's x (the jaw line's normal) along the object's long side; the hand yaw nearest the camera's
         let yaw = nearest_equivalent(target.yaw, cam_yaw - std::f64::consts::FRAC_PI_2);
-        let pre = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + c.pregrasp_h), yaw);
+        let (_, pre_h, lift_h) = c.heights.for_object(height);
+        let pre = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + pre_h), yaw);
         let down = look_down(target.position, yaw);
         let r = ctx.motion("right_gripper", &pre, false, 0.0, false).await;
         if r.outcome != "reached" {
@@ -586,7 +619,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         }
         // ---- lift, then check the force again
         st.enter(ctx, rec, attempt, Stage::Lift, format!("{:.1} N", gs.force)).await;
-        let up = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + c.lift_h), yaw);
+        let up = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + lift_h), yaw);
         let r = ctx.motion("right_gripper", &up, true, c.descend_speed, false).await;
         if r.outcome != "reached" {
             // a grip that keeps the hand from rising is not a grasp (a finger pressing the object down)
@@ -681,13 +714,14 @@ async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch
     let n_failed = failed_here.len();
     let choice = choose(&pl, failed_here, &c.planner);
     let chosen = if let Choice::Grasp(_, rank) = choice { Some(rank) } else { None };
-    ctx.publish_plan(&rec.trial_id, a.attempt, last, &pl, object_z, chosen, rec.object_height).await;
+    ctx.publish_plan(&rec.trial_id, a.attempt, last, &pl, object_z, chosen, (rec.object_height, rec.object_height_sigma)).await;
     let (g, rank) = match choice {
         Choice::Grasp(g, rank) => (g, rank),
         Choice::NoGrasp => return Err(NoTarget::NoGrasp(pl.summary())),
         Choice::Exhausted => return Err(NoTarget::Exhausted(format!("all {} distinct grasps failed on the object where it lies ({} failed)", pl.grasps.len(), n_failed))),
     };
     a.note(format!("planner: {}; took {}", pl.summary(), g.reason));
-    Ok(Target { position: Vector3::new(g.center[0], g.center[1], c.board_z + c.tcp_h), yaw: g.gripper_yaw(), width: g.width, center: g.center,
+    let grasp_h = c.heights.for_object(rec.object_height.is_finite().then_some(rec.object_height)).0;
+    Ok(Target { position: Vector3::new(g.center[0], g.center[1], c.board_z + grasp_h), yaw: g.gripper_yaw(), width: g.width, center: g.center,
                 angle: g.angle, centroid: pl.centroid, rank })
 }

@@ -44,11 +44,9 @@ pub struct Attempt {
     pub yaw: f64,
     pub force_closed: f64,
     pub force_lifted: f64,
-    /// the planned grasp: the object's extent between the jaws (m), its rank in the plan (1 = best), and the
-    /// object's height from parallax (m, NaN when not measured)
+    /// the planned grasp: the object's extent between the jaws (m) and its rank in the plan (1 = best)
     pub width: f64,
     pub grasp_rank: usize,
-    pub object_height: f64,
 }
 
 impl Attempt {
@@ -72,14 +70,17 @@ pub struct TrialRecord {
     pub sim_seconds: f64,
     pub grasp_source: String,
     pub tool: String,
-    /// the object's height above the board from motion parallax at the first view, m (NaN: not measured)
+    /// the object's height above the board from motion parallax at check_reach and its one-sigma
+    /// uncertainty, m (NaN: not measured)
     pub object_height: f64,
+    pub object_height_sigma: f64,
 }
 
 impl TrialRecord {
     pub fn new(trial_id: &str, grasp_source: &str) -> Self {
         TrialRecord { trial_id: trial_id.into(), success: false, reason: Reason::Error, message: String::new(), attempts: vec![],
-                      used_fallback: false, stages: vec![], sim_seconds: 0.0, grasp_source: grasp_source.into(), tool: String::new(), object_height: f64::NAN }
+                      used_fallback: false, stages: vec![], sim_seconds: 0.0, grasp_source: grasp_source.into(), tool: String::new(), object_height: f64::NAN,
+                      object_height_sigma: f64::NAN }
     }
     /// Total sim seconds spent in each stage name, in first-run order.
     pub fn stage_totals(&self) -> Vec<(String, f64)> {

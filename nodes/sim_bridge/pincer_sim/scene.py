@@ -416,6 +416,25 @@ class Scene:
         pos, orn = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
         return np.array(pos), np.array(orn)
 
+    def object_top_height(self, step=0.002):
+        """Ground truth for the height from parallax: the highest point of the object's upper surface above
+        the board, m, found by vertical rays on a `step` grid over its AABB (the AABB itself carries
+        pybullet's collision margin). None without an object."""
+        if self.object_id is None:
+            return None
+        lo, hi = self._body_aabb(self.object_id)
+        xs, ys = np.arange(lo[0], hi[0] + step, step), np.arange(lo[1], hi[1] + step, step)
+        top = hi[2] + 0.05
+        starts = [[x, y, top] for x in xs for y in ys]
+        best = None
+        for i in range(0, len(starts), 4000):
+            chunk = starts[i:i + 4000]
+            ends = [[x, y, self.board_top_z - 0.01] for x, y, _ in chunk]
+            for hit in pb.rayTestBatch(chunk, ends, physicsClientId=self.client):
+                if hit[0] == self.object_id:
+                    best = hit[3][2] if best is None else max(best, hit[3][2])
+        return None if best is None else float(best - self.board_top_z)
+
     def marker_pose(self):
         """World pose of the marker's centre (z along the plate normal), or None."""
         if self._marker_offset is None:
