@@ -9,8 +9,8 @@ the board), the annotated debug images at every stage transition saved.
 --objects: built-in names (box, cylinder, screwdriver, stapler, tool_<type>_<size>, ...), URDF paths, or the
 groups @objects (screwdriver, cylinder, stapler), @tools (the 7 hand tools, sizes small, medium, large in
 turn over the trials), @all_tools (7 x 3 sizes), @unseen (urdf/unseen/*.urdf, objects no training used) or @hard
-(urdf/hard/*.urdf: non-convex, lying round, thin, mesh and too-wide objects; those in urdf/hard/ungraspable.txt must
-end with no_grasp) or @meshes (a fixed sample of 40 of pybullet_data's random mesh objects). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
+(urdf/hard/*.urdf: non-convex, lying round, thin, mesh, tall and too-wide objects; those in urdf/hard/ungraspable.txt
+must end with no_grasp), @tall (urdf/hard/tall.txt: standing objects 50-150 mm tall) or @meshes (a fixed sample of 40 of pybullet_data's random mesh objects). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
 --trials N runs N seeded trials per object (seeds S, S+1, ...); NAME:N sets N for one entry (@tools:10),
 NAME:N:S also its first seed. --report-only F.jsonl ... rewrites the report from earlier runs' trials. --graph brings the graph up itself (else it
 must be running in this ROS_DOMAIN_ID). --report writes report.md with PNG plots (success per object,

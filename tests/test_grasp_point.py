@@ -127,7 +127,7 @@ def test_the_band_compact_rule_and_the_export_options(tmp_path):
 def test_a_standing_martini_glass_is_a_compact_training_pose(tmp_path):
     """`--standing-train N --standing-test M` add images of the martini glass standing on its foot after all the
     others, which stay as they were (image for image); a standing glass is a compact footprint labelled by the
-    disc rule, with round parts. `--upright-share` (docs/grasp_point/history.md) instead turns that share of its
+    disc rule, with round parts. `--upright-share` (docs/history.md) instead turns that share of its
     lying images into standing ones; never-trained objects are untouched, and a share with size randomisation
     is refused."""
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "nodes", "sim_bridge"))

@@ -337,20 +337,27 @@ fn edge_samples(poly: &[P2], step: f64) -> Vec<(P2, P2, f64)> {
     out
 }
 
-/// Mean angle (degrees) between `dir` and the outward normals of the edge within `depth` of the contact at
-/// `s_contact` (along `dir`, inside the finger's width), weighted by edge length; 90 when there is no such edge.
-/// A flat face or the tip of a smooth curve gives a small angle; a corner, the angle of its two sides.
-fn contact_normal_deg(edges: &[(P2, P2, f64)], c: P2, (dir, e): (P2, P2), s_contact: f64, depth: f64, hw: f64, res: f64) -> f64 {
+/// How one jaw touches the object: the mean angle (degrees) between `dir` and the outward normals of the edge
+/// within `depth` of the contact at `s_contact` (along `dir`, inside the finger's width), weighted by edge
+/// length (90 when there is no such edge), and whether the patch is a convex corner whose normals lie on both
+/// sides of `dir`, more than `corner_spread` degrees apart. A flat face or the tip of a smooth curve gives a
+/// small angle; a corner, the angle of its two sides.
+fn contact_normal(edges: &[(P2, P2, f64)], c: P2, (dir, e): (P2, P2), s_contact: f64, depth: f64, hw: f64, res: f64, corner_spread: f64) -> (f64, bool) {
     let (mut sum, mut wsum) = (0.0, 0.0);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (p, n, w) in edges {
         let r = sub(*p, c);
         let (s, t) = (dot(r, dir), dot(r, e));
         if t.abs() <= hw && s >= s_contact - depth && s <= s_contact + res {
             sum += w * dot(*n, dir).clamp(-1.0, 1.0).acos().to_degrees();
             wsum += w;
+            let signed = (dir[0] * n[1] - dir[1] * n[0]).atan2(dot(*n, dir)).to_degrees();
+            lo = lo.min(signed);
+            hi = hi.max(signed);
         }
     }
-    if wsum < 1e-12 { 90.0 } else { sum / wsum }
+    if wsum < 1e-12 { return (90.0, false) }
+    (sum / wsum, lo < 0.0 && hi > 0.0 && hi - lo > corner_spread && hi - lo < 180.0)
 }
 
 fn polygon_ok(poly: &[P2]) -> Result<(), PlanError> {
@@ -420,9 +427,15 @@ pub fn plan(scene: &Scene, g: &Gripper, p: &PlannerParams) -> Result<Plan, PlanE
             if st.under_finger { rej.wider_than_jaws += 1; continue }
             let width = st.s_max - st.s_min + res; // cell centres: the material reaches half a cell further
             if width > usable || st.s_max.max(-st.s_min) + res / 2.0 > usable / 2.0 { rej.no_margin += 1; continue }
-            let np = contact_normal_deg(&edges, c, (d, e), st.s_max, p.patch_depth, hw, res);
-            let nm = contact_normal_deg(&edges, c, (scale(d, -1.0), e), -st.s_min, p.patch_depth, hw, res);
-            if np > g.friction_cone_deg || nm > g.friction_cone_deg { rej.not_antipodal += 1; continue }
+            // each jaw on a face (normals within the friction cone), or one of them on a corner whose normals
+            // straddle the jaw line, pressed by the flat pad along the line, while the other holds a face: a
+            // corner against a corner pivots and is refused. A corner counts as half the cone in the score.
+            let cone = g.friction_cone_deg;
+            let (np, cp) = contact_normal(&edges, c, (d, e), st.s_max, p.patch_depth, hw, res, cone);
+            let (nm, cm) = contact_normal(&edges, c, (scale(d, -1.0), e), -st.s_min, p.patch_depth, hw, res, cone);
+            let (fp, fm) = (np <= cone, nm <= cone);
+            if !((fp && fm) || (fp && cm) || (cp && fm)) { rej.not_antipodal += 1; continue }
+            let (np, nm) = (if fp { np } else { cone / 2.0 }, if fm { nm } else { cone / 2.0 });
             let grasp = Grasp { center: c, angle: a, width, score: 0.0, terms: Terms::default(), reason: String::new() };
             let feet = grasp.finger_footprints(g);
             if let Some(ws) = &scene.workspace {
@@ -636,6 +649,20 @@ mod tests {
             let off = half_turn_error(g.angle, 0.0).min(half_turn_error(g.angle, FRAC_PI_2)).to_degrees();
             assert!(off <= 20.0, "{}", g.reason);
         }
+    }
+
+    #[test]
+    fn a_triangle_is_held_face_against_corner() {
+        // an equilateral triangle of 42 mm sides: no two faces are parallel, so every grasp puts one jaw on a
+        // face and the other on the opposite corner, across the triangle's 36 mm height
+        let pl = run(shapes::disc([0.0, 0.0], 0.024, 3));
+        assert!(!pl.grasps.is_empty(), "{}", pl.summary());
+        let g = &pl.grasps[0];
+        assert!((g.width - 0.036).abs() < 0.003, "{}", g.reason);
+        // the jaw line is along one of the three altitudes (normals of the sides: 0, 120, 240 deg + 90 deg offset)
+        let side_normal = |k: f64| std::f64::consts::PI / 3.0 + k * 2.0 * std::f64::consts::PI / 3.0;
+        let off = (0..3).map(|k| half_turn_error(g.angle, side_normal(k as f64))).fold(f64::INFINITY, f64::min).to_degrees();
+        assert!(off <= 16.0, "{off} deg: {}", g.reason);
     }
 
     #[test]

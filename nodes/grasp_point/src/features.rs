@@ -16,7 +16,7 @@
 //!   change with yaw, and mirror-image patches of a symmetric object look alike.
 //!
 //! Three options, off by default (the committed models do not use them; `bench/grasp_point_variants.py` measures
-//! the first two, docs/grasp_point/history.md; the README the third):
+//! the first two, docs/history.md; the README the third):
 //! * `compact_ratio` (try 1.4, the grasp-region rule's own threshold): a compact object (its extents along the
 //!   two axes within that ratio) has no principal axis, since the second moments of a disc point anywhere. Its
 //!   patches then measure angles from the direction toward the object's centre, which is what the principal

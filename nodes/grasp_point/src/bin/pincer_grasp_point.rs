@@ -55,7 +55,7 @@ enum Cmd {
         /// cap on training patches per class, in all (0 = all)
         #[arg(long, default_value_t = 3000)] max_per_class: usize,
         /// classes balanced over all patches (the committed models) or within each object (each at most
-        /// max-per-class / objects; measured in docs/grasp_point/history.md)
+        /// max-per-class / objects; measured in docs/history.md)
         #[arg(long, value_enum, default_value_t = Balance::Global)] balance: Balance,
         #[arg(long, default_value_t = 5)] folds: i32,
         /// smallest gamma of the 5-point grid (gamma_min * gamma_step^k, k = 0..4)
