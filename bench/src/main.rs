@@ -17,9 +17,19 @@ struct Cli {
 #[derive(Subcommand)]
 enum Mode {
     /// Publish images at a fixed rate
-    Pub { #[arg(long, default_value_t = 30.0)] hz: f64, #[arg(long, default_value_t = 330)] count: usize },
+    Pub {
+        #[arg(long, default_value_t = 30.0)]
+        hz: f64,
+        #[arg(long, default_value_t = 330)]
+        count: usize,
+    },
     /// Receive images and print latency statistics (JSON)
-    Sub { #[arg(long, default_value_t = 300)] count: usize, #[arg(long, default_value_t = 60.0)] timeout: f64 },
+    Sub {
+        #[arg(long, default_value_t = 300)]
+        count: usize,
+        #[arg(long, default_value_t = 60.0)]
+        timeout: f64,
+    },
 }
 
 fn wall() -> Time {
@@ -40,7 +50,15 @@ async fn main() -> Result<()> {
             let data = vec![128u8; 640 * 400 * 3];
             for _ in 0..count {
                 tick.tick().await;
-                let img = Image { header: Header { stamp: wall(), frame_id: "cam".into() }, height: 400, width: 640, encoding: "bgr8".into(), is_bigendian: 0, step: 1920, data: Bytes(data.clone()) };
+                let img = Image {
+                    header: Header { stamp: wall(), frame_id: "cam".into() },
+                    height: 400,
+                    width: 640,
+                    encoding: "bgr8".into(),
+                    is_bigendian: 0,
+                    step: 1920,
+                    data: Bytes(data.clone()),
+                };
                 let _ = p.async_publish(img).await;
             }
         }

@@ -13,9 +13,18 @@ fn rust_type(t: &str) -> String {
         };
     }
     match t {
-        "bool" => "bool", "byte" | "uint8" | "char" => "u8", "int8" => "i8", "int16" => "i16", "uint16" => "u16",
-        "int32" => "i32", "uint32" => "u32", "int64" => "i64", "uint64" => "u64", "float32" => "f32",
-        "float64" => "f64", "string" => "String",
+        "bool" => "bool",
+        "byte" | "uint8" | "char" => "u8",
+        "int8" => "i8",
+        "int16" => "i16",
+        "uint16" => "u16",
+        "int32" => "i32",
+        "uint32" => "u32",
+        "int64" => "i64",
+        "uint64" => "u64",
+        "float32" => "f32",
+        "float64" => "f64",
+        "string" => "String",
         other => {
             let base = other.rsplit('/').next().unwrap();
             return match other.split_once('/').map(|(p, _)| p) {
@@ -45,7 +54,9 @@ fn constants(text: &str) -> Vec<(String, String, String)> {
     text.lines()
         .filter_map(|l| {
             let l = l.trim();
-            if l.starts_with('#') { return None }
+            if l.starts_with('#') {
+                return None;
+            }
             let (t, rest) = l.split_once(char::is_whitespace)?;
             let (n, v) = rest.split_once('=')?;
             let v = if t == "string" { v.trim().to_string() } else { v.split('#').next().unwrap().trim().to_string() };
@@ -75,7 +86,12 @@ fn emit(out: &mut String, name: &str, ros_type: &str, text: &str, type_name: (&s
         }
     }
     let list: Vec<String> = fs_.iter().map(|(t, n)| format!("({t:?}, {n:?})")).collect();
-    writeln!(out, "    /// (ROS type, name) of each field, as in the .msg file.\n    pub const FIELDS: &'static [(&'static str, &'static str)] = &[{}];\n}}\n", list.join(", ")).unwrap();
+    writeln!(
+        out,
+        "    /// (ROS type, name) of each field, as in the .msg file.\n    pub const FIELDS: &'static [(&'static str, &'static str)] = &[{}];\n}}\n",
+        list.join(", ")
+    )
+    .unwrap();
 }
 
 fn main() {
@@ -86,8 +102,8 @@ fn main() {
     for (dir, ext) in [("msg", "msg"), ("srv", "srv")] {
         let d = root.join(dir);
         println!("cargo:rerun-if-changed={}", d.display());
-        let mut files: Vec<_> = fs::read_dir(&d).unwrap().filter_map(|e| e.ok()).map(|e| e.path())
-            .filter(|p| p.extension().is_some_and(|x| x == ext)).collect();
+        let mut files: Vec<_> =
+            fs::read_dir(&d).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == ext)).collect();
         files.sort();
         for f in files {
             println!("cargo:rerun-if-changed={}", f.display());
@@ -97,8 +113,20 @@ fn main() {
                 emit(&mut out, &name, &format!("pincer_msgs/msg/{name}"), &text, ("pincer_msgs", &name));
             } else {
                 let (req, resp) = text.split_once("\n---").expect("srv without ---");
-                emit(&mut out, &format!("{name}Request"), &format!("pincer_msgs/srv/{name}_Request"), req, ("pincer_msgs", &format!("{name}_Request")));
-                emit(&mut out, &format!("{name}Response"), &format!("pincer_msgs/srv/{name}_Response"), resp, ("pincer_msgs", &format!("{name}_Response")));
+                emit(
+                    &mut out,
+                    &format!("{name}Request"),
+                    &format!("pincer_msgs/srv/{name}_Request"),
+                    req,
+                    ("pincer_msgs", &format!("{name}_Request")),
+                );
+                emit(
+                    &mut out,
+                    &format!("{name}Response"),
+                    &format!("pincer_msgs/srv/{name}_Response"),
+                    resp,
+                    ("pincer_msgs", &format!("{name}_Response")),
+                );
             }
         }
     }

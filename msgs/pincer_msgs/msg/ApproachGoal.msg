@@ -6,3 +6,6 @@ string policy
 # step budget; 0 = the node's default
 uint32 max_steps
 bool use_marker
+# the object's height above the board when known (grasp_exec's parallax estimate), metres; 0 or NaN: unknown.
+# The step's image scale starts from the depth of the object's top instead of the board's.
+float64 object_height

@@ -7,7 +7,11 @@ geometry_msgs/Pose pose
 float64 pixel_u
 float64 pixel_v
 float64 depth
-# where Z came from: "marker" (plane of the detected marker) or "board" (board plane + grasp_height)
+# where Z came from: the plane of the detected marker, the plane of the object's top at its height from
+# motion parallax (grasp_exec's GraspPlan.object_height), or the board plane + grasp_height
+string DEPTH_SOURCE_MARKER=marker
+string DEPTH_SOURCE_PARALLAX=parallax
+string DEPTH_SOURCE_BOARD=board
 string depth_source
 # height in base of the horizontal plane the pixel was projected onto, metres
 float64 plane_z

@@ -25,7 +25,10 @@ mod tests {
         for _ in 0..n {
             let s = mdp.random_state(&mut rng);
             let e = rollout(mdp, s, &mut act, &mut rng);
-            if e.reached { ok += 1; steps.push(e.steps); }
+            if e.reached {
+                ok += 1;
+                steps.push(e.steps);
+            }
         }
         steps.sort();
         (ok as f64 / n as f64, steps.get(steps.len() * 95 / 100).copied().unwrap_or(usize::MAX))
@@ -56,8 +59,14 @@ mod tests {
         let fresh = qlearning::train(&mdp, qlearning::QParams::default());
         if let Learned::Q(t) = &q.learned {
             let first = t.q.iter().zip(&fresh.q).position(|(a, b)| a != b);
-            assert!(first.is_none(), "q.json differs from a fresh training at entry {first:?}: {:?} vs {:?}; params {:?} vs {:?}",
-                    first.map(|i| t.q[i]), first.map(|i| fresh.q[i]), t.params, fresh.params);
+            assert!(
+                first.is_none(),
+                "q.json differs from a fresh training at entry {first:?}: {:?} vs {:?}; params {:?} vs {:?}",
+                first.map(|i| t.q[i]),
+                first.map(|i| fresh.q[i]),
+                t.params,
+                fresh.params
+            );
         }
         assert_eq!(q.learned, Learned::Q(fresh), "rerun pincer_approach_train");
         let l = Policy::load(&dir.join("lspi.json")).unwrap();

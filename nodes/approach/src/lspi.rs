@@ -34,7 +34,9 @@ pub struct LspiParams {
 }
 
 impl Default for LspiParams {
-    fn default() -> Self { LspiParams { grid: 201, rbf_n: 0, rbf_sigma: 0.3, sample_stride: 2, max_iter: 20, ridge: 1e-6, seed: 1 } }
+    fn default() -> Self {
+        LspiParams { grid: 201, rbf_n: 0, rbf_sigma: 0.3, sample_stride: 2, max_iter: 20, ridge: 1e-6, seed: 1 }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -50,7 +52,9 @@ pub struct LspiPolicy {
 }
 
 /// Number of features of psi.
-pub fn n_features(p: &LspiParams) -> usize { 6 + p.rbf_n * p.rbf_n }
+pub fn n_features(p: &LspiParams) -> usize {
+    6 + p.rbf_n * p.rbf_n
+}
 
 fn features(p: &LspiParams, half: (f64, f64), s: (f64, f64), out: &mut [f64]) {
     let (x, y) = ((s.0 / half.0).clamp(-1.5, 1.5), (s.1 / half.1).clamp(-1.5, 1.5));
@@ -62,7 +66,9 @@ fn features(p: &LspiParams, half: (f64, f64), s: (f64, f64), out: &mut [f64]) {
     out[4] = y * y;
     out[5] = x.abs() * y.abs();
     let n = p.rbf_n;
-    if n < 2 { return }
+    if n < 2 {
+        return;
+    }
     let k = 1.0 / (2.0 * p.rbf_sigma * p.rbf_sigma);
     for i in 0..n {
         let cy = -1.0 + 2.0 * i as f64 / (n - 1) as f64;
@@ -74,7 +80,9 @@ fn features(p: &LspiParams, half: (f64, f64), s: (f64, f64), out: &mut [f64]) {
 }
 
 impl LspiPolicy {
-    pub fn block(&self) -> usize { n_features(&self.params) }
+    pub fn block(&self) -> usize {
+        n_features(&self.params)
+    }
     /// Q(s, a) = r(s, a) + W(x_a): the model's reward for the step plus the learned value of the
     /// afterstate x_a it leads to (0 when x_a is the goal).
     pub fn values(&self, s: (f64, f64)) -> [f64; 4] {
@@ -84,7 +92,9 @@ impl LspiPolicy {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0); // the model is noise-free in training
         for (i, a) in ACTIONS.iter().enumerate() {
             let (x, r, done) = self.mdp.step(s, *a, &mut rng);
-            v[i] = r + if done { 0.0 } else {
+            v[i] = r + if done {
+                0.0
+            } else {
                 features(&self.params, self.half, x, &mut f);
                 (0..k).map(|j| f[j] * self.weights[j]).sum::<f64>()
             };
@@ -102,12 +112,18 @@ impl LspiPolicy {
         let (u, v) = self.cell(s);
         ACTIONS[self.table[v * self.params.grid + u] as usize]
     }
-    pub fn value(&self, s: (f64, f64)) -> f64 { self.values(s).iter().cloned().fold(f64::MIN, f64::max) }
+    pub fn value(&self, s: (f64, f64)) -> f64 {
+        self.values(s).iter().cloned().fold(f64::MIN, f64::max)
+    }
 }
 
 fn argmax(v: &[f64; 4]) -> usize {
     let mut b = 0;
-    for i in 1..4 { if v[i] > v[b] { b = i; } }
+    for i in 1..4 {
+        if v[i] > v[b] {
+            b = i;
+        }
+    }
     b
 }
 
@@ -124,7 +140,9 @@ pub fn train(mdp: &Mdp, p: LspiParams) -> LspiPolicy {
     for iv in (0..g).step_by(p.sample_stride) {
         for iu in (0..g).step_by(p.sample_stride) {
             let s = (node(iu, half.0), node(iv, half.1));
-            if mdp.is_goal(s) { continue }
+            if mdp.is_goal(s) {
+                continue;
+            }
             for a in ACTIONS {
                 let (x, _, done) = mdp.step(s, a, &mut rng);
                 if !done {
@@ -138,7 +156,11 @@ pub fn train(mdp: &Mdp, p: LspiParams) -> LspiPolicy {
     let mut pol = LspiPolicy { params: p, mdp, half, weights: vec![0.0; k], table: vec![0; g * g], iterations: 0 };
     let table_of = |pol: &LspiPolicy| -> Vec<u8> {
         let mut t = vec![0u8; g * g];
-        for iv in 0..g { for iu in 0..g { t[iv * g + iu] = argmax(&pol.values((node(iu, half.0), node(iv, half.1)))) as u8; } }
+        for iv in 0..g {
+            for iu in 0..g {
+                t[iv * g + iu] = argmax(&pol.values((node(iu, half.0), node(iv, half.1)))) as u8;
+            }
+        }
         t
     };
     let mut fnext = vec![0.0; k];
@@ -150,19 +172,27 @@ pub fn train(mdp: &Mdp, p: LspiParams) -> LspiPolicy {
             // the first policy evaluated is the uniformly random one (seeded), then the greedy one
             let na = if it == 0 { rng.gen_range(0..4) } else { argmax(&pol.values(*x)) };
             let (x2, r, done) = mdp.step(*x, ACTIONS[na], &mut rng);
-            if !done { features(&p, half, x2, &mut fnext); }
+            if !done {
+                features(&p, half, x2, &mut fnext);
+            }
             for i in 0..k {
                 let fi = f[i];
                 b[i] += fi * mdp.gamma * r;
                 let row = &mut a_m[i * k..(i + 1) * k];
                 if done {
-                    for j in 0..k { row[j] += fi * f[j]; }
+                    for j in 0..k {
+                        row[j] += fi * f[j];
+                    }
                 } else {
-                    for j in 0..k { row[j] += fi * (f[j] - mdp.gamma * fnext[j]); }
+                    for j in 0..k {
+                        row[j] += fi * (f[j] - mdp.gamma * fnext[j]);
+                    }
                 }
             }
         }
-        for i in 0..k { a_m[i * k + i] += p.ridge; }
+        for i in 0..k {
+            a_m[i * k + i] += p.ridge;
+        }
         let a_m = DMatrix::from_row_slice(k, k, &a_m);
         let w = a_m.lu().solve(&DVector::from_vec(b)).unwrap_or_else(|| DVector::zeros(k));
         pol.weights = w.iter().copied().collect();
@@ -171,7 +201,9 @@ pub fn train(mdp: &Mdp, p: LspiParams) -> LspiPolicy {
         let changed = t.iter().zip(&pol.table).filter(|(a, b)| a != b).count();
         pol.table = t;
         // converged when fewer than 0.1 % of the grid's cells change their action
-        if it > 0 && changed * 1000 < g * g { break }
+        if it > 0 && changed * 1000 < g * g {
+            break;
+        }
     }
     pol
 }

@@ -54,10 +54,14 @@ struct Ctx {
     wait_timeout: f64,
 }
 
-fn now_s(c: &pincer_common::ros::SimClock) -> f64 { c.now().to_sec() }
+fn now_s(c: &pincer_common::ros::SimClock) -> f64 {
+    c.now().to_sec()
+}
 
 impl Ctx {
-    fn joints(&self) -> Option<Vec<f64>> { self.joints.get(&self.chain.joint_names) }
+    fn joints(&self) -> Option<Vec<f64>> {
+        self.joints.get(&self.chain.joint_names)
+    }
 
     /// Asks motion to put the camera at `target` (one joint-space move; `step_m` > 0: a step of that length, timed
     /// to take `move_time`) and waits for its answer. The joints once motion reports the arm there;
@@ -65,8 +69,15 @@ impl Ctx {
     async fn move_to(&self, target: &Isometry3<f64>, step_m: f64) -> Result<Vec<f64>, (&'static str, String)> {
         // motion's duration is 1.5 x length / speed (its smooth profile's peak)
         let max_speed = if step_m > 0.0 { 1.5 * step_m / self.move_time } else { 0.0 };
-        let goal = MotionGoal { header: Header { stamp: self.clock.now(), frame_id: "base".into() }, id: 0, tip: "right_hand_camera_optical".into(),
-                                pose: to_pose(target), straight_line: false, max_speed, check_only: false };
+        let goal = MotionGoal {
+            header: Header { stamp: self.clock.now(), frame_id: "base".into() },
+            id: 0,
+            tip: "right_hand_camera_optical".into(),
+            pose: to_pose(target),
+            straight_line: false,
+            max_speed,
+            check_only: false,
+        };
         match self.motion.request(goal, self.wait_timeout).await {
             None => Err(("timeout", format!("no answer from motion within {:.0} s", self.wait_timeout))),
             Some(r) if r.outcome == "reached" => self.joints().ok_or(("timeout", "no joint states".into())),
@@ -85,11 +96,17 @@ impl Ctx {
                 let l = self.latest.lock().unwrap();
                 if let Some(o) = l.obs.as_ref().filter(|o| o.header.stamp.to_sec() >= after) {
                     let stamp = o.header.stamp.to_nanos();
-                    if let Some(d) = l.dets.get(&stamp) { return Some((o.clone(), Some(d.clone()))) }
-                    if now_s(&self.clock) - o.header.stamp.to_sec() > 0.3 { return Some((o.clone(), None)) }
+                    if let Some(d) = l.dets.get(&stamp) {
+                        return Some((o.clone(), Some(d.clone())));
+                    }
+                    if now_s(&self.clock) - o.header.stamp.to_sec() > 0.3 {
+                        return Some((o.clone(), None));
+                    }
                 }
             }
-            if now_s(&self.clock) - t0 > self.settle + self.wait_timeout { return None }
+            if now_s(&self.clock) - t0 > self.settle + self.wait_timeout {
+                return None;
+            }
         }
     }
 }
@@ -129,7 +146,9 @@ async fn run(cli: Cli) -> Result<()> {
     let mut policies: HashMap<String, Policy> = HashMap::new();
     for name in ["lspi", "q"] {
         match Policy::load(&policy_dir.join(format!("{name}.json"))) {
-            Ok(pol) => { policies.insert(name.into(), pol); }
+            Ok(pol) => {
+                policies.insert(name.into(), pol);
+            }
             Err(e) if name == default_policy => return Err(e),
             Err(e) => n.log.warn(format!("policy '{name}' not available: {e:#}")),
         }
@@ -165,17 +184,37 @@ async fn run(cli: Cli) -> Result<()> {
         tokio::spawn(async move {
             let s = ci_sub.async_stream();
             futures::pin_mut!(s);
-            while let Some(m) = s.next().await { if let Ok((m, _)) = m { if m.k[0] > 0.0 { l.lock().unwrap().center = Some((m.k[2], m.k[5])); } } }
+            while let Some(m) = s.next().await {
+                if let Ok((m, _)) = m {
+                    if m.k[0] > 0.0 {
+                        l.lock().unwrap().center = Some((m.k[2], m.k[5]));
+                    }
+                }
+            }
         });
         let l = latest.clone();
         tokio::spawn(async move {
             let s = goal_sub.async_stream();
             futures::pin_mut!(s);
-            while let Some(m) = s.next().await { if let Ok((m, _)) = m { l.lock().unwrap().goals.push(m); } }
+            while let Some(m) = s.next().await {
+                if let Ok((m, _)) = m {
+                    l.lock().unwrap().goals.push(m);
+                }
+            }
         });
     }
-    let ctx = Ctx { chain, joints, latest: latest.clone(), clock: n.clock.clone(), motion, steps, board_z: p.f64("board_plane_z"),
-                    move_time: p.f64("move_time_s"), settle: p.f64("settle_s"), wait_timeout: p.f64("wait_timeout_s") };
+    let ctx = Ctx {
+        chain,
+        joints,
+        latest: latest.clone(),
+        clock: n.clock.clone(),
+        motion,
+        steps,
+        board_z: p.f64("board_plane_z"),
+        move_time: p.f64("move_time_s"),
+        settle: p.f64("settle_s"),
+        wait_timeout: p.f64("wait_timeout_s"),
+    };
     let (step_m, approach_h, hover_h) = (p.f64("step_m"), p.f64("approach_height"), p.f64("hover_height"));
     let (max_default, lost_frames, marker_min) = (p.i64("max_steps") as u32, p.i64("lost_frames") as u32, p.f64("marker_min_side_px"));
     n.log.info(format!("approach up: policies {:?}, default {default_policy}", policies.keys().collect::<Vec<_>>()));
@@ -200,11 +239,15 @@ async fn run(cli: Cli) -> Result<()> {
         let max_steps = if goal.max_steps == 0 { max_default } else { goal.max_steps };
         let mut result = ApproachResult { header: n.header("base"), policy: name.clone(), marker_id: -1, ..Default::default() };
         match policies.get(&name) {
-            None => { result.outcome = "unreachable".into(); result.message = format!("no policy '{name}' (have {:?})", policies.keys().collect::<Vec<_>>()); }
+            None => {
+                result.outcome = "unreachable".into();
+                result.message = format!("no policy '{name}' (have {:?})", policies.keys().collect::<Vec<_>>());
+            }
             Some(pol) => {
                 n.log.info(format!("approach: policy {name}, up to {max_steps} steps, marker hand-off {}", goal.use_marker));
                 // a shutdown ends the approach at once (the arm stays where it is)
-                let run = approach_once(&ctx, pol, max_steps, goal.use_marker, step_m, approach_h, hover_h, lost_frames, marker_min);
+                let height = if goal.object_height.is_finite() && goal.object_height > 0.0 { goal.object_height } else { 0.0 };
+                let run = approach_once(&ctx, pol, max_steps, goal.use_marker, step_m, approach_h, hover_h, lost_frames, marker_min, height);
                 let (outcome, steps_used, err, marker, msg) = tokio::select! {
                     r = run => r,
                     _ = pincer_common::ros::shutdown_signal() => { n.log.info("approach: shutting down mid-approach"); break }
@@ -216,10 +259,14 @@ async fn run(cli: Cli) -> Result<()> {
                 result.message = msg;
             }
         }
-        if let Some(q) = ctx.joints() { result.camera_pose = to_pose(&ctx.chain.fk(&q)); }
+        if let Some(q) = ctx.joints() {
+            result.camera_pose = to_pose(&ctx.chain.fk(&q));
+        }
         result.header = n.header("base");
         done += 1;
-        if result.outcome == "aligned" || result.outcome == "hover" { succeeded += 1; }
+        if result.outcome == "aligned" || result.outcome == "hover" {
+            succeeded += 1;
+        }
         n.log.info(format!("approach: {} after {} steps ({})", result.outcome, result.steps, result.message));
         let _ = result_pub.async_publish(result).await;
     }
@@ -229,19 +276,36 @@ async fn run(cli: Cli) -> Result<()> {
 
 /// One approach; returns (outcome, steps, final error px, marker id, message).
 #[allow(clippy::too_many_arguments)]
-async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool, step_m: f64, approach_h: f64, hover_h: f64,
-                       lost_frames: u32, marker_min: f64) -> (&'static str, u32, f64, i32, String) {
+async fn approach_once(
+    ctx: &Ctx,
+    pol: &Policy,
+    max_steps: u32,
+    use_marker: bool,
+    step_m: f64,
+    approach_h: f64,
+    hover_h: f64,
+    lost_frames: u32,
+    marker_min: f64,
+    object_height: f64,
+) -> (&'static str, u32, f64, i32, String) {
     let Some(mut q) = ctx.joints() else { return ("timeout", 0, 0.0, -1, "no joint states".into()) };
     // look straight down from approach_height above the board, where the policy's step model holds
     let cam = ctx.chain.fk(&q);
-    let yaw = { let x = cam.rotation * Vector3::x(); x.y.atan2(x.x) };
+    let yaw = {
+        let x = cam.rotation * Vector3::x();
+        x.y.atan2(x.x)
+    };
     let target = look_down(Vector3::new(cam.translation.x, cam.translation.y, ctx.board_z + approach_h), yaw);
-    q = match ctx.move_to(&target, 0.0).await { Ok(q) => q, Err((outcome, e)) => return (outcome, 0, 0.0, -1, format!("approach height: {e}")) };
+    q = match ctx.move_to(&target, 0.0).await {
+        Ok(q) => q,
+        Err((outcome, e)) => return (outcome, 0, 0.0, -1, format!("approach height: {e}")),
+    };
     let mdp = pol.mdp;
     let model_step_px = mdp.model.step_px() * (step_m / mdp.model.step_m);
     let (mut lost, mut steps, mut last_touch_border) = (0u32, 0u32, false);
-    // pixels one step moves the centroid: first from the board's depth, then measured after every step
-    // (a tall object is nearer the camera than the board, so its image moves more per step)
+    // pixels one step moves the centroid: first from the depth of the object's top (the goal's height; the
+    // board's when unknown), then measured after every step (a tall object is nearer the camera than the
+    // board, so its image moves more per step)
     let mut px_per_step: Option<f64> = None;
     let mut last: Option<((f64, f64), approach::Action)> = None;
     loop {
@@ -249,11 +313,13 @@ async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool
         let cam = ctx.chain.fk(&q);
         // marker hand-off: the moment a usable marker is seen, straight to hover_height above it
         if use_marker {
-            if let Some(m) = dets.as_ref().and_then(|d| d.markers.iter().find(|m| {
-                let c = &m.corners;
-                let side = ((c[0] - c[2]).hypot(c[1] - c[3]) + (c[2] - c[4]).hypot(c[3] - c[5])) as f64 / 2.0;
-                side >= marker_min
-            })) {
+            if let Some(m) = dets.as_ref().and_then(|d| {
+                d.markers.iter().find(|m| {
+                    let c = &m.corners;
+                    let side = ((c[0] - c[2]).hypot(c[1] - c[3]) + (c[2] - c[4]).hypot(c[3] - c[5])) as f64 / 2.0;
+                    side >= marker_min
+                })
+            }) {
                 let mp = cam * Point3::from(pose_to_iso(&m.pose).translation.vector);
                 let t = look_down(Vector3::new(mp.x, mp.y, mp.z + hover_h), yaw);
                 return match ctx.move_to(&t, 0.0).await {
@@ -266,8 +332,11 @@ async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool
         if !has_object {
             lost += 1;
             if lost >= lost_frames {
-                return if last_touch_border { ("left_view", steps, 0.0, -1, "the object left the image".into()) }
-                       else { ("lost", steps, 0.0, -1, format!("no object for {lost} frames: {}", obs.status_text)) };
+                return if last_touch_border {
+                    ("left_view", steps, 0.0, -1, "the object left the image".into())
+                } else {
+                    ("lost", steps, 0.0, -1, format!("no object for {lost} frames: {}", obs.status_text))
+                };
             }
             continue;
         }
@@ -277,28 +346,52 @@ async fn approach_once(ctx: &Ctx, pol: &Policy, max_steps: u32, use_marker: bool
         let Some((cu, cv)) = ctx.latest.lock().unwrap().center else { return ("timeout", steps, 0.0, -1, "no calibrated camera_info".into()) };
         let s = (cu - obs.centroid_u, cv - obs.centroid_v);
         let z_now = cam.translation.z - ctx.board_z;
-        let from_board = mdp.model.fx * step_m / z_now;
+        let from_board = mdp.model.fx * step_m / (z_now - object_height).max(0.05);
         if let Some((prev, a)) = last {
             let d = mdp.model.delta(a);
             // the shift along the step's direction in the image (the model's direction, the image's magnitude)
             let moved = ((s.0 - prev.0) * d.0 + (s.1 - prev.1) * d.1) / d.0.hypot(d.1).max(1e-9);
             let est = px_per_step.unwrap_or(from_board);
-            if moved > 0.5 * est && moved < 2.0 * est { px_per_step = Some(match px_per_step { None => moved, Some(e) => 0.5 * e + 0.5 * moved }); }
+            if moved > 0.5 * est && moved < 2.0 * est {
+                px_per_step = Some(match px_per_step {
+                    None => moved,
+                    Some(e) => 0.5 * e + 0.5 * moved,
+                });
+            }
         }
         let scale = model_step_px / px_per_step.unwrap_or(from_board);
         let ss = (s.0 * scale, s.1 * scale);
         let err = s.0.hypot(s.1);
-        if mdp.is_goal(ss) { return ("aligned", steps, err, -1, format!("centroid {err:.1} px from the image centre")) }
-        if steps >= max_steps { return ("budget", steps, err, -1, format!("{max_steps} steps used, {err:.1} px left")) }
+        if mdp.is_goal(ss) {
+            return ("aligned", steps, err, -1, format!("centroid {err:.1} px from the image centre"));
+        }
+        if steps >= max_steps {
+            return ("budget", steps, err, -1, format!("{max_steps} steps used, {err:.1} px left"));
+        }
         let a = pol.act(ss);
         last = Some((s, a));
         let (dx, dy) = a.base_dir();
         // q has not changed since `cam` was computed for this frame
-        let target = Isometry3::from_parts(nalgebra::Translation3::new(cam.translation.x + dx * step_m, cam.translation.y + dy * step_m, cam.translation.z), cam.rotation);
-        let msg = ApproachStep { header: obs.header.clone(), step: steps + 1, state_u: s.0, state_v: s.1, scaled_u: ss.0, scaled_v: ss.1,
-                                 action: a.name().into(), camera_height: z_now, px_per_step: px_per_step.unwrap_or(from_board) };
+        let target = Isometry3::from_parts(
+            nalgebra::Translation3::new(cam.translation.x + dx * step_m, cam.translation.y + dy * step_m, cam.translation.z),
+            cam.rotation,
+        );
+        let msg = ApproachStep {
+            header: obs.header.clone(),
+            step: steps + 1,
+            state_u: s.0,
+            state_v: s.1,
+            scaled_u: ss.0,
+            scaled_v: ss.1,
+            action: a.name().into(),
+            camera_height: z_now,
+            px_per_step: px_per_step.unwrap_or(from_board),
+        };
         let _ = ctx.steps.async_publish(msg).await;
-        q = match ctx.move_to(&target, step_m).await { Ok(q) => q, Err((outcome, e)) => return (outcome, steps, err, -1, format!("step {}: {e}", steps + 1)) };
+        q = match ctx.move_to(&target, step_m).await {
+            Ok(q) => q,
+            Err((outcome, e)) => return (outcome, steps, err, -1, format!("step {}: {e}", steps + 1)),
+        };
         steps += 1;
     }
 }

@@ -23,18 +23,35 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Action { Forward, Back, Left, Right }
+pub enum Action {
+    Forward,
+    Back,
+    Left,
+    Right,
+}
 
 pub const ACTIONS: [Action; 4] = [Action::Forward, Action::Back, Action::Left, Action::Right];
 
 impl Action {
-    pub fn index(self) -> usize { self as usize }
+    pub fn index(self) -> usize {
+        self as usize
+    }
     pub fn name(self) -> &'static str {
-        match self { Action::Forward => "forward", Action::Back => "back", Action::Left => "left", Action::Right => "right" }
+        match self {
+            Action::Forward => "forward",
+            Action::Back => "back",
+            Action::Left => "left",
+            Action::Right => "right",
+        }
     }
     /// The hand's step direction in base (x forward, y left).
     pub fn base_dir(self) -> (f64, f64) {
-        match self { Action::Forward => (1.0, 0.0), Action::Back => (-1.0, 0.0), Action::Left => (0.0, 1.0), Action::Right => (0.0, -1.0) }
+        match self {
+            Action::Forward => (1.0, 0.0),
+            Action::Back => (-1.0, 0.0),
+            Action::Left => (0.0, 1.0),
+            Action::Right => (0.0, -1.0),
+        }
     }
 }
 
@@ -62,7 +79,9 @@ impl Model {
         (self.fx / self.depth_m * (dx * xc.0 + dy * xc.1), self.fy / self.depth_m * (dx * yc.0 + dy * yc.1))
     }
     /// Pixels per step at this depth.
-    pub fn step_px(&self) -> f64 { self.fx / self.depth_m * self.step_m }
+    pub fn step_px(&self) -> f64 {
+        self.fx / self.depth_m * self.step_m
+    }
 }
 
 /// The MDP: model plus image bounds, goal and reward.
@@ -87,13 +106,28 @@ impl Mdp {
     pub fn pincer_default() -> Mdp {
         Mdp {
             model: Model { fx: 428.9, fy: 428.9, depth_m: 0.35, yaw: std::f64::consts::FRAC_PI_2, step_m: 0.01, noise_px: 0.0 },
-            width: 640.0, height: 400.0, goal_px: 10.0, max_steps: 60, gamma: 0.95, step_reward: -1.0, goal_reward: 10.0, out_reward: -5.0, shaping: true,
+            width: 640.0,
+            height: 400.0,
+            goal_px: 10.0,
+            max_steps: 60,
+            gamma: 0.95,
+            step_reward: -1.0,
+            goal_reward: 10.0,
+            out_reward: -5.0,
+            shaping: true,
         }
     }
     /// Half extents of the state space: the centroid anywhere in the image.
-    pub fn half(&self) -> (f64, f64) { (self.width / 2.0, self.height / 2.0) }
-    pub fn is_goal(&self, s: (f64, f64)) -> bool { s.0.hypot(s.1) <= self.goal_px }
-    pub fn in_view(&self, s: (f64, f64)) -> bool { let (hu, hv) = self.half(); s.0.abs() <= hu && s.1.abs() <= hv }
+    pub fn half(&self) -> (f64, f64) {
+        (self.width / 2.0, self.height / 2.0)
+    }
+    pub fn is_goal(&self, s: (f64, f64)) -> bool {
+        s.0.hypot(s.1) <= self.goal_px
+    }
+    pub fn in_view(&self, s: (f64, f64)) -> bool {
+        let (hu, hv) = self.half();
+        s.0.abs() <= hu && s.1.abs() <= hv
+    }
     /// Where one step of `a` takes the state (unclamped: it may be out of view).
     pub fn next<R: Rng>(&self, s: (f64, f64), a: Action, rng: &mut R) -> (f64, f64) {
         let (du, dv) = self.model.delta(a);
@@ -105,16 +139,23 @@ impl Mdp {
     }
     /// The shaping potential Phi(s) (0 without shaping).
     pub fn potential(&self, s: (f64, f64)) -> f64 {
-        if self.shaping { -(s.0.abs() + s.1.abs()) / self.model.step_px() } else { 0.0 }
+        if self.shaping {
+            -(s.0.abs() + s.1.abs()) / self.model.step_px()
+        } else {
+            0.0
+        }
     }
     /// One training step of the model: next state (kept in view), reward, episode over.
     pub fn step<R: Rng>(&self, s: (f64, f64), a: Action, rng: &mut R) -> ((f64, f64), f64, bool) {
         let n = self.next(s, a, rng);
-        let (n, r, done) = if self.is_goal(n) { (n, self.goal_reward, true) }
-            else if !self.in_view(n) {
-                let (hu, hv) = self.half();
-                ((n.0.clamp(-hu, hu), n.1.clamp(-hv, hv)), self.out_reward, false)
-            } else { (n, self.step_reward, false) };
+        let (n, r, done) = if self.is_goal(n) {
+            (n, self.goal_reward, true)
+        } else if !self.in_view(n) {
+            let (hu, hv) = self.half();
+            ((n.0.clamp(-hu, hu), n.1.clamp(-hv, hv)), self.out_reward, false)
+        } else {
+            (n, self.step_reward, false)
+        };
         // the potential of a terminal state is 0 (keeps the shaping policy-invariant)
         let phi_n = if done { 0.0 } else { self.potential(n) };
         (n, r + self.gamma * phi_n - self.potential(s), done)
@@ -127,15 +168,25 @@ impl Mdp {
 
 /// Result of running a policy from one start in the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Episode { pub reached: bool, pub steps: usize, pub final_error_px: f64 }
+pub struct Episode {
+    pub reached: bool,
+    pub steps: usize,
+    pub final_error_px: f64,
+}
 
 /// Runs `choose` from `s` in the model until the goal, leaving the view (a failure), or `max_steps`.
 pub fn rollout<R: Rng>(mdp: &Mdp, mut s: (f64, f64), mut choose: impl FnMut((f64, f64)) -> Action, rng: &mut R) -> Episode {
-    if mdp.is_goal(s) { return Episode { reached: true, steps: 0, final_error_px: s.0.hypot(s.1) } }
+    if mdp.is_goal(s) {
+        return Episode { reached: true, steps: 0, final_error_px: s.0.hypot(s.1) };
+    }
     for k in 1..=mdp.max_steps {
         s = mdp.next(s, choose(s), rng);
-        if mdp.is_goal(s) { return Episode { reached: true, steps: k, final_error_px: s.0.hypot(s.1) } }
-        if !mdp.in_view(s) { return Episode { reached: false, steps: k, final_error_px: s.0.hypot(s.1) } }
+        if mdp.is_goal(s) {
+            return Episode { reached: true, steps: k, final_error_px: s.0.hypot(s.1) };
+        }
+        if !mdp.in_view(s) {
+            return Episode { reached: false, steps: k, final_error_px: s.0.hypot(s.1) };
+        }
     }
     Episode { reached: false, steps: mdp.max_steps, final_error_px: s.0.hypot(s.1) }
 }
@@ -162,7 +213,19 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         use rand::SeedableRng;
         // step against the larger state component
-        let oracle = |s: (f64, f64)| if s.0.abs() > s.1.abs() { if s.0 > 0.0 { Action::Right } else { Action::Left } } else if s.1 > 0.0 { Action::Back } else { Action::Forward };
+        let oracle = |s: (f64, f64)| {
+            if s.0.abs() > s.1.abs() {
+                if s.0 > 0.0 {
+                    Action::Right
+                } else {
+                    Action::Left
+                }
+            } else if s.1 > 0.0 {
+                Action::Back
+            } else {
+                Action::Forward
+            }
+        };
         for _ in 0..50 {
             let s = mdp.random_state(&mut rng);
             let e = rollout(&mdp, s, oracle, &mut rng);

@@ -7,24 +7,42 @@ use opencv::core::{self, Mat, Point, Scalar, Vector};
 use opencv::prelude::*;
 use opencv::{imgcodecs, imgproc};
 
-fn state_of(mdp: &Mdp, u: f64, v: f64) -> (f64, f64) { (mdp.width / 2.0 - u, mdp.height / 2.0 - v) }
+fn state_of(mdp: &Mdp, u: f64, v: f64) -> (f64, f64) {
+    (mdp.width / 2.0 - u, mdp.height / 2.0 - v)
+}
 
 /// Value function over the image, `scale` output pixels per image pixel, JET colour map, goal circle.
 pub fn value_image(p: &Policy, scale: f64) -> opencv::Result<Mat> {
     let m = &p.mdp;
     let (w, h) = ((m.width * scale) as i32, (m.height * scale) as i32);
     let mut vals = vec![0.0f64; (w * h) as usize];
-    for y in 0..h { for x in 0..w { vals[(y * w + x) as usize] = p.value(state_of(m, x as f64 / scale, y as f64 / scale)); } }
+    for y in 0..h {
+        for x in 0..w {
+            vals[(y * w + x) as usize] = p.value(state_of(m, x as f64 / scale, y as f64 / scale));
+        }
+    }
     let (lo, hi) = vals.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
     let mut grey = Mat::new_rows_cols_with_default(h, w, core::CV_8UC1, Scalar::all(0.0))?;
     {
         let d = grey.data_bytes_mut()?;
-        for (i, v) in vals.iter().enumerate() { d[i] = (((v - lo) / (hi - lo).max(1e-9)) * 255.0) as u8; }
+        for (i, v) in vals.iter().enumerate() {
+            d[i] = (((v - lo) / (hi - lo).max(1e-9)) * 255.0) as u8;
+        }
     }
     let mut out = Mat::default();
     imgproc::apply_color_map(&grey, &mut out, imgproc::COLORMAP_JET)?;
     imgproc::circle(&mut out, Point::new(w / 2, h / 2), (m.goal_px * scale).max(2.0) as i32, Scalar::all(255.0), 1, imgproc::LINE_AA, 0)?;
-    imgproc::put_text(&mut out, &format!("V: {lo:.1} .. {hi:.1}"), Point::new(6, 16), imgproc::FONT_HERSHEY_SIMPLEX, 0.45, Scalar::all(255.0), 1, imgproc::LINE_AA, false)?;
+    imgproc::put_text(
+        &mut out,
+        &format!("V: {lo:.1} .. {hi:.1}"),
+        Point::new(6, 16),
+        imgproc::FONT_HERSHEY_SIMPLEX,
+        0.45,
+        Scalar::all(255.0),
+        1,
+        imgproc::LINE_AA,
+        false,
+    )?;
     Ok(out)
 }
 
@@ -47,12 +65,22 @@ pub fn policy_image(p: &Policy, spacing: f64) -> opencv::Result<Mat> {
         }
         y += spacing;
     }
-    imgproc::circle(&mut out, Point::new((m.width / 2.0) as i32, (m.height / 2.0) as i32), m.goal_px as i32, Scalar::new(0.0, 0.0, 255.0, 0.0), 1, imgproc::LINE_AA, 0)?;
+    imgproc::circle(
+        &mut out,
+        Point::new((m.width / 2.0) as i32, (m.height / 2.0) as i32),
+        m.goal_px as i32,
+        Scalar::new(0.0, 0.0, 255.0, 0.0),
+        1,
+        imgproc::LINE_AA,
+        0,
+    )?;
     Ok(out)
 }
 
 pub fn write_png(path: &std::path::Path, img: &Mat) -> anyhow::Result<()> {
-    if let Some(d) = path.parent() { std::fs::create_dir_all(d).ok(); }
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).ok();
+    }
     let ok = imgcodecs::imwrite(path.to_str().unwrap_or_default(), img, &Vector::new())?;
     anyhow::ensure!(ok, "could not write {}", path.display());
     Ok(())

@@ -18,7 +18,9 @@ pub struct QParams {
 }
 
 impl Default for QParams {
-    fn default() -> Self { QParams { n_len: 100, n_ang: 36, iterations: 20000, alpha: 0.7, epsilon: 0.2, init: 0.0, seed: 1 } }
+    fn default() -> Self {
+        QParams { n_len: 100, n_ang: 36, iterations: 20000, alpha: 0.7, epsilon: 0.2, init: 0.0, seed: 1 }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -44,10 +46,16 @@ impl QTable {
     pub fn greedy(&self, s: (f64, f64)) -> Action {
         let v = self.values(s);
         let mut best = 0;
-        for i in 1..4 { if v[i] > v[best] { best = i; } }
+        for i in 1..4 {
+            if v[i] > v[best] {
+                best = i;
+            }
+        }
         ACTIONS[best]
     }
-    pub fn value(&self, s: (f64, f64)) -> f64 { self.values(s).iter().cloned().fold(f64::MIN, f64::max) }
+    pub fn value(&self, s: (f64, f64)) -> f64 {
+        self.values(s).iter().cloned().fold(f64::MIN, f64::max)
+    }
 }
 
 /// Trains the table on the model of `mdp`.
@@ -61,7 +69,9 @@ pub fn train(mdp: &Mdp, p: QParams) -> QTable {
         let reach = (2.0 * (it + 1) as f64 / p.iterations as f64).min(1.0);
         let mut s = loop {
             let s = mdp.random_state(&mut rng);
-            if s.0.hypot(s.1) <= mdp.goal_px + reach * t.max_len { break s }
+            if s.0.hypot(s.1) <= mdp.goal_px + reach * t.max_len {
+                break s;
+            }
         };
         for _ in 0..mdp.max_steps {
             let a = if rng.gen::<f64>() < p.epsilon { ACTIONS[rng.gen_range(0..4)] } else { t.greedy(s) };
@@ -69,7 +79,9 @@ pub fn train(mdp: &Mdp, p: QParams) -> QTable {
             let i = t.bin(s) * 4 + a.index();
             let target = if done { r } else { r + mdp.gamma * t.value(n) };
             t.q[i] += p.alpha * (target - t.q[i]);
-            if done { break }
+            if done {
+                break;
+            }
             s = n;
         }
     }

@@ -30,12 +30,23 @@ pub fn dictionary(name: &str) -> Result<(Ptr<aruco::Dictionary>, i32), ArucoErro
     let n = name.trim().to_ascii_lowercase();
     let n = n.strip_prefix("dict_").unwrap_or(&n);
     let table: [(&str, i32, i32); 17] = [
-        ("4x4_50", aruco::DICT_4X4_50, 50), ("4x4_100", aruco::DICT_4X4_100, 100), ("4x4_250", aruco::DICT_4X4_250, 250),
-        ("4x4_1000", aruco::DICT_4X4_1000, 1000), ("5x5_50", aruco::DICT_5X5_50, 50), ("5x5_100", aruco::DICT_5X5_100, 100),
-        ("5x5_250", aruco::DICT_5X5_250, 250), ("5x5_1000", aruco::DICT_5X5_1000, 1000), ("6x6_50", aruco::DICT_6X6_50, 50),
-        ("6x6_100", aruco::DICT_6X6_100, 100), ("6x6_250", aruco::DICT_6X6_250, 250), ("6x6_1000", aruco::DICT_6X6_1000, 1000),
-        ("7x7_50", aruco::DICT_7X7_50, 50), ("7x7_100", aruco::DICT_7X7_100, 100), ("7x7_250", aruco::DICT_7X7_250, 250),
-        ("7x7_1000", aruco::DICT_7X7_1000, 1000), ("original", aruco::DICT_ARUCO_ORIGINAL, 1024),
+        ("4x4_50", aruco::DICT_4X4_50, 50),
+        ("4x4_100", aruco::DICT_4X4_100, 100),
+        ("4x4_250", aruco::DICT_4X4_250, 250),
+        ("4x4_1000", aruco::DICT_4X4_1000, 1000),
+        ("5x5_50", aruco::DICT_5X5_50, 50),
+        ("5x5_100", aruco::DICT_5X5_100, 100),
+        ("5x5_250", aruco::DICT_5X5_250, 250),
+        ("5x5_1000", aruco::DICT_5X5_1000, 1000),
+        ("6x6_50", aruco::DICT_6X6_50, 50),
+        ("6x6_100", aruco::DICT_6X6_100, 100),
+        ("6x6_250", aruco::DICT_6X6_250, 250),
+        ("6x6_1000", aruco::DICT_6X6_1000, 1000),
+        ("7x7_50", aruco::DICT_7X7_50, 50),
+        ("7x7_100", aruco::DICT_7X7_100, 100),
+        ("7x7_250", aruco::DICT_7X7_250, 250),
+        ("7x7_1000", aruco::DICT_7X7_1000, 1000),
+        ("original", aruco::DICT_ARUCO_ORIGINAL, 1024),
     ];
     let (_, code, size) = table.iter().find(|(k, _, _)| *k == n).ok_or_else(|| ArucoError::Dictionary(name.to_string()))?;
     Ok((aruco::get_predefined_dictionary_i32(*code)?, *size))
@@ -95,7 +106,9 @@ impl Detector {
 
     /// All markers in a BGR or grey image, sorted by id.
     pub fn detect(&self, img: &Mat) -> Result<Vec<Detection>, ArucoError> {
-        let grey = if img.channels() == 1 { img.clone() } else {
+        let grey = if img.channels() == 1 {
+            img.clone()
+        } else {
             let mut g = Mat::default();
             imgproc::cvt_color_def(img, &mut g, imgproc::COLOR_BGR2GRAY)?;
             g
@@ -104,10 +117,18 @@ impl Detector {
         let mut ids: Vector<i32> = Vector::new();
         let mut rejected: Vector<Vector<Point2f>> = Vector::new();
         aruco::detect_markers(&grey, &self.dict, &mut corners, &mut ids, &self.params, &mut rejected)?;
-        let mut out: Vec<Detection> = ids.iter().zip(corners.iter()).filter(|(_, c)| c.len() == 4).map(|(id, c)| {
-            let p = |i: usize| { let q = c.get(i).unwrap(); (q.x, q.y) };
-            Detection { id, corners: [p(0), p(1), p(2), p(3)] }
-        }).collect();
+        let mut out: Vec<Detection> = ids
+            .iter()
+            .zip(corners.iter())
+            .filter(|(_, c)| c.len() == 4)
+            .map(|(id, c)| {
+                let p = |i: usize| {
+                    let q = c.get(i).unwrap();
+                    (q.x, q.y)
+                };
+                Detection { id, corners: [p(0), p(1), p(2), p(3)] }
+            })
+            .collect();
         out.sort_by_key(|d| d.id);
         Ok(out)
     }
@@ -144,7 +165,8 @@ pub fn estimate_pose(det: &Detection, side: f64, k: &Pinhole) -> Result<MarkerPo
     }
     let h = (side / 2.0) as f32;
     // IPPE_SQUARE's required object point order matches ArUco's corner order
-    let obj: Vector<Point3f> = Vector::from_iter([Point3f::new(-h, h, 0.0), Point3f::new(h, h, 0.0), Point3f::new(h, -h, 0.0), Point3f::new(-h, -h, 0.0)]);
+    let obj: Vector<Point3f> =
+        Vector::from_iter([Point3f::new(-h, h, 0.0), Point3f::new(h, h, 0.0), Point3f::new(h, -h, 0.0), Point3f::new(-h, -h, 0.0)]);
     let img: Vector<Point2f> = Vector::from_iter(det.corners.iter().map(|&(x, y)| Point2f::new(x, y)));
     let cam = camera_matrix(k)?;
     let dist = Mat::zeros(4, 1, core::CV_64F)?.to_mat()?;
@@ -163,7 +185,9 @@ pub fn estimate_pose(det: &Detection, side: f64, k: &Pinhole) -> Result<MarkerPo
     let (mut rvec, mut tvec, mut err) = solve(calib3d::SOLVEPNP_IPPE_SQUARE)?;
     if err > 0.25 {
         let (r2, t2, e2) = solve(calib3d::SOLVEPNP_ITERATIVE)?;
-        if e2 < err { (rvec, tvec, err) = (r2, t2, e2); }
+        if e2 < err {
+            (rvec, tvec, err) = (r2, t2, e2);
+        }
     }
     let mut rmat = Mat::default();
     calib3d::rodrigues(&rvec, &mut rmat, &mut core::no_array())?;
@@ -215,17 +239,22 @@ mod tests {
         let k = Pinhole { fx: 428.9, fy: 428.9, cx: 319.5, cy: 199.5, width: 640, height: 400 };
         let side = 0.03;
         let h = side / 2.0;
-        for (tilt_deg, yaw_deg, off) in [(0.0, 0.0, 0.01), (0.0, 30.0, -0.02), (0.3, 0.0, 0.0), (5.0, 10.0, 0.03), (20.0, -70.0, 0.0), (0.0, 90.0, 0.0)] {
+        for (tilt_deg, yaw_deg, off) in
+            [(0.0, 0.0, 0.01), (0.0, 30.0, -0.02), (0.3, 0.0, 0.0), (5.0, 10.0, 0.03), (20.0, -70.0, 0.0), (0.0, 90.0, 0.0)]
+        {
             // marker frame in the optical frame: facing the camera (z toward it) is a rotation of pi about x
             let r = UnitQuaternion::from_euler_angles(std::f64::consts::PI + f64::to_radians(tilt_deg), 0.0, 0.0)
                 * UnitQuaternion::from_euler_angles(0.0, 0.0, f64::to_radians(yaw_deg));
             let t = Vector3::new(off, if yaw_deg == 0.0 { 0.0 } else { 0.005 }, 0.2);
             let obj = [(-h, h), (h, h), (h, -h), (-h, -h)];
-            let px: Vec<(f32, f32)> = obj.iter().map(|&(x, y)| {
-                let p = t + r * Vector3::new(x, y, 0.0);
-                let (u, v) = k.project([p.x, p.y, p.z]).unwrap();
-                (u as f32, v as f32)
-            }).collect();
+            let px: Vec<(f32, f32)> = obj
+                .iter()
+                .map(|&(x, y)| {
+                    let p = t + r * Vector3::new(x, y, 0.0);
+                    let (u, v) = k.project([p.x, p.y, p.z]).unwrap();
+                    (u as f32, v as f32)
+                })
+                .collect();
             let det = Detection { id: 3, corners: [px[0], px[1], px[2], px[3]] };
             let p = estimate_pose(&det, side, &k).unwrap();
             assert!((p.position - t).norm() < 1e-4, "tilt {tilt_deg}: {:?}", p.position);

@@ -38,7 +38,9 @@ async fn run(cli: Cli) -> Result<()> {
     let mut n = PincerNode::start("aruco_pose", &defaults, &cli.node)?;
     let p = n.params.clone();
     let (dict, side) = (p.string("dictionary"), p.f64("marker_side"));
-    if !(side > 0.0) { anyhow::bail!("marker_side must be > 0 m, got {side}"); }
+    if !(side > 0.0) {
+        anyhow::bail!("marker_side must be > 0 m, got {side}");
+    }
     let detector = Detector::new(&dict)?;
     let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(2))?;
     let ci_sub = n.subscribe::<CameraInfo>(&p.string("input_camera_info"), CameraInfo::TYPE, &qos::sensor(5))?;

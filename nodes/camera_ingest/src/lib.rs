@@ -63,7 +63,12 @@ impl Checker {
         if self.infos.is_empty() {
             return Err(Reject::NoInfo);
         }
-        let ci = self.infos.iter().rev().find(|c| c.header.stamp == img.header.stamp).cloned()
+        let ci = self
+            .infos
+            .iter()
+            .rev()
+            .find(|c| c.header.stamp == img.header.stamp)
+            .cloned()
             .ok_or(Reject::Unpaired(img.header.stamp.sec, img.header.stamp.nanosec))?;
         let pin = Pinhole::from_info(&ci)?;
         pin.check_image(img)?;
@@ -85,7 +90,11 @@ pub fn rate(stamps: &VecDeque<f64>) -> f64 {
         return 0.0;
     }
     let span = stamps.back().unwrap() - stamps.front().unwrap();
-    if span <= 0.0 { 0.0 } else { (stamps.len() - 1) as f64 / span }
+    if span <= 0.0 {
+        0.0
+    } else {
+        (stamps.len() - 1) as f64 / span
+    }
 }
 
 #[cfg(test)]
@@ -94,11 +103,24 @@ mod tests {
     use pincer_common::msg::{Bytes, Header, Time};
 
     fn info(sec: i32) -> CameraInfo {
-        CameraInfo { header: Header { stamp: Time { sec, nanosec: 0 }, frame_id: "cam".into() }, width: 4, height: 2,
-                     k: [100.0, 0.0, 2.0, 0.0, 100.0, 1.0, 0.0, 0.0, 1.0], ..Default::default() }
+        CameraInfo {
+            header: Header { stamp: Time { sec, nanosec: 0 }, frame_id: "cam".into() },
+            width: 4,
+            height: 2,
+            k: [100.0, 0.0, 2.0, 0.0, 100.0, 1.0, 0.0, 0.0, 1.0],
+            ..Default::default()
+        }
     }
     fn img(sec: i32) -> Image {
-        Image { header: Header { stamp: Time { sec, nanosec: 0 }, frame_id: "cam".into() }, width: 4, height: 2, encoding: "bgr8".into(), step: 12, data: Bytes(vec![0; 24]), is_bigendian: 0 }
+        Image {
+            header: Header { stamp: Time { sec, nanosec: 0 }, frame_id: "cam".into() },
+            width: 4,
+            height: 2,
+            encoding: "bgr8".into(),
+            step: 12,
+            data: Bytes(vec![0; 24]),
+            is_bigendian: 0,
+        }
     }
 
     #[test]

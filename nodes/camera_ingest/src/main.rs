@@ -102,17 +102,24 @@ async fn run(cli: Cli) -> Result<()> {
                     let t = img.header.stamp.to_sec();
                     // a gap of more than 1.5 periods in the stamps counts the missing frames as dropped
                     if let Some(prev) = last_seq_stamp {
-                        if expected > 0.0 { dropped += (((t - prev) * expected).round() as i64 - 1).max(0) as u64; }
+                        if expected > 0.0 {
+                            dropped += (((t - prev) * expected).round() as i64 - 1).max(0) as u64;
+                        }
                     }
                     last_seq_stamp = Some(t);
                     stamps.push_back(t);
-                    while stamps.len() > 50 { stamps.pop_front(); }
+                    while stamps.len() > 50 {
+                        stamps.pop_front();
+                    }
                     // canonical frames (bgr8/mono8, tight rows) go out as they came, others converted to BGR
                     let out = match mat {
                         None => img,
                         Some(mat) => match from_mat(&mat, Header { stamp: img.header.stamp.clone(), frame_id: img.header.frame_id.clone() }) {
                             Ok(o) => o,
-                            Err(e) => { n.log.error(format!("conversion back to Image failed: {e}")); continue }
+                            Err(e) => {
+                                n.log.error(format!("conversion back to Image failed: {e}"));
+                                continue;
+                            }
                         },
                     };
                     let _ = ci_pub.async_publish(ci).await;
@@ -123,8 +130,12 @@ async fn run(cli: Cli) -> Result<()> {
                     *rejected.entry(r.kind()).or_default() += 1;
                     last_error = r.to_string();
                     n.log.warn(format!("rejected frame: {r}"));
-                    let st = diag_status(DiagnosticStatus::ERROR, name, &format!("rejected frame: {r}"),
-                        &[("reason", r.kind().to_string()), ("received", received.to_string()), ("forwarded", forwarded.to_string())]);
+                    let st = diag_status(
+                        DiagnosticStatus::ERROR,
+                        name,
+                        &format!("rejected frame: {r}"),
+                        &[("reason", r.kind().to_string()), ("received", received.to_string()), ("forwarded", forwarded.to_string())],
+                    );
                     let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
                 }
             }

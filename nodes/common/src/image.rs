@@ -56,7 +56,11 @@ pub fn validate(img: &Image) -> Result<(), ImageError> {
 pub fn to_mat(img: &Image) -> Result<Mat, ImageError> {
     validate(img)?;
     let c = channels(&img.encoding)?;
-    let typ = match c { 1 => CV_8UC1, 3 => CV_8UC3, _ => CV_8UC4 };
+    let typ = match c {
+        1 => CV_8UC1,
+        3 => CV_8UC3,
+        _ => CV_8UC4,
+    };
     let cv = |e: opencv::Error| ImageError::OpenCv(e.to_string());
     let row = (img.width * c) as usize;
     let mut m = Mat::new_rows_cols_with_default(img.height as i32, img.width as i32, typ, opencv::core::Scalar::all(0.0)).map_err(cv)?;
@@ -91,14 +95,26 @@ pub fn from_mat(m: &Mat, header: Header) -> Result<Image, ImageError> {
     };
     let m = if m.is_continuous() { m.clone() } else { m.try_clone().map_err(cv)? };
     Ok(Image {
-        header, height: m.rows() as u32, width: m.cols() as u32, encoding: encoding.to_string(), is_bigendian: 0,
-        step: (m.cols() * c) as u32, data: crate::msg::Bytes(m.data_bytes().map_err(cv)?.to_vec()),
+        header,
+        height: m.rows() as u32,
+        width: m.cols() as u32,
+        encoding: encoding.to_string(),
+        is_bigendian: 0,
+        step: (m.cols() * c) as u32,
+        data: crate::msg::Bytes(m.data_bytes().map_err(cv)?.to_vec()),
     })
 }
 
 /// Pinhole intrinsics from a CameraInfo.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pinhole { pub fx: f64, pub fy: f64, pub cx: f64, pub cy: f64, pub width: u32, pub height: u32 }
+pub struct Pinhole {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub width: u32,
+    pub height: u32,
+}
 
 impl Pinhole {
     pub fn from_info(ci: &CameraInfo) -> Result<Pinhole, CameraInfoError> {
@@ -146,7 +162,9 @@ mod tests {
     #[test]
     fn mat_round_trip_and_rgb_swap() {
         let mut i = img(3, 2, "rgb8", 12, 24); // padded step
-        for (k, b) in i.data.0.iter_mut().enumerate() { *b = k as u8; }
+        for (k, b) in i.data.0.iter_mut().enumerate() {
+            *b = k as u8;
+        }
         let m = to_mat(&i).unwrap();
         assert_eq!((m.rows(), m.cols()), (2, 3));
         let px = *m.at_2d::<opencv::core::Vec3b>(1, 2).unwrap();

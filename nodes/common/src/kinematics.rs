@@ -5,7 +5,12 @@ use std::collections::HashMap;
 use std::path::Path;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum JointKind { Fixed, Revolute, Continuous, Prismatic }
+pub enum JointKind {
+    Fixed,
+    Revolute,
+    Continuous,
+    Prismatic,
+}
 
 #[derive(Debug, Clone)]
 pub struct Joint {
@@ -64,8 +69,15 @@ impl Robot {
                 bail!("link {} has two parent joints", j.child.link);
             }
             joints.push(Joint {
-                name: j.name.clone(), parent: j.parent.link.clone(), child: j.child.link.clone(), kind,
-                origin: origin(&j.origin), axis, lower: j.limit.lower, upper: j.limit.upper, velocity: j.limit.velocity,
+                name: j.name.clone(),
+                parent: j.parent.link.clone(),
+                child: j.child.link.clone(),
+                kind,
+                origin: origin(&j.origin),
+                axis,
+                lower: j.limit.lower,
+                upper: j.limit.upper,
+                velocity: j.limit.velocity,
                 mimic: j.mimic.as_ref().map(|m| (m.joint.clone(), m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0))),
             });
         }
@@ -76,14 +88,18 @@ impl Robot {
         Ok(Robot { name: r.name, root: roots[0].clone(), joints, parent_joint })
     }
 
-    pub fn joint(&self, name: &str) -> Option<&Joint> { self.joints.iter().find(|j| j.name == name) }
+    pub fn joint(&self, name: &str) -> Option<&Joint> {
+        self.joints.iter().find(|j| j.name == name)
+    }
 
     /// Movable joints (not fixed, not mimic) in URDF order.
     pub fn active_joints(&self) -> Vec<&Joint> {
         self.joints.iter().filter(|j| j.kind != JointKind::Fixed && j.mimic.is_none()).collect()
     }
 
-    pub fn has_link(&self, link: &str) -> bool { link == self.root || self.parent_joint.contains_key(link) }
+    pub fn has_link(&self, link: &str) -> bool {
+        link == self.root || self.parent_joint.contains_key(link)
+    }
 
     fn joint_value(&self, j: &Joint, q: &HashMap<String, f64>) -> f64 {
         match &j.mimic {
@@ -97,7 +113,9 @@ impl Robot {
         let v = self.joint_value(j, q);
         let motion = match j.kind {
             JointKind::Fixed => Isometry3::identity(),
-            JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&j.axis, v)),
+            JointKind::Revolute | JointKind::Continuous => {
+                Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&j.axis, v))
+            }
             JointKind::Prismatic => Isometry3::from_parts(Translation3::from(j.axis.into_inner() * v), UnitQuaternion::identity()),
         };
         j.origin * motion

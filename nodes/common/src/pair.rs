@@ -3,21 +3,41 @@ use std::collections::BTreeMap;
 
 /// Each stamp's A and B come out together once both have arrived. At most `keep` unmatched stamps wait on
 /// each side (the oldest are dropped), and a match drops everything older than it (those frames are stale).
-pub struct StampPairs<A, B> { a: BTreeMap<i64, A>, b: BTreeMap<i64, B>, keep: usize }
+pub struct StampPairs<A, B> {
+    a: BTreeMap<i64, A>,
+    b: BTreeMap<i64, B>,
+    keep: usize,
+}
 
 impl<A, B> StampPairs<A, B> {
-    pub fn new(keep: usize) -> Self { StampPairs { a: BTreeMap::new(), b: BTreeMap::new(), keep: keep.max(1) } }
+    pub fn new(keep: usize) -> Self {
+        StampPairs { a: BTreeMap::new(), b: BTreeMap::new(), keep: keep.max(1) }
+    }
 
-    pub fn push_a(&mut self, stamp: i64, a: A) -> Option<(A, B)> { self.a.insert(stamp, a); self.take(stamp) }
+    pub fn push_a(&mut self, stamp: i64, a: A) -> Option<(A, B)> {
+        self.a.insert(stamp, a);
+        self.take(stamp)
+    }
 
-    pub fn push_b(&mut self, stamp: i64, b: B) -> Option<(A, B)> { self.b.insert(stamp, b); self.take(stamp) }
+    pub fn push_b(&mut self, stamp: i64, b: B) -> Option<(A, B)> {
+        self.b.insert(stamp, b);
+        self.take(stamp)
+    }
 
-    pub fn waiting(&self) -> usize { self.a.len() + self.b.len() }
+    pub fn waiting(&self) -> usize {
+        self.a.len() + self.b.len()
+    }
 
     fn take(&mut self, t: i64) -> Option<(A, B)> {
-        while self.a.len() > self.keep { self.a.pop_first(); }
-        while self.b.len() > self.keep { self.b.pop_first(); }
-        if !(self.a.contains_key(&t) && self.b.contains_key(&t)) { return None; }
+        while self.a.len() > self.keep {
+            self.a.pop_first();
+        }
+        while self.b.len() > self.keep {
+            self.b.pop_first();
+        }
+        if !(self.a.contains_key(&t) && self.b.contains_key(&t)) {
+            return None;
+        }
         let pair = (self.a.remove(&t).unwrap(), self.b.remove(&t).unwrap());
         self.a.retain(|&k, _| k > t);
         self.b.retain(|&k, _| k > t);
@@ -39,7 +59,9 @@ mod tests {
         assert_eq!(p.push_b(10, 10), None);
         assert_eq!(p.waiting(), 1);
         // the bound: only the 3 newest unmatched stamps wait
-        for t in 30..40 { p.push_a(t, "x"); }
+        for t in 30..40 {
+            p.push_a(t, "x");
+        }
         assert_eq!(p.waiting(), 3 + 1);
         assert_eq!(p.push_b(39, 39), Some(("x", 39)));
         assert_eq!(p.waiting(), 0);

@@ -23,10 +23,32 @@ fn from_yaml(v: &serde_yaml::Value) -> Result<ParameterValue> {
             match &vals[0] {
                 ParameterValue::Boolean(_) => ParameterValue::BooleanArray(vals.iter().map(|v| matches!(v, ParameterValue::Boolean(true))).collect()),
                 ParameterValue::Integer(_) | ParameterValue::Double(_) if vals.iter().any(|v| matches!(v, ParameterValue::Double(_))) => {
-                    ParameterValue::DoubleArray(vals.iter().map(|v| match v { ParameterValue::Integer(i) => Ok(*i as f64), ParameterValue::Double(d) => Ok(*d), _ => Err(anyhow!("mixed array")) }).collect::<Result<_>>()?)
+                    ParameterValue::DoubleArray(
+                        vals.iter()
+                            .map(|v| match v {
+                                ParameterValue::Integer(i) => Ok(*i as f64),
+                                ParameterValue::Double(d) => Ok(*d),
+                                _ => Err(anyhow!("mixed array")),
+                            })
+                            .collect::<Result<_>>()?,
+                    )
                 }
-                ParameterValue::Integer(_) => ParameterValue::IntegerArray(vals.iter().map(|v| match v { ParameterValue::Integer(i) => Ok(*i), _ => Err(anyhow!("mixed array")) }).collect::<Result<_>>()?),
-                ParameterValue::String(_) => ParameterValue::StringArray(vals.iter().map(|v| match v { ParameterValue::String(s) => Ok(s.clone()), _ => Err(anyhow!("mixed array")) }).collect::<Result<_>>()?),
+                ParameterValue::Integer(_) => ParameterValue::IntegerArray(
+                    vals.iter()
+                        .map(|v| match v {
+                            ParameterValue::Integer(i) => Ok(*i),
+                            _ => Err(anyhow!("mixed array")),
+                        })
+                        .collect::<Result<_>>()?,
+                ),
+                ParameterValue::String(_) => ParameterValue::StringArray(
+                    vals.iter()
+                        .map(|v| match v {
+                            ParameterValue::String(s) => Ok(s.clone()),
+                            _ => Err(anyhow!("mixed array")),
+                        })
+                        .collect::<Result<_>>()?,
+                ),
                 _ => bail!("unsupported array"),
             }
         }
@@ -58,7 +80,8 @@ impl Params {
             for (k, v) in map {
                 let k = k.as_str().ok_or_else(|| anyhow!("parameter name is not a string"))?;
                 if self.values.contains_key(k) {
-                    self.set(k, from_yaml(v).with_context(|| format!("parameter {k}"))?).with_context(|| format!("in params file {}", path.display()))?;
+                    self.set(k, from_yaml(v).with_context(|| format!("parameter {k}"))?)
+                        .with_context(|| format!("in params file {}", path.display()))?;
                 } else {
                     ignored.push(k.to_string());
                 }
@@ -77,7 +100,9 @@ impl Params {
             let map = p.as_mapping().ok_or_else(|| anyhow!("{key}.ros__parameters is not a mapping"))?;
             for (k, v) in map {
                 let k = k.as_str().ok_or_else(|| anyhow!("parameter name is not a string"))?;
-                if key == "/**" && !self.values.contains_key(k) { continue }
+                if key == "/**" && !self.values.contains_key(k) {
+                    continue;
+                }
                 self.set(k, from_yaml(v).with_context(|| format!("parameter {k}"))?)?;
             }
         }
@@ -97,8 +122,14 @@ impl Params {
         };
         let v = match (old, v) {
             (ParameterValue::Double(_), ParameterValue::Integer(i)) => ParameterValue::Double(i as f64),
-            (ParameterValue::DoubleArray(_), ParameterValue::IntegerArray(a)) => ParameterValue::DoubleArray(a.into_iter().map(|i| i as f64).collect()),
-            (ParameterValue::DoubleArray(_) | ParameterValue::IntegerArray(_) | ParameterValue::BooleanArray(_), ParameterValue::StringArray(a)) if a.is_empty() => old.clone(),
+            (ParameterValue::DoubleArray(_), ParameterValue::IntegerArray(a)) => {
+                ParameterValue::DoubleArray(a.into_iter().map(|i| i as f64).collect())
+            }
+            (ParameterValue::DoubleArray(_) | ParameterValue::IntegerArray(_) | ParameterValue::BooleanArray(_), ParameterValue::StringArray(a))
+                if a.is_empty() =>
+            {
+                old.clone()
+            }
             (o, v) if std::mem::discriminant(o) == std::mem::discriminant(&v) => v,
             (o, v) => bail!("parameter '{k}': expected {:?}, got {v:?}", o.to_parameter_type()),
         };
@@ -106,25 +137,47 @@ impl Params {
         Ok(())
     }
 
-    pub fn iter(&self) -> impl Iterator<Item = (&String, &ParameterValue)> { self.values.iter() }
+    pub fn iter(&self) -> impl Iterator<Item = (&String, &ParameterValue)> {
+        self.values.iter()
+    }
 
     pub fn f64(&self, k: &str) -> f64 {
-        match self.values.get(k) { Some(ParameterValue::Double(d)) => *d, Some(ParameterValue::Integer(i)) => *i as f64, v => panic!("parameter {k} is not a double: {v:?}") }
+        match self.values.get(k) {
+            Some(ParameterValue::Double(d)) => *d,
+            Some(ParameterValue::Integer(i)) => *i as f64,
+            v => panic!("parameter {k} is not a double: {v:?}"),
+        }
     }
     pub fn i64(&self, k: &str) -> i64 {
-        match self.values.get(k) { Some(ParameterValue::Integer(i)) => *i, v => panic!("parameter {k} is not an integer: {v:?}") }
+        match self.values.get(k) {
+            Some(ParameterValue::Integer(i)) => *i,
+            v => panic!("parameter {k} is not an integer: {v:?}"),
+        }
     }
     pub fn bool(&self, k: &str) -> bool {
-        match self.values.get(k) { Some(ParameterValue::Boolean(b)) => *b, v => panic!("parameter {k} is not a bool: {v:?}") }
+        match self.values.get(k) {
+            Some(ParameterValue::Boolean(b)) => *b,
+            v => panic!("parameter {k} is not a bool: {v:?}"),
+        }
     }
     pub fn string(&self, k: &str) -> String {
-        match self.values.get(k) { Some(ParameterValue::String(s)) => s.clone(), v => panic!("parameter {k} is not a string: {v:?}") }
+        match self.values.get(k) {
+            Some(ParameterValue::String(s)) => s.clone(),
+            v => panic!("parameter {k} is not a string: {v:?}"),
+        }
     }
     pub fn f64s(&self, k: &str) -> Vec<f64> {
-        match self.values.get(k) { Some(ParameterValue::DoubleArray(a)) => a.clone(), Some(ParameterValue::IntegerArray(a)) => a.iter().map(|&i| i as f64).collect(), v => panic!("parameter {k} is not a double array: {v:?}") }
+        match self.values.get(k) {
+            Some(ParameterValue::DoubleArray(a)) => a.clone(),
+            Some(ParameterValue::IntegerArray(a)) => a.iter().map(|&i| i as f64).collect(),
+            v => panic!("parameter {k} is not a double array: {v:?}"),
+        }
     }
     pub fn strings(&self, k: &str) -> Vec<String> {
-        match self.values.get(k) { Some(ParameterValue::StringArray(a)) => a.clone(), v => panic!("parameter {k} is not a string array: {v:?}") }
+        match self.values.get(k) {
+            Some(ParameterValue::StringArray(a)) => a.clone(),
+            v => panic!("parameter {k} is not a string array: {v:?}"),
+        }
     }
 }
 
@@ -134,7 +187,11 @@ mod tests {
 
     #[test]
     fn yaml_overrides_and_errors() {
-        let mut p = Params::new(&[("rate", ParameterValue::Double(1.0)), ("name", ParameterValue::String("a".into())), ("xs", ParameterValue::DoubleArray(vec![]))]);
+        let mut p = Params::new(&[
+            ("rate", ParameterValue::Double(1.0)),
+            ("name", ParameterValue::String("a".into())),
+            ("xs", ParameterValue::DoubleArray(vec![])),
+        ]);
         p.load_str("n:\n  ros__parameters:\n    rate: 3\n    xs: [1, 2.5]\nother:\n  ros__parameters:\n    rate: 9\n", "n").unwrap();
         assert_eq!(p.f64("rate"), 3.0);
         assert_eq!(p.f64s("xs"), vec![1.0, 2.5]);

@@ -8,8 +8,7 @@ use ros2_client::{
     log::LogLevel,
     qos::{Durability, History, WhenFull},
     rosout::RosoutRaw,
-    Context, Message, MessageTypeName, Name, Node, NodeLoggingHandle, NodeName, NodeOptions, ParameterValue, Publisher,
-    QosProfile, Subscription,
+    Context, Message, MessageTypeName, Name, Node, NodeLoggingHandle, NodeName, NodeOptions, ParameterValue, Publisher, QosProfile, Subscription,
 };
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicI64, Ordering};
@@ -37,7 +36,9 @@ pub mod qos {
     }
     /// Reliable, volatile, keep last `depth`.
     pub fn reliable(depth: usize) -> QosProfile {
-        QosProfile::publisher_default().history(History::KeepLast { depth }).reliability_reliable(WhenFull::Wait(std::time::Duration::from_millis(50)))
+        QosProfile::publisher_default()
+            .history(History::KeepLast { depth })
+            .reliability_reliable(WhenFull::Wait(std::time::Duration::from_millis(50)))
     }
     /// Reliable + transient local, keep last 1 (like /tf_static).
     pub fn latched() -> QosProfile {
@@ -87,7 +88,9 @@ pub struct SimClock {
 }
 
 impl SimClock {
-    pub fn wall() -> Self { SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: false } }
+    pub fn wall() -> Self {
+        SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: false }
+    }
     /// Current time; with sim time and no /clock yet, zero (as rclcpp does).
     pub fn now(&self) -> Time {
         if !self.use_sim_time {
@@ -96,9 +99,15 @@ impl SimClock {
         }
         Time::from_nanos(self.nanos.load(Ordering::Relaxed).max(0))
     }
-    pub fn has_time(&self) -> bool { !self.use_sim_time || self.nanos.load(Ordering::Relaxed) >= 0 }
-    pub fn set(&self, t: &Time) { self.nanos.store(t.to_nanos(), Ordering::Relaxed) }
-    pub fn is_sim(&self) -> bool { self.use_sim_time }
+    pub fn has_time(&self) -> bool {
+        !self.use_sim_time || self.nanos.load(Ordering::Relaxed) >= 0
+    }
+    pub fn set(&self, t: &Time) {
+        self.nanos.store(t.to_nanos(), Ordering::Relaxed)
+    }
+    pub fn is_sim(&self) -> bool {
+        self.use_sim_time
+    }
 }
 
 /// A started node: the ros2-client node, its parameters, its clock and a logger to /rosout.
@@ -120,13 +129,25 @@ pub struct Logger {
 
 impl Logger {
     pub fn log(&self, level: LogLevel, msg: &str) {
-        let tag = match level { LogLevel::Fatal => "FATAL", LogLevel::Error => "ERROR", LogLevel::Warn => "WARN", LogLevel::Info => "INFO", LogLevel::Debug => "DEBUG" };
+        let tag = match level {
+            LogLevel::Fatal => "FATAL",
+            LogLevel::Error => "ERROR",
+            LogLevel::Warn => "WARN",
+            LogLevel::Info => "INFO",
+            LogLevel::Debug => "DEBUG",
+        };
         eprintln!("[{tag}] [{}]: {msg}", self.name);
         self.handle.rosout_raw(ros2_client::builtin_interfaces::Time::now(), level, &self.name, msg, file!(), "", line!());
     }
-    pub fn info(&self, msg: impl AsRef<str>) { self.log(LogLevel::Info, msg.as_ref()) }
-    pub fn warn(&self, msg: impl AsRef<str>) { self.log(LogLevel::Warn, msg.as_ref()) }
-    pub fn error(&self, msg: impl AsRef<str>) { self.log(LogLevel::Error, msg.as_ref()) }
+    pub fn info(&self, msg: impl AsRef<str>) {
+        self.log(LogLevel::Info, msg.as_ref())
+    }
+    pub fn warn(&self, msg: impl AsRef<str>) {
+        self.log(LogLevel::Warn, msg.as_ref())
+    }
+    pub fn error(&self, msg: impl AsRef<str>) {
+        self.log(LogLevel::Error, msg.as_ref())
+    }
 }
 
 impl PincerNode {
@@ -147,7 +168,8 @@ impl PincerNode {
         for (k, v) in params.iter() {
             opts = opts.declare_parameter(k, v.clone());
         }
-        let mut node = ctx.new_node(NodeName::new("/", name).map_err(|e| anyhow!("node name {name}: {e:?}"))?, opts)
+        let mut node = ctx
+            .new_node(NodeName::new("/", name).map_err(|e| anyhow!("node name {name}: {e:?}"))?, opts)
             .map_err(|e| anyhow!("create node {name}: {e:?}"))?;
         let spinner = node.spinner().map_err(|e| anyhow!("spinner: {e:?}"))?;
         tokio::spawn(async move {
@@ -175,7 +197,11 @@ impl PincerNode {
     }
 
     fn topic(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<ros2_client::dds::rustdds::Topic> {
-        let (ns, base) = match name.rsplit_once('/') { Some(("", b)) => ("/", b), Some((ns, b)) => (ns, b), None => ("/", name) };
+        let (ns, base) = match name.rsplit_once('/') {
+            Some(("", b)) => ("/", b),
+            Some((ns, b)) => (ns, b),
+            None => ("/", name),
+        };
         let n = Name::new(ns, base).map_err(|e| anyhow!("topic name {name}: {e:?}"))?;
         self.node.create_topic(&n, MessageTypeName::new(ty.0, ty.1), q).map_err(|e| anyhow!("topic {name}: {e:?}"))
     }
@@ -191,7 +217,9 @@ impl PincerNode {
     }
 
     /// The DDS participant underneath (untyped readers and writers, discovery data).
-    pub fn participant(&self) -> ros2_client::dds::rustdds::DomainParticipant { self._context.domain_participant() }
+    pub fn participant(&self) -> ros2_client::dds::rustdds::DomainParticipant {
+        self._context.domain_participant()
+    }
 
     pub fn header(&self, frame_id: &str) -> Header {
         Header { stamp: self.clock.now(), frame_id: frame_id.to_string() }
@@ -202,7 +230,11 @@ impl PincerNode {
         let t0 = std::time::Instant::now();
         while !self.clock.has_time() {
             if t0.elapsed() > timeout {
-                return Err(anyhow!("no /clock after {:.0} s (is sim_bridge running in ROS_DOMAIN_ID {}?)", timeout.as_secs_f64(), domain_id().unwrap_or(0)));
+                return Err(anyhow!(
+                    "no /clock after {:.0} s (is sim_bridge running in ROS_DOMAIN_ID {}?)",
+                    timeout.as_secs_f64(),
+                    domain_id().unwrap_or(0)
+                ));
             }
             tokio::time::sleep(std::time::Duration::from_millis(20)).await;
         }
@@ -224,7 +256,9 @@ impl JointCache {
             let s = sub.async_stream();
             futures::pin_mut!(s);
             while let Some(m) = s.next().await {
-                if let Ok((m, _)) = m { w.update(&m) }
+                if let Ok((m, _)) = m {
+                    w.update(&m)
+                }
             }
         });
         Ok(cache)
@@ -232,7 +266,9 @@ impl JointCache {
 
     pub fn update(&self, m: &JointState) {
         let mut g = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        for (k, v) in m.name.iter().zip(&m.position) { g.insert(k.clone(), *v); }
+        for (k, v) in m.name.iter().zip(&m.position) {
+            g.insert(k.clone(), *v);
+        }
     }
 
     /// The positions of `names` in that order; None until every one has been heard of.
@@ -263,17 +299,19 @@ static SHUTDOWN: std::sync::OnceLock<tokio::sync::watch::Receiver<bool>> = std::
 /// call: one listener task per process records it (a fresh `ctrl_c()` per loop iteration would miss a
 /// signal that arrives between iterations, and the node would be killed instead of stopping).
 pub async fn shutdown_signal() {
-    let mut rx = SHUTDOWN.get_or_init(|| {
-        let (tx, rx) = tokio::sync::watch::channel(false);
-        tokio::spawn(async move {
-            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
-            tokio::select! { _ = tokio::signal::ctrl_c() => {}, _ = term.recv() => {} }
-            let _ = tx.send(true);
-            // keep the sender alive so receivers never see a closed channel
-            std::future::pending::<()>().await;
-        });
-        rx
-    }).clone();
+    let mut rx = SHUTDOWN
+        .get_or_init(|| {
+            let (tx, rx) = tokio::sync::watch::channel(false);
+            tokio::spawn(async move {
+                let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).expect("SIGTERM handler");
+                tokio::select! { _ = tokio::signal::ctrl_c() => {}, _ = term.recv() => {} }
+                let _ = tx.send(true);
+                // keep the sender alive so receivers never see a closed channel
+                std::future::pending::<()>().await;
+            });
+            rx
+        })
+        .clone();
     let _ = rx.wait_for(|v| *v).await;
 }
 

@@ -35,7 +35,15 @@ pub fn opencv_hsv(rgb: [f64; 3]) -> (f64, f64, f64) {
     let [r, g, b] = rgb.map(|c| c.clamp(0.0, 1.0));
     let (max, min) = (r.max(g).max(b), r.min(g).min(b));
     let d = max - min;
-    let h = if d <= 0.0 { 0.0 } else if max == r { 60.0 * ((g - b) / d).rem_euclid(6.0) } else if max == g { 60.0 * ((b - r) / d + 2.0) } else { 60.0 * ((r - g) / d + 4.0) };
+    let h = if d <= 0.0 {
+        0.0
+    } else if max == r {
+        60.0 * ((g - b) / d).rem_euclid(6.0)
+    } else if max == g {
+        60.0 * ((b - r) / d + 2.0)
+    } else {
+        60.0 * ((r - g) / d + 4.0)
+    };
     (h / 2.0, if max > 0.0 { 255.0 * d / max } else { 0.0 }, 255.0 * max)
 }
 

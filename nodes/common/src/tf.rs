@@ -17,8 +17,10 @@ pub enum TfError {
 
 pub fn to_iso(t: &Transform) -> Isometry3<f64> {
     let r = &t.rotation;
-    Isometry3::from_parts(Translation3::new(t.translation.x, t.translation.y, t.translation.z),
-                          UnitQuaternion::from_quaternion(Q::new(r.w, r.x, r.y, r.z)))
+    Isometry3::from_parts(
+        Translation3::new(t.translation.x, t.translation.y, t.translation.z),
+        UnitQuaternion::from_quaternion(Q::new(r.w, r.x, r.y, r.z)),
+    )
 }
 
 pub fn from_iso(p: &Isometry3<f64>) -> Transform {
@@ -51,29 +53,47 @@ pub struct TfBuffer {
 }
 
 impl Default for TfBuffer {
-    fn default() -> Self { TfBuffer { edges: HashMap::new(), keep_ns: 2_000_000_000 } }
+    fn default() -> Self {
+        TfBuffer { edges: HashMap::new(), keep_ns: 2_000_000_000 }
+    }
 }
 
 impl TfBuffer {
     pub fn insert(&mut self, t: &TransformStamped, is_static: bool) {
-        let e = self.edges.entry(t.child_frame_id.clone()).or_insert_with(|| Edge { parent: t.header.frame_id.clone(), is_static, history: VecDeque::new() });
+        let e = self.edges.entry(t.child_frame_id.clone()).or_insert_with(|| Edge {
+            parent: t.header.frame_id.clone(),
+            is_static,
+            history: VecDeque::new(),
+        });
         e.parent = t.header.frame_id.clone();
         e.is_static = is_static;
         let stamp = t.header.stamp.to_nanos();
-        if is_static { e.history.clear(); }
+        if is_static {
+            e.history.clear();
+        }
         // keep the history sorted by stamp (messages can arrive slightly out of order)
         let pos = e.history.iter().rposition(|(s, _)| *s <= stamp).map(|p| p + 1).unwrap_or(0);
-        if pos > 0 && e.history[pos - 1].0 == stamp { e.history[pos - 1].1 = to_iso(&t.transform); } else { e.history.insert(pos, (stamp, to_iso(&t.transform))); }
+        if pos > 0 && e.history[pos - 1].0 == stamp {
+            e.history[pos - 1].1 = to_iso(&t.transform);
+        } else {
+            e.history.insert(pos, (stamp, to_iso(&t.transform)));
+        }
         if let Some(&(newest, _)) = e.history.back() {
-            while e.history.len() > 1 && e.history.front().is_some_and(|(s, _)| newest - s > self.keep_ns) { e.history.pop_front(); }
+            while e.history.len() > 1 && e.history.front().is_some_and(|(s, _)| newest - s > self.keep_ns) {
+                e.history.pop_front();
+            }
         }
     }
 
     pub fn insert_msg(&mut self, m: &TFMessage, is_static: bool) {
-        for t in &m.transforms { self.insert(t, is_static); }
+        for t in &m.transforms {
+            self.insert(t, is_static);
+        }
     }
 
-    pub fn has_frame(&self, f: &str) -> bool { self.edges.contains_key(f) || self.edges.values().any(|e| e.parent == f) }
+    pub fn has_frame(&self, f: &str) -> bool {
+        self.edges.contains_key(f) || self.edges.values().any(|e| e.parent == f)
+    }
 
     /// child -> parent transform at `time` (None = latest): interpolated between the two stamps around it,
     /// an error when the nearest stamp is further than `tol_ns` away.
@@ -109,7 +129,9 @@ impl TfBuffer {
             acc = p * acc;
             out.push((parent.clone(), acc));
             cur = parent;
-            if out.len() > 256 { break; }
+            if out.len() > 256 {
+                break;
+            }
         }
         Ok(out)
     }
@@ -117,7 +139,9 @@ impl TfBuffer {
     /// Pose of `source` in `target` (maps points in `source` to `target`) at `time` (None = latest).
     pub fn lookup(&self, target: &str, source: &str, time: Option<&Time>, tol_s: f64) -> Result<Isometry3<f64>, TfError> {
         for f in [target, source] {
-            if !self.has_frame(f) { return Err(TfError::UnknownFrame(f.to_string())); }
+            if !self.has_frame(f) {
+                return Err(TfError::UnknownFrame(f.to_string()));
+            }
         }
         let t = time.map(|t| t.to_nanos());
         let tol = (tol_s * 1e9) as i64;
@@ -133,7 +157,9 @@ impl TfBuffer {
 }
 
 /// Position as a nalgebra vector.
-pub fn v3(p: &crate::msg::Point) -> Vector3<f64> { Vector3::new(p.x, p.y, p.z) }
+pub fn v3(p: &crate::msg::Point) -> Vector3<f64> {
+    Vector3::new(p.x, p.y, p.z)
+}
 
 #[cfg(test)]
 mod tests {
@@ -142,7 +168,11 @@ mod tests {
 
     fn ts(parent: &str, child: &str, sec: f64, x: f64, yaw: f64) -> TransformStamped {
         let iso = Isometry3::from_parts(Translation3::new(x, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, yaw));
-        TransformStamped { header: Header { stamp: Time::from_nanos((sec * 1e9) as i64), frame_id: parent.into() }, child_frame_id: child.into(), transform: from_iso(&iso) }
+        TransformStamped {
+            header: Header { stamp: Time::from_nanos((sec * 1e9) as i64), frame_id: parent.into() },
+            child_frame_id: child.into(),
+            transform: from_iso(&iso),
+        }
     }
 
     #[test]

@@ -62,8 +62,18 @@ pub struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            board_rgb: pincer_common::scene::Scene::defaults().board_rgb, board_hue_tolerance: 15, board_s_min: 100, board_v_min: 25, min_board_fraction: 0.05, diff_threshold: 45.0,
-            min_blob_area_px: 80.0, edge_margin_px: 3, faint_fraction: 0.5, model_alpha: 0.3, relight_jump: 0.15, max_contour_points: 400,
+            board_rgb: pincer_common::scene::Scene::defaults().board_rgb,
+            board_hue_tolerance: 15,
+            board_s_min: 100,
+            board_v_min: 25,
+            min_board_fraction: 0.05,
+            diff_threshold: 45.0,
+            min_blob_area_px: 80.0,
+            edge_margin_px: 3,
+            faint_fraction: 0.5,
+            model_alpha: 0.3,
+            relight_jump: 0.15,
+            max_contour_points: 400,
         }
     }
 }
@@ -94,15 +104,27 @@ impl Params {
     pub fn board_hues(&self) -> Vec<(f64, f64)> {
         let (h, _, _) = pincer_common::scene::opencv_hsv(self.board_rgb);
         let (lo, hi) = (h - self.board_hue_tolerance as f64, h + self.board_hue_tolerance as f64);
-        if lo < 0.0 { vec![(0.0, hi), (lo + 180.0, 180.0)] } else if hi > 180.0 { vec![(lo, 180.0), (0.0, hi - 180.0)] } else { vec![(lo, hi)] }
+        if lo < 0.0 {
+            vec![(0.0, hi), (lo + 180.0, 180.0)]
+        } else if hi > 180.0 {
+            vec![(lo, 180.0), (0.0, hi - 180.0)]
+        } else {
+            vec![(lo, hi)]
+        }
     }
 
     pub fn from_ros(p: &pincer_common::params::Params) -> Result<Params, ContourError> {
         let byte = |k: &str, v: f64| -> Result<u8, ContourError> {
-            if (0.0..=255.0).contains(&v) { Ok(v as u8) } else { Err(ContourError::Param(format!("{k} must be 0..255, got {v}"))) }
+            if (0.0..=255.0).contains(&v) {
+                Ok(v as u8)
+            } else {
+                Err(ContourError::Param(format!("{k} must be 0..255, got {v}")))
+            }
         };
         let rgb = p.f64s("board_rgb");
-        if rgb.len() != 3 { return Err(ContourError::Param(format!("board_rgb needs [r, g, b] in 0..1, got {rgb:?}"))); }
+        if rgb.len() != 3 {
+            return Err(ContourError::Param(format!("board_rgb needs [r, g, b] in 0..1, got {rgb:?}")));
+        }
         let out = Params {
             board_rgb: [rgb[0], rgb[1], rgb[2]],
             board_hue_tolerance: byte("board_hue_tolerance", p.f64("board_hue_tolerance"))?,
@@ -123,31 +145,63 @@ impl Params {
 
     pub fn validate(&self) -> Result<(), ContourError> {
         let bad = |m: &str| Err(ContourError::Param(m.to_string()));
-        if !self.board_rgb.iter().all(|c| (0.0..=1.0).contains(c)) { return bad("board_rgb must be three values in 0..1"); }
-        if self.board_hue_tolerance == 0 || self.board_hue_tolerance > 60 { return bad("board_hue_tolerance must be 1..60 (OpenCV hue units)"); }
+        if !self.board_rgb.iter().all(|c| (0.0..=1.0).contains(c)) {
+            return bad("board_rgb must be three values in 0..1");
+        }
+        if self.board_hue_tolerance == 0 || self.board_hue_tolerance > 60 {
+            return bad("board_hue_tolerance must be 1..60 (OpenCV hue units)");
+        }
         let (_, s, v) = pincer_common::scene::opencv_hsv(self.board_rgb);
         if s <= self.board_s_min as f64 || v <= self.board_v_min as f64 {
-            return Err(ContourError::Param(format!("board_rgb {:?} has saturation {s:.0} and value {v:.0} (0..255): the board filter needs more than \
-                board_saturation_min {} and board_value_min {}; choose a stronger colour", self.board_rgb, self.board_s_min, self.board_v_min)));
+            return Err(ContourError::Param(format!(
+                "board_rgb {:?} has saturation {s:.0} and value {v:.0} (0..255): the board filter needs more than \
+                board_saturation_min {} and board_value_min {}; choose a stronger colour",
+                self.board_rgb, self.board_s_min, self.board_v_min
+            )));
         }
-        if !(0.0..1.0).contains(&self.min_board_fraction) { return bad("min_board_fraction must be in [0, 1)"); }
-        if !(self.diff_threshold > 0.0) { return bad("diff_threshold must be > 0"); }
-        if !(self.model_alpha > 0.0 && self.model_alpha <= 1.0) { return bad("model_alpha must be in (0, 1]"); }
-        if self.edge_margin_px < 0 { return bad("edge_margin_px must be >= 0"); }
-        if !(self.faint_fraction > 0.0 && self.faint_fraction < 1.0) { return bad("faint_fraction must be in (0, 1)"); }
-        if self.max_contour_points < 4 { return bad("max_contour_points must be >= 4"); }
+        if !(0.0..1.0).contains(&self.min_board_fraction) {
+            return bad("min_board_fraction must be in [0, 1)");
+        }
+        if !(self.diff_threshold > 0.0) {
+            return bad("diff_threshold must be > 0");
+        }
+        if !(self.model_alpha > 0.0 && self.model_alpha <= 1.0) {
+            return bad("model_alpha must be in (0, 1]");
+        }
+        if self.edge_margin_px < 0 {
+            return bad("edge_margin_px must be >= 0");
+        }
+        if !(self.faint_fraction > 0.0 && self.faint_fraction < 1.0) {
+            return bad("faint_fraction must be in (0, 1)");
+        }
+        if self.max_contour_points < 4 {
+            return bad("max_contour_points must be >= 4");
+        }
         Ok(())
     }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Status { Ok = 0, NoBoard = 1, NoObject = 2, SeveralBlobs = 3, TouchesEdge = 4, LowContrast = 5 }
+pub enum Status {
+    Ok = 0,
+    NoBoard = 1,
+    NoObject = 2,
+    SeveralBlobs = 3,
+    TouchesEdge = 4,
+    LowContrast = 5,
+}
 
 impl Status {
     /// Short name used in reports and tests.
     pub fn name(self) -> &'static str {
-        match self { Status::Ok => "ok", Status::NoBoard => "no_board", Status::NoObject => "no_object", Status::SeveralBlobs => "several_blobs", Status::TouchesEdge => "touches_edge",
-                 Status::LowContrast => "low_contrast" }
+        match self {
+            Status::Ok => "ok",
+            Status::NoBoard => "no_board",
+            Status::NoObject => "no_object",
+            Status::SeveralBlobs => "several_blobs",
+            Status::TouchesEdge => "touches_edge",
+            Status::LowContrast => "low_contrast",
+        }
     }
     pub fn text(self) -> &'static str {
         match self {
@@ -156,14 +210,21 @@ impl Status {
             Status::NoObject => "board seen, no object on it",
             Status::SeveralBlobs => "several blobs on the board: the largest is reported",
             Status::TouchesEdge => "object crosses the board edge or the image border: the visible part is reported",
-            Status::LowContrast => "something on the board is too close to the board's colour to be told from it: choose another board_rgb (config/scene.yaml)",
+            Status::LowContrast => {
+                "something on the board is too close to the board's colour to be told from it: choose another board_rgb (config/scene.yaml)"
+            }
         }
     }
 }
 
 /// Minimum-area rectangle: centre, long and short side (px), long-side direction (rad, (-pi/2, pi/2]).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct RotRect { pub center: (f64, f64), pub long: f64, pub short: f64, pub angle: f64 }
+pub struct RotRect {
+    pub center: (f64, f64),
+    pub long: f64,
+    pub short: f64,
+    pub angle: f64,
+}
 
 #[derive(Debug, Clone, Default)]
 pub struct Observation {
@@ -183,7 +244,9 @@ pub struct Observation {
 }
 
 impl Observation {
-    pub fn status(&self) -> Status { self.status.unwrap_or(Status::NoBoard) }
+    pub fn status(&self) -> Status {
+        self.status.unwrap_or(Status::NoBoard)
+    }
 }
 
 /// The stateful finder: parameters plus the board colour model carried between frames.
@@ -193,14 +256,18 @@ pub struct Finder {
     kernel3: Mat,
 }
 
-fn to_pts(v: &Vector<Point>) -> Vec<(i32, i32)> { v.iter().map(|p| (p.x, p.y)).collect() }
+fn to_pts(v: &Vector<Point>) -> Vec<(i32, i32)> {
+    v.iter().map(|p| (p.x, p.y)).collect()
+}
 
 /// Median of a 256-bin histogram holding `n` samples.
 fn hist_median(h: &[u64; 256], n: u64) -> f64 {
     let mut acc = 0;
     for (i, c) in h.iter().enumerate() {
         acc += c;
-        if acc * 2 >= n { return i as f64; }
+        if acc * 2 >= n {
+            return i as f64;
+        }
     }
     255.0
 }
@@ -214,8 +281,12 @@ pub fn rect_from(r: &core::RotatedRect) -> Result<RotRect, opencv::Error> {
     let (l1, l2) = ((e1.0 as f64).hypot(e1.1 as f64), (e2.0 as f64).hypot(e2.1 as f64));
     let (long, short, e) = if l1 >= l2 { (l1, l2, e1) } else { (l2, l1, e2) };
     let mut a = (e.1 as f64).atan2(e.0 as f64);
-    if a > std::f64::consts::FRAC_PI_2 { a -= std::f64::consts::PI; }
-    if a <= -std::f64::consts::FRAC_PI_2 { a += std::f64::consts::PI; }
+    if a > std::f64::consts::FRAC_PI_2 {
+        a -= std::f64::consts::PI;
+    }
+    if a <= -std::f64::consts::FRAC_PI_2 {
+        a += std::f64::consts::PI;
+    }
     Ok(RotRect { center: (r.center.x as f64, r.center.y as f64), long, short, angle: a })
 }
 
@@ -227,8 +298,12 @@ impl Finder {
     }
 
     /// Forget the board colour model (e.g. after a scene reset).
-    pub fn reset_model(&mut self) { self.model = None; }
-    pub fn model(&self) -> Option<[f64; 3]> { self.model }
+    pub fn reset_model(&mut self) {
+        self.model = None;
+    }
+    pub fn model(&self) -> Option<[f64; 3]> {
+        self.model
+    }
 
     /// The board at half resolution: its convex hull (full-resolution pixels), the board colour
     /// samples inside it (B, G, R of the half-resolution pixels), and its share of the image.
@@ -242,24 +317,41 @@ impl Finder {
         for (k, (lo, hi)) in p.board_hues().into_iter().enumerate() {
             let mut part = Mat::default();
             core::in_range(&hsv, &Scalar::new(lo, p.board_s_min as f64, p.board_v_min as f64, 0.0), &Scalar::new(hi, 255.0, 255.0, 0.0), &mut part)?;
-            if k == 0 { mask = part } else { let prev = mask.clone(); core::bitwise_or(&prev, &part, &mut mask, &core::no_array())?; }
+            if k == 0 {
+                mask = part
+            } else {
+                let prev = mask.clone();
+                core::bitwise_or(&prev, &part, &mut mask, &core::no_array())?;
+            }
         }
         let mut opened = Mat::default();
-        imgproc::morphology_ex(&mask, &mut opened, imgproc::MORPH_OPEN, &self.kernel3, Point::new(-1, -1), 1,
-                               core::BORDER_CONSTANT, imgproc::morphology_default_border_value()?)?;
+        imgproc::morphology_ex(
+            &mask,
+            &mut opened,
+            imgproc::MORPH_OPEN,
+            &self.kernel3,
+            Point::new(-1, -1),
+            1,
+            core::BORDER_CONSTANT,
+            imgproc::morphology_default_border_value()?,
+        )?;
         let mut contours: Vector<Vector<Point>> = Vector::new();
         imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_SIMPLE, Point::new(0, 0))?;
         let mut best: Option<(f64, Vector<Point>)> = None;
         for c in contours.iter() {
             let a = imgproc::contour_area(&c, false)?;
-            if best.as_ref().is_none_or(|b| a > b.0) { best = Some((a, c)); }
+            if best.as_ref().is_none_or(|b| a > b.0) {
+                best = Some((a, c));
+            }
         }
         let Some((_, board)) = best else { return Ok(None) };
         let mut hull_small: Vector<Point> = Vector::new();
         imgproc::convex_hull(&board, &mut hull_small, false, true)?;
         let total = (small.rows() * small.cols()) as f64;
         let frac = imgproc::contour_area(&hull_small, false)? / total;
-        if frac < p.min_board_fraction { return Ok(None) }
+        if frac < p.min_board_fraction {
+            return Ok(None);
+        }
         // colour samples: board-coloured half-resolution pixels inside the hull
         let mut hull_mask = Mat::new_rows_cols_with_default(small.rows(), small.cols(), core::CV_8UC1, Scalar::all(0.0))?;
         imgproc::fill_convex_poly(&mut hull_mask, &hull_small, Scalar::all(255.0), imgproc::LINE_8, 0)?;
@@ -267,7 +359,15 @@ impl Finder {
         let samples = (0..md.len()).filter(|&i| md[i] != 0 && hd[i] != 0).map(|i| [sd[3 * i], sd[3 * i + 1], sd[3 * i + 2]]).collect();
         // back to full resolution (pixel centres scale as 2x + 0.5); the image border stays the image border
         let (sw, sh, w, h) = (small.cols(), small.rows(), bgr.cols(), bgr.rows());
-        let up = |v: i32, n: i32, full: i32| if v <= 0 { 0 } else if v >= n - 1 { full - 1 } else { 2 * v + 1 };
+        let up = |v: i32, n: i32, full: i32| {
+            if v <= 0 {
+                0
+            } else if v >= n - 1 {
+                full - 1
+            } else {
+                2 * v + 1
+            }
+        };
         let hull: Vector<Point> = hull_small.iter().map(|q| Point::new(up(q.x, sw, w), up(q.y, sh, h))).collect();
         Ok(Some((hull, samples, frac)))
     }
@@ -275,19 +375,31 @@ impl Finder {
     /// Whether a mask holds a blob of at least min_blob_area_px after the 3x3 opening.
     fn has_blob(&self, mask: &Mat) -> Result<bool, ContourError> {
         let mut opened = Mat::default();
-        imgproc::morphology_ex(mask, &mut opened, imgproc::MORPH_OPEN, &self.kernel3, Point::new(-1, -1), 1,
-                               core::BORDER_CONSTANT, imgproc::morphology_default_border_value()?)?;
+        imgproc::morphology_ex(
+            mask,
+            &mut opened,
+            imgproc::MORPH_OPEN,
+            &self.kernel3,
+            Point::new(-1, -1),
+            1,
+            core::BORDER_CONSTANT,
+            imgproc::morphology_default_border_value()?,
+        )?;
         let mut contours: Vector<Vector<Point>> = Vector::new();
         imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_SIMPLE, Point::new(0, 0))?;
         for c in contours.iter() {
-            if imgproc::contour_area(&c, false)? + imgproc::arc_length(&c, true)? / 2.0 + 1.0 >= self.params.min_blob_area_px { return Ok(true) }
+            if imgproc::contour_area(&c, false)? + imgproc::arc_length(&c, true)? / 2.0 + 1.0 >= self.params.min_blob_area_px {
+                return Ok(true);
+            }
         }
         Ok(false)
     }
 
     /// One frame: the board, the object on it and the updated board model.
     pub fn observe(&mut self, bgr: &Mat) -> Result<Observation, ContourError> {
-        if bgr.typ() != core::CV_8UC3 { return Err(ContourError::ImageType(bgr.typ())); }
+        if bgr.typ() != core::CV_8UC3 {
+            return Err(ContourError::ImageType(bgr.typ()));
+        }
         let p = self.params.clone();
         let (w, h) = (bgr.cols(), bgr.rows());
         let mut obs = Observation::default();
@@ -306,7 +418,8 @@ impl Finder {
             for i in 0..pts.len() {
                 let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
                 // hull edges that run along the image border are the view's limit, not the board's edge
-                let along_border = (a.x <= 0 && b.x <= 0) || (a.x >= w - 1 && b.x >= w - 1) || (a.y <= 0 && b.y <= 0) || (a.y >= h - 1 && b.y >= h - 1);
+                let along_border =
+                    (a.x <= 0 && b.x <= 0) || (a.x >= w - 1 && b.x >= w - 1) || (a.y <= 0 && b.y <= 0) || (a.y >= h - 1 && b.y >= h - 1);
                 if !along_border {
                     imgproc::line(&mut search, a, b, Scalar::all(0.0), 2 * p.edge_margin_px + 1, imgproc::LINE_8, 0)?;
                 }
@@ -314,13 +427,18 @@ impl Finder {
         }
         // board colour model: per-channel median of the samples
         let mut hist = [[0u64; 256]; 3];
-        for s in &samples { for c in 0..3 { hist[c][s[c] as usize] += 1; } }
+        for s in &samples {
+            for c in 0..3 {
+                hist[c][s[c] as usize] += 1;
+            }
+        }
         let n = samples.len() as u64;
         let now = [hist_median(&hist[0], n), hist_median(&hist[1], n), hist_median(&hist[2], n)];
         let bright = |m: &[f64; 3]| m[0] + m[1] + m[2];
         let model = match self.model {
-            Some(m) if (bright(&now) - bright(&m)).abs() <= p.relight_jump * bright(&m).max(1.0) =>
-                [0, 1, 2].map(|c| m[c] + p.model_alpha * (now[c] - m[c])),
+            Some(m) if (bright(&now) - bright(&m)).abs() <= p.relight_jump * bright(&m).max(1.0) => {
+                [0, 1, 2].map(|c| m[c] + p.model_alpha * (now[c] - m[c]))
+            }
             _ => now,
         };
         self.model = Some(model);
@@ -337,22 +455,38 @@ impl Finder {
             let f = fg.data_bytes_mut()?;
             let fa = faint.data_bytes_mut()?;
             for i in 0..(w * h) as usize {
-                if sm[i] == 0 { continue; }
+                if sm[i] == 0 {
+                    continue;
+                }
                 let (d0, d1, d2) = (img[3 * i] as i32 - mi[0], img[3 * i + 1] as i32 - mi[1], img[3 * i + 2] as i32 - mi[2]);
                 let d2sum = d0 * d0 + d1 * d1 + d2 * d2;
-                if d2sum > thr2 { f[i] = 255; } else if d2sum > faint2 { fa[i] = 255; }
+                if d2sum > thr2 {
+                    f[i] = 255;
+                } else if d2sum > faint2 {
+                    fa[i] = 255;
+                }
             }
         }
         let mut opened = Mat::default();
-        imgproc::morphology_ex(&fg, &mut opened, imgproc::MORPH_OPEN, &self.kernel3, Point::new(-1, -1), 1,
-                               core::BORDER_CONSTANT, imgproc::morphology_default_border_value()?)?;
+        imgproc::morphology_ex(
+            &fg,
+            &mut opened,
+            imgproc::MORPH_OPEN,
+            &self.kernel3,
+            Point::new(-1, -1),
+            1,
+            core::BORDER_CONSTANT,
+            imgproc::morphology_default_border_value()?,
+        )?;
         let mut contours: Vector<Vector<Point>> = Vector::new();
         imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_NONE, Point::new(0, 0))?;
         // a blob's area: its outer contour's area plus the half-pixel border it leaves out (about its pixel count)
         let mut blobs: Vec<(f64, Vector<Point>)> = vec![];
         for c in contours.iter() {
             let a = imgproc::contour_area(&c, false)? + imgproc::arc_length(&c, true)? / 2.0 + 1.0;
-            if a >= p.min_blob_area_px { blobs.push((a, c)); }
+            if a >= p.min_blob_area_px {
+                blobs.push((a, c));
+            }
         }
         blobs.sort_by(|a, b| b.0.total_cmp(&a.0));
         obs.blob_count = blobs.len();
@@ -379,13 +513,20 @@ impl Finder {
         obs.touches_image_border = br.x <= 0 || br.y <= 0 || br.x + br.width >= w || br.y + br.height >= h;
         let sm = search.data_bytes()?;
         obs.touches_board_edge = all.iter().any(|&(x, y)| {
-            (-1..=1).any(|dy| (-1..=1).any(|dx| {
-                let (u, v) = (x + dx, y + dy);
-                u >= 0 && v >= 0 && u < w && v < h && sm[(v * w + u) as usize] == 0
-            }))
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dx| {
+                    let (u, v) = (x + dx, y + dy);
+                    u >= 0 && v >= 0 && u < w && v < h && sm[(v * w + u) as usize] == 0
+                })
+            })
         });
-        obs.status = Some(if obs.touches_board_edge || obs.touches_image_border { Status::TouchesEdge }
-                          else if obs.blob_count > 1 { Status::SeveralBlobs } else { Status::Ok });
+        obs.status = Some(if obs.touches_board_edge || obs.touches_image_border {
+            Status::TouchesEdge
+        } else if obs.blob_count > 1 {
+            Status::SeveralBlobs
+        } else {
+            Status::Ok
+        });
         Ok(obs)
     }
 }
@@ -411,7 +552,9 @@ pub fn synthetic_board(w: i32, h: i32, board: Rect, level: f64) -> Result<Mat, o
 mod tests {
     use super::*;
 
-    fn scene(level: f64) -> Mat { synthetic_board(640, 400, Rect::new(80, 0, 480, 400), level).unwrap() }
+    fn scene(level: f64) -> Mat {
+        synthetic_board(640, 400, Rect::new(80, 0, 480, 400), level).unwrap()
+    }
 
     #[test]
     fn ros_parameters_map_and_validate() {
@@ -432,8 +575,14 @@ mod tests {
     #[test]
     fn statuses_are_the_message_constants() {
         use pincer_common::msg::pincer::ObjectObservation as O;
-        for (st, c) in [(Status::Ok, O::STATUS_OK), (Status::NoBoard, O::STATUS_NO_BOARD), (Status::NoObject, O::STATUS_NO_OBJECT),
-                        (Status::SeveralBlobs, O::STATUS_SEVERAL_BLOBS), (Status::TouchesEdge, O::STATUS_TOUCHES_EDGE), (Status::LowContrast, O::STATUS_LOW_CONTRAST)] {
+        for (st, c) in [
+            (Status::Ok, O::STATUS_OK),
+            (Status::NoBoard, O::STATUS_NO_BOARD),
+            (Status::NoObject, O::STATUS_NO_OBJECT),
+            (Status::SeveralBlobs, O::STATUS_SEVERAL_BLOBS),
+            (Status::TouchesEdge, O::STATUS_TOUCHES_EDGE),
+            (Status::LowContrast, O::STATUS_LOW_CONTRAST),
+        ] {
             assert_eq!(st as u8, c, "{}", st.name());
         }
     }

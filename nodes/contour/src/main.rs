@@ -26,11 +26,21 @@ fn main() {
 pub fn observation_msg(o: &contour::Observation, header: pincer_common::msg::Header) -> ObjectObservation {
     let st = o.status();
     ObjectObservation {
-        header, status: st as u8, status_text: st.text().to_string(), blob_count: o.blob_count as u32, area_px: o.area,
-        centroid_u: o.centroid.0, centroid_v: o.centroid.1, rect_center_u: o.rect.center.0, rect_center_v: o.rect.center.1,
-        rect_long: o.rect.long, rect_short: o.rect.short, rect_angle: o.rect.angle,
+        header,
+        status: st as u8,
+        status_text: st.text().to_string(),
+        blob_count: o.blob_count as u32,
+        area_px: o.area,
+        centroid_u: o.centroid.0,
+        centroid_v: o.centroid.1,
+        rect_center_u: o.rect.center.0,
+        rect_center_v: o.rect.center.1,
+        rect_long: o.rect.long,
+        rect_short: o.rect.short,
+        rect_angle: o.rect.angle,
         contour: o.contour.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect(),
-        board_bgr: [o.board_bgr[0] as f32, o.board_bgr[1] as f32, o.board_bgr[2] as f32], board_fraction: o.board_fraction as f32,
+        board_bgr: [o.board_bgr[0] as f32, o.board_bgr[1] as f32, o.board_bgr[2] as f32],
+        board_fraction: o.board_fraction as f32,
     }
 }
 
@@ -83,7 +93,7 @@ async fn run(cli: Cli) -> Result<()> {
                 }
             }
             _ = tick.tick() => {
-                let level = if errors > 0 { DiagnosticStatus::WARN } else if frames_n == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+                let level = if errors > 0 || frames_n == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
                 let msg = match last_status { Some(s) => s.text().to_string(), None => "no frames yet".into() };
                 let mut values = vec![("frames", frames_n.to_string()), ("errors", errors.to_string()),
                                       ("mean_ms", format!("{:.2}", if frames_n > 0 { ms_sum / frames_n as f64 } else { 0.0 }))];

@@ -10,7 +10,7 @@
 use anyhow::{anyhow, Result};
 use clap::Parser;
 use futures::StreamExt;
-use grasp_exec::planning::{choose, edge_height, far_edge_match, Choice, FailedGrasps, GripHeights};
+use grasp_exec::planning::{choose, Choice, FailedGrasps, GripHeights};
 use grasp_exec::track::{onto_long_axis, Patch, TrackOptions};
 use grasp_exec::trial::{grip_holds, median, Attempt, Reason, Stage, TrialRecord};
 use grasp_planner::{Gripper, Plan, PlannerParams, Scene, P2};
@@ -20,12 +20,15 @@ use opencv::core::{Mat, Point, Scalar, Vector as CvVector};
 use opencv::prelude::*;
 use pincer_common::image::{to_mat, Pinhole};
 use pincer_common::kinematics::Robot;
-use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal, MotionResult, PlannedGrasp,
-                                 ObjectObservation, ToolClassification, TrialAttempt, TrialEvent, TrialGoal, TrialResult};
+use pincer_common::msg::pincer::{
+    ApproachGoal, ApproachResult, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal, MotionResult, ObjectObservation,
+    PlannedGrasp, ToolClassification, TrialAttempt, TrialEvent, TrialGoal, TrialResult,
+};
 use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
 use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
+use projection::parallax::{edge_height, far_edge_match_along, Axis};
 use projection::DepthSource;
 use ros2_client::ParameterValue as P;
 use std::collections::BTreeMap;
@@ -33,7 +36,9 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 #[derive(Parser)]
-#[command(about = "The grasp trial: approach, grasp point, descend, close, force check, lift, recheck, retries with SIFT re-tracking, visual-servo fallback")]
+#[command(
+    about = "The grasp trial: approach, grasp point, descend, close, force check, lift, recheck, retries with SIFT re-tracking, visual-servo fallback"
+)]
 struct Cli {
     #[command(flatten)]
     node: NodeArgs,
@@ -58,14 +63,39 @@ struct Latest {
     goals: Vec<TrialGoal>,
 }
 
-fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) { while m.len() > n { m.pop_first(); } }
+fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) {
+    while m.len() > n {
+        m.pop_first();
+    }
+}
 
 struct Cfg {
-    board_z: f64, plane_h: f64, tcp_h: f64, heights: GripHeights, approach_h: f64, descend_speed: f64,
-    force_fraction: f64, grip_force: f64, closed_gap: f64, open_gap: f64, settle: f64, observe_frames: usize, frame_timeout: f64,
-    no_object_frames: usize, approach_timeout: f64, motion_timeout: f64, close_timeout: f64, trial_timeout: f64,
-    max_attempts: u32, default_source: String, policy: String, result_dir: PathBuf,
-    gripper: Gripper, planner: PlannerParams, parallax_shift: f64, max_object_height: f64,
+    board_z: f64,
+    plane_h: f64,
+    tcp_h: f64,
+    heights: GripHeights,
+    approach_h: f64,
+    descend_speed: f64,
+    force_fraction: f64,
+    grip_force: f64,
+    closed_gap: f64,
+    open_gap: f64,
+    settle: f64,
+    observe_frames: usize,
+    frame_timeout: f64,
+    no_object_frames: usize,
+    approach_timeout: f64,
+    motion_timeout: f64,
+    close_timeout: f64,
+    trial_timeout: f64,
+    max_attempts: u32,
+    default_source: String,
+    policy: String,
+    result_dir: PathBuf,
+    gripper: Gripper,
+    planner: PlannerParams,
+    parallax_shift: f64,
+    max_object_height: f64,
 }
 
 struct Ctx {
@@ -84,22 +114,43 @@ struct Ctx {
 }
 
 /// One camera frame's view of the object: observation, the chosen source's grasp pixel, the image.
-struct Frame { obs: ObjectObservation, pixel: Option<(f64, f64)>, tool: Option<String>, image: Option<Image>, hull: Vec<(f64, f64)> }
-
-fn has_object(o: &ObjectObservation) -> bool {
-    matches!(o.status, ObjectObservation::STATUS_OK | ObjectObservation::STATUS_SEVERAL_BLOBS | ObjectObservation::STATUS_TOUCHES_EDGE) && o.area_px > 0.0
+struct Frame {
+    obs: ObjectObservation,
+    pixel: Option<(f64, f64)>,
+    tool: Option<String>,
+    image: Option<Image>,
+    hull: Vec<(f64, f64)>,
 }
 
-fn now(c: &SimClock) -> f64 { c.now().to_sec() }
+fn has_object(o: &ObjectObservation) -> bool {
+    matches!(o.status, ObjectObservation::STATUS_OK | ObjectObservation::STATUS_SEVERAL_BLOBS | ObjectObservation::STATUS_TOUCHES_EDGE)
+        && o.area_px > 0.0
+}
 
-async fn sleep_ms(ms: u64) { tokio::time::sleep(std::time::Duration::from_millis(ms)).await }
+fn now(c: &SimClock) -> f64 {
+    c.now().to_sec()
+}
+
+async fn sleep_ms(ms: u64) {
+    tokio::time::sleep(std::time::Duration::from_millis(ms)).await
+}
 
 impl Ctx {
-    fn joints(&self) -> Option<Vec<f64>> { self.joints.get(&self.cam_chain.joint_names) }
+    fn joints(&self) -> Option<Vec<f64>> {
+        self.joints.get(&self.cam_chain.joint_names)
+    }
 
     async fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String) {
-        let _ = self.event_pub.async_publish(TrialEvent { header: header(&self.clock, "base"), trial_id: trial.into(), attempt,
-                                                          stage: stage.name().into(), message: message.clone() }).await;
+        let _ = self
+            .event_pub
+            .async_publish(TrialEvent {
+                header: header(&self.clock, "base"),
+                trial_id: trial.into(),
+                attempt,
+                stage: stage.name().into(),
+                message: message.clone(),
+            })
+            .await;
         self.log.info(format!("trial {trial} attempt {attempt}: {} {message}", stage.name()));
     }
 
@@ -107,8 +158,12 @@ impl Ctx {
     async fn wait_for<T>(&self, timeout: f64, mut f: impl FnMut(&mut Latest) -> Option<T>) -> Option<T> {
         let t0 = now(&self.clock);
         loop {
-            if let Some(v) = f(&mut self.latest.lock().unwrap()) { return Some(v) }
-            if now(&self.clock) - t0 > timeout { return None }
+            if let Some(v) = f(&mut self.latest.lock().unwrap()) {
+                return Some(v);
+            }
+            if now(&self.clock) - t0 > timeout {
+                return None;
+            }
             sleep_ms(10).await;
         }
     }
@@ -121,9 +176,14 @@ impl Ctx {
         self.wait_for(self.cfg.settle + self.cfg.frame_timeout, |l| {
             for (t, obs) in l.obs.range(after..) {
                 let image = l.images.get(t).cloned();
-                if want_image && image.is_none() { continue }
-                let hull: Vec<(f64, f64)> = l.hulls.get(t).map(|h| h.polygon.points.iter().map(|q| (q.x as f64, q.y as f64)).collect()).unwrap_or_default();
-                if source.is_none() || !has_object(obs) { return Some(Frame { obs: obs.clone(), pixel: None, tool: None, image, hull }) }
+                if want_image && image.is_none() {
+                    continue;
+                }
+                let hull: Vec<(f64, f64)> =
+                    l.hulls.get(t).map(|h| h.polygon.points.iter().map(|q| (q.x as f64, q.y as f64)).collect()).unwrap_or_default();
+                if source.is_none() || !has_object(obs) {
+                    return Some(Frame { obs: obs.clone(), pixel: None, tool: None, image, hull });
+                }
                 let (pixel, tool) = match source {
                     Some("tool_id") => match l.tools.get(t) {
                         // the washer's region is its ring: a parallel gripper holds it by the rim, the jaws closing
@@ -139,15 +199,30 @@ impl Ctx {
                         None => (None, None),
                     },
                 };
-                if let Some(pixel) = pixel { return Some(Frame { obs: obs.clone(), pixel, tool, image, hull }) }
+                if let Some(pixel) = pixel {
+                    return Some(Frame { obs: obs.clone(), pixel, tool, image, hull });
+                }
             }
             None
-        }).await
+        })
+        .await
     }
 
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
-        let goal = MotionGoal { header: header(&self.clock, "base"), id: 0, tip: tip.into(), pose: to_pose(pose), straight_line: straight, max_speed: speed, check_only };
-        self.motion.request(goal, self.cfg.motion_timeout).await.unwrap_or(MotionResult { outcome: "failed".into(), message: format!("no answer from motion within {:.0} s (or the goal could not be published)", self.cfg.motion_timeout), ..Default::default() })
+        let goal = MotionGoal {
+            header: header(&self.clock, "base"),
+            id: 0,
+            tip: tip.into(),
+            pose: to_pose(pose),
+            straight_line: straight,
+            max_speed: speed,
+            check_only,
+        };
+        self.motion.request(goal, self.cfg.motion_timeout).await.unwrap_or(MotionResult {
+            outcome: "failed".into(),
+            message: format!("no answer from motion within {:.0} s (or the goal could not be published)", self.cfg.motion_timeout),
+            ..Default::default()
+        })
     }
 
     /// Commands the gripper (`force_limit` N, 0 = the gripper's maximum) and waits (sim time) until the fingers
@@ -156,53 +231,97 @@ impl Ctx {
         let _ = self.gripper_pub.async_publish(GripperCommand { header: header(&self.clock, "right_gripper"), position: opening, force_limit }).await;
         let t0 = now(&self.clock);
         let clock = self.clock.clone();
-        self.wait_for(self.cfg.close_timeout, |l| l.gripper.as_ref().filter(|g| now(&clock) - t0 > 0.3 && !g.moving && g.header.stamp.to_sec() > t0 + 0.25).cloned()).await
-            .or_else(|| self.latest.lock().unwrap().gripper.clone())
+        self.wait_for(self.cfg.close_timeout, |l| {
+            l.gripper.as_ref().filter(|g| now(&clock) - t0 > 0.3 && !g.moving && g.header.stamp.to_sec() > t0 + 0.25).cloned()
+        })
+        .await
+        .or_else(|| self.latest.lock().unwrap().gripper.clone())
     }
 
-    async fn approach(&self) -> Option<ApproachResult> {
+    /// An approach, told the object's height (NaN: unknown) so that its first step is scaled for the top.
+    async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
         self.latest.lock().unwrap().approach.clear();
-        let g = ApproachGoal { header: header(&self.clock, "base"), policy: self.cfg.policy.clone(), max_steps: 0, use_marker: true };
-        if self.approach_pub.async_publish(g).await.is_err() { return None }
+        let g = ApproachGoal { header: header(&self.clock, "base"), policy: self.cfg.policy.clone(), max_steps: 0, use_marker: true, object_height };
+        if self.approach_pub.async_publish(g).await.is_err() {
+            return None;
+        }
         self.wait_for(self.cfg.approach_timeout, |l| l.approach.pop()).await
     }
 
-    fn camera(&self) -> Option<Isometry3<f64>> { self.joints().map(|q| self.cam_chain.fk(&q)) }
+    fn camera(&self) -> Option<Isometry3<f64>> {
+        self.joints().map(|q| self.cam_chain.fk(&q))
+    }
 
     /// Publishes a plan (for inspection and projection's debug image): its grasps on the plane `z`, the chosen one.
     async fn publish_plan(&self, trial: &str, attempt: u32, f: &Frame, pl: &Plan, z: f64, chosen: Option<usize>, height: (f64, f64)) {
-        let grasps = pl.grasps.iter().map(|g| PlannedGrasp { x: g.center[0], y: g.center[1], z, closing_angle: g.angle, gripper_yaw: g.gripper_yaw(),
-                                                             width: g.width, score: g.score, reason: g.reason.clone() }).collect();
+        let grasps = pl
+            .grasps
+            .iter()
+            .map(|g| PlannedGrasp {
+                x: g.center[0],
+                y: g.center[1],
+                z,
+                closing_angle: g.angle,
+                gripper_yaw: g.gripper_yaw(),
+                width: g.width,
+                score: g.score,
+                reason: g.reason.clone(),
+            })
+            .collect();
         let header = pincer_common::msg::Header { stamp: f.obs.header.stamp.clone(), frame_id: "base".into() };
-        let _ = self.plan_pub.async_publish(GraspPlan { header, trial_id: trial.into(), attempt, chosen: chosen.map(|c| c as i32).unwrap_or(-1),
-                                                        object_height: height.0, object_height_sigma: height.1, jaw_opening: self.cfg.gripper.open_gap, finger_width: self.cfg.gripper.finger_width,
-                                                        finger_thickness: self.cfg.gripper.finger_thickness, summary: pl.summary(), grasps }).await;
+        let _ = self
+            .plan_pub
+            .async_publish(GraspPlan {
+                header,
+                trial_id: trial.into(),
+                attempt,
+                chosen: chosen.map(|c| c as i32).unwrap_or(-1),
+                object_height: height.0,
+                object_height_sigma: height.1,
+                jaw_opening: self.cfg.gripper.open_gap,
+                finger_width: self.cfg.gripper.finger_width,
+                finger_thickness: self.cfg.gripper.finger_thickness,
+                summary: pl.summary(),
+                grasps,
+            })
+            .await;
     }
 
     /// The object's height above the board from motion parallax, with its one-sigma uncertainty: the camera
-    /// moves `parallax_shift` m along its image x (height and orientation kept), away from the side of the
-    /// image the object is on (towards it when the object would leave the view), and the object's far edge
-    /// (see [`far_edge_match`]) is triangulated from the two views with their FK poses. Returns the estimate
-    /// (None when unmeasured: no shift asked, the move failed, the object left the view or touches an edge,
-    /// or the height falls outside [-1 cm, max_object_height]) and the newest frame.
+    /// moves `parallax_shift` m along its image u or v, whichever crosses the outline's long side (height and
+    /// orientation kept), away from the side of the image the object is on (towards it when the object would
+    /// leave the view), and the top's edge (see [`far_edge_match_along`]) is triangulated from the two views
+    /// with their FK poses. Returns the estimate (None when unmeasured: no shift asked, the move failed, the
+    /// object left the view or touches an edge, or the height falls outside [-1 cm, max_object_height]) and
+    /// the newest frame.
     async fn parallax(&self, first: &Frame, k: &Pinhole, cam: &Isometry3<f64>) -> (Option<(f64, f64)>, Frame) {
         let c = &self.cfg;
         let none = |f: Frame| (None, f);
         let same = |f: &Frame| Frame { obs: f.obs.clone(), pixel: f.pixel, tool: f.tool.clone(), image: None, hull: f.hull.clone() };
         let ok = |f: &Frame| has_object(&f.obs) && f.obs.status == ObjectObservation::STATUS_OK;
-        if c.parallax_shift <= 0.0 || !ok(first) { return none(same(first)) }
+        if c.parallax_shift <= 0.0 || !ok(first) {
+            return none(same(first));
+        }
         let outline = |f: &Frame| f.obs.contour.iter().map(|p| (p.x as f64, p.y as f64)).collect::<Vec<_>>();
         let a = outline(first);
-        let side = if first.obs.centroid_u >= k.cx { 1.0 } else { -1.0 };
+        // across the outline's long side, so that its long edges are steep to the move
+        let axis = Axis::across(first.obs.rect_angle);
+        let (along, centre, extent, cam_axis) = match axis {
+            Axis::U => ((|p: &(f64, f64)| p.0) as fn(&(f64, f64)) -> f64, first.obs.centroid_u - k.cx, k.width as f64, Vector3::x()),
+            Axis::V => ((|p: &(f64, f64)| p.1) as fn(&(f64, f64)) -> f64, first.obs.centroid_v - k.cy, k.height as f64, Vector3::y()),
+        };
+        let side = if centre >= 0.0 { 1.0 } else { -1.0 };
         // the image moves by about f T / Z: outward unless the far edge would leave the view
         let depth = (cam.translation.vector.z - c.board_z).max(0.05);
         let moves = k.fx * c.parallax_shift / depth;
-        let far = a.iter().map(|p| side * p.0).fold(f64::NEG_INFINITY, f64::max) * side;
-        let outward = if side > 0.0 { far + moves < k.width as f64 - 8.0 } else { far - moves > 8.0 };
+        let far = a.iter().map(|p| side * along(p)).fold(f64::NEG_INFINITY, f64::max) * side;
+        let outward = if side > 0.0 { far + moves < extent - 8.0 } else { far - moves > 8.0 };
         let image_dir = if outward { side } else { -side };
-        // the camera's +x moves the image towards -u
-        let shifted = Isometry3::from_parts((cam.translation.vector - cam.rotation * Vector3::x() * (image_dir * c.parallax_shift)).into(), cam.rotation);
-        if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED { return none(same(first)) }
+        // the camera's +x (+y) moves the image towards -u (-v)
+        let shifted = Isometry3::from_parts((cam.translation.vector - cam.rotation * cam_axis * (image_dir * c.parallax_shift)).into(), cam.rotation);
+        if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED {
+            return none(same(first));
+        }
         // a frame taken while the arm still settles would pair an image with the wrong pose: the pose before
         // and after the frame must agree within 0.2 mm
         let mut got = None;
@@ -211,20 +330,27 @@ impl Ctx {
             let Some(f) = self.frame(None, false).await else { return none(same(first)) };
             let after = self.camera();
             match (before, after) {
-                (Some(p), Some(q)) if (p.translation.vector - q.translation.vector).norm() < 2e-4 => { got = Some((f, q)); break }
+                (Some(p), Some(q)) if (p.translation.vector - q.translation.vector).norm() < 2e-4 => {
+                    got = Some((f, q));
+                    break;
+                }
                 _ => got = None,
             }
         }
         let Some((after, cam2)) = got else { return none(same(first)) };
-        if !ok(&after) { return none(after) }
-        let m = far_edge_match(&a, &outline(&after), side, k.cx);
+        if !ok(&after) {
+            return none(after);
+        }
+        let m = far_edge_match_along(&a, &outline(&after), (k.cx, k.cy), axis);
         let est = m.as_ref().and_then(|m| edge_height(k, cam, &cam2, m, c.board_z, 0.3));
         let h = est.filter(|(h, _)| *h >= -0.01 && *h <= c.max_object_height);
-        self.log.info(format!("parallax: camera moved {:.1} mm, far edge {} over {} rows: height {}",
-                              (cam2.translation.vector - cam.translation.vector).norm() * 1e3,
-                              m.map(|m| format!("{:.1} px (spread {:.1})", m.b.0 - m.a.0, m.spread)).unwrap_or_else(|| "unmatched".into()),
-                              m.map(|m| m.rows).unwrap_or(0),
-                              h.map(|(h, s)| format!("{:.1} +- {:.1} mm", h * 1e3, s * 1e3)).unwrap_or_else(|| "not measured".into())));
+        self.log.info(format!(
+            "parallax: camera moved {:.1} mm along image {axis:?}, top edge {} over {} rows: height {}",
+            (cam2.translation.vector - cam.translation.vector).norm() * 1e3,
+            m.map(|m| format!("{:.1} px (spread {:.1})", (m.b.0 - m.a.0).hypot(m.b.1 - m.a.1), m.spread)).unwrap_or_else(|| "unmatched".into()),
+            m.map(|m| m.rows).unwrap_or(0),
+            h.map(|(h, s)| format!("{:.1} +- {:.1} mm", h * 1e3, s * 1e3)).unwrap_or_else(|| "not measured".into())
+        ));
         (h.map(|(h, s)| (h.max(0.0), s)), after)
     }
 
@@ -234,7 +360,9 @@ impl Ctx {
     }
 }
 
-fn header(c: &SimClock, frame: &str) -> pincer_common::msg::Header { pincer_common::msg::Header { stamp: c.now(), frame_id: frame.into() } }
+fn header(c: &SimClock, frame: &str) -> pincer_common::msg::Header {
+    pincer_common::msg::Header { stamp: c.now(), frame_id: frame.into() }
+}
 
 fn rect_of(o: &ObjectObservation) -> contour::RotRect {
     contour::RotRect { center: (o.rect_center_u, o.rect_center_v), long: o.rect_long, short: o.rect_short, angle: o.rect_angle }
@@ -257,25 +385,56 @@ fn object_mask(o: &ObjectObservation, w: i32, h: i32) -> opencv::Result<Mat> {
 fn nearest_equivalent(yaw: f64, reference: f64) -> f64 {
     let pi = std::f64::consts::PI;
     let mut y = yaw;
-    while y - reference > pi / 2.0 { y -= pi }
-    while y - reference < -pi / 2.0 { y += pi }
+    while y - reference > pi / 2.0 {
+        y -= pi
+    }
+    while y - reference < -pi / 2.0 {
+        y += pi
+    }
     y
 }
 
-struct Target { position: Vector3<f64>, yaw: f64, width: f64, center: P2, angle: f64, centroid: P2, rank: usize }
+struct Target {
+    position: Vector3<f64>,
+    yaw: f64,
+    width: f64,
+    center: P2,
+    angle: f64,
+    centroid: P2,
+    rank: usize,
+}
 
 /// Why an observation gave no target: try again (no frame, no pixel), or end the trial.
-enum NoTarget { Retry(String), NoGrasp(String), Exhausted(String) }
+enum NoTarget {
+    Retry(String),
+    NoGrasp(String),
+    Exhausted(String),
+}
 
 /// Image pixels onto the horizontal plane `plane_z` of the base frame (x, y); None when a ray misses it.
 fn on_plane(k: &Pinhole, cam: &Isometry3<f64>, px: impl Iterator<Item = (f64, f64)>, plane_z: f64) -> Option<Vec<P2>> {
-    px.map(|(u, v)| projection::depth_on_plane(k, cam, u, v, plane_z).ok().map(|z| { let p = projection::to_base(k, cam, u, v, z); [p.x, p.y] })).collect()
+    px.map(|(u, v)| {
+        projection::depth_on_plane(k, cam, u, v, plane_z).ok().map(|z| {
+            let p = projection::to_base(k, cam, u, v, z);
+            [p.x, p.y]
+        })
+    })
+    .collect()
 }
 
 /// The planner's view of one frame: the object's outline and the board hull on their planes, the priors.
-fn plan_frame(k: &Pinhole, cam: &Isometry3<f64>, f: &Frame, object_z: f64, board_z: f64, priors: &[(f64, f64)], gripper: &Gripper,
-              params: &PlannerParams) -> Result<Plan, String> {
-    let object = on_plane(k, cam, f.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)), object_z).ok_or("the outline does not project onto the board")?;
+fn plan_frame(
+    k: &Pinhole,
+    cam: &Isometry3<f64>,
+    f: &Frame,
+    object_z: f64,
+    board_z: f64,
+    priors: &[(f64, f64)],
+    gripper: &Gripper,
+    params: &PlannerParams,
+) -> Result<Plan, String> {
+    let object =
+        on_plane(k, cam, f.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)), object_z).ok_or("the outline does not project onto the board")?;
     // the hull is clipped by the image border: only a hull that lies inside the image bounds the fingers
     let (w, h) = (k.width as f64, k.height as f64);
     let clipped = f.hull.iter().any(|&(u, v)| u <= 1.0 || v <= 1.0 || u >= w - 2.0 || v >= h - 2.0);
@@ -345,34 +504,78 @@ async fn run(cli: Cli) -> Result<()> {
     let robot = Robot::from_file(&PathBuf::from(p.string("urdf")))?;
     let cam_chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;
     let default_source = p.string("default_grasp_source");
-    if default_source != "grasp_point" && default_source != "tool_id" { anyhow::bail!("default_grasp_source must be grasp_point or tool_id, got '{default_source}'") }
+    if default_source != "grasp_point" && default_source != "tool_id" {
+        anyhow::bail!("default_grasp_source must be grasp_point or tool_id, got '{default_source}'")
+    }
     let max_attempts = p.i64("max_attempts");
-    if !(1..=20).contains(&max_attempts) { anyhow::bail!("max_attempts must be 1..20, got {max_attempts}") }
+    if !(1..=20).contains(&max_attempts) {
+        anyhow::bail!("max_attempts must be 1..20, got {max_attempts}")
+    }
     let grip_force = p.f64("grip_force_n");
-    if !(grip_force > 0.0 && grip_force.is_finite()) { anyhow::bail!("grip_force_n must be a positive force in N, got {grip_force}") }
+    if !(grip_force > 0.0 && grip_force.is_finite()) {
+        anyhow::bail!("grip_force_n must be a positive force in N, got {grip_force}")
+    }
     let cfg = Cfg {
-        board_z: p.f64("board_plane_z"), plane_h: p.f64("grasp_height"), tcp_h: p.f64("tcp_grasp_height"), 
-        heights: GripHeights { grasp: p.f64("tcp_grasp_height"), pregrasp: p.f64("pregrasp_height"), lift: p.f64("lift_height"),
-                               finger_above_tcp: p.f64("finger_above_tcp_m"), tip_below_tcp: p.f64("fingertip_below_tcp_m"),
-                               clearance: p.f64("top_clearance_m") },
-        approach_h: p.f64("approach_height"), descend_speed: p.f64("descend_speed"), force_fraction: p.f64("force_fraction"),
+        board_z: p.f64("board_plane_z"),
+        plane_h: p.f64("grasp_height"),
+        tcp_h: p.f64("tcp_grasp_height"),
+        heights: GripHeights {
+            grasp: p.f64("tcp_grasp_height"),
+            pregrasp: p.f64("pregrasp_height"),
+            lift: p.f64("lift_height"),
+            finger_above_tcp: p.f64("finger_above_tcp_m"),
+            tip_below_tcp: p.f64("fingertip_below_tcp_m"),
+            clearance: p.f64("top_clearance_m"),
+        },
+        approach_h: p.f64("approach_height"),
+        descend_speed: p.f64("descend_speed"),
+        force_fraction: p.f64("force_fraction"),
         grip_force,
-        closed_gap: p.f64("closed_gap_m"), open_gap: p.f64("open_gap_m"), settle: p.f64("settle_s"), observe_frames: p.i64("observe_frames").max(1) as usize,
-        frame_timeout: p.f64("frame_timeout_s"), no_object_frames: p.i64("no_object_frames").max(1) as usize, approach_timeout: p.f64("approach_timeout_s"),
-        motion_timeout: p.f64("motion_timeout_s"), close_timeout: p.f64("close_timeout_s"), trial_timeout: p.f64("trial_timeout_s"),
-        max_attempts: max_attempts as u32, default_source, policy: p.string("approach_policy"), result_dir: PathBuf::from(p.string("result_dir")),
-        gripper: Gripper { open_gap: p.f64("open_gap_m"), margin: p.f64("grasp_margin_m"), finger_width: p.f64("finger_width_m"),
-                           finger_thickness: p.f64("finger_thickness_m"), friction_cone_deg: p.f64("friction_cone_deg") },
-        planner: PlannerParams::default(), parallax_shift: p.f64("parallax_shift_m"), max_object_height: p.f64("max_object_height"),
+        closed_gap: p.f64("closed_gap_m"),
+        open_gap: p.f64("open_gap_m"),
+        settle: p.f64("settle_s"),
+        observe_frames: p.i64("observe_frames").max(1) as usize,
+        frame_timeout: p.f64("frame_timeout_s"),
+        no_object_frames: p.i64("no_object_frames").max(1) as usize,
+        approach_timeout: p.f64("approach_timeout_s"),
+        motion_timeout: p.f64("motion_timeout_s"),
+        close_timeout: p.f64("close_timeout_s"),
+        trial_timeout: p.f64("trial_timeout_s"),
+        max_attempts: max_attempts as u32,
+        default_source,
+        policy: p.string("approach_policy"),
+        result_dir: PathBuf::from(p.string("result_dir")),
+        gripper: Gripper {
+            open_gap: p.f64("open_gap_m"),
+            margin: p.f64("grasp_margin_m"),
+            finger_width: p.f64("finger_width_m"),
+            finger_thickness: p.f64("finger_thickness_m"),
+            friction_cone_deg: p.f64("friction_cone_deg"),
+        },
+        planner: PlannerParams::default(),
+        parallax_shift: p.f64("parallax_shift_m"),
+        max_object_height: p.f64("max_object_height"),
     };
     // the planner checks its gripper: a bad one is refused here, not at the first trial
-    grasp_planner::plan(&Scene { object: grasp_planner::shapes::rect([0.0, 0.0], 0.02, 0.01, 0.0), ..Default::default() }, &cfg.gripper, &cfg.planner)
-        .map_err(|e| anyhow!("grasp planner settings: {e}"))?;
-    if !(cfg.parallax_shift >= 0.0 && cfg.parallax_shift <= 0.1) { anyhow::bail!("parallax_shift_m must be in [0, 0.1], got {}", cfg.parallax_shift) }
+    grasp_planner::plan(
+        &Scene { object: grasp_planner::shapes::rect([0.0, 0.0], 0.02, 0.01, 0.0), ..Default::default() },
+        &cfg.gripper,
+        &cfg.planner,
+    )
+    .map_err(|e| anyhow!("grasp planner settings: {e}"))?;
+    if !(cfg.parallax_shift >= 0.0 && cfg.parallax_shift <= 0.1) {
+        anyhow::bail!("parallax_shift_m must be in [0, 0.1], got {}", cfg.parallax_shift)
+    }
     let contrast = p.f64("track_contrast");
-    if !(contrast > 0.0 && contrast < 1.0) { anyhow::bail!("track_contrast must be in (0, 1), got {contrast}") }
-    let track = TrackOptions { half_window: p.i64("track_half_window_px") as i32, min_inliers: p.i64("track_min_inliers") as usize,
-                                contrast, ..TrackOptions::default() };
+    if !(contrast > 0.0 && contrast < 1.0) {
+        anyhow::bail!("track_contrast must be in (0, 1), got {contrast}")
+    }
+    let track = TrackOptions {
+        half_window: p.i64("track_half_window_px") as i32,
+        min_inliers: p.i64("track_min_inliers") as usize,
+        contrast,
+        ..TrackOptions::default()
+    };
     let latest = Arc::new(Mutex::new(Latest::default()));
     macro_rules! sub {
         ($ty:ty, $topic:expr, $q:expr, |$l:ident, $m:ident| $body:expr) => {{
@@ -381,17 +584,37 @@ async fn run(cli: Cli) -> Result<()> {
             tokio::spawn(async move {
                 let st = s.async_stream();
                 futures::pin_mut!(st);
-                while let Some(m) = st.next().await { if let Ok(($m, _)) = m { let mut $l = l2.lock().unwrap(); $body; } }
+                while let Some(m) = st.next().await {
+                    if let Ok(($m, _)) = m {
+                        let mut $l = l2.lock().unwrap();
+                        $body;
+                    }
+                }
             });
         }};
     }
     let joints = JointCache::subscribe(&mut n, &p.string("joint_states_topic"))?;
-    sub!(ObjectObservation, "observation_topic", qos::reliable(10), |l, m| { l.obs.insert(m.header.stamp.to_nanos(), m); keep(&mut l.obs, KEEP) });
-    sub!(GraspCandidates, "candidates_topic", qos::reliable(10), |l, m| { l.cands.insert(m.header.stamp.to_nanos(), m); keep(&mut l.cands, KEEP) });
-    sub!(ToolClassification, "tool_topic", qos::reliable(10), |l, m| { l.tools.insert(m.header.stamp.to_nanos(), m); keep(&mut l.tools, KEEP) });
-    sub!(Image, "image_topic", qos::sensor(3), |l, m| { l.images.insert(m.header.stamp.to_nanos(), m); keep(&mut l.images, 5) });
+    sub!(ObjectObservation, "observation_topic", qos::reliable(10), |l, m| {
+        l.obs.insert(m.header.stamp.to_nanos(), m);
+        keep(&mut l.obs, KEEP)
+    });
+    sub!(GraspCandidates, "candidates_topic", qos::reliable(10), |l, m| {
+        l.cands.insert(m.header.stamp.to_nanos(), m);
+        keep(&mut l.cands, KEEP)
+    });
+    sub!(ToolClassification, "tool_topic", qos::reliable(10), |l, m| {
+        l.tools.insert(m.header.stamp.to_nanos(), m);
+        keep(&mut l.tools, KEEP)
+    });
+    sub!(Image, "image_topic", qos::sensor(3), |l, m| {
+        l.images.insert(m.header.stamp.to_nanos(), m);
+        keep(&mut l.images, 5)
+    });
     sub!(CameraInfo, "camera_info_topic", qos::sensor(5), |l, m| l.info = Some(m));
-    sub!(PolygonStamped, "workspace_topic", qos::reliable(10), |l, m| { l.hulls.insert(m.header.stamp.to_nanos(), m); keep(&mut l.hulls, KEEP) });
+    sub!(PolygonStamped, "workspace_topic", qos::reliable(10), |l, m| {
+        l.hulls.insert(m.header.stamp.to_nanos(), m);
+        keep(&mut l.hulls, KEEP)
+    });
     sub!(GripperState, "gripper_state_topic", qos::reliable(10), |l, m| l.gripper = Some(m));
     sub!(ApproachResult, "approach_result_topic", qos::reliable(10), |l, m| l.approach.push(m));
     sub!(TrialGoal, "goal_topic", qos::reliable(10), |l, m| l.goals.push(m));
@@ -403,8 +626,20 @@ async fn run(cli: Cli) -> Result<()> {
     let result_pub = n.publisher::<TrialResult>(&p.string("result_topic"), TrialResult::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
-    let ctx = Ctx { cam_chain, joints, latest: latest.clone(), clock: n.clock.clone(), cfg, track, motion, approach_pub, gripper_pub, event_pub,
-                    plan_pub, log: n.log.clone() };
+    let ctx = Ctx {
+        cam_chain,
+        joints,
+        latest: latest.clone(),
+        clock: n.clock.clone(),
+        cfg,
+        track,
+        motion,
+        approach_pub,
+        gripper_pub,
+        event_pub,
+        plan_pub,
+        log: n.log.clone(),
+    };
     n.log.info(format!("grasp_exec up: trial goals on {}, results in {}", p.string("goal_topic"), ctx.cfg.result_dir.display()));
     let (mut trials, mut grasped) = (0u64, 0u64);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
@@ -434,7 +669,14 @@ async fn run(cli: Cli) -> Result<()> {
             let trial = run_trial(&ctx, &mut rec, &source, attempts);
             let timeout = ctx.cfg.trial_timeout;
             let clock = ctx.clock.clone();
-            let watchdog = async move { loop { sleep_ms(100).await; if now(&clock) - t0 > timeout { break } } };
+            let watchdog = async move {
+                loop {
+                    sleep_ms(100).await;
+                    if now(&clock) - t0 > timeout {
+                        break;
+                    }
+                }
+            };
             tokio::select! {
                 r = trial => { let (reason, msg) = r; rec.reason = reason; rec.message = msg; }
                 _ = watchdog => { rec.reason = Reason::Timeout; rec.message = format!("the trial took more than {timeout:.0} s of sim time"); }
@@ -444,22 +686,52 @@ async fn run(cli: Cli) -> Result<()> {
         rec.success = rec.reason == Reason::Grasped;
         rec.sim_seconds = now(&ctx.clock) - t0;
         trials += 1;
-        if rec.success { grasped += 1; }
-        ctx.event(&id, rec.attempts.len() as u32, Stage::Done, format!("{} after {} attempts ({})", rec.reason.name(), rec.attempts.len(), rec.message)).await;
+        if rec.success {
+            grasped += 1;
+        }
+        ctx.event(
+            &id,
+            rec.attempts.len() as u32,
+            Stage::Done,
+            format!("{} after {} attempts ({})", rec.reason.name(), rec.attempts.len(), rec.message),
+        )
+        .await;
         let path = ctx.cfg.result_dir.join(format!("{id}.json"));
-        if let Err(e) = serde_json::to_string_pretty(&rec).map_err(anyhow::Error::from).and_then(|s| std::fs::write(&path, s).map_err(anyhow::Error::from)) {
+        if let Err(e) =
+            serde_json::to_string_pretty(&rec).map_err(anyhow::Error::from).and_then(|s| std::fs::write(&path, s).map_err(anyhow::Error::from))
+        {
             n.log.error(format!("could not write {}: {e}", path.display()));
         }
         let totals = rec.stage_totals();
         let msg = TrialResult {
-            header: n.header("base"), trial_id: id.clone(), success: rec.success, reason: rec.reason.name().into(), message: rec.message.clone(),
-            attempts: rec.attempts.len() as u32, used_fallback: rec.used_fallback,
-            attempt_log: rec.attempts.iter().map(|a| TrialAttempt { attempt: a.attempt, pixel_source: a.pixel_source.clone(), outcome: a.outcome.clone(),
-                message: a.message.clone(), position: PointMsg { x: a.position[0], y: a.position[1], z: a.position[2] }, yaw: a.yaw,
-                force_closed: a.force_closed, force_lifted: a.force_lifted }).collect(),
-            stage_names: totals.iter().map(|s| s.0.clone()).collect(), stage_seconds: totals.iter().map(|s| s.1).collect(),
-            sim_seconds: rec.sim_seconds, grasp_source: rec.grasp_source.clone(), tool: rec.tool.clone(),
-            object_height: rec.object_height, object_height_sigma: rec.object_height_sigma,
+            header: n.header("base"),
+            trial_id: id.clone(),
+            success: rec.success,
+            reason: rec.reason.name().into(),
+            message: rec.message.clone(),
+            attempts: rec.attempts.len() as u32,
+            used_fallback: rec.used_fallback,
+            attempt_log: rec
+                .attempts
+                .iter()
+                .map(|a| TrialAttempt {
+                    attempt: a.attempt,
+                    pixel_source: a.pixel_source.clone(),
+                    outcome: a.outcome.clone(),
+                    message: a.message.clone(),
+                    position: PointMsg { x: a.position[0], y: a.position[1], z: a.position[2] },
+                    yaw: a.yaw,
+                    force_closed: a.force_closed,
+                    force_lifted: a.force_lifted,
+                })
+                .collect(),
+            stage_names: totals.iter().map(|s| s.0.clone()).collect(),
+            stage_seconds: totals.iter().map(|s| s.1).collect(),
+            sim_seconds: rec.sim_seconds,
+            grasp_source: rec.grasp_source.clone(),
+            tool: rec.tool.clone(),
+            object_height: rec.object_height,
+            object_height_sigma: rec.object_height_sigma,
         };
         let _ = result_pub.async_publish(msg).await;
     }
@@ -468,7 +740,9 @@ async fn run(cli: Cli) -> Result<()> {
 }
 
 /// Times stages into the record.
-struct Stages { current: Option<(Stage, f64)> }
+struct Stages {
+    current: Option<(Stage, f64)>,
+}
 impl Stages {
     async fn enter(&mut self, ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, stage: Stage, msg: String) {
         self.close(ctx, rec);
@@ -476,7 +750,9 @@ impl Stages {
         ctx.event(&rec.trial_id, attempt, stage, msg).await;
     }
     fn close(&mut self, ctx: &Ctx, rec: &mut TrialRecord) {
-        if let Some((s, t)) = self.current.take() { rec.stages.push((s.name().into(), now(&ctx.clock) - t)); }
+        if let Some((s, t)) = self.current.take() {
+            rec.stages.push((s.name().into(), now(&ctx.clock) - t));
+        }
     }
 }
 
@@ -493,19 +769,34 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     // ---- check_reach: is there an object, and can the camera and the gripper get to it
     st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
     // a new trial has no plan yet: an empty one clears the last trial's from the debug image
-    let _ = ctx.plan_pub.async_publish(GraspPlan { header: header(&ctx.clock, "base"), trial_id: rec.trial_id.clone(), chosen: -1,
-                                                   object_height: f64::NAN, object_height_sigma: f64::NAN, summary: "planning".into(), ..Default::default() }).await;
+    let _ = ctx
+        .plan_pub
+        .async_publish(GraspPlan {
+            header: header(&ctx.clock, "base"),
+            trial_id: rec.trial_id.clone(),
+            chosen: -1,
+            object_height: f64::NAN,
+            object_height_sigma: f64::NAN,
+            summary: "planning".into(),
+            ..Default::default()
+        })
+        .await;
     ctx.gripper(c.open_gap, 0.0).await;
     let mut seen = None;
     let mut last_status = String::new();
     for _ in 0..c.no_object_frames {
         match ctx.frame(None, false).await {
             None => return (Reason::Timeout, "no camera frames".into()),
-            Some(f) if has_object(&f.obs) => { seen = Some(f); break }
+            Some(f) if has_object(&f.obs) => {
+                seen = Some(f);
+                break;
+            }
             Some(f) => last_status = f.obs.status_text,
         }
     }
-    let Some(first) = seen else { return (Reason::NoObject, format!("no object on the board in {} frames (contour: {last_status})", c.no_object_frames)) };
+    let Some(first) = seen else {
+        return (Reason::NoObject, format!("no object on the board in {} frames (contour: {last_status})", c.no_object_frames));
+    };
     let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
         return (Reason::Error, "no calibrated camera_info or joint states".into());
     };
@@ -516,10 +807,14 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     let o = g0.pose.translation.vector;
     let view = look_down(Vector3::new(o.x, o.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
     let r = ctx.motion("right_hand_camera_optical", &view, false, 0.0, true).await;
-    if r.outcome != "reachable" { return (Reason::OutOfReach, format!("the camera cannot look down on the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message)) }
+    if r.outcome != "reachable" {
+        return (Reason::OutOfReach, format!("the camera cannot look down on the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message));
+    }
     let grasp = look_down(Vector3::new(o.x, o.y, c.board_z + c.tcp_h), g0.yaw);
     let r = ctx.motion("right_gripper", &grasp, false, 0.0, true).await;
-    if r.outcome != "reachable" { return (Reason::OutOfReach, format!("the gripper cannot reach the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message)) }
+    if r.outcome != "reachable" {
+        return (Reason::OutOfReach, format!("the gripper cannot reach the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message));
+    }
     // the object's height from a sideways camera move, then: can any grasp fit it at all (no margin)?
     let (est, latest) = ctx.parallax(&first, &k, &cam).await;
     let height = est.map(|e| e.0);
@@ -532,7 +827,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
             match plan_frame(&k, &cam, &latest, object_z, c.board_z, &[], &loose, &c.planner) {
                 Ok(pl) if pl.grasps.is_empty() => {
                     ctx.publish_plan(&rec.trial_id, 0, &latest, &pl, object_z, None, (rec.object_height, rec.object_height_sigma)).await;
-                    return (Reason::NoGrasp, pl.summary())
+                    return (Reason::NoGrasp, pl.summary());
                 }
                 Ok(_) => {}
                 Err(e) => return (Reason::Error, format!("grasp planner: {e}")),
@@ -546,7 +841,9 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     let mut tried: Option<(P2, P2, f64)> = None;
     for attempt in 1..=max_attempts + 1 {
         // the previous attempt's grasp failed (a success returns): remembered where the object lay
-        if let Some((centroid, center, angle)) = tried.take() { failed.record(centroid, center, angle); }
+        if let Some((centroid, center, angle)) = tried.take() {
+            failed.record(centroid, center, angle);
+        }
         let fallback = attempt > max_attempts;
         // ---- approach: the learned policy centres the camera over the object (again after a failure)
         st.enter(ctx, rec, attempt, Stage::Approach, String::new()).await;
@@ -555,9 +852,13 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
             // object was last seen: the grasp turned the hand, and the policy's steps assume that view
             let v = look_down(Vector3::new(last_seen.x, last_seen.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
             let r = ctx.motion("right_hand_camera_optical", &v, false, 0.0, false).await;
-            if r.outcome != "reached" { return (Reason::Timeout, format!("could not return to the approach view: {}", r.message)) }
+            if r.outcome != "reached" {
+                return (Reason::Timeout, format!("could not return to the approach view: {}", r.message));
+            }
         }
-        let Some(ar) = ctx.approach().await else { return (Reason::Timeout, format!("no approach result within {:.0} s", c.approach_timeout)) };
+        let Some(ar) = ctx.approach(rec.object_height).await else {
+            return (Reason::Timeout, format!("no approach result within {:.0} s", c.approach_timeout));
+        };
         match ar.outcome.as_str() {
             "aligned" | "hover" | "budget" => {}
             "lost" | "left_view" => return (Reason::NoObject, format!("approach {}: {}", ar.outcome, ar.message)),
@@ -566,7 +867,13 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         }
         let mut a = Attempt { attempt, ..Default::default() };
         // ---- observe (and on retries re-track the grasp patch; the fallback servos on the optical axis)
-        let stage = if fallback { Stage::Servo } else if patch.is_some() { Stage::Retrack } else { Stage::Observe };
+        let stage = if fallback {
+            Stage::Servo
+        } else if patch.is_some() {
+            Stage::Retrack
+        } else {
+            Stage::Observe
+        };
         st.enter(ctx, rec, attempt, stage, String::new()).await;
         let target = match observe(ctx, source, stage, &mut patch, &mut a, rec, object_z, &mut failed).await {
             Ok(t) => t,
@@ -576,8 +883,18 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
                 rec.attempts.push(a);
                 continue;
             }
-            Err(NoTarget::NoGrasp(msg)) => { a.outcome = "no_grasp".into(); a.note(&msg); rec.attempts.push(a); return (Reason::NoGrasp, msg) }
-            Err(NoTarget::Exhausted(msg)) => { a.outcome = "exhausted".into(); a.note(&msg); rec.attempts.push(a); return (Reason::AttemptsExhausted, msg) }
+            Err(NoTarget::NoGrasp(msg)) => {
+                a.outcome = "no_grasp".into();
+                a.note(&msg);
+                rec.attempts.push(a);
+                return (Reason::NoGrasp, msg);
+            }
+            Err(NoTarget::Exhausted(msg)) => {
+                a.outcome = "exhausted".into();
+                a.note(&msg);
+                rec.attempts.push(a);
+                return (Reason::AttemptsExhausted, msg);
+            }
         };
         tried = Some((target.centroid, target.center, target.angle));
         a.width = target.width;
@@ -587,10 +904,28 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         a.yaw = target.yaw;
         rec.used_fallback = fallback;
         // ---- descend: open, pre-grasp above the target, straight down
-        st.enter(ctx, rec, attempt, Stage::Descend, format!("to ({:.3}, {:.3}) yaw {:.1} deg, width {:.1} mm", target.position.x, target.position.y,
-                                                             target.yaw.to_degrees(), target.width * 1e3)).await;
+        st.enter(
+            ctx,
+            rec,
+            attempt,
+            Stage::Descend,
+            format!(
+                "to ({:.3}, {:.3}) yaw {:.1} deg, width {:.1} mm",
+                target.position.x,
+                target.position.y,
+                target.yaw.to_degrees(),
+                target.width * 1e3
+            ),
+        )
+        .await;
         ctx.gripper(c.open_gap, 0.0).await;
-        let cam_yaw = ctx.camera().map(|t| { let x = t.rotation * Vector3::x(); x.y.atan2(x.x) }).unwrap_or(0.0);
+        let cam_yaw = ctx
+            .camera()
+            .map(|t| {
+                let x = t.rotation * Vector3::x();
+                x.y.atan2(x.x)
+            })
+            .unwrap_or(0.0);
         // the gripper's x (the jaw line's normal) along the object's long side; the hand yaw nearest the camera's
         let yaw = nearest_equivalent(target.yaw, cam_yaw - std::f64::consts::FRAC_PI_2);
         let (_, pre_h, lift_h) = c.heights.for_object(height);
@@ -629,7 +964,9 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         st.enter(ctx, rec, attempt, Stage::Recheck, r.outcome.clone()).await;
         let t_check = now(&ctx.clock) + c.settle;
         let clock = ctx.clock.clone();
-        let gs = ctx.wait_for(c.close_timeout, |l| l.gripper.as_ref().filter(|g| g.header.stamp.to_sec() >= t_check && now(&clock) >= t_check).cloned()).await;
+        let gs = ctx
+            .wait_for(c.close_timeout, |l| l.gripper.as_ref().filter(|g| g.header.stamp.to_sec() >= t_check && now(&clock) >= t_check).cloned())
+            .await;
         let Some(gs) = gs else { return (Reason::Timeout, "no gripper state after the lift".into()) };
         a.force_lifted = gs.force;
         if grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
@@ -648,7 +985,9 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
 async fn fail_attempt(ctx: &Ctx, rec: &mut TrialRecord, st: &mut Stages, mut a: Attempt, outcome: &str, note: String, pre: Option<&Isometry3<f64>>) {
     a.outcome = outcome.into();
     a.note(note);
-    if let Some(pre) = pre { release(ctx, rec, a.attempt, st, pre).await; }
+    if let Some(pre) = pre {
+        release(ctx, rec, a.attempt, st, pre).await;
+    }
     rec.attempts.push(a);
 }
 
@@ -662,24 +1001,43 @@ async fn release(ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, st: &mut Stages
 /// and the grasp patch kept. Retrack: the patch found again by SIFT (the source's pixel when SIFT fails).
 /// Servo: the pixel on the optical axis (the approach has just centred the object there).
 #[allow(clippy::too_many_arguments)]
-async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch>, a: &mut Attempt, rec: &mut TrialRecord, object_z: f64,
-                 failed: &mut FailedGrasps) -> Result<Target, NoTarget> {
+async fn observe(
+    ctx: &Ctx,
+    source: &str,
+    stage: Stage,
+    patch: &mut Option<Patch>,
+    a: &mut Attempt,
+    rec: &mut TrialRecord,
+    object_z: f64,
+    failed: &mut FailedGrasps,
+) -> Result<Target, NoTarget> {
     let c = &ctx.cfg;
     let want_image = stage != Stage::Servo;
     let mut frames = vec![];
     for _ in 0..c.observe_frames * 3 {
         // the fallback servos on the centroid: it needs no classifier's answer
-        let Some(f) = ctx.frame(if stage == Stage::Servo { None } else { Some(source) }, want_image).await else { return Err(NoTarget::Retry(format!("no frame with a {source} answer within {:.0} s", c.frame_timeout))) };
-        if has_object(&f.obs) && (f.pixel.is_some() || stage == Stage::Servo) { frames.push(f); }
-        if frames.len() >= c.observe_frames { break }
+        let Some(f) = ctx.frame(if stage == Stage::Servo { None } else { Some(source) }, want_image).await else {
+            return Err(NoTarget::Retry(format!("no frame with a {source} answer within {:.0} s", c.frame_timeout)));
+        };
+        if has_object(&f.obs) && (f.pixel.is_some() || stage == Stage::Servo) {
+            frames.push(f);
+        }
+        if frames.len() >= c.observe_frames {
+            break;
+        }
     }
     let Some(last) = frames.last() else { return Err(NoTarget::Retry(format!("no {source} grasp pixel in {} frames", c.observe_frames * 3))) };
     let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
         return Err(NoTarget::Retry("no calibrated camera_info or joint states".into()));
     };
-    if let Some(t) = frames.iter().rev().find_map(|f| f.tool.clone()) { rec.tool = t; }
+    if let Some(t) = frames.iter().rev().find_map(|f| f.tool.clone()) {
+        rec.tool = t;
+    }
     let mut pixel = match stage {
-        Stage::Servo => { a.pixel_source = "servo".into(); (k.cx, k.cy) }
+        Stage::Servo => {
+            a.pixel_source = "servo".into();
+            (k.cx, k.cy)
+        }
         _ => {
             a.pixel_source = source.into();
             let us: Vec<f64> = frames.iter().filter_map(|f| f.pixel.map(|p| p.0)).collect();
@@ -702,7 +1060,10 @@ async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch
                 Err(e) => a.note(format!("SIFT: {e}; using {source}")),
             },
             (Stage::Observe, _) => match Patch::capture(&img, &mask, pixel, &ctx.track) {
-                Ok(pt) => { a.note(format!("grasp patch: {} SIFT keypoints", pt.keypoints())); *patch = Some(pt) }
+                Ok(pt) => {
+                    a.note(format!("grasp patch: {} SIFT keypoints", pt.keypoints()));
+                    *patch = Some(pt)
+                }
                 Err(e) => a.note(format!("no grasp patch kept: {e}")),
             },
             _ => {}
@@ -718,10 +1079,23 @@ async fn observe(ctx: &Ctx, source: &str, stage: Stage, patch: &mut Option<Patch
     let (g, rank) = match choice {
         Choice::Grasp(g, rank) => (g, rank),
         Choice::NoGrasp => return Err(NoTarget::NoGrasp(pl.summary())),
-        Choice::Exhausted => return Err(NoTarget::Exhausted(format!("all {} distinct grasps failed on the object where it lies ({} failed)", pl.grasps.len(), n_failed))),
+        Choice::Exhausted => {
+            return Err(NoTarget::Exhausted(format!(
+                "all {} distinct grasps failed on the object where it lies ({} failed)",
+                pl.grasps.len(),
+                n_failed
+            )))
+        }
     };
     a.note(format!("planner: {}; took {}", pl.summary(), g.reason));
     let grasp_h = c.heights.for_object(rec.object_height.is_finite().then_some(rec.object_height)).0;
-    Ok(Target { position: Vector3::new(g.center[0], g.center[1], c.board_z + grasp_h), yaw: g.gripper_yaw(), width: g.width, center: g.center,
-                angle: g.angle, centroid: pl.centroid, rank })
+    Ok(Target {
+        position: Vector3::new(g.center[0], g.center[1], c.board_z + grasp_h),
+        yaw: g.gripper_yaw(),
+        width: g.width,
+        center: g.center,
+        angle: g.angle,
+        centroid: pl.centroid,
+        rank,
+    })
 }

@@ -37,7 +37,9 @@ pub struct TrackOptions {
 }
 
 impl Default for TrackOptions {
-    fn default() -> Self { TrackOptions { half_window: 60, ratio: 0.8, min_keypoints: 4, min_inliers: 4, ransac_px: 4.0, contrast: 0.005, mask_grow: 15 } }
+    fn default() -> Self {
+        TrackOptions { half_window: 60, ratio: 0.8, min_keypoints: 4, min_inliers: 4, ransac_px: 4.0, contrast: 0.005, mask_grow: 15 }
+    }
 }
 
 /// The grasp patch: per colour channel its keypoints (image coordinates of the frame it came from) and
@@ -62,7 +64,9 @@ pub struct Located {
     pub distinctive: usize,
 }
 
-fn sift(o: &TrackOptions) -> Result<Ptr<SIFT>, TrackError> { Ok(SIFT::create(0, 3, o.contrast, 10.0, 1.6)?) }
+fn sift(o: &TrackOptions) -> Result<Ptr<SIFT>, TrackError> {
+    Ok(SIFT::create(0, 3, o.contrast, 10.0, 1.6)?)
+}
 
 /// The image's channels (one for grey).
 fn planes(img: &Mat) -> Result<Vec<Mat>, TrackError> {
@@ -99,14 +103,20 @@ impl Patch {
         }
         let channels = planes(image)?.iter().map(|p| detect(p, &m, opts)).collect::<Result<Vec<_>, _>>()?;
         let n: usize = channels.iter().map(|c| c.0.len()).sum();
-        if n < opts.min_keypoints { return Err(TrackError::TooFewKeypoints(n, opts.min_keypoints)) }
+        if n < opts.min_keypoints {
+            return Err(TrackError::TooFewKeypoints(n, opts.min_keypoints));
+        }
         Ok(Patch { channels, pixel, opts: opts.clone() })
     }
 
-    pub fn keypoints(&self) -> usize { self.channels.iter().map(|c| c.0.len()).sum() }
+    pub fn keypoints(&self) -> usize {
+        self.channels.iter().map(|c| c.0.len()).sum()
+    }
 
     /// Finds the patch in `image` (optionally only where `mask` is non-zero).
-    pub fn locate(&self, image: &Mat, mask: &Mat) -> Result<Located, TrackError> { self.locate_on(image, mask, &Mat::default()) }
+    pub fn locate(&self, image: &Mat, mask: &Mat) -> Result<Located, TrackError> {
+        self.locate_on(image, mask, &Mat::default())
+    }
 
     /// As [`Patch::locate`], but only motions that carry the grasp pixel onto `object` (non-zero = the object
     /// as it is now; empty = anywhere) are considered. A nearly symmetric object (the stapler) otherwise lets
@@ -114,7 +124,9 @@ impl Patch {
     pub fn locate_on(&self, image: &Mat, mask: &Mat, object: &Mat) -> Result<Located, TrackError> {
         let o = &self.opts;
         let planes = planes(image)?;
-        if planes.len() != self.channels.len() { return Err(TrackError::TooFewMatches(0, o.min_inliers)) }
+        if planes.len() != self.channels.len() {
+            return Err(TrackError::TooFewMatches(0, o.min_inliers));
+        }
         let matcher = BFMatcher::create(core::NORM_L2, false)?;
         // candidate correspondences: each patch keypoint's two nearest neighbours in the frame, the second one
         // only when it is nearly as good (symmetric objects: the true match may be either); RANSAC decides
@@ -122,26 +134,43 @@ impl Patch {
         let mut distinct = 0usize;
         for ((points, descriptors), plane) in self.channels.iter().zip(&planes) {
             let (pts, desc) = detect(plane, mask, o)?;
-            if pts.len() < 2 || points.is_empty() { continue }
+            if pts.len() < 2 || points.is_empty() {
+                continue;
+            }
             let mut knn = Vector::<Vector<core::DMatch>>::new();
             matcher.knn_train_match_def(descriptors, &desc, &mut knn, 2)?;
             for m in knn.iter() {
-                if m.len() < 2 { continue }
+                if m.len() < 2 {
+                    continue;
+                }
                 let (a, b) = (m.get(0)?, m.get(1)?);
                 pairs.push((points[a.query_idx as usize], pts[a.train_idx as usize]));
-                if a.distance < o.ratio * b.distance { distinct += 1 } else { pairs.push((points[b.query_idx as usize], pts[b.train_idx as usize])) }
+                if a.distance < o.ratio * b.distance {
+                    distinct += 1
+                } else {
+                    pairs.push((points[b.query_idx as usize], pts[b.train_idx as usize]))
+                }
             }
         }
-        if pairs.len() < o.min_inliers { return Err(TrackError::TooFewMatches(pairs.len(), o.min_inliers)) }
+        if pairs.len() < o.min_inliers {
+            return Err(TrackError::TooFewMatches(pairs.len(), o.min_inliers));
+        }
         let (u, v) = self.pixel;
-        let carry = |th: f64, t: (f64, f64)| { let (c, s) = (th.cos(), th.sin()); (c * u - s * v + t.0, s * u + c * v + t.1) };
+        let carry = |th: f64, t: (f64, f64)| {
+            let (c, s) = (th.cos(), th.sin());
+            (c * u - s * v + t.0, s * u + c * v + t.1)
+        };
         let on_object = |th: f64, t: (f64, f64)| {
-            if object.empty() { return true }
+            if object.empty() {
+                return true;
+            }
             let (x, y) = carry(th, t);
             x >= 0.0 && y >= 0.0 && object.at_2d::<u8>(y as i32, x as i32).map(|m| *m > 0).unwrap_or(false)
         };
         let (rot, t, inliers) = rigid_ransac(&pairs, o.ransac_px, &on_object).ok_or(TrackError::TooFewInliers(0, o.min_inliers))?;
-        if inliers < o.min_inliers { return Err(TrackError::TooFewInliers(inliers, o.min_inliers)) }
+        if inliers < o.min_inliers {
+            return Err(TrackError::TooFewInliers(inliers, o.min_inliers));
+        }
         Ok(Located { pixel: carry(rot, t), angle: rot, inliers, candidates: pairs.len(), distinctive: distinct })
     }
 }
@@ -167,9 +196,17 @@ fn rigid_ransac(pairs: &[(Point2f, Point2f)], tol: f64, accept: &dyn Fn(f64, (f6
     let fit = |idx: &[usize]| -> Option<(f64, (f64, f64))> {
         // 2-D Kabsch: centroids, then the angle that best turns one set onto the other
         let n = idx.len() as f64;
-        if idx.len() < 2 { return None }
+        if idx.len() < 2 {
+            return None;
+        }
         let (mut ax, mut ay, mut bx, mut by) = (0.0, 0.0, 0.0, 0.0);
-        for &i in idx { let (a, b) = (p(&pairs[i].0), p(&pairs[i].1)); ax += a.0; ay += a.1; bx += b.0; by += b.1; }
+        for &i in idx {
+            let (a, b) = (p(&pairs[i].0), p(&pairs[i].1));
+            ax += a.0;
+            ay += a.1;
+            bx += b.0;
+            by += b.1;
+        }
         let (ax, ay, bx, by) = (ax / n, ay / n, bx / n, by / n);
         let (mut sxx, mut sxy) = (0.0, 0.0);
         for &i in idx {
@@ -184,7 +221,12 @@ fn rigid_ransac(pairs: &[(Point2f, Point2f)], tol: f64, accept: &dyn Fn(f64, (f6
     };
     let count = |th: f64, t: (f64, f64)| -> Vec<usize> {
         let (c, s) = (th.cos(), th.sin());
-        (0..pairs.len()).filter(|&i| { let (a, b) = (p(&pairs[i].0), p(&pairs[i].1)); (c * a.0 - s * a.1 + t.0 - b.0).hypot(s * a.0 + c * a.1 + t.1 - b.1) <= tol }).collect()
+        (0..pairs.len())
+            .filter(|&i| {
+                let (a, b) = (p(&pairs[i].0), p(&pairs[i].1));
+                (c * a.0 - s * a.1 + t.0 - b.0).hypot(s * a.0 + c * a.1 + t.1 - b.1) <= tol
+            })
+            .collect()
     };
     let n = pairs.len();
     let step = ((n * n / 2) / 4000).max(1);
@@ -194,21 +236,35 @@ fn rigid_ransac(pairs: &[(Point2f, Point2f)], tol: f64, accept: &dyn Fn(f64, (f6
     for i in 0..n {
         for j in i + 1..n {
             k += 1;
-            if k % step != 0 { continue }
+            if !k.is_multiple_of(step) {
+                continue;
+            }
             let (a0, b0, a1, b1) = (p(&pairs[i].0), p(&pairs[i].1), p(&pairs[j].0), p(&pairs[j].1));
             let (la, lb) = ((a1.0 - a0.0).hypot(a1.1 - a0.1), (b1.0 - b0.0).hypot(b1.1 - b0.1));
             // a rigid motion keeps distances: the pair must be far enough apart to fix the angle and keep its length
-            if la < 8.0 || (la - lb).abs() > tol { continue }
+            if la < 8.0 || (la - lb).abs() > tol {
+                continue;
+            }
             if let Some((th, t)) = fit(&[i, j]) {
-                if !accept(th, t) { continue }
+                if !accept(th, t) {
+                    continue;
+                }
                 let inl = count(th, t);
-                if inl.len() > best.len() { best = inl; best_fit = (th, t); }
+                if inl.len() > best.len() {
+                    best = inl;
+                    best_fit = (th, t);
+                }
             }
         }
     }
-    if best.len() < 2 { return None }
+    if best.len() < 2 {
+        return None;
+    }
     match fit(&best) {
-        Some((th, t)) if accept(th, t) => { let n = count(th, t).len(); Some((th, t, n)) }
+        Some((th, t)) if accept(th, t) => {
+            let n = count(th, t).len();
+            Some((th, t, n))
+        }
         _ => Some((best_fit.0, best_fit.1, best.len())),
     }
 }
@@ -231,7 +287,16 @@ mod tests {
         *m.at_2d_mut::<f64>(0, 2).unwrap() += offset.0;
         *m.at_2d_mut::<f64>(1, 2).unwrap() += offset.1;
         let mut out = Mat::default();
-        imgproc::warp_affine(&base, &mut out, &m, Size::new(640, 400), imgproc::INTER_LINEAR, core::BORDER_CONSTANT, Scalar::new(160.0, 60.0, 20.0, 0.0)).unwrap();
+        imgproc::warp_affine(
+            &base,
+            &mut out,
+            &m,
+            Size::new(640, 400),
+            imgproc::INTER_LINEAR,
+            core::BORDER_CONSTANT,
+            Scalar::new(160.0, 60.0, 20.0, 0.0),
+        )
+        .unwrap();
         out
     }
 

@@ -4,14 +4,34 @@ use serde::Serialize;
 /// Stages of the state machine, in the order a first attempt runs them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Stage { CheckReach, Approach, Observe, Retrack, Descend, Close, Lift, Recheck, Release, Servo, Done }
+pub enum Stage {
+    CheckReach,
+    Approach,
+    Observe,
+    Retrack,
+    Descend,
+    Close,
+    Lift,
+    Recheck,
+    Release,
+    Servo,
+    Done,
+}
 
 impl Stage {
     pub fn name(self) -> &'static str {
         match self {
-            Stage::CheckReach => "check_reach", Stage::Approach => "approach", Stage::Observe => "observe", Stage::Retrack => "retrack",
-            Stage::Descend => "descend", Stage::Close => "close", Stage::Lift => "lift", Stage::Recheck => "recheck",
-            Stage::Release => "release", Stage::Servo => "servo", Stage::Done => "done",
+            Stage::CheckReach => "check_reach",
+            Stage::Approach => "approach",
+            Stage::Observe => "observe",
+            Stage::Retrack => "retrack",
+            Stage::Descend => "descend",
+            Stage::Close => "close",
+            Stage::Lift => "lift",
+            Stage::Recheck => "recheck",
+            Stage::Release => "release",
+            Stage::Servo => "servo",
+            Stage::Done => "done",
         }
     }
 }
@@ -19,16 +39,28 @@ impl Stage {
 /// How a trial ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Reason { Grasped, NoObject, NoGrasp, OutOfReach, AttemptsExhausted, Timeout, Error }
+pub enum Reason {
+    Grasped,
+    NoObject,
+    NoGrasp,
+    OutOfReach,
+    AttemptsExhausted,
+    Timeout,
+    Error,
+}
 
 impl Reason {
     /// The TrialResult.REASON_* constant of this reason.
     pub fn name(self) -> &'static str {
         use pincer_common::msg::pincer::TrialResult as R;
         match self {
-            Reason::Grasped => R::REASON_GRASPED, Reason::NoObject => R::REASON_NO_OBJECT, Reason::NoGrasp => R::REASON_NO_GRASP,
-            Reason::OutOfReach => R::REASON_OUT_OF_REACH, Reason::AttemptsExhausted => R::REASON_ATTEMPTS_EXHAUSTED,
-            Reason::Timeout => R::REASON_TIMEOUT, Reason::Error => R::REASON_ERROR,
+            Reason::Grasped => R::REASON_GRASPED,
+            Reason::NoObject => R::REASON_NO_OBJECT,
+            Reason::NoGrasp => R::REASON_NO_GRASP,
+            Reason::OutOfReach => R::REASON_OUT_OF_REACH,
+            Reason::AttemptsExhausted => R::REASON_ATTEMPTS_EXHAUSTED,
+            Reason::Timeout => R::REASON_TIMEOUT,
+            Reason::Error => R::REASON_ERROR,
         }
     }
 }
@@ -52,7 +84,9 @@ pub struct Attempt {
 impl Attempt {
     /// Appends to the attempt's message (what re-tracking found, then how the grasp went).
     pub fn note(&mut self, msg: impl AsRef<str>) {
-        if !self.message.is_empty() { self.message.push_str("; ") }
+        if !self.message.is_empty() {
+            self.message.push_str("; ")
+        }
         self.message.push_str(msg.as_ref());
     }
 }
@@ -78,15 +112,29 @@ pub struct TrialRecord {
 
 impl TrialRecord {
     pub fn new(trial_id: &str, grasp_source: &str) -> Self {
-        TrialRecord { trial_id: trial_id.into(), success: false, reason: Reason::Error, message: String::new(), attempts: vec![],
-                      used_fallback: false, stages: vec![], sim_seconds: 0.0, grasp_source: grasp_source.into(), tool: String::new(), object_height: f64::NAN,
-                      object_height_sigma: f64::NAN }
+        TrialRecord {
+            trial_id: trial_id.into(),
+            success: false,
+            reason: Reason::Error,
+            message: String::new(),
+            attempts: vec![],
+            used_fallback: false,
+            stages: vec![],
+            sim_seconds: 0.0,
+            grasp_source: grasp_source.into(),
+            tool: String::new(),
+            object_height: f64::NAN,
+            object_height_sigma: f64::NAN,
+        }
     }
     /// Total sim seconds spent in each stage name, in first-run order.
     pub fn stage_totals(&self) -> Vec<(String, f64)> {
         let mut out: Vec<(String, f64)> = vec![];
         for (n, s) in &self.stages {
-            match out.iter_mut().find(|(m, _)| m == n) { Some(e) => e.1 += s, None => out.push((n.clone(), *s)) }
+            match out.iter_mut().find(|(m, _)| m == n) {
+                Some(e) => e.1 += s,
+                None => out.push((n.clone(), *s)),
+            }
         }
         out
     }
@@ -103,7 +151,11 @@ pub fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
     let n = s.len();
-    if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) }
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
 }
 
 #[cfg(test)]

@@ -59,7 +59,9 @@ pub struct Weights {
 }
 
 impl Default for Weights {
-    fn default() -> Self { Weights { prior: 2.0, antipodal: 1.0, centre: 1.0, fit: 0.5 } }
+    fn default() -> Self {
+        Weights { prior: 2.0, antipodal: 1.0, centre: 1.0, fit: 0.5 }
+    }
 }
 
 /// The planner's settings.
@@ -86,8 +88,17 @@ pub struct PlannerParams {
 
 impl Default for PlannerParams {
     fn default() -> Self {
-        PlannerParams { resolution: 0.001, max_centres: 400, angles: 12, prior_sigma: 0.008, weights: Weights::default(),
-                        distinct_dist: 0.010, distinct_angle_deg: 20.0, max_grasps: 10, patch_depth: 0.0015 }
+        PlannerParams {
+            resolution: 0.001,
+            max_centres: 400,
+            angles: 12,
+            prior_sigma: 0.008,
+            weights: Weights::default(),
+            distinct_dist: 0.010,
+            distinct_angle_deg: 20.0,
+            max_grasps: 10,
+            patch_depth: 0.0015,
+        }
     }
 }
 
@@ -133,7 +144,9 @@ pub struct Grasp {
 
 impl Grasp {
     /// The gripper x axis's yaw (Pincer's grasp yaw: x along the jaws' faces, the fingers closing along y).
-    pub fn gripper_yaw(&self) -> f64 { fold_half_turn(self.angle + FRAC_PI_2) }
+    pub fn gripper_yaw(&self) -> f64 {
+        fold_half_turn(self.angle + FRAC_PI_2)
+    }
 
     /// Is `other` (centre, closing angle) within `dist` and `angle_deg` of this grasp?
     pub fn same_as(&self, center: P2, angle: f64, dist: f64, angle_deg: f64) -> bool {
@@ -146,8 +159,12 @@ impl Grasp {
         let foot = |sign: f64| {
             let (s0, s1) = (sign * g.open_gap / 2.0, sign * (g.open_gap / 2.0 + g.finger_thickness));
             let hw = g.finger_width / 2.0;
-            [add(self.center, add(scale(d, s0), scale(e, -hw))), add(self.center, add(scale(d, s1), scale(e, -hw))),
-             add(self.center, add(scale(d, s1), scale(e, hw))), add(self.center, add(scale(d, s0), scale(e, hw)))]
+            [
+                add(self.center, add(scale(d, s0), scale(e, -hw))),
+                add(self.center, add(scale(d, s1), scale(e, -hw))),
+                add(self.center, add(scale(d, s1), scale(e, hw))),
+                add(self.center, add(scale(d, s0), scale(e, hw))),
+            ]
         };
         [foot(1.0), foot(-1.0)]
     }
@@ -216,23 +233,39 @@ pub enum PlanError {
 }
 
 // ---- small vector helpers
-fn sub(a: P2, b: P2) -> P2 { [a[0] - b[0], a[1] - b[1]] }
-fn add(a: P2, b: P2) -> P2 { [a[0] + b[0], a[1] + b[1]] }
-fn scale(a: P2, k: f64) -> P2 { [a[0] * k, a[1] * k] }
-fn dot(a: P2, b: P2) -> f64 { a[0] * b[0] + a[1] * b[1] }
-fn norm(a: P2) -> f64 { a[0].hypot(a[1]) }
+fn sub(a: P2, b: P2) -> P2 {
+    [a[0] - b[0], a[1] - b[1]]
+}
+fn add(a: P2, b: P2) -> P2 {
+    [a[0] + b[0], a[1] + b[1]]
+}
+fn scale(a: P2, k: f64) -> P2 {
+    [a[0] * k, a[1] * k]
+}
+fn dot(a: P2, b: P2) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+fn norm(a: P2) -> f64 {
+    a[0].hypot(a[1])
+}
 /// closing direction d and the jaw faces' direction e
-fn axes(angle: f64) -> (P2, P2) { ([angle.cos(), angle.sin()], [-angle.sin(), angle.cos()]) }
+fn axes(angle: f64) -> (P2, P2) {
+    ([angle.cos(), angle.sin()], [-angle.sin(), angle.cos()])
+}
 
 /// Angle folded into (-pi/2, pi/2] (a direction without a sign).
 pub fn fold_half_turn(a: f64) -> f64 {
     let mut a = a.rem_euclid(PI);
-    if a > FRAC_PI_2 { a -= PI; }
+    if a > FRAC_PI_2 {
+        a -= PI;
+    }
     a
 }
 
 /// Difference between two undirected angles, radians in [0, pi/2].
-pub fn half_turn_error(a: f64, b: f64) -> f64 { fold_half_turn(a - b).abs() }
+pub fn half_turn_error(a: f64, b: f64) -> f64 {
+    fold_half_turn(a - b).abs()
+}
 
 /// Even-odd point-in-polygon.
 pub fn inside(poly: &[P2], p: P2) -> bool {
@@ -240,14 +273,22 @@ pub fn inside(poly: &[P2], p: P2) -> bool {
     let n = poly.len();
     for i in 0..n {
         let (a, b) = (poly[i], poly[(i + n - 1) % n]);
-        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0] { c = !c; }
+        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0] {
+            c = !c;
+        }
     }
     c
 }
 
 fn signed_area(poly: &[P2]) -> f64 {
     let n = poly.len();
-    (0..n).map(|i| { let (a, b) = (poly[i], poly[(i + 1) % n]); a[0] * b[1] - b[0] * a[1] }).sum::<f64>() / 2.0
+    (0..n)
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        / 2.0
 }
 
 /// Cell centres of a raster of side `res` over [lo, hi] that lie inside `poly`.
@@ -257,14 +298,17 @@ fn raster(poly: &[P2], lo: P2, hi: P2, res: f64) -> Vec<P2> {
     for j in 0..ny {
         for i in 0..nx {
             let p = [lo[0] + (i as f64 + 0.5) * res, lo[1] + (j as f64 + 0.5) * res];
-            if inside(poly, p) { out.push(p); }
+            if inside(poly, p) {
+                out.push(p);
+            }
         }
     }
     out
 }
 
 fn bbox(poly: &[P2]) -> (P2, P2) {
-    poly.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]))
+    poly.iter()
+        .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]))
 }
 
 /// Minimum-area rectangle of a point set by rotating calipers over its convex hull: (long, short, long-side angle).
@@ -273,16 +317,30 @@ fn min_area_rect(pts: &[P2]) -> (f64, f64, f64) {
     let mut best = (f64::INFINITY, 0.0, 0.0, 0.0);
     for i in 0..hull.len() {
         let e = sub(hull[(i + 1) % hull.len()], hull[i]);
-        if norm(e) < 1e-12 { continue }
+        if norm(e) < 1e-12 {
+            continue;
+        }
         let a = e[1].atan2(e[0]);
         let (d, n) = axes(a);
         let (mut s0, mut s1, mut t0, mut t1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-        for p in &hull { let (s, t) = (dot(*p, d), dot(*p, n)); s0 = s0.min(s); s1 = s1.max(s); t0 = t0.min(t); t1 = t1.max(t); }
+        for p in &hull {
+            let (s, t) = (dot(*p, d), dot(*p, n));
+            s0 = s0.min(s);
+            s1 = s1.max(s);
+            t0 = t0.min(t);
+            t1 = t1.max(t);
+        }
         let area = (s1 - s0) * (t1 - t0);
-        if area < best.0 { best = (area, s1 - s0, t1 - t0, a); }
+        if area < best.0 {
+            best = (area, s1 - s0, t1 - t0, a);
+        }
     }
     let (_, w, h, a) = best;
-    if w >= h { (w, h, fold_half_turn(a)) } else { (h, w, fold_half_turn(a + FRAC_PI_2)) }
+    if w >= h {
+        (w, h, fold_half_turn(a))
+    } else {
+        (h, w, fold_half_turn(a + FRAC_PI_2))
+    }
 }
 
 /// Andrew's monotone chain.
@@ -290,14 +348,18 @@ fn convex_hull(pts: &[P2]) -> Vec<P2> {
     let mut p: Vec<P2> = pts.to_vec();
     p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     p.dedup();
-    if p.len() < 3 { return p }
+    if p.len() < 3 {
+        return p;
+    }
     let cross = |o: P2, a: P2, b: P2| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
     let mut h: Vec<P2> = vec![];
     for pass in 0..2 {
         let start = h.len();
         let iter: Box<dyn Iterator<Item = &P2>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
         for &q in iter {
-            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 { h.pop(); }
+            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
             h.push(q);
         }
         h.pop();
@@ -306,7 +368,12 @@ fn convex_hull(pts: &[P2]) -> Vec<P2> {
 }
 
 /// A candidate evaluated at one centre: the object's extent between the open jaws and what lies under the fingers.
-struct Strip { s_min: f64, s_max: f64, n: usize, under_finger: bool }
+struct Strip {
+    s_min: f64,
+    s_max: f64,
+    n: usize,
+    under_finger: bool,
+}
 
 fn strip(pts: &[P2], c: P2, d: P2, e: P2, g: &Gripper) -> Strip {
     let (half, outer, hw) = (g.open_gap / 2.0, g.open_gap / 2.0 + g.finger_thickness, g.finger_width / 2.0);
@@ -314,9 +381,16 @@ fn strip(pts: &[P2], c: P2, d: P2, e: P2, g: &Gripper) -> Strip {
     for p in pts {
         let r = sub(*p, c);
         let (s, t) = (dot(r, d), dot(r, e));
-        if t.abs() > hw { continue }
-        if s.abs() < half { st.s_min = st.s_min.min(s); st.s_max = st.s_max.max(s); st.n += 1; }
-        else if s.abs() <= outer { st.under_finger = true; }
+        if t.abs() > hw {
+            continue;
+        }
+        if s.abs() < half {
+            st.s_min = st.s_min.min(s);
+            st.s_max = st.s_max.max(s);
+            st.n += 1;
+        } else if s.abs() <= outer {
+            st.under_finger = true;
+        }
     }
     st
 }
@@ -329,10 +403,14 @@ fn edge_samples(poly: &[P2], step: f64) -> Vec<(P2, P2, f64)> {
         let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
         let e = sub(b, a);
         let len = norm(e);
-        if len < 1e-12 { continue }
+        if len < 1e-12 {
+            continue;
+        }
         let n = if ccw { [e[1] / len, -e[0] / len] } else { [-e[1] / len, e[0] / len] };
         let k = (len / step).ceil().max(1.0) as usize;
-        for j in 0..k { out.push((add(a, scale(e, (j as f64 + 0.5) / k as f64)), n, len / k as f64)); }
+        for j in 0..k {
+            out.push((add(a, scale(e, (j as f64 + 0.5) / k as f64)), n, len / k as f64));
+        }
     }
     out
 }
@@ -342,7 +420,16 @@ fn edge_samples(poly: &[P2], step: f64) -> Vec<(P2, P2, f64)> {
 /// length (90 when there is no such edge), and whether the patch is a convex corner whose normals lie on both
 /// sides of `dir`, more than `corner_spread` degrees apart. A flat face or the tip of a smooth curve gives a
 /// small angle; a corner, the angle of its two sides.
-fn contact_normal(edges: &[(P2, P2, f64)], c: P2, (dir, e): (P2, P2), s_contact: f64, depth: f64, hw: f64, res: f64, corner_spread: f64) -> (f64, bool) {
+fn contact_normal(
+    edges: &[(P2, P2, f64)],
+    c: P2,
+    (dir, e): (P2, P2),
+    s_contact: f64,
+    depth: f64,
+    hw: f64,
+    res: f64,
+    corner_spread: f64,
+) -> (f64, bool) {
     let (mut sum, mut wsum) = (0.0, 0.0);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (p, n, w) in edges {
@@ -356,40 +443,68 @@ fn contact_normal(edges: &[(P2, P2, f64)], c: P2, (dir, e): (P2, P2), s_contact:
             hi = hi.max(signed);
         }
     }
-    if wsum < 1e-12 { return (90.0, false) }
+    if wsum < 1e-12 {
+        return (90.0, false);
+    }
     (sum / wsum, lo < 0.0 && hi > 0.0 && hi - lo > corner_spread && hi - lo < 180.0)
 }
 
 fn polygon_ok(poly: &[P2]) -> Result<(), PlanError> {
-    if poly.len() < 3 { return Err(PlanError::TooFewPoints(poly.len())) }
-    if poly.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) { return Err(PlanError::NotFinite) }
+    if poly.len() < 3 {
+        return Err(PlanError::TooFewPoints(poly.len()));
+    }
+    if poly.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        return Err(PlanError::NotFinite);
+    }
     Ok(())
 }
 
 /// Plans grasps of `scene.object` for gripper `g`.
 pub fn plan(scene: &Scene, g: &Gripper, p: &PlannerParams) -> Result<Plan, PlanError> {
     polygon_ok(&scene.object)?;
-    for o in &scene.obstacles { if o.len() >= 3 { polygon_ok(o)?; } }
+    for o in &scene.obstacles {
+        if o.len() >= 3 {
+            polygon_ok(o)?;
+        }
+    }
     let bad = |m: &str| Err(PlanError::Param(m.into()));
-    if !(p.resolution > 0.0 && p.resolution.is_finite()) { return bad("resolution must be > 0") }
-    if !(g.open_gap > 2.0 * g.margin && g.margin >= 0.0) { return bad("open_gap must exceed twice the margin") }
-    if !(g.finger_width > 0.0 && g.finger_thickness > 0.0) { return bad("finger sizes must be > 0") }
-    if !(g.friction_cone_deg > 0.0 && g.friction_cone_deg < 90.0) { return bad("friction_cone_deg must be in (0, 90)") }
-    if p.angles == 0 || p.max_centres == 0 { return bad("angles and max_centres must be > 0") }
+    if !(p.resolution > 0.0 && p.resolution.is_finite()) {
+        return bad("resolution must be > 0");
+    }
+    if !(g.open_gap > 2.0 * g.margin && g.margin >= 0.0) {
+        return bad("open_gap must exceed twice the margin");
+    }
+    if !(g.finger_width > 0.0 && g.finger_thickness > 0.0) {
+        return bad("finger sizes must be > 0");
+    }
+    if !(g.friction_cone_deg > 0.0 && g.friction_cone_deg < 90.0) {
+        return bad("friction_cone_deg must be in (0, 90)");
+    }
+    if p.angles == 0 || p.max_centres == 0 {
+        return bad("angles and max_centres must be > 0");
+    }
     let res = p.resolution;
     let (lo, hi) = bbox(&scene.object);
     let pts = raster(&scene.object, lo, hi, res);
-    if pts.is_empty() { return Err(PlanError::NoArea(res)) }
+    if pts.is_empty() {
+        return Err(PlanError::NoArea(res));
+    }
     let area = pts.len() as f64 * res * res;
     let centroid = scale(pts.iter().fold([0.0, 0.0], |a, q| add(a, *q)), 1.0 / pts.len() as f64);
     let gyration = (pts.iter().map(|q| dot(sub(*q, centroid), sub(*q, centroid))).sum::<f64>() / pts.len() as f64).sqrt().max(res);
     let (long, short, rect_angle) = min_area_rect(&scene.object);
     let reach = g.open_gap / 2.0 + g.finger_thickness + g.finger_width;
     let near = |q: &P2| q[0] >= lo[0] - reach && q[0] <= hi[0] + reach && q[1] >= lo[1] - reach && q[1] <= hi[1] + reach;
-    let obstacle_pts: Vec<P2> = scene.obstacles.iter().filter(|o| o.len() >= 3).flat_map(|o| {
-        let (a, b) = bbox(o);
-        raster(o, [a[0].max(lo[0] - reach), a[1].max(lo[1] - reach)], [b[0].min(hi[0] + reach), b[1].min(hi[1] + reach)], res)
-    }).filter(near).collect();
+    let obstacle_pts: Vec<P2> = scene
+        .obstacles
+        .iter()
+        .filter(|o| o.len() >= 3)
+        .flat_map(|o| {
+            let (a, b) = bbox(o);
+            raster(o, [a[0].max(lo[0] - reach), a[1].max(lo[1] - reach)], [b[0].min(hi[0] + reach), b[1].min(hi[1] + reach)], res)
+        })
+        .filter(near)
+        .collect();
     let edges = edge_samples(&scene.object, res / 2.0);
 
     // candidate centres: a grid over the object (spacing grown to stay under max_centres), the priors, the centroid
@@ -400,13 +515,17 @@ pub fn plan(scene: &Scene, g: &Gripper, p: &PlannerParams) -> Result<Plan, PlanE
     for j in 0..ny {
         for i in 0..nx {
             let q = [lo[0] + (i as f64 + 0.5) * spacing, lo[1] + (j as f64 + 0.5) * spacing];
-            if inside(&scene.object, q) { centres.push(q); }
+            if inside(&scene.object, q) {
+                centres.push(q);
+            }
         }
     }
     let mut angles: Vec<f64> = (0..p.angles).map(|k| fold_half_turn(k as f64 * PI / p.angles as f64)).collect();
     for a in [rect_angle, rect_angle + FRAC_PI_2] {
         let a = fold_half_turn(a);
-        if angles.iter().all(|b| half_turn_error(a, *b) > 1e-6) { angles.push(a); }
+        if angles.iter().all(|b| half_turn_error(a, *b) > 1e-6) {
+            angles.push(a);
+        }
     }
 
     let usable = g.open_gap - 2.0 * g.margin;
@@ -420,13 +539,25 @@ pub fn plan(scene: &Scene, g: &Gripper, p: &PlannerParams) -> Result<Plan, PlanE
             let (d, e) = axes(a);
             // centre the gripper between the contacts found from c0, then judge it there
             let s0 = strip(&pts, c0, d, e, g);
-            if s0.n == 0 { rej.empty += 1; continue }
+            if s0.n == 0 {
+                rej.empty += 1;
+                continue;
+            }
             let c = add(c0, scale(d, (s0.s_min + s0.s_max) / 2.0));
             let st = strip(&pts, c, d, e, g);
-            if st.n == 0 { rej.empty += 1; continue }
-            if st.under_finger { rej.wider_than_jaws += 1; continue }
+            if st.n == 0 {
+                rej.empty += 1;
+                continue;
+            }
+            if st.under_finger {
+                rej.wider_than_jaws += 1;
+                continue;
+            }
             let width = st.s_max - st.s_min + res; // cell centres: the material reaches half a cell further
-            if width > usable || st.s_max.max(-st.s_min) + res / 2.0 > usable / 2.0 { rej.no_margin += 1; continue }
+            if width > usable || st.s_max.max(-st.s_min) + res / 2.0 > usable / 2.0 {
+                rej.no_margin += 1;
+                continue;
+            }
             // each jaw on a face (normals within the friction cone), or one of them on a corner whose normals
             // straddle the jaw line, pressed by the flat pad along the line, while the other holds a face: a
             // corner against a corner pivots and is refused. A corner counts as half the cone in the score.
@@ -434,19 +565,28 @@ pub fn plan(scene: &Scene, g: &Gripper, p: &PlannerParams) -> Result<Plan, PlanE
             let (np, cp) = contact_normal(&edges, c, (d, e), st.s_max, p.patch_depth, hw, res, cone);
             let (nm, cm) = contact_normal(&edges, c, (scale(d, -1.0), e), -st.s_min, p.patch_depth, hw, res, cone);
             let (fp, fm) = (np <= cone, nm <= cone);
-            if !((fp && fm) || (fp && cm) || (cp && fm)) { rej.not_antipodal += 1; continue }
+            if !((fp && fm) || (fp && cm) || (cp && fm)) {
+                rej.not_antipodal += 1;
+                continue;
+            }
             let (np, nm) = (if fp { np } else { cone / 2.0 }, if fm { nm } else { cone / 2.0 });
             let grasp = Grasp { center: c, angle: a, width, score: 0.0, terms: Terms::default(), reason: String::new() };
             let feet = grasp.finger_footprints(g);
             if let Some(ws) = &scene.workspace {
-                if ws.len() >= 3 && !feet.iter().flatten().all(|q| inside(ws, *q)) { rej.off_workspace += 1; continue }
+                if ws.len() >= 3 && !feet.iter().flatten().all(|q| inside(ws, *q)) {
+                    rej.off_workspace += 1;
+                    continue;
+                }
             }
             let on_obstacle = obstacle_pts.iter().any(|q| {
                 let r = sub(*q, c);
                 let (s, t) = (dot(r, d).abs(), dot(r, e).abs());
                 t <= hw && s >= g.open_gap / 2.0 && s <= g.open_gap / 2.0 + g.finger_thickness
             });
-            if on_obstacle { rej.on_obstacle += 1; continue }
+            if on_obstacle {
+                rej.on_obstacle += 1;
+                continue;
+            }
             let prior = scene.priors.iter().map(|q| (-dot(sub(*q, c), sub(*q, c)) / (2.0 * p.prior_sigma * p.prior_sigma)).exp()).fold(0.0, f64::max);
             let antipodal = 1.0 - np.max(nm) / g.friction_cone_deg;
             let centre_dist = norm(sub(c, centroid));
@@ -459,12 +599,21 @@ pub fn plan(scene: &Scene, g: &Gripper, p: &PlannerParams) -> Result<Plan, PlanE
         }
     }
     // best first; ties broken by position then angle so that the order never depends on anything else
-    kept.sort_by(|a, b| b.score.total_cmp(&a.score).then(a.center[0].total_cmp(&b.center[0])).then(a.center[1].total_cmp(&b.center[1]))
-        .then(a.angle.total_cmp(&b.angle)));
+    kept.sort_by(|a, b| {
+        b.score
+            .total_cmp(&a.score)
+            .then(a.center[0].total_cmp(&b.center[0]))
+            .then(a.center[1].total_cmp(&b.center[1]))
+            .then(a.angle.total_cmp(&b.angle))
+    });
     let mut grasps: Vec<Grasp> = vec![];
     for k in kept {
-        if grasps.len() >= p.max_grasps { break }
-        if grasps.iter().any(|h| h.same_as(k.center, k.angle, p.distinct_dist, p.distinct_angle_deg)) { continue }
+        if grasps.len() >= p.max_grasps {
+            break;
+        }
+        if grasps.iter().any(|h| h.same_as(k.center, k.angle, p.distinct_dist, p.distinct_angle_deg)) {
+            continue;
+        }
         grasps.push(k);
     }
     for (i, gr) in grasps.iter_mut().enumerate() {
@@ -483,13 +632,20 @@ pub mod shapes {
     /// Axis-aligned rectangle centred at `c`, `w` along x, `h` along y, turned by `yaw` about `c`.
     pub fn rect(c: P2, w: f64, h: f64, yaw: f64) -> Vec<P2> {
         let (co, si) = (yaw.cos(), yaw.sin());
-        [[-w / 2.0, -h / 2.0], [w / 2.0, -h / 2.0], [w / 2.0, h / 2.0], [-w / 2.0, h / 2.0]].iter()
-            .map(|q| [c[0] + co * q[0] - si * q[1], c[1] + si * q[0] + co * q[1]]).collect()
+        [[-w / 2.0, -h / 2.0], [w / 2.0, -h / 2.0], [w / 2.0, h / 2.0], [-w / 2.0, h / 2.0]]
+            .iter()
+            .map(|q| [c[0] + co * q[0] - si * q[1], c[1] + si * q[0] + co * q[1]])
+            .collect()
     }
 
     /// Disc of radius `r` as an `n`-gon.
     pub fn disc(c: P2, r: f64, n: usize) -> Vec<P2> {
-        (0..n).map(|k| { let a = k as f64 * std::f64::consts::TAU / n as f64; [c[0] + r * a.cos(), c[1] + r * a.sin()] }).collect()
+        (0..n)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / n as f64;
+                [c[0] + r * a.cos(), c[1] + r * a.sin()]
+            })
+            .collect()
     }
 
     /// Union outline of cells on a grid: `cells` are (i, j) unit squares of side `s`, the outline traced as one
@@ -500,10 +656,18 @@ pub mod shapes {
         // directed boundary edges, counter-clockwise around each cell, interior ones cancel
         let mut edges: Vec<((i32, i32), (i32, i32))> = vec![];
         for &(i, j) in &set {
-            if !set.contains(&(i, j - 1)) { edges.push(((i, j), (i + 1, j))); }
-            if !set.contains(&(i + 1, j)) { edges.push(((i + 1, j), (i + 1, j + 1))); }
-            if !set.contains(&(i, j + 1)) { edges.push(((i + 1, j + 1), (i, j + 1))); }
-            if !set.contains(&(i - 1, j)) { edges.push(((i, j + 1), (i, j))); }
+            if !set.contains(&(i, j - 1)) {
+                edges.push(((i, j), (i + 1, j)));
+            }
+            if !set.contains(&(i + 1, j)) {
+                edges.push(((i + 1, j), (i + 1, j + 1)));
+            }
+            if !set.contains(&(i, j + 1)) {
+                edges.push(((i + 1, j + 1), (i, j + 1)));
+            }
+            if !set.contains(&(i - 1, j)) {
+                edges.push(((i, j + 1), (i, j)));
+            }
         }
         let start = edges[0].0;
         let mut out = vec![start];
@@ -521,21 +685,39 @@ mod tests {
     use super::shapes::*;
     use super::*;
 
-    fn run(object: Vec<P2>) -> Plan { plan(&Scene { object, ..Default::default() }, &Gripper::default(), &PlannerParams::default()).unwrap() }
+    fn run(object: Vec<P2>) -> Plan {
+        plan(&Scene { object, ..Default::default() }, &Gripper::default(), &PlannerParams::default()).unwrap()
+    }
 
     /// A T: a 90 x 20 mm bar on top of a 20 x 70 mm stem (5 mm cells): the bar's 90 mm cannot be spanned, each part can.
     fn tee() -> Vec<P2> {
         let mut c: Vec<(i32, i32)> = vec![];
-        for i in 0..18 { for j in 14..18 { c.push((i, j)) } }
-        for i in 7..11 { for j in 0..14 { c.push((i, j)) } }
+        for i in 0..18 {
+            for j in 14..18 {
+                c.push((i, j))
+            }
+        }
+        for i in 7..11 {
+            for j in 0..14 {
+                c.push((i, j))
+            }
+        }
         cells(&c, 0.005, [-0.045, -0.045])
     }
 
     /// An L: a 96 x 18 mm arm and an 18 x 72 mm arm (6 mm cells).
     fn ell() -> Vec<P2> {
         let mut c: Vec<(i32, i32)> = vec![];
-        for i in 0..16 { for j in 0..3 { c.push((i, j)) } }
-        for i in 0..3 { for j in 3..15 { c.push((i, j)) } }
+        for i in 0..16 {
+            for j in 0..3 {
+                c.push((i, j))
+            }
+        }
+        for i in 0..3 {
+            for j in 3..15 {
+                c.push((i, j))
+            }
+        }
         cells(&c, 0.006, [0.0, 0.0])
     }
 
@@ -547,7 +729,9 @@ mod tests {
         assert!(g.width < 0.046, "width {}", g.width);
         // on an arm: across a 20 mm part
         assert!((g.width - 0.020).abs() < 0.003, "width {} ({})", g.width, g.reason);
-        for g in &pl.grasps { assert!(g.width <= 0.046 + 1e-9, "{}", g.reason) }
+        for g in &pl.grasps {
+            assert!(g.width <= 0.046 + 1e-9, "{}", g.reason)
+        }
     }
 
     #[test]
@@ -574,8 +758,10 @@ mod tests {
         assert!(!run(disc([0.0, 0.0], 0.006, 48)).grasps.is_empty());
         // a 34 mm disc as a camera sees it: the outline of 0.8 mm pixels, a staircase
         let px = 0.0008;
-        let cells_in: Vec<(i32, i32)> = (-25..25).flat_map(|i| (-25..25).map(move |j| (i, j)))
-            .filter(|&(i, j)| ((i as f64 + 0.5) * px).hypot((j as f64 + 0.5) * px) < 0.017).collect();
+        let cells_in: Vec<(i32, i32)> = (-25..25)
+            .flat_map(|i| (-25..25).map(move |j| (i, j)))
+            .filter(|&(i, j)| ((i as f64 + 0.5) * px).hypot((j as f64 + 0.5) * px) < 0.017)
+            .collect();
         let pl = run(cells(&cells_in, px, [0.0, 0.0]));
         let g = pl.grasps.first().unwrap_or_else(|| panic!("{}", pl.summary()));
         assert!((g.width - 0.034).abs() < 0.002, "{}", g.reason);
@@ -598,7 +784,9 @@ mod tests {
         // 80 x 40 mm: only across the 40 mm side
         let pl = run(rect([0.0, 0.0], 0.080, 0.040, 0.0));
         assert!(!pl.grasps.is_empty());
-        for g in &pl.grasps { assert!(half_turn_error(g.angle, FRAC_PI_2).to_degrees() < 16.0 && g.width < 0.046, "{}", g.reason) }
+        for g in &pl.grasps {
+            assert!(half_turn_error(g.angle, FRAC_PI_2).to_degrees() < 16.0 && g.width < 0.046, "{}", g.reason)
+        }
     }
 
     #[test]
@@ -625,12 +813,17 @@ mod tests {
     fn a_prior_pulls_the_grasp_and_obstacles_and_the_workspace_push_it() {
         let bar = rect([0.0, 0.0], 0.150, 0.020, 0.0);
         let prior = [0.05, 0.0];
-        let pl = plan(&Scene { object: bar.clone(), priors: vec![prior], ..Default::default() }, &Gripper::default(), &PlannerParams::default()).unwrap();
+        let pl =
+            plan(&Scene { object: bar.clone(), priors: vec![prior], ..Default::default() }, &Gripper::default(), &PlannerParams::default()).unwrap();
         assert!(norm(sub(pl.grasps[0].center, prior)) < 0.004, "{}", pl.grasps[0].reason);
         // a block right beside the prior's grasp, where a finger would land
         let block = rect([0.05, 0.036], 0.03, 0.012, 0.0);
-        let pl = plan(&Scene { object: bar.clone(), priors: vec![prior], obstacles: vec![block], ..Default::default() }, &Gripper::default(),
-                      &PlannerParams::default()).unwrap();
+        let pl = plan(
+            &Scene { object: bar.clone(), priors: vec![prior], obstacles: vec![block], ..Default::default() },
+            &Gripper::default(),
+            &PlannerParams::default(),
+        )
+        .unwrap();
         assert!(pl.rejected.on_obstacle > 0);
         let g = &pl.grasps[0];
         assert!((g.center[0] - 0.05).abs() > 0.02, "{}", g.reason);
@@ -670,8 +863,14 @@ mod tests {
         let g = Gripper::default();
         let p = PlannerParams::default();
         assert_eq!(plan(&Scene { object: vec![[0.0, 0.0], [1.0, 0.0]], ..Default::default() }, &g, &p).unwrap_err(), PlanError::TooFewPoints(2));
-        assert_eq!(plan(&Scene { object: vec![[0.0, 0.0], [f64::NAN, 0.0], [0.0, 1.0]], ..Default::default() }, &g, &p).unwrap_err(), PlanError::NotFinite);
-        assert!(matches!(plan(&Scene { object: vec![[0.0, 0.0], [1e-5, 0.0], [0.0, 1e-5]], ..Default::default() }, &g, &p), Err(PlanError::NoArea(_))));
+        assert_eq!(
+            plan(&Scene { object: vec![[0.0, 0.0], [f64::NAN, 0.0], [0.0, 1.0]], ..Default::default() }, &g, &p).unwrap_err(),
+            PlanError::NotFinite
+        );
+        assert!(matches!(
+            plan(&Scene { object: vec![[0.0, 0.0], [1e-5, 0.0], [0.0, 1e-5]], ..Default::default() }, &g, &p),
+            Err(PlanError::NoArea(_))
+        ));
         assert!(plan(&Scene { object: rect([0.0, 0.0], 0.05, 0.02, 0.0), ..Default::default() }, &Gripper { margin: 0.03, ..g }, &p).is_err());
     }
 }

@@ -14,7 +14,12 @@ use std::path::Path;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Record {
-    pub index: u32, pub image: String, pub mask: String, pub object: String, pub split: String, pub seed: u64,
+    pub index: u32,
+    pub image: String,
+    pub mask: String,
+    pub object: String,
+    pub split: String,
+    pub seed: u64,
     /// the camera's height above the board, m
     pub height: f64,
     #[serde(default)]
@@ -28,18 +33,27 @@ pub struct Record {
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct CameraRecord { pub fx: f64 }
+pub struct CameraRecord {
+    pub fx: f64,
+}
 
 impl Record {
     /// Pixels per metre at the board plane (fx / height), when the manifest gives the camera.
-    pub fn px_per_m(&self) -> Option<f64> { self.camera.as_ref().map(|c| c.fx / self.height) }
+    pub fn px_per_m(&self) -> Option<f64> {
+        self.camera.as_ref().map(|c| c.fx / self.height)
+    }
 
     /// Whether the ground truth labelled this image by its compact-footprint rule (a disc), when the manifest says.
-    pub fn disc_rule(&self) -> Option<bool> { self.region.as_ref()?.first()?.as_str().map(|r| r == "disc") }
+    pub fn disc_rule(&self) -> Option<bool> {
+        self.region.as_ref()?.first()?.as_str().map(|r| r == "disc")
+    }
 
     /// The object as the evaluation tables name it: `<object>_standing` for an object rendered standing up.
     pub fn shown_as(&self) -> String {
-        match &self.urdf { Some(u) if u.ends_with("_upright") => format!("{}_standing", self.object), _ => self.object.clone() }
+        match &self.urdf {
+            Some(u) if u.ends_with("_upright") => format!("{}_standing", self.object),
+            _ => self.object.clone(),
+        }
     }
 }
 
@@ -60,8 +74,11 @@ pub struct ImageSamples {
 
 pub fn load_manifest(dir: &Path) -> anyhow::Result<Vec<Record>> {
     let p = dir.join("manifest.jsonl");
-    let text = std::fs::read_to_string(&p).map_err(|e| anyhow::anyhow!("cannot read {}: {e} (write a dataset with `python -m pincer_sim.grasp_dataset --out DIR`)", p.display()))?;
-    text.lines().filter(|l| !l.trim().is_empty()).enumerate()
+    let text = std::fs::read_to_string(&p)
+        .map_err(|e| anyhow::anyhow!("cannot read {}: {e} (write a dataset with `python -m pincer_sim.grasp_dataset --out DIR`)", p.display()))?;
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
         .map(|(i, l)| serde_json::from_str(l).map_err(|e| anyhow::anyhow!("{} line {}: {e}", p.display(), i + 1)))
         .collect()
 }
@@ -81,14 +98,21 @@ pub fn object_mask(bgr: &Mat, finder: &mut Finder) -> anyhow::Result<Result<(Mat
 /// Per patch of `patches`: (grasp pixels, object pixels) among its object pixels, with `truth`. A patch is a
 /// grasping point (label 1) when at least half of its object pixels are grasp pixels.
 fn grasp_counts(patches: &[Patch], object: &Mat, truth: &Mat) -> opencv::Result<Vec<(u32, u32)>> {
-    patches.iter().map(|p| {
-        let mut g = 0u32;
-        for y in p.y..(p.y + PATCH_PX).min(object.rows()) {
-            let (o, t) = (object.at_row::<u8>(y)?, truth.at_row::<u8>(y)?);
-            for x in p.x..(p.x + PATCH_PX).min(object.cols()) { if o[x as usize] != 0 && t[x as usize] == 255 { g += 1; } }
-        }
-        Ok((g, p.object_px))
-    }).collect()
+    patches
+        .iter()
+        .map(|p| {
+            let mut g = 0u32;
+            for y in p.y..(p.y + PATCH_PX).min(object.rows()) {
+                let (o, t) = (object.at_row::<u8>(y)?, truth.at_row::<u8>(y)?);
+                for x in p.x..(p.x + PATCH_PX).min(object.cols()) {
+                    if o[x as usize] != 0 && t[x as usize] == 255 {
+                        g += 1;
+                    }
+                }
+            }
+            Ok((g, p.object_px))
+        })
+        .collect()
 }
 
 /// One image's labelled patches; `Ok(None)` when the contour node would not see an object in it.
@@ -96,14 +120,20 @@ pub fn image_samples(dir: &Path, rec: &Record, fp: &FeatureParams, finder: &mut 
     let read = |name: &str, flags| -> anyhow::Result<Mat> {
         let p = dir.join(name);
         let m = imgcodecs::imread(&p, flags)?;
-        if m.empty() { anyhow::bail!("cannot read image {}", p.display()); }
+        if m.empty() {
+            anyhow::bail!("cannot read image {}", p.display());
+        }
         Ok(m)
     };
     let bgr = read(&rec.image, imgcodecs::IMREAD_COLOR)?;
     let truth = read(&rec.mask, imgcodecs::IMREAD_GRAYSCALE)?;
-    if truth.size()? != bgr.size()? { anyhow::bail!("{}: mask size differs from the image", rec.mask); }
+    if truth.size()? != bgr.size()? {
+        anyhow::bail!("{}: mask size differs from the image", rec.mask);
+    }
     let Ok((object, _)) = object_mask(&bgr, finder)? else { return Ok(None) };
-    if fp.metric() && rec.px_per_m().is_none() { anyhow::bail!("{}: metric scales need the manifest's camera (fx)", rec.image); }
+    if fp.metric() && rec.px_per_m().is_none() {
+        anyhow::bail!("{}: metric scales need the manifest's camera (fx)", rec.image);
+    }
     let (patches, feats, frame) = describe(&bgr, &object, fp, rec.px_per_m())?;
     let compact = frame.as_ref().is_some_and(crate::features::is_compact);
     let counts = grasp_counts(&patches, &object, &truth)?;
@@ -119,7 +149,10 @@ pub fn load(dir: &Path, splits: &[&str], fp: &FeatureParams, progress: usize) ->
     let (mut out, mut skipped) = (Vec::new(), 0);
     let t0 = std::time::Instant::now();
     for (i, r) in recs.iter().enumerate() {
-        match image_samples(dir, r, fp, &mut finder)? { Some(s) => out.push(s), None => skipped += 1 }
+        match image_samples(dir, r, fp, &mut finder)? {
+            Some(s) => out.push(s),
+            None => skipped += 1,
+        }
         if progress > 0 && ((i + 1) % progress == 0 || i + 1 == recs.len()) {
             eprintln!("  features: {}/{} images ({} without an object), {:.1} s", i + 1, recs.len(), skipped, t0.elapsed().as_secs_f64());
         }
@@ -160,18 +193,33 @@ pub fn balanced(images: &[&ImageSamples], seed: u64, max_per_class: usize, balan
     for (i, s) in images.iter().enumerate() {
         let g = objects.iter().position(|o| *o == s.rec.object).unwrap();
         let pool = &mut pools[if balance == Balance::Object { g } else { 0 }];
-        for (k, &l) in s.labels.iter().enumerate() { if l == 1 { pool.0.push((i, k, g)) } else { pool.1.push((i, k, g)) } }
+        for (k, &l) in s.labels.iter().enumerate() {
+            if l == 1 {
+                pool.0.push((i, k, g))
+            } else {
+                pool.1.push((i, k, g))
+            }
+        }
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let cap = if max_per_class > 0 { max_per_class / n_pools } else { usize::MAX };
-    let picked: Vec<_> = pools.into_iter().map(|(mut pos, mut neg)| {
-        pos.shuffle(&mut rng);
-        neg.shuffle(&mut rng);
-        let n = pos.len().min(neg.len()).min(cap);
-        (pos, neg, n)
-    }).collect();
+    let picked: Vec<_> = pools
+        .into_iter()
+        .map(|(mut pos, mut neg)| {
+            pos.shuffle(&mut rng);
+            neg.shuffle(&mut rng);
+            let n = pos.len().min(neg.len()).min(cap);
+            (pos, neg, n)
+        })
+        .collect();
     let total: usize = picked.iter().map(|p| 2 * p.2).sum();
-    let mut b = Balanced { x: Vec::with_capacity(total), y: Vec::with_capacity(total), groups: Vec::with_capacity(total), objects, refs: Vec::with_capacity(total) };
+    let mut b = Balanced {
+        x: Vec::with_capacity(total),
+        y: Vec::with_capacity(total),
+        groups: Vec::with_capacity(total),
+        objects,
+        refs: Vec::with_capacity(total),
+    };
     for (pos, neg, n) in &picked {
         for i in 0..*n {
             for (&(im, k, g), l) in [(&pos[i], 1), (&neg[i], 0)] {
@@ -200,11 +248,13 @@ pub struct TrainSets<'a> {
 pub fn train_sets<'a>(images: &[&'a ImageSamples], seed: u64, max_per_class: usize, balance: Balance, folds: usize) -> TrainSets<'a> {
     let (el, co): (Vec<&ImageSamples>, Vec<&ImageSamples>) = images.iter().copied().partition(|s| !s.rec.disc_rule().unwrap_or(s.compact));
     let elongated = balanced(&el, seed, max_per_class, balance);
-    let compact = (folds >= 2 && co.len() >= folds).then(|| {
-        let mut b = balanced(&co, seed, max_per_class, Balance::Global);
-        b.groups = b.refs.iter().map(|&(im, _)| im % folds).collect();
-        (co, b)
-    }).filter(|(_, b)| !b.y.is_empty());
+    let compact = (folds >= 2 && co.len() >= folds)
+        .then(|| {
+            let mut b = balanced(&co, seed, max_per_class, Balance::Global);
+            b.groups = b.refs.iter().map(|&(im, _)| im % folds).collect();
+            (co, b)
+        })
+        .filter(|(_, b)| !b.y.is_empty());
     TrainSets { elongated: (el, elongated), compact }
 }
 
@@ -214,12 +264,32 @@ mod tests {
 
     fn image(object: &str, labels: Vec<i32>) -> ImageSamples {
         let n = labels.len();
-        ImageSamples { rec: Record { index: 0, image: String::new(), mask: String::new(), object: object.into(), split: "train".into(), seed: 0, height: 0.3, camera: None, urdf: None, region: None },
-                       patches: vec![], feats: (0..n).map(|i| [i as f32; crate::features::FEATURE_LEN]).collect(), labels,
-                       fractions: vec![0.0; n], grasp: Mat::default(), object: Mat::default(), compact: false }
+        ImageSamples {
+            rec: Record {
+                index: 0,
+                image: String::new(),
+                mask: String::new(),
+                object: object.into(),
+                split: "train".into(),
+                seed: 0,
+                height: 0.3,
+                camera: None,
+                urdf: None,
+                region: None,
+            },
+            patches: vec![],
+            feats: (0..n).map(|i| [i as f32; crate::features::FEATURE_LEN]).collect(),
+            labels,
+            fractions: vec![0.0; n],
+            grasp: Mat::default(),
+            object: Mat::default(),
+            compact: false,
+        }
     }
 
-    fn count(b: &Balanced, g: usize, l: i32) -> usize { b.groups.iter().zip(&b.y).filter(|&(&h, &y)| h == g && y == l).count() }
+    fn count(b: &Balanced, g: usize, l: i32) -> usize {
+        b.groups.iter().zip(&b.y).filter(|&(&h, &y)| h == g && y == l).count()
+    }
 
     #[test]
     fn balancing_per_object_or_over_all_and_the_cap() {
@@ -257,18 +327,28 @@ mod tests {
         };
         // a standing glass whose mask came out elongated still trains the disc rule's model, a lying one the band's;
         // without a region in the manifest the mask decides
-        let imgs: Vec<ImageSamples> = vec![with("pencil", Some("band"), false), with("glass", Some("band"), true),
-            with("glass", Some("disc"), false), with("glass", Some("disc"), true), with("glass", Some("disc"), true),
-            with("cup", None, true), with("pen", None, false)];
+        let imgs: Vec<ImageSamples> = vec![
+            with("pencil", Some("band"), false),
+            with("glass", Some("band"), true),
+            with("glass", Some("disc"), false),
+            with("glass", Some("disc"), true),
+            with("glass", Some("disc"), true),
+            with("cup", None, true),
+            with("pen", None, false),
+        ];
         let refs: Vec<&ImageSamples> = imgs.iter().collect();
         let sets = train_sets(&refs, 1, 0, Balance::Global, 2);
         let (el, _) = &sets.elongated;
-        assert_eq!(el.iter().map(|s| (s.rec.object.as_str(), s.rec.disc_rule())).collect::<Vec<_>>(),
-                   [("pencil", Some(false)), ("glass", Some(false)), ("pen", None)]);
+        assert_eq!(
+            el.iter().map(|s| (s.rec.object.as_str(), s.rec.disc_rule())).collect::<Vec<_>>(),
+            [("pencil", Some(false)), ("glass", Some(false)), ("pen", None)]
+        );
         let (co, b) = sets.compact.as_ref().expect("4 disc-rule images and 2 folds");
         assert_eq!(co.len(), 4);
         assert_eq!(b.y.len(), 2 * 4 * 8);
-        for (&(im, _), &g) in b.refs.iter().zip(&b.groups) { assert_eq!(g, im % 2, "round robin over images"); }
+        for (&(im, _), &g) in b.refs.iter().zip(&b.groups) {
+            assert_eq!(g, im % 2, "round robin over images");
+        }
         // too few disc-rule images for the folds: no compact model
         assert!(train_sets(&refs, 1, 0, Balance::Global, 5).compact.is_none());
         assert!(train_sets(&refs[..2], 1, 0, Balance::Global, 2).compact.is_none());

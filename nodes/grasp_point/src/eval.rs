@@ -35,7 +35,9 @@ pub fn best(patches: &[Patch], scores: &[f32]) -> Option<(usize, (f64, f64), f32
 
 pub fn in_truth(img: &ImageSamples, px: (f64, f64)) -> bool {
     let (x, y) = (px.0.round() as i32, px.1.round() as i32);
-    if x < 0 || y < 0 || x >= img.grasp.cols() || y >= img.grasp.rows() { return false; }
+    if x < 0 || y < 0 || x >= img.grasp.cols() || y >= img.grasp.rows() {
+        return false;
+    }
     img.grasp.at_2d::<u8>(y, x).map(|&v| v == 255).unwrap_or(false)
 }
 
@@ -44,7 +46,9 @@ pub fn evaluate(clf: &Classifier, images: &[ImageSamples], consensus_k: usize) -
     let mut acc: BTreeMap<(String, String), (ObjectScore, [[usize; 2]; 2])> = BTreeMap::new();
     for img in images {
         let key = (img.rec.split.clone(), img.rec.shown_as());
-        let e = acc.entry(key.clone()).or_insert_with(|| (ObjectScore { split: key.0.clone(), object: key.1.clone(), ..Default::default() }, [[0; 2]; 2]));
+        let e = acc
+            .entry(key.clone())
+            .or_insert_with(|| (ObjectScore { split: key.0.clone(), object: key.1.clone(), ..Default::default() }, [[0; 2]; 2]));
         let model = clf.for_footprint(img.compact);
         let scores = model.scores(&img.feats)?;
         e.0.images += 1;
@@ -53,17 +57,28 @@ pub fn evaluate(clf: &Classifier, images: &[ImageSamples], consensus_k: usize) -
             let p = (*s > model.meta.threshold) as usize;
             e.1[l as usize][p] += 1;
         }
-        if let Some((_, px, _)) = best(&img.patches, &scores) { if in_truth(img, px) { e.0.top1_hits += 1; } }
-        if let Some(px) = crate::grasp_pixel(&crate::candidates(&img.patches, &scores), &img.object, consensus_k) { if in_truth(img, px) { e.0.grasp_hits += 1; } }
+        if let Some((_, px, _)) = best(&img.patches, &scores) {
+            if in_truth(img, px) {
+                e.0.top1_hits += 1;
+            }
+        }
+        if let Some(px) = crate::grasp_pixel(&crate::candidates(&img.patches, &scores), &img.object, consensus_k) {
+            if in_truth(img, px) {
+                e.0.grasp_hits += 1;
+            }
+        }
     }
-    Ok(acc.into_values().map(|(mut s, c)| {
-        let (n0, n1) = (c[0][0] + c[0][1], c[1][0] + c[1][1]);
-        s.patches = n0 + n1;
-        s.positives = n1;
-        s.accuracy = (c[0][0] + c[1][1]) as f64 / s.patches.max(1) as f64;
-        s.balanced_accuracy = balanced_of_counts(&c);
-        s.grasp_success = s.grasp_hits as f64 / s.images.max(1) as f64;
-        s.top1_success = s.top1_hits as f64 / s.images.max(1) as f64;
-        s
-    }).collect())
+    Ok(acc
+        .into_values()
+        .map(|(mut s, c)| {
+            let (n0, n1) = (c[0][0] + c[0][1], c[1][0] + c[1][1]);
+            s.patches = n0 + n1;
+            s.positives = n1;
+            s.accuracy = (c[0][0] + c[1][1]) as f64 / s.patches.max(1) as f64;
+            s.balanced_accuracy = balanced_of_counts(&c);
+            s.grasp_success = s.grasp_hits as f64 / s.images.max(1) as f64;
+            s.top1_success = s.top1_hits as f64 / s.images.max(1) as f64;
+            s
+        })
+        .collect())
 }

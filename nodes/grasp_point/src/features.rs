@@ -65,22 +65,38 @@ pub struct FeatureParams {
     pub metric_scales_m: [f64; SCALES],
 }
 
-fn all_zero(r: &[f64; SCALES]) -> bool { r.iter().all(|v| *v == 0.0) }
+fn all_zero(r: &[f64; SCALES]) -> bool {
+    r.iter().all(|v| *v == 0.0)
+}
 
 impl Default for FeatureParams {
     fn default() -> Self {
-        FeatureParams { canny_low: 40.0, canny_high: 120.0, samples: 300, scale_fractions: [0.15, 0.4, 1.0], margin_px: 6, min_object_fraction: 0.25, centred_bins: false, compact_ratio: 0.0, metric_scales_m: [0.0; SCALES] }
+        FeatureParams {
+            canny_low: 40.0,
+            canny_high: 120.0,
+            samples: 300,
+            scale_fractions: [0.15, 0.4, 1.0],
+            margin_px: 6,
+            min_object_fraction: 0.25,
+            centred_bins: false,
+            compact_ratio: 0.0,
+            metric_scales_m: [0.0; SCALES],
+        }
     }
 }
 
 impl FeatureParams {
     /// Whether the scales are metric (`metric_scales_m`), so describing an image needs its pixels per metre.
-    pub fn metric(&self) -> bool { self.metric_scales_m.iter().any(|r| *r != 0.0) }
+    pub fn metric(&self) -> bool {
+        self.metric_scales_m.iter().any(|r| *r != 0.0)
+    }
 
     /// R of each scale in pixels, for an object `length_px` long in an image of `px_per_m` pixels per metre at the
     /// board (needed only by metric scales).
     pub fn radii(&self, length_px: f64, px_per_m: Option<f64>) -> Result<[f64; SCALES], String> {
-        if !self.metric() { return Ok(self.scale_fractions.map(|f| f * length_px)); }
+        if !self.metric() {
+            return Ok(self.scale_fractions.map(|f| f * length_px));
+        }
         match px_per_m {
             Some(k) if k > 0.0 && k.is_finite() => Ok(self.metric_scales_m.map(|r| r * k)),
             Some(k) => Err(format!("pixels per metre must be > 0, got {k}")),
@@ -89,14 +105,26 @@ impl FeatureParams {
     }
 
     pub fn validate(&self) -> Result<(), String> {
-        if self.samples < 10 { return Err(format!("samples must be >= 10, got {}", self.samples)); }
-        if !(self.canny_low > 0.0 && self.canny_high > self.canny_low) { return Err("need 0 < canny_low < canny_high".into()); }
-        if self.scale_fractions.iter().any(|f| !(*f > 0.0 && f.is_finite())) { return Err("scale_fractions must be > 0".into()); }
-        if !(0.0..=1.0).contains(&self.min_object_fraction) { return Err("min_object_fraction must be in [0, 1]".into()); }
-        if self.margin_px < 0 { return Err("margin_px must be >= 0".into()); }
-        if !(self.compact_ratio >= 0.0 && self.compact_ratio.is_finite()) { return Err("compact_ratio must be >= 0".into()); }
+        if self.samples < 10 {
+            return Err(format!("samples must be >= 10, got {}", self.samples));
+        }
+        if !(self.canny_low > 0.0 && self.canny_high > self.canny_low) {
+            return Err("need 0 < canny_low < canny_high".into());
+        }
+        if self.scale_fractions.iter().any(|f| !(*f > 0.0 && f.is_finite())) {
+            return Err("scale_fractions must be > 0".into());
+        }
+        if !(0.0..=1.0).contains(&self.min_object_fraction) {
+            return Err("min_object_fraction must be in [0, 1]".into());
+        }
+        if self.margin_px < 0 {
+            return Err("margin_px must be >= 0".into());
+        }
+        if !(self.compact_ratio >= 0.0 && self.compact_ratio.is_finite()) {
+            return Err("compact_ratio must be >= 0".into());
+        }
         let m = &self.metric_scales_m;
-        if m.iter().any(|r| !(*r >= 0.0 && r.is_finite())) || (self.metric() && m.iter().any(|r| *r == 0.0)) {
+        if m.iter().any(|r| !(*r >= 0.0 && r.is_finite())) || (self.metric() && m.contains(&0.0)) {
             return Err(format!("metric_scales_m must be all > 0 (or all 0 = off), got {m:?}"));
         }
         Ok(())
@@ -106,7 +134,13 @@ impl FeatureParams {
 /// The object's frame in the image: centre, unit principal axis and the unit normal (both signed by the
 /// third moment), extents along the axis (length) and the normal (width).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ObjectFrame { pub centre: (f64, f64), pub axis: (f64, f64), pub normal: (f64, f64), pub length: f64, pub width: f64 }
+pub struct ObjectFrame {
+    pub centre: (f64, f64),
+    pub axis: (f64, f64),
+    pub normal: (f64, f64),
+    pub length: f64,
+    pub width: f64,
+}
 
 /// The ground truth's own threshold between its two grasp-region rules (`grasp_region` in
 /// urdf/generate_objects.py): a footprint whose long side is under this many times its short side is compact (a
@@ -115,25 +149,38 @@ pub const COMPACT_RATIO: f64 = 1.4;
 
 /// Whether an object's mask is a compact footprint: its extents along its principal axes within
 /// [`COMPACT_RATIO`]. The compact-footprint classifier scores such objects (model.rs, `Classifier`).
-pub fn is_compact(f: &ObjectFrame) -> bool { f.length < COMPACT_RATIO * f.width }
+pub fn is_compact(f: &ObjectFrame) -> bool {
+    f.length < COMPACT_RATIO * f.width
+}
 
 /// Frame of the pixels of `mask` (non-zero) inside `roi`.
 pub fn object_frame(mask: &Mat, roi: Rect) -> opencv::Result<Option<ObjectFrame>> {
     let mut pts = Vec::new();
     for y in roi.y..roi.y + roi.height {
         let row = mask.at_row::<u8>(y)?;
-        for x in roi.x..roi.x + roi.width { if row[x as usize] != 0 { pts.push((x as f64, y as f64)); } }
+        for x in roi.x..roi.x + roi.width {
+            if row[x as usize] != 0 {
+                pts.push((x as f64, y as f64));
+            }
+        }
     }
     Ok(frame_of_points(&pts))
 }
 
 pub fn frame_of_points(pts: &[(f64, f64)]) -> Option<ObjectFrame> {
-    if pts.len() < 3 { return None; }
+    if pts.len() < 3 {
+        return None;
+    }
     let n = pts.len() as f64;
     let (mx, my) = pts.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
     let (mx, my) = (mx / n, my / n);
     let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for p in pts { let (dx, dy) = (p.0 - mx, p.1 - my); sxx += dx * dx; syy += dy * dy; sxy += dx * dy; }
+    for p in pts {
+        let (dx, dy) = (p.0 - mx, p.1 - my);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+    }
     let th = 0.5 * (2.0 * sxy).atan2(sxx - syy);
     let mut axis = (th.cos(), th.sin());
     let mut normal = (-axis.1, axis.0);
@@ -142,12 +189,19 @@ pub fn frame_of_points(pts: &[(f64, f64)]) -> Option<ObjectFrame> {
         let (dx, dy) = (p.0 - mx, p.1 - my);
         let a = dx * axis.0 + dy * axis.1;
         let b = dx * normal.0 + dy * normal.1;
-        s3a += a * a * a; s3n += b * b * b;
-        lo = lo.min(a); hi = hi.max(a);
-        nlo = nlo.min(b); nhi = nhi.max(b);
+        s3a += a * a * a;
+        s3n += b * b * b;
+        lo = lo.min(a);
+        hi = hi.max(a);
+        nlo = nlo.min(b);
+        nhi = nhi.max(b);
     }
-    if s3a < 0.0 { axis = (-axis.0, -axis.1); }
-    if s3n < 0.0 { normal = (-normal.0, -normal.1); }
+    if s3a < 0.0 {
+        axis = (-axis.0, -axis.1);
+    }
+    if s3n < 0.0 {
+        normal = (-normal.0, -normal.1);
+    }
     Some(ObjectFrame { centre: (mx, my), axis, normal, length: (hi - lo + 1.0).max(1.0), width: (nhi - nlo + 1.0).max(1.0) })
 }
 
@@ -162,7 +216,14 @@ pub fn patch_frame(f: &ObjectFrame, at: (f64, f64), compact_ratio: f64) -> ((f64
         let axis = (dx / d, dy / d);
         return (axis, (-axis.1, axis.0));
     }
-    let flip = |a: (f64, f64)| { let d = dx * a.0 + dy * a.1; if d < -1.0 { (-a.0, -a.1) } else { a } };
+    let flip = |a: (f64, f64)| {
+        let d = dx * a.0 + dy * a.1;
+        if d < -1.0 {
+            (-a.0, -a.1)
+        } else {
+            a
+        }
+    };
     (flip(f.axis), flip(f.normal))
 }
 
@@ -179,29 +240,50 @@ pub fn edge_points(img: &Mat, roi: Rect, p: &FeatureParams) -> opencv::Result<Ve
         for (i, plane) in planes.iter().enumerate() {
             let mut e = Mat::default();
             imgproc::canny(&plane, &mut e, p.canny_low, p.canny_high, 3, true)?;
-            if i == 0 { edges = e } else { let mut o = Mat::default(); core::bitwise_or(&edges, &e, &mut o, &core::no_array())?; edges = o }
+            if i == 0 {
+                edges = e
+            } else {
+                let mut o = Mat::default();
+                core::bitwise_or(&edges, &e, &mut o, &core::no_array())?;
+                edges = o
+            }
         }
     }
     let mut out = Vec::new();
     for y in 0..edges.rows() {
         let row = edges.at_row::<u8>(y)?;
-        for (x, &e) in row.iter().enumerate() { if e != 0 { out.push(((roi.x + x as i32) as f32, (roi.y + y) as f32)); } }
+        for (x, &e) in row.iter().enumerate() {
+            if e != 0 {
+                out.push(((roi.x + x as i32) as f32, (roi.y + y) as f32));
+            }
+        }
     }
     Ok(out)
 }
 
 /// `n` points taken evenly along `points` (all of them if there are fewer).
 pub fn sample_evenly(points: &[(f32, f32)], n: usize) -> Vec<(f32, f32)> {
-    if points.len() <= n { return points.to_vec(); }
+    if points.len() <= n {
+        return points.to_vec();
+    }
     (0..n).map(|i| points[i * points.len() / n]).collect()
 }
 
 /// The 60-value descriptor of `samples` around `centre`, angles from `axis` toward `normal`, outer radii `radii`;
 /// with `centred` the angle bins are centred on the axes (bin 0 is +-45 degrees about `axis`), else bounded by
 /// them (bin 0 is 0..90 degrees).
-pub fn shape_context(samples: &[(f32, f32)], centre: (f64, f64), axis: (f64, f64), normal: (f64, f64), radii: [f64; SCALES], centred: bool) -> Feature {
+pub fn shape_context(
+    samples: &[(f32, f32)],
+    centre: (f64, f64),
+    axis: (f64, f64),
+    normal: (f64, f64),
+    radii: [f64; SCALES],
+    centred: bool,
+) -> Feature {
     let mut h = [0f32; FEATURE_LEN];
-    if samples.is_empty() { return h; }
+    if samples.is_empty() {
+        return h;
+    }
     let w = 1.0 / samples.len() as f32;
     let sector = std::f64::consts::FRAC_PI_2;
     for &(x, y) in samples {
@@ -212,7 +294,9 @@ pub fn shape_context(samples: &[(f32, f32)], centre: (f64, f64), axis: (f64, f64
         let th = (b.atan2(a) + if centred { sector / 2.0 } else { 0.0 }).rem_euclid(std::f64::consts::TAU);
         let ab = ((th / sector) as usize).min(ANGLE_BINS - 1);
         for (s, &rmax) in radii.iter().enumerate() {
-            if r > rmax { continue; }
+            if r > rmax {
+                continue;
+            }
             let rb = if r <= 0.0 { 0 } else { ((r / rmax).log2().floor() as i64 + RADIUS_BINS as i64).clamp(0, RADIUS_BINS as i64 - 1) as usize };
             h[s * ANGLE_BINS * RADIUS_BINS + rb * ANGLE_BINS + ab] += w;
         }
@@ -222,7 +306,13 @@ pub fn shape_context(samples: &[(f32, f32)], centre: (f64, f64), axis: (f64, f64
 
 /// A candidate patch: its cell (top-left, 10x10), the centroid of its object pixels and how many there are.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Patch { pub x: i32, pub y: i32, pub u: f64, pub v: f64, pub object_px: u32 }
+pub struct Patch {
+    pub x: i32,
+    pub y: i32,
+    pub u: f64,
+    pub v: f64,
+    pub object_px: u32,
+}
 
 /// Cells of the bounding box `bbox` holding enough object pixels of `mask`.
 pub fn patches(mask: &Mat, bbox: Rect, p: &FeatureParams) -> opencv::Result<Vec<Patch>> {
@@ -236,10 +326,16 @@ pub fn patches(mask: &Mat, bbox: Rect, p: &FeatureParams) -> opencv::Result<Vec<
             for y in y0..(y0 + PATCH_PX).min(mask.rows()) {
                 let row = mask.at_row::<u8>(y)?;
                 for x in x0..(x0 + PATCH_PX).min(mask.cols()) {
-                    if row[x as usize] != 0 { n += 1; su += x as f64; sv += y as f64; }
+                    if row[x as usize] != 0 {
+                        n += 1;
+                        su += x as f64;
+                        sv += y as f64;
+                    }
                 }
             }
-            if n >= min_px { out.push(Patch { x: x0, y: y0, u: su / n as f64, v: sv / n as f64, object_px: n }); }
+            if n >= min_px {
+                out.push(Patch { x: x0, y: y0, u: su / n as f64, v: sv / n as f64, object_px: n });
+            }
             x0 += PATCH_PX;
         }
         y0 += PATCH_PX;
@@ -252,18 +348,28 @@ pub fn patches(mask: &Mat, bbox: Rect, p: &FeatureParams) -> opencv::Result<Vec<
 /// `px_per_m`: the image's pixels per metre at the board plane, used only by metric scales.
 pub fn describe(img: &Mat, mask: &Mat, p: &FeatureParams, px_per_m: Option<f64>) -> opencv::Result<(Vec<Patch>, Vec<Feature>, Option<ObjectFrame>)> {
     let bbox = imgproc::bounding_rect(mask)?;
-    if bbox.width == 0 || bbox.height == 0 { return Ok((vec![], vec![], None)); }
+    if bbox.width == 0 || bbox.height == 0 {
+        return Ok((vec![], vec![], None));
+    }
     let Some(frame) = object_frame(mask, bbox)? else { return Ok((vec![], vec![], None)) };
     let m = p.margin_px;
     let roi = Rect::new((bbox.x - m).max(0), (bbox.y - m).max(0), 0, 0);
-    let roi = Rect::new(roi.x, roi.y, ((bbox.x + bbox.width + m).min(img.cols()) - roi.x).max(1), ((bbox.y + bbox.height + m).min(img.rows()) - roi.y).max(1));
+    let roi = Rect::new(
+        roi.x,
+        roi.y,
+        ((bbox.x + bbox.width + m).min(img.cols()) - roi.x).max(1),
+        ((bbox.y + bbox.height + m).min(img.rows()) - roi.y).max(1),
+    );
     let samples = sample_evenly(&edge_points(img, roi, p)?, p.samples);
     let radii = p.radii(frame.length, px_per_m).map_err(|e| opencv::Error::new(core::StsBadArg, e))?;
     let cells = patches(mask, bbox, p)?;
-    let feats = cells.iter().map(|c| {
-        let (axis, normal) = patch_frame(&frame, (c.u, c.v), p.compact_ratio);
-        shape_context(&samples, (c.u, c.v), axis, normal, radii, p.centred_bins)
-    }).collect();
+    let feats = cells
+        .iter()
+        .map(|c| {
+            let (axis, normal) = patch_frame(&frame, (c.u, c.v), p.compact_ratio);
+            shape_context(&samples, (c.u, c.v), axis, normal, radii, p.centred_bins)
+        })
+        .collect();
     Ok((cells, feats, Some(frame)))
 }
 
@@ -285,7 +391,9 @@ mod tests {
     const AX: (f64, f64) = (1.0, 0.0);
     const NO: (f64, f64) = (0.0, 1.0);
 
-    fn idx(scale: usize, rb: usize, ab: usize) -> usize { scale * 20 + rb * 4 + ab }
+    fn idx(scale: usize, rb: usize, ab: usize) -> usize {
+        scale * 20 + rb * 4 + ab
+    }
 
     #[test]
     fn one_point_lands_in_its_angle_and_radius_bin_at_every_scale_that_reaches_it() {
@@ -306,7 +414,9 @@ mod tests {
         let c = (50.0, 50.0);
         let pts = [(60.0, 50.5), (49.5, 60.0), (40.0, 49.5), (50.5, 40.0)];
         let h = shape_context(&pts, c, AX, NO, [100.0; 3], false);
-        for ab in 0..4 { assert_eq!(h[idx(0, 1, ab)], 0.25, "angle bin {ab}: {:?}", &h[0..20]); } // r/R = 0.1: [R/16, R/8)
+        for ab in 0..4 {
+            assert_eq!(h[idx(0, 1, ab)], 0.25, "angle bin {ab}: {:?}", &h[0..20]);
+        } // r/R = 0.1: [R/16, R/8)
     }
 
     #[test]
@@ -324,14 +434,21 @@ mod tests {
     fn the_object_frame_makes_the_descriptor_rotation_invariant() {
         // an L-shaped point set and the same set turned by 70 degrees about an arbitrary point
         let mut pts = vec![];
-        for i in 0..60 { pts.push((i as f64, 0.0)); }
-        for j in 1..20 { pts.push((0.0, j as f64)); pts.push((1.0, j as f64)); }
+        for i in 0..60 {
+            pts.push((i as f64, 0.0));
+        }
+        for j in 1..20 {
+            pts.push((0.0, j as f64));
+            pts.push((1.0, j as f64));
+        }
         let (c, s) = (70f64.to_radians().cos(), 70f64.to_radians().sin());
         let turned: Vec<(f64, f64)> = pts.iter().map(|&(x, y)| (300.0 + c * x - s * y, 200.0 + s * x + c * y)).collect();
         let (f0, f1) = (frame_of_points(&pts).unwrap(), frame_of_points(&turned).unwrap());
         assert!((f0.length - f1.length).abs() < 1e-6);
         let as32 = |v: &[(f64, f64)]| v.iter().map(|&(x, y)| (x as f32, y as f32)).collect::<Vec<_>>();
-        let probe = |f: &ObjectFrame, p: (f64, f64)| shape_context(&as32(if p.0 > 250.0 { &turned } else { &pts }), p, f.axis, f.normal, [10.0, 30.0, 80.0], false);
+        let probe = |f: &ObjectFrame, p: (f64, f64)| {
+            shape_context(&as32(if p.0 > 250.0 { &turned } else { &pts }), p, f.axis, f.normal, [10.0, 30.0, 80.0], false)
+        };
         let p0 = (10.0, 3.0);
         let p1 = (300.0 + c * p0.0 - s * p0.1, 200.0 + s * p0.0 + c * p0.1);
         let (h0, h1) = (probe(&f0, p0), probe(&f1, p1));
@@ -343,13 +460,15 @@ mod tests {
     fn mirror_image_patches_get_the_same_descriptor() {
         let mut img = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(40.0)).unwrap();
         let mut mask = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(0.0)).unwrap();
-        for m in [&mut img, &mut mask] { imgproc::rectangle(m, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap(); }
+        for m in [&mut img, &mut mask] {
+            imgproc::rectangle(m, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
+        }
         let (cells, feats, _) = describe(&img, &mask, &FeatureParams::default(), None).unwrap();
         // cell 0 (left end, top row) and cell 19 (right end, top row) mirror each other about the bar's middle
         assert_eq!((cells[0].y, cells[19].y), (90, 90));
         let diff: f32 = feats[0].iter().zip(&feats[19]).map(|(a, b)| (a - b).abs()).sum();
-        assert!(diff < 0.1, "left and right ends differ by {diff}");  // edge pixels are not exactly mirror-placed
-        // and an end differs from the middle
+        assert!(diff < 0.1, "left and right ends differ by {diff}"); // edge pixels are not exactly mirror-placed
+                                                                     // and an end differs from the middle
         let mid: f32 = feats[0].iter().zip(&feats[9]).map(|(a, b)| (a - b).abs()).sum();
         assert!(mid > 0.5, "end and middle differ by only {mid}");
     }
@@ -434,10 +553,12 @@ mod tests {
         // describing an image with metric scales but no scale is an error, not a panic
         let mut img = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(40.0)).unwrap();
         let mut mask = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(0.0)).unwrap();
-        for x in [&mut img, &mut mask] { imgproc::rectangle(x, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap(); }
+        for x in [&mut img, &mut mask] {
+            imgproc::rectangle(x, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
+        }
         assert!(describe(&img, &mask, &m, None).is_err());
         let (b, fb, frame) = describe(&img, &mask, &FeatureParams { scale_fractions: [0.2, 0.5, 1.0], ..FeatureParams::default() }, None).unwrap();
-        let length = frame.unwrap().length;  // about 200 px
+        let length = frame.unwrap().length; // about 200 px
         let (a, fa, _) = describe(&img, &mask, &m, Some(length / 0.1)).unwrap();
         assert_eq!(a, b);
         let diff: f32 = fa.iter().flatten().zip(fb.iter().flatten()).map(|(x, y)| (x - y).abs()).sum();
@@ -456,7 +577,9 @@ mod tests {
         let f = frame.unwrap();
         assert!((f.length - 200.0).abs() < 1.0 && f.axis.0.abs() > 0.999);
         // at the largest scale (R = the bar's length) every sample is within reach of every patch
-        for h in &feats { assert!((h[40..60].iter().sum::<f32>() - 1.0).abs() < 1e-4); }
+        for h in &feats {
+            assert!((h[40..60].iter().sum::<f32>() - 1.0).abs() < 1e-4);
+        }
         // mirror cells about the bar's middle see mirrored histograms: same totals per radius
         let (a, b) = (&feats[0], &feats[19]);
         let tot = |h: &Feature, s: usize| h[s * 20..s * 20 + 20].iter().sum::<f32>();

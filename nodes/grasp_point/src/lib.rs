@@ -12,11 +12,19 @@ use opencv::core::Mat;
 
 /// One scored candidate: the patch's pixel and its score (larger is better; > the model's threshold is "yes").
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Candidate { pub u: f64, pub v: f64, pub score: f32, pub patch: Patch }
+pub struct Candidate {
+    pub u: f64,
+    pub v: f64,
+    pub score: f32,
+    pub patch: Patch,
+}
 
 /// A scored frame: its candidates best first, and whether the compact-footprint model scored it (its footprint
 /// was compact and the classifier has one).
-pub struct Scored { pub candidates: Vec<Candidate>, pub by_compact_model: bool }
+pub struct Scored {
+    pub candidates: Vec<Candidate>,
+    pub by_compact_model: bool,
+}
 
 /// Scores every patch of the object in `mask` with the model its footprint selects and returns the candidates
 /// best first. `px_per_m`: the image's pixels per metre at the board plane (needed only by metric scales).

@@ -9,8 +9,8 @@ use opencv::prelude::*;
 use pincer_common::image::to_mat;
 use pincer_common::msg::pincer::{GraspCandidate, GraspCandidates, ObjectObservation};
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image};
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::pair::StampPairs;
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
 use std::path::PathBuf;
@@ -41,17 +41,28 @@ async fn run(cli: Cli) -> Result<()> {
     let p = n.params.clone();
     let kind = Kind::parse(&p.string("classifier")).map_err(anyhow::Error::msg)?;
     let top_k = p.i64("top_k");
-    if top_k < 1 { anyhow::bail!("top_k must be >= 1, got {top_k}"); }
+    if top_k < 1 {
+        anyhow::bail!("top_k must be >= 1, got {top_k}");
+    }
     let consensus_k = p.i64("consensus_k");
-    if consensus_k < 1 { anyhow::bail!("consensus_k must be >= 1, got {consensus_k}"); }
+    if consensus_k < 1 {
+        anyhow::bail!("consensus_k must be >= 1, got {consensus_k}");
+    }
     let model = Classifier::load(&PathBuf::from(p.string("model_dir")), kind)?;
-    if model.features().metric() { anyhow::bail!("{}: this model's scales are metric, which the node does not support (it has no camera height)", p.string("model_dir")); }
+    if model.features().metric() {
+        anyhow::bail!("{}: this model's scales are metric, which the node does not support (it has no camera height)", p.string("model_dir"));
+    }
     let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
     let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
     let out = n.publisher::<GraspCandidates>(&p.string("candidates_topic"), GraspCandidates::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
-    n.log.info(format!("grasp_point up: {} classifier{} from {}, candidates on {}", kind.name(),
-        if model.compact.is_some() { " (and its compact-footprint model)" } else { "" }, p.string("model_dir"), p.string("candidates_topic")));
+    n.log.info(format!(
+        "grasp_point up: {} classifier{} from {}, candidates on {}",
+        kind.name(),
+        if model.compact.is_some() { " (and its compact-footprint model)" } else { "" },
+        p.string("model_dir"),
+        p.string("candidates_topic")
+    ));
     let (img_s, obs_s) = (img_sub.async_stream(), obs_sub.async_stream());
     futures::pin_mut!(img_s, obs_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
@@ -77,9 +88,19 @@ async fn run(cli: Cli) -> Result<()> {
         }
         let Some((img, obs)) = pair else { continue };
         frames += 1;
-        let mut msg = GraspCandidates { header: obs.header.clone(), classifier: kind.name().into(), threshold: model.elongated.meta.threshold,
-            observation_status: obs.status, patch_px: PATCH_PX as u32, patches: 0, scoring_ms: 0.0,
-            grasp_u: 0.0, grasp_v: 0.0, consensus_k: consensus_k as u32, candidates: vec![] };
+        let mut msg = GraspCandidates {
+            header: obs.header.clone(),
+            classifier: kind.name().into(),
+            threshold: model.elongated.meta.threshold,
+            observation_status: obs.status,
+            patch_px: PATCH_PX as u32,
+            patches: 0,
+            scoring_ms: 0.0,
+            grasp_u: 0.0,
+            grasp_v: 0.0,
+            consensus_k: consensus_k as u32,
+            candidates: vec![],
+        };
         let has_object = matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3;
         if has_object {
             let t0 = std::time::Instant::now();
@@ -93,17 +114,30 @@ async fn run(cli: Cli) -> Result<()> {
             match res {
                 Ok((s, g)) => {
                     let c = s.candidates;
-                    if s.by_compact_model { compact_frames += 1; }
-                    if let Some((u, v)) = g { msg.grasp_u = u; msg.grasp_v = v; }
+                    if s.by_compact_model {
+                        compact_frames += 1;
+                    }
+                    if let Some((u, v)) = g {
+                        msg.grasp_u = u;
+                        msg.grasp_v = v;
+                    }
                     let ms = t0.elapsed().as_secs_f64() * 1e3;
                     ms_sum += ms;
                     scored += 1;
                     msg.patches = c.len() as u32;
                     msg.scoring_ms = ms as f32;
-                    msg.candidates = c.iter().take(top_k as usize).map(|x| GraspCandidate { u: x.u, v: x.v, patch_u: x.patch.x, patch_v: x.patch.y, score: x.score }).collect();
+                    msg.candidates = c
+                        .iter()
+                        .take(top_k as usize)
+                        .map(|x| GraspCandidate { u: x.u, v: x.v, patch_u: x.patch.x, patch_v: x.patch.y, score: x.score })
+                        .collect();
                     last_error.clear();
                 }
-                Err(e) => { errors += 1; last_error = format!("frame not scored: {e:#}"); n.log.error(last_error.clone()); }
+                Err(e) => {
+                    errors += 1;
+                    last_error = format!("frame not scored: {e:#}");
+                    n.log.error(last_error.clone());
+                }
             }
         }
         let _ = out.async_publish(msg).await;

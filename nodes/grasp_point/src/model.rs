@@ -21,12 +21,24 @@ use std::path::Path;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Kind { Lr, Svm }
+pub enum Kind {
+    Lr,
+    Svm,
+}
 
 impl Kind {
-    pub fn name(self) -> &'static str { match self { Kind::Lr => "lr", Kind::Svm => "svm" } }
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Lr => "lr",
+            Kind::Svm => "svm",
+        }
+    }
     pub fn parse(s: &str) -> Result<Kind, String> {
-        match s { "lr" => Ok(Kind::Lr), "svm" => Ok(Kind::Svm), _ => Err(format!("unknown classifier '{s}': use lr or svm")) }
+        match s {
+            "lr" => Ok(Kind::Lr),
+            "svm" => Ok(Kind::Svm),
+            _ => Err(format!("unknown classifier '{s}': use lr or svm")),
+        }
     }
 }
 
@@ -49,19 +61,37 @@ pub struct TrainOptions {
 }
 
 // what models saved before these options existed were trained with
-fn global() -> Balance { Balance::Global }
-fn cap_3000() -> usize { 3000 }
+fn global() -> Balance {
+    Balance::Global
+}
+fn cap_3000() -> usize {
+    3000
+}
 
 impl Default for TrainOptions {
     fn default() -> Self {
-        TrainOptions { c_min: 0.1, c_step: 10.0, gamma_min: 0.0002, gamma_step: 5.0, grid_points: 5, folds: 5, lr_learning_rate: 1.0, lr_iterations: 3000,
-                       balance: Balance::Global, max_per_class: 3000 }
+        TrainOptions {
+            c_min: 0.1,
+            c_step: 10.0,
+            gamma_min: 0.0002,
+            gamma_step: 5.0,
+            grid_points: 5,
+            folds: 5,
+            lr_learning_rate: 1.0,
+            lr_iterations: 3000,
+            balance: Balance::Global,
+            max_per_class: 3000,
+        }
     }
 }
 
 impl TrainOptions {
-    pub fn c_values(&self) -> Vec<f64> { (0..self.grid_points).map(|k| self.c_min * self.c_step.powi(k as i32)).collect() }
-    pub fn gamma_values(&self) -> Vec<f64> { (0..self.grid_points).map(|k| self.gamma_min * self.gamma_step.powi(k as i32)).collect() }
+    pub fn c_values(&self) -> Vec<f64> {
+        (0..self.grid_points).map(|k| self.c_min * self.c_step.powi(k as i32)).collect()
+    }
+    pub fn gamma_values(&self) -> Vec<f64> {
+        (0..self.grid_points).map(|k| self.gamma_min * self.gamma_step.powi(k as i32)).collect()
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -90,7 +120,11 @@ pub struct Meta {
     pub footprint: Option<String>,
 }
 
-pub struct Model { pub meta: Meta, svm: Option<Ptr<SVM>>, lr_theta: Vec<f64> }
+pub struct Model {
+    pub meta: Meta,
+    svm: Option<Ptr<SVM>>,
+    lr_theta: Vec<f64>,
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
@@ -106,7 +140,9 @@ fn to_mat(rows: &[Feature], mean: &[f32], scale: &[f32]) -> Result<Mat, opencv::
     let mut m = Mat::new_rows_cols_with_default(rows.len() as i32, FEATURE_LEN as i32, core::CV_32F, core::Scalar::all(0.0))?;
     for (i, r) in rows.iter().enumerate() {
         let out = m.at_row_mut::<f32>(i as i32)?;
-        for j in 0..FEATURE_LEN { out[j] = (r[j] - mean[j]) / scale[j]; }
+        for j in 0..FEATURE_LEN {
+            out[j] = (r[j] - mean[j]) / scale[j];
+        }
     }
     Ok(m)
 }
@@ -115,10 +151,19 @@ fn to_mat(rows: &[Feature], mean: &[f32], scale: &[f32]) -> Result<Mat, opencv::
 pub fn standardisation(rows: &[Feature]) -> (Vec<f32>, Vec<f32>) {
     let n = rows.len().max(1) as f64;
     let mut mean = vec![0f64; FEATURE_LEN];
-    for r in rows { for j in 0..FEATURE_LEN { mean[j] += r[j] as f64; } }
+    for r in rows {
+        for j in 0..FEATURE_LEN {
+            mean[j] += r[j] as f64;
+        }
+    }
     mean.iter_mut().for_each(|m| *m /= n);
     let mut var = vec![0f64; FEATURE_LEN];
-    for r in rows { for j in 0..FEATURE_LEN { let d = r[j] as f64 - mean[j]; var[j] += d * d; } }
+    for r in rows {
+        for j in 0..FEATURE_LEN {
+            let d = r[j] as f64 - mean[j];
+            var[j] += d * d;
+        }
+    }
     (mean.iter().map(|&m| m as f32).collect(), var.iter().map(|&v| ((v / n).sqrt().max(1e-3)) as f32).collect())
 }
 
@@ -134,33 +179,51 @@ fn new_svm(c: f64, gamma: f64) -> Result<Ptr<SVM>, opencv::Error> {
 
 fn rows_of(m: &Mat, idx: &[usize]) -> Result<Mat, opencv::Error> {
     let mut out = Mat::new_rows_cols_with_default(idx.len() as i32, m.cols(), m.typ(), core::Scalar::all(0.0))?;
-    for (k, &i) in idx.iter().enumerate() { out.at_row_mut::<f32>(k as i32)?.copy_from_slice(m.at_row::<f32>(i as i32)?); }
+    for (k, &i) in idx.iter().enumerate() {
+        out.at_row_mut::<f32>(k as i32)?.copy_from_slice(m.at_row::<f32>(i as i32)?);
+    }
     Ok(out)
 }
 
 /// Mean of the two classes' recalls.
 pub fn balanced_accuracy(truth: &[i32], pred: &[i32]) -> f64 {
     let mut c = [[0usize; 2]; 2];
-    for (&t, &p) in truth.iter().zip(pred) { c[(t == 1) as usize][(p == 1) as usize] += 1; }
+    for (&t, &p) in truth.iter().zip(pred) {
+        c[(t == 1) as usize][(p == 1) as usize] += 1;
+    }
     balanced_of_counts(&c)
 }
 
 /// The same from counts c[truth][predicted]; a class without samples is left out (NaN when both are empty).
 pub fn balanced_of_counts(c: &[[usize; 2]; 2]) -> f64 {
-    let r = |k: usize| { let n = c[k][0] + c[k][1]; if n == 0 { f64::NAN } else { c[k][k] as f64 / n as f64 } };
-    match (r(0).is_nan(), r(1).is_nan()) { (false, false) => (r(0) + r(1)) / 2.0, (false, true) => r(0), _ => r(1) }
+    let r = |k: usize| {
+        let n = c[k][0] + c[k][1];
+        if n == 0 {
+            f64::NAN
+        } else {
+            c[k][k] as f64 / n as f64
+        }
+    };
+    match (r(0).is_nan(), r(1).is_nan()) {
+        (false, false) => (r(0) + r(1)) / 2.0,
+        (false, true) => r(0),
+        _ => r(1),
+    }
 }
 
 /// The 5x5 (grid_points^2) grid over C and gamma, each setting scored by leave-one-group-out balanced
 /// accuracy; ties go to the first (smallest C, then smallest gamma). Returns (C, gamma, score).
 fn grid_search_by_group(samples: &Mat, y: &[i32], groups: &[usize], o: &TrainOptions, progress: bool) -> Result<(f64, f64, f64), ModelError> {
     let ids: Vec<usize> = groups.iter().copied().collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-    let folds: Vec<(Mat, Mat, Mat, Vec<i32>)> = ids.iter().map(|&g| {
-        let tr: Vec<usize> = (0..y.len()).filter(|&i| groups[i] != g).collect();
-        let te: Vec<usize> = (0..y.len()).filter(|&i| groups[i] == g).collect();
-        let ytr: Vec<i32> = tr.iter().map(|&i| y[i]).collect();
-        Ok((rows_of(samples, &tr)?, Mat::from_slice(&ytr)?.t()?.to_mat()?, rows_of(samples, &te)?, te.iter().map(|&i| y[i]).collect()))
-    }).collect::<Result<_, opencv::Error>>()?;
+    let folds: Vec<(Mat, Mat, Mat, Vec<i32>)> = ids
+        .iter()
+        .map(|&g| {
+            let tr: Vec<usize> = (0..y.len()).filter(|&i| groups[i] != g).collect();
+            let te: Vec<usize> = (0..y.len()).filter(|&i| groups[i] == g).collect();
+            let ytr: Vec<i32> = tr.iter().map(|&i| y[i]).collect();
+            Ok((rows_of(samples, &tr)?, Mat::from_slice(&ytr)?.t()?.to_mat()?, rows_of(samples, &te)?, te.iter().map(|&i| y[i]).collect()))
+        })
+        .collect::<Result<_, opencv::Error>>()?;
     let mut best = (f64::NAN, f64::NAN, f64::MIN);
     let t0 = std::time::Instant::now();
     for (ci, &c) in o.c_values().iter().enumerate() {
@@ -175,9 +238,21 @@ fn grid_search_by_group(samples: &Mat, y: &[i32], groups: &[usize], o: &TrainOpt
                 sum += balanced_accuracy(yte, &pred);
             }
             let score = sum / folds.len() as f64;
-            if score > best.2 { best = (c, g, score); }
+            if score > best.2 {
+                best = (c, g, score);
+            }
         }
-        if progress { eprintln!("  grid search: C {}/{} done, best so far C {} gamma {} ({:.2} %), {:.0} s", ci + 1, o.grid_points, best.0, best.1, 100.0 * best.2, t0.elapsed().as_secs_f64()); }
+        if progress {
+            eprintln!(
+                "  grid search: C {}/{} done, best so far C {} gamma {} ({:.2} %), {:.0} s",
+                ci + 1,
+                o.grid_points,
+                best.0,
+                best.1,
+                100.0 * best.2,
+                t0.elapsed().as_secs_f64()
+            );
+        }
     }
     Ok(best)
 }
@@ -186,17 +261,48 @@ impl Model {
     /// Trains one classifier on features `x` with labels `y` (1 grasping point, 0 not); the caller balances.
     /// `groups` (one per sample, e.g. the object it came from) selects leave-one-group-out cross-validation
     /// for the SVM's grid search; with fewer than two groups, OpenCV's stratified k-fold `train_auto` runs.
-    pub fn train(kind: Kind, x: &[Feature], y: &[i32], groups: &[usize], features: &FeatureParams, o: &TrainOptions, progress: bool) -> Result<Model, ModelError> {
-        if x.len() != y.len() || x.is_empty() { return Err(ModelError::Bad(format!("{} samples, {} labels", x.len(), y.len()))); }
-        if groups.len() != x.len() { return Err(ModelError::Bad(format!("{} samples, {} groups", x.len(), groups.len()))); }
+    pub fn train(
+        kind: Kind,
+        x: &[Feature],
+        y: &[i32],
+        groups: &[usize],
+        features: &FeatureParams,
+        o: &TrainOptions,
+        progress: bool,
+    ) -> Result<Model, ModelError> {
+        if x.len() != y.len() || x.is_empty() {
+            return Err(ModelError::Bad(format!("{} samples, {} labels", x.len(), y.len())));
+        }
+        if groups.len() != x.len() {
+            return Err(ModelError::Bad(format!("{} samples, {} groups", x.len(), groups.len())));
+        }
         let pos = y.iter().filter(|&&l| l == 1).count();
-        if pos == 0 || pos == y.len() { return Err(ModelError::Bad("training needs both classes".into())); }
-        if o.folds < 2 { return Err(ModelError::Bad("folds must be >= 2".into())); }
+        if pos == 0 || pos == y.len() {
+            return Err(ModelError::Bad("training needs both classes".into()));
+        }
+        if o.folds < 2 {
+            return Err(ModelError::Bad("folds must be >= 2".into()));
+        }
         let t0 = std::time::Instant::now();
         let (mean, scale) = standardisation(x);
         let samples = to_mat(x, &mean, &scale)?;
-        let mut meta = Meta { kind, feature_version: FEATURE_VERSION, features: features.clone(), mean, scale, sign: 1.0, threshold: 0.0,
-            c: None, gamma: None, cv_balanced_accuracy: None, train_samples: x.len(), train_positives: pos, train_seconds: 0.0, options: o.clone(), footprint: None };
+        let mut meta = Meta {
+            kind,
+            feature_version: FEATURE_VERSION,
+            features: features.clone(),
+            mean,
+            scale,
+            sign: 1.0,
+            threshold: 0.0,
+            c: None,
+            gamma: None,
+            cv_balanced_accuracy: None,
+            train_samples: x.len(),
+            train_positives: pos,
+            train_seconds: 0.0,
+            options: o.clone(),
+            footprint: None,
+        };
         let mut model = match kind {
             Kind::Svm => {
                 let responses = Mat::from_slice(y)?.t()?.to_mat()?;
@@ -235,16 +341,30 @@ impl Model {
                 let mut theta = Vec::with_capacity(FEATURE_LEN + 1);
                 let mut thf = Mat::default();
                 th.convert_to(&mut thf, core::CV_64F, 1.0, 0.0)?;
-                for j in 0..thf.cols() { theta.push(*thf.at_2d::<f64>(0, j)?); }
-                if theta.len() != FEATURE_LEN + 1 { return Err(ModelError::Bad(format!("logistic regression gave {} weights", theta.len()))); }
+                for j in 0..thf.cols() {
+                    theta.push(*thf.at_2d::<f64>(0, j)?);
+                }
+                if theta.len() != FEATURE_LEN + 1 {
+                    return Err(ModelError::Bad(format!("logistic regression gave {} weights", theta.len())));
+                }
                 Model { meta, svm: None, lr_theta: theta }
             }
         };
         // the sign that makes larger scores mean "grasping point", from the training data itself
         let raw = model.raw(&samples)?;
         let (mut s1, mut n1, mut s0, mut n0) = (0.0, 0, 0.0, 0);
-        for (r, &l) in raw.iter().zip(y) { if l == 1 { s1 += *r as f64; n1 += 1 } else { s0 += *r as f64; n0 += 1 } }
-        if s1 / (n1 as f64) < s0 / (n0 as f64) { model.meta.sign = -1.0; }
+        for (r, &l) in raw.iter().zip(y) {
+            if l == 1 {
+                s1 += *r as f64;
+                n1 += 1
+            } else {
+                s0 += *r as f64;
+                n0 += 1
+            }
+        }
+        if s1 / (n1 as f64) < s0 / (n0 as f64) {
+            model.meta.sign = -1.0;
+        }
         model.meta.train_seconds = t0.elapsed().as_secs_f64();
         Ok(model)
     }
@@ -254,7 +374,9 @@ impl Model {
         if let Some(svm) = &self.svm {
             let mut res = Mat::default();
             svm.predict(samples, &mut res, ml::StatModel_RAW_OUTPUT)?;
-            for i in 0..res.rows() { out.push(*res.at_2d::<f32>(i, 0)?); }
+            for i in 0..res.rows() {
+                out.push(*res.at_2d::<f32>(i, 0)?);
+            }
         } else {
             for i in 0..samples.rows() {
                 let r = samples.at_row::<f32>(i)?;
@@ -266,36 +388,55 @@ impl Model {
 
     /// Scores of raw (unstandardised) features: larger means more likely a grasping point; > threshold is "yes".
     pub fn scores(&self, x: &[Feature]) -> Result<Vec<f32>, ModelError> {
-        if x.is_empty() { return Ok(vec![]); }
+        if x.is_empty() {
+            return Ok(vec![]);
+        }
         let m = to_mat(x, &self.meta.mean, &self.meta.scale)?;
         Ok(self.raw(&m)?.into_iter().map(|r| r * self.meta.sign).collect())
     }
 
     /// The file stem: `<kind>`, or `<kind>_compact` for the compact-footprint model.
-    pub fn stem(kind: Kind, compact: bool) -> String { if compact { format!("{}_compact", kind.name()) } else { kind.name().to_string() } }
+    pub fn stem(kind: Kind, compact: bool) -> String {
+        if compact {
+            format!("{}_compact", kind.name())
+        } else {
+            kind.name().to_string()
+        }
+    }
 
     pub fn save(&self, dir: &Path) -> Result<(), ModelError> {
         std::fs::create_dir_all(dir).map_err(|e| ModelError::Io(format!("{}: {e}", dir.display())))?;
         let k = Model::stem(self.meta.kind, self.meta.footprint.is_some());
-        if let Some(svm) = &self.svm { svm.save(dir.join(format!("{k}.yml")).to_string_lossy().as_ref())?; }
+        if let Some(svm) = &self.svm {
+            svm.save(dir.join(format!("{k}.yml")).to_string_lossy().as_ref())?;
+        }
         let mut v = serde_json::to_value(&self.meta).map_err(|e| ModelError::Io(e.to_string()))?;
-        if self.meta.kind == Kind::Lr { v["theta"] = serde_json::json!(self.lr_theta); }
+        if self.meta.kind == Kind::Lr {
+            v["theta"] = serde_json::json!(self.lr_theta);
+        }
         std::fs::write(dir.join(format!("{k}.json")), serde_json::to_string_pretty(&v).unwrap() + "\n").map_err(|e| ModelError::Io(e.to_string()))?;
         Ok(())
     }
 
-    pub fn load(dir: &Path, kind: Kind) -> Result<Model, ModelError> { Model::load_stem(dir, kind, false) }
+    pub fn load(dir: &Path, kind: Kind) -> Result<Model, ModelError> {
+        Model::load_stem(dir, kind, false)
+    }
 
     /// `<dir>/<kind>.*`, or `<dir>/<kind>_compact.*` when `compact`.
     pub fn load_stem(dir: &Path, kind: Kind, compact: bool) -> Result<Model, ModelError> {
         let k = Model::stem(kind, compact);
         let k = k.as_str();
         let jp = dir.join(format!("{k}.json"));
-        let text = std::fs::read_to_string(&jp).map_err(|e| ModelError::Io(format!("cannot read {}: {e} (train with `pincer_grasp_point train`)", jp.display())))?;
+        let text = std::fs::read_to_string(&jp)
+            .map_err(|e| ModelError::Io(format!("cannot read {}: {e} (train with `pincer_grasp_point train`)", jp.display())))?;
         let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| ModelError::Io(format!("{}: {e}", jp.display())))?;
         let meta: Meta = serde_json::from_value(v.clone()).map_err(|e| ModelError::Io(format!("{}: {e}", jp.display())))?;
         if meta.feature_version != FEATURE_VERSION {
-            return Err(ModelError::Bad(format!("{} was trained on feature version {}, this build computes version {FEATURE_VERSION}: retrain", jp.display(), meta.feature_version)));
+            return Err(ModelError::Bad(format!(
+                "{} was trained on feature version {}, this build computes version {FEATURE_VERSION}: retrain",
+                jp.display(),
+                meta.feature_version
+            )));
         }
         if meta.kind != kind || meta.footprint.is_some() != compact || meta.mean.len() != FEATURE_LEN || meta.scale.len() != FEATURE_LEN {
             return Err(ModelError::Bad(format!("{}: not a {k} model of {FEATURE_LEN} features", jp.display())));
@@ -303,14 +444,21 @@ impl Model {
         match kind {
             Kind::Svm => {
                 let yp = dir.join(format!("{k}.yml"));
-                if !yp.is_file() { return Err(ModelError::Io(format!("missing {}", yp.display()))); }
+                if !yp.is_file() {
+                    return Err(ModelError::Io(format!("missing {}", yp.display())));
+                }
                 let svm = <SVM>::load(yp.to_string_lossy().as_ref())?;
-                if svm.get_var_count()? != FEATURE_LEN as i32 { return Err(ModelError::Bad(format!("{}: SVM of {} features", yp.display(), svm.get_var_count()?))); }
+                if svm.get_var_count()? != FEATURE_LEN as i32 {
+                    return Err(ModelError::Bad(format!("{}: SVM of {} features", yp.display(), svm.get_var_count()?)));
+                }
                 Ok(Model { meta, svm: Some(svm), lr_theta: vec![] })
             }
             Kind::Lr => {
-                let theta: Vec<f64> = serde_json::from_value(v["theta"].clone()).map_err(|e| ModelError::Io(format!("{}: theta: {e}", jp.display())))?;
-                if theta.len() != FEATURE_LEN + 1 { return Err(ModelError::Bad(format!("{}: {} weights", jp.display(), theta.len()))); }
+                let theta: Vec<f64> =
+                    serde_json::from_value(v["theta"].clone()).map_err(|e| ModelError::Io(format!("{}: theta: {e}", jp.display())))?;
+                if theta.len() != FEATURE_LEN + 1 {
+                    return Err(ModelError::Bad(format!("{}: {} weights", jp.display(), theta.len())));
+                }
                 Ok(Model { meta, svm: None, lr_theta: theta })
             }
         }
@@ -319,7 +467,11 @@ impl Model {
 
 /// One classifier kind as the node and the evaluation use it: the elongated-footprint model and, when one was
 /// trained, the compact-footprint model; [`Classifier::for_footprint`] picks by the object's mask.
-pub struct Classifier { pub kind: Kind, pub elongated: Model, pub compact: Option<Model> }
+pub struct Classifier {
+    pub kind: Kind,
+    pub elongated: Model,
+    pub compact: Option<Model>,
+}
 
 impl Classifier {
     /// `<dir>/<kind>.*` and, if present, `<dir>/<kind>_compact.*` (both on the same feature parameters).
@@ -328,7 +480,11 @@ impl Classifier {
         let compact = if dir.join(format!("{}.json", Model::stem(kind, true))).is_file() { Some(Model::load_stem(dir, kind, true)?) } else { None };
         if let Some(c) = &compact {
             if c.meta.features != elongated.meta.features {
-                return Err(ModelError::Bad(format!("{}: {} and its compact model were trained on different feature parameters", dir.display(), kind.name())));
+                return Err(ModelError::Bad(format!(
+                    "{}: {} and its compact model were trained on different feature parameters",
+                    dir.display(),
+                    kind.name()
+                )));
             }
         }
         Ok(Classifier { kind, elongated, compact })
@@ -337,10 +493,15 @@ impl Classifier {
     /// The model for an object whose footprint is (`compact`) or is not compact; the elongated one when no
     /// compact model was trained.
     pub fn for_footprint(&self, compact: bool) -> &Model {
-        match (&self.compact, compact) { (Some(c), true) => c, _ => &self.elongated }
+        match (&self.compact, compact) {
+            (Some(c), true) => c,
+            _ => &self.elongated,
+        }
     }
 
-    pub fn features(&self) -> &FeatureParams { &self.elongated.meta.features }
+    pub fn features(&self) -> &FeatureParams {
+        &self.elongated.meta.features
+    }
 }
 
 #[cfg(test)]
@@ -348,7 +509,14 @@ mod tests {
     use super::*;
 
     fn rows(n: usize, shift: f32) -> (Vec<Feature>, Vec<i32>) {
-        let x = (0..n).map(|i| { let mut f = [0f32; FEATURE_LEN]; f[0] = (i % 2) as f32 + shift; f[1] = (i % 7) as f32 * 0.1; f }).collect();
+        let x = (0..n)
+            .map(|i| {
+                let mut f = [0f32; FEATURE_LEN];
+                f[0] = (i % 2) as f32 + shift;
+                f[1] = (i % 7) as f32 * 0.1;
+                f
+            })
+            .collect();
         (x, (0..n).map(|i| (i % 2) as i32).collect())
     }
 

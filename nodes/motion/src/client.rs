@@ -27,7 +27,11 @@ impl MotionClient {
             let s = results.async_stream();
             futures::pin_mut!(s);
             while let Some(m) = s.next().await {
-                if let Ok((m, _)) = m { if let Some(slot) = a.lock().unwrap().get_mut(&m.id) { *slot = Some(m); } }
+                if let Ok((m, _)) = m {
+                    if let Some(slot) = a.lock().unwrap().get_mut(&m.id) {
+                        *slot = Some(m);
+                    }
+                }
             }
         });
         Ok(MotionClient { goals, answers, next_id: Mutex::new(std::process::id().wrapping_mul(65_536)), clock: n.clock.clone() })
@@ -36,14 +40,24 @@ impl MotionClient {
     /// Sends `goal` under a fresh id (the goal's own id is replaced) and waits up to `timeout` s of sim time for
     /// motion's answer. None when none came (or the goal could not be published).
     pub async fn request(&self, mut goal: MotionGoal, timeout: f64) -> Option<MotionResult> {
-        let id = { let mut n = self.next_id.lock().unwrap(); *n = n.wrapping_add(1); *n };
+        let id = {
+            let mut n = self.next_id.lock().unwrap();
+            *n = n.wrapping_add(1);
+            *n
+        };
         goal.id = id;
         self.answers.lock().unwrap().insert(id, None);
-        let answer = if self.goals.async_publish(goal).await.is_err() { None } else {
+        let answer = if self.goals.async_publish(goal).await.is_err() {
+            None
+        } else {
             let t0 = self.clock.now().to_sec();
             loop {
-                if let Some(r) = self.answers.lock().unwrap().get_mut(&id).and_then(Option::take) { break Some(r) }
-                if self.clock.now().to_sec() - t0 > timeout { break None }
+                if let Some(r) = self.answers.lock().unwrap().get_mut(&id).and_then(Option::take) {
+                    break Some(r);
+                }
+                if self.clock.now().to_sec() - t0 > timeout {
+                    break None;
+                }
                 tokio::time::sleep(std::time::Duration::from_millis(5)).await;
             }
         };

@@ -98,7 +98,9 @@ impl Chain {
         Ok(Chain { elements, joint_names: names, lower, upper, base: base.into(), tip: tip.into() })
     }
 
-    pub fn dof(&self) -> usize { self.joint_names.len() }
+    pub fn dof(&self) -> usize {
+        self.joint_names.len()
+    }
 
     /// Tip pose in the base frame, and each movable joint's (origin, axis) in the base frame.
     fn fk_full(&self, q: &[f64]) -> (Isometry3<f64>, Vec<(Vector3<f64>, Vector3<f64>, bool)>) {
@@ -120,7 +122,9 @@ impl Chain {
     }
 
     /// Tip pose in the base frame.
-    pub fn fk(&self, q: &[f64]) -> Isometry3<f64> { self.fk_full(q).0 }
+    pub fn fk(&self, q: &[f64]) -> Isometry3<f64> {
+        self.fk_full(q).0
+    }
 
     fn clamp(&self, q: &mut [f64]) {
         for (i, v) in q.iter_mut().enumerate() {
@@ -183,12 +187,17 @@ impl Chain {
         let mut total = 0;
         for r in 0..=o.restarts {
             // deterministic restarts: the seed pushed toward a Halton-like spread inside the limits
-            let start: Vec<f64> = if r == 0 { seed.to_vec() } else {
-                seed.iter().enumerate().map(|(i, &s)| {
-                    let f = ((r * (2 * i + 3)) as f64 * 0.618_033_988_75).fract();
-                    let (lo, hi) = (self.lower[i].max(-3.2), self.upper[i].min(3.2));
-                    0.5 * s + 0.5 * (lo + f * (hi - lo))
-                }).collect()
+            let start: Vec<f64> = if r == 0 {
+                seed.to_vec()
+            } else {
+                seed.iter()
+                    .enumerate()
+                    .map(|(i, &s)| {
+                        let f = ((r * (2 * i + 3)) as f64 * 0.618_033_988_75).fract();
+                        let (lo, hi) = (self.lower[i].max(-3.2), self.upper[i].min(3.2));
+                        0.5 * s + 0.5 * (lo + f * (hi - lo))
+                    })
+                    .collect()
             };
             let sol = self.run(target, &start, o);
             total += sol.3;
@@ -202,9 +211,14 @@ impl Chain {
             }
         }
         let (q, pe, oe, _) = best.unwrap();
-        let at_limit = q.iter().enumerate().filter(|(i, v)| (**v - self.lower[*i]).abs() < 1e-6 || (**v - self.upper[*i]).abs() < 1e-6)
-            .map(|(i, _)| self.joint_names[i].clone()).collect::<Vec<_>>();
-        let reason = if at_limit.is_empty() { "no solution within tolerance".to_string() } else { format!("joint limits reached: {}", at_limit.join(", ")) };
+        let at_limit = q
+            .iter()
+            .enumerate()
+            .filter(|(i, v)| (**v - self.lower[*i]).abs() < 1e-6 || (**v - self.upper[*i]).abs() < 1e-6)
+            .map(|(i, _)| self.joint_names[i].clone())
+            .collect::<Vec<_>>();
+        let reason =
+            if at_limit.is_empty() { "no solution within tolerance".to_string() } else { format!("joint limits reached: {}", at_limit.join(", ")) };
         Err(IkError::Unreachable { position_mm: pe * 1e3, orientation_deg: oe.to_degrees(), reason })
     }
 }

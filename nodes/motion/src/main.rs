@@ -30,7 +30,9 @@ fn main() {
 }
 
 #[derive(Default)]
-struct Shared { goals: VecDeque<MotionGoal> }
+struct Shared {
+    goals: VecDeque<MotionGoal>,
+}
 
 async fn run(cli: Cli) -> Result<()> {
     let defaults = [
@@ -60,10 +62,15 @@ async fn run(cli: Cli) -> Result<()> {
         chains.insert(tip.into(), Chain::new(&robot, &base, tip).map_err(|e| anyhow!("{e}"))?);
     }
     let default_tip = p.string("default_tip");
-    if !chains.contains_key(&default_tip) { anyhow::bail!("default_tip must be right_gripper or right_hand_camera_optical, got '{default_tip}'") }
+    if !chains.contains_key(&default_tip) {
+        anyhow::bail!("default_tip must be right_gripper or right_hand_camera_optical, got '{default_tip}'")
+    }
     let opts = PlanOptions {
-        waypoint_spacing: p.f64("waypoint_spacing_m"), max_tip_speed: p.f64("max_tip_speed"), max_joint_speed: p.f64("max_joint_speed"),
-        max_joint_step: p.f64("max_joint_step"), min_duration: p.f64("min_duration_s"),
+        waypoint_spacing: p.f64("waypoint_spacing_m"),
+        max_tip_speed: p.f64("max_tip_speed"),
+        max_joint_speed: p.f64("max_joint_speed"),
+        max_joint_step: p.f64("max_joint_step"),
+        min_duration: p.f64("min_duration_s"),
         ik: IkOptions { position_tol: p.f64("position_tol_m"), orientation_tol: p.f64("orientation_tol_rad"), ..IkOptions::default() },
     };
     let (arrive_tol, arrive_timeout) = (p.f64("arrive_tol_rad"), p.f64("arrive_timeout_s"));
@@ -78,7 +85,11 @@ async fn run(cli: Cli) -> Result<()> {
         tokio::spawn(async move {
             let st = goal_sub.async_stream();
             futures::pin_mut!(st);
-            while let Some(m) = st.next().await { if let Ok((m, _)) = m { s.lock().unwrap().goals.push_back(m); } }
+            while let Some(m) = st.next().await {
+                if let Ok((m, _)) = m {
+                    s.lock().unwrap().goals.push_back(m);
+                }
+            }
         });
     }
     n.log.info(format!("motion up: goals on {}, tips {:?}", p.string("goal_topic"), chains.keys().collect::<Vec<_>>()));
@@ -106,11 +117,15 @@ async fn run(cli: Cli) -> Result<()> {
         let outcome: Result<motion::Plan, String> = match (chains.get(&tip), q0) {
             (None, _) => Err(format!("unknown tip '{tip}' (right_gripper or right_hand_camera_optical)")),
             (_, None) => Err("no joint states yet".into()),
-            (_, _) if !goal.header.frame_id.is_empty() && goal.header.frame_id != base => Err(format!("goal frame '{}' is not '{base}'", goal.header.frame_id)),
+            (_, _) if !goal.header.frame_id.is_empty() && goal.header.frame_id != base => {
+                Err(format!("goal frame '{}' is not '{base}'", goal.header.frame_id))
+            }
             (Some(c), Some(q0)) => {
                 let target = pose_to_iso(&goal.pose);
                 let mut o = opts.clone();
-                if goal.max_speed > 0.0 { o.max_tip_speed = goal.max_speed.min(opts.max_tip_speed * 4.0); }
+                if goal.max_speed > 0.0 {
+                    o.max_tip_speed = goal.max_speed.min(opts.max_tip_speed * 4.0);
+                }
                 let r = if goal.straight_line { plan_line(c, &q0, &target, &o) } else { plan_joint(c, &q0, &target, &o) };
                 r.map_err(|e| e.to_string())
             }
@@ -128,8 +143,13 @@ async fn run(cli: Cli) -> Result<()> {
             }
             Ok(plan) => {
                 let chain = &chains[&tip];
-                let points = plan.joints.iter().zip(&plan.times).skip(1)
-                    .map(|(q, t)| JointTrajectoryPoint { positions: q.clone(), time_from_start: Duration::from_sec(*t), ..Default::default() }).collect();
+                let points = plan
+                    .joints
+                    .iter()
+                    .zip(&plan.times)
+                    .skip(1)
+                    .map(|(q, t)| JointTrajectoryPoint { positions: q.clone(), time_from_start: Duration::from_sec(*t), ..Default::default() })
+                    .collect();
                 let msg = JointTrajectory { header: n.header(&base), joint_names: chain.joint_names.clone(), points };
                 res.waypoints = plan.joints.len() as u32;
                 res.duration = plan.duration();
@@ -162,7 +182,9 @@ async fn run(cli: Cli) -> Result<()> {
                 }
             }
         }
-        if res.outcome != "reached" && res.outcome != "reachable" { n.log.warn(format!("motion goal {}: {} ({})", res.id, res.outcome, res.message)); }
+        if res.outcome != "reached" && res.outcome != "reachable" {
+            n.log.warn(format!("motion goal {}: {} ({})", res.id, res.outcome, res.message));
+        }
         res.header = n.header(&base);
         let _ = result_pub.async_publish(res).await;
     }

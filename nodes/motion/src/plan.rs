@@ -23,8 +23,14 @@ pub struct PlanOptions {
 
 impl Default for PlanOptions {
     fn default() -> Self {
-        PlanOptions { waypoint_spacing: 0.01, max_tip_speed: 0.15, max_joint_speed: 1.0, max_joint_step: 0.25, min_duration: 0.3,
-                      ik: IkOptions { position_tol: 5e-4, orientation_tol: 3e-3, ..IkOptions::default() } }
+        PlanOptions {
+            waypoint_spacing: 0.01,
+            max_tip_speed: 0.15,
+            max_joint_speed: 1.0,
+            max_joint_step: 0.25,
+            min_duration: 0.3,
+            ik: IkOptions { position_tol: 5e-4, orientation_tol: 3e-3, ..IkOptions::default() },
+        }
     }
 }
 
@@ -49,18 +55,24 @@ pub struct Plan {
 }
 
 impl Plan {
-    pub fn duration(&self) -> f64 { self.times.last().copied().unwrap_or(0.0) }
-    pub fn target(&self) -> &[f64] { self.joints.last().unwrap() }
+    pub fn duration(&self) -> f64 {
+        self.times.last().copied().unwrap_or(0.0)
+    }
+    pub fn target(&self) -> &[f64] {
+        self.joints.last().unwrap()
+    }
 }
 
 /// Poses of a straight line from `a` to `b`, `n` segments (both ends included).
 pub fn line(a: &Isometry3<f64>, b: &Isometry3<f64>, n: usize) -> Vec<Isometry3<f64>> {
-    (0..=n).map(|k| {
-        let s = k as f64 / n as f64;
-        let t = a.translation.vector.lerp(&b.translation.vector, s);
-        let r = a.rotation.slerp(&b.rotation, s);
-        Isometry3::from_parts(t.into(), r)
-    }).collect()
+    (0..=n)
+        .map(|k| {
+            let s = k as f64 / n as f64;
+            let t = a.translation.vector.lerp(&b.translation.vector, s);
+            let r = a.rotation.slerp(&b.rotation, s);
+            Isometry3::from_parts(t.into(), r)
+        })
+        .collect()
 }
 
 /// Smooth time of arc fraction `s` for a move of `duration`: the inverse of the cubic 3u^2 - 2u^3 (zero speed at
@@ -69,15 +81,25 @@ fn smooth_time(s: f64, duration: f64) -> f64 {
     let (mut lo, mut hi) = (0.0f64, 1.0f64);
     for _ in 0..50 {
         let m = 0.5 * (lo + hi);
-        if 3.0 * m * m - 2.0 * m * m * m < s { lo = m } else { hi = m }
+        if 3.0 * m * m - 2.0 * m * m * m < s {
+            lo = m
+        } else {
+            hi = m
+        }
     }
     0.5 * (lo + hi) * duration
 }
 
 fn check(o: &PlanOptions) -> Result<(), PlanError> {
-    for (name, v) in [("waypoint_spacing", o.waypoint_spacing), ("max_tip_speed", o.max_tip_speed), ("max_joint_speed", o.max_joint_speed),
-                      ("max_joint_step", o.max_joint_step)] {
-        if !(v.is_finite() && v > 0.0) { return Err(PlanError::BadOption(format!("{name} must be > 0, got {v}"))) }
+    for (name, v) in [
+        ("waypoint_spacing", o.waypoint_spacing),
+        ("max_tip_speed", o.max_tip_speed),
+        ("max_joint_speed", o.max_joint_speed),
+        ("max_joint_step", o.max_joint_step),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(PlanError::BadOption(format!("{name} must be > 0, got {v}")));
+        }
     }
     Ok(())
 }
@@ -98,7 +120,9 @@ pub fn plan_line(chain: &Chain, q0: &[f64], target: &Isometry3<f64>, o: &PlanOpt
         let prev = joints.last().unwrap();
         let sol = chain.solve(p, prev, &o.ik).map_err(|err| PlanError::WaypointUnreachable { index: k, count: n, err })?;
         if let Some((j, d)) = sol.joints.iter().zip(prev).map(|(a, b)| (a - b).abs()).enumerate().max_by(|a, b| a.1.total_cmp(&b.1)) {
-            if d > o.max_joint_step { return Err(PlanError::JointJump { joint: chain.joint_names[j].clone(), jump: d, index: k - 1, next: k }) }
+            if d > o.max_joint_step {
+                return Err(PlanError::JointJump { joint: chain.joint_names[j].clone(), jump: d, index: k - 1, next: k });
+            }
         }
         joints.push(sol.joints);
     }

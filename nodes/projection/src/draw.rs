@@ -8,7 +8,12 @@ use pincer_common::image::Pinhole;
 
 /// Marker pose in the optical frame, for its axes.
 #[derive(Debug, Clone)]
-pub struct MarkerAxes { pub id: i32, pub position: Vector3<f64>, pub rotation: UnitQuaternion<f64>, pub side: f64 }
+pub struct MarkerAxes {
+    pub id: i32,
+    pub position: Vector3<f64>,
+    pub rotation: UnitQuaternion<f64>,
+    pub side: f64,
+}
 
 #[derive(Debug, Clone, Default)]
 pub struct Overlay {
@@ -32,11 +37,17 @@ pub fn project_base(k: &Pinhole, cam: &Isometry3<f64>, p: &Vector3<f64>) -> Opti
     k.project([c.x, c.y, c.z])
 }
 
-fn pt(p: (f64, f64)) -> Point { Point::new(p.0.round() as i32, p.1.round() as i32) }
-fn bgr(b: f64, g: f64, r: f64) -> Scalar { Scalar::new(b, g, r, 0.0) }
+fn pt(p: (f64, f64)) -> Point {
+    Point::new(p.0.round() as i32, p.1.round() as i32)
+}
+fn bgr(b: f64, g: f64, r: f64) -> Scalar {
+    Scalar::new(b, g, r, 0.0)
+}
 
 fn poly(img: &mut Mat, pts: &[(i32, i32)], closed: bool, colour: Scalar, thick: i32) -> opencv::Result<()> {
-    if pts.len() < 2 { return Ok(()) }
+    if pts.len() < 2 {
+        return Ok(());
+    }
     let v: Vector<Point> = pts.iter().map(|&(x, y)| Point::new(x, y)).collect();
     let all: Vector<Vector<Point>> = Vector::from_iter([v]);
     imgproc::polylines(img, &all, closed, colour, thick, imgproc::LINE_AA, 0)
@@ -50,8 +61,13 @@ pub fn annotate(img: &Mat, k: &Pinhole, o: &Overlay) -> opencv::Result<Mat> {
     if let Some(r) = o.rect {
         let (c, s) = (r.angle.cos(), r.angle.sin());
         let (hl, hs) = (r.long / 2.0, r.short / 2.0);
-        let corners: Vec<(i32, i32)> = [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)].iter()
-            .map(|&(a, b)| { let p = pt((r.center.0 + a * hl * c - b * hs * s, r.center.1 + a * hl * s + b * hs * c)); (p.x, p.y) }).collect();
+        let corners: Vec<(i32, i32)> = [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]
+            .iter()
+            .map(|&(a, b)| {
+                let p = pt((r.center.0 + a * hl * c - b * hs * s, r.center.1 + a * hl * s + b * hs * c));
+                (p.x, p.y)
+            })
+            .collect();
         poly(&mut out, &corners, true, bgr(0.0, 200.0, 255.0), 1)?;
     }
     if let Some(c) = o.centroid {
@@ -59,26 +75,67 @@ pub fn annotate(img: &Mat, k: &Pinhole, o: &Overlay) -> opencv::Result<Mat> {
     }
     for m in &o.markers {
         let origin = m.position;
-        let axis = |v: Vector3<f64>| k.project({ let p = origin + m.rotation * (v * m.side); [p.x, p.y, p.z] });
+        let axis = |v: Vector3<f64>| {
+            k.project({
+                let p = origin + m.rotation * (v * m.side);
+                [p.x, p.y, p.z]
+            })
+        };
         if let Some(o0) = k.project([origin.x, origin.y, origin.z]) {
             for (v, col) in [(Vector3::x(), bgr(0.0, 0.0, 255.0)), (Vector3::y(), bgr(0.0, 255.0, 0.0)), (Vector3::z(), bgr(255.0, 0.0, 0.0))] {
-                if let Some(e) = axis(v) { imgproc::line(&mut out, pt(o0), pt(e), col, 2, imgproc::LINE_AA, 0)?; }
+                if let Some(e) = axis(v) {
+                    imgproc::line(&mut out, pt(o0), pt(e), col, 2, imgproc::LINE_AA, 0)?;
+                }
             }
-            imgproc::put_text(&mut out, &format!("id {}", m.id), pt((o0.0 + 6.0, o0.1 - 6.0)), imgproc::FONT_HERSHEY_SIMPLEX, 0.45,
-                              bgr(255.0, 255.0, 255.0), 1, imgproc::LINE_AA, false)?;
+            imgproc::put_text(
+                &mut out,
+                &format!("id {}", m.id),
+                pt((o0.0 + 6.0, o0.1 - 6.0)),
+                imgproc::FONT_HERSHEY_SIMPLEX,
+                0.45,
+                bgr(255.0, 255.0, 255.0),
+                1,
+                imgproc::LINE_AA,
+                false,
+            )?;
         }
     }
     if let Some((a, b)) = o.jaws {
         imgproc::line(&mut out, pt(a), pt(b), bgr(255.0, 0.0, 255.0), 2, imgproc::LINE_AA, 0)?;
-        for p in [a, b] { imgproc::circle(&mut out, pt(p), 4, bgr(255.0, 0.0, 255.0), -1, imgproc::LINE_AA, 0)?; }
+        for p in [a, b] {
+            imgproc::circle(&mut out, pt(p), 4, bgr(255.0, 0.0, 255.0), -1, imgproc::LINE_AA, 0)?;
+        }
     }
     for (feet, rank, chosen) in &o.planned {
         let col = if *chosen { bgr(0.0, 255.0, 255.0) } else { bgr(200.0, 120.0, 255.0) };
-        for f in feet { poly(&mut out, &f.iter().map(|&p| { let q = pt(p); (q.x, q.y) }).collect::<Vec<_>>(), true, col, if *chosen { 2 } else { 1 })?; }
+        for f in feet {
+            poly(
+                &mut out,
+                &f.iter()
+                    .map(|&p| {
+                        let q = pt(p);
+                        (q.x, q.y)
+                    })
+                    .collect::<Vec<_>>(),
+                true,
+                col,
+                if *chosen { 2 } else { 1 },
+            )?;
+        }
         let mid = |f: &[(f64, f64); 4]| ((f[0].0 + f[2].0) / 2.0, (f[0].1 + f[2].1) / 2.0);
         let (a, b) = (mid(&feet[0]), mid(&feet[1]));
         imgproc::line(&mut out, pt(a), pt(b), col, 1, imgproc::LINE_AA, 0)?;
-        imgproc::put_text(&mut out, &format!("{}", rank + 1), pt((a.0 + 4.0, a.1 - 4.0)), imgproc::FONT_HERSHEY_SIMPLEX, 0.45, col, 1, imgproc::LINE_AA, false)?;
+        imgproc::put_text(
+            &mut out,
+            &format!("{}", rank + 1),
+            pt((a.0 + 4.0, a.1 - 4.0)),
+            imgproc::FONT_HERSHEY_SIMPLEX,
+            0.45,
+            col,
+            1,
+            imgproc::LINE_AA,
+            false,
+        )?;
     }
     if let Some(g) = o.grasp_pixel {
         imgproc::circle(&mut out, pt(g), 6, bgr(255.0, 255.0, 255.0), 2, imgproc::LINE_AA, 0)?;
@@ -110,11 +167,24 @@ mod tests {
         let k = Pinhole { fx: 428.9, fy: 428.9, cx: 319.5, cy: 199.5, width: 640, height: 400 };
         let img = contour::synthetic_board(640, 400, core::Rect::new(80, 0, 480, 400), 1.0).unwrap();
         let o = Overlay {
-            hull: vec![(80, 0), (559, 0), (559, 399), (80, 399)], contour: vec![(300, 190), (340, 190), (340, 210), (300, 210)],
-            centroid: Some((320.0, 200.0)), rect: Some(contour::RotRect { center: (320.0, 200.0), long: 40.0, short: 20.0, angle: 0.3 }),
-            markers: vec![MarkerAxes { id: 4, position: Vector3::new(0.0, 0.0, 0.2), rotation: UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0), side: 0.03 }],
-            grasp_pixel: Some((320.0, 200.0)), jaws: Some(((320.0, 180.0), (320.0, 220.0))), lines: vec!["test".into()],
-            planned: vec![([[(400.0, 100.0), (420.0, 100.0), (420.0, 130.0), (400.0, 130.0)], [(400.0, 300.0), (420.0, 300.0), (420.0, 330.0), (400.0, 330.0)]], 0, true)],
+            hull: vec![(80, 0), (559, 0), (559, 399), (80, 399)],
+            contour: vec![(300, 190), (340, 190), (340, 210), (300, 210)],
+            centroid: Some((320.0, 200.0)),
+            rect: Some(contour::RotRect { center: (320.0, 200.0), long: 40.0, short: 20.0, angle: 0.3 }),
+            markers: vec![MarkerAxes {
+                id: 4,
+                position: Vector3::new(0.0, 0.0, 0.2),
+                rotation: UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+                side: 0.03,
+            }],
+            grasp_pixel: Some((320.0, 200.0)),
+            jaws: Some(((320.0, 180.0), (320.0, 220.0))),
+            lines: vec!["test".into()],
+            planned: vec![(
+                [[(400.0, 100.0), (420.0, 100.0), (420.0, 130.0), (400.0, 130.0)], [(400.0, 300.0), (420.0, 300.0), (420.0, 330.0), (400.0, 330.0)]],
+                0,
+                true,
+            )],
         };
         let a = annotate(&img, &k, &o).unwrap();
         let mut diff = Mat::default();

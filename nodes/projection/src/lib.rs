@@ -7,6 +7,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use thiserror::Error;
 
 pub mod draw;
+pub mod parallax;
 
 /// The ROS parameters of the projection node that the algorithm uses (names, defaults).
 pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
@@ -27,12 +28,21 @@ pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
 /// enough (`min_side_px`, mean side of its corner quadrilateral) and lying between the board and
 /// `max_height` above it. A 23 px marker at 0.55 m gave a plane 9 cm off in the graph (IPPE's two
 /// solutions are close for small, nearly fronto-parallel markers), hence the guard.
-pub fn marker_plane_z(cam: &Isometry3<f64>, position_optical: &Vector3<f64>, corners: &[(f32, f32); 4], board_z: f64,
-                      min_side_px: f64, max_height: f64) -> Option<f64> {
-    let side = (0..4).map(|i| {
-        let (a, b) = (corners[i], corners[(i + 1) % 4]);
-        ((a.0 - b.0) as f64).hypot((a.1 - b.1) as f64)
-    }).sum::<f64>() / 4.0;
+pub fn marker_plane_z(
+    cam: &Isometry3<f64>,
+    position_optical: &Vector3<f64>,
+    corners: &[(f32, f32); 4],
+    board_z: f64,
+    min_side_px: f64,
+    max_height: f64,
+) -> Option<f64> {
+    let side = (0..4)
+        .map(|i| {
+            let (a, b) = (corners[i], corners[(i + 1) % 4]);
+            ((a.0 - b.0) as f64).hypot((a.1 - b.1) as f64)
+        })
+        .sum::<f64>()
+        / 4.0;
     let z = (cam * nalgebra::Point3::from(*position_optical)).z;
     (side >= min_side_px && z >= board_z - 0.01 && z <= board_z + max_height).then_some(z)
 }
@@ -45,10 +55,31 @@ pub enum ProjectionError {
 
 /// Where a depth came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DepthSource { Marker, Board }
+pub enum DepthSource {
+    Marker,
+    Parallax,
+    Board,
+}
 
 impl DepthSource {
-    pub fn name(self) -> &'static str { match self { DepthSource::Marker => "marker", DepthSource::Board => "board" } }
+    pub fn name(self) -> &'static str {
+        use pincer_common::msg::pincer::GraspTarget as T;
+        match self {
+            DepthSource::Marker => T::DEPTH_SOURCE_MARKER,
+            DepthSource::Parallax => T::DEPTH_SOURCE_PARALLAX,
+            DepthSource::Board => T::DEPTH_SOURCE_BOARD,
+        }
+    }
+}
+
+/// The plane the grasp pixel is projected onto, best source first: the marker's, the object's top at its
+/// parallax height above the board (`height`, when measured), else the board raised by `grasp_h`.
+pub fn grasp_plane(marker_z: Option<f64>, height: Option<f64>, board_z: f64, grasp_h: f64) -> (f64, DepthSource) {
+    match (marker_z, height.filter(|h| h.is_finite() && *h >= 0.0)) {
+        (Some(z), _) => (z, DepthSource::Marker),
+        (None, Some(h)) => (board_z + h, DepthSource::Parallax),
+        (None, None) => (board_z + grasp_h, DepthSource::Board),
+    }
 }
 
 /// The depth Z (along the optical axis) at which the ray through (u, v) meets the horizontal plane
@@ -71,7 +102,9 @@ pub fn to_base(k: &Pinhole, cam: &Isometry3<f64>, u: f64, v: f64, z: f64) -> Vec
 /// Angle folded into (-pi/2, pi/2] (a direction without a sign).
 pub fn fold_half_turn(a: f64) -> f64 {
     let mut a = a.rem_euclid(PI);
-    if a > FRAC_PI_2 { a -= PI; }
+    if a > FRAC_PI_2 {
+        a -= PI;
+    }
     a
 }
 
@@ -100,8 +133,14 @@ pub struct Grasp {
 
 /// The grasp for a pixel and the object's minimum-area rectangle (centre, long, short, angle in px/rad),
 /// projected on the plane `z = plane_z` in base.
-pub fn grasp(k: &Pinhole, cam: &Isometry3<f64>, pixel: (f64, f64), rect: &contour::RotRect, plane_z: f64, source: DepthSource)
-    -> Result<Grasp, ProjectionError> {
+pub fn grasp(
+    k: &Pinhole,
+    cam: &Isometry3<f64>,
+    pixel: (f64, f64),
+    rect: &contour::RotRect,
+    plane_z: f64,
+    source: DepthSource,
+) -> Result<Grasp, ProjectionError> {
     let on_plane = |u: f64, v: f64| -> Result<Vector3<f64>, ProjectionError> {
         let z = depth_on_plane(k, cam, u, v, plane_z)?;
         Ok(to_base(k, cam, u, v, z))
@@ -122,11 +161,24 @@ pub fn grasp(k: &Pinhole, cam: &Isometry3<f64>, pixel: (f64, f64), rect: &contou
 }
 
 /// Difference between two undirected angles, radians in [0, pi/2].
-pub fn half_turn_error(a: f64, b: f64) -> f64 { fold_half_turn(a - b).abs() }
+pub fn half_turn_error(a: f64, b: f64) -> f64 {
+    fold_half_turn(a - b).abs()
+}
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_marker_wins_then_the_parallax_height_then_the_board() {
+        assert_eq!(grasp_plane(Some(-0.1), Some(0.05), -0.2, 0.015), (-0.1, DepthSource::Marker));
+        let (z, s) = grasp_plane(None, Some(0.05), -0.2, 0.015);
+        assert!((z + 0.15).abs() < 1e-12 && s == DepthSource::Parallax && s.name() == "parallax");
+        for h in [None, Some(f64::NAN), Some(-0.01)] {
+            let (z, s) = grasp_plane(None, h, -0.2, 0.015);
+            assert!((z + 0.185).abs() < 1e-12 && s == DepthSource::Board, "{h:?}");
+        }
+    }
 
     fn cam_looking_down(x: f64, y: f64, z: f64) -> Isometry3<f64> {
         // optical x = base +y, optical y = base +x, optical z = base -z (Pincer's start view)

@@ -7,12 +7,14 @@ use futures::StreamExt;
 use nalgebra::Vector3;
 use pincer_common::image::{to_mat, Pinhole};
 use pincer_common::msg::pincer::{GraspCandidates, GraspPlan, GraspTarget, MarkerDetections, ObjectObservation};
-use pincer_common::msg::{Bytes, CameraInfo, CompressedImage, DiagnosticArray, DiagnosticStatus, Header, Image, PolygonStamped, PoseStamped, TFMessage, Time};
+use pincer_common::msg::{
+    Bytes, CameraInfo, CompressedImage, DiagnosticArray, DiagnosticStatus, Header, Image, PolygonStamped, PoseStamped, TFMessage, Time,
+};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::tf::{pose_to_iso, to_pose, TfBuffer};
 use pincer_common::{NodeArgs, PincerNode};
 use projection::draw::{annotate, encode, project_base, MarkerAxes, Overlay};
-use projection::{grasp, DepthSource};
+use projection::{grasp, grasp_plane};
 use ros2_client::ParameterValue as P;
 use std::collections::BTreeMap;
 
@@ -28,7 +30,14 @@ fn main() {
 }
 
 #[derive(Default)]
-struct Pending { obs: Option<ObjectObservation>, dets: Option<MarkerDetections>, cands: Option<GraspCandidates>, img: Option<Image>, hull: Vec<(i32, i32)>, drawn: Option<(Overlay, Pinhole)> }
+struct Pending {
+    obs: Option<ObjectObservation>,
+    dets: Option<MarkerDetections>,
+    cands: Option<GraspCandidates>,
+    img: Option<Image>,
+    hull: Vec<(i32, i32)>,
+    drawn: Option<(Overlay, Pinhole)>,
+}
 
 async fn run(cli: Cli) -> Result<()> {
     let mut defaults = vec![
@@ -57,7 +66,9 @@ async fn run(cli: Cli) -> Result<()> {
     let (board_z, grasp_h, base, tol) = (p.f64("board_plane_z"), p.f64("grasp_height"), p.string("base_frame"), p.f64("tf_tolerance_s"));
     let (marker_min_px, max_height) = (p.f64("marker_min_side_px"), p.f64("max_object_height"));
     let (debug, fmt, quality) = (p.bool("debug_image"), p.string("debug_format"), p.i64("debug_jpeg_quality") as i32);
-    if fmt != "jpeg" && fmt != "png" { anyhow::bail!("debug_format must be jpeg or png, got '{fmt}'"); }
+    if fmt != "jpeg" && fmt != "png" {
+        anyhow::bail!("debug_format must be jpeg or png, got '{fmt}'");
+    }
     let use_candidates = match p.string("pixel_source").as_str() {
         "centroid" => false,
         "grasp_point" => true,
@@ -78,7 +89,14 @@ async fn run(cli: Cli) -> Result<()> {
     let dbg_pub = n.publisher::<CompressedImage>(&p.string("debug_topic"), CompressedImage::TYPE, &qos::sensor(2))?;
     let diag = diagnostics_publisher(&mut n)?;
     n.log.info(format!("projection up: grasp targets on {} in '{base}'", p.string("target_topic")));
-    let (obs_s, det_s, img_s, ci_s, tf_s, tfs_s) = (obs_sub.async_stream(), det_sub.async_stream(), img_sub.async_stream(), ci_sub.async_stream(), tf_sub.async_stream(), tfs_sub.async_stream());
+    let (obs_s, det_s, img_s, ci_s, tf_s, tfs_s) = (
+        obs_sub.async_stream(),
+        det_sub.async_stream(),
+        img_sub.async_stream(),
+        ci_sub.async_stream(),
+        tf_sub.async_stream(),
+        tfs_sub.async_stream(),
+    );
     let (ws_s, cand_s, plan_s) = (ws_sub.async_stream(), cand_sub.async_stream(), plan_sub.async_stream());
     futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s, cand_s, plan_s);
     // grasp_exec's newest plan: drawn on every frame until the next one (it is in base, so any view can show it)
@@ -120,7 +138,11 @@ async fn run(cli: Cli) -> Result<()> {
         let Some(t) = stamp else { continue };
         // frames older than 8 newer ones never completed: dropped
         while pending.len() > 8 {
-            if let Some((_, e)) = pending.pop_first() { if e.drawn.is_none() { skipped += 1; } }
+            if let Some((_, e)) = pending.pop_first() {
+                if e.drawn.is_none() {
+                    skipped += 1;
+                }
+            }
         }
         let Some(e) = pending.get_mut(&t) else { continue };
         // the grasp target goes out as soon as the frame's observation and marker detections are in;
@@ -135,56 +157,103 @@ async fn run(cli: Cli) -> Result<()> {
             };
             let cam = match tf.lookup(&base, &obs.header.frame_id, Some(&obs.header.stamp), tol) {
                 Ok(c) => c,
-                Err(err) => { last_error = format!("tf {base} <- {}: {err}", obs.header.frame_id); skipped += 1; pending.remove(&t); continue }
+                Err(err) => {
+                    last_error = format!("tf {base} <- {}: {err}", obs.header.frame_id);
+                    skipped += 1;
+                    pending.remove(&t);
+                    continue;
+                }
             };
             let mut overlay = Overlay {
-                hull: std::mem::take(&mut e.hull), contour: obs.contour.iter().map(|p| (p.x as i32, p.y as i32)).collect(),
-                lines: vec![format!("t={:.2}  {}", Time::to_sec(&obs.header.stamp), obs.status_text)], ..Default::default()
+                hull: std::mem::take(&mut e.hull),
+                contour: obs.contour.iter().map(|p| (p.x as i32, p.y as i32)).collect(),
+                lines: vec![format!("t={:.2}  {}", Time::to_sec(&obs.header.stamp), obs.status_text)],
+                ..Default::default()
             };
             if let Some(pl) = &plan {
                 for (i, g) in pl.grasps.iter().enumerate().take(draw_top) {
-                    let (d, e) = (Vector3::new(g.closing_angle.cos(), g.closing_angle.sin(), 0.0), Vector3::new(-g.closing_angle.sin(), g.closing_angle.cos(), 0.0));
+                    let (d, e) = (
+                        Vector3::new(g.closing_angle.cos(), g.closing_angle.sin(), 0.0),
+                        Vector3::new(-g.closing_angle.sin(), g.closing_angle.cos(), 0.0),
+                    );
                     let c = Vector3::new(g.x, g.y, g.z);
                     let foot = |sign: f64| -> Option<[(f64, f64); 4]> {
                         let (s0, s1, hw) = (sign * pl.jaw_opening / 2.0, sign * (pl.jaw_opening / 2.0 + pl.finger_thickness), pl.finger_width / 2.0);
                         let q = |s: f64, t: f64| project_base(&k, &cam, &(c + d * s + e * t));
                         Some([q(s0, -hw)?, q(s1, -hw)?, q(s1, hw)?, q(s0, hw)?])
                     };
-                    if let (Some(a), Some(b)) = (foot(1.0), foot(-1.0)) { overlay.planned.push(([a, b], i, pl.chosen == i as i32)); }
+                    if let (Some(a), Some(b)) = (foot(1.0), foot(-1.0)) {
+                        overlay.planned.push(([a, b], i, pl.chosen == i as i32));
+                    }
                 }
                 if let Some(g) = usize::try_from(pl.chosen).ok().and_then(|i| pl.grasps.get(i)) {
-                    overlay.lines.push(format!("plan ({} att {}): grasp {} of {}, width {:.1} mm, height {}", pl.trial_id, pl.attempt, pl.chosen + 1, pl.grasps.len(),
-                        g.width * 1e3, if pl.object_height.is_finite() { format!("{:.0} mm", pl.object_height * 1e3) } else { "?".into() }));
+                    overlay.lines.push(format!(
+                        "plan ({} att {}): grasp {} of {}, width {:.1} mm, height {}",
+                        pl.trial_id,
+                        pl.attempt,
+                        pl.chosen + 1,
+                        pl.grasps.len(),
+                        g.width * 1e3,
+                        height_text(pl)
+                    ));
                 } else if !pl.summary.is_empty() {
                     overlay.lines.push(format!("plan ({} att {}): {}", pl.trial_id, pl.attempt, pl.summary.chars().take(90).collect::<String>()));
+                    if pl.object_height.is_finite() {
+                        overlay.lines.push(format!("object height {} (parallax)", height_text(pl)));
+                    }
                 }
             }
-            overlay.markers = dets.markers.iter().map(|m| { let iso = pose_to_iso(&m.pose); MarkerAxes { id: m.id, position: iso.translation.vector, rotation: iso.rotation, side: m.side } }).collect();
+            overlay.markers = dets
+                .markers
+                .iter()
+                .map(|m| {
+                    let iso = pose_to_iso(&m.pose);
+                    MarkerAxes { id: m.id, position: iso.translation.vector, rotation: iso.rotation, side: m.side }
+                })
+                .collect();
             let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
             if has_object {
                 // the grasp pixel: grasp_point's (the consensus of its best candidates) when asked for and there is one, else the centroid
                 let best = cands.as_ref().filter(|c| !c.candidates.is_empty()).map(|c| ((c.grasp_u, c.grasp_v), c.classifier.clone()));
                 let (pixel, pixel_source) = best.unwrap_or(((obs.centroid_u, obs.centroid_v), "centroid".to_string()));
-                let rect = contour::RotRect { center: (obs.rect_center_u, obs.rect_center_v), long: obs.rect_long, short: obs.rect_short, angle: obs.rect_angle };
+                let rect = contour::RotRect {
+                    center: (obs.rect_center_u, obs.rect_center_v),
+                    long: obs.rect_long,
+                    short: obs.rect_short,
+                    angle: obs.rect_angle,
+                };
                 // depth: the plane of the marker nearest the grasp pixel, else the board plane raised by grasp_height
                 let marker = dets.markers.iter().min_by(|a, b| {
-                    let d = |m: &pincer_common::msg::pincer::MarkerPose| { let u = (m.corners[0] + m.corners[2] + m.corners[4] + m.corners[6]) as f64 / 4.0;
-                        let v = (m.corners[1] + m.corners[3] + m.corners[5] + m.corners[7]) as f64 / 4.0; (u - pixel.0).hypot(v - pixel.1) };
+                    let d = |m: &pincer_common::msg::pincer::MarkerPose| {
+                        let u = (m.corners[0] + m.corners[2] + m.corners[4] + m.corners[6]) as f64 / 4.0;
+                        let v = (m.corners[1] + m.corners[3] + m.corners[5] + m.corners[7]) as f64 / 4.0;
+                        (u - pixel.0).hypot(v - pixel.1)
+                    };
                     d(a).total_cmp(&d(b))
                 });
                 let marker_z = marker.and_then(|m| {
                     let c = [(m.corners[0], m.corners[1]), (m.corners[2], m.corners[3]), (m.corners[4], m.corners[5]), (m.corners[6], m.corners[7])];
                     projection::marker_plane_z(&cam, &pose_to_iso(&m.pose).translation.vector, &c, board_z, marker_min_px, max_height)
                 });
-                let (plane_z, source) = match marker_z {
-                    Some(z) => (z, DepthSource::Marker),
-                    None => (board_z + grasp_h, DepthSource::Board),
-                };
+                // then the object's top at grasp_exec's parallax height (its plan of this trial), then the board
+                let height = plan.as_ref().map(|pl| pl.object_height);
+                let (plane_z, source) = grasp_plane(marker_z, height, board_z, grasp_h);
                 match grasp(&k, &cam, pixel, &rect, plane_z, source) {
                     Ok(g) => {
                         let header = Header { stamp: obs.header.stamp.clone(), frame_id: base.clone() };
-                        let msg = GraspTarget { header: header.clone(), pose: to_pose(&g.pose), pixel_u: pixel.0, pixel_v: pixel.1, depth: g.depth,
-                            depth_source: source.name().into(), plane_z, yaw: g.yaw, width: g.width, observation_status: obs.status, pixel_source: pixel_source.clone() };
+                        let msg = GraspTarget {
+                            header: header.clone(),
+                            pose: to_pose(&g.pose),
+                            pixel_u: pixel.0,
+                            pixel_v: pixel.1,
+                            depth: g.depth,
+                            depth_source: source.name().into(),
+                            plane_z,
+                            yaw: g.yaw,
+                            width: g.width,
+                            observation_status: obs.status,
+                            pixel_source: pixel_source.clone(),
+                        };
                         let _ = target_pub.async_publish(msg).await;
                         let _ = pose_pub.async_publish(PoseStamped { header, pose: to_pose(&g.pose) }).await;
                         targets += 1;
@@ -195,17 +264,30 @@ async fn run(cli: Cli) -> Result<()> {
                         overlay.grasp_pixel = Some(pixel);
                         overlay.centroid = Some((obs.centroid_u, obs.centroid_v));
                         overlay.rect = Some(rect);
-                        overlay.lines.push(format!("grasp {:.3} {:.3} {:.3} m  yaw {:.1} deg  width {:.1} mm  Z {:.3} m ({})",
-                            c.x, c.y, c.z, g.yaw.to_degrees(), g.width * 1e3, g.depth, source.name()));
+                        overlay.lines.push(format!(
+                            "grasp {:.3} {:.3} {:.3} m  yaw {:.1} deg  width {:.1} mm  Z {:.3} m ({})",
+                            c.x,
+                            c.y,
+                            c.z,
+                            g.yaw.to_degrees(),
+                            g.width * 1e3,
+                            g.depth,
+                            source.name()
+                        ));
                         overlay.lines.push(format!("grasp pixel ({:.0}, {:.0}) from {pixel_source}", pixel.0, pixel.1));
                     }
-                    Err(err) => { last_error = err.to_string(); skipped += 1; }
+                    Err(err) => {
+                        last_error = err.to_string();
+                        skipped += 1;
+                    }
                 }
             }
             e.drawn = Some((overlay, k));
         }
         let done = pending.get(&t).is_some_and(|e| e.drawn.is_some() && (!debug || e.img.is_some()));
-        if !done { continue }
+        if !done {
+            continue;
+        }
         let e = pending.remove(&t).unwrap();
         if let (Some(img), Some((overlay, k))) = (e.img.filter(|_| debug), e.drawn) {
             if let Ok(mat) = to_mat(&img) {
@@ -217,4 +299,16 @@ async fn run(cli: Cli) -> Result<()> {
     }
     n.log.info("projection: shutting down");
     Ok(())
+}
+
+/// The plan's parallax height for the debug image: "120 +- 2 mm", or "?" when not measured.
+fn height_text(pl: &GraspPlan) -> String {
+    if !pl.object_height.is_finite() {
+        return "?".into();
+    }
+    if pl.object_height_sigma.is_finite() {
+        format!("{:.0} +- {:.0} mm", pl.object_height * 1e3, pl.object_height_sigma * 1e3)
+    } else {
+        format!("{:.0} mm", pl.object_height * 1e3)
+    }
 }

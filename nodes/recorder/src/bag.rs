@@ -25,7 +25,13 @@ pub struct WriterOptions {
 
 impl Default for WriterOptions {
     fn default() -> Self {
-        WriterOptions { compression: "zstd".into(), chunk_size: 4 << 20, chunk_max_age: Duration::from_secs(1), metadata_every: Duration::from_secs(2), ros_distro: "kilted".into() }
+        WriterOptions {
+            compression: "zstd".into(),
+            chunk_size: 4 << 20,
+            chunk_max_age: Duration::from_secs(1),
+            metadata_every: Duration::from_secs(2),
+            ros_distro: "kilted".into(),
+        }
     }
 }
 
@@ -42,7 +48,9 @@ fn compression(name: &str) -> Result<Option<mcap::Compression>> {
 fn channel_metadata(qos: &[Qos], type_hash: &str) -> BTreeMap<String, String> {
     let mut md = BTreeMap::new();
     md.insert("offered_qos_profiles".to_string(), metadata::qos_yaml(qos));
-    if !type_hash.is_empty() { md.insert("topic_type_hash".to_string(), type_hash.to_string()); }
+    if !type_hash.is_empty() {
+        md.insert("topic_type_hash".to_string(), type_hash.to_string());
+    }
     md
 }
 
@@ -93,20 +101,29 @@ impl Tally {
                 duration: Nanos { nanoseconds: dur },
                 starting_time: Epoch { nanoseconds_since_epoch: start },
                 message_count: self.count,
-                topics_with_message_count: self.topics.iter().map(|t| TopicCount {
-                    topic_metadata: TopicMetadata {
-                        name: t.name.clone(),
-                        type_name: t.type_name.clone(),
-                        serialization_format: "cdr".into(),
-                        offered_qos_profiles: t.qos.clone(),
-                        type_description_hash: t.type_hash.clone(),
-                    },
-                    message_count: t.count,
-                }).collect(),
+                topics_with_message_count: self
+                    .topics
+                    .iter()
+                    .map(|t| TopicCount {
+                        topic_metadata: TopicMetadata {
+                            name: t.name.clone(),
+                            type_name: t.type_name.clone(),
+                            serialization_format: "cdr".into(),
+                            offered_qos_profiles: t.qos.clone(),
+                            type_description_hash: t.type_hash.clone(),
+                        },
+                        message_count: t.count,
+                    })
+                    .collect(),
                 compression_format: String::new(),
                 compression_mode: String::new(),
                 relative_file_paths: vec![file.to_string()],
-                files: vec![FileInfo { path: file.into(), starting_time: Epoch { nanoseconds_since_epoch: start }, duration: Nanos { nanoseconds: dur }, message_count: self.count }],
+                files: vec![FileInfo {
+                    path: file.into(),
+                    starting_time: Epoch { nanoseconds_since_epoch: start },
+                    duration: Nanos { nanoseconds: dur },
+                    message_count: self.count,
+                }],
                 custom_data: None,
                 ros_distro: distro.into(),
             },
@@ -131,7 +148,9 @@ pub struct BagWriter {
 impl BagWriter {
     /// Creates the bag directory; refuses one that exists (rosbag2 does the same), so nothing is overwritten.
     pub fn create(dir: &Path, opts: WriterOptions) -> Result<BagWriter> {
-        if dir.exists() { bail!("{} already exists; choose a new bag name", dir.display()) }
+        if dir.exists() {
+            bail!("{} already exists; choose a new bag name", dir.display())
+        }
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let stem = dir.file_name().and_then(|s| s.to_str()).unwrap_or("bag").to_string();
         let file = format!("{stem}_0.mcap");
@@ -139,17 +158,34 @@ impl BagWriter {
         // most the chunk being filled
         let f = File::create(dir.join(&file)).with_context(|| format!("creating {file}"))?;
         let w = mcap_options(&opts)?.create(f).context("starting the MCAP file")?;
-        let b = BagWriter { dir: dir.to_path_buf(), file, w: Some(w), tally: Tally::default(), channels: vec![], by_name: BTreeMap::new(), opts, last_chunk: Instant::now(), last_meta: Instant::now(), bytes_in: 0 };
+        let b = BagWriter {
+            dir: dir.to_path_buf(),
+            file,
+            w: Some(w),
+            tally: Tally::default(),
+            channels: vec![],
+            by_name: BTreeMap::new(),
+            opts,
+            last_chunk: Instant::now(),
+            last_meta: Instant::now(),
+            bytes_in: 0,
+        };
         b.write_metadata()?;
         Ok(b)
     }
 
-    pub fn dir(&self) -> &Path { &self.dir }
-    pub fn file_path(&self) -> PathBuf { self.dir.join(&self.file) }
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+    pub fn file_path(&self) -> PathBuf {
+        self.dir.join(&self.file)
+    }
 
     /// Adds a topic with its full `ros2msg` definition; returns its index for [`BagWriter::write`].
     pub fn add_topic(&mut self, name: &str, type_name: &str, definition: &str, type_hash: &str, qos: Vec<Qos>) -> Result<usize> {
-        if let Some(&i) = self.by_name.get(name) { return Ok(i) }
+        if let Some(&i) = self.by_name.get(name) {
+            return Ok(i);
+        }
         let w = self.w.as_mut().ok_or_else(|| anyhow!("bag already finished"))?;
         let schema = w.add_schema(type_name, "ros2msg", definition.as_bytes())?;
         let ch = w.add_channel(schema, name, "cdr", &channel_metadata(&qos, type_hash))?;
@@ -173,7 +209,9 @@ impl BagWriter {
     /// Closes the open chunk when it is older than `chunk_max_age`, and refreshes metadata.yaml.
     pub fn tick(&mut self) -> Result<()> {
         if self.last_chunk.elapsed() >= self.opts.chunk_max_age {
-            if let Some(w) = self.w.as_mut() { w.flush()?; }
+            if let Some(w) = self.w.as_mut() {
+                w.flush()?;
+            }
             self.last_chunk = Instant::now();
         }
         if self.last_meta.elapsed() >= self.opts.metadata_every {
@@ -183,16 +221,25 @@ impl BagWriter {
         Ok(())
     }
 
-    pub fn topics(&self) -> &[TopicInfo] { &self.tally.topics }
-    pub fn message_count(&self) -> u64 { self.tally.count }
+    pub fn topics(&self) -> &[TopicInfo] {
+        &self.tally.topics
+    }
+    pub fn message_count(&self) -> u64 {
+        self.tally.count
+    }
 
     fn write_metadata(&self) -> Result<()> {
-        self.tally.metadata(&self.file, &self.opts.ros_distro).write(&self.dir).with_context(|| format!("writing {}/metadata.yaml", self.dir.display()))
+        self.tally
+            .metadata(&self.file, &self.opts.ros_distro)
+            .write(&self.dir)
+            .with_context(|| format!("writing {}/metadata.yaml", self.dir.display()))
     }
 
     /// Writes the MCAP summary and footer and the final metadata.yaml.
     pub fn finish(mut self) -> Result<MetadataFile> {
-        if let Some(mut w) = self.w.take() { w.finish()?; }
+        if let Some(mut w) = self.w.take() {
+            w.finish()?;
+        }
         self.write_metadata()?;
         Ok(self.tally.metadata(&self.file, &self.opts.ros_distro))
     }
@@ -243,12 +290,16 @@ impl BagReader {
         if path.is_file() {
             return Ok(BagReader { dir: path.parent().unwrap_or(Path::new(".")).to_path_buf(), metadata: None, files: vec![path.to_path_buf()] });
         }
-        if !path.is_dir() { bail!("{}: no such bag (want a rosbag2 directory or an .mcap file)", path.display()) }
+        if !path.is_dir() {
+            bail!("{}: no such bag (want a rosbag2 directory or an .mcap file)", path.display())
+        }
         let mp = path.join("metadata.yaml");
         let metadata = if mp.is_file() {
             let text = std::fs::read_to_string(&mp)?;
             Some(MetadataFile::from_yaml(&text).with_context(|| format!("{}: not rosbag2 metadata", mp.display()))?)
-        } else { None };
+        } else {
+            None
+        };
         let mut files: Vec<PathBuf> = match &metadata {
             Some(m) if !m.rosbag2_bagfile_information.relative_file_paths.is_empty() => {
                 if m.rosbag2_bagfile_information.storage_identifier != "mcap" {
@@ -256,11 +307,20 @@ impl BagReader {
                 }
                 m.rosbag2_bagfile_information.relative_file_paths.iter().map(|f| path.join(Path::new(f).file_name().unwrap_or_default())).collect()
             }
-            _ => std::fs::read_dir(path)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().map(|e| e == "mcap").unwrap_or(false)).collect(),
+            _ => std::fs::read_dir(path)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().map(|e| e == "mcap").unwrap_or(false))
+                .collect(),
         };
         files.sort();
-        if files.is_empty() { bail!("{}: no .mcap file in the bag", path.display()) }
-        for f in &files { if !f.is_file() { bail!("{}: listed in metadata.yaml but missing", f.display()) } }
+        if files.is_empty() {
+            bail!("{}: no .mcap file in the bag", path.display())
+        }
+        for f in &files {
+            if !f.is_file() {
+                bail!("{}: listed in metadata.yaml but missing", f.display())
+            }
+        }
         Ok(BagReader { dir: path.to_path_buf(), metadata, files })
     }
 
@@ -272,21 +332,42 @@ impl BagReader {
             let file = File::open(path).with_context(|| format!("opening {}", path.display()))?;
             // SAFETY: the map is read-only and dropped before returning; a bag is not modified while read
             let map = unsafe { memmap2::Mmap::map(&file) }.with_context(|| format!("mapping {}", path.display()))?;
-            if !map.starts_with(b"\x89MCAP0\r\n") { bail!("{}: not an MCAP file (bad magic)", path.display()) }
+            if !map.starts_with(b"\x89MCAP0\r\n") {
+                bail!("{}: not an MCAP file (bad magic)", path.display())
+            }
             let mut scan = Scan { messages: 0, channels: vec![], stopped: None, has_footer: mcap::read::footer(&map).is_ok() };
             let stream = mcap::MessageStream::new_with_options(&map, enumset::enum_set!(mcap::read::Options::IgnoreEndMagic))
                 .with_context(|| format!("{}: not an MCAP file", path.display()))?;
             let mut known: BTreeMap<u16, (Arc<str>, Arc<str>)> = BTreeMap::new();
             for m in stream {
-                let m = match m { Ok(m) => m, Err(e) => { scan.stopped = Some(e.to_string()); break } };
-                let (topic, ty) = known.entry(m.channel.id).or_insert_with(|| {
-                    scan.channels.push(channel_info(&m.channel));
-                    let ty = m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
-                    (Arc::from(m.channel.topic.as_str()), Arc::from(ty.as_str()))
-                }).clone();
+                let m = match m {
+                    Ok(m) => m,
+                    Err(e) => {
+                        scan.stopped = Some(e.to_string());
+                        break;
+                    }
+                };
+                let (topic, ty) = known
+                    .entry(m.channel.id)
+                    .or_insert_with(|| {
+                        scan.channels.push(channel_info(&m.channel));
+                        let ty = m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+                        (Arc::from(m.channel.topic.as_str()), Arc::from(ty.as_str()))
+                    })
+                    .clone();
                 scan.messages += 1;
-                let msg = BagMessage { topic, type_name: ty, sequence: m.sequence, log_time: m.log_time, publish_time: m.publish_time, data: m.data.into_owned() };
-                if !f(msg) { scans.push(scan); break 'files }
+                let msg = BagMessage {
+                    topic,
+                    type_name: ty,
+                    sequence: m.sequence,
+                    log_time: m.log_time,
+                    publish_time: m.publish_time,
+                    data: m.data.into_owned(),
+                };
+                if !f(msg) {
+                    scans.push(scan);
+                    break 'files;
+                }
             }
             scans.push(scan);
         }
@@ -317,8 +398,11 @@ pub struct Reindexed {
 /// Repairs a bag: an MCAP without its footer (a killed recorder) is rewritten from everything readable
 /// (all complete chunks) with a summary and footer, and metadata.yaml is rebuilt from the messages.
 pub fn reindex(dir: &Path) -> Result<Reindexed> {
-    if !dir.is_dir() { bail!("{}: not a bag directory", dir.display()) }
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().map(|e| e == "mcap").unwrap_or(false)).collect();
+    if !dir.is_dir() {
+        bail!("{}: not a bag directory", dir.display())
+    }
+    let mut files: Vec<PathBuf> =
+        std::fs::read_dir(dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().map(|e| e == "mcap").unwrap_or(false)).collect();
     files.sort();
     let [file] = files.as_slice() else { bail!("{}: want exactly one .mcap file, found {}", dir.display(), files.len()) };
     let bytes_before = std::fs::metadata(file)?.len();
@@ -329,16 +413,28 @@ pub fn reindex(dir: &Path) -> Result<Reindexed> {
     // first pass: counts, times and channels (with their schema text and QoS) of everything readable
     let mut tally = Tally::default();
     let mut index: BTreeMap<String, usize> = BTreeMap::new();
-    let scan = reader.for_each(|m| {
-        let i = *index.entry(m.topic.to_string()).or_insert_with(|| {
-            tally.topics.push(TopicInfo { name: m.topic.to_string(), type_name: m.type_name.to_string(), qos: vec![], type_hash: String::new(), count: 0 });
-            tally.topics.len() - 1
-        });
-        tally.add(i, m.log_time);
-        true
-    })?.pop().ok_or_else(|| anyhow!("nothing read"))?;
+    let scan = reader
+        .for_each(|m| {
+            let i = *index.entry(m.topic.to_string()).or_insert_with(|| {
+                tally.topics.push(TopicInfo {
+                    name: m.topic.to_string(),
+                    type_name: m.type_name.to_string(),
+                    qos: vec![],
+                    type_hash: String::new(),
+                    count: 0,
+                });
+                tally.topics.len() - 1
+            });
+            tally.add(i, m.log_time);
+            true
+        })?
+        .pop()
+        .ok_or_else(|| anyhow!("nothing read"))?;
     for c in &scan.channels {
-        if let Some(&i) = index.get(&c.topic) { tally.topics[i].qos = c.qos.clone(); tally.topics[i].type_hash = c.type_hash.clone(); }
+        if let Some(&i) = index.get(&c.topic) {
+            tally.topics[i].qos = c.qos.clone();
+            tally.topics[i].type_hash = c.type_hash.clone();
+        }
     }
     let rewritten = !scan.has_footer;
     if rewritten {
@@ -351,12 +447,21 @@ pub fn reindex(dir: &Path) -> Result<Reindexed> {
         let mut failed: Option<mcap::McapError> = None;
         reader.for_each(|m| {
             let ch = chans[&*m.topic];
-            match w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: ch, sequence: m.sequence, log_time: m.log_time, publish_time: m.publish_time }, &m.data) {
+            match w.write_to_known_channel(
+                &mcap::records::MessageHeader { channel_id: ch, sequence: m.sequence, log_time: m.log_time, publish_time: m.publish_time },
+                &m.data,
+            ) {
                 Ok(()) => true,
-                Err(e) => { failed = Some(e); false }
+                Err(e) => {
+                    failed = Some(e);
+                    false
+                }
             }
         })?;
-        if let Some(e) = failed { let _ = std::fs::remove_file(&tmp); return Err(anyhow!("rewriting {}: {e}", file.display())) }
+        if let Some(e) = failed {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(anyhow!("rewriting {}: {e}", file.display()));
+        }
         w.finish()?;
         std::fs::rename(&tmp, file)?;
     }

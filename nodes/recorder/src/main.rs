@@ -82,21 +82,49 @@ enum Cmd {
 fn main() {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Record { topics, output, exclude, duration, node } => pincer_common::ros::run_node("recorder", record(topics, output, exclude, duration, node)),
-        Cmd::Play { bag, rate, topics, clock_hz, wait_for_subscribers, delay, node } => pincer_common::ros::run_node("player", play(bag, rate, topics, clock_hz, wait_for_subscribers, delay, node)),
-        Cmd::Info { bag, json } => { if let Err(e) = info(&bag, json) { eprintln!("[ERROR] pincer_bag info: {e:#}"); std::process::exit(1) } }
+        Cmd::Record { topics, output, exclude, duration, node } => {
+            pincer_common::ros::run_node("recorder", record(topics, output, exclude, duration, node))
+        }
+        Cmd::Play { bag, rate, topics, clock_hz, wait_for_subscribers, delay, node } => {
+            pincer_common::ros::run_node("player", play(bag, rate, topics, clock_hz, wait_for_subscribers, delay, node))
+        }
+        Cmd::Info { bag, json } => {
+            if let Err(e) = info(&bag, json) {
+                eprintln!("[ERROR] pincer_bag info: {e:#}");
+                std::process::exit(1)
+            }
+        }
         Cmd::Reindex { bag } => match reindex(&bag) {
-            Ok(r) => println!("{}: {} messages kept; {}{}", bag.display(), r.messages,
-                if r.rewritten { format!("MCAP rewritten with summary and footer ({} -> {} bytes)", r.bytes_before, r.bytes_after) } else { "MCAP was complete".into() },
-                r.stopped.map(|s| format!("; the readable part ended at: {s}")).unwrap_or_default()),
-            Err(e) => { eprintln!("[ERROR] pincer_bag reindex: {e:#}"); std::process::exit(1) }
+            Ok(r) => println!(
+                "{}: {} messages kept; {}{}",
+                bag.display(),
+                r.messages,
+                if r.rewritten {
+                    format!("MCAP rewritten with summary and footer ({} -> {} bytes)", r.bytes_before, r.bytes_after)
+                } else {
+                    "MCAP was complete".into()
+                },
+                r.stopped.map(|s| format!("; the readable part ended at: {s}")).unwrap_or_default()
+            ),
+            Err(e) => {
+                eprintln!("[ERROR] pincer_bag reindex: {e:#}");
+                std::process::exit(1)
+            }
         },
     }
 }
 
 fn dds_qos(reliable: bool, transient_local: bool, depth: i32) -> rustdds::QosPolicies {
-    let b = QosPolicyBuilder::new().history(policy::History::KeepLast { depth }).durability(if transient_local { policy::Durability::TransientLocal } else { policy::Durability::Volatile });
-    if reliable { b.reliable(rustdds::Duration::from_millis(100)).build() } else { b.best_effort().build() }
+    let b = QosPolicyBuilder::new().history(policy::History::KeepLast { depth }).durability(if transient_local {
+        policy::Durability::TransientLocal
+    } else {
+        policy::Durability::Volatile
+    });
+    if reliable {
+        b.reliable(rustdds::Duration::from_millis(100)).build()
+    } else {
+        b.best_effort().build()
+    }
 }
 
 /// Types whose messages are large enough to be fragmented: subscribed best effort whatever is offered, as a
@@ -105,7 +133,14 @@ fn large(ty: &str) -> bool {
     matches!(ty, "sensor_msgs/msg/Image" | "sensor_msgs/msg/CompressedImage" | "sensor_msgs/msg/PointCloud2")
 }
 
-struct Got { topic: usize, data: Vec<u8>, publish: u64, received: u64, writer: rustdds::GUID, seq: i64 }
+struct Got {
+    topic: usize,
+    data: Vec<u8>,
+    publish: u64,
+    received: u64,
+    writer: rustdds::GUID,
+    seq: i64,
+}
 
 fn default_bag_name() -> PathBuf {
     let secs = now_nanos() / 1_000_000_000;
@@ -144,10 +179,18 @@ async fn record(topics: Vec<String>, output: Option<PathBuf>, exclude: Vec<Strin
         metadata_every: Duration::from_secs_f64(p.f64("metadata_every_s").max(0.1)),
         ros_distro: std::env::var("ROS_DISTRO").unwrap_or_else(|_| "kilted".into()),
     };
-    if let Some(d) = duration { if !(d > 0.0) { bail!("--duration must be > 0 s, got {d}") } }
+    if let Some(d) = duration {
+        if !(d > 0.0) {
+            bail!("--duration must be > 0 s, got {d}")
+        }
+    }
     let mut excluded: BTreeSet<String> = exclude.into_iter().collect();
     excluded.extend(p.strings("exclude"));
-    for t in topics.iter().chain(excluded.iter()) { if !t.starts_with('/') { bail!("topic names are absolute: '{t}' should start with '/'") } }
+    for t in topics.iter().chain(excluded.iter()) {
+        if !t.starts_with('/') {
+            bail!("topic names are absolute: '{t}' should start with '/'")
+        }
+    }
     let out = output.unwrap_or_else(default_bag_name);
     let mut bag = BagWriter::create(&out, opts)?;
     let paths = MsgPaths::from_env();
@@ -161,7 +204,11 @@ async fn record(topics: Vec<String>, output: Option<PathBuf>, exclude: Vec<Strin
     // per writer: last sequence number seen and messages never received (gaps in its sequence numbers)
     let mut seqs: BTreeMap<rustdds::GUID, i64> = BTreeMap::new();
     let mut lost: Vec<u64> = vec![];
-    n.log.info(format!("recording {} into {}", if wanted.is_empty() { "every topic".to_string() } else { wanted.iter().cloned().collect::<Vec<_>>().join(" ") }, out.display()));
+    n.log.info(format!(
+        "recording {} into {}",
+        if wanted.is_empty() { "every topic".to_string() } else { wanted.iter().cloned().collect::<Vec<_>>().join(" ") },
+        out.display()
+    ));
     let t0 = Instant::now();
     let stop_at = duration.map(|d| t0 + Duration::from_secs_f64(d));
     let mut discover = tokio::time::interval(Duration::from_secs_f64(p.f64("discovery_period_s").max(0.02)));
@@ -217,14 +264,23 @@ async fn record(topics: Vec<String>, output: Option<PathBuf>, exclude: Vec<Strin
         }
     }
     // what is already queued is still written
-    while let Ok(g) = rx.try_recv() { bag.write(g.topic, g.seq as u32, g.received, g.publish, &g.data)?; }
+    while let Ok(g) = rx.try_recv() {
+        bag.write(g.topic, g.seq as u32, g.received, g.publish, &g.data)?;
+    }
     let topics: Vec<(String, u64)> = bag.topics().iter().map(|t| (t.name.clone(), t.count)).collect();
     let bytes_in = bag.bytes_in;
     let file = bag.file_path();
     let md = bag.finish()?;
     let size = std::fs::metadata(&file).map(|m| m.len()).unwrap_or(0);
     let info = &md.rosbag2_bagfile_information;
-    n.log.info(format!("bag {} closed: {} messages, {:.1} s, {:.1} MB received, {:.1} MB on disk", out.display(), info.message_count, info.duration.nanoseconds as f64 * 1e-9, bytes_in as f64 / 1e6, size as f64 / 1e6));
+    n.log.info(format!(
+        "bag {} closed: {} messages, {:.1} s, {:.1} MB received, {:.1} MB on disk",
+        out.display(),
+        info.message_count,
+        info.duration.nanoseconds as f64 * 1e-9,
+        bytes_in as f64 / 1e6,
+        size as f64 / 1e6
+    ));
     for ((t, c), l) in topics.iter().zip(&lost) {
         println!("  {t}: {c} messages{}", if *l > 0 { format!(", {l} lost (publisher sequence gaps)") } else { String::new() });
     }
@@ -232,20 +288,33 @@ async fn record(topics: Vec<String>, output: Option<PathBuf>, exclude: Vec<Strin
 }
 
 async fn play(path: PathBuf, rate: f64, only: Vec<String>, clock_hz: f64, wait_subs: f64, delay: f64, args: NodeArgs) -> Result<()> {
-    if !(rate > 0.0) || !rate.is_finite() { bail!("--rate must be > 0, got {rate}") }
-    if clock_hz < 0.0 { bail!("--clock-hz must be >= 0") }
+    if !(rate > 0.0) || !rate.is_finite() {
+        bail!("--rate must be > 0, got {rate}")
+    }
+    if clock_hz < 0.0 {
+        bail!("--clock-hz must be >= 0")
+    }
     let reader = BagReader::open(&path)?;
-    let md = reader.metadata.clone().ok_or_else(|| anyhow!("{}: no metadata.yaml; run `pincer_bag reindex {}` first", path.display(), path.display()))?;
+    let md =
+        reader.metadata.clone().ok_or_else(|| anyhow!("{}: no metadata.yaml; run `pincer_bag reindex {}` first", path.display(), path.display()))?;
     let mut n = PincerNode::start("player", &[("use_sim_time", P::Boolean(false))], &args)?;
     let dp = n.participant();
     let publisher = dp.create_publisher(&dds_qos(false, false, 1)).map_err(|e| anyhow!("DDS publisher: {e:?}"))?;
     let known: BTreeSet<String> = md.rosbag2_bagfile_information.topics_with_message_count.iter().map(|t| t.topic_metadata.name.clone()).collect();
-    for t in &only { if !known.contains(t) { bail!("{t} is not in the bag (it has: {})", known.iter().cloned().collect::<Vec<_>>().join(" ")) } }
+    for t in &only {
+        if !known.contains(t) {
+            bail!("{t} is not in the bag (it has: {})", known.iter().cloned().collect::<Vec<_>>().join(" "))
+        }
+    }
     let mut writers: BTreeMap<String, rustdds::no_key::DataWriter<RawMsg, RawAdapter>> = BTreeMap::new();
     for t in &md.rosbag2_bagfile_information.topics_with_message_count {
         let tm = &t.topic_metadata;
-        if !only.is_empty() && !only.contains(&tm.name) { continue }
-        if clock_hz > 0.0 && tm.name == "/clock" { continue }
+        if !only.is_empty() && !only.contains(&tm.name) {
+            continue;
+        }
+        if clock_hz > 0.0 && tm.name == "/clock" {
+            continue;
+        }
         let q = tm.offered_qos_profiles.first();
         let rq = dds_qos(q.map(|q| q.reliable()).unwrap_or(true), q.map(|q| q.transient_local()).unwrap_or(false), 10);
         let ty = raw::dds_type(&tm.type_name).ok_or_else(|| anyhow!("{}: bad type {}", tm.name, tm.type_name))?;
@@ -253,13 +322,19 @@ async fn play(path: PathBuf, rate: f64, only: Vec<String>, clock_hz: f64, wait_s
         let w = publisher.create_datawriter_no_key::<RawMsg, RawAdapter>(&topic, Some(rq)).map_err(|e| anyhow!("writer {}: {e:?}", tm.name))?;
         writers.insert(tm.name.clone(), w);
     }
-    if writers.is_empty() { bail!("nothing to replay") }
+    if writers.is_empty() {
+        bail!("nothing to replay")
+    }
     let clock_pub = if clock_hz > 0.0 { Some(n.publisher::<Clock>("/clock", Clock::TYPE, &pincer_common::ros::qos::sensor(1))?) } else { None };
     if wait_subs > 0.0 {
         let t = Instant::now();
-        while writers.keys().any(|k| n.node.subscription_count(k) == 0) && t.elapsed().as_secs_f64() < wait_subs { tokio::time::sleep(Duration::from_millis(50)).await }
+        while writers.keys().any(|k| n.node.subscription_count(k) == 0) && t.elapsed().as_secs_f64() < wait_subs {
+            tokio::time::sleep(Duration::from_millis(50)).await
+        }
         let missing: Vec<&String> = writers.keys().filter(|k| n.node.subscription_count(k) == 0).collect();
-        if !missing.is_empty() { n.log.warn(format!("no subscriber after {wait_subs} s on: {}", missing.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(" "))) }
+        if !missing.is_empty() {
+            n.log.warn(format!("no subscriber after {wait_subs} s on: {}", missing.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(" ")))
+        }
     }
     tokio::time::sleep(Duration::from_secs_f64(delay.max(0.0))).await;
     n.log.info(format!("playing {} ({} topics) at {rate}x", path.display(), writers.len()));
@@ -280,7 +355,9 @@ async fn play(path: PathBuf, rate: f64, only: Vec<String>, clock_hz: f64, wait_s
         // /clock ticks between messages while waiting for the next one
         loop {
             let now = Instant::now();
-            if now >= due { break }
+            if now >= due {
+                break;
+            }
             if let Some(cp) = &clock_pub {
                 if now.duration_since(last_clock) >= clock_period {
                     let bag_t = f + ((now - t0).as_secs_f64() * rate * 1e9) as u64;
@@ -293,12 +370,21 @@ async fn play(path: PathBuf, rate: f64, only: Vec<String>, clock_hz: f64, wait_s
             }
         }
         if let Some(w) = writers.get(&*m.topic) {
-            if let Err(e) = w.write(RawMsg(m.data), None) { n.log.warn(format!("{}: {e:?}", m.topic)) } else { sent += 1 }
+            if let Err(e) = w.write(RawMsg(m.data), None) {
+                n.log.warn(format!("{}: {e:?}", m.topic))
+            } else {
+                sent += 1
+            }
         }
-        if last_note.elapsed() > Duration::from_secs(5) { n.log.info(format!("{sent} messages replayed, bag time {:.1} s", (m.log_time - f) as f64 * 1e-9)); last_note = Instant::now(); }
+        if last_note.elapsed() > Duration::from_secs(5) {
+            n.log.info(format!("{sent} messages replayed, bag time {:.1} s", (m.log_time - f) as f64 * 1e-9));
+            last_note = Instant::now();
+        }
     }
     let scans = reading.join().map_err(|_| anyhow!("bag reader thread panicked"))??;
-    if let Some(s) = scans.iter().find_map(|s| s.stopped.clone()) { n.log.warn(format!("the bag's readable part ended early ({s}); `pincer_bag reindex` repairs it")) }
+    if let Some(s) = scans.iter().find_map(|s| s.stopped.clone()) {
+        n.log.warn(format!("the bag's readable part ended early ({s}); `pincer_bag reindex` repairs it"))
+    }
     // let reliable subscribers take the last messages before the writers go away
     tokio::time::sleep(Duration::from_millis(300)).await;
     n.log.info(format!("replayed {sent} messages in {:.1} s", t0.elapsed().as_secs_f64()));
@@ -309,12 +395,14 @@ fn info(path: &std::path::Path, json: bool) -> Result<()> {
     let r = BagReader::open(path)?;
     let mut counts: BTreeMap<String, (String, u64)> = BTreeMap::new();
     let (mut first, mut last) = (u64::MAX, 0u64);
-    let scans = r.for_each(|m| {
-        counts.entry(m.topic.to_string()).or_insert_with(|| (m.type_name.to_string(), 0)).1 += 1;
-        first = first.min(m.log_time);
-        last = last.max(m.log_time);
-        true
-    }).context("reading the bag")?;
+    let scans = r
+        .for_each(|m| {
+            counts.entry(m.topic.to_string()).or_insert_with(|| (m.type_name.to_string(), 0)).1 += 1;
+            first = first.min(m.log_time);
+            last = last.max(m.log_time);
+            true
+        })
+        .context("reading the bag")?;
     let total: u64 = counts.values().map(|c| c.1).sum();
     let stopped = scans.iter().find_map(|s| s.stopped.clone());
     let complete = scans.iter().all(|s| s.has_footer);
@@ -323,17 +411,34 @@ fn info(path: &std::path::Path, json: bool) -> Result<()> {
     let dur = if total > 0 { (last - first) as f64 * 1e-9 } else { 0.0 };
     if json {
         let topics: Vec<serde_json::Value> = counts.iter().map(|(t, (ty, c))| serde_json::json!({"name": t, "type": ty, "count": c})).collect();
-        println!("{}", serde_json::json!({"messages": total, "metadata_messages": meta_count, "duration_s": dur, "start_ns": if total > 0 { first } else { 0 },
-            "bytes": size, "complete": complete, "stopped": stopped, "topics": topics}));
+        println!(
+            "{}",
+            serde_json::json!({"messages": total, "metadata_messages": meta_count, "duration_s": dur, "start_ns": if total > 0 { first } else { 0 },
+            "bytes": size, "complete": complete, "stopped": stopped, "topics": topics})
+        );
         return Ok(());
     }
     println!("Bag:       {}", path.display());
     println!("Files:     {}", r.files.iter().map(|f| f.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect::<Vec<_>>().join(" "));
     println!("Size:      {:.2} MB", size as f64 / 1e6);
     println!("Duration:  {dur:.3} s");
-    println!("Messages:  {total}{}", match meta_count { Some(c) if c != total => format!(" (metadata.yaml says {c}: run reindex)"), None => " (no metadata.yaml: run reindex)".into(), _ => String::new() });
-    if !complete { println!("MCAP:      no summary/footer (recorder killed?); readable up to: {}. `pincer_bag reindex` repairs it", stopped.as_deref().unwrap_or("the end")) }
+    println!(
+        "Messages:  {total}{}",
+        match meta_count {
+            Some(c) if c != total => format!(" (metadata.yaml says {c}: run reindex)"),
+            None => " (no metadata.yaml: run reindex)".into(),
+            _ => String::new(),
+        }
+    );
+    if !complete {
+        println!(
+            "MCAP:      no summary/footer (recorder killed?); readable up to: {}. `pincer_bag reindex` repairs it",
+            stopped.as_deref().unwrap_or("the end")
+        )
+    }
     println!("Topics:");
-    for (t, (ty, c)) in &counts { println!("  {t:<48} {ty:<40} {c:>8}") }
+    for (t, (ty, c)) in &counts {
+        println!("  {t:<48} {ty:<40} {c:>8}")
+    }
     Ok(())
 }

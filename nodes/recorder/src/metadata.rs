@@ -4,17 +4,26 @@ use serde::{Deserialize, Serialize};
 pub const VERSION: u32 = 9;
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct Nanos { pub nanoseconds: i64 }
+pub struct Nanos {
+    pub nanoseconds: i64,
+}
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct Epoch { pub nanoseconds_since_epoch: i64 }
+pub struct Epoch {
+    pub nanoseconds_since_epoch: i64,
+}
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct SecNsec { pub sec: i64, pub nsec: i64 }
+pub struct SecNsec {
+    pub sec: i64,
+    pub nsec: i64,
+}
 
 impl SecNsec {
     /// rosbag2's "infinite" duration
-    pub fn infinite() -> Self { SecNsec { sec: 9223372036, nsec: 854775807 } }
+    pub fn infinite() -> Self {
+        SecNsec { sec: 9223372036, nsec: 854775807 }
+    }
 }
 
 /// One offered QoS profile as rosbag2 writes it (history and depth are not discovered over DDS: rosbag2
@@ -46,8 +55,12 @@ impl Qos {
             avoid_ros_namespace_conventions: false,
         }
     }
-    pub fn reliable(&self) -> bool { self.reliability == "reliable" }
-    pub fn transient_local(&self) -> bool { self.durability == "transient_local" }
+    pub fn reliable(&self) -> bool {
+        self.reliability == "reliable"
+    }
+    pub fn transient_local(&self) -> bool {
+        self.durability == "transient_local"
+    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -99,8 +112,12 @@ pub struct MetadataFile {
 }
 
 impl MetadataFile {
-    pub fn to_yaml(&self) -> String { serde_yaml::to_string(self).unwrap_or_default() }
-    pub fn from_yaml(text: &str) -> Result<MetadataFile, serde_yaml::Error> { serde_yaml::from_str(text) }
+    pub fn to_yaml(&self) -> String {
+        serde_yaml::to_string(self).unwrap_or_default()
+    }
+    pub fn from_yaml(text: &str) -> Result<MetadataFile, serde_yaml::Error> {
+        serde_yaml::from_str(text)
+    }
 
     /// Writes `metadata.yaml` into `dir` atomically (a temporary file renamed over it), so a reader or a
     /// kill never sees half a file.
@@ -112,6 +129,10 @@ impl MetadataFile {
 }
 
 /// The `offered_qos_profiles` value of an MCAP channel's metadata: the same records as YAML text.
-pub fn qos_yaml(q: &[Qos]) -> String { serde_yaml::to_string(q).unwrap_or_default() }
+pub fn qos_yaml(q: &[Qos]) -> String {
+    serde_yaml::to_string(q).unwrap_or_default()
+}
 
-pub fn parse_qos_yaml(s: &str) -> Vec<Qos> { serde_yaml::from_str(s).unwrap_or_default() }
+pub fn parse_qos_yaml(s: &str) -> Vec<Qos> {
+    serde_yaml::from_str(s).unwrap_or_default()
+}

@@ -25,8 +25,12 @@ const ENCODINGS: &[RepresentationIdentifier] = &[RepresentationIdentifier::CDR_L
 impl DeserializerAdapter<RawMsg> for RawAdapter {
     type Error = RawError;
     type Decoded = RawMsg;
-    fn supported_encodings() -> &'static [RepresentationIdentifier] { ENCODINGS }
-    fn transform_decoded(d: RawMsg) -> RawMsg { d }
+    fn supported_encodings() -> &'static [RepresentationIdentifier] {
+        ENCODINGS
+    }
+    fn transform_decoded(d: RawMsg) -> RawMsg {
+        d
+    }
 }
 
 impl DefaultDecoder<RawMsg> for RawAdapter {
@@ -47,7 +51,9 @@ impl<'de> Decode<'de, RawMsg> for RawDecoder {
 
 impl SerializerAdapter<RawMsg> for RawAdapter {
     type Error = RawError;
-    fn output_encoding() -> RepresentationIdentifier { RepresentationIdentifier::CDR_LE }
+    fn output_encoding() -> RepresentationIdentifier {
+        RepresentationIdentifier::CDR_LE
+    }
     fn to_bytes(value: &RawMsg) -> Result<bytes::Bytes, RawError> {
         match value.0.get(..2) {
             Some([0, 1]) => Ok(bytes::Bytes::copy_from_slice(&value.0[4..])),
@@ -58,10 +64,14 @@ impl SerializerAdapter<RawMsg> for RawAdapter {
 }
 
 /// `/a/b` -> `rt/a/b` (ROS topics on DDS).
-pub fn dds_topic(ros: &str) -> String { format!("rt{}", if ros.starts_with('/') { ros.to_string() } else { format!("/{ros}") }) }
+pub fn dds_topic(ros: &str) -> String {
+    format!("rt{}", if ros.starts_with('/') { ros.to_string() } else { format!("/{ros}") })
+}
 
 /// `rt/a/b` -> `/a/b`; None for services, actions' internals are topics too (`rt/x/_action/...`).
-pub fn ros_topic(dds: &str) -> Option<String> { dds.strip_prefix("rt/").map(|s| format!("/{s}")) }
+pub fn ros_topic(dds: &str) -> Option<String> {
+    dds.strip_prefix("rt/").map(|s| format!("/{s}"))
+}
 
 /// `pkg/msg/Type` -> `pkg::msg::dds_::Type_`.
 pub fn dds_type(ros: &str) -> Option<String> {
@@ -81,20 +91,33 @@ pub fn ros_type(dds: &str) -> Option<String> {
 /// The writers discovered on one ROS topic: (reliable, transient local) of each.
 pub fn offered(dp: &rustdds::DomainParticipant, ros: &str) -> Vec<(bool, bool)> {
     let name = dds_topic(ros);
-    dp.discovered_writers().iter().filter(|w| w.publication_topic_data.topic_name == name).map(|w| {
-        let d = &w.publication_topic_data;
-        let reliable = matches!(d.reliability, Some(rustdds::policy::Reliability::Reliable { .. }));
-        let tl = matches!(d.durability, Some(rustdds::policy::Durability::TransientLocal) | Some(rustdds::policy::Durability::Transient) | Some(rustdds::policy::Durability::Persistent));
-        (reliable, tl)
-    }).collect()
+    dp.discovered_writers()
+        .iter()
+        .filter(|w| w.publication_topic_data.topic_name == name)
+        .map(|w| {
+            let d = &w.publication_topic_data;
+            let reliable = matches!(d.reliability, Some(rustdds::policy::Reliability::Reliable { .. }));
+            let tl = matches!(
+                d.durability,
+                Some(rustdds::policy::Durability::TransientLocal)
+                    | Some(rustdds::policy::Durability::Transient)
+                    | Some(rustdds::policy::Durability::Persistent)
+            );
+            (reliable, tl)
+        })
+        .collect()
 }
 
 /// Every ROS topic with a discovered writer (name, ROS type), own writers included.
 pub fn published_topics(dp: &rustdds::DomainParticipant) -> Vec<(String, String)> {
-    let mut v: Vec<(String, String)> = dp.discovered_writers().iter().filter_map(|w| {
-        let d = &w.publication_topic_data;
-        Some((ros_topic(&d.topic_name)?, ros_type(&d.type_name)?))
-    }).collect();
+    let mut v: Vec<(String, String)> = dp
+        .discovered_writers()
+        .iter()
+        .filter_map(|w| {
+            let d = &w.publication_topic_data;
+            Some((ros_topic(&d.topic_name)?, ros_type(&d.type_name)?))
+        })
+        .collect();
     v.sort();
     v.dedup();
     v

@@ -17,10 +17,8 @@ pub enum SchemaError {
     Io(String, String),
 }
 
-const PRIMITIVES: &[&str] = &[
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64",
-    "uint64", "string", "wstring",
-];
+const PRIMITIVES: &[&str] =
+    &["bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring"];
 
 /// Where interface packages are installed: a list of prefixes, each with `share/<pkg>/msg/`.
 #[derive(Debug, Clone)]
@@ -46,7 +44,9 @@ impl MsgPaths {
         }
         for k in ["VIRTUAL_ENV", "PINCER_VENV"] {
             if let Ok(p) = std::env::var(k) {
-                if !p.is_empty() { v.push(PathBuf::from(p)) }
+                if !p.is_empty() {
+                    v.push(PathBuf::from(p))
+                }
             }
         }
         v.dedup();
@@ -75,7 +75,9 @@ impl MsgPaths {
         let mut order = vec![];
         self.deps(&pkg, &main, &mut seen, &mut order)?;
         for (p, n, text) in order {
-            if !out.ends_with('\n') { out.push('\n') }
+            if !out.ends_with('\n') {
+                out.push('\n')
+            }
             out.push_str(&"=".repeat(80));
             out.push_str(&format!("\nMSG: {p}/{n}\n"));
             out.push_str(&text);
@@ -84,9 +86,17 @@ impl MsgPaths {
     }
 
     /// Depth first, each dependency once, in the order fields name them.
-    fn deps(&self, pkg: &str, text: &str, seen: &mut BTreeSet<(String, String)>, order: &mut Vec<(String, String, String)>) -> Result<(), SchemaError> {
+    fn deps(
+        &self,
+        pkg: &str,
+        text: &str,
+        seen: &mut BTreeSet<(String, String)>,
+        order: &mut Vec<(String, String, String)>,
+    ) -> Result<(), SchemaError> {
         for (p, n) in field_types(pkg, text) {
-            if !seen.insert((p.clone(), n.clone())) { continue }
+            if !seen.insert((p.clone(), n.clone())) {
+                continue;
+            }
             let t = self.read(&p, &n)?;
             order.push((p.clone(), n.clone(), t.clone()));
             self.deps(&p, &t, seen, order)?;
@@ -101,8 +111,12 @@ impl MsgPaths {
         let Ok(text) = std::fs::read_to_string(f) else { return String::new() };
         let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return String::new() };
         let want = format!("{pkg}/msg/{name}");
-        v["type_hashes"].as_array().and_then(|a| a.iter().find(|h| h["type_name"] == want.as_str()))
-            .and_then(|h| h["hash_string"].as_str()).unwrap_or("").to_string()
+        v["type_hashes"]
+            .as_array()
+            .and_then(|a| a.iter().find(|h| h["type_name"] == want.as_str()))
+            .and_then(|h| h["hash_string"].as_str())
+            .unwrap_or("")
+            .to_string()
     }
 }
 
@@ -119,14 +133,18 @@ pub fn field_types(pkg: &str, text: &str) -> Vec<(String, String)> {
         }
         let base = ty.split('[').next().unwrap_or(ty);
         let base = base.split("<=").next().unwrap_or(base);
-        if PRIMITIVES.contains(&base) { continue }
+        if PRIMITIVES.contains(&base) {
+            continue;
+        }
         let (p, n) = match base.split('/').collect::<Vec<_>>().as_slice() {
             [p, n] | [p, "msg", n] => (p.to_string(), n.to_string()),
             [n] if *n == "Header" => ("std_msgs".to_string(), "Header".to_string()),
             [n] => (pkg.to_string(), n.to_string()),
             _ => continue,
         };
-        if !v.contains(&(p.clone(), n.clone())) { v.push((p, n)) }
+        if !v.contains(&(p.clone(), n.clone())) {
+            v.push((p, n))
+        }
     }
     v
 }
@@ -150,23 +168,26 @@ mod tests {
     fn field_types_skip_primitives_constants_and_comments() {
         let text = "# a comment naming geometry_msgs/Pose\nstd_msgs/Header header\nuint8 KIND=3\nint32 X = 4\n\
                     Point32[] points\nstring<=10 name\ngeometry_msgs/msg/Pose[<=3] poses # Pose\nfloat64[9] k\n";
-        assert_eq!(field_types("sensor_msgs", text), vec![
-            ("std_msgs".into(), "Header".into()),
-            ("sensor_msgs".into(), "Point32".into()),
-            ("geometry_msgs".into(), "Pose".into()),
-        ]);
+        assert_eq!(
+            field_types("sensor_msgs", text),
+            vec![("std_msgs".into(), "Header".into()), ("sensor_msgs".into(), "Point32".into()), ("geometry_msgs".into(), "Pose".into()),]
+        );
     }
 
     #[test]
     fn definition_lists_each_dependency_once_depth_first() {
         let d = tempfile::tempdir().unwrap();
-        write_prefix(d.path(), &[
-            ("a/msg/Top", "Header header\nb/Mid m\nb/Leaf l\n"),
-            ("std_msgs/msg/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
-            ("builtin_interfaces/msg/Time", "int32 sec\nuint32 nanosec\n"),
-            ("b/msg/Mid", "Leaf x\n"),
-            ("b/msg/Leaf", "float64 v\n"),
-        ]).unwrap();
+        write_prefix(
+            d.path(),
+            &[
+                ("a/msg/Top", "Header header\nb/Mid m\nb/Leaf l\n"),
+                ("std_msgs/msg/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
+                ("builtin_interfaces/msg/Time", "int32 sec\nuint32 nanosec\n"),
+                ("b/msg/Mid", "Leaf x\n"),
+                ("b/msg/Leaf", "float64 v\n"),
+            ],
+        )
+        .unwrap();
         let p = MsgPaths(vec![d.path().to_path_buf()]);
         let s = p.definition("a/msg/Top").unwrap();
         let bar = "=".repeat(80);

@@ -5,7 +5,10 @@ Each scene: an object (cycling through the built-in ones) at a random pose on th
 on every other scene, and the hand camera looking straight down from a hover viewpoint near the object
 (placed by the Rust IK, `pincer_ik`). Written per scene: `NNNN.png` (BGR render) and one line of
 `manifest.jsonl` with the camera intrinsics, the arm joints, the camera pose and the truth:
-footprint centroid (3D and projected), long-axis yaw, top height, marker pose in the optical frame.
+footprint centroid (3D and projected), long-axis yaw, top height, marker pose in the optical frame. Each
+regular scene also has `NNNN_shift_u.png` and `NNNN_shift_v.png`, the same scene with the camera moved
+sideways along its image u and v (`parallax_views` in the manifest: joints and camera pose), for the object's
+height from motion parallax.
 
 Special scenes (`--special`) exercise the defined bad-input results: no board in view, no object,
 several blobs, object across the board edge, and changed light levels; each carries `expect_status`.
@@ -220,6 +223,29 @@ def hover_view(scene, ik, rng, xy_base, height_above_board, yaw_spread, long_axi
     return teleport_arm(scene, sol["joints"])
 
 
+def parallax_view(scene, ik, rec, shift, axis):
+    """A second view of a regular scene for the height from parallax: the camera moved `shift` m along its
+    image `axis` ("u": its x, "v": its y), its height and orientation kept, away from the side of the image the
+    object is on (as grasp_exec moves it). Teleports the arm there; returns the view's joints and camera pose
+    in base, or None."""
+    t = rec.get("truth") or {}
+    if not t.get("centroid_px"):
+        return None
+    r = np.array(rec["camera_rotation_base"])
+    p = np.array(rec["camera_position_base"])
+    i = 0 if axis == "u" else 1
+    side = 1.0 if t["centroid_px"][i] >= rec["camera"]["cx" if i == 0 else "cy"] else -1.0
+    target = p - r[:, i] * side * shift
+    sol = ik.look_down(tuple(target), math.atan2(r[1, 0], r[0, 0]), seed=[rec["joints"][j] for j in ARM_JOINTS])
+    if not sol["ok"]:
+        return None
+    joints = teleport_arm(scene, sol["joints"])
+    base = np.array(scene.cfg.base_xyz)
+    cam_p, cam_r = scene.camera_pose()
+    return dict(joints=dict(zip(ARM_JOINTS, map(float, joints))), camera_position_base=(cam_p - base).tolist(),
+                camera_rotation_base=cam_r.tolist(), shift=shift)
+
+
 def teleport_arm(scene, joints):
     """Puts the arm at `joints` (a few steps to settle the gripper, then exactly there again: the camera must be
     where the IK put it). Returns the joints."""
@@ -238,6 +264,8 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=1, help="base seed (default 1)")
     ap.add_argument("--special", action="store_true", help="also write the bad-input scenes")
     ap.add_argument("--renderer", default="egl", choices=["egl", "tiny"])
+    ap.add_argument("--parallax-shift", type=float, default=0.06,
+                    help="each regular scene also seen with the camera moved this far sideways, m (0: not)")
     ap.add_argument("--ik", default=DEFAULT_IK, help=f"pincer_ik binary (default {DEFAULT_IK})")
     a = ap.parse_args(argv)
     if a.scenes < 0:
@@ -248,10 +276,10 @@ def main(argv=None):
     t0 = time.monotonic()
     n = 0
     with open(os.path.join(a.out, "manifest.jsonl"), "w") as man:
-        def write(rec):
+        def write(rec, image=None):
             nonlocal n
             name = f"{rec['index']:04d}.png"
-            write_png(os.path.join(a.out, name), scene.render())
+            write_png(os.path.join(a.out, name), scene.render() if image is None else image)
             rec["image"] = name
             man.write(json.dumps(rec) + "\n")
             n += 1
@@ -278,7 +306,17 @@ def main(argv=None):
                 continue
             rec = record(scene, i, seed, obj, with_marker, marker_id, joints, dict(kind="regular"))
             rec.setdefault("expect_status", "ok")
-            write(rec)
+            if rec.get("truth"):
+                rec["truth"]["height"] = scene.object_top_height()
+            image = scene.render()
+            rec["parallax_views"] = {}
+            for axis in ("u", "v") if a.parallax_shift > 0 else ():
+                view = parallax_view(scene, ik, rec, a.parallax_shift, axis)
+                if view:
+                    view["image"] = f"{i:04d}_shift_{axis}.png"
+                    write_png(os.path.join(a.out, view["image"]), scene.render())
+                    rec["parallax_views"][axis] = view
+            write(rec, image)
             if (i + 1) % 20 == 0:
                 print(f"  {i + 1}/{a.scenes} scenes, {time.monotonic() - t0:.1f} s", file=sys.stderr)
 

@@ -18,7 +18,9 @@ fn stamped(stamp: &Time, parent: &str, child: &str, iso: &Isometry3<f64>) -> Tra
 pub fn static_transforms(robot: &Robot, world_to_base: &Isometry3<f64>, stamp: &Time) -> Vec<TransformStamped> {
     let none = HashMap::new();
     let mut v = vec![stamped(stamp, "world", &robot.root, world_to_base)];
-    v.extend(robot.joints.iter().filter(|j| j.kind == JointKind::Fixed).map(|j| stamped(stamp, &j.parent, &j.child, &robot.joint_transform(j, &none))));
+    v.extend(
+        robot.joints.iter().filter(|j| j.kind == JointKind::Fixed).map(|j| stamped(stamp, &j.parent, &j.child, &robot.joint_transform(j, &none))),
+    );
     v
 }
 

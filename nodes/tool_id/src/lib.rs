@@ -33,9 +33,13 @@ pub fn refine_mask(bgr: &Mat, filled: &Mat, board_bgr: [f64; 3], threshold: f64)
         let px = bgr.at_row::<core::Vec3b>(y)?.to_vec();
         let o = out.at_row_mut::<u8>(y)?;
         for x in 0..o.len() {
-            if o[x] == 0 { continue; }
+            if o[x] == 0 {
+                continue;
+            }
             let d: f64 = (0..3).map(|c| (px[x][c] as f64 - board_bgr[c]).powi(2)).sum();
-            if d < t2 { o[x] = 0; }
+            if d < t2 {
+                o[x] = 0;
+            }
         }
     }
     Ok(out)
@@ -48,13 +52,20 @@ pub fn clean_mask(mask: &Mat, min_area_px: i32) -> opencv::Result<Option<(Mat, O
     let mut cents = Mat::default();
     let n = imgproc::connected_components_with_stats(mask, &mut labels, &mut stats, &mut cents, 8, core::CV_32S)?;
     let mut keep = vec![false; n as usize];
-    for i in 1..n { keep[i as usize] = *stats.at_2d::<i32>(i, imgproc::CC_STAT_AREA)? >= min_area_px; }
+    for i in 1..n {
+        keep[i as usize] = *stats.at_2d::<i32>(i, imgproc::CC_STAT_AREA)? >= min_area_px;
+    }
     let mut out = Mat::new_rows_cols_with_default(mask.rows(), mask.cols(), core::CV_8UC1, Scalar::all(0.0))?;
     let mut pts = Vec::new();
     for y in 0..mask.rows() {
         let l = labels.at_row::<i32>(y)?.to_vec();
         let o = out.at_row_mut::<u8>(y)?;
-        for x in 0..mask.cols() as usize { if l[x] > 0 && keep[l[x] as usize] { o[x] = 255; pts.push((x as f64, y as f64)); } }
+        for x in 0..mask.cols() as usize {
+            if l[x] > 0 && keep[l[x] as usize] {
+                o[x] = 255;
+                pts.push((x as f64, y as f64));
+            }
+        }
     }
     Ok(frame_of_points(&pts).map(|f| (out, f, pts.len() as f64)))
 }
@@ -63,7 +74,11 @@ pub fn clean_mask(mask: &Mat, min_area_px: i32) -> opencv::Result<Option<(Mat, O
 pub fn preprocess(bgr: &Mat, mask: &Mat, min_area_px: i32) -> opencv::Result<Option<(Mat, Mat, ObjectFrame, f64)>> {
     let Some((clean, f, area)) = clean_mask(mask, min_area_px)? else { return Ok(None) };
     let mut grey = Mat::default();
-    if bgr.channels() == 1 { grey = bgr.try_clone()?; } else { imgproc::cvt_color(bgr, &mut grey, imgproc::COLOR_BGR2GRAY, 0)?; }
+    if bgr.channels() == 1 {
+        grey = bgr.try_clone()?;
+    } else {
+        imgproc::cvt_color(bgr, &mut grey, imgproc::COLOR_BGR2GRAY, 0)?;
+    }
     let mut masked = Mat::new_rows_cols_with_default(grey.rows(), grey.cols(), core::CV_8UC1, Scalar::all(0.0))?;
     grey.copy_to_masked(&mut masked, &clean)?;
     // rotate about the centre so the axis points along +u and the normal along +v (a reflection when needed)
@@ -71,13 +86,18 @@ pub fn preprocess(bgr: &Mat, mask: &Mat, min_area_px: i32) -> opencv::Result<Opt
     let side = ((grey.cols().pow(2) + grey.rows().pow(2)) as f64).sqrt().ceil() as i32;
     let c = (side as f64 / 2.0, side as f64 / 2.0);
     // x' = R (x - centre) + c, R rows: axis, normal (det -1 is a mirror)
-    let m = Mat::from_slice_2d(&[[a.0, a.1, c.0 - (a.0 * f.centre.0 + a.1 * f.centre.1)], [nrm.0, nrm.1, c.1 - (nrm.0 * f.centre.0 + nrm.1 * f.centre.1)]])?;
+    let m = Mat::from_slice_2d(&[
+        [a.0, a.1, c.0 - (a.0 * f.centre.0 + a.1 * f.centre.1)],
+        [nrm.0, nrm.1, c.1 - (nrm.0 * f.centre.0 + nrm.1 * f.centre.1)],
+    ])?;
     let mut turned = Mat::default();
     imgproc::warp_affine(&masked, &mut turned, &m, Size::new(side, side), imgproc::INTER_LINEAR, core::BORDER_CONSTANT, Scalar::all(0.0))?;
     let mut tmask = Mat::default();
     imgproc::warp_affine(&clean, &mut tmask, &m, Size::new(side, side), imgproc::INTER_NEAREST, core::BORDER_CONSTANT, Scalar::all(0.0))?;
     let bb = imgproc::bounding_rect(&tmask)?;
-    if bb.width < 2 || bb.height < 2 { return Ok(None); }
+    if bb.width < 2 || bb.height < 2 {
+        return Ok(None);
+    }
     // fit into 500x200 with one scale (centred, black margins): stretching a 5 px thin nail to 200 px would
     // turn single-pixel rasterisation differences into stripes tens of pixels wide
     let crop = Mat::roi(&turned, bb)?;
@@ -92,7 +112,12 @@ pub fn preprocess(bgr: &Mat, mask: &Mat, min_area_px: i32) -> opencv::Result<Opt
 
 /// Grasp point and region (4 corners, image pixels) for a recognised tool.
 #[derive(Clone, Debug, PartialEq)]
-pub struct GraspRegion { pub point: (f64, f64), pub corners: [(f64, f64); 4], pub angle: f64, pub rule: &'static str }
+pub struct GraspRegion {
+    pub point: (f64, f64),
+    pub corners: [(f64, f64); 4],
+    pub angle: f64,
+    pub rule: &'static str,
+}
 
 /// The paper's rules, on the cleaned mask and its frame.
 pub fn grasp_region(tool: &str, mask: &Mat, f: &ObjectFrame, half_band_px: f64) -> opencv::Result<GraspRegion> {
@@ -110,11 +135,17 @@ pub fn grasp_region(tool: &str, mask: &Mat, f: &ObjectFrame, half_band_px: f64) 
     for p in nz.iter() {
         let (dx, dy) = (p.x as f64 - point.0, p.y as f64 - point.1);
         let along = dx * f.axis.0 + dy * f.axis.1;
-        if along.abs() > half_band_px { continue; }
+        if along.abs() > half_band_px {
+            continue;
+        }
         let across = dx * f.normal.0 + dy * f.normal.1;
-        lo = lo.min(across); hi = hi.max(across);
+        lo = lo.min(across);
+        hi = hi.max(across);
     }
-    if lo > hi { lo = -5.0; hi = 5.0; }
+    if lo > hi {
+        lo = -5.0;
+        hi = 5.0;
+    }
     let (lo, hi) = (lo - 3.0, hi + 3.0);
     let at = |s: f64, t: f64| (point.0 + s * f.axis.0 + t * f.normal.0, point.1 + s * f.axis.1 + t * f.normal.1);
     let corners = [at(-half_band_px, lo), at(half_band_px, lo), at(half_band_px, hi), at(-half_band_px, hi)];
@@ -126,13 +157,24 @@ fn ring_point(mask: &Mat, centre: (f64, f64), dir: (f64, f64)) -> opencv::Result
     let (mut first, mut last) = (None, None);
     for k in 0..400 {
         let (x, y) = ((centre.0 + k as f64 * dir.0).round() as i32, (centre.1 + k as f64 * dir.1).round() as i32);
-        if x < 0 || y < 0 || x >= mask.cols() || y >= mask.rows() { break; }
+        if x < 0 || y < 0 || x >= mask.cols() || y >= mask.rows() {
+            break;
+        }
         let on = *mask.at_2d::<u8>(y, x)? != 0;
-        if on && first.is_none() { first = Some(k); }
-        if on { last = Some(k); }
-        if !on && first.is_some() { break; }
+        if on && first.is_none() {
+            first = Some(k);
+        }
+        if on {
+            last = Some(k);
+        }
+        if !on && first.is_some() {
+            break;
+        }
     }
-    let k = match (first, last) { (Some(a), Some(b)) => (a + b) as f64 / 2.0, _ => 0.0 };
+    let k = match (first, last) {
+        (Some(a), Some(b)) => (a + b) as f64 / 2.0,
+        _ => 0.0,
+    };
     Ok((centre.0 + k * dir.0, centre.1 + k * dir.1))
 }
 
@@ -143,7 +185,9 @@ pub fn in_polygon(c: &[(f64, f64); 4], p: (f64, f64)) -> bool {
     for i in 0..4 {
         let (xi, yi) = c[i];
         let (xj, yj) = c[j];
-        if ((yi > p.1) != (yj > p.1)) && (p.0 < (xj - xi) * (p.1 - yi) / (yj - yi) + xi) { inside = !inside; }
+        if ((yi > p.1) != (yj > p.1)) && (p.0 < (xj - xi) * (p.1 - yi) / (yj - yi) + xi) {
+            inside = !inside;
+        }
         j = i;
     }
     inside
@@ -153,7 +197,15 @@ pub fn draw_region(img: &mut Mat, r: &GraspRegion) -> opencv::Result<()> {
     let pts: core::Vector<core::Point> = r.corners.iter().map(|&(x, y)| core::Point::new(x.round() as i32, y.round() as i32)).collect();
     let polys: core::Vector<core::Vector<core::Point>> = std::iter::once(pts).collect();
     imgproc::polylines(img, &polys, true, Scalar::new(0.0, 0.0, 255.0, 0.0), 2, imgproc::LINE_AA, 0)?;
-    imgproc::draw_marker(img, core::Point::new(r.point.0.round() as i32, r.point.1.round() as i32), Scalar::new(0.0, 0.0, 255.0, 0.0), imgproc::MARKER_CROSS, 10, 1, imgproc::LINE_8)?;
+    imgproc::draw_marker(
+        img,
+        core::Point::new(r.point.0.round() as i32, r.point.1.round() as i32),
+        Scalar::new(0.0, 0.0, 255.0, 0.0),
+        imgproc::MARKER_CROSS,
+        10,
+        1,
+        imgproc::LINE_8,
+    )?;
     Ok(())
 }
 
@@ -165,7 +217,11 @@ mod tests {
         let mut m = Mat::new_rows_cols_with_default(400, 640, core::CV_8UC1, Scalar::all(0.0)).unwrap();
         contour::fill_rot_rect(&mut m, (320.0, 200.0), (len as f32, wid as f32), angle_deg, (255, 255, 255)).unwrap();
         let mut g = Mat::default();
-        if m.channels() == 3 { imgproc::cvt_color(&m, &mut g, imgproc::COLOR_BGR2GRAY, 0).unwrap(); } else { g = m; }
+        if m.channels() == 3 {
+            imgproc::cvt_color(&m, &mut g, imgproc::COLOR_BGR2GRAY, 0).unwrap();
+        } else {
+            g = m;
+        }
         g
     }
 
@@ -174,7 +230,7 @@ mod tests {
         let mut m = bar(200, 20, 30.0);
         imgproc::circle(&mut m, core::Point::new(50, 50), 2, Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
         let (clean, f, area) = clean_mask(&m, 50).unwrap().unwrap();
-        assert!((area - 4000.0).abs() < 500.0, "{area}");  // boundary pixels of the rotated bar count too
+        assert!((area - 4000.0).abs() < 500.0, "{area}"); // boundary pixels of the rotated bar count too
         assert_eq!(*clean.at_2d::<u8>(50, 50).unwrap(), 0);
         assert!((f.centre.0 - 320.0).abs() < 1.0 && (f.centre.1 - 200.0).abs() < 1.0);
     }
@@ -186,9 +242,13 @@ mod tests {
             let mut m = Mat::new_rows_cols_with_default(400, 640, core::CV_8UC1, Scalar::all(0.0)).unwrap();
             let (c, s) = (deg.to_radians().cos(), deg.to_radians().sin());
             let pts = |x0: f64, x1: f64, y0: f64, y1: f64| -> core::Vector<core::Point> {
-                [(x0, y0), (x1, y0), (x1, y1), (x0, y1)].iter().map(|&(x, y)| core::Point::new((320.0 + c * x - s * y).round() as i32, (200.0 + s * x + c * y).round() as i32)).collect()
+                [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+                    .iter()
+                    .map(|&(x, y)| core::Point::new((320.0 + c * x - s * y).round() as i32, (200.0 + s * x + c * y).round() as i32))
+                    .collect()
             };
-            let polys: core::Vector<core::Vector<core::Point>> = vec![pts(-100.0, 100.0, -8.0, 8.0), pts(70.0, 100.0, -25.0, 25.0)].into_iter().collect();
+            let polys: core::Vector<core::Vector<core::Point>> =
+                vec![pts(-100.0, 100.0, -8.0, 8.0), pts(70.0, 100.0, -25.0, 25.0)].into_iter().collect();
             imgproc::fill_poly(&mut m, &polys, Scalar::all(200.0), imgproc::LINE_8, 0, core::Point::new(0, 0)).unwrap();
             m
         };

@@ -8,8 +8,8 @@ use opencv::prelude::*;
 use pincer_common::image::to_mat;
 use pincer_common::msg::pincer::{ObjectObservation, ToolClassification};
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image, Point32};
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::pair::StampPairs;
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
 use std::path::PathBuf;
@@ -44,7 +44,9 @@ async fn run(cli: Cli) -> Result<()> {
     // classifying costs ~40 ms of CPU a frame (PCA of 4 flips): a rate limit on the frames' stamps leaves the
     // CPU to the simulator when nobody needs every frame (0 = every frame)
     let rate = p.f64("max_rate_hz");
-    if !(rate >= 0.0 && rate.is_finite()) { anyhow::bail!("max_rate_hz must be >= 0, got {rate}") }
+    if !(rate >= 0.0 && rate.is_finite()) {
+        anyhow::bail!("max_rate_hz must be >= 0, got {rate}")
+    }
     let min_gap_ns = if rate > 0.0 { (1e9 / rate) as i64 } else { 0 };
     let mut last_stamp: Option<i64> = None;
     let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
@@ -75,10 +77,17 @@ async fn run(cli: Cli) -> Result<()> {
         let Some((img, obs)) = pair else { continue };
         let t = obs.header.stamp.to_nanos();
         // (a stamp going back means the simulation restarted)
-        if min_gap_ns > 0 && last_stamp.is_some_and(|l| t >= l && t - l < min_gap_ns) { continue }
+        if min_gap_ns > 0 && last_stamp.is_some_and(|l| t >= l && t - l < min_gap_ns) {
+            continue;
+        }
         last_stamp = Some(t);
         frames += 1;
-        let mut msg = ToolClassification { header: obs.header.clone(), observation_status: obs.status, tool_names: TOOLS.iter().map(|s| s.to_string()).collect(), ..Default::default() };
+        let mut msg = ToolClassification {
+            header: obs.header.clone(),
+            observation_status: obs.status,
+            tool_names: TOOLS.iter().map(|s| s.to_string()).collect(),
+            ..Default::default()
+        };
         if matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3 {
             let res = to_mat(&img).map_err(|e| anyhow::anyhow!("{e}")).and_then(|bgr| {
                 let contour: Vec<(i32, i32)> = obs.contour.iter().map(|q| (q.x.round() as i32, q.y.round() as i32)).collect();
@@ -106,7 +115,11 @@ async fn run(cli: Cli) -> Result<()> {
                     last_error.clear();
                 }
                 Ok(None) => {}
-                Err(e) => { errors += 1; last_error = format!("frame not classified: {e:#}"); n.log.error(last_error.clone()); }
+                Err(e) => {
+                    errors += 1;
+                    last_error = format!("frame not classified: {e:#}");
+                    n.log.error(last_error.clone());
+                }
             }
         }
         let _ = out.async_publish(msg).await;

@@ -66,19 +66,34 @@ fn summary(name: &str, mdp: &Mdp, starts: &[(f64, f64)], mut act: impl FnMut((f6
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
-    if !["q", "lspi", "both"].contains(&cli.learner.as_str()) { bail!("--learner must be q, lspi or both"); }
-    if !(cli.depth > 0.0 && cli.step > 0.0 && cli.goal_px > 0.0) { bail!("--depth, --step and --goal-px must be positive"); }
+    if !["q", "lspi", "both"].contains(&cli.learner.as_str()) {
+        bail!("--learner must be q, lspi or both");
+    }
+    if !(cli.depth > 0.0 && cli.step > 0.0 && cli.goal_px > 0.0) {
+        bail!("--depth, --step and --goal-px must be positive");
+    }
     let mut mdp = Mdp::pincer_default();
     mdp.model.depth_m = cli.depth;
     mdp.model.step_m = cli.step;
     mdp.goal_px = cli.goal_px;
-    println!("model: f = {} px, Z = {} m, step {} m = {:.2} px per step, goal {} px, {} steps max",
-             mdp.model.fx, mdp.model.depth_m, mdp.model.step_m, mdp.model.step_px(), mdp.goal_px, mdp.max_steps);
+    println!(
+        "model: f = {} px, Z = {} m, step {} m = {:.2} px per step, goal {} px, {} steps max",
+        mdp.model.fx,
+        mdp.model.depth_m,
+        mdp.model.step_m,
+        mdp.model.step_px(),
+        mdp.goal_px,
+        mdp.max_steps
+    );
     let mut policies = vec![];
     for kind in ["q", "lspi"] {
-        if cli.learner != "both" && cli.learner != kind { continue }
+        if cli.learner != "both" && cli.learner != kind {
+            continue;
+        }
         let path = cli.out.join(format!("{kind}.json"));
-        let p = if cli.eval_only { Policy::load(&path)? } else {
+        let p = if cli.eval_only {
+            Policy::load(&path)?
+        } else {
             let t0 = std::time::Instant::now();
             let learned = if kind == "q" {
                 println!("training Q-learning: 100 x 36 bins, {} episodes, seed {}", cli.iterations, cli.seed);
@@ -103,11 +118,21 @@ fn main() -> Result<()> {
     }
     // evaluation on the (possibly perturbed) model
     let mut eval = mdp;
-    if let Some(d) = cli.eval_depth { eval.model.depth_m = d; }
-    if let Some(s) = cli.eval_step { eval.model.step_m = s; }
+    if let Some(d) = cli.eval_depth {
+        eval.model.depth_m = d;
+    }
+    if let Some(s) = cli.eval_step {
+        eval.model.step_m = s;
+    }
     eval.model.noise_px = cli.eval_noise;
-    println!("evaluation on the model with Z = {} m, step {} m ({:.2} px per step), noise {} px, {} random starts:",
-             eval.model.depth_m, eval.model.step_m, eval.model.step_px(), eval.model.noise_px, cli.eval_starts);
+    println!(
+        "evaluation on the model with Z = {} m, step {} m ({:.2} px per step), noise {} px, {} random starts:",
+        eval.model.depth_m,
+        eval.model.step_m,
+        eval.model.step_px(),
+        eval.model.noise_px,
+        cli.eval_starts
+    );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cli.seed + 1000);
     let starts: Vec<_> = (0..cli.eval_starts).map(|_| eval.random_state(&mut rng)).collect();
     let mut results = vec![];

@@ -45,7 +45,9 @@ fn main() -> Result<()> {
                 let m = opencv::imgcodecs::imdecode(&Vector::from_slice(&b), opencv::imgcodecs::IMREAD_GRAYSCALE).ok()?;
                 Some(m.data_bytes().ok()? == img.data_bytes().ok()?)
             });
-            if same != Some(true) { stale.push(path.display().to_string()); }
+            if same != Some(true) {
+                stale.push(path.display().to_string());
+            }
         } else {
             std::fs::write(&path, buf.as_slice()).with_context(|| format!("write {}", path.display()))?;
             println!("wrote {} ({}x{} px)", path.display(), img.cols(), img.rows());

@@ -31,11 +31,18 @@ struct Cli {
 
 fn main() {
     let cli = Cli::parse();
-    let fail = |m: String| -> ! { eprintln!("pincer_track: {m}"); std::process::exit(2) };
-    if cli.pixel.len() != 2 { fail("--pixel needs u,v".into()) }
+    let fail = |m: String| -> ! {
+        eprintln!("pincer_track: {m}");
+        std::process::exit(2)
+    };
+    if cli.pixel.len() != 2 {
+        fail("--pixel needs u,v".into())
+    }
     let read = |p: &std::path::Path, flags| {
         let m = imgcodecs::imread(p, flags).unwrap_or_else(|e| fail(format!("{}: {e}", p.display())));
-        if m.empty() { fail(format!("cannot read {}", p.display())) }
+        if m.empty() {
+            fail(format!("cannot read {}", p.display()))
+        }
         m
     };
     let a = read(&cli.a, imgcodecs::IMREAD_COLOR);

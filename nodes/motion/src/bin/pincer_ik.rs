@@ -36,7 +36,10 @@ struct Target {
 
 fn main() {
     let cli = Cli::parse();
-    let fail = |m: String| -> ! { eprintln!("pincer_ik: {m}"); std::process::exit(2) };
+    let fail = |m: String| -> ! {
+        eprintln!("pincer_ik: {m}");
+        std::process::exit(2)
+    };
     let robot = Robot::from_file(&cli.urdf).unwrap_or_else(|e| fail(format!("{e:#}")));
     let chain = Chain::new(&robot, &cli.base, &cli.tip).unwrap_or_else(|e| fail(e.to_string()));
     if cli.seed.len() != chain.dof() {
@@ -46,14 +49,18 @@ fn main() {
     let mut out = out.lock();
     for line in std::io::stdin().lock().lines() {
         let Ok(line) = line else { break };
-        if line.trim().is_empty() { continue }
+        if line.trim().is_empty() {
+            continue;
+        }
         let reply = match serde_json::from_str::<Target>(&line) {
             Err(e) => serde_json::json!({"ok": false, "error": format!("bad target line: {e}")}),
             Ok(t) => {
                 let target = match (t.look_down, t.position, t.quaternion) {
                     (Some(p), _, _) => Some(look_down(Vector3::from(p), t.yaw)),
-                    (None, Some(p), Some(q)) => Some(Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]),
-                        UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2])))),
+                    (None, Some(p), Some(q)) => Some(Isometry3::from_parts(
+                        Translation3::new(p[0], p[1], p[2]),
+                        UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2])),
+                    )),
                     _ => None,
                 };
                 match target {

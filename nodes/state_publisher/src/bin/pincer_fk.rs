@@ -20,17 +20,28 @@ fn main() {
     let cli = Cli::parse();
     let robot = match Robot::from_file(&cli.urdf) {
         Ok(r) => r,
-        Err(e) => { eprintln!("pincer_fk: {e:#}"); std::process::exit(2) }
+        Err(e) => {
+            eprintln!("pincer_fk: {e:#}");
+            std::process::exit(2)
+        }
     };
     for l in &cli.links {
-        if !robot.has_link(l) { eprintln!("pincer_fk: unknown link '{l}'"); std::process::exit(2) }
+        if !robot.has_link(l) {
+            eprintln!("pincer_fk: unknown link '{l}'");
+            std::process::exit(2)
+        }
     }
     for (i, line) in std::io::stdin().lock().lines().enumerate() {
         let Ok(line) = line else { break };
-        if line.trim().is_empty() { continue }
+        if line.trim().is_empty() {
+            continue;
+        }
         let q: HashMap<String, f64> = match serde_json::from_str(&line) {
             Ok(q) => q,
-            Err(e) => { eprintln!("pincer_fk: line {}: {e}", i + 1); std::process::exit(2) }
+            Err(e) => {
+                eprintln!("pincer_fk: line {}: {e}", i + 1);
+                std::process::exit(2)
+            }
         };
         let mut out = serde_json::Map::new();
         for l in &cli.links {
