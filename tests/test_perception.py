@@ -69,6 +69,18 @@ def test_grasp_position_and_yaw(report):
     assert y["n"] >= 60 and y["p95"] <= 3.0, y
 
 
+def test_height_from_parallax_and_the_grasp_without_a_marker(report):
+    """Issue 25 on the dataset's sideways views: the height of the outline's top edges against the simulator's
+    ray-cast top (median <= 5 mm, p95 <= 15 mm), measured in most scenes, and the grasp x-y error without a
+    marker on the plane of that height (median <= 2 mm, p95 <= 4 mm), no worse than on the board plane."""
+    s = report["summary"]
+    h = s["height_error_mm"]
+    assert h["n"] >= 70 and h["median"] <= 5.0 and h["p95"] <= 15.0, h
+    par, board = s["grasp_xy_error_mm_no_marker_parallax"], s["grasp_xy_error_mm_no_marker_board"]
+    assert par["n"] >= 40 and par["median"] <= 2.0 and par["p95"] <= 4.0, par
+    assert par["p95"] < board["p95"], (par, board)
+
+
 @pytest.mark.parametrize("kind,expected", [("no_object", "no_object"), ("no_board", "no_board"), ("several_blobs", "several_blobs"),
                                            ("board_edge", "touches_edge"), ("light_0.5", "ok"), ("light_1.6", "ok")])
 def test_bad_input_scenes_give_their_documented_result(report, kind, expected):

@@ -288,7 +288,7 @@ impl Ctx {
     }
 
     /// The object's height above the board from motion parallax, with its one-sigma uncertainty: the camera
-    /// moves `parallax_shift` m along its image u or v, whichever crosses the outline's long side (height and
+    /// moves `parallax_shift` m along its image u, or v for a long outline lying along u ([`Axis::across`]) (height and
     /// orientation kept), away from the side of the image the object is on (towards it when the object would
     /// leave the view), and the top's edge (see [`far_edge_match_along`]) is triangulated from the two views
     /// with their FK poses. Returns the estimate (None when unmeasured: no shift asked, the move failed, the
@@ -304,8 +304,8 @@ impl Ctx {
         }
         let outline = |f: &Frame| f.obs.contour.iter().map(|p| (p.x as f64, p.y as f64)).collect::<Vec<_>>();
         let a = outline(first);
-        // across the outline's long side, so that its long edges are steep to the move
-        let axis = Axis::across(first.obs.rect_angle);
+        // along u, or across a long outline lying along u (Axis::across)
+        let axis = Axis::across(first.obs.rect_angle, first.obs.rect_long, first.obs.rect_short);
         let (along, centre, extent, cam_axis) = match axis {
             Axis::U => ((|p: &(f64, f64)| p.0) as fn(&(f64, f64)) -> f64, first.obs.centroid_u - k.cx, k.width as f64, Vector3::x()),
             Axis::V => ((|p: &(f64, f64)| p.1) as fn(&(f64, f64)) -> f64, first.obs.centroid_v - k.cy, k.height as f64, Vector3::y()),

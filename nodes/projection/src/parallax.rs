@@ -177,11 +177,13 @@ pub enum Axis {
 }
 
 impl Axis {
-    /// The axis to move along for an outline whose long side makes `angle` (rad) with the image's u axis:
-    /// across the long side, so that its long edges, which carry most of the outline, are steep to the move
-    /// (an outline's shift is read where its edges cross the move's direction).
-    pub fn across(angle: f64) -> Axis {
-        if angle.cos().abs() >= angle.sin().abs() {
+    /// The axis to move along for an outline whose minimum-area rectangle has sides `long` and `short` (px),
+    /// the long one at `angle` (rad) to the image's u axis: along u (the image's wider side, where the object
+    /// is least likely to leave the view), unless the outline is at least twice as long as it is wide and lies
+    /// along u; then along v, across its long edges, which carry most of the outline (an outline's shift is
+    /// read where its edges cross the move's direction).
+    pub fn across(angle: f64, long: f64, short: f64) -> Axis {
+        if long >= 2.0 * short && angle.cos().abs() >= angle.sin().abs() {
             Axis::V
         } else {
             Axis::U
@@ -321,8 +323,9 @@ mod tests {
         // a 120 x 12 mm bar, 15 mm tall, lying along world y: image u (camera x is world y, camera y world x)
         let (at, size, h) = ((0.63, -0.31), (0.012, 0.12), 0.015);
         let cam_a = Isometry3::from_parts(Translation3::new(0.6, -0.3, board_z + 0.35), down);
-        assert_eq!(Axis::across(0.05), Axis::V);
-        assert_eq!(Axis::across(1.5), Axis::U);
+        assert_eq!(Axis::across(0.05, 280.0, 28.0), Axis::V);
+        assert_eq!(Axis::across(1.5, 280.0, 28.0), Axis::U);
+        assert_eq!(Axis::across(0.05, 60.0, 40.0), Axis::U);
         // the object is below the principal point (larger v): move the camera along its y towards -y (world -x)
         let cam_b = Isometry3::from_parts(Translation3::new(0.6 - 0.06, -0.3, board_z + 0.35), down);
         let a = box_outline(&k, &cam_a, at, size, 0.0, h, board_z, 0.5, &mut seed);

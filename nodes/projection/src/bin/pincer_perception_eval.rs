@@ -151,8 +151,8 @@ fn main() -> Result<()> {
             }
             // the object's height from the scene's second, sideways view (as grasp_exec measures it at check_reach)
             let mut height = None;
-            // the view along the axis grasp_exec would move: across the outline's long side
-            let axis = Axis::across(obs.rect.angle);
+            // the view along the axis grasp_exec would move (Axis::across)
+            let axis = Axis::across(obs.rect.angle, obs.rect.long, obs.rect.short);
             let axis_key = if axis == Axis::U { "u" } else { "v" };
             if let (Some(v), "regular") = (s.get("parallax_views").and_then(|p| p.get(axis_key)).filter(|v| !v.is_null()), kind) {
                 let img2 = opencv::imgcodecs::imread(
