@@ -227,16 +227,20 @@ pub fn edge_height(k: &Pinhole, cam_a: &Isometry3<f64>, cam_b: &Isometry3<f64>, 
 mod tests {
     use super::*;
 
+    /// The simulated hand camera (640x400, 50 degree vertical field) and the rotation of an optical frame
+    /// looking straight down, its x along world y.
+    fn camera_looking_down() -> (Pinhole, nalgebra::UnitQuaternion<f64>) {
+        use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+        let k = Pinhole { fx: 428.9, fy: 428.9, cx: 319.5, cy: 199.5, width: 640, height: 400 };
+        let down = Matrix3::from_columns(&[Vector3::y(), Vector3::x(), -Vector3::z()]);
+        (k, UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(down)))
+    }
+
     #[test]
     fn parallax_gives_the_height_of_what_moved_even_when_the_camera_turned() {
-        use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion};
-        let k = Pinhole { fx: 428.9, fy: 428.9, cx: 319.5, cy: 199.5, width: 640, height: 400 };
+        use nalgebra::{Translation3, UnitQuaternion};
         // looking straight down from 0.35 m above a board at z = -0.2; a point 80 mm above the board
-        let down = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
-            Vector3::y(),
-            Vector3::x(),
-            -Vector3::z(),
-        ])));
+        let (k, down) = camera_looking_down();
         let cam_a = Isometry3::from_parts(Translation3::new(0.6, -0.3, 0.15), down);
         let turn = UnitQuaternion::from_euler_angles(0.002, -0.0015, 0.01); // the arm's small orientation error
         let cam_b = Isometry3::from_parts(Translation3::new(0.6, -0.26, 0.151), turn * down);
@@ -311,13 +315,8 @@ mod tests {
 
     #[test]
     fn a_long_thin_object_is_read_across_its_long_side() {
-        use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion};
-        let k = Pinhole { fx: 428.9, fy: 428.9, cx: 319.5, cy: 199.5, width: 640, height: 400 };
-        let down = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
-            Vector3::y(),
-            Vector3::x(),
-            -Vector3::z(),
-        ])));
+        use nalgebra::Translation3;
+        let (k, down) = camera_looking_down();
         let board_z = -0.2;
         let mut seed = 3u64;
         // a 120 x 12 mm bar, 15 mm tall, lying along world y: image u (camera x is world y, camera y world x)
@@ -339,13 +338,8 @@ mod tests {
 
     #[test]
     fn the_far_edge_gives_the_height_of_the_top_where_the_centroid_reads_low() {
-        use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion};
-        let k = Pinhole { fx: 428.9, fy: 428.9, cx: 319.5, cy: 199.5, width: 640, height: 400 };
-        let down = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
-            Vector3::y(),
-            Vector3::x(),
-            -Vector3::z(),
-        ])));
+        use nalgebra::Translation3;
+        let (k, down) = camera_looking_down();
         let board_z = -0.2;
         let mut seed = 7u64;
         let mut worst: f64 = 0.0;
