@@ -289,8 +289,7 @@ impl Ctx {
 
     /// The object's height above the board from motion parallax, with its one-sigma uncertainty: the camera
     /// moves `parallax_shift` m along its image u, or v for a long outline lying along u ([`Axis::across`]) (height and
-    /// orientation kept), away from the side of the image the object is on (towards it when the object would
-    /// leave the view), and the top's edge (see [`far_edge_match_along`]) is triangulated from the two views
+    /// orientation kept), towards the object, and the top's edge (see [`far_edge_match_along`]) is triangulated from the two views
     /// with their FK poses. Returns the estimate (None when unmeasured: no shift asked, the move failed, the
     /// object left the view or touches an edge, or the height falls outside [-1 cm, max_object_height]) and
     /// the newest frame.
@@ -306,17 +305,13 @@ impl Ctx {
         let a = outline(first);
         // along u, or across a long outline lying along u (Axis::across)
         let axis = Axis::across(first.obs.rect_angle, first.obs.rect_long, first.obs.rect_short);
-        let (along, centre, extent, cam_axis) = match axis {
-            Axis::U => ((|p: &(f64, f64)| p.0) as fn(&(f64, f64)) -> f64, first.obs.centroid_u - k.cx, k.width as f64, Vector3::x()),
-            Axis::V => ((|p: &(f64, f64)| p.1) as fn(&(f64, f64)) -> f64, first.obs.centroid_v - k.cy, k.height as f64, Vector3::y()),
+        let (centre, cam_axis) = match axis {
+            Axis::U => (first.obs.centroid_u - k.cx, Vector3::x()),
+            Axis::V => (first.obs.centroid_v - k.cy, Vector3::y()),
         };
-        let side = if centre >= 0.0 { 1.0 } else { -1.0 };
-        // the image moves by about f T / Z: outward unless the far edge would leave the view
-        let depth = (cam.translation.vector.z - c.board_z).max(0.05);
-        let moves = k.fx * c.parallax_shift / depth;
-        let far = a.iter().map(|p| side * along(p)).fold(f64::NEG_INFINITY, f64::max) * side;
-        let outward = if side > 0.0 { far + moves < extent - 8.0 } else { far - moves > 8.0 };
-        let image_dir = if outward { side } else { -side };
+        // towards the object: its image moves towards the centre, and the approach that follows starts over it
+        // (moving away once left an object out of view when the approach then went down to its height)
+        let image_dir = if centre >= 0.0 { -1.0 } else { 1.0 };
         // the camera's +x (+y) moves the image towards -u (-v)
         let shifted = Isometry3::from_parts((cam.translation.vector - cam.rotation * cam_axis * (image_dir * c.parallax_shift)).into(), cam.rotation);
         if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED {

@@ -225,9 +225,9 @@ def hover_view(scene, ik, rng, xy_base, height_above_board, yaw_spread, long_axi
 
 def parallax_view(scene, ik, rec, shift, axis):
     """A second view of a regular scene for the height from parallax: the camera moved `shift` m along its
-    image `axis` ("u": its x, "v": its y), its height and orientation kept, away from the side of the image the
-    object is on, or towards it when the object would then leave the view (as grasp_exec moves it). Teleports
-    the arm there; returns the view's joints and camera pose in base, or None."""
+    image `axis` ("u": its x, "v": its y), its height and orientation kept, towards the object, as grasp_exec
+    moves it (away from it when the object would then leave the view). Teleports the arm there; returns the
+    view's joints and camera pose in base, or None."""
     t = rec.get("truth") or {}
     if not t.get("centroid_px"):
         return None
@@ -235,7 +235,7 @@ def parallax_view(scene, ik, rec, shift, axis):
     p = np.array(rec["camera_position_base"])
     i = 0 if axis == "u" else 1
     side = 1.0 if t["centroid_px"][i] >= rec["camera"]["cx" if i == 0 else "cy"] else -1.0
-    for direction in (side, -side):
+    for direction in (-side, side):
         target = p - r[:, i] * direction * shift
         sol = ik.look_down(tuple(target), math.atan2(r[1, 0], r[0, 0]), seed=[rec["joints"][j] for j in ARM_JOINTS])
         if not sol["ok"]:
