@@ -269,6 +269,11 @@ def finite(x):
     return x if math.isfinite(x) else None
 
 
+def p95(sorted_values):
+    """The 95th percentile of a sorted non-empty list (the value at index 0.95 n)."""
+    return sorted_values[min(len(sorted_values) - 1, int(0.95 * len(sorted_values)))]
+
+
 def height_lines(rows):
     """The parallax height against the simulator's ground truth: error median and p95 (mm), and coverage."""
     have = [r for r in rows if r.get("true_height") is not None]
@@ -277,8 +282,7 @@ def height_lines(rows):
         return []
     line = f"object height from parallax: measured in {len(err)}/{len(have)} trials"
     if err:
-        p95 = err[min(len(err) - 1, int(0.95 * len(err)))]
-        line += f", |error| median {1e3 * err[len(err) // 2]:.1f} mm, p95 {1e3 * p95:.1f} mm, max {1e3 * err[-1]:.1f} mm"
+        line += f", |error| median {1e3 * err[len(err) // 2]:.1f} mm, p95 {1e3 * p95(err):.1f} mm, max {1e3 * err[-1]:.1f} mm"
     return [line]
 
 
@@ -307,7 +311,7 @@ def summarise(rows):
         lines.append(f"{g}: {ok}/{n} grasped ({100 * ok / n:.1f} %), {first}/{n} on the first attempt ({100 * first / n:.1f} %)"
                      + (f", {len(nog)} no_grasp" if nog else ""))
     wall = sorted(r["wall_s"] for r in rows)
-    lines.append(f"median wall time per trial {wall[len(wall) // 2]:.1f} s, p95 {wall[min(len(wall) - 1, int(0.95 * len(wall)))]:.1f} s (headless, {len(rows)} trials)")
+    lines.append(f"median wall time per trial {wall[len(wall) // 2]:.1f} s, p95 {p95(wall):.1f} s (headless, {len(rows)} trials)")
     lines += height_lines(rows)
     bad = [r for r in rows if not r["verified"]]
     lines.append(f"ground truth disagrees with grasp_exec on {len(bad)} trials" + (": " + ", ".join(r["trial_id"] for r in bad) if bad else ""))
@@ -369,7 +373,7 @@ def write_report(rows, out_dir, title):
     md += [f"- {k}: {v}" for k, v in sorted(reasons.items())] or ["- none"]
     wall = sorted(r["wall_s"] for r in rows)
     sim = sorted(r["sim_s"] for r in rows)
-    md += ["", "## Time per trial", "", f"- wall: median {wall[len(wall) // 2]:.1f} s, p95 {wall[min(len(wall) - 1, int(0.95 * len(wall)))]:.1f} s, max {wall[-1]:.1f} s",
+    md += ["", "## Time per trial", "", f"- wall: median {wall[len(wall) // 2]:.1f} s, p95 {p95(wall):.1f} s, max {wall[-1]:.1f} s",
            f"- sim: median {sim[len(sim) // 2]:.1f} s", ""]
     stage_names = []
     for r in rows:

@@ -7,6 +7,7 @@ pub mod pair;
 pub mod params;
 pub mod ros;
 pub mod scene;
+pub mod stats;
 pub mod tf;
 
 pub use ros::{NodeArgs, PincerNode};

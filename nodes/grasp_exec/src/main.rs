@@ -28,7 +28,7 @@ use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, P
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
 use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
-use projection::parallax::{edge_height, far_edge_match_along, Axis};
+use projection::parallax::{outline_height, Axis};
 use projection::DepthSource;
 use ros2_client::ParameterValue as P;
 use std::collections::BTreeMap;
@@ -336,9 +336,7 @@ impl Ctx {
         if !ok(&after) {
             return none(after);
         }
-        let m = far_edge_match_along(&a, &outline(&after), (k.cx, k.cy), axis);
-        let est = m.as_ref().and_then(|m| edge_height(k, cam, &cam2, m, c.board_z, 0.3));
-        let h = est.filter(|(h, _)| *h >= -0.01 && *h <= c.max_object_height);
+        let (m, h) = outline_height(k, cam, &a, &cam2, &outline(&after), axis, c.board_z, c.max_object_height);
         self.log.info(format!(
             "parallax: camera moved {:.1} mm along image {axis:?}, top edge {} over {} rows: height {}",
             (cam2.translation.vector - cam.translation.vector).norm() * 1e3,
@@ -816,6 +814,8 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     rec.object_height = height.unwrap_or(f64::NAN);
     rec.object_height_sigma = est.map(|e| e.1).unwrap_or(f64::NAN);
     let object_z = c.board_z + height.unwrap_or(c.plane_h);
+    // the gripper's heights for this object: the grasp, the pre-grasp above it, the lift's end
+    let (grasp_h, pre_h, lift_h) = c.heights.for_object(height);
     if latest.obs.status == ObjectObservation::STATUS_OK {
         if let Some(cam) = ctx.camera() {
             let loose = Gripper { margin: 0.0, ..c.gripper };
@@ -870,7 +870,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
             Stage::Observe
         };
         st.enter(ctx, rec, attempt, stage, String::new()).await;
-        let target = match observe(ctx, source, stage, &mut patch, &mut a, rec, object_z, &mut failed).await {
+        let target = match observe(ctx, source, stage, &mut patch, &mut a, rec, object_z, c.board_z + grasp_h, &mut failed).await {
             Ok(t) => t,
             Err(NoTarget::Retry(msg)) => {
                 a.outcome = "no_target".into();
@@ -923,7 +923,6 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
             .unwrap_or(0.0);
         // the gripper's x (the jaw line's normal) along the object's long side; the hand yaw nearest the camera's
         let yaw = nearest_equivalent(target.yaw, cam_yaw - std::f64::consts::FRAC_PI_2);
-        let (_, pre_h, lift_h) = c.heights.for_object(height);
         let pre = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + pre_h), yaw);
         let down = look_down(target.position, yaw);
         let r = ctx.motion("right_gripper", &pre, false, 0.0, false).await;
@@ -994,8 +993,8 @@ async fn release(ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, st: &mut Stages
 
 /// The grasp target of one attempt. Observe: the source's grasp pixel over `observe_frames` frames (median),
 /// and the grasp patch kept. Retrack: the patch found again by SIFT (the source's pixel when SIFT fails).
-/// Servo: the pixel on the optical axis (the approach has just centred the object there).
-#[allow(clippy::too_many_arguments)]
+/// Servo: the pixel on the optical axis (the approach has just centred the object there). The outline is
+/// planned on the plane `object_z`; the target's TCP goes to `grasp_z`.
 async fn observe(
     ctx: &Ctx,
     source: &str,
@@ -1004,6 +1003,7 @@ async fn observe(
     a: &mut Attempt,
     rec: &mut TrialRecord,
     object_z: f64,
+    grasp_z: f64,
     failed: &mut FailedGrasps,
 ) -> Result<Target, NoTarget> {
     let c = &ctx.cfg;
@@ -1083,9 +1083,8 @@ async fn observe(
         }
     };
     a.note(format!("planner: {}; took {}", pl.summary(), g.reason));
-    let grasp_h = c.heights.for_object(rec.object_height.is_finite().then_some(rec.object_height)).0;
     Ok(Target {
-        position: Vector3::new(g.center[0], g.center[1], c.board_z + grasp_h),
+        position: Vector3::new(g.center[0], g.center[1], grasp_z),
         yaw: g.gripper_yaw(),
         width: g.width,
         center: g.center,

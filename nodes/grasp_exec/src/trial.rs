@@ -146,17 +146,7 @@ pub fn grip_holds(force: f64, max_force: f64, opening: f64, closed_gap: f64, fra
     max_force > 0.0 && force > fraction * max_force && opening > closed_gap
 }
 
-/// Median of a non-empty slice (NaN-free).
-pub fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
-}
+pub use pincer_common::stats::median;
 
 #[cfg(test)]
 mod tests {

@@ -3,6 +3,7 @@
 //! [`far_edge_match`].
 use nalgebra::{Isometry3, Vector3};
 use pincer_common::image::Pinhole;
+use pincer_common::stats::median;
 
 /// The point nearest two rays (origin, direction) and the rays' distance there: the midpoint of their common
 /// perpendicular. None when the rays are (nearly) parallel or meet behind an origin. Motion parallax with
@@ -153,17 +154,8 @@ pub fn far_edge_match(first: &[(f64, f64)], second: &[(f64, f64)], c: (f64, f64)
     if rows.len() < 3 {
         return None;
     }
-    let med = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            (v[n / 2 - 1] + v[n / 2]) / 2.0
-        }
-    };
-    let d = med(&mut rows.iter().map(|r| r.2).collect());
-    let spread = 1.4826 * med(&mut rows.iter().map(|r| (r.2 - d).abs()).collect());
+    let d = median(&rows.iter().map(|r| r.2).collect::<Vec<_>>());
+    let spread = 1.4826 * median(&rows.iter().map(|r| (r.2 - d).abs()).collect::<Vec<_>>());
     // the reference point: the crossing whose shift is nearest the median
     let (y, xa, _) = *rows.iter().min_by(|p, q| (p.2 - d).abs().total_cmp(&(q.2 - d).abs()))?;
     Some(EdgeMatch { a: (xa, y), b: (xa + d, y), rows: rows.len(), spread })
@@ -202,6 +194,27 @@ pub fn far_edge_match_along(first: &[(f64, f64)], second: &[(f64, f64)], c: (f64
             Some(EdgeMatch { a: (m.a.1, m.a.0), b: (m.b.1, m.b.0), ..m })
         }
     }
+}
+
+/// A pixel outline's quantisation: the floor of a shift's standard error in [`edge_height`].
+pub const OUTLINE_QUANTISATION_PX: f64 = 0.3;
+
+/// The object's height above the board from its outlines in two views (camera poses `cam_a`, `cam_b`, moved
+/// along `axis`): the top edges matched ([`far_edge_match_along`]) and triangulated ([`edge_height`]), the
+/// estimate kept only within [-1 cm, `max_height`]. Returns the match (for logs) and (height, sigma).
+pub fn outline_height(
+    k: &Pinhole,
+    cam_a: &Isometry3<f64>,
+    first: &[(f64, f64)],
+    cam_b: &Isometry3<f64>,
+    second: &[(f64, f64)],
+    axis: Axis,
+    board_z: f64,
+    max_height: f64,
+) -> (Option<EdgeMatch>, Option<(f64, f64)>) {
+    let m = far_edge_match_along(first, second, (k.cx, k.cy), axis);
+    let est = m.as_ref().and_then(|m| edge_height(k, cam_a, cam_b, m, board_z, OUTLINE_QUANTISATION_PX));
+    (m, est.filter(|(h, _)| *h >= -0.01 && *h <= max_height))
 }
 
 /// The height above the board of the object's top from a far-edge match between two camera poses, with a

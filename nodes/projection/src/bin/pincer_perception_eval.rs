@@ -6,7 +6,7 @@ use clap::Parser;
 use nalgebra::Vector3;
 use pincer_common::image::Pinhole;
 use pincer_common::kinematics::Robot;
-use projection::parallax::{edge_height, far_edge_match_along, Axis};
+use projection::parallax::{outline_height, Axis};
 use projection::{grasp, grasp_plane, half_turn_error, DepthSource};
 use serde_json::{json, Value};
 use std::collections::{BTreeMap, HashMap};
@@ -165,9 +165,7 @@ fn main() -> Result<()> {
                 let ok = |o: &contour::Observation| o.status() == contour::Status::Ok;
                 if ok(&obs) && ok(&obs2) {
                     let pts = |o: &contour::Observation| o.contour.iter().map(|p| (p.0 as f64, p.1 as f64)).collect::<Vec<_>>();
-                    height = far_edge_match_along(&pts(&obs), &pts(&obs2), (k.cx, k.cy), axis)
-                        .and_then(|e| edge_height(&k, &cam, &cam2, &e, board_z, 0.3))
-                        .filter(|(h, _)| *h >= -0.01 && *h <= max_height);
+                    height = outline_height(&k, &cam, &pts(&obs), &cam2, &pts(&obs2), axis, board_z, max_height).1;
                 }
                 row["height_parallax_mm"] = json!(height.map(|h| h.0 * 1e3));
                 row["height_sigma_mm"] = json!(height.map(|h| h.1 * 1e3));
