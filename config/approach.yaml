@@ -15,12 +15,10 @@ approach:
     move_time_s: 0.15             # each step's duration asked of motion (sim time): 1 cm in 0.15 s
     settle_s: 0.1                 # wait after arriving before the frame that decides the next step
     wait_timeout_s: 10.0          # longest wait for motion's answer or a fresh frame (sim time)
-    goal_topic: /pincer/approach/goal
+    action_name: /pincer/approach
     step_topic: /pincer/approach/step
-    result_topic: /pincer/approach/result
     observation_topic: /pincer/object/observation
     detections_topic: /pincer/marker/detections
     joint_states_topic: /robot/joint_states
     camera_info_topic: /pincer/camera/camera_info
-    motion_goal_topic: /pincer/motion/goal
-    motion_result_topic: /pincer/motion/result
+    motion_action: /pincer/motion

@@ -43,9 +43,7 @@ grasp_exec:
     parallax_shift_m: 0.06          # sideways camera move at check_reach that measures the object's height (0 = off):
                                     # about 74 px of shift at the board from 0.35 m
     max_object_height: 0.20         # a parallax height above this (or below -1 cm) is not trusted
-    goal_topic: /pincer/trial/goal
-    event_topic: /pincer/trial/event
-    result_topic: /pincer/trial/result
+    action_name: /pincer/trial
     observation_topic: /pincer/object/observation
     candidates_topic: /pincer/grasp/candidates
     tool_topic: /pincer/tool/classification
@@ -54,9 +52,7 @@ grasp_exec:
     joint_states_topic: /robot/joint_states
     gripper_state_topic: /robot/end_effector/right_gripper/state
     gripper_command_topic: /robot/end_effector/right_gripper/command
-    approach_goal_topic: /pincer/approach/goal
-    approach_result_topic: /pincer/approach/result
-    motion_goal_topic: /pincer/motion/goal
-    motion_result_topic: /pincer/motion/result
+    approach_action: /pincer/approach
+    motion_action: /pincer/motion
     workspace_topic: /pincer/workspace/polygon
     plan_topic: /pincer/grasp/plan

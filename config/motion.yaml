@@ -14,7 +14,6 @@ motion:
     orientation_tol_rad: 0.003
     arrive_tol_rad: 0.003           # reached: every joint this close to the plan's last point
     arrive_timeout_s: 3.0           # failed: not there this long after the plan's duration (sim time)
-    goal_topic: /pincer/motion/goal
-    result_topic: /pincer/motion/result
+    action_name: /pincer/motion
     joint_states_topic: /robot/joint_states
     joint_command_topic: /robot/limb/right/joint_command

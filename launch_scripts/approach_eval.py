@@ -39,21 +39,23 @@ def quantiles(v):
 
 
 def run(a, probe, log=print):
-    from pincer_msgs.msg import ApproachGoal, ApproachResult, ApproachStep
+    from rclpy.action import ActionClient
+    from pincer_msgs.action import Approach
+    from pincer_msgs.msg import ApproachStep
+    from pincer_actions import ActionFailed, call_action
     from pincer_msgs.srv import ResetScene
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
     from pincer_moves import reached, trajectory
     sys.path.insert(0, os.path.join(ROOT, "nodes", "sim_bridge"))
     from pincer_sim.perception_dataset import truth_from_com_pose
-    results, steps_seen, js = [], [], []
-    probe.node.create_subscription(ApproachResult, "/pincer/approach/result", results.append, 10)
+    steps_seen, js = [], []
     probe.node.create_subscription(ApproachStep, "/pincer/approach/step", steps_seen.append, 100)
     probe.node.create_subscription(JointState, "/robot/joint_states", js.append, 10)
-    goal_pub = probe.node.create_publisher(ApproachGoal, "/pincer/approach/goal", 10)
+    approach = ActionClient(probe.node, Approach, "/pincer/approach")
     traj_pub = probe.node.create_publisher(JointTrajectory, "/robot/limb/right/joint_command", 10)
     reset = probe.node.create_client(ResetScene, "/sim/reset")
-    if not probe.spin(40, lambda: reset.service_is_ready() and goal_pub.get_subscription_count() > 0 and js):
+    if not probe.spin(40, lambda: reset.service_is_ready() and approach.server_is_ready() and js):
         raise SystemExit("approach_eval: graph not ready (sim_bridge reset service, approach node, joint states)")
     marker = a.policy == "marker"
     policy = "lspi" if marker else a.policy
@@ -88,13 +90,12 @@ def run(a, probe, log=print):
             continue
         traj_pub.publish(trajectory(sol["joint_names"], sol["joints"], 2.0))
         probe.spin(10, lambda: reached(js, sol["joint_names"], sol["joints"]))
-        results.clear()
         steps_seen.clear()
-        goal_pub.publish(ApproachGoal(policy=policy, max_steps=a.max_steps, use_marker=marker))
-        if not probe.spin(a.timeout, lambda: results):
-            rows.append(dict(start=i, object=obj, outcome="no_result"))
+        try:
+            _, res = call_action(probe, approach, Approach.Goal(policy=policy, max_steps=a.max_steps, use_marker=marker), timeout=a.timeout)
+        except ActionFailed as e:
+            rows.append(dict(start=i, object=obj, outcome="no_result", message=str(e)))
             continue
-        res = results[-1]
         c = res.camera_pose.position
         row = dict(start=i, seed=seed, object=obj, outcome=res.outcome, steps=res.steps, final_error_px=res.final_error_px,
                    start_offset_m=[float(off[0]), float(off[1])], message=res.message)

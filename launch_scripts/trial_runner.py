@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""Runs grasp trials on the live graph and reports them: scene reset over /sim/reset, one TrialGoal to
-grasp_exec, its TrialResult, judged against the simulator's ground truth (the object must end lifted above
-the board), the annotated debug images at every stage transition saved.
+"""Runs grasp trials on the live graph and reports them: scene reset over /sim/reset, one goal of the Trial
+action (/pincer/trial) to grasp_exec, its feedback (each stage) and its result, judged against the
+simulator's ground truth (the object must end lifted above the board), the annotated debug images at every
+stage transition saved.
 
   trial_runner.py [--help] [--objects NAME|PATH.urdf[,...]] [--trials N] [--seed S] [--out DIR] [--graph]
                   [--gui] [--report] [--max-attempts N] [--record]
@@ -114,7 +115,8 @@ class Runner:
         from rclpy.qos import QoSProfile, DurabilityPolicy, ReliabilityPolicy, qos_profile_sensor_data
         from geometry_msgs.msg import PoseStamped, Pose2D
         from sensor_msgs.msg import CompressedImage
-        from pincer_msgs.msg import TrialGoal, TrialResult, TrialEvent
+        from rclpy.action import ActionClient
+        from pincer_msgs.action import Trial
         from pincer_msgs.srv import ResetScene
         self.rclpy = rclpy
         self._own = not rclpy.ok()
@@ -123,13 +125,12 @@ class Runner:
         self.node = rclpy.create_node("trial_runner")
         rel = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.TrialGoal, self.ResetScene, self.Pose2D = TrialGoal, ResetScene, Pose2D
-        self.goal_pub = self.node.create_publisher(TrialGoal, "/pincer/trial/goal", rel)
+        self.Trial, self.ResetScene, self.Pose2D = Trial, ResetScene, Pose2D
+        self.trial_client = ActionClient(self.node, Trial, "/pincer/trial")
+        self.goal_handle = None
         self.displace_pub = self.node.create_publisher(Pose2D, "/sim/displace_object", rel)
         self.reset_cli = self.node.create_client(ResetScene, "/sim/reset")
-        self.results, self.events, self.gt, self.debug = [], [], None, None
-        self.node.create_subscription(TrialResult, "/pincer/trial/result", self.results.append, rel)
-        self.node.create_subscription(TrialEvent, "/pincer/trial/event", self._on_event, QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+        self.events, self.gt, self.debug = [], None, None
         self.node.create_subscription(PoseStamped, "/sim/ground_truth/object_pose", self._on_gt, latched)
         self.node.create_subscription(CompressedImage, "/pincer/debug/image/compressed", self._on_debug, qos_profile_sensor_data)
         self.out_dir = out_dir
@@ -167,9 +168,9 @@ class Runner:
                 raise RuntimeError(f"graph process died: {graph.dead()} (see its log)")
             if time.monotonic() - t0 > timeout:
                 raise RuntimeError("/sim/reset did not appear")
-        # grasp_exec subscribes the goal topic: wait until it is matched
-        if not self.spin(timeout, until=lambda: self.goal_pub.get_subscription_count() > 0):
-            raise RuntimeError("grasp_exec is not subscribed to /pincer/trial/goal")
+        # grasp_exec serves the trial action: wait until it is discovered
+        if not self.spin(timeout, until=lambda: self.trial_client.server_is_ready()):
+            raise RuntimeError("no server of the /pincer/trial action (grasp_exec)")
 
     def reset(self, obj: str, seed: int, pose=None):
         req = self.ResetScene.Request(seed=seed)
@@ -231,36 +232,78 @@ class Runner:
         self.gt = None
         self.spin(1.0, until=lambda: none or self.gt is not None)
         z0 = self.gt_z()
-        self.results.clear()
         self.events.clear()
         self.frame_dir = os.path.join(self.out_dir, "frames", trial_id)
         os.makedirs(self.frame_dir, exist_ok=True)
         src = source or ("tool_id" if is_tool(obj) else "grasp_point")
-        self.goal_pub.publish(self.TrialGoal(trial_id=trial_id, grasp_source=src, max_attempts=max_attempts))
-        got = self.spin(timeout, until=lambda: any(r.trial_id == trial_id for r in self.results))
+        r, why = self.send_trial(self.Trial.Goal(trial_id=trial_id, grasp_source=src, max_attempts=max_attempts), timeout)
         self.frame_dir = None
         wall = time.monotonic() - t0
-        if not got:
+        if r is None:
             return dict(trial_id=trial_id, object=obj, seed=seed, success=False, verified=False, reason="runner_timeout",
-                        message=f"no TrialResult within {timeout:.0f} s", attempts=0, wall_s=wall, sim_s=0.0, attempt_log=[], stages={})
-        r = next(r for r in self.results if r.trial_id == trial_id)
+                        message=why, attempts=0, wall_s=wall, sim_s=0.0, attempt_log=[], stages={})
+        full = read_record(r.record_file)
         self.spin(0.3)  # the latest ground truth
         z1 = self.gt_z()
         lifted = z0 is not None and z1 is not None and z1 - z0 > LIFTED_M
         return dict(trial_id=trial_id, object=obj, object_name=reply.object_name, seed=seed, grasp_source=r.grasp_source, tool=r.tool,
                     success=bool(r.success), verified=bool(r.success) == lifted, lifted_m=(z1 - z0) if z0 is not None and z1 is not None else None,
-                    reason=r.reason, message=r.message, attempts=int(r.attempts), used_fallback=bool(r.used_fallback),
-                    attempt_log=[dict(attempt=a.attempt, source=a.pixel_source, outcome=a.outcome, message=a.message,
+                    reason=r.reason, message=full.get("message", r.message), attempts=int(r.attempts), used_fallback=bool(r.used_fallback),
+                    attempt_log=[dict(attempt=a.attempt, source=a.pixel_source, outcome=a.outcome,
+                                      message=full_attempt_message(full, i, a.message),
                                       force_closed=a.force_closed, force_lifted=a.force_lifted, yaw=a.yaw,
-                                      position=[a.position.x, a.position.y, a.position.z]) for a in r.attempt_log],
+                                      position=[a.position.x, a.position.y, a.position.z]) for i, a in enumerate(r.attempt_log)],
                     stages=dict(zip(r.stage_names, r.stage_seconds)), sim_s=r.sim_seconds, wall_s=wall,
                     true_height=finite(reply.object_height), object_height=finite(r.object_height),
                     object_height_sigma=finite(r.object_height_sigma))
 
+    def send_trial(self, goal, timeout):
+        """Sends a Trial action goal (its feedback to _on_event) and waits up to `timeout` s for the result.
+        (result, None), or (None, why) when there was none; a trial still running at the timeout is cancelled."""
+        send = self.trial_client.send_goal_async(goal, feedback_callback=lambda m: self._on_event(m.feedback))
+        if not self.spin(30.0, until=send.done):
+            return None, "grasp_exec did not answer the trial goal within 30 s"
+        gh = send.result()
+        if not gh.accepted:
+            return None, "grasp_exec rejected the trial goal (busy, or invalid values: see its log)"
+        self.goal_handle = gh
+        res = gh.get_result_async()
+        try:
+            if not self.spin(timeout, until=res.done):
+                gh.cancel_goal_async()
+                if not self.spin(60.0, until=res.done):
+                    return None, f"no trial result within {timeout:.0f} s, nor after a cancel"
+            return res.result().result, None
+        finally:
+            self.goal_handle = None
+
+    def cancel_trial(self):
+        """Asks grasp_exec to cancel the running trial (from a feedback callback); False when none runs."""
+        if self.goal_handle is None:
+            return False
+        self.goal_handle.cancel_goal_async()
+        return True
+
     def close(self):
+        self.trial_client.destroy()
         self.node.destroy_node()
         if self._own:
             self.rclpy.shutdown()
+
+
+def read_record(path):
+    """grasp_exec's JSON record of a trial (whole attempt messages), or {} when it cannot be read here."""
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return {}
+
+
+def full_attempt_message(record, i, short):
+    """Attempt i's whole message from the record, else the (possibly shortened) one of the action result."""
+    attempts = record.get("attempts", [])
+    return attempts[i].get("message", short) if i < len(attempts) else short
 
 
 def finite(x):

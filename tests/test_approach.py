@@ -48,13 +48,13 @@ def test_step_budget_and_lost_object_end_with_their_outcome(probe, graph):
     rep = evaluate(probe, policy="lspi", starts=1, seed=11, max_steps=1)
     assert rep["rows"][0]["outcome"] == "budget" and rep["rows"][0]["steps"] == 1, rep["rows"]
     # the camera over an empty corner of the board: no object in view -> "lost", quickly
-    from pincer_msgs.msg import ApproachGoal, ApproachResult
+    from rclpy.action import ActionClient
+    from pincer_msgs.action import Approach
+    from pincer_actions import call_action
     from trajectory_msgs.msg import JointTrajectory
     import approach_eval
     from pincer_moves import trajectory
-    results = []
-    probe.node.create_subscription(ApproachResult, "/pincer/approach/result", results.append, 10)
-    goal = probe.node.create_publisher(ApproachGoal, "/pincer/approach/goal", 10)
+    client = ActionClient(probe.node, Approach, "/pincer/approach")
     traj = probe.node.create_publisher(JointTrajectory, "/robot/limb/right/joint_command", 10)
     # beside the board: at the approach height (0.35 m) the view spans base y -0.01 .. 0.51, the board ends at -0.10
     sol = approach_eval.ik([(0.58, 0.25, approach_eval.BOARD_Z + 0.35)])[0]
@@ -62,7 +62,11 @@ def test_step_budget_and_lost_object_end_with_their_outcome(probe, graph):
     probe.spin(1.0)
     traj.publish(trajectory(sol["joint_names"], sol["joints"], 2.0))
     probe.spin(4.0)
-    results.clear()
-    goal.publish(ApproachGoal(policy="lspi", max_steps=60, use_marker=False))
-    assert probe.spin(30, lambda: results), "no result"
-    assert results[-1].outcome == "lost", (results[-1].outcome, results[-1].message)
+    feedback = []
+    _, r = call_action(probe, client, Approach.Goal(policy="lspi", max_steps=60, use_marker=False), timeout=30, feedback=feedback.append)
+    assert r.outcome == Approach.Result.OUTCOME_LOST, (r.outcome, r.message)
+    assert not feedback, "no step is taken without an object"
+    # an unknown policy is refused with the reason in the result
+    _, r = call_action(probe, client, Approach.Goal(policy="nope"), timeout=30)
+    assert r.outcome == Approach.Result.OUTCOME_REFUSED and "nope" in r.message, r
+    client.destroy()

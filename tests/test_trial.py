@@ -47,51 +47,110 @@ def fk(names, joints):
     return json.loads(out.stdout.splitlines()[0])
 
 
-def test_motion_reaches_straight_line_goals_and_refuses_unreachable_ones(trial_graph):
+def test_motion_action_reaches_straight_line_goals_and_refuses_unreachable_ones(trial_graph):
     runner, g, _ = trial_graph
+    from action_msgs.msg import GoalStatus
     from geometry_msgs.msg import Pose
+    from rclpy.action import ActionClient
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
-    from pincer_msgs.msg import MotionGoal, MotionResult
+    from pincer_msgs.action import Motion
+    from pincer_actions import call_action
     runner.reset("box", 1)
     rel = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
-    pub = runner.node.create_publisher(MotionGoal, "/pincer/motion/goal", rel)
-    results, js = [], []
-    runner.node.create_subscription(MotionResult, "/pincer/motion/result", results.append, rel)
+    client = ActionClient(runner.node, Motion, "/pincer/motion")
+    js, feedback = [], []
     runner.node.create_subscription(JointState, "/robot/joint_states", js.append, rel)
-    runner.spin(20, until=lambda: pub.get_subscription_count() > 0 and js)
+    runner.spin(20, until=lambda: client.server_is_ready() and js)
 
-    def goal(i, xyz, yaw=0.0, straight=True, check=False):
+    def goal(xyz, yaw=0.0, straight=True, check=False):
         p = Pose()
         p.position.x, p.position.y, p.position.z = xyz
         # gripper z down, x at `yaw`: a rotation of pi about the axis (cos(yaw/2), sin(yaw/2), 0)
         p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = math.cos(yaw / 2), math.sin(yaw / 2), 0.0, 0.0
-        m = MotionGoal(id=i, tip="right_gripper", pose=p, straight_line=straight, check_only=check)
-        m.header.frame_id = "base"
-        pub.publish(m)
-        assert runner.spin(30, until=lambda: any(r.id == i for r in results)), f"no result for goal {i}"
-        return next(r for r in results if r.id == i)
+        m = Motion.Goal(frame_id="base", tip="right_gripper", pose=p, straight_line=straight, check_only=check)
+        return call_action(runner, client, m, timeout=30, feedback=feedback.append)
 
-    r = goal(1, (0.55, -0.30, -0.10), straight=False)
-    assert r.outcome == "reached", r
-    r = goal(2, (0.55, -0.30, -0.17))
-    assert r.outcome == "reached" and r.waypoints >= 7, r
+    status, r = goal((0.55, -0.30, -0.10), straight=False)
+    assert status == GoalStatus.STATUS_SUCCEEDED and r.outcome == Motion.Result.OUTCOME_REACHED, r
+    feedback.clear()
+    status, r = goal((0.55, -0.30, -0.17))
+    assert r.outcome == Motion.Result.OUTCOME_REACHED and r.waypoints >= 7, r
+    # feedback while moving: progress rises to 1
+    prog = [f.progress for f in feedback]
+    assert len(prog) >= 2 and prog == sorted(prog) and prog[-1] > 0.5, prog
     # "reached" is every joint within arrive_tol (3 mrad) of the plan's end, which allows a few mm at the
     # tip while the position controller still converges: judge the pose once the arm has settled
     runner.spin(0.5)
     names, q = list(js[-1].name), list(js[-1].position)
     tcp = fk(names, q)["right_gripper"][:3]  # x y z, then the quaternion
     assert abs(tcp[0] - 0.55) < 0.003 and abs(tcp[1] + 0.30) < 0.003 and abs(tcp[2] + 0.17) < 0.003, tcp
-    # unreachable: refused with a reason, nothing sent (the arm stays where it is)
+    # unreachable: aborted with the reason in the result, nothing sent (the arm stays where it is)
     runner.spin(1.0)  # let the last move settle
     before = list(js[-1].position)
     t0 = time.monotonic()
-    r = goal(3, (1.40, -0.30, -0.18))
-    assert r.outcome == "unreachable" and "unreachable" in r.message, r
+    status, r = goal((1.40, -0.30, -0.18))
+    assert status == GoalStatus.STATUS_ABORTED and r.outcome == Motion.Result.OUTCOME_UNREACHABLE and "unreachable" in r.message, r
     assert time.monotonic() - t0 < 10
     runner.spin(1.0)
     assert max(abs(a - b) for a, b in zip(before, js[-1].position)) < 2e-3
-    assert goal(4, (0.60, -0.25, -0.15), check=True).outcome == "reachable"
+    # a NaN in the pose is refused the same way, with its own reason
+    status, r = goal((float("nan"), -0.30, -0.18))
+    assert r.outcome == Motion.Result.OUTCOME_UNREACHABLE and "NaN" in r.message, r
+    assert goal((0.60, -0.25, -0.15), check=True)[1].outcome == Motion.Result.OUTCOME_REACHABLE
+    # a result whose text would not fit one datagram still arrives, its message shortened (docs/graph.md)
+    long_tip = Motion.Goal(frame_id="base", tip="x" * 3000)
+    status, r = call_action(runner, client, long_tip, timeout=30)
+    assert r.outcome == Motion.Result.OUTCOME_UNREACHABLE and r.message.startswith("unknown tip") and r.message.endswith("..."), r.message[:80]
+    client.destroy()
+
+
+def test_trial_action_feedback_and_a_cancel_mid_descent(trial_graph):
+    """A trial sent as an action goal from rclpy: feedback for every stage; a cancel once the descent has
+    started ends it with a result (reason cancelled), the gripper open and still, the arm still."""
+    runner, g, out = trial_graph
+    from action_msgs.msg import GoalStatus
+    from rclpy.action import ActionClient
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from pincer_msgs.action import Trial
+    from pincer_msgs.msg import GripperState
+    rel = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
+    js, grip = [], []
+    runner.node.create_subscription(JointState, "/robot/joint_states", js.append, rel)
+    runner.node.create_subscription(GripperState, "/robot/end_effector/right_gripper/state", grip.append, rel)
+    client = ActionClient(runner.node, Trial, "/pincer/trial")
+    assert runner.spin(20, until=client.server_is_ready)
+    runner.reset("box", 2)
+    stages = []
+    send = client.send_goal_async(Trial.Goal(trial_id="t_cancel", grasp_source="grasp_point"),
+                                  feedback_callback=lambda m: stages.append(m.feedback.stage))
+    assert runner.spin(30, until=send.done) and send.result().accepted
+    gh = send.result()
+    res = gh.get_result_async()
+    assert runner.spin(180, until=lambda: Trial.Feedback.STAGE_DESCEND in stages or res.done()), stages
+    assert not res.done(), f"the trial ended before it descended: {stages}"
+    runner.spin(0.3)  # well into the descent
+    gh.cancel_goal_async()
+    assert runner.spin(60, until=res.done), stages
+    r = res.result()
+    assert r.status == GoalStatus.STATUS_CANCELED and r.result.reason == Trial.Result.REASON_CANCELLED, r
+    assert "gripper open" in r.result.message and "arm still" in r.result.message, r.result.message
+    assert stages[:2] == [Trial.Feedback.STAGE_CHECK_REACH, Trial.Feedback.STAGE_APPROACH], stages
+    assert stages[-1] == Trial.Feedback.STAGE_DESCEND, stages  # a cancelling goal takes no more feedback
+    with open(os.path.join(out, "results", "t_cancel.json")) as f:
+        rec = json.load(f)
+    assert rec["reason"] == "cancelled" and not rec["success"], rec
+    # the gripper is open and not moving, the arm does not move any more
+    runner.spin(1.0)
+    assert not grip[-1].moving and grip[-1].position > 0.04, grip[-1]
+    q0 = list(js[-1].position)
+    runner.spin(1.0)
+    assert max(abs(a - b) for a, b in zip(q0, js[-1].position)) < 1e-3
+    # a goal with an unknown grasp source is rejected
+    send = client.send_goal_async(Trial.Goal(trial_id="t_bad", grasp_source="magic"))
+    assert runner.spin(30, until=send.done) and not send.result().accepted
+    client.destroy()
 
 
 def test_trial_grasps_the_screwdriver_and_the_ground_truth_agrees(trial_graph):
@@ -106,6 +165,9 @@ def test_trial_grasps_the_screwdriver_and_the_ground_truth_agrees(trial_graph):
     assert {"check_reach", "approach", "observe", "descend", "close", "lift", "recheck"} <= {s for s, _ in rec["stages"]}
     # an annotated debug image was saved at the stage transitions
     assert len(os.listdir(os.path.join(out, "frames", "t_screwdriver"))) >= 5
+    # the action's feedback named every stage, in order, ending with done
+    stages = [e.stage for e in runner.events]
+    assert stages[0] == "check_reach" and stages[-1] == "done" and stages.index("descend") < stages.index("lift"), stages
 
 
 def test_object_knocked_aside_by_the_first_attempt_is_found_again_by_sift(trial_graph):

@@ -6,15 +6,18 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 file(GLOB _msgs RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/msg/*.msg")
 file(GLOB _srvs RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/srv/*.srv")
+file(GLOB _actions RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "${CMAKE_CURRENT_SOURCE_DIR}/action/*.action")
 list(SORT _msgs)
 list(SORT _srvs)
+list(SORT _actions)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
-  ${_msgs} ${_srvs}
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
+  ${_msgs} ${_srvs} ${_actions}
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -1,17 +1,21 @@
-//! approach: on a goal (/pincer/approach/goal), steps the hand over the object with a learned policy
+//! approach: on a goal (action /pincer/approach), steps the hand over the object with a learned policy
 //! (LSPI or Q-learning, loaded from config/policies) until the camera centre is over the centroid, handing
 //! off to a detected ArUco marker at once (then straight to `hover_height` above it). Every step is a
 //! 1 cm Cartesian move of the camera, sent to the motion node as a MotionGoal (its IK on the URDF chain, joint
 //! limits, the only publisher of joint commands); the next frame is taken once motion reports the arm there.
-//! Publishes each step and one result per goal; every wait is bounded on sim time.
+//! Publishes each step (topic and action feedback) and one result per goal; every wait is bounded on sim
+//! time; a cancel stops the step in progress.
 use anyhow::{anyhow, Result};
 use approach::Policy;
 use clap::Parser;
 use futures::StreamExt;
 use motion::{look_down, Chain, MotionClient};
 use nalgebra::{Isometry3, Point3, Vector3};
+use pincer_common::action::FeedbackTx;
 use pincer_common::kinematics::Robot;
-use pincer_common::msg::pincer::{ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MotionGoal, ObjectObservation};
+use pincer_common::msg::pincer::{
+    Approach, ApproachFeedback, ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MotionGoal, MotionResult, ObjectObservation,
+};
 use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Header};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache};
 use pincer_common::tf::{pose_to_iso, to_pose};
@@ -36,7 +40,6 @@ fn main() {
 struct Latest {
     obs: Option<ObjectObservation>,
     dets: BTreeMap<i64, MarkerDetections>,
-    goals: Vec<ApproachGoal>,
     /// principal point of the live camera_info: the image centre the state is measured from
     center: Option<(f64, f64)>,
 }
@@ -65,24 +68,23 @@ impl Ctx {
 
     /// Asks motion to put the camera at `target` (one joint-space move; `step_m` > 0: a step of that length, timed
     /// to take `move_time`) and waits for its answer. The joints once motion reports the arm there;
-    /// Err(("unreachable" | "timeout", why)) otherwise.
+    /// Err((OUTCOME_UNREACHABLE | OUTCOME_TIMEOUT, why)) otherwise.
     async fn move_to(&self, target: &Isometry3<f64>, step_m: f64) -> Result<Vec<f64>, (&'static str, String)> {
         // motion's duration is 1.5 x length / speed (its smooth profile's peak)
         let max_speed = if step_m > 0.0 { 1.5 * step_m / self.move_time } else { 0.0 };
         let goal = MotionGoal {
-            header: Header { stamp: self.clock.now(), frame_id: "base".into() },
-            id: 0,
+            frame_id: "base".into(),
             tip: "right_hand_camera_optical".into(),
             pose: to_pose(target),
             straight_line: false,
             max_speed,
             check_only: false,
         };
-        match self.motion.request(goal, self.wait_timeout).await {
-            None => Err(("timeout", format!("no answer from motion within {:.0} s", self.wait_timeout))),
-            Some(r) if r.outcome == "reached" => self.joints().ok_or(("timeout", "no joint states".into())),
-            Some(r) if r.outcome == "unreachable" => Err(("unreachable", r.message)),
-            Some(r) => Err(("timeout", r.message)),
+        let r = self.motion.request(goal, self.wait_timeout).await;
+        match r.outcome.as_str() {
+            MotionResult::OUTCOME_REACHED => self.joints().ok_or((ApproachResult::OUTCOME_TIMEOUT, "no joint states".into())),
+            MotionResult::OUTCOME_UNREACHABLE => Err((ApproachResult::OUTCOME_UNREACHABLE, r.message)),
+            _ => Err((ApproachResult::OUTCOME_TIMEOUT, r.message)),
         }
     }
 
@@ -126,15 +128,13 @@ async fn run(cli: Cli) -> Result<()> {
         ("move_time_s", P::Double(0.15)),
         ("settle_s", P::Double(0.1)),
         ("wait_timeout_s", P::Double(10.0)),
-        ("goal_topic", P::String("/pincer/approach/goal".into())),
+        ("action_name", P::String("/pincer/approach".into())),
         ("step_topic", P::String("/pincer/approach/step".into())),
-        ("result_topic", P::String("/pincer/approach/result".into())),
         ("observation_topic", P::String("/pincer/object/observation".into())),
         ("detections_topic", P::String("/pincer/marker/detections".into())),
         ("joint_states_topic", P::String("/robot/joint_states".into())),
         ("camera_info_topic", P::String("/pincer/camera/camera_info".into())),
-        ("motion_goal_topic", P::String("/pincer/motion/goal".into())),
-        ("motion_result_topic", P::String("/pincer/motion/result".into())),
+        ("motion_action", P::String("/pincer/motion".into())),
     ];
     let mut n = PincerNode::start("approach", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -158,10 +158,10 @@ async fn run(cli: Cli) -> Result<()> {
     let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
     let det_sub = n.subscribe::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
     let ci_sub = n.subscribe::<CameraInfo>(&p.string("camera_info_topic"), CameraInfo::TYPE, &qos::sensor(5))?;
-    let goal_sub = n.subscribe::<ApproachGoal>(&p.string("goal_topic"), ApproachGoal::TYPE, &qos::reliable(10))?;
-    let motion = MotionClient::new(&mut n, &p.string("motion_goal_topic"), &p.string("motion_result_topic"))?;
+    let motion = MotionClient::new(&mut n, &p.string("motion_action"))?;
     let steps = n.publisher::<ApproachStep>(&p.string("step_topic"), ApproachStep::TYPE, &qos::reliable(50))?;
-    let result_pub = n.publisher::<ApproachResult>(&p.string("result_topic"), ApproachResult::TYPE, &qos::reliable(10))?;
+    let action = p.string("action_name");
+    let server = n.action_server::<ApproachGoal, ApproachResult, ApproachFeedback>(&action, (Approach::PACKAGE, Approach::NAME))?;
     let diag = diagnostics_publisher(&mut n)?;
     {
         let l = latest.clone();
@@ -192,16 +192,6 @@ async fn run(cli: Cli) -> Result<()> {
                 }
             }
         });
-        let l = latest.clone();
-        tokio::spawn(async move {
-            let s = goal_sub.async_stream();
-            futures::pin_mut!(s);
-            while let Some(m) = s.next().await {
-                if let Ok((m, _)) = m {
-                    l.lock().unwrap().goals.push(m);
-                }
-            }
-        });
     }
     let ctx = Ctx {
         chain,
@@ -217,78 +207,112 @@ async fn run(cli: Cli) -> Result<()> {
     };
     let (step_m, approach_h, hover_h) = (p.f64("step_m"), p.f64("approach_height"), p.f64("hover_height"));
     let (max_default, lost_frames, marker_min) = (p.i64("max_steps") as u32, p.i64("lost_frames") as u32, p.f64("marker_min_side_px"));
-    n.log.info(format!("approach up: policies {:?}, default {default_policy}", policies.keys().collect::<Vec<_>>()));
-    let (mut done, mut succeeded) = (0u64, 0u64);
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
-    loop {
-        let goal = tokio::select! {
-            _ = pincer_common::ros::shutdown_signal() => break,
-            _ = tick.tick() => {
-                let st = diag_status(DiagnosticStatus::OK, "approach", &format!("{done} approaches, {succeeded} aligned or hovering"),
-                                     &[("approaches", done.to_string()), ("succeeded", succeeded.to_string())]);
-                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
-                continue
+    n.log.info(format!("approach up: action {action}, policies {:?}, default {default_policy}", policies.keys().collect::<Vec<_>>()));
+    let counts = Arc::new(Mutex::new((0u64, 0u64)));
+    {
+        let (counts, clock) = (counts.clone(), n.clock.clone());
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
+            loop {
+                tick.tick().await;
+                let (done, succeeded) = *counts.lock().unwrap();
+                let st = diag_status(
+                    DiagnosticStatus::OK,
+                    "approach",
+                    &format!("{done} approaches, {succeeded} aligned or hovering"),
+                    &[("approaches", done.to_string()), ("succeeded", succeeded.to_string())],
+                );
+                let _ =
+                    diag.async_publish(DiagnosticArray { header: Header { stamp: clock.now(), frame_id: String::new() }, status: vec![st] }).await;
             }
-            _ = tokio::time::sleep(std::time::Duration::from_millis(20)) => {
-                let g = latest.lock().unwrap().goals.pop();
-                match g { Some(g) => g, None => continue }
-            }
-        };
-        latest.lock().unwrap().goals.clear();
-        let name = if goal.policy.is_empty() { default_policy.clone() } else { goal.policy.clone() };
-        let max_steps = if goal.max_steps == 0 { max_default } else { goal.max_steps };
-        let mut result = ApproachResult { header: n.header("base"), policy: name.clone(), marker_id: -1, ..Default::default() };
-        match policies.get(&name) {
-            None => {
-                result.outcome = "unreachable".into();
-                result.message = format!("no policy '{name}' (have {:?})", policies.keys().collect::<Vec<_>>());
-            }
-            Some(pol) => {
-                n.log.info(format!("approach: policy {name}, up to {max_steps} steps, marker hand-off {}", goal.use_marker));
-                // a shutdown ends the approach at once (the arm stays where it is)
-                let height = if goal.object_height.is_finite() && goal.object_height > 0.0 { goal.object_height } else { 0.0 };
-                let run = approach_once(&ctx, pol, max_steps, goal.use_marker, step_m, approach_h, hover_h, lost_frames, marker_min, height);
-                let (outcome, steps_used, err, marker, msg) = tokio::select! {
-                    r = run => r,
-                    _ = pincer_common::ros::shutdown_signal() => { n.log.info("approach: shutting down mid-approach"); break }
-                };
-                result.outcome = outcome.into();
-                result.steps = steps_used;
-                result.final_error_px = err;
-                result.marker_id = marker;
-                result.message = msg;
-            }
-        }
-        if let Some(q) = ctx.joints() {
-            result.camera_pose = to_pose(&ctx.chain.fk(&q));
-        }
-        result.header = n.header("base");
-        done += 1;
-        if result.outcome == "aligned" || result.outcome == "hover" {
-            succeeded += 1;
-        }
-        n.log.info(format!("approach: {} after {} steps ({})", result.outcome, result.steps, result.message));
-        let _ = result_pub.async_publish(result).await;
+        });
     }
+    let cfg = StepConfig { step_m, approach_h, hover_h, lost_frames, marker_min };
+    let (ctx, policies, counts, log) = (&ctx, &policies, &counts, &n.log);
+    let known: Vec<String> = policies.keys().cloned().collect();
+    pincer_common::action::serve(
+        &server,
+        &n.log,
+        |_| Ok(()),
+        |goal: ApproachGoal, fb| {
+            let default_policy = default_policy.clone();
+            let known = known.clone();
+            async move {
+                let name = if goal.policy.is_empty() { default_policy } else { goal.policy.clone() };
+                let max_steps = if goal.max_steps == 0 { max_default } else { goal.max_steps };
+                let mut result = ApproachResult { policy: name.clone(), marker_id: -1, ..Default::default() };
+                match policies.get(&name) {
+                    None => {
+                        result.outcome = ApproachResult::OUTCOME_REFUSED.into();
+                        result.message = format!("no policy '{name}' (have {known:?})");
+                    }
+                    Some(_) if goal.object_height.is_infinite() || goal.object_height < 0.0 => {
+                        result.outcome = ApproachResult::OUTCOME_REFUSED.into();
+                        result.message = format!("object_height {} is not a height (metres >= 0, or NaN for unknown)", goal.object_height);
+                    }
+                    Some(pol) => {
+                        log.info(format!("approach: policy {name}, up to {max_steps} steps, marker hand-off {}", goal.use_marker));
+                        let height = if goal.object_height.is_finite() && goal.object_height > 0.0 { goal.object_height } else { 0.0 };
+                        let (outcome, steps_used, err, marker, msg) = approach_once(ctx, pol, max_steps, goal.use_marker, &cfg, height, &fb).await;
+                        result.outcome = outcome.into();
+                        result.steps = steps_used;
+                        result.final_error_px = err;
+                        result.marker_id = marker;
+                        result.message = msg;
+                    }
+                }
+                if let Some(q) = ctx.joints() {
+                    result.camera_pose = to_pose(&ctx.chain.fk(&q));
+                }
+                let ok = matches!(result.outcome.as_str(), ApproachResult::OUTCOME_ALIGNED | ApproachResult::OUTCOME_HOVER);
+                {
+                    let mut c = counts.lock().unwrap();
+                    c.0 += 1;
+                    c.1 += ok as u64;
+                }
+                log.info(format!("approach: {} after {} steps ({})", result.outcome, result.steps, result.message));
+                pincer_common::action::fit_reply(&mut result, |r| vec![&mut r.message]);
+                (ok, result)
+            }
+        },
+        || async move {
+            ctx.motion.cancel();
+            let mut result = ApproachResult { outcome: ApproachResult::OUTCOME_CANCELLED.into(), marker_id: -1, ..Default::default() };
+            result.message = "cancelled: the step in progress was stopped".into();
+            if let Some(q) = ctx.joints() {
+                result.camera_pose = to_pose(&ctx.chain.fk(&q));
+            }
+            result
+        },
+    )
+    .await;
     n.log.info("approach: shutting down");
     Ok(())
 }
 
-/// One approach; returns (outcome, steps, final error px, marker id, message).
-#[allow(clippy::too_many_arguments)]
-async fn approach_once(
-    ctx: &Ctx,
-    pol: &Policy,
-    max_steps: u32,
-    use_marker: bool,
+/// How an approach steps (the node's parameters).
+#[derive(Clone, Copy)]
+struct StepConfig {
     step_m: f64,
     approach_h: f64,
     hover_h: f64,
     lost_frames: u32,
     marker_min: f64,
+}
+
+/// One approach; returns (outcome, steps, final error px, marker id, message).
+async fn approach_once(
+    ctx: &Ctx,
+    pol: &Policy,
+    max_steps: u32,
+    use_marker: bool,
+    cfg: &StepConfig,
     object_height: f64,
+    fb: &FeedbackTx<ApproachFeedback>,
 ) -> (&'static str, u32, f64, i32, String) {
-    let Some(mut q) = ctx.joints() else { return ("timeout", 0, 0.0, -1, "no joint states".into()) };
+    let StepConfig { step_m, approach_h, hover_h, lost_frames, marker_min } = *cfg;
+    use ApproachResult as R;
+    let Some(mut q) = ctx.joints() else { return (R::OUTCOME_TIMEOUT, 0, 0.0, -1, "no joint states".into()) };
     // look straight down from approach_height above the board, where the policy's step model holds
     let cam = ctx.chain.fk(&q);
     let yaw = {
@@ -309,7 +333,7 @@ async fn approach_once(
     let mut px_per_step: Option<f64> = None;
     let mut last: Option<((f64, f64), approach::Action)> = None;
     loop {
-        let Some((obs, dets)) = ctx.fresh_frame().await else { return ("timeout", steps, 0.0, -1, "no camera frames".into()) };
+        let Some((obs, dets)) = ctx.fresh_frame().await else { return (R::OUTCOME_TIMEOUT, steps, 0.0, -1, "no camera frames".into()) };
         let cam = ctx.chain.fk(&q);
         // marker hand-off: the moment a usable marker is seen, straight to hover_height above it
         if use_marker {
@@ -323,27 +347,29 @@ async fn approach_once(
                 let mp = cam * Point3::from(pose_to_iso(&m.pose).translation.vector);
                 let t = look_down(Vector3::new(mp.x, mp.y, mp.z + hover_h), yaw);
                 return match ctx.move_to(&t, 0.0).await {
-                    Ok(_) => ("hover", steps, 0.0, m.id, format!("marker {} at base ({:.3}, {:.3}, {:.3})", m.id, mp.x, mp.y, mp.z)),
+                    Ok(_) => (R::OUTCOME_HOVER, steps, 0.0, m.id, format!("marker {} at base ({:.3}, {:.3}, {:.3})", m.id, mp.x, mp.y, mp.z)),
                     Err((outcome, e)) => (outcome, steps, 0.0, m.id, format!("hover above marker {}: {e}", m.id)),
                 };
             }
         }
-        let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
+        let has_object = obs.sees_object() && obs.area_px > 0.0;
         if !has_object {
             lost += 1;
             if lost >= lost_frames {
                 return if last_touch_border {
-                    ("left_view", steps, 0.0, -1, "the object left the image".into())
+                    (R::OUTCOME_LEFT_VIEW, steps, 0.0, -1, "the object left the image".into())
                 } else {
-                    ("lost", steps, 0.0, -1, format!("no object for {lost} frames: {}", obs.status_text))
+                    (R::OUTCOME_LOST, steps, 0.0, -1, format!("no object for {lost} frames: {}", obs.status_text))
                 };
             }
             continue;
         }
         lost = 0;
-        last_touch_border = obs.status == 4;
+        last_touch_border = obs.status == ObjectObservation::STATUS_TOUCHES_EDGE;
         // the state, and the same state scaled so that one step is the policy's model step
-        let Some((cu, cv)) = ctx.latest.lock().unwrap().center else { return ("timeout", steps, 0.0, -1, "no calibrated camera_info".into()) };
+        let Some((cu, cv)) = ctx.latest.lock().unwrap().center else {
+            return (R::OUTCOME_TIMEOUT, steps, 0.0, -1, "no calibrated camera_info".into());
+        };
         let s = (cu - obs.centroid_u, cv - obs.centroid_v);
         let z_now = cam.translation.z - ctx.board_z;
         let from_board = mdp.model.fx * step_m / (z_now - object_height).max(0.05);
@@ -363,10 +389,10 @@ async fn approach_once(
         let ss = (s.0 * scale, s.1 * scale);
         let err = s.0.hypot(s.1);
         if mdp.is_goal(ss) {
-            return ("aligned", steps, err, -1, format!("centroid {err:.1} px from the image centre"));
+            return (R::OUTCOME_ALIGNED, steps, err, -1, format!("centroid {err:.1} px from the image centre"));
         }
         if steps >= max_steps {
-            return ("budget", steps, err, -1, format!("{max_steps} steps used, {err:.1} px left"));
+            return (R::OUTCOME_BUDGET, steps, err, -1, format!("{max_steps} steps used, {err:.1} px left"));
         }
         let a = pol.act(ss);
         last = Some((s, a));
@@ -388,6 +414,7 @@ async fn approach_once(
             px_per_step: px_per_step.unwrap_or(from_board),
         };
         let _ = ctx.steps.async_publish(msg).await;
+        let _ = fb.send(ApproachFeedback { steps: steps + 1, action: a.name().into(), error_px: err });
         q = match ctx.move_to(&target, step_m).await {
             Ok(q) => q,
             Err((outcome, e)) => return (outcome, steps, err, -1, format!("step {}: {e}", steps + 1)),

@@ -1,5 +1,6 @@
-//! Pincer's shared library: ROS plumbing ([`ros`], [`params`]), message twins ([`msg`]), image and camera
+//! Pincer's shared library: ROS plumbing ([`ros`], [`params`], [`action`]), message twins ([`msg`]), image and camera
 //! conversion ([`image`]) and URDF kinematics ([`kinematics`]). Everything but [`ros`] works without DDS.
+pub mod action;
 pub mod image;
 pub mod kinematics;
 pub mod msg;

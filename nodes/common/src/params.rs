@@ -116,7 +116,8 @@ impl Params {
         self.set(k, from_yaml(&y)?)
     }
 
-    fn set(&mut self, k: &str, v: ParameterValue) -> Result<()> {
+    /// Sets a declared parameter to a value of its type (an integer where a double is declared is converted).
+    pub fn set(&mut self, k: &str, v: ParameterValue) -> Result<()> {
         let Some(old) = self.values.get(k) else {
             bail!("unknown parameter '{k}' (known: {})", self.values.keys().cloned().collect::<Vec<_>>().join(", "))
         };

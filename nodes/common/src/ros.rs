@@ -108,12 +108,75 @@ impl SimClock {
     pub fn is_sim(&self) -> bool {
         self.use_sim_time
     }
+    /// Runs `fut` for at most `secs` of this clock's time; None when the time ran out. A sim clock that
+    /// stops advancing (no /clock for `CLOCK_STALL_S` of wall time: the simulator is gone) also ends the wait.
+    pub async fn timeout<T>(&self, secs: f64, fut: impl std::future::Future<Output = T>) -> Option<T> {
+        let c = self.clone();
+        let deadline = async move {
+            let t0 = c.now().to_sec();
+            let (mut last, mut last_change) = (t0, std::time::Instant::now());
+            loop {
+                tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+                let t = c.now().to_sec();
+                if t - t0 > secs {
+                    break;
+                }
+                if t != last {
+                    (last, last_change) = (t, std::time::Instant::now());
+                } else if last_change.elapsed().as_secs_f64() > CLOCK_STALL_S {
+                    break;
+                }
+            }
+        };
+        tokio::select! { r = fut => Some(r), _ = deadline => None }
+    }
+    /// Sleeps `secs` of this clock's time (bounded like `timeout` when the clock stops).
+    pub async fn sleep(&self, secs: f64) {
+        self.timeout(secs, std::future::pending::<()>()).await;
+    }
 }
+
+/// Wall seconds without a /clock tick after which a sim-time wait gives up (the simulator is gone).
+pub const CLOCK_STALL_S: f64 = 30.0;
+
+/// The parameters a node lets change while it runs (`ros2 param set`), and the values in force: a
+/// set over the parameter service is checked (declared, of its type, named in the node's run-time list,
+/// the node's own validation) and, once accepted, is here and bumps `version`.
+#[derive(Clone)]
+pub struct LiveParams {
+    values: Arc<std::sync::Mutex<Params>>,
+    version: Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl LiveParams {
+    /// The parameters now in force.
+    pub fn snapshot(&self) -> Params {
+        self.values.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+    /// Counts accepted changes: a node compares it with the value it last applied.
+    pub fn version(&self) -> u64 {
+        self.version.load(Ordering::Relaxed)
+    }
+    /// The snapshot when it changed since `seen` (which is updated), else None.
+    pub fn changed(&self, seen: &mut u64) -> Option<Params> {
+        let v = self.version();
+        (v != *seen).then(|| {
+            *seen = v;
+            self.snapshot()
+        })
+    }
+}
+
+/// A node's own check of a whole parameter set (e.g. building its config struct); Err says why not.
+pub type ParamCheck = fn(&Params) -> std::result::Result<(), String>;
 
 /// A started node: the ros2-client node, its parameters, its clock and a logger to /rosout.
 pub struct PincerNode {
     pub node: Node,
+    /// the parameters at start-up
     pub params: Params,
+    /// the run-time parameters' values in force (see `start_with_runtime`)
+    pub live: LiveParams,
     pub clock: SimClock,
     pub log: Logger,
     pub name: String,
@@ -154,6 +217,18 @@ impl PincerNode {
     /// Builds the node: parameters (defaults, then the params file, then overrides), declared on the node so
     /// `ros2 param list` sees them; spawns the spinner and, with `use_sim_time`, the /clock listener.
     pub fn start(name: &str, defaults: &[(&str, ParameterValue)], args: &NodeArgs) -> Result<PincerNode> {
+        Self::start_with_runtime(name, defaults, args, &[], |_| Ok(()))
+    }
+
+    /// Like `start`, and the parameters named in `runtime` may be set while the node runs (each set is
+    /// checked by `check` on the whole set first); setting any other parameter is refused as read-only.
+    pub fn start_with_runtime(
+        name: &str,
+        defaults: &[(&str, ParameterValue)],
+        args: &NodeArgs,
+        runtime: &[&str],
+        check: ParamCheck,
+    ) -> Result<PincerNode> {
         let mut all: Vec<(&str, ParameterValue)> = vec![("use_sim_time", ParameterValue::Boolean(true))];
         all.extend(defaults.iter().cloned());
         let mut params = Params::new(&all);
@@ -164,13 +239,48 @@ impl PincerNode {
             params.apply_override(o)?;
         }
         let ctx = context()?;
-        let mut opts = NodeOptions::new().enable_rosout(true).start_parameter_services(true);
+        let live = LiveParams { values: Arc::new(std::sync::Mutex::new(params.clone())), version: Arc::default() };
+        let runtime: Vec<String> = runtime.iter().map(|s| s.to_string()).collect();
+        // the declarations while the node is created go through the validator too: it checks only sets after that
+        let running = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (l, rt, up) = (live.clone(), runtime.clone(), running.clone());
+        let validator = move |k: &str, v: &ParameterValue| -> std::result::Result<(), String> {
+            if !up.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            if !rt.iter().any(|r| r == k) {
+                return Err(format!(
+                    "parameter '{k}' is read-only while the node runs (set it in the params file or with -p and restart); \
+                     run-time parameters: {}",
+                    if rt.is_empty() { "none".to_string() } else { rt.join(", ") }
+                ));
+            }
+            let mut candidate = l.snapshot();
+            candidate.set(k, v.clone()).map_err(|e| e.to_string())?;
+            check(&candidate)
+        };
+        let (l, up) = (live.clone(), running.clone());
+        let apply = move |k: &str, v: &ParameterValue| -> std::result::Result<(), String> {
+            if !up.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            let mut g = l.values.lock().unwrap_or_else(|e| e.into_inner());
+            g.set(k, v.clone()).map_err(|e| e.to_string())?;
+            l.version.fetch_add(1, Ordering::Relaxed);
+            Ok(())
+        };
+        let mut opts = NodeOptions::new()
+            .enable_rosout(true)
+            .start_parameter_services(true)
+            .parameter_validator(Box::new(validator))
+            .parameter_set_action(Box::new(apply));
         for (k, v) in params.iter() {
             opts = opts.declare_parameter(k, v.clone());
         }
         let mut node = ctx
             .new_node(NodeName::new("/", name).map_err(|e| anyhow!("node name {name}: {e:?}"))?, opts)
             .map_err(|e| anyhow!("create node {name}: {e:?}"))?;
+        running.store(true, Ordering::Relaxed);
         let spinner = node.spinner().map_err(|e| anyhow!("spinner: {e:?}"))?;
         tokio::spawn(async move {
             if let Err(e) = spinner.spin().await {
@@ -179,7 +289,7 @@ impl PincerNode {
         });
         let clock = SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: params.bool("use_sim_time") };
         let log = Logger { handle: Arc::new(node.logging_handle()), name: name.to_string() };
-        let mut pn = PincerNode { node, params, clock, log, name: name.to_string(), _context: ctx };
+        let mut pn = PincerNode { node, params, live, clock, log, name: name.to_string(), _context: ctx };
         if pn.clock.use_sim_time {
             let sub: Subscription<Clock> = pn.subscribe("/clock", Clock::TYPE, &qos::sensor(1))?;
             let c = pn.clock.clone();

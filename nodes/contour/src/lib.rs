@@ -297,6 +297,17 @@ impl Finder {
         Ok(Finder { params, model: None, kernel3: k(3)? })
     }
 
+    /// New parameters from the next frame on (validated first; the board colour model is kept unless the
+    /// board colour itself changed).
+    pub fn set_params(&mut self, params: Params) -> Result<(), ContourError> {
+        params.validate()?;
+        if params.board_rgb != self.params.board_rgb {
+            self.model = None;
+        }
+        self.params = params;
+        Ok(())
+    }
+
     /// Forget the board colour model (e.g. after a scene reset).
     pub fn reset_model(&mut self) {
         self.model = None;

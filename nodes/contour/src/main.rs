@@ -52,9 +52,13 @@ async fn run(cli: Cli) -> Result<()> {
         ("diagnostics_period_s", P::Double(1.0)),
     ];
     defaults.extend(contour::ros_defaults());
-    let mut n = PincerNode::start("contour", &defaults, &cli.node)?;
+    // the board filter and the object test change at run time (`param set`); the topics do not
+    let runtime: Vec<&str> = contour::ros_defaults().iter().map(|(k, _)| *k).collect();
+    let mut n =
+        PincerNode::start_with_runtime("contour", &defaults, &cli.node, &runtime, |p| Params::from_ros(p).map(|_| ()).map_err(|e| e.to_string()))?;
     let p = n.params.clone();
     let mut finder = Finder::new(Params::from_ros(&p)?)?;
+    let mut seen = n.live.version();
     let sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(2))?;
     let obs_pub = n.publisher::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
     let ws_pub = n.publisher::<PolygonStamped>(&p.string("workspace_topic"), PolygonStamped::TYPE, &qos::reliable(10))?;
@@ -70,6 +74,12 @@ async fn run(cli: Cli) -> Result<()> {
             _ = pincer_common::ros::shutdown_signal() => break,
             Some(m) = frames.next() => {
                 let Ok((img, _)) = m else { continue };
+                if let Some(live) = n.live.changed(&mut seen) {
+                    match Params::from_ros(&live).map_err(|e| e.to_string()).and_then(|q| finder.set_params(q).map_err(|e| e.to_string())) {
+                        Ok(()) => n.log.info("parameters changed: the new values apply from this frame"),
+                        Err(e) => n.log.error(format!("parameters not applied: {e}")),
+                    }
+                }
                 let t0 = std::time::Instant::now();
                 let result = to_mat(&img).map_err(|e| e.to_string()).and_then(|mat| finder.observe(&mat).map_err(|e| e.to_string()));
                 match result {

@@ -1,4 +1,4 @@
-//! grasp_exec: the grasp trial as an explicit state machine. On a TrialGoal (/pincer/trial/goal):
+//! grasp_exec: the grasp trial as an explicit state machine. On a goal of the Trial action (/pincer/trial):
 //! check_reach (is there an object, can the camera and the gripper get to it) -> approach (the approach node's
 //! learned stepping) -> observe (grasp pixel from grasp_point or tool_id over a few frames, back-projected with
 //! the pinhole model, gripper yaw from the minimum-area rectangle; the grasp patch kept for SIFT) -> descend
@@ -6,7 +6,8 @@
 //! -> lift -> recheck (force still there: grasped). A failed attempt releases, re-approaches and re-tracks the
 //! patch with SIFT; after `max_attempts` failures one visual-servo attempt grasps under the optical axis once
 //! the approach has centred the object. Every wait is bounded on sim time; every trial ends with exactly one
-//! TrialResult, published and written to `result_dir/<trial_id>.json`.
+//! result (the action's, also written to `result_dir/<trial_id>.json`); each stage is a feedback message; a
+//! cancel stops the arm, opens the gripper and ends the trial with reason `cancelled`.
 use anyhow::{anyhow, Result};
 use clap::Parser;
 use futures::StreamExt;
@@ -18,11 +19,12 @@ use motion::{look_down, Chain, MotionClient};
 use nalgebra::{Isometry3, Vector3};
 use opencv::core::{Mat, Point, Scalar, Vector as CvVector};
 use opencv::prelude::*;
+use pincer_common::action::{ActionCaller, FeedbackTx};
 use pincer_common::image::{to_mat, Pinhole};
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{
-    ApproachGoal, ApproachResult, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal, MotionResult, ObjectObservation,
-    PlannedGrasp, ToolClassification, TrialAttempt, TrialEvent, TrialGoal, TrialResult,
+    Approach, ApproachFeedback, ApproachGoal, ApproachResult, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal, MotionResult,
+    ObjectObservation, PlannedGrasp, ToolClassification, Trial, TrialAttempt, TrialFeedback, TrialGoal, TrialResult,
 };
 use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped};
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
@@ -59,8 +61,6 @@ struct Latest {
     hulls: BTreeMap<i64, PolygonStamped>,
     info: Option<CameraInfo>,
     gripper: Option<GripperState>,
-    approach: Vec<ApproachResult>,
-    goals: Vec<TrialGoal>,
 }
 
 fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) {
@@ -106,9 +106,11 @@ struct Ctx {
     cfg: Cfg,
     track: TrackOptions,
     motion: MotionClient,
-    approach_pub: ros2_client::Publisher<ApproachGoal>,
+    approach: ActionCaller<ApproachGoal, ApproachResult, ApproachFeedback>,
     gripper_pub: ros2_client::Publisher<GripperCommand>,
-    event_pub: ros2_client::Publisher<TrialEvent>,
+    /// the running trial's feedback (its stage events), and its record as of the last stage (what a cancel reports)
+    feedback: Mutex<Option<FeedbackTx<TrialFeedback>>>,
+    snapshot: Mutex<Option<TrialRecord>>,
     plan_pub: ros2_client::Publisher<GraspPlan>,
     log: pincer_common::ros::Logger,
 }
@@ -140,17 +142,10 @@ impl Ctx {
         self.joints.get(&self.cam_chain.joint_names)
     }
 
-    async fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String) {
-        let _ = self
-            .event_pub
-            .async_publish(TrialEvent {
-                header: header(&self.clock, "base"),
-                trial_id: trial.into(),
-                attempt,
-                stage: stage.name().into(),
-                message: message.clone(),
-            })
-            .await;
+    fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String) {
+        if let Some(fb) = self.feedback.lock().unwrap().as_ref() {
+            let _ = fb.send(TrialFeedback { trial_id: trial.into(), attempt, stage: stage.name().into(), message: message.clone() });
+        }
         self.log.info(format!("trial {trial} attempt {attempt}: {} {message}", stage.name()));
     }
 
@@ -209,20 +204,9 @@ impl Ctx {
     }
 
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
-        let goal = MotionGoal {
-            header: header(&self.clock, "base"),
-            id: 0,
-            tip: tip.into(),
-            pose: to_pose(pose),
-            straight_line: straight,
-            max_speed: speed,
-            check_only,
-        };
-        self.motion.request(goal, self.cfg.motion_timeout).await.unwrap_or(MotionResult {
-            outcome: "failed".into(),
-            message: format!("no answer from motion within {:.0} s (or the goal could not be published)", self.cfg.motion_timeout),
-            ..Default::default()
-        })
+        let goal =
+            MotionGoal { frame_id: "base".into(), tip: tip.into(), pose: to_pose(pose), straight_line: straight, max_speed: speed, check_only };
+        self.motion.request(goal, self.cfg.motion_timeout).await
     }
 
     /// Commands the gripper (`force_limit` N, 0 = the gripper's maximum) and waits (sim time) until the fingers
@@ -240,12 +224,14 @@ impl Ctx {
 
     /// An approach, told the object's height (NaN: unknown) so that its first step is scaled for the top.
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
-        self.latest.lock().unwrap().approach.clear();
-        let g = ApproachGoal { header: header(&self.clock, "base"), policy: self.cfg.policy.clone(), max_steps: 0, use_marker: true, object_height };
-        if self.approach_pub.async_publish(g).await.is_err() {
-            return None;
+        let g = ApproachGoal { policy: self.cfg.policy.clone(), max_steps: 0, use_marker: true, object_height };
+        match self.approach.call(g, self.cfg.approach_timeout, |_| {}).await {
+            Ok((_, r)) => Some(r),
+            Err(e) => {
+                self.log.warn(format!("approach: {e}"));
+                None
+            }
         }
-        self.wait_for(self.cfg.approach_timeout, |l| l.approach.pop()).await
     }
 
     fn camera(&self) -> Option<Isometry3<f64>> {
@@ -476,9 +462,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("max_object_height", P::Double(0.20)),
         ("workspace_topic", P::String("/pincer/workspace/polygon".into())),
         ("plan_topic", P::String("/pincer/grasp/plan".into())),
-        ("goal_topic", P::String("/pincer/trial/goal".into())),
-        ("event_topic", P::String("/pincer/trial/event".into())),
-        ("result_topic", P::String("/pincer/trial/result".into())),
+        ("action_name", P::String("/pincer/trial".into())),
         ("observation_topic", P::String("/pincer/object/observation".into())),
         ("candidates_topic", P::String("/pincer/grasp/candidates".into())),
         ("tool_topic", P::String("/pincer/tool/classification".into())),
@@ -487,10 +471,8 @@ async fn run(cli: Cli) -> Result<()> {
         ("joint_states_topic", P::String("/robot/joint_states".into())),
         ("gripper_state_topic", P::String("/robot/end_effector/right_gripper/state".into())),
         ("gripper_command_topic", P::String("/robot/end_effector/right_gripper/command".into())),
-        ("approach_goal_topic", P::String("/pincer/approach/goal".into())),
-        ("approach_result_topic", P::String("/pincer/approach/result".into())),
-        ("motion_goal_topic", P::String("/pincer/motion/goal".into())),
-        ("motion_result_topic", P::String("/pincer/motion/result".into())),
+        ("approach_action", P::String("/pincer/approach".into())),
+        ("motion_action", P::String("/pincer/motion".into())),
     ];
     let mut n = PincerNode::start("grasp_exec", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -609,14 +591,12 @@ async fn run(cli: Cli) -> Result<()> {
         keep(&mut l.hulls, KEEP)
     });
     sub!(GripperState, "gripper_state_topic", qos::reliable(10), |l, m| l.gripper = Some(m));
-    sub!(ApproachResult, "approach_result_topic", qos::reliable(10), |l, m| l.approach.push(m));
-    sub!(TrialGoal, "goal_topic", qos::reliable(10), |l, m| l.goals.push(m));
-    let motion = MotionClient::new(&mut n, &p.string("motion_goal_topic"), &p.string("motion_result_topic"))?;
-    let approach_pub = n.publisher::<ApproachGoal>(&p.string("approach_goal_topic"), ApproachGoal::TYPE, &qos::reliable(10))?;
+    let motion = MotionClient::new(&mut n, &p.string("motion_action"))?;
+    let approach = n.action_caller(&p.string("approach_action"), (Approach::PACKAGE, Approach::NAME))?;
     let gripper_pub = n.publisher::<GripperCommand>(&p.string("gripper_command_topic"), GripperCommand::TYPE, &qos::reliable(10))?;
-    let event_pub = n.publisher::<TrialEvent>(&p.string("event_topic"), TrialEvent::TYPE, &qos::reliable(50))?;
     let plan_pub = n.publisher::<GraspPlan>(&p.string("plan_topic"), GraspPlan::TYPE, &qos::reliable(10))?;
-    let result_pub = n.publisher::<TrialResult>(&p.string("result_topic"), TrialResult::TYPE, &qos::reliable(10))?;
+    let action = p.string("action_name");
+    let server = n.action_server::<TrialGoal, TrialResult, TrialFeedback>(&action, (Trial::PACKAGE, Trial::NAME))?;
     let diag = diagnostics_publisher(&mut n)?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
     let ctx = Ctx {
@@ -627,109 +607,173 @@ async fn run(cli: Cli) -> Result<()> {
         cfg,
         track,
         motion,
-        approach_pub,
+        approach,
         gripper_pub,
-        event_pub,
+        feedback: Mutex::new(None),
+        snapshot: Mutex::new(None),
         plan_pub,
         log: n.log.clone(),
     };
-    n.log.info(format!("grasp_exec up: trial goals on {}, results in {}", p.string("goal_topic"), ctx.cfg.result_dir.display()));
-    let (mut trials, mut grasped) = (0u64, 0u64);
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
-    loop {
-        let goal = tokio::select! {
-            _ = pincer_common::ros::shutdown_signal() => break,
-            _ = tick.tick() => {
-                let st = diag_status(DiagnosticStatus::OK, "grasp_exec", &format!("{trials} trials, {grasped} grasped"),
-                                     &[("trials", trials.to_string()), ("grasped", grasped.to_string())]);
-                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
-                continue
+    n.log.info(format!("grasp_exec up: trial action {action}, results in {}", ctx.cfg.result_dir.display()));
+    let counts = Arc::new(Mutex::new((0u64, 0u64)));
+    {
+        let (counts, clock) = (counts.clone(), n.clock.clone());
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
+            loop {
+                tick.tick().await;
+                let (trials, grasped) = *counts.lock().unwrap();
+                let st = diag_status(
+                    DiagnosticStatus::OK,
+                    "grasp_exec",
+                    &format!("{trials} trials, {grasped} grasped"),
+                    &[("trials", trials.to_string()), ("grasped", grasped.to_string())],
+                );
+                let _ = diag.async_publish(DiagnosticArray { header: header(&clock, ""), status: vec![st] }).await;
             }
-            _ = sleep_ms(20) => {
-                let g = { let mut l = latest.lock().unwrap(); let g = l.goals.pop(); l.goals.clear(); g };
-                match g { Some(g) => g, None => continue }
-            }
-        };
-        let id = if goal.trial_id.is_empty() { format!("trial_{:04}", trials + 1) } else { goal.trial_id.clone() };
-        let source = if goal.grasp_source.is_empty() { ctx.cfg.default_source.clone() } else { goal.grasp_source.clone() };
-        let attempts = if goal.max_attempts == 0 { ctx.cfg.max_attempts } else { goal.max_attempts };
-        let t0 = now(&ctx.clock);
-        let mut rec = TrialRecord::new(&id, &source);
-        if source != "grasp_point" && source != "tool_id" {
-            rec.reason = Reason::Error;
-            rec.message = format!("grasp_source must be grasp_point or tool_id, got '{source}'");
-        } else {
-            let trial = run_trial(&ctx, &mut rec, &source, attempts);
-            let timeout = ctx.cfg.trial_timeout;
-            let clock = ctx.clock.clone();
-            let watchdog = async move {
-                loop {
-                    sleep_ms(100).await;
-                    if now(&clock) - t0 > timeout {
-                        break;
-                    }
-                }
-            };
-            tokio::select! {
-                r = trial => { let (reason, msg) = r; rec.reason = reason; rec.message = msg; }
-                _ = watchdog => { rec.reason = Reason::Timeout; rec.message = format!("the trial took more than {timeout:.0} s of sim time"); }
-                _ = pincer_common::ros::shutdown_signal() => { n.log.info("grasp_exec: shutting down mid-trial"); break }
-            }
-        }
-        rec.success = rec.reason == Reason::Grasped;
-        rec.sim_seconds = now(&ctx.clock) - t0;
-        trials += 1;
-        if rec.success {
-            grasped += 1;
-        }
-        ctx.event(
-            &id,
-            rec.attempts.len() as u32,
-            Stage::Done,
-            format!("{} after {} attempts ({})", rec.reason.name(), rec.attempts.len(), rec.message),
-        )
-        .await;
-        let path = ctx.cfg.result_dir.join(format!("{id}.json"));
-        if let Err(e) =
-            serde_json::to_string_pretty(&rec).map_err(anyhow::Error::from).and_then(|s| std::fs::write(&path, s).map_err(anyhow::Error::from))
-        {
-            n.log.error(format!("could not write {}: {e}", path.display()));
-        }
-        let totals = rec.stage_totals();
-        let msg = TrialResult {
-            header: n.header("base"),
-            trial_id: id.clone(),
-            success: rec.success,
-            reason: rec.reason.name().into(),
-            message: rec.message.clone(),
-            attempts: rec.attempts.len() as u32,
-            used_fallback: rec.used_fallback,
-            attempt_log: rec
-                .attempts
-                .iter()
-                .map(|a| TrialAttempt {
-                    attempt: a.attempt,
-                    pixel_source: a.pixel_source.clone(),
-                    outcome: a.outcome.clone(),
-                    message: a.message.clone(),
-                    position: PointMsg { x: a.position[0], y: a.position[1], z: a.position[2] },
-                    yaw: a.yaw,
-                    force_closed: a.force_closed,
-                    force_lifted: a.force_lifted,
-                })
-                .collect(),
-            stage_names: totals.iter().map(|s| s.0.clone()).collect(),
-            stage_seconds: totals.iter().map(|s| s.1).collect(),
-            sim_seconds: rec.sim_seconds,
-            grasp_source: rec.grasp_source.clone(),
-            tool: rec.tool.clone(),
-            object_height: rec.object_height,
-            object_height_sigma: rec.object_height_sigma,
-        };
-        let _ = result_pub.async_publish(msg).await;
+        });
     }
+    let (ctx, counts) = (&ctx, &counts);
+    let started = Mutex::new(0.0f64);
+    let started = &started;
+    pincer_common::action::serve(
+        &server,
+        &n.log,
+        |g: &TrialGoal| match g.grasp_source.as_str() {
+            "" | "grasp_point" | "tool_id" => Ok(()),
+            other => Err(format!("grasp_source must be grasp_point, tool_id or empty, got '{other}'")),
+        },
+        |goal: TrialGoal, fb| async move {
+            let number = {
+                let mut c = counts.lock().unwrap();
+                c.0 += 1;
+                c.0
+            };
+            let id = if goal.trial_id.is_empty() { format!("trial_{number:04}") } else { goal.trial_id.clone() };
+            let source = if goal.grasp_source.is_empty() { ctx.cfg.default_source.clone() } else { goal.grasp_source.clone() };
+            let attempts = if goal.max_attempts == 0 { ctx.cfg.max_attempts } else { goal.max_attempts };
+            let t0 = now(&ctx.clock);
+            *started.lock().unwrap() = t0;
+            *ctx.feedback.lock().unwrap() = Some(fb);
+            let mut rec = TrialRecord::new(&id, &source);
+            *ctx.snapshot.lock().unwrap() = Some(rec.clone());
+            let timeout = ctx.cfg.trial_timeout;
+            match ctx.clock.timeout(timeout, run_trial(ctx, &mut rec, &source, attempts)).await {
+                Some((reason, msg)) => (rec.reason, rec.message) = (reason, msg),
+                None => (rec.reason, rec.message) = (Reason::Timeout, format!("the trial took more than {timeout:.0} s of sim time")),
+            }
+            rec.sim_seconds = now(&ctx.clock) - t0;
+            if rec.reason == Reason::Grasped {
+                counts.lock().unwrap().1 += 1;
+            }
+            let r = finish(ctx, rec);
+            (r.success, r)
+        },
+        || async move {
+            let mut rec = ctx.snapshot.lock().unwrap().take().unwrap_or_else(|| TrialRecord::new("cancelled", ""));
+            ctx.event(&rec.trial_id, rec.attempts.len() as u32, Stage::Cancel, "stopping the arm, opening the gripper".into());
+            let stopped = safe_stop(ctx).await;
+            (rec.reason, rec.message) = (Reason::Cancelled, format!("cancelled by the client; {stopped}"));
+            rec.sim_seconds = now(&ctx.clock) - *started.lock().unwrap();
+            finish(ctx, rec)
+        },
+    )
+    .await;
     n.log.info("grasp_exec: shutting down");
     Ok(())
+}
+
+/// After a cancel: the motion and approach goals in flight are cancelled (the arm holds where it is), the
+/// gripper opens and the arm is waited for until it stands still. What was done, for the result message.
+async fn safe_stop(ctx: &Ctx) -> String {
+    let had_approach = ctx.approach.cancel_active();
+    let had_motion = ctx.motion.cancel();
+    let g = ctx.gripper(ctx.cfg.open_gap, 0.0).await;
+    let still = ctx
+        .wait_for(ctx.cfg.motion_timeout, {
+            let mut last: Option<Vec<f64>> = None;
+            let names = ctx.cam_chain.joint_names.clone();
+            let joints = ctx.joints.clone();
+            move |_| {
+                let q = joints.get(&names)?;
+                let steady = last.as_ref().is_some_and(|p| p.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-4));
+                last = Some(q);
+                steady.then_some(())
+            }
+        })
+        .await
+        .is_some();
+    format!(
+        "{}{}gripper {}, arm {}",
+        if had_approach { "approach cancelled, " } else { "" },
+        if had_motion { "motion cancelled, " } else { "" },
+        match g {
+            Some(g) if !g.moving => format!("open at {:.1} mm", g.position * 1000.0),
+            Some(_) => "still moving".into(),
+            None => "state unknown".into(),
+        },
+        if still { "still" } else { "still moving" }
+    )
+}
+
+/// The end of a trial: the done event, the record written to result_dir, and the action's result.
+fn finish(ctx: &Ctx, mut rec: TrialRecord) -> TrialResult {
+    rec.success = rec.reason == Reason::Grasped;
+    ctx.event(
+        &rec.trial_id,
+        rec.attempts.len() as u32,
+        Stage::Done,
+        format!("{} after {} attempts ({})", rec.reason.name(), rec.attempts.len(), rec.message),
+    );
+    *ctx.feedback.lock().unwrap() = None;
+    let path = ctx.cfg.result_dir.join(format!("{}.json", rec.trial_id));
+    if let Err(e) =
+        serde_json::to_string_pretty(&rec).map_err(anyhow::Error::from).and_then(|s| std::fs::write(&path, s).map_err(anyhow::Error::from))
+    {
+        ctx.log.error(format!("could not write {}: {e}", path.display()));
+    }
+    let totals = rec.stage_totals();
+    let mut r = TrialResult {
+        record_file: std::fs::canonicalize(&path).unwrap_or(path).display().to_string(),
+        stamp: ctx.clock.now(),
+        trial_id: rec.trial_id.clone(),
+        success: rec.success,
+        reason: rec.reason.name().into(),
+        message: rec.message.clone(),
+        attempts: rec.attempts.len() as u32,
+        used_fallback: rec.used_fallback,
+        attempt_log: rec
+            .attempts
+            .iter()
+            .map(|a| TrialAttempt {
+                attempt: a.attempt,
+                pixel_source: a.pixel_source.clone(),
+                outcome: a.outcome.clone(),
+                message: a.message.clone(),
+                position: PointMsg { x: a.position[0], y: a.position[1], z: a.position[2] },
+                yaw: a.yaw,
+                force_closed: a.force_closed,
+                force_lifted: a.force_lifted,
+            })
+            .collect(),
+        stage_names: totals.iter().map(|s| s.0.clone()).collect(),
+        stage_seconds: totals.iter().map(|s| s.1).collect(),
+        sim_seconds: rec.sim_seconds,
+        grasp_source: rec.grasp_source.clone(),
+        tool: rec.tool.clone(),
+        object_height: rec.object_height,
+        object_height_sigma: rec.object_height_sigma,
+    };
+    let cuts = pincer_common::action::fit_reply(&mut r, |r| {
+        let mut v: Vec<&mut String> = r.attempt_log.iter_mut().map(|a| &mut a.message).collect();
+        v.push(&mut r.message);
+        v
+    });
+    if cuts > 0 {
+        ctx.log
+            .info(format!("trial {}: result texts shortened ({cuts} cuts) to fit one datagram; the whole record is {}", r.trial_id, r.record_file));
+    }
+    r
 }
 
 /// Times stages into the record.
@@ -740,7 +784,8 @@ impl Stages {
     async fn enter(&mut self, ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, stage: Stage, msg: String) {
         self.close(ctx, rec);
         self.current = Some((stage, now(&ctx.clock)));
-        ctx.event(&rec.trial_id, attempt, stage, msg).await;
+        ctx.event(&rec.trial_id, attempt, stage, msg);
+        *ctx.snapshot.lock().unwrap() = Some(rec.clone());
     }
     fn close(&mut self, ctx: &Ctx, rec: &mut TrialRecord) {
         if let Some((s, t)) = self.current.take() {
@@ -800,12 +845,12 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
     let o = g0.pose.translation.vector;
     let view = look_down(Vector3::new(o.x, o.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
     let r = ctx.motion("right_hand_camera_optical", &view, false, 0.0, true).await;
-    if r.outcome != "reachable" {
+    if r.outcome != MotionResult::OUTCOME_REACHABLE {
         return (Reason::OutOfReach, format!("the camera cannot look down on the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message));
     }
     let grasp = look_down(Vector3::new(o.x, o.y, c.board_z + c.tcp_h), g0.yaw);
     let r = ctx.motion("right_gripper", &grasp, false, 0.0, true).await;
-    if r.outcome != "reachable" {
+    if r.outcome != MotionResult::OUTCOME_REACHABLE {
         return (Reason::OutOfReach, format!("the gripper cannot reach the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message));
     }
     // the object's height from a sideways camera move, then: can any grasp fit it at all (no margin)?
@@ -847,7 +892,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
             // object was last seen: the grasp turned the hand, and the policy's steps assume that view
             let v = look_down(Vector3::new(last_seen.x, last_seen.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
             let r = ctx.motion("right_hand_camera_optical", &v, false, 0.0, false).await;
-            if r.outcome != "reached" {
+            if r.outcome != MotionResult::OUTCOME_REACHED {
                 return (Reason::Timeout, format!("could not return to the approach view: {}", r.message));
             }
         }
@@ -855,9 +900,11 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
             return (Reason::Timeout, format!("no approach result within {:.0} s", c.approach_timeout));
         };
         match ar.outcome.as_str() {
-            "aligned" | "hover" | "budget" => {}
-            "lost" | "left_view" => return (Reason::NoObject, format!("approach {}: {}", ar.outcome, ar.message)),
-            "unreachable" => return (Reason::OutOfReach, format!("approach: {}", ar.message)),
+            ApproachResult::OUTCOME_ALIGNED | ApproachResult::OUTCOME_HOVER | ApproachResult::OUTCOME_BUDGET => {}
+            ApproachResult::OUTCOME_LOST | ApproachResult::OUTCOME_LEFT_VIEW => {
+                return (Reason::NoObject, format!("approach {}: {}", ar.outcome, ar.message))
+            }
+            ApproachResult::OUTCOME_UNREACHABLE => return (Reason::OutOfReach, format!("approach: {}", ar.message)),
             _ => return (Reason::Timeout, format!("approach {}: {}", ar.outcome, ar.message)),
         }
         let mut a = Attempt { attempt, ..Default::default() };
@@ -926,14 +973,14 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         let pre = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + pre_h), yaw);
         let down = look_down(target.position, yaw);
         let r = ctx.motion("right_gripper", &pre, false, 0.0, false).await;
-        if r.outcome != "reached" {
-            let o = if r.outcome == "unreachable" { "unreachable" } else { "timeout" };
+        if r.outcome != MotionResult::OUTCOME_REACHED {
+            let o = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { "unreachable" } else { "timeout" };
             fail_attempt(ctx, rec, st, a, o, format!("pre-grasp: {}", r.message), None).await;
             continue;
         }
         let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
-        if r.outcome != "reached" {
-            let o = if r.outcome == "unreachable" { "unreachable" } else { "timeout" };
+        if r.outcome != MotionResult::OUTCOME_REACHED {
+            let o = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { "unreachable" } else { "timeout" };
             fail_attempt(ctx, rec, st, a, o, format!("descent: {}", r.message), Some(&pre)).await;
             continue;
         }
@@ -950,7 +997,7 @@ async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts
         st.enter(ctx, rec, attempt, Stage::Lift, format!("{:.1} N", gs.force)).await;
         let up = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + lift_h), yaw);
         let r = ctx.motion("right_gripper", &up, true, c.descend_speed, false).await;
-        if r.outcome != "reached" {
+        if r.outcome != MotionResult::OUTCOME_REACHED {
             // a grip that keeps the hand from rising is not a grasp (a finger pressing the object down)
             fail_attempt(ctx, rec, st, a, "lift_blocked", format!("lift: {} ({})", r.outcome, r.message), Some(&pre)).await;
             continue;

@@ -15,23 +15,27 @@ pub enum Stage {
     Recheck,
     Release,
     Servo,
+    Cancel,
     Done,
 }
 
 impl Stage {
+    /// The Trial feedback's STAGE_* constant of this stage.
     pub fn name(self) -> &'static str {
+        use pincer_common::msg::pincer::TrialFeedback as F;
         match self {
-            Stage::CheckReach => "check_reach",
-            Stage::Approach => "approach",
-            Stage::Observe => "observe",
-            Stage::Retrack => "retrack",
-            Stage::Descend => "descend",
-            Stage::Close => "close",
-            Stage::Lift => "lift",
-            Stage::Recheck => "recheck",
-            Stage::Release => "release",
-            Stage::Servo => "servo",
-            Stage::Done => "done",
+            Stage::CheckReach => F::STAGE_CHECK_REACH,
+            Stage::Approach => F::STAGE_APPROACH,
+            Stage::Observe => F::STAGE_OBSERVE,
+            Stage::Retrack => F::STAGE_RETRACK,
+            Stage::Descend => F::STAGE_DESCEND,
+            Stage::Close => F::STAGE_CLOSE,
+            Stage::Lift => F::STAGE_LIFT,
+            Stage::Recheck => F::STAGE_RECHECK,
+            Stage::Release => F::STAGE_RELEASE,
+            Stage::Servo => F::STAGE_SERVO,
+            Stage::Cancel => F::STAGE_CANCEL,
+            Stage::Done => F::STAGE_DONE,
         }
     }
 }
@@ -46,6 +50,7 @@ pub enum Reason {
     OutOfReach,
     AttemptsExhausted,
     Timeout,
+    Cancelled,
     Error,
 }
 
@@ -60,6 +65,7 @@ impl Reason {
             Reason::OutOfReach => R::REASON_OUT_OF_REACH,
             Reason::AttemptsExhausted => R::REASON_ATTEMPTS_EXHAUSTED,
             Reason::Timeout => R::REASON_TIMEOUT,
+            Reason::Cancelled => R::REASON_CANCELLED,
             Reason::Error => R::REASON_ERROR,
         }
     }
@@ -174,5 +180,15 @@ mod tests {
         r.reason = Reason::OutOfReach;
         let j = serde_json::to_string(&r).unwrap();
         assert!(j.contains("\"reason\":\"out_of_reach\""), "{j}");
+    }
+
+    #[test]
+    fn stage_and_reason_names_are_the_action_constants_and_serde_agrees() {
+        for s in [Stage::CheckReach, Stage::Approach, Stage::Retrack, Stage::Cancel, Stage::Done] {
+            assert_eq!(serde_json::to_value(s).unwrap(), serde_json::Value::String(s.name().into()));
+        }
+        for r in [Reason::Grasped, Reason::NoGrasp, Reason::AttemptsExhausted, Reason::Cancelled, Reason::Error] {
+            assert_eq!(serde_json::to_value(r).unwrap(), serde_json::Value::String(r.name().into()));
+        }
     }
 }

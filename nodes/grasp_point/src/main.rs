@@ -101,7 +101,7 @@ async fn run(cli: Cli) -> Result<()> {
             consensus_k: consensus_k as u32,
             candidates: vec![],
         };
-        let has_object = matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3;
+        let has_object = obs.sees_object() && obs.contour.len() >= 3;
         if has_object {
             let t0 = std::time::Instant::now();
             let res = to_mat(&img).map_err(|e| anyhow::anyhow!("{e}")).and_then(|bgr| {

@@ -1,20 +1,21 @@
-//! motion: Cartesian goals (/pincer/motion/goal, pincer_msgs/MotionGoal) to joint trajectories. Each goal is
+//! motion: Cartesian goals (action /pincer/motion, pincer_msgs/action/Motion) to joint trajectories. Each goal is
 //! planned on the URDF chain (IK with joint limits; a straight line of the tip or one joint-space move), sent
 //! as one JointTrajectory, and answered with one MotionResult: reached, reachable (check_only), unreachable
 //! (refused with the reason, nothing sent) or failed (the arm did not arrive within the plan's duration plus
-//! `arrive_timeout_s` of sim time). Goals run one at a time in arrival order.
+//! `arrive_timeout_s` of sim time), or cancelled (the arm holds where it is). One goal at a time: a goal
+//! while one runs is rejected.
 use anyhow::{anyhow, Result};
 use clap::Parser;
-use futures::StreamExt;
 use motion::{plan_joint, plan_line, Chain, IkOptions, PlanOptions};
+use pincer_common::action::FeedbackTx;
 use pincer_common::kinematics::Robot;
-use pincer_common::msg::pincer::{MotionGoal, MotionResult};
+use pincer_common::msg::pincer::{Motion, MotionFeedback, MotionGoal, MotionResult};
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Duration, JointTrajectory, JointTrajectoryPoint};
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
 use pincer_common::tf::pose_to_iso;
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
@@ -27,11 +28,6 @@ struct Cli {
 
 fn main() {
     pincer_common::ros::run_node("motion", run(Cli::parse()));
-}
-
-#[derive(Default)]
-struct Shared {
-    goals: VecDeque<MotionGoal>,
 }
 
 async fn run(cli: Cli) -> Result<()> {
@@ -48,8 +44,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("orientation_tol_rad", P::Double(3e-3)),
         ("arrive_tol_rad", P::Double(3e-3)),
         ("arrive_timeout_s", P::Double(3.0)),
-        ("goal_topic", P::String("/pincer/motion/goal".into())),
-        ("result_topic", P::String("/pincer/motion/result".into())),
+        ("action_name", P::String("/pincer/motion".into())),
         ("joint_states_topic", P::String("/robot/joint_states".into())),
         ("joint_command_topic", P::String("/robot/limb/right/joint_command".into())),
     ];
@@ -74,120 +69,194 @@ async fn run(cli: Cli) -> Result<()> {
         ik: IkOptions { position_tol: p.f64("position_tol_m"), orientation_tol: p.f64("orientation_tol_rad"), ..IkOptions::default() },
     };
     let (arrive_tol, arrive_timeout) = (p.f64("arrive_tol_rad"), p.f64("arrive_timeout_s"));
-    let shared = Arc::new(Mutex::new(Shared::default()));
     let joints = JointCache::subscribe(&mut n, &p.string("joint_states_topic"))?;
-    let goal_sub = n.subscribe::<MotionGoal>(&p.string("goal_topic"), MotionGoal::TYPE, &qos::reliable(20))?;
     let traj_pub = n.publisher::<JointTrajectory>(&p.string("joint_command_topic"), JointTrajectory::TYPE, &qos::reliable(10))?;
-    let result_pub = n.publisher::<MotionResult>(&p.string("result_topic"), MotionResult::TYPE, &qos::reliable(20))?;
+    let action = p.string("action_name");
+    let server = n.action_server::<MotionGoal, MotionResult, MotionFeedback>(&action, (Motion::PACKAGE, Motion::NAME))?;
     let diag = diagnostics_publisher(&mut n)?;
+    let counts = Arc::new(Mutex::new(Counts::default()));
     {
-        let s = shared.clone();
+        let (counts, clock) = (counts.clone(), n.clock.clone());
         tokio::spawn(async move {
-            let st = goal_sub.async_stream();
-            futures::pin_mut!(st);
-            while let Some(m) = st.next().await {
-                if let Ok((m, _)) = m {
-                    s.lock().unwrap().goals.push_back(m);
-                }
+            let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
+            loop {
+                tick.tick().await;
+                let c = *counts.lock().unwrap();
+                let st = diag_status(
+                    DiagnosticStatus::OK,
+                    "motion",
+                    &format!("{} goals: {} refused, {} failed, {} cancelled", c.done, c.refused, c.failed, c.cancelled),
+                    &[
+                        ("goals", c.done.to_string()),
+                        ("refused", c.refused.to_string()),
+                        ("failed", c.failed.to_string()),
+                        ("cancelled", c.cancelled.to_string()),
+                    ],
+                );
+                let header = pincer_common::msg::Header { stamp: clock.now(), frame_id: String::new() };
+                let _ = diag.async_publish(DiagnosticArray { header, status: vec![st] }).await;
             }
         });
     }
-    n.log.info(format!("motion up: goals on {}, tips {:?}", p.string("goal_topic"), chains.keys().collect::<Vec<_>>()));
-    let (mut done, mut refused, mut failed) = (0u64, 0u64, 0u64);
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
-    let now = |c: &pincer_common::ros::SimClock| c.now().to_sec();
-    loop {
-        let goal = tokio::select! {
-            _ = pincer_common::ros::shutdown_signal() => break,
-            _ = tick.tick() => {
-                let st = diag_status(DiagnosticStatus::OK, "motion", &format!("{done} goals: {refused} refused, {failed} failed"),
-                                     &[("goals", done.to_string()), ("refused", refused.to_string()), ("failed", failed.to_string())]);
-                let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![st] }).await;
-                continue
+    n.log.info(format!("motion up: action {action}, tips {:?}", chains.keys().collect::<Vec<_>>()));
+    let mover = Mover { chains, default_tip, base, opts, arrive_tol, arrive_timeout, joints, traj_pub, clock: n.clock.clone(), log: n.log.clone() };
+    let (m, c) = (&mover, &counts);
+    pincer_common::action::serve(
+        &server,
+        &n.log,
+        |_| Ok(()),
+        |goal, fb| async move {
+            let mut res = m.execute(&goal, &fb).await;
+            pincer_common::action::fit_reply(&mut res, |r| vec![&mut r.message]);
+            let mut k = c.lock().unwrap();
+            k.done += 1;
+            match res.outcome.as_str() {
+                MotionResult::OUTCOME_UNREACHABLE => k.refused += 1,
+                MotionResult::OUTCOME_FAILED => k.failed += 1,
+                _ => {}
             }
-            _ = tokio::time::sleep(std::time::Duration::from_millis(5)) => {
-                let g = shared.lock().unwrap().goals.pop_front();
-                match g { Some(g) => g, None => continue }
+            let ok = matches!(res.outcome.as_str(), MotionResult::OUTCOME_REACHED | MotionResult::OUTCOME_REACHABLE);
+            if !ok {
+                m.log.warn(format!("motion goal: {} ({})", res.outcome, res.message));
             }
-        };
-        done += 1;
-        let mut res = MotionResult { id: goal.id, ..Default::default() };
-        let tip = if goal.tip.is_empty() { default_tip.clone() } else { goal.tip.clone() };
-        let q0: Option<Vec<f64>> = chains.get(&tip).and_then(|c| joints.get(&c.joint_names));
-        let outcome: Result<motion::Plan, String> = match (chains.get(&tip), q0) {
+            (ok, res)
+        },
+        || async move {
+            c.lock().unwrap().cancelled += 1;
+            m.hold().await
+        },
+    )
+    .await;
+    n.log.info("motion: shutting down");
+    Ok(())
+}
+
+#[derive(Default, Clone, Copy)]
+struct Counts {
+    done: u64,
+    refused: u64,
+    failed: u64,
+    cancelled: u64,
+}
+
+struct Mover {
+    chains: HashMap<String, Chain>,
+    default_tip: String,
+    base: String,
+    opts: PlanOptions,
+    arrive_tol: f64,
+    arrive_timeout: f64,
+    joints: JointCache,
+    traj_pub: ros2_client::Publisher<JointTrajectory>,
+    clock: SimClock,
+    log: pincer_common::ros::Logger,
+}
+
+fn finite_pose(p: &pincer_common::msg::Pose) -> bool {
+    let (t, q) = (&p.position, &p.orientation);
+    let all = [t.x, t.y, t.z, q.x, q.y, q.z, q.w];
+    all.iter().all(|v| v.is_finite()) && (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt() > 0.5
+}
+
+impl Mover {
+    fn header(&self) -> pincer_common::msg::Header {
+        pincer_common::msg::Header { stamp: self.clock.now(), frame_id: self.base.clone() }
+    }
+
+    /// Plans and (unless check_only) runs one goal; feedback while the arm moves.
+    async fn execute(&self, goal: &MotionGoal, fb: &FeedbackTx<MotionFeedback>) -> MotionResult {
+        let mut res = MotionResult::default();
+        let tip = if goal.tip.is_empty() { self.default_tip.clone() } else { goal.tip.clone() };
+        let q0: Option<Vec<f64>> = self.chains.get(&tip).and_then(|c| self.joints.get(&c.joint_names));
+        let outcome: Result<motion::Plan, String> = match (self.chains.get(&tip), q0) {
             (None, _) => Err(format!("unknown tip '{tip}' (right_gripper or right_hand_camera_optical)")),
             (_, None) => Err("no joint states yet".into()),
-            (_, _) if !goal.header.frame_id.is_empty() && goal.header.frame_id != base => {
-                Err(format!("goal frame '{}' is not '{base}'", goal.header.frame_id))
-            }
+            _ if !goal.frame_id.is_empty() && goal.frame_id != self.base => Err(format!("goal frame '{}' is not '{}'", goal.frame_id, self.base)),
+            _ if !finite_pose(&goal.pose) => Err("the pose has a NaN or infinite value, or a zero quaternion".into()),
+            _ if !(goal.max_speed.is_finite() && goal.max_speed >= 0.0) => Err(format!("max_speed {} is not a finite value >= 0", goal.max_speed)),
             (Some(c), Some(q0)) => {
                 let target = pose_to_iso(&goal.pose);
-                let mut o = opts.clone();
+                let mut o = self.opts.clone();
                 if goal.max_speed > 0.0 {
-                    o.max_tip_speed = goal.max_speed.min(opts.max_tip_speed * 4.0);
+                    o.max_tip_speed = goal.max_speed.min(self.opts.max_tip_speed * 4.0);
                 }
                 let r = if goal.straight_line { plan_line(c, &q0, &target, &o) } else { plan_joint(c, &q0, &target, &o) };
                 r.map_err(|e| e.to_string())
             }
         };
-        match outcome {
+        let plan = match outcome {
             Err(msg) => {
-                refused += 1;
-                res.outcome = "unreachable".into();
+                res.outcome = MotionResult::OUTCOME_UNREACHABLE.into();
                 res.message = msg;
+                return res;
             }
-            Ok(plan) if goal.check_only => {
-                res.outcome = "reachable".into();
-                res.waypoints = plan.joints.len() as u32;
-                res.duration = plan.duration();
+            Ok(plan) => plan,
+        };
+        res.waypoints = plan.joints.len() as u32;
+        res.duration = plan.duration();
+        if goal.check_only {
+            res.outcome = MotionResult::OUTCOME_REACHABLE.into();
+            return res;
+        }
+        let chain = &self.chains[&tip];
+        let points = plan
+            .joints
+            .iter()
+            .zip(&plan.times)
+            .skip(1)
+            .map(|(q, t)| JointTrajectoryPoint { positions: q.clone(), time_from_start: Duration::from_sec(*t), ..Default::default() })
+            .collect();
+        let msg = JointTrajectory { header: self.header(), joint_names: chain.joint_names.clone(), points };
+        if self.traj_pub.async_publish(msg).await.is_err() {
+            res.outcome = MotionResult::OUTCOME_FAILED.into();
+            res.message = "could not publish the trajectory".into();
+            return res;
+        }
+        let goal_q = plan.target().to_vec();
+        let t0 = self.clock.now().to_sec();
+        let deadline = t0 + plan.duration() + self.arrive_timeout;
+        let mut last_fb = t0;
+        loop {
+            let stalled = self.clock.timeout(0.01, std::future::pending::<()>());
+            let before = std::time::Instant::now();
+            stalled.await;
+            let q = self.joints.get(&chain.joint_names);
+            let t = self.clock.now().to_sec();
+            if t - last_fb >= 0.1 {
+                last_fb = t;
+                let _ = fb.send(MotionFeedback { elapsed: t - t0, progress: ((t - t0) / plan.duration().max(1e-6)).min(1.0) });
             }
-            Ok(plan) => {
-                let chain = &chains[&tip];
-                let points = plan
-                    .joints
-                    .iter()
-                    .zip(&plan.times)
-                    .skip(1)
-                    .map(|(q, t)| JointTrajectoryPoint { positions: q.clone(), time_from_start: Duration::from_sec(*t), ..Default::default() })
-                    .collect();
-                let msg = JointTrajectory { header: n.header(&base), joint_names: chain.joint_names.clone(), points };
-                res.waypoints = plan.joints.len() as u32;
-                res.duration = plan.duration();
-                if traj_pub.async_publish(msg).await.is_err() {
-                    res.outcome = "failed".into();
-                    res.message = "could not publish the trajectory".into();
-                } else {
-                    let goal_q = plan.target().to_vec();
-                    let t0 = now(&n.clock);
-                    let deadline = t0 + plan.duration() + arrive_timeout;
-                    loop {
-                        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
-                        let q = joints.get(&chain.joint_names);
-                        let t = now(&n.clock);
-                        if let Some(q) = q {
-                            if t - t0 >= plan.duration() && q.iter().zip(&goal_q).all(|(a, b)| (a - b).abs() < arrive_tol) {
-                                res.outcome = "reached".into();
-                                res.position_error = (chain.fk(&q).translation.vector - pose_to_iso(&goal.pose).translation.vector).norm();
-                                res.message = format!("{} waypoints in {:.2} s", plan.joints.len(), t - t0);
-                                break;
-                            }
-                        }
-                        if t > deadline {
-                            failed += 1;
-                            res.outcome = "failed".into();
-                            res.message = format!("the arm did not arrive within {:.1} s of sim time", plan.duration() + arrive_timeout);
-                            break;
-                        }
-                    }
+            if let Some(q) = q {
+                if t - t0 >= plan.duration() && q.iter().zip(&goal_q).all(|(a, b)| (a - b).abs() < self.arrive_tol) {
+                    res.outcome = MotionResult::OUTCOME_REACHED.into();
+                    res.position_error = (chain.fk(&q).translation.vector - pose_to_iso(&goal.pose).translation.vector).norm();
+                    res.message = format!("{} waypoints in {:.2} s", plan.joints.len(), t - t0);
+                    return res;
                 }
             }
+            if t > deadline || before.elapsed().as_secs_f64() >= pincer_common::ros::CLOCK_STALL_S {
+                res.outcome = MotionResult::OUTCOME_FAILED.into();
+                res.message = format!("the arm did not arrive within {:.1} s of sim time", plan.duration() + self.arrive_timeout);
+                return res;
+            }
         }
-        if res.outcome != "reached" && res.outcome != "reachable" {
-            n.log.warn(format!("motion goal {}: {} ({})", res.id, res.outcome, res.message));
-        }
-        res.header = n.header(&base);
-        let _ = result_pub.async_publish(res).await;
     }
-    n.log.info("motion: shutting down");
-    Ok(())
+
+    /// Stops the arm where it is (a one-point trajectory at the measured joints) after a cancel.
+    async fn hold(&self) -> MotionResult {
+        let chain = &self.chains[&self.default_tip];
+        let mut res = MotionResult { outcome: MotionResult::OUTCOME_CANCELLED.into(), ..Default::default() };
+        match self.joints.get(&chain.joint_names) {
+            Some(q) => {
+                let point = JointTrajectoryPoint { positions: q, time_from_start: Duration::from_sec(0.05), ..Default::default() };
+                let msg = JointTrajectory { header: self.header(), joint_names: chain.joint_names.clone(), points: vec![point] };
+                res.message = match self.traj_pub.async_publish(msg).await {
+                    Ok(()) => "cancelled: the arm holds where it was".into(),
+                    Err(e) => format!("cancelled, but the hold trajectory could not be sent: {e:?}"),
+                };
+            }
+            None => res.message = "cancelled, but no joint states to hold".into(),
+        }
+        res
+    }
 }

@@ -211,7 +211,7 @@ async fn run(cli: Cli) -> Result<()> {
                     MarkerAxes { id: m.id, position: iso.translation.vector, rotation: iso.rotation, side: m.side }
                 })
                 .collect();
-            let has_object = matches!(obs.status, 0 | 3 | 4) && obs.area_px > 0.0;
+            let has_object = obs.sees_object() && obs.area_px > 0.0;
             if has_object {
                 // the grasp pixel: grasp_point's (the consensus of its best candidates) when asked for and there is one, else the centroid
                 let best = cands.as_ref().filter(|c| !c.candidates.is_empty()).map(|c| ((c.grasp_u, c.grasp_v), c.classifier.clone()));

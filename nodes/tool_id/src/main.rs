@@ -88,7 +88,7 @@ async fn run(cli: Cli) -> Result<()> {
             tool_names: TOOLS.iter().map(|s| s.to_string()).collect(),
             ..Default::default()
         };
-        if matches!(obs.status, 0 | 3 | 4) && obs.contour.len() >= 3 {
+        if obs.sees_object() && obs.contour.len() >= 3 {
             let res = to_mat(&img).map_err(|e| anyhow::anyhow!("{e}")).and_then(|bgr| {
                 let contour: Vec<(i32, i32)> = obs.contour.iter().map(|q| (q.x.round() as i32, q.y.round() as i32)).collect();
                 let filled = mask_from_contour(bgr.cols(), bgr.rows(), &contour)?;

@@ -1,0 +1,475 @@
+#!/usr/bin/env python3
+"""ROS 2 inspection on rclpy for machines without the `ros2` command (ros2cli cannot be installed from
+the wheels this setup uses). Verbs and output follow ros2cli; messages are YAML.
+
+  launch_scripts/ros2 topic list [-t] | info TOPIC | echo TOPIC [--once|-n N] | hz TOPIC [-w S]
+                      | pub TOPIC TYPE YAML [--once|-t TIMES] [-r HZ]
+  launch_scripts/ros2 node list | info NODE
+  launch_scripts/ros2 param list NODE | get NODE NAME | set NODE NAME VALUE | dump NODE
+  launch_scripts/ros2 service list [-t] | call SERVICE TYPE [YAML]
+  launch_scripts/ros2 action list [-t] | info ACTION | send_goal ACTION TYPE [YAML] [--feedback]
+  launch_scripts/ros2 bag ...                  (hands over to pincer_bag: record, info, play, reindex)
+
+TYPE is like pincer_msgs/action/Trial or geometry_msgs/msg/Pose2D; YAML is a flow mapping of the fields,
+e.g. "{trial_id: t1, grasp_source: tool_id}". Uses the environment's ROS_DOMAIN_ID. Exit status 1 (with
+the reason on stderr) when a name is not found, a goal is rejected, or nothing answers in time.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import time
+
+import yaml
+
+OWN_PREFIX = "pincer_ros2_"
+
+
+class CliError(Exception):
+    pass
+
+
+def interface(type_name: str):
+    """The Python class of `pkg/kind/Name` (kind msg, srv or action); `pkg/Name` means a message."""
+    parts = type_name.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3:
+        raise CliError(f"'{type_name}' is not a type name like pkg/msg/Name")
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
+    except (ImportError, AttributeError):
+        raise CliError(f"unknown type {type_name}")
+
+
+def to_plain(msg):
+    """A message as plain Python values (dicts, lists, numbers, strings), field order kept."""
+    if hasattr(msg, "get_fields_and_field_types"):
+        return {f: to_plain(getattr(msg, f)) for f in msg.get_fields_and_field_types()}
+    if isinstance(msg, (bytes, bytearray)):
+        return list(msg)
+    if hasattr(msg, "tolist"):
+        return msg.tolist()
+    if isinstance(msg, (list, tuple)):
+        return [to_plain(x) for x in msg]
+    return msg
+
+
+def to_yaml(msg, max_items=64):
+    """YAML like ros2cli's echo (arrays longer than `max_items` shortened, as with --truncate-length)."""
+    def cut(v):
+        if isinstance(v, dict):
+            return {k: cut(x) for k, x in v.items()}
+        if isinstance(v, list):
+            if max_items and len(v) > max_items:
+                return [cut(x) for x in v[:max_items]] + ["..."]
+            return [cut(x) for x in v]
+        return v
+    return yaml.safe_dump(cut(to_plain(msg)), sort_keys=False, default_flow_style=False, allow_unicode=True).rstrip()
+
+
+def fill(msg, values, path=""):
+    """Sets the fields of `msg` from a mapping (nested messages from nested mappings); unknown names and
+    values of the wrong kind are errors that name the field."""
+    if values is None:
+        return msg
+    if not isinstance(values, dict):
+        raise CliError(f"{path or 'the message'}: expected a mapping of fields, got {values!r}")
+    fields = msg.get_fields_and_field_types()
+    for k, v in values.items():
+        where = f"{path}.{k}" if path else k
+        if k not in fields:
+            raise CliError(f"unknown field '{where}' (fields: {', '.join(fields)})")
+        cur = getattr(msg, k)
+        try:
+            if hasattr(cur, "get_fields_and_field_types"):
+                fill(cur, v, where)
+            elif isinstance(v, list) and fields[k].startswith("sequence<") and "/" in fields[k]:
+                inner = fields[k][len("sequence<"):].rstrip(">").split(",")[0]
+                pkg, name = inner.split("/")
+                cls = interface(f"{pkg}/msg/{name}")
+                setattr(msg, k, [fill(cls(), x, f"{where}[{i}]") for i, x in enumerate(v)])
+            elif isinstance(cur, float) and isinstance(v, int):
+                setattr(msg, k, float(v))
+            else:
+                setattr(msg, k, v)
+        except (TypeError, ValueError, AssertionError) as e:
+            raise CliError(f"field '{where}' ({fields[k]}): {e}")
+    return msg
+
+
+def parse_yaml(text):
+    try:
+        return yaml.safe_load(text) if text else {}
+    except yaml.YAMLError as e:
+        raise CliError(f"not valid YAML: {e}")
+
+
+class Cli:
+    def __init__(self, discovery: float):
+        import rclpy
+        self.rclpy = rclpy
+        rclpy.init()
+        self.node = rclpy.create_node(f"{OWN_PREFIX}{os.getpid()}")
+        self.spin(discovery)
+
+    def spin(self, seconds, until=None):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < seconds:
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+            if until is not None and until():
+                return True
+        return False
+
+    def close(self):
+        self.node.destroy_node()
+        if self.rclpy.ok():
+            self.rclpy.shutdown()
+
+    # --- graph ---------------------------------------------------------------------------------
+    def nodes(self):
+        return sorted(f"{ns.rstrip('/')}/{n}" for n, ns in self.node.get_node_names_and_namespaces() if not n.startswith(OWN_PREFIX))
+
+    def find_node(self, name):
+        full = name if name.startswith("/") else f"/{name}"
+        if full not in self.nodes():
+            raise CliError(f"node {full} not found (see: node list)")
+        return full
+
+    def topics(self):
+        return dict(self.node.get_topic_names_and_types())
+
+    def services(self):
+        return dict(self.node.get_service_names_and_types())
+
+    def actions(self):
+        from rclpy.action import get_action_names_and_types
+        return dict(get_action_names_and_types(self.node))
+
+    def call(self, srv_type, name, request, timeout=10.0):
+        cli = self.node.create_client(srv_type, name)
+        try:
+            if not cli.wait_for_service(timeout_sec=timeout):
+                raise CliError(f"service {name} is not available")
+            fut = cli.call_async(request)
+            if not self.spin(timeout, fut.done):
+                raise CliError(f"no response from {name} within {timeout:.0f} s")
+            return fut.result()
+        finally:
+            self.node.destroy_client(cli)
+
+
+# --- verbs -------------------------------------------------------------------------------------
+def topic_verb(c: Cli, a):
+    topics = c.topics()
+    if a.verb == "list":
+        for t in sorted(topics):
+            print(f"{t} [{', '.join(topics[t])}]" if a.show_types else t)
+        return 0
+    if a.verb == "pub":
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        cls = interface(a.type)
+        msg = fill(cls(), parse_yaml(a.values))
+        pub = c.node.create_publisher(cls, a.topic, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        times = 1 if a.once else a.times
+        # wait for the subscribers already there to match, so a single message is not lost
+        c.spin(5.0, lambda: pub.get_subscription_count() > 0)
+        sent = 0
+        print(f"publisher: beginning loop\npublishing #1: {type(msg).__name__}")
+        while times == 0 or sent < times:
+            pub.publish(msg)
+            sent += 1
+            if times and sent >= times:
+                break
+            c.spin(1.0 / a.rate)
+        c.spin(0.5)  # let reliable delivery finish
+        return 0
+    if a.topic not in topics:
+        raise CliError(f"topic {a.topic} not found (see: topic list)")
+    ty = topics[a.topic][0]
+    if a.verb == "info":
+        print(f"Type: {ty}")
+        for label, infos in (("Publisher", c.node.get_publishers_info_by_topic(a.topic)),
+                             ("Subscription", c.node.get_subscriptions_info_by_topic(a.topic))):
+            infos = [i for i in infos if not i.node_name.startswith(OWN_PREFIX)]
+            print(f"{label} count: {len(infos)}")
+            for i in infos:
+                q = i.qos_profile
+                print(f"  Node name: {i.node_name}\n  Node namespace: {i.node_namespace}\n  Reliability: {q.reliability.name}\n"
+                      f"  Durability: {q.durability.name}")
+        return 0
+    from rclpy.qos import qos_profile_sensor_data
+    got = []
+    c.node.create_subscription(interface(ty), a.topic, lambda m: got.append((time.monotonic(), m)), qos_profile_sensor_data)
+    if a.verb == "echo":
+        want = 1 if a.once else a.n
+        shown, last = 0, time.monotonic()
+        while True:
+            c.spin(0.1)
+            while got:
+                last = time.monotonic()
+                print(to_yaml(got.pop(0)[1], a.truncate) + "\n---", flush=True)
+                shown += 1
+                if want and shown >= want:
+                    return 0
+            if time.monotonic() - last > a.timeout:
+                raise CliError(f"no message on {a.topic} for {a.timeout:.0f} s")
+    if a.verb == "hz":
+        c.spin(a.window)
+        if len(got) < 2:
+            raise CliError(f"{a.topic}: {len(got)} messages in {a.window:.1f} s")
+        span = got[-1][0] - got[0][0]
+        print(f"average rate: {(len(got) - 1) / span:.3f}\n\tmessages: {len(got)} over {span:.2f} s")
+        return 0
+
+
+def node_verb(c: Cli, a):
+    if a.verb == "list":
+        print("\n".join(c.nodes()))
+        return 0
+    full = c.find_node(a.node)
+    ns, name = full.rsplit("/", 1)
+    ns = ns or "/"
+    print(full)
+    for label, items in (("Subscribers", c.node.get_subscriber_names_and_types_by_node(name, ns)),
+                         ("Publishers", c.node.get_publisher_names_and_types_by_node(name, ns)),
+                         ("Service Servers", c.node.get_service_names_and_types_by_node(name, ns))):
+        print(f"  {label}:")
+        for t, types in sorted(items):
+            print(f"    {t}: {', '.join(types)}")
+    from rclpy.action.graph import get_action_server_names_and_types_by_node, get_action_client_names_and_types_by_node
+    for label, fn in (("Action Servers", get_action_server_names_and_types_by_node), ("Action Clients", get_action_client_names_and_types_by_node)):
+        print(f"  {label}:")
+        for t, types in sorted(fn(c.node, name, ns)):
+            print(f"    {t}: {', '.join(types)}")
+    return 0
+
+
+def param_value(v):
+    """rcl_interfaces ParameterValue -> Python value."""
+    from rcl_interfaces.msg import ParameterType as T
+    return {T.PARAMETER_BOOL: lambda: v.bool_value, T.PARAMETER_INTEGER: lambda: v.integer_value,
+            T.PARAMETER_DOUBLE: lambda: v.double_value, T.PARAMETER_STRING: lambda: v.string_value,
+            T.PARAMETER_BYTE_ARRAY: lambda: list(v.byte_array_value), T.PARAMETER_BOOL_ARRAY: lambda: list(v.bool_array_value),
+            T.PARAMETER_INTEGER_ARRAY: lambda: list(v.integer_array_value), T.PARAMETER_DOUBLE_ARRAY: lambda: list(v.double_array_value),
+            T.PARAMETER_STRING_ARRAY: lambda: list(v.string_array_value)}.get(v.type, lambda: None)()
+
+
+def to_param_value(x):
+    from rcl_interfaces.msg import ParameterType as T, ParameterValue
+    v = ParameterValue()
+    if isinstance(x, bool):
+        v.type, v.bool_value = T.PARAMETER_BOOL, x
+    elif isinstance(x, int):
+        v.type, v.integer_value = T.PARAMETER_INTEGER, x
+    elif isinstance(x, float):
+        v.type, v.double_value = T.PARAMETER_DOUBLE, x
+    elif isinstance(x, str):
+        v.type, v.string_value = T.PARAMETER_STRING, x
+    elif isinstance(x, list) and all(isinstance(i, bool) for i in x) and x:
+        v.type, v.bool_array_value = T.PARAMETER_BOOL_ARRAY, x
+    elif isinstance(x, list) and all(isinstance(i, int) and not isinstance(i, bool) for i in x) and x:
+        v.type, v.integer_array_value = T.PARAMETER_INTEGER_ARRAY, x
+    elif isinstance(x, list) and all(isinstance(i, (int, float)) for i in x) and x:
+        v.type, v.double_array_value = T.PARAMETER_DOUBLE_ARRAY, [float(i) for i in x]
+    elif isinstance(x, list) and all(isinstance(i, str) for i in x):
+        v.type, v.string_array_value = T.PARAMETER_STRING_ARRAY, x
+    else:
+        raise CliError(f"cannot make a parameter value of {x!r}")
+    return v
+
+
+def param_verb(c: Cli, a):
+    from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+    from rcl_interfaces.msg import Parameter
+    full = c.find_node(a.node)
+    try:
+        names = sorted(c.call(ListParameters, f"{full}/list_parameters", ListParameters.Request()).result.names)
+    except CliError as e:
+        raise CliError(f"{e}: a Rust node's reply larger than one datagram (about 1.2 kB of parameter names) does not "
+                       "reach rclpy (docs/graph.md, 'Action results'); `param get NODE NAME` still works")
+    if a.verb == "list":
+        print(f"{full}:")
+        for n in names:
+            print(f"  {n}")
+        return 0
+    if a.verb in ("get", "dump"):
+        want = [a.name] if a.verb == "get" else names
+        if a.verb == "get" and a.name not in names:
+            raise CliError(f"parameter '{a.name}' not declared on {full}")
+        # a few at a time: a reply over one datagram would not arrive (docs/graph.md, "Action results")
+        got = {}
+        for i in range(0, len(want), 8):
+            chunk = want[i:i + 8]
+            values = c.call(GetParameters, f"{full}/get_parameters", GetParameters.Request(names=chunk)).values
+            got.update({n: param_value(v) for n, v in zip(chunk, values)})
+        if a.verb == "get":
+            v = got[a.name]
+            kind = {bool: "Boolean", int: "Integer", float: "Double", str: "String", list: "Array"}.get(type(v), "")
+            print(f"{kind} value is: {v}")
+        else:
+            print(yaml.safe_dump({full: {"ros__parameters": got}}, sort_keys=False).rstrip())
+        return 0
+    if a.verb == "set":
+        value = parse_yaml(a.value)
+        if isinstance(value, str):
+            try:
+                value = float(value)  # YAML 1.1 reads 1.0e9 (no sign in the exponent) as a string; ros2cli does not
+            except ValueError:
+                pass
+        req = SetParameters.Request(parameters=[Parameter(name=a.name, value=to_param_value(value))])
+        r = c.call(SetParameters, f"{full}/set_parameters", req).results[0]
+        if not r.successful:
+            raise CliError(f"Setting parameter failed: {r.reason}")
+        print("Set parameter successful")
+        return 0
+
+
+def service_verb(c: Cli, a):
+    services = c.services()
+    if a.verb == "list":
+        for s in sorted(services):
+            print(f"{s} [{', '.join(services[s])}]" if a.show_types else s)
+        return 0
+    cls = interface(a.type)
+    req = fill(cls.Request(), parse_yaml(a.values))
+    print(f"requester: making request: {type(req).__name__}")
+    r = c.call(cls, a.service, req, timeout=a.timeout)
+    print("response:\n" + to_yaml(r, a.truncate))
+    return 0
+
+
+def action_verb(c: Cli, a):
+    actions = c.actions()
+    if a.verb == "list":
+        for n in sorted(actions):
+            print(f"{n} [{', '.join(actions[n])}]" if a.show_types else n)
+        return 0
+    if a.verb == "info":
+        if a.action not in actions:
+            raise CliError(f"action {a.action} not found (see: action list)")
+        from rclpy.action.graph import get_action_server_names_and_types_by_node, get_action_client_names_and_types_by_node
+        servers, clients = [], []
+        for full in c.nodes():
+            ns, name = full.rsplit("/", 1)
+            if any(n == a.action for n, _ in get_action_server_names_and_types_by_node(c.node, name, ns or "/")):
+                servers.append(full)
+            if any(n == a.action for n, _ in get_action_client_names_and_types_by_node(c.node, name, ns or "/")):
+                clients.append(full)
+        print(f"Action: {a.action}\nAction clients: {len(clients)}")
+        for n in clients:
+            print(f"    {n}")
+        print(f"Action servers: {len(servers)}")
+        for n in servers:
+            print(f"    {n}")
+        return 0
+    from rclpy.action import ActionClient
+    from action_msgs.msg import GoalStatus
+    cls = interface(a.type)
+    goal = fill(cls.Goal(), parse_yaml(a.values))
+    client = ActionClient(c.node, cls, a.action)
+    if not c.spin(a.timeout, client.server_is_ready):
+        raise CliError(f"no server for the action {a.action}")
+    print(f"Waiting for an action server to become available...\nSending goal:\n{to_yaml(goal, a.truncate)}\n")
+    fb = (lambda m: print(f"Feedback:\n{to_yaml(m.feedback, a.truncate)}\n", flush=True)) if a.feedback else None
+    send = client.send_goal_async(goal, feedback_callback=fb)
+    if not c.spin(a.timeout, send.done):
+        raise CliError("the goal was not answered")
+    gh = send.result()
+    if not gh.accepted:
+        raise CliError("Goal was rejected.")
+    print(f"Goal accepted with ID: {bytes(gh.goal_id.uuid).hex()}\n")
+    res = gh.get_result_async()
+    try:
+        if not c.spin(a.result_timeout, res.done):
+            gh.cancel_goal_async()
+            c.spin(10.0, res.done)
+            raise CliError(f"no result within {a.result_timeout:.0f} s (goal cancelled)")
+    except KeyboardInterrupt:
+        print("Canceling goal...")
+        gh.cancel_goal_async()
+        c.spin(30.0, res.done)
+        if not res.done():
+            return 1
+    r = res.result()
+    print(f"Result:\n{to_yaml(r.result, a.truncate)}\n")
+    name = {GoalStatus.STATUS_SUCCEEDED: "SUCCEEDED", GoalStatus.STATUS_ABORTED: "ABORTED", GoalStatus.STATUS_CANCELED: "CANCELED"}
+    print(f"Goal finished with status: {name.get(r.status, r.status)}")
+    return 0
+
+
+def parser():
+    ap = argparse.ArgumentParser(prog="ros2", description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 1)[1],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--discovery", type=float, default=3.0, help="seconds to wait for discovery first (default 3)")
+    cmd = ap.add_subparsers(dest="cmd", required=True)
+    trunc = dict(type=int, default=64, help="show at most N items of an array (0: all; default 64)")
+
+    t = cmd.add_parser("topic", help="topics").add_subparsers(dest="verb", required=True)
+    p = t.add_parser("list"); p.add_argument("-t", "--show-types", action="store_true")
+    p = t.add_parser("info"); p.add_argument("topic")
+    p = t.add_parser("echo"); p.add_argument("topic"); p.add_argument("-n", type=int, default=0, help="stop after N messages")
+    p.add_argument("--once", action="store_true"); p.add_argument("--timeout", type=float, default=10.0,
+                                                                     help="give up after S seconds without a message")
+    p.add_argument("--truncate-length", dest="truncate", **trunc)
+    p = t.add_parser("hz"); p.add_argument("topic"); p.add_argument("-w", "--window", type=float, default=5.0)
+    p = t.add_parser("pub"); p.add_argument("topic"); p.add_argument("type"); p.add_argument("values", nargs="?", default="")
+    p.add_argument("--once", action="store_true"); p.add_argument("-t", "--times", type=int, default=0, help="publish N times (0: until Ctrl-C)")
+    p.add_argument("-r", "--rate", type=float, default=1.0, help="Hz (default 1)")
+
+    n = cmd.add_parser("node", help="nodes").add_subparsers(dest="verb", required=True)
+    n.add_parser("list")
+    p = n.add_parser("info"); p.add_argument("node")
+
+    q = cmd.add_parser("param", help="parameters").add_subparsers(dest="verb", required=True)
+    p = q.add_parser("list"); p.add_argument("node")
+    p = q.add_parser("get"); p.add_argument("node"); p.add_argument("name")
+    p = q.add_parser("set"); p.add_argument("node"); p.add_argument("name"); p.add_argument("value", help="YAML value, e.g. 0.5, true, [1, 2]")
+    p = q.add_parser("dump"); p.add_argument("node")
+
+    s = cmd.add_parser("service", help="services").add_subparsers(dest="verb", required=True)
+    p = s.add_parser("list"); p.add_argument("-t", "--show-types", action="store_true")
+    p = s.add_parser("call"); p.add_argument("service"); p.add_argument("type"); p.add_argument("values", nargs="?", default="")
+    p.add_argument("--timeout", type=float, default=60.0); p.add_argument("--truncate-length", dest="truncate", **trunc)
+
+    x = cmd.add_parser("action", help="actions").add_subparsers(dest="verb", required=True)
+    p = x.add_parser("list"); p.add_argument("-t", "--show-types", action="store_true")
+    p = x.add_parser("info"); p.add_argument("action")
+    p = x.add_parser("send_goal"); p.add_argument("action"); p.add_argument("type"); p.add_argument("values", nargs="?", default="")
+    p.add_argument("-f", "--feedback", action="store_true", help="print each feedback message")
+    p.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the server and its answer")
+    p.add_argument("--result-timeout", type=float, default=600.0, help="seconds to wait for the result (then cancel)")
+    p.add_argument("--truncate-length", dest="truncate", **trunc)
+
+    cmd.add_parser("bag", help="bags: hands over to pincer_bag (record, info, play, reindex)", add_help=False)
+    return ap
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["bag"]:
+        target = os.environ.get("CARGO_TARGET_DIR", os.path.expanduser("~/.cache/pincer/target"))
+        exe = os.path.join(target, "release", "pincer_bag")
+        if not os.path.exists(exe):
+            print(f"pincer_bag is not built ({exe}): run launch_scripts/setup", file=sys.stderr)
+            return 1
+        os.execv(exe, [exe] + argv[1:])
+    a = parser().parse_args(argv)
+    c = None
+    try:
+        c = Cli(a.discovery)
+        return {"topic": topic_verb, "node": node_verb, "param": param_verb, "service": service_verb, "action": action_verb}[a.cmd](c, a)
+    except CliError as e:
+        print(str(e), file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        if c:
+            c.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,337 @@
+//! ROS 2 actions on ros2-client: one goal at a time per server, feedback from the work, cancel that stops
+//! the work and still answers with a result, and a caller that bounds every wait in sim time.
+use crate::ros::{PincerNode, SimClock};
+use anyhow::{anyhow, Result};
+use ros2_client::action::{
+    ActionClient, ActionClientQosPolicies, ActionServerQosPolicies, AsyncActionServer, GoalEndStatus, GoalId, GoalStatusEnum, NewGoalHandle,
+};
+use ros2_client::{ActionTypeName, Message, Name, QosProfile, ServiceMapping};
+use std::future::Future;
+use std::sync::Arc;
+
+/// rcl's action QoS: services and feedback reliable and volatile, status reliable and transient local.
+fn qos_set() -> (QosProfile, QosProfile, QosProfile) {
+    let service = crate::ros::qos::reliable(10);
+    let feedback = crate::ros::qos::reliable(10);
+    let status = crate::ros::qos::latched();
+    (service, feedback, status)
+}
+
+fn action_name(name: &str) -> Result<Name> {
+    let (ns, base) = match name.rsplit_once('/') {
+        Some(("", b)) => ("/", b),
+        Some((ns, b)) => (ns, b),
+        None => ("/", name),
+    };
+    Name::new(ns, base).map_err(|e| anyhow!("action name {name}: {e:?}"))
+}
+
+/// An action's type, e.g. `("pincer_msgs", "Trial")`.
+pub type ActionType = (&'static str, &'static str);
+
+impl PincerNode {
+    /// An action server on `name` (e.g. `/pincer/trial`).
+    pub fn action_server<G, R, F>(&mut self, name: &str, ty: ActionType) -> Result<AsyncActionServer<G, R, F>>
+    where
+        G: Message + Clone + 'static,
+        R: Message + Clone + 'static,
+        F: Message + 'static,
+    {
+        let (service, feedback, status) = qos_set();
+        let q = ActionServerQosPolicies {
+            goal_service: service.clone(),
+            result_service: service.clone(),
+            cancel_service: service,
+            feedback_publisher: feedback,
+            status_publisher: status,
+        };
+        let s = self
+            .node
+            .create_action_server::<G, R, F>(ServiceMapping::Enhanced, &action_name(name)?, &ActionTypeName::new(ty.0, ty.1), q)
+            .map_err(|e| anyhow!("action server {name}: {e:?}"))?;
+        Ok(AsyncActionServer::new(s))
+    }
+
+    /// A caller of the action `name`, bounded in this node's sim time.
+    pub fn action_caller<G, R, F>(&mut self, name: &str, ty: ActionType) -> Result<ActionCaller<G, R, F>>
+    where
+        G: Message + Clone + 'static,
+        R: Message + Clone + 'static,
+        F: Message + 'static,
+    {
+        let (service, feedback, status) = qos_set();
+        let q = ActionClientQosPolicies {
+            goal_service: service.clone(),
+            result_service: service.clone(),
+            cancel_service: service,
+            feedback_subscription: feedback,
+            status_subscription: status,
+        };
+        let c = self
+            .node
+            .create_action_client::<G, R, F>(ServiceMapping::Enhanced, &action_name(name)?, &ActionTypeName::new(ty.0, ty.1), q)
+            .map_err(|e| anyhow!("action client {name}: {e:?}"))?;
+        Ok(ActionCaller { client: Arc::new(c), clock: self.clock.clone(), active: Arc::default(), call: Arc::default(), name: name.to_string() })
+    }
+}
+
+/// Why an action call gave no result.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CallError {
+    /// the server did not answer the goal request in time (not running, or not discovered yet)
+    NoServer,
+    /// the server refused the goal (busy, or invalid values)
+    Rejected,
+    /// accepted, but no result within the caller's bound
+    Timeout,
+    /// DDS failed to write or read
+    Transport(String),
+}
+
+impl std::fmt::Display for CallError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CallError::NoServer => write!(f, "the action server did not answer"),
+            CallError::Rejected => write!(f, "the action server rejected the goal"),
+            CallError::Timeout => write!(f, "no result in time"),
+            CallError::Transport(e) => write!(f, "DDS: {e}"),
+        }
+    }
+}
+
+/// The client side of one action: `call` sends a goal, hands each feedback to a closure and waits for the
+/// result, every wait bounded in sim time; `cancel_active` cancels the goals this caller has in flight.
+/// ros2-client's service client gives each response to whichever task reads it, so calls on one caller
+/// run one at a time (a mutex); make one caller per concurrent user.
+pub struct ActionCaller<G: Message + Clone, R: Message + Clone, F: Message> {
+    client: Arc<ActionClient<G, R, F>>,
+    clock: SimClock,
+    active: Arc<std::sync::Mutex<Vec<GoalId>>>,
+    call: Arc<tokio::sync::Mutex<()>>,
+    name: String,
+}
+
+impl<G: Message + Clone, R: Message + Clone, F: Message> Clone for ActionCaller<G, R, F> {
+    fn clone(&self) -> Self {
+        ActionCaller {
+            client: self.client.clone(),
+            clock: self.clock.clone(),
+            active: self.active.clone(),
+            call: self.call.clone(),
+            name: self.name.clone(),
+        }
+    }
+}
+
+/// Removes a goal from the active list when its call ends, also when the call's future is dropped.
+struct ActiveGuard(Arc<std::sync::Mutex<Vec<GoalId>>>, GoalId);
+impl Drop for ActiveGuard {
+    fn drop(&mut self) {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).retain(|g| *g != self.1);
+    }
+}
+
+/// Seconds the goal request may go unanswered before the call gives up with `NoServer`.
+pub const GOAL_ANSWER_TIMEOUT_S: f64 = 5.0;
+
+impl<G, R, F> ActionCaller<G, R, F>
+where
+    G: Message + Clone + 'static,
+    R: Message + Clone + 'static,
+    F: Message + 'static,
+{
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Sends `goal` and waits up to `timeout_s` of sim time for the result (plus the goal's answer, up to
+    /// `GOAL_ANSWER_TIMEOUT_S`). Dropping the returned future cancels nothing by itself: call
+    /// `cancel_active` for that.
+    pub async fn call(&self, goal: G, timeout_s: f64, mut on_feedback: impl FnMut(F)) -> Result<(GoalStatusEnum, R), CallError> {
+        let _one = self.call.lock().await;
+        let sent = self.clock.timeout(GOAL_ANSWER_TIMEOUT_S, self.client.async_send_goal(goal)).await;
+        let (goal_id, answer) = match sent {
+            None => return Err(CallError::NoServer),
+            Some(Err(e)) => return Err(CallError::Transport(format!("{e:?}"))),
+            Some(Ok(r)) => r,
+        };
+        if !answer.accepted {
+            return Err(CallError::Rejected);
+        }
+        self.active.lock().unwrap_or_else(|e| e.into_inner()).push(goal_id);
+        let _guard = ActiveGuard(self.active.clone(), goal_id);
+        let client = self.client.clone();
+        let result = async move {
+            use futures::StreamExt;
+            let feedback = client.feedback_stream(goal_id);
+            futures::pin_mut!(feedback);
+            let result = client.async_request_result(goal_id);
+            futures::pin_mut!(result);
+            loop {
+                tokio::select! {
+                    r = &mut result => break r,
+                    Some(f) = feedback.next() => if let Ok(f) = f { on_feedback(f) },
+                }
+            }
+        };
+        match self.clock.timeout(timeout_s, result).await {
+            None => {
+                let _ = self.client.cancel_goal(goal_id);
+                Err(CallError::Timeout)
+            }
+            Some(Err(e)) => Err(CallError::Transport(format!("{e:?}"))),
+            Some(Ok(r)) => Ok(r),
+        }
+    }
+
+    /// Cancels every goal this caller (and its clones) has in flight; true when there was one.
+    pub fn cancel_active(&self) -> bool {
+        let goals: Vec<GoalId> = self.active.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        for g in &goals {
+            let _ = self.client.cancel_goal(*g);
+        }
+        !goals.is_empty()
+    }
+}
+
+/// Sends work progress from the goal's work to the server loop, which publishes it as feedback.
+pub type FeedbackTx<F> = tokio::sync::mpsc::UnboundedSender<F>;
+
+/// Serves goals of one action one at a time until shutdown; a goal that comes while one runs is rejected
+/// (busy). For each goal: `check` accepts (Ok) or rejects it (Err with the reason, logged); an accepted goal
+/// runs `work` with a feedback sender; a cancel
+/// request for it drops `work`'s future and runs `on_cancel`, whose result is sent with status Canceled.
+/// `work` returns whether the goal succeeded and its result.
+pub async fn serve<G, R, F, W, WF, C, CF>(
+    server: &AsyncActionServer<G, R, F>,
+    log: &crate::ros::Logger,
+    mut check: impl FnMut(&G) -> std::result::Result<(), String>,
+    mut work: W,
+    mut on_cancel: C,
+) where
+    G: Message + Clone + 'static,
+    R: Message + Clone + 'static,
+    F: Message + 'static,
+    W: FnMut(G, FeedbackTx<F>) -> WF,
+    WF: Future<Output = (bool, R)>,
+    C: FnMut() -> CF,
+    CF: Future<Output = R>,
+{
+    loop {
+        let handle: NewGoalHandle<G> = tokio::select! {
+            _ = crate::ros::shutdown_signal() => return,
+            h = server.receive_new_goal() => match h {
+                Ok(h) => h,
+                Err(e) => { log.warn(format!("goal request unreadable: {e:?}")); continue }
+            },
+        };
+        let Some(goal) = server.get_new_goal(handle.clone()) else { continue };
+        if let Err(why) = check(&goal) {
+            log.warn(format!("goal refused: {why}"));
+            let _ = server.reject_goal(handle).await;
+            continue;
+        }
+        let Ok(accepted) = server.accept_goal(handle).await else { continue };
+        let Ok(exec) = server.start_executing_goal(accepted).await else { continue };
+        let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<F>();
+        let mut w = Box::pin(work(goal, tx));
+        let ended = loop {
+            tokio::select! {
+                (ok, r) = &mut w => break Some((if ok { GoalEndStatus::Succeeded } else { GoalEndStatus::Aborted }, r)),
+                Some(f) = rx.recv() => { let _ = server.publish_feedback(exec.clone(), f).await; }
+                h = server.receive_new_goal() => if let Ok(h) = h {
+                    log.warn("goal refused: busy with another goal");
+                    let _ = server.reject_goal(h).await;
+                },
+                c = server.receive_cancel_request() => {
+                    let Ok(c) = c else { continue };
+                    if c.contains_goal(&exec.goal_id()) {
+                        let _ = server.respond_to_cancel_requests(&c, std::iter::once(exec.goal_id())).await;
+                        break None;
+                    }
+                    let _ = server.respond_to_cancel_requests(&c, std::iter::empty()).await;
+                }
+            }
+        };
+        // the work's future goes before the cancel's clean-up runs: it may hold what the clean-up needs
+        drop(w);
+        if ended.is_some() {
+            // feedback the work sent just before it ended (after a cancel the goal takes no more feedback)
+            while let Ok(f) = rx.try_recv() {
+                let _ = server.publish_feedback(exec.clone(), f).await;
+            }
+        }
+        let (status, result) = match ended {
+            Some(e) => e,
+            None => {
+                log.info("goal cancelled: stopping");
+                (GoalEndStatus::Canceled, on_cancel().await)
+            }
+        };
+        if cdr_size(&result) > MAX_REPLY_BYTES {
+            log.warn(format!("the result is {} CDR bytes, over the {MAX_REPLY_BYTES} an rclpy client receives", cdr_size(&result)));
+        }
+        // a client that vanished never asks for the result: do not wait for it for ever
+        let sent = tokio::time::timeout(std::time::Duration::from_secs(10), server.send_result_response(exec.clone(), status, result)).await;
+        if !matches!(sent, Ok(Ok(()))) {
+            log.warn("the goal's client did not ask for the result within 10 s");
+        }
+    }
+}
+
+/// The largest action result, in CDR bytes, that `fit_reply` lets through. RustDDS fragments a sample larger
+/// than one datagram (1452 bytes) and an rclpy (Fast DDS) client drops a *service reply* that came in
+/// fragments (topics are not affected): results of 1159 message bytes arrive, of 1500 do not
+/// (docs/graph.md, "Action results"). The budget keeps a margin for the reply's headers.
+pub const MAX_REPLY_BYTES: usize = 1200;
+
+/// The CDR (little-endian) size of `m`, as it goes on the wire without the encapsulation header.
+pub fn cdr_size<T: serde::Serialize>(m: &T) -> usize {
+    cdr_encoding::to_vec::<T, byteorder::LittleEndian>(m).map(|v| v.len()).unwrap_or(usize::MAX)
+}
+
+/// Shortens the longest of the strings `strings` picks from `r` (halving it, marked with "...") until `r`
+/// fits in `MAX_REPLY_BYTES`. Returns how many strings it cut (0: it fitted as it was). A result whose other
+/// fields alone are too large stays too large; the caller logs that.
+pub fn fit_reply<R: serde::Serialize>(r: &mut R, strings: impl Fn(&mut R) -> Vec<&mut String>) -> usize {
+    let mut cuts = 0;
+    while cdr_size(r) > MAX_REPLY_BYTES {
+        let mut all = strings(r);
+        let Some(longest) = all.iter_mut().max_by_key(|s| s.len()) else { break };
+        if longest.len() < 16 {
+            break;
+        }
+        let mut keep = longest.len() / 2;
+        while !longest.is_char_boundary(keep) {
+            keep -= 1;
+        }
+        longest.truncate(keep);
+        longest.push_str("...");
+        cuts += 1;
+    }
+    cuts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::pincer::{TrialAttempt, TrialResult};
+
+    #[test]
+    fn a_long_result_is_cut_to_the_reply_budget_longest_text_first() {
+        let mut r = TrialResult { message: "short".into(), ..Default::default() };
+        assert_eq!(fit_reply(&mut r, |r| vec![&mut r.message]), 0, "a small result stays as it is");
+        assert_eq!(r.message, "short");
+        r.attempt_log = (0..3).map(|i| TrialAttempt { attempt: i, message: "é".repeat(400), ..Default::default() }).collect();
+        let before = cdr_size(&r);
+        assert!(before > MAX_REPLY_BYTES, "{before}");
+        let cuts = fit_reply(&mut r, |r| {
+            let mut v: Vec<&mut String> = r.attempt_log.iter_mut().map(|a| &mut a.message).collect();
+            v.push(&mut r.message);
+            v
+        });
+        assert!(cuts >= 3 && cdr_size(&r) <= MAX_REPLY_BYTES, "{cuts} cuts, {} bytes", cdr_size(&r));
+        assert!(r.attempt_log.iter().all(|a| a.message.ends_with("...") && a.message.starts_with('é')));
+        assert_eq!(r.message, "short", "the short message is not touched");
+    }
+}

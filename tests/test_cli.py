@@ -1,0 +1,122 @@
+"""launch_scripts/ros2, the inspection CLI, against the running graph over DDS: every verb, a run-time
+parameter that changes the contour node's output, a read-only one refused, and a trial started with
+`action send_goal`."""
+import os
+import subprocess
+
+import pytest
+import yaml
+
+from conftest import ROOT, fresh_domain, start_graph
+
+pytestmark = pytest.mark.timeout(600)
+CLI = os.path.join(ROOT, "launch_scripts", "ros2")
+GRAPH = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "motion", "approach", "grasp_exec"]
+
+
+@pytest.fixture(scope="module")
+def graph(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("cli"))
+    old = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = str(fresh_domain())
+    g = start_graph(GRAPH, overrides=[("grasp_exec", f"result_dir:={out}/results")], log_dir=os.path.join(out, "logs"))
+    try:
+        yield g
+    finally:
+        g.stop()
+        if old is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = old
+
+
+def ros2(*args, ok=True, timeout=120):
+    r = subprocess.run([CLI, *args], capture_output=True, text=True, timeout=timeout)
+    if ok:
+        assert r.returncode == 0, (args, r.stdout[-2000:], r.stderr[-2000:])
+    return r
+
+
+def status(topic="/pincer/object/observation"):
+    doc = yaml.safe_load(ros2("topic", "echo", topic, "--once", "--truncate-length", "4").stdout.split("\n---")[0])
+    return doc["status"]
+
+
+def test_graph_verbs_list_and_describe_the_running_nodes(graph):
+    for _ in range(3):  # discovery of every participant can take longer than the CLI's default 3 s
+        nodes = ros2("node", "list").stdout.split()
+        if "/sim_bridge" in nodes:
+            break
+    assert {"/contour", "/motion", "/grasp_exec", "/sim_bridge"} <= set(nodes), nodes
+    topics = ros2("topic", "list", "-t").stdout
+    assert "/pincer/object/observation [pincer_msgs/msg/ObjectObservation]" in topics, topics
+    info = ros2("topic", "info", "/pincer/object/observation").stdout
+    assert "Type: pincer_msgs/msg/ObjectObservation" in info and "Node name: contour" in info, info
+    hz = ros2("topic", "hz", "/pincer/camera/image", "-w", "3").stdout
+    rate = float(hz.split("average rate:")[1].split()[0])
+    assert 2.0 < rate < 12.0, hz  # 10 Hz of sim time at this machine's real-time factor
+    services = ros2("service", "list", "-t").stdout
+    assert "/sim/reset [pincer_msgs/srv/ResetScene]" in services and "/contour/set_parameters" in services, services
+    actions = ros2("action", "list", "-t").stdout.split("\n")
+    assert {"/pincer/motion [pincer_msgs/action/Motion]", "/pincer/approach [pincer_msgs/action/Approach]",
+            "/pincer/trial [pincer_msgs/action/Trial]"} <= set(actions), actions
+    ai = ros2("action", "info", "/pincer/motion").stdout
+    assert "Action servers: 1" in ai and "/motion" in ai and "/grasp_exec" in ai, ai
+    ni = ros2("node", "info", "/grasp_exec").stdout
+    assert "Action Servers:" in ni and "/pincer/trial: pincer_msgs/action/Trial" in ni, ni
+    # a name that is not there: exit 1 with the reason
+    r = ros2("topic", "echo", "/no/such/topic", ok=False)
+    assert r.returncode == 1 and "not found" in r.stderr
+
+
+def test_param_set_changes_contour_at_run_time_and_read_only_ones_say_so(graph):
+    r = ros2("service", "call", "/sim/reset", "pincer_msgs/srv/ResetScene", "{seed: 3, object_type: box}")
+    assert "success: true" in r.stdout, r.stdout
+    assert "min_blob_area_px" in ros2("param", "list", "/contour").stdout
+    assert ros2("param", "get", "/contour", "min_blob_area_px").stdout.strip() == "Double value is: 80.0"
+    assert status() == 0  # STATUS_OK: the box is seen
+    ros2("param", "set", "/contour", "min_blob_area_px", "1.0e9")
+    assert ros2("param", "get", "/contour", "min_blob_area_px").stdout.strip() == "Double value is: 1000000000.0"
+    # blobs under the new minimum are ignored: no object (give the change a frame or two)
+    seen = [status() for _ in range(3)]
+    assert seen[-1] == 2, seen  # STATUS_NO_OBJECT
+    ros2("param", "set", "/contour", "min_blob_area_px", "80.0")
+    assert [status() for _ in range(3)][-1] == 0
+    # an invalid value is refused by the node's own check, a topic name as read-only, a wrong type as such
+    r = ros2("param", "set", "/contour", "model_alpha", "2.0", ok=False)
+    assert r.returncode == 1 and "model_alpha must be in (0, 1]" in r.stderr, r.stderr
+    r = ros2("param", "set", "/contour", "observation_topic", "/elsewhere", ok=False)
+    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
+    r = ros2("param", "set", "/contour", "min_blob_area_px", "big", ok=False)
+    assert r.returncode == 1 and "Cannot change type" in r.stderr, r.stderr
+    dump = yaml.safe_load(ros2("param", "dump", "/contour").stdout)
+    assert dump["/contour"]["ros__parameters"]["min_blob_area_px"] == 80.0 and dump["/contour"]["ros__parameters"]["use_sim_time"]
+
+
+def test_topic_pub_reaches_the_simulator(graph):
+    ros2("service", "call", "/sim/reset", "pincer_msgs/srv/ResetScene", "{seed: 5, object_type: box}")
+    before = yaml.safe_load(ros2("topic", "echo", "/sim/ground_truth/object_pose", "--once").stdout.split("\n---")[0])
+    ros2("topic", "pub", "--once", "/sim/displace_object", "geometry_msgs/msg/Pose2D", "{x: 0.03, y: 0.0, theta: 0.0}")
+    after = yaml.safe_load(ros2("topic", "echo", "/sim/ground_truth/object_pose", "--once").stdout.split("\n---")[0])
+    dx = after["pose"]["position"]["x"] - before["pose"]["position"]["x"]
+    assert abs(dx - 0.03) < 0.005, (before["pose"], after["pose"])
+    r = ros2("topic", "pub", "--once", "/sim/displace_object", "geometry_msgs/msg/Pose2D", "{z: 1}", ok=False)
+    assert r.returncode == 1 and "unknown field 'z'" in r.stderr
+
+
+def test_action_send_goal_starts_a_trial_with_feedback(graph):
+    ros2("service", "call", "/sim/reset", "pincer_msgs/srv/ResetScene", "{seed: 1, object_type: none}")
+    r = ros2("action", "send_goal", "--feedback", "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: cli_trial}", timeout=300)
+    out = r.stdout
+    assert "Goal accepted with ID" in out and "Feedback:" in out and "stage: check_reach" in out, out
+    result = yaml.safe_load(out.split("Result:\n")[1].split("\n\nGoal finished")[0])
+    assert result["trial_id"] == "cli_trial" and result["reason"] == "no_object" and not result["success"], result
+    assert "Goal finished with status: ABORTED" in out
+    r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{grasp_source: magic}", ok=False)
+    assert r.returncode == 1 and "rejected" in r.stderr
+
+
+def test_bag_hands_over_to_pincer_bag(graph, tmp_path):
+    r = ros2("bag", "info", str(tmp_path / "missing"), ok=False)
+    assert r.returncode != 0 and r.stderr.strip(), r
+    assert "record" in ros2("bag", "--help").stdout
