@@ -9,16 +9,8 @@ approach:
     step_m: 0.01                  # one hand step, metres
     approach_height: 0.35         # the camera first goes this high above the board (the policies' training depth)
     hover_height: 0.20            # camera above the marker after the hand-off
-    board_plane_z: -0.196
     marker_min_side_px: 30.0      # smaller markers are not used for the hand-off
     lost_frames: 3                # frames without an object before "lost"
     move_time_s: 0.15             # each step's duration asked of motion (sim time): 1 cm in 0.15 s
     settle_s: 0.1                 # wait after arriving before the frame that decides the next step
     wait_timeout_s: 10.0          # longest wait for motion's answer or a fresh frame (sim time)
-    action_name: /pincer/approach
-    step_topic: /pincer/approach/step
-    observation_topic: /pincer/object/observation
-    detections_topic: /pincer/marker/detections
-    joint_states_topic: /robot/joint_states
-    camera_info_topic: /pincer/camera/camera_info
-    motion_action: /pincer/motion

@@ -2,10 +2,6 @@
 aruco_pose:
   ros__parameters:
     use_sim_time: true
-    input_image: /pincer/camera/image
-    input_camera_info: /pincer/camera/camera_info
-    detections_topic: /pincer/marker/detections
-    pose_topic: /pincer/marker/pose
     dictionary: 4x4_50
     marker_side: 0.030            # black square side, metres (sim_bridge's marker plates)
     publish_tf: true

@@ -2,9 +2,6 @@
 contour:
   ros__parameters:
     use_sim_time: true
-    input_image: /pincer/camera/image
-    observation_topic: /pincer/object/observation
-    workspace_topic: /pincer/workspace/polygon
     # board_rgb comes from config/scene.yaml (shared with the simulator)
     board_hue_tolerance: 15       # board filter: hues within this of board_rgb's (OpenCV H 0..180)
     board_saturation_min: 100

@@ -3,7 +3,6 @@ grasp_exec:
   ros__parameters:
     use_sim_time: true
     urdf: urdf/baxter_right_arm.urdf
-    board_plane_z: -0.196           # board top in base
     grasp_height: 0.015             # the grasp pixel is back-projected onto the board plane raised by this
     tcp_grasp_height: 0.011         # right_gripper above the board at the grasp: fingertips 1 mm above it
     pregrasp_height: 0.10           # TCP above the board before the straight descent, for a flat object
@@ -17,7 +16,6 @@ grasp_exec:
     grip_force_n: 20.0              # the jaws close with this force limit: 40 N (the maximum) squeezed a thin washer
                                     # out of the jaws in 2 of 9 scripted lifts, 20 N in 0 of 9
     closed_gap_m: 0.0011            # ... and the fingers are not closed on nothing
-    open_gap_m: 0.056                # the jaws fully open (urdf/generate_baxter.py)
     settle_s: 0.25                  # frames and forces are read this long after the arm stopped
     observe_frames: 3               # grasp pixel: median over this many frames
     frame_timeout_s: 3.0
@@ -43,16 +41,3 @@ grasp_exec:
     parallax_shift_m: 0.06          # sideways camera move at check_reach that measures the object's height (0 = off):
                                     # about 74 px of shift at the board from 0.35 m
     max_object_height: 0.20         # a parallax height above this (or below -1 cm) is not trusted
-    action_name: /pincer/trial
-    observation_topic: /pincer/object/observation
-    candidates_topic: /pincer/grasp/candidates
-    tool_topic: /pincer/tool/classification
-    image_topic: /pincer/camera/image
-    camera_info_topic: /pincer/camera/camera_info
-    joint_states_topic: /robot/joint_states
-    gripper_state_topic: /robot/end_effector/right_gripper/state
-    gripper_command_topic: /robot/end_effector/right_gripper/command
-    approach_action: /pincer/approach
-    motion_action: /pincer/motion
-    workspace_topic: /pincer/workspace/polygon
-    plan_topic: /pincer/grasp/plan

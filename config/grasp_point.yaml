@@ -2,9 +2,6 @@
 grasp_point:
   ros__parameters:
     use_sim_time: true
-    input_image: /pincer/camera/image
-    observation_topic: /pincer/object/observation
-    candidates_topic: /pincer/grasp/candidates
     model_dir: config/grasp_point     # lr.json, svm.json + svm.yml, and the compact-footprint models lr_compact.json, svm_compact.* (pincer_grasp_point train writes them)
     classifier: svm                   # svm | lr
     top_k: 5                          # candidates published per frame, best first

@@ -14,6 +14,3 @@ motion:
     orientation_tol_rad: 0.003
     arrive_tol_rad: 0.003           # reached: every joint this close to the plan's last point
     arrive_timeout_s: 3.0           # failed: not there this long after the plan's duration (sim time)
-    action_name: /pincer/motion
-    joint_states_topic: /robot/joint_states
-    joint_command_topic: /robot/limb/right/joint_command

@@ -6,3 +6,11 @@
     # the workspace board's colour, RGB 0..1: the simulator paints the board with it and contour's board filter
     # is centred on its hue. With objects of the board's colour, choose another (e.g. [0.15, 0.60, 0.20], green).
     board_rgb: [0.10, 0.22, 0.80]
+    # the board's top surface in the robot's base frame, m: the simulator puts its table there (board 4 mm thick),
+    # projection, approach and grasp_exec intersect rays with it
+    board_plane_z: -0.196
+    # the board's centre (x, y) and size in the base frame, m (the simulator's board; every placement reachable)
+    board_center_xy: [0.58, -0.30]
+    board_size_xy: [0.50, 0.40]
+    # the parallel gripper's opening when fully open, m (two fingers of 27.5 mm stroke: urdf/generate_baxter.py)
+    open_gap_m: 0.056

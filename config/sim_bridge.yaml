@@ -20,8 +20,6 @@ sim_bridge:
     diagnostics_period_s: 2.0
     gripper_max_force: 40.0
     base_xyz: [0.0, 0.0, 0.93]  # robot base in the world frame
-    board_center: [0.58, -0.30] # base frame x, y
-    board_size: [0.50, 0.40]
     start_joints: [0.5404, -1.2782, 0.2351, 1.6175, -0.0711, 1.2397, 0.0035]
     exposure: 1.0               # camera gain on the render (the light level); settable at run time
     slip_closes: 0              # tests: the next N closes of the jaws slip (a grasp that fails in place); settable at run time

@@ -2,9 +2,6 @@
 tool_id:
   ros__parameters:
     use_sim_time: true
-    input_image: /pincer/camera/image
-    observation_topic: /pincer/object/observation
-    classification_topic: /pincer/tool/classification
     model_dir: out/tool_id/model      # model.json, mlp.yml, pca.bin (launch_scripts/tool_id_eval trains it)
     board_distance: 45.0              # pixels inside the outline this close to the board colour are holes (contour's diff_threshold)
     diagnostics_period_s: 1.0

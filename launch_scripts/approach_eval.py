@@ -20,7 +20,8 @@ import numpy as np
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-BOARD_Z = -0.196
+from pincer_scene import SCENE  # noqa: E402
+BOARD_Z = SCENE["board_plane_z"]  # config/scene.yaml
 APPROACH_H = 0.35
 FX, W, H = 428.9, 640, 400
 

@@ -2,7 +2,7 @@
 """Brings the Pincer graph up: each node its own supervised process, output prefixed and logged.
 
   launch_scripts/launch [--help] [--nodes sim_bridge,state_publisher,camera_ingest,contour,aruco_pose,grasp_point,projection,approach,motion,grasp_exec[,tool_id]] [--log-dir DIR]
-                        [--set NODE:NAME:=VALUE ...] [--duration S]
+                        [--set NODE:NAME:=VALUE ...] [--remap NODE:FROM:=TO ...] [--duration S]
 
 Ctrl-C (or SIGTERM) stops every process cleanly; if any process dies, the rest are stopped and the
 exit status is non-zero. Nodes read config/<node>.yaml.
@@ -24,23 +24,24 @@ ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco
 OPTIONAL_NODES = ["tool_id"]
 
 
-def command(node: str, overrides):
+def command(node: str, overrides, remaps=()):
     cfg = os.path.join(ROOT, "config", f"{node}.yaml")
     # the shared scene values first (ROS 2's /** section: each node takes what it declares), then the node's own
     shared = os.path.join(ROOT, "config", "scene.yaml")
     sets = [o for n, o in overrides if n == node]
+    maps = [["-r", r] for n, r in remaps if n == node]
     if node == "sim_bridge":
         cmd = [sys.executable, "-u", os.path.join(ROOT, "nodes", "sim_bridge", "sim_bridge.py"), "--ros-args", "--params-file", shared, "--params-file", cfg]
         for s in sets:
             cmd += ["-p", s]
-        return cmd
+        return cmd + sum(maps, [])
     exe = os.path.join(BIN, node)
     if not os.path.exists(exe):
         raise SystemExit(f"launch: {exe} not built (run launch_scripts/setup)")
     cmd = [exe, "--params-file", shared, "--params-file", cfg]
     for s in sets:
         cmd += ["-p", s]
-    return cmd
+    return cmd + sum(maps, [])
 
 
 def parse_overrides(items, flag, error):
@@ -57,8 +58,8 @@ def parse_overrides(items, flag, error):
 class Graph:
     """A set of node processes, started together and stopped together."""
 
-    def __init__(self, nodes, log_dir=None, overrides=(), env=None, quiet=False):
-        self.nodes, self.log_dir, self.overrides = list(nodes), log_dir, list(overrides)
+    def __init__(self, nodes, log_dir=None, overrides=(), env=None, quiet=False, remaps=()):
+        self.nodes, self.log_dir, self.overrides, self.remaps = list(nodes), log_dir, list(overrides), list(remaps)
         self.env = dict(os.environ if env is None else env)
         self.procs: dict[str, subprocess.Popen] = {}
         self.quiet = quiet
@@ -69,7 +70,7 @@ class Graph:
         if self.log_dir:
             os.makedirs(self.log_dir, exist_ok=True)
         for n in self.nodes:
-            p = subprocess.Popen(command(n, self.overrides), cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
+            p = subprocess.Popen(command(n, self.overrides, self.remaps), cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
                                  stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
             self.procs[n] = p
             t = threading.Thread(target=self._pump, args=(n, p), daemon=True)
@@ -146,6 +147,7 @@ def main(argv=None):
     ap.add_argument("--nodes", default=",".join(ALL_NODES), help="comma-separated nodes to start (default: all)")
     ap.add_argument("--log-dir", default=os.path.join(ROOT, "out", "logs"), help="per-node log files")
     ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE", help="parameter override")
+    ap.add_argument("--remap", action="append", default=[], metavar="NODE:FROM:=TO", help="topic or action name remapping")
     ap.add_argument("--duration", type=float, default=0.0, help="stop after S seconds (0 = until Ctrl-C)")
     a = ap.parse_args(argv)
     nodes = [n for n in a.nodes.split(",") if n]
@@ -153,7 +155,7 @@ def main(argv=None):
     if unknown:
         ap.error(f"unknown nodes {unknown}; known: {ALL_NODES + OPTIONAL_NODES}")
     overrides = parse_overrides(a.set, "--set", ap.error)
-    g = Graph(nodes, a.log_dir, overrides)
+    g = Graph(nodes, a.log_dir, overrides, remaps=parse_overrides(a.remap, "--remap", ap.error))
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())

@@ -132,11 +132,18 @@ class Cli:
     def nodes(self):
         return sorted(f"{ns.rstrip('/')}/{n}" for n, ns in self.node.get_node_names_and_namespaces() if not n.startswith(OWN_PREFIX))
 
-    def find_node(self, name):
+    def find_node(self, name, wait=10.0):
+        """The node's full name; discovery may take longer than the first wait, so look again for `wait` s."""
         full = name if name.startswith("/") else f"/{name}"
-        if full not in self.nodes():
+        if full not in self.nodes() and not self.spin(wait, lambda: full in self.nodes()):
             raise CliError(f"node {full} not found (see: node list)")
         return full
+
+    def find_topic(self, name, wait=10.0):
+        """The topic's types, looking again for `wait` s while discovery goes on."""
+        if name not in self.topics() and not self.spin(wait, lambda: name in self.topics()):
+            raise CliError(f"topic {name} not found (see: topic list)")
+        return self.topics()[name]
 
     def topics(self):
         return dict(self.node.get_topic_names_and_types())
@@ -186,9 +193,7 @@ def topic_verb(c: Cli, a):
             c.spin(1.0 / a.rate)
         c.spin(0.5)  # let reliable delivery finish
         return 0
-    if a.topic not in topics:
-        raise CliError(f"topic {a.topic} not found (see: topic list)")
-    ty = topics[a.topic][0]
+    ty = c.find_topic(a.topic, wait=min(10.0, getattr(a, "timeout", 10.0)))[0]
     if a.verb == "info":
         print(f"Type: {ty}")
         for label, infos in (("Publisher", c.node.get_publishers_info_by_topic(a.topic)),

@@ -20,7 +20,8 @@ import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-BOARD_CENTER, BOARD_Z = (0.58, -0.30), -0.196  # config/sim_bridge.yaml, config/projection.yaml
+from pincer_scene import SCENE  # noqa: E402
+BOARD_CENTER, BOARD_Z = tuple(SCENE["board_center_xy"]), SCENE["board_plane_z"]  # config/scene.yaml
 DEFAULT_VIEWS = [dict(x=0.58, y=-0.30, height=0.55, yaw_deg=90)] + [
     dict(x=0.58 + dx, y=-0.30 + dy, height=0.35, yaw_deg=90) for dx, dy in ((0.1, 0.08), (0.1, -0.08), (-0.1, -0.08), (-0.1, 0.08))
 ] + [dict(object=True, height=0.25, yaw_deg=90)]

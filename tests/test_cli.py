@@ -82,11 +82,13 @@ def test_param_set_changes_contour_at_run_time_and_read_only_ones_say_so(graph):
     assert seen[-1] == 2, seen  # STATUS_NO_OBJECT
     ros2("param", "set", "/contour", "min_blob_area_px", "80.0")
     assert [status() for _ in range(3)][-1] == 0
-    # an invalid value is refused by the node's own check, a topic name as read-only, a wrong type as such
+    # an invalid value is refused by the node's own check, a start-up setting as read-only, a wrong type as such
     r = ros2("param", "set", "/contour", "model_alpha", "2.0", ok=False)
     assert r.returncode == 1 and "model_alpha must be in (0, 1]" in r.stderr, r.stderr
-    r = ros2("param", "set", "/contour", "observation_topic", "/elsewhere", ok=False)
+    r = ros2("param", "set", "/contour", "diagnostics_period_s", "2.0", ok=False)
     assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
+    r = ros2("param", "set", "/contour", "observation_topic", "/elsewhere", ok=False)  # names are remapped, not set
+    assert r.returncode == 1 and "undeclared" in r.stderr, r.stderr
     r = ros2("param", "set", "/contour", "min_blob_area_px", "big", ok=False)
     assert r.returncode == 1 and "Cannot change type" in r.stderr, r.stderr
     dump = yaml.safe_load(ros2("param", "dump", "/contour").stdout)
@@ -120,3 +122,20 @@ def test_bag_hands_over_to_pincer_bag(graph, tmp_path):
     r = ros2("bag", "info", str(tmp_path / "missing"), ok=False)
     assert r.returncode != 0 and r.stderr.strip(), r
     assert "record" in ros2("bag", "--help").stdout
+
+
+def test_remapping_moves_a_nodes_topics(graph):
+    """A second contour started with `-r from:=to` publishes its observations under the new name."""
+    from conftest import BIN
+    cmd = [os.path.join(BIN, "contour"), "--params-file", os.path.join(ROOT, "config", "scene.yaml"),
+           "--params-file", os.path.join(ROOT, "config", "contour.yaml"), "-p", "diagnostics_period_s:=5.0",
+           "-r", "/pincer/object/observation:=/cam2/observation", "-r", "/pincer/workspace/polygon:=/cam2/polygon"]
+    p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        doc = yaml.safe_load(ros2("topic", "echo", "/cam2/observation", "--once", "--truncate-length", "4", "--timeout", "30").stdout.split("\n---")[0])
+        assert "status" in doc and "centroid_u" in doc, doc
+        r = subprocess.run([os.path.join(BIN, "contour"), "-r", "nope:=/x"], capture_output=True, text=True, timeout=30)
+        assert r.returncode != 0 and "not an absolute ROS name" in r.stderr, r.stderr
+    finally:
+        p.terminate()
+        p.wait(timeout=10)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import BIN, ROOT, ik_look_down, start_graph
+from pincer_scene import SCENE
 
 TOOL = os.path.join(BIN, "pincer_grasp_point")
 MODELS = os.path.join(ROOT, "config", "grasp_point")
@@ -270,7 +271,7 @@ def test_grasp_point_node_on_the_live_stream(probe):
             region = generate_objects().grasp_region(parts)
             x0, x1, _, _ = generate_objects().footprint_box(parts)
             mid = link + r @ np.array([(x0 + x1) / 2, 0.0, 0.0])
-            names, joints = ik_look_down((mid[0], mid[1], -0.196 + 0.32), math.atan2(r[1, 0], r[0, 0]) + 0.4)
+            names, joints = ik_look_down((mid[0], mid[1], SCENE["board_plane_z"] + 0.32), math.atan2(r[1, 0], r[0, 0]) + 0.4)
             pub.publish(trajectory(names, joints, 2.0))
             assert probe.spin(15, lambda: reached(js, names, joints)), f"{obj}: arm did not reach the view"
             probe.spin(1.0)

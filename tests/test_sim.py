@@ -10,6 +10,7 @@ import pybullet as pb
 import pytest
 
 from conftest import BIN, ROOT
+from pincer_scene import SCENE
 from pincer_sim.scene import Scene, SceneConfig, ARM_JOINTS
 from pincer_sim.trajectory import TrajectoryFollower
 
@@ -189,7 +190,7 @@ def test_gripper_closes_on_object_and_reports_force():
     try:
         s.reset(seed=0, obj="box", pose=(0.58, -0.30, 0.0))
         g = s.gripper_state()
-        assert abs(g["position"] - 0.056) < 1e-3 and g["force"] == 0.0
+        assert abs(g["position"] - SCENE["open_gap_m"]) < 1e-3 and g["force"] == 0.0
         # put the fingers around the box's narrow side by moving the object between them
         tcp, q = s.link_pose("right_gripper")
         import pybullet as p

@@ -11,6 +11,7 @@ import sys
 import pytest
 
 from conftest import BIN, ROOT, ik_look_down, start_graph
+from pincer_scene import SCENE
 
 TOOL = os.path.join(BIN, "pincer_tool_id")
 
@@ -100,7 +101,7 @@ def test_tool_id_node_on_the_live_stream(trained, probe):
                                                       object_pose=Pose2D(x=0.58, y=-0.30, theta=yaw)))
             assert probe.spin(20, lambda: fut.done()) and fut.result().success, fut.result()
             js.clear()  # the reset sent the arm to its start pose: judge only joint states from now on
-            names, joints = ik_look_down((0.58, -0.30, -0.196 + 0.3048), math.pi / 2)
+            names, joints = ik_look_down((*SCENE["board_center_xy"], SCENE["board_plane_z"] + 0.3048), math.pi / 2)
             pub.publish(trajectory(names, joints, 2.0))
             assert probe.spin(15, lambda: reached(js, names, joints)), f"{kind}: arm did not reach the view"
             probe.spin(1.0)

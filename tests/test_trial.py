@@ -257,6 +257,7 @@ def test_a_tall_object_is_measured_by_parallax_and_gripped_below_its_top(trial_g
     assert 0.0 < r["object_height_sigma"] < 0.01, r
     assert r["success"] and r["verified"] and r["attempts"] == 1, r
     # the TCP went well above the flat-object grasp height (11 mm above the board), still below the top
-    board_z = -0.196
+    from pincer_scene import SCENE
+    board_z = SCENE["board_plane_z"]
     z = r["attempt_log"][0]["position"][2] - board_z
     assert 0.05 < z < 0.15, z

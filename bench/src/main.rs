@@ -40,7 +40,7 @@ fn wall() -> Time {
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]
 async fn main() -> Result<()> {
     let cli = Cli::parse();
-    let args = NodeArgs { params_file: vec![], overrides: vec!["use_sim_time:=false".into()] };
+    let args = NodeArgs { overrides: vec!["use_sim_time:=false".into()], ..Default::default() };
     match cli.mode {
         Mode::Pub { hz, count } => {
             let mut n = PincerNode::start("image_hop_pub", &[], &args)?;

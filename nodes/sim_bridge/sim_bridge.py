@@ -42,7 +42,7 @@ def main(argv=None):
     from pincer_msgs.msg import GripperState, GripperCommand
     from pincer_msgs.srv import ResetScene
 
-    from pincer_sim.scene import Scene, SceneConfig, SceneError, ARM_JOINTS
+    from pincer_sim.scene import Scene, SceneConfig, SceneError, ARM_JOINTS, SHARED
     from pincer_sim.trajectory import TrajectoryFollower
 
     rclpy.init(args=argv)
@@ -52,7 +52,8 @@ def main(argv=None):
                   renderer="egl", camera_width=640, camera_height=400, camera_hz=10.0, camera_fovy_deg=50.0,
                   joint_state_hz=100.0, clock_hz=100.0, gripper_state_hz=50.0, wrench_hz=50.0, ground_truth_hz=10.0,
                   diagnostics_period_s=2.0, gripper_max_force=40.0, base_xyz=list(defaults.base_xyz),
-                  board_center=list(defaults.board_center), board_size=list(defaults.board_size),
+                  board_center_xy=list(defaults.board_center), board_size_xy=list(defaults.board_size),
+                  board_plane_z=float(SHARED["board_plane_z"]),
                   start_joints=list(defaults.start_joints), exposure=1.0, gui=False, slip_closes=0,
                   board_rgb=list(defaults.board_rgba[:3]))
     P = {k: node.declare_parameter(k, v).value for k, v in params.items()}
@@ -78,8 +79,9 @@ def main(argv=None):
     if len(P["board_rgb"]) != 3 or not all(0.0 <= float(c) <= 1.0 for c in P["board_rgb"]):
         return bad(f"board_rgb needs three values in 0..1, got {list(P['board_rgb'])}")
 
-    cfg = SceneConfig(physics_hz=P["physics_hz"], base_xyz=tuple(P["base_xyz"]), board_center=tuple(P["board_center"]),
-                      table_center=tuple(P["board_center"]), board_size=tuple(P["board_size"]),
+    cfg = SceneConfig(physics_hz=P["physics_hz"], base_xyz=tuple(P["base_xyz"]), board_center=tuple(P["board_center_xy"]),
+                      table_center=tuple(P["board_center_xy"]), board_size=tuple(P["board_size_xy"]),
+                      table_top_z=P["base_xyz"][2] + P["board_plane_z"] - SceneConfig.board_thickness,
                       camera_width=P["camera_width"], camera_height=P["camera_height"],
                       camera_fovy_deg=P["camera_fovy_deg"], renderer=P["renderer"],
                       gripper_max_force=P["gripper_max_force"], start_joints=tuple(P["start_joints"]),

@@ -17,6 +17,7 @@ use pincer_common::msg::pincer::{
     Approach, ApproachFeedback, ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MotionGoal, MotionResult, ObjectObservation,
 };
 use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Header};
+use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache};
 use pincer_common::tf::{pose_to_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
@@ -122,19 +123,12 @@ async fn run(cli: Cli) -> Result<()> {
         ("step_m", P::Double(0.01)),
         ("approach_height", P::Double(0.35)),
         ("hover_height", P::Double(0.20)),
-        ("board_plane_z", P::Double(-0.196)),
+        ("board_plane_z", P::Double(pincer_common::scene::Scene::defaults().board_plane_z)),
         ("marker_min_side_px", P::Double(30.0)),
         ("lost_frames", P::Integer(3)),
         ("move_time_s", P::Double(0.15)),
         ("settle_s", P::Double(0.1)),
         ("wait_timeout_s", P::Double(10.0)),
-        ("action_name", P::String("/pincer/approach".into())),
-        ("step_topic", P::String("/pincer/approach/step".into())),
-        ("observation_topic", P::String("/pincer/object/observation".into())),
-        ("detections_topic", P::String("/pincer/marker/detections".into())),
-        ("joint_states_topic", P::String("/robot/joint_states".into())),
-        ("camera_info_topic", P::String("/pincer/camera/camera_info".into())),
-        ("motion_action", P::String("/pincer/motion".into())),
     ];
     let mut n = PincerNode::start("approach", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -154,14 +148,14 @@ async fn run(cli: Cli) -> Result<()> {
         }
     }
     let latest = Arc::new(Mutex::new(Latest::default()));
-    let joints = JointCache::subscribe(&mut n, &p.string("joint_states_topic"))?;
-    let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
-    let det_sub = n.subscribe::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
-    let ci_sub = n.subscribe::<CameraInfo>(&p.string("camera_info_topic"), CameraInfo::TYPE, &qos::sensor(5))?;
-    let motion = MotionClient::new(&mut n, &p.string("motion_action"))?;
-    let steps = n.publisher::<ApproachStep>(&p.string("step_topic"), ApproachStep::TYPE, &qos::reliable(50))?;
-    let action = p.string("action_name");
-    let server = n.action_server::<ApproachGoal, ApproachResult, ApproachFeedback>(&action, (Approach::PACKAGE, Approach::NAME))?;
+    let joints = JointCache::subscribe(&mut n, names::JOINT_STATES)?;
+    let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
+    let det_sub = n.subscribe::<MarkerDetections>(names::MARKER_DETECTIONS, MarkerDetections::TYPE, &qos::reliable(10))?;
+    let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
+    let motion = MotionClient::new(&mut n, names::MOTION_ACTION)?;
+    let steps = n.publisher::<ApproachStep>(names::APPROACH_STEP, ApproachStep::TYPE, &qos::reliable(50))?;
+    let action = names::APPROACH_ACTION;
+    let server = n.action_server::<ApproachGoal, ApproachResult, ApproachFeedback>(action, (Approach::PACKAGE, Approach::NAME))?;
     let diag = diagnostics_publisher(&mut n)?;
     {
         let l = latest.clone();

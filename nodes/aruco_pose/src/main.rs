@@ -8,6 +8,7 @@ use futures::StreamExt;
 use pincer_common::image::{to_mat, Pinhole};
 use pincer_common::msg::pincer::{MarkerDetections, MarkerPose};
 use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, PoseStamped, TFMessage, TransformStamped};
+use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::tf::{from_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
@@ -25,15 +26,7 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut defaults = vec![
-        ("input_image", P::String("/pincer/camera/image".into())),
-        ("input_camera_info", P::String("/pincer/camera/camera_info".into())),
-        ("detections_topic", P::String("/pincer/marker/detections".into())),
-        ("pose_topic", P::String("/pincer/marker/pose".into())),
-        ("publish_tf", P::Boolean(true)),
-        ("frame_prefix", P::String("aruco_".into())),
-        ("diagnostics_period_s", P::Double(1.0)),
-    ];
+    let mut defaults = vec![("publish_tf", P::Boolean(true)), ("frame_prefix", P::String("aruco_".into())), ("diagnostics_period_s", P::Double(1.0))];
     defaults.extend(aruco_pose::ros_defaults());
     let mut n = PincerNode::start("aruco_pose", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -42,10 +35,10 @@ async fn run(cli: Cli) -> Result<()> {
         anyhow::bail!("marker_side must be > 0 m, got {side}");
     }
     let detector = Detector::new(&dict)?;
-    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(2))?;
-    let ci_sub = n.subscribe::<CameraInfo>(&p.string("input_camera_info"), CameraInfo::TYPE, &qos::sensor(5))?;
-    let det_pub = n.publisher::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
-    let pose_pub = n.publisher::<PoseStamped>(&p.string("pose_topic"), PoseStamped::TYPE, &qos::reliable(10))?;
+    let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(2))?;
+    let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
+    let det_pub = n.publisher::<MarkerDetections>(names::MARKER_DETECTIONS, MarkerDetections::TYPE, &qos::reliable(10))?;
+    let pose_pub = n.publisher::<PoseStamped>(names::MARKER_POSE, PoseStamped::TYPE, &qos::reliable(10))?;
     let tf_pub = n.publisher::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
     let diag = diagnostics_publisher(&mut n)?;
     let (publish_tf, prefix) = (p.bool("publish_tf"), p.string("frame_prefix"));

@@ -6,6 +6,7 @@ use clap::Parser;
 use futures::StreamExt;
 use pincer_common::image::from_mat;
 use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Header, Image};
+use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
@@ -23,23 +24,16 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = [
-        ("input_image", P::String("/cameras/right_hand_camera/image_raw".into())),
-        ("input_camera_info", P::String("/cameras/right_hand_camera/camera_info".into())),
-        ("output_image", P::String("/pincer/camera/image".into())),
-        ("output_camera_info", P::String("/pincer/camera/camera_info".into())),
-        ("expected_rate_hz", P::Double(10.0)),
-        ("diagnostics_period_s", P::Double(1.0)),
-    ];
+    let defaults = [("expected_rate_hz", P::Double(10.0)), ("diagnostics_period_s", P::Double(1.0))];
     let mut n = PincerNode::start("camera_ingest", &defaults, &cli.node)?;
     let p = n.params.clone();
-    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(5))?;
-    let ci_sub = n.subscribe::<CameraInfo>(&p.string("input_camera_info"), CameraInfo::TYPE, &qos::sensor(10))?;
-    let img_pub = n.publisher::<Image>(&p.string("output_image"), Image::TYPE, &qos::sensor(5))?;
-    let ci_pub = n.publisher::<CameraInfo>(&p.string("output_camera_info"), CameraInfo::TYPE, &qos::sensor(5))?;
+    let img_sub = n.subscribe::<Image>(names::CAMERA_RAW, Image::TYPE, &qos::sensor(5))?;
+    let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_RAW_INFO, CameraInfo::TYPE, &qos::sensor(10))?;
+    let img_pub = n.publisher::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(5))?;
+    let ci_pub = n.publisher::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
     let diag = diagnostics_publisher(&mut n)?;
     let expected = p.f64("expected_rate_hz");
-    n.log.info(format!("camera_ingest up: {} -> {}", p.string("input_image"), p.string("output_image")));
+    n.log.info(format!("camera_ingest up: {} -> {}", names::CAMERA_RAW, names::IMAGE));
 
     let mut checker = Checker::default();
     let (mut received, mut forwarded, mut dropped) = (0u64, 0u64, 0u64);

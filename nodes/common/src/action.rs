@@ -45,6 +45,8 @@ impl PincerNode {
             feedback_publisher: feedback,
             status_publisher: status,
         };
+        let resolved = self.resolve(name);
+        let name: &str = &resolved;
         let s = self
             .node
             .create_action_server::<G, R, F>(ServiceMapping::Enhanced, &action_name(name)?, &ActionTypeName::new(ty.0, ty.1), q)
@@ -67,6 +69,8 @@ impl PincerNode {
             feedback_subscription: feedback,
             status_subscription: status,
         };
+        let resolved = self.resolve(name);
+        let name: &str = &resolved;
         let c = self
             .node
             .create_action_client::<G, R, F>(ServiceMapping::Enhanced, &action_name(name)?, &ActionTypeName::new(ty.0, ty.1), q)

@@ -4,6 +4,7 @@ pub mod action;
 pub mod image;
 pub mod kinematics;
 pub mod msg;
+pub mod names;
 pub mod pair;
 pub mod params;
 pub mod ros;

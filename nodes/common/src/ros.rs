@@ -14,9 +14,16 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::Arc;
 
-/// Command-line options every Rust node takes (ROS-like: `--params-file FILE`, `-p name:=value`).
+/// Command-line options every Rust node takes (ROS-like: `--params-file FILE`, `-p name:=value`,
+/// `-r from:=to`; a `--ros-args` marker before them is accepted and ignored).
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct NodeArgs {
+    /// Remap a topic or action name `from:=to` (absolute names, e.g. -r /pincer/camera/image:=/cam2/image); repeatable
+    #[arg(short = 'r', long = "remap", value_name = "FROM:=TO")]
+    pub remaps: Vec<String>,
+    /// Accepted for ROS 2 command lines (`--ros-args -p ... -r ...`); has no effect
+    #[arg(long = "ros-args", hide = true)]
+    pub ros_args: bool,
     /// ROS-style parameter file (`node_name: ros__parameters: ...` or `/**: ros__parameters: ...`), e.g.
     /// config/scene.yaml then config/camera_ingest.yaml; repeatable, later files win
     #[arg(long = "params-file", value_name = "FILE")]
@@ -180,7 +187,25 @@ pub struct PincerNode {
     pub clock: SimClock,
     pub log: Logger,
     pub name: String,
+    /// `-r from:=to` remappings, applied to every topic and action name the node uses
+    remaps: Vec<(String, String)>,
     _context: Context,
+}
+
+/// Parses `from:=to` remappings; both names absolute (`/...`).
+pub fn parse_remaps(args: &[String]) -> Result<Vec<(String, String)>> {
+    args.iter()
+        .map(|a| {
+            let (f, t) = a.split_once(":=").ok_or_else(|| anyhow!("remap '{a}' is not from:=to"))?;
+            let (f, t) = (f.trim(), t.trim());
+            for n in [f, t] {
+                if !n.starts_with('/') || n.len() < 2 || n.ends_with('/') || n.contains("//") || n.contains(char::is_whitespace) {
+                    return Err(anyhow!("remap '{a}': '{n}' is not an absolute ROS name like /pincer/camera/image"));
+                }
+            }
+            Ok((f.to_string(), t.to_string()))
+        })
+        .collect()
 }
 
 /// Logs to /rosout and to stderr.
@@ -229,6 +254,7 @@ impl PincerNode {
         runtime: &[&str],
         check: ParamCheck,
     ) -> Result<PincerNode> {
+        let remaps = parse_remaps(&args.remaps)?;
         let mut all: Vec<(&str, ParameterValue)> = vec![("use_sim_time", ParameterValue::Boolean(true))];
         all.extend(defaults.iter().cloned());
         let mut params = Params::new(&all);
@@ -289,7 +315,7 @@ impl PincerNode {
         });
         let clock = SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: params.bool("use_sim_time") };
         let log = Logger { handle: Arc::new(node.logging_handle()), name: name.to_string() };
-        let mut pn = PincerNode { node, params, live, clock, log, name: name.to_string(), _context: ctx };
+        let mut pn = PincerNode { node, params, live, clock, log, name: name.to_string(), remaps, _context: ctx };
         if pn.clock.use_sim_time {
             let sub: Subscription<Clock> = pn.subscribe("/clock", Clock::TYPE, &qos::sensor(1))?;
             let c = pn.clock.clone();
@@ -306,7 +332,14 @@ impl PincerNode {
         Ok(pn)
     }
 
+    /// `name` after the node's remappings (the first that matches).
+    pub fn resolve(&self, name: &str) -> String {
+        self.remaps.iter().find(|(f, _)| f == name).map(|(_, t)| t.clone()).unwrap_or_else(|| name.to_string())
+    }
+
     fn topic(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<ros2_client::dds::rustdds::Topic> {
+        let resolved = self.resolve(name);
+        let name: &str = &resolved;
         let (ns, base) = match name.rsplit_once('/') {
             Some(("", b)) => ("/", b),
             Some((ns, b)) => (ns, b),
@@ -431,5 +464,20 @@ pub fn run_node<F: std::future::Future<Output = Result<()>>>(name: &str, node: F
     if let Err(e) = rt.block_on(node) {
         eprintln!("[FATAL] [{name}]: {e:#}");
         std::process::exit(1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn remaps_need_absolute_names_on_both_sides() {
+        let r = parse_remaps(&["/pincer/camera/image:=/cam2/image".into()]).unwrap();
+        assert_eq!(r, vec![("/pincer/camera/image".to_string(), "/cam2/image".to_string())]);
+        for bad in ["image:=/x", "/a:=b", "/a=/b", "/a:=/", "/a:=/b c", "/a//b:=/c"] {
+            let e = parse_remaps(&[bad.to_string()]).unwrap_err().to_string();
+            assert!(e.contains(bad), "{bad}: {e}");
+        }
     }
 }

@@ -9,6 +9,13 @@ pub const SCENE_YAML: &str = include_str!("../../../config/scene.yaml");
 pub struct Scene {
     /// the workspace board's colour, RGB 0..1
     pub board_rgb: [f64; 3],
+    /// the board's top surface in the base frame, m
+    pub board_plane_z: f64,
+    /// the board's centre and size in the base frame, m
+    pub board_center_xy: [f64; 2],
+    pub board_size_xy: [f64; 2],
+    /// the gripper fully open, m
+    pub open_gap_m: f64,
 }
 
 #[derive(Deserialize)]
@@ -55,6 +62,9 @@ mod tests {
     fn the_committed_scene_file_parses_and_hues_match_opencv() {
         let s = Scene::defaults();
         assert!(s.board_rgb.iter().all(|c| (0.0..=1.0).contains(c)));
+        // the geometry: a board below the base, in front of it, and a gripper that opens
+        assert!(s.board_plane_z < 0.0 && s.board_center_xy[0] > 0.0 && s.board_size_xy.iter().all(|d| *d > 0.1), "{s:?}");
+        assert!(s.open_gap_m > 0.02 && s.open_gap_m < 0.2, "{s:?}");
         // OpenCV's own conversion of the same colours
         use opencv::core::{Mat, Vec3b};
         use opencv::prelude::*;

@@ -7,6 +7,7 @@ use futures::StreamExt;
 use pincer_common::image::to_mat;
 use pincer_common::msg::pincer::ObjectObservation;
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image, Point32, Polygon, PolygonStamped};
+use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
@@ -45,12 +46,7 @@ pub fn observation_msg(o: &contour::Observation, header: pincer_common::msg::Hea
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut defaults = vec![
-        ("input_image", P::String("/pincer/camera/image".into())),
-        ("observation_topic", P::String("/pincer/object/observation".into())),
-        ("workspace_topic", P::String("/pincer/workspace/polygon".into())),
-        ("diagnostics_period_s", P::Double(1.0)),
-    ];
+    let mut defaults = vec![("diagnostics_period_s", P::Double(1.0))];
     defaults.extend(contour::ros_defaults());
     // the board filter and the object test change at run time (`param set`); the topics do not
     let runtime: Vec<&str> = contour::ros_defaults().iter().map(|(k, _)| *k).collect();
@@ -59,11 +55,11 @@ async fn run(cli: Cli) -> Result<()> {
     let p = n.params.clone();
     let mut finder = Finder::new(Params::from_ros(&p)?)?;
     let mut seen = n.live.version();
-    let sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(2))?;
-    let obs_pub = n.publisher::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
-    let ws_pub = n.publisher::<PolygonStamped>(&p.string("workspace_topic"), PolygonStamped::TYPE, &qos::reliable(10))?;
+    let sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(2))?;
+    let obs_pub = n.publisher::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
+    let ws_pub = n.publisher::<PolygonStamped>(names::WORKSPACE, PolygonStamped::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
-    n.log.info(format!("contour up: {} -> {}", p.string("input_image"), p.string("observation_topic")));
+    n.log.info(format!("contour up: {} -> {}", names::IMAGE, names::OBSERVATION));
     let frames = sub.async_stream();
     futures::pin_mut!(frames);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));

@@ -27,6 +27,7 @@ use pincer_common::msg::pincer::{
     ObjectObservation, PlannedGrasp, ToolClassification, Trial, TrialAttempt, TrialFeedback, TrialGoal, TrialResult,
 };
 use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped};
+use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
 use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
@@ -425,7 +426,7 @@ fn plan_frame(
 async fn run(cli: Cli) -> Result<()> {
     let defaults = [
         ("urdf", P::String("urdf/baxter_right_arm.urdf".into())),
-        ("board_plane_z", P::Double(-0.196)),
+        ("board_plane_z", P::Double(pincer_common::scene::Scene::defaults().board_plane_z)),
         ("grasp_height", P::Double(0.015)),
         ("tcp_grasp_height", P::Double(0.011)),
         ("pregrasp_height", P::Double(0.10)),
@@ -438,7 +439,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("force_fraction", P::Double(0.1)),
         ("grip_force_n", P::Double(20.0)),
         ("closed_gap_m", P::Double(0.0011)),
-        ("open_gap_m", P::Double(0.056)),
+        ("open_gap_m", P::Double(pincer_common::scene::Scene::defaults().open_gap_m)),
         ("settle_s", P::Double(0.25)),
         ("observe_frames", P::Integer(3)),
         ("frame_timeout_s", P::Double(3.0)),
@@ -460,19 +461,6 @@ async fn run(cli: Cli) -> Result<()> {
         ("friction_cone_deg", P::Double(Gripper::default().friction_cone_deg)),
         ("parallax_shift_m", P::Double(0.06)),
         ("max_object_height", P::Double(0.20)),
-        ("workspace_topic", P::String("/pincer/workspace/polygon".into())),
-        ("plan_topic", P::String("/pincer/grasp/plan".into())),
-        ("action_name", P::String("/pincer/trial".into())),
-        ("observation_topic", P::String("/pincer/object/observation".into())),
-        ("candidates_topic", P::String("/pincer/grasp/candidates".into())),
-        ("tool_topic", P::String("/pincer/tool/classification".into())),
-        ("image_topic", P::String("/pincer/camera/image".into())),
-        ("camera_info_topic", P::String("/pincer/camera/camera_info".into())),
-        ("joint_states_topic", P::String("/robot/joint_states".into())),
-        ("gripper_state_topic", P::String("/robot/end_effector/right_gripper/state".into())),
-        ("gripper_command_topic", P::String("/robot/end_effector/right_gripper/command".into())),
-        ("approach_action", P::String("/pincer/approach".into())),
-        ("motion_action", P::String("/pincer/motion".into())),
     ];
     let mut n = PincerNode::start("grasp_exec", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -554,7 +542,7 @@ async fn run(cli: Cli) -> Result<()> {
     let latest = Arc::new(Mutex::new(Latest::default()));
     macro_rules! sub {
         ($ty:ty, $topic:expr, $q:expr, |$l:ident, $m:ident| $body:expr) => {{
-            let s = n.subscribe::<$ty>(&p.string($topic), <$ty>::TYPE, &$q)?;
+            let s = n.subscribe::<$ty>($topic, <$ty>::TYPE, &$q)?;
             let l2 = latest.clone();
             tokio::spawn(async move {
                 let st = s.async_stream();
@@ -568,35 +556,35 @@ async fn run(cli: Cli) -> Result<()> {
             });
         }};
     }
-    let joints = JointCache::subscribe(&mut n, &p.string("joint_states_topic"))?;
-    sub!(ObjectObservation, "observation_topic", qos::reliable(10), |l, m| {
+    let joints = JointCache::subscribe(&mut n, names::JOINT_STATES)?;
+    sub!(ObjectObservation, names::OBSERVATION, qos::reliable(10), |l, m| {
         l.obs.insert(m.header.stamp.to_nanos(), m);
         keep(&mut l.obs, KEEP)
     });
-    sub!(GraspCandidates, "candidates_topic", qos::reliable(10), |l, m| {
+    sub!(GraspCandidates, names::GRASP_CANDIDATES, qos::reliable(10), |l, m| {
         l.cands.insert(m.header.stamp.to_nanos(), m);
         keep(&mut l.cands, KEEP)
     });
-    sub!(ToolClassification, "tool_topic", qos::reliable(10), |l, m| {
+    sub!(ToolClassification, names::TOOL_CLASSIFICATION, qos::reliable(10), |l, m| {
         l.tools.insert(m.header.stamp.to_nanos(), m);
         keep(&mut l.tools, KEEP)
     });
-    sub!(Image, "image_topic", qos::sensor(3), |l, m| {
+    sub!(Image, names::IMAGE, qos::sensor(3), |l, m| {
         l.images.insert(m.header.stamp.to_nanos(), m);
         keep(&mut l.images, 5)
     });
-    sub!(CameraInfo, "camera_info_topic", qos::sensor(5), |l, m| l.info = Some(m));
-    sub!(PolygonStamped, "workspace_topic", qos::reliable(10), |l, m| {
+    sub!(CameraInfo, names::CAMERA_INFO, qos::sensor(5), |l, m| l.info = Some(m));
+    sub!(PolygonStamped, names::WORKSPACE, qos::reliable(10), |l, m| {
         l.hulls.insert(m.header.stamp.to_nanos(), m);
         keep(&mut l.hulls, KEEP)
     });
-    sub!(GripperState, "gripper_state_topic", qos::reliable(10), |l, m| l.gripper = Some(m));
-    let motion = MotionClient::new(&mut n, &p.string("motion_action"))?;
-    let approach = n.action_caller(&p.string("approach_action"), (Approach::PACKAGE, Approach::NAME))?;
-    let gripper_pub = n.publisher::<GripperCommand>(&p.string("gripper_command_topic"), GripperCommand::TYPE, &qos::reliable(10))?;
-    let plan_pub = n.publisher::<GraspPlan>(&p.string("plan_topic"), GraspPlan::TYPE, &qos::reliable(10))?;
-    let action = p.string("action_name");
-    let server = n.action_server::<TrialGoal, TrialResult, TrialFeedback>(&action, (Trial::PACKAGE, Trial::NAME))?;
+    sub!(GripperState, names::GRIPPER_STATE, qos::reliable(10), |l, m| l.gripper = Some(m));
+    let motion = MotionClient::new(&mut n, names::MOTION_ACTION)?;
+    let approach = n.action_caller(names::APPROACH_ACTION, (Approach::PACKAGE, Approach::NAME))?;
+    let gripper_pub = n.publisher::<GripperCommand>(names::GRIPPER_COMMAND, GripperCommand::TYPE, &qos::reliable(10))?;
+    let plan_pub = n.publisher::<GraspPlan>(names::GRASP_PLAN, GraspPlan::TYPE, &qos::reliable(10))?;
+    let action = names::TRIAL_ACTION;
+    let server = n.action_server::<TrialGoal, TrialResult, TrialFeedback>(action, (Trial::PACKAGE, Trial::NAME))?;
     let diag = diagnostics_publisher(&mut n)?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
     let ctx = Ctx {

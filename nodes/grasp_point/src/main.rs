@@ -9,6 +9,7 @@ use opencv::prelude::*;
 use pincer_common::image::to_mat;
 use pincer_common::msg::pincer::{GraspCandidate, GraspCandidates, ObjectObservation};
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image};
+use pincer_common::names;
 use pincer_common::pair::StampPairs;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
@@ -28,9 +29,6 @@ fn main() {
 
 async fn run(cli: Cli) -> Result<()> {
     let defaults = vec![
-        ("input_image", P::String("/pincer/camera/image".into())),
-        ("observation_topic", P::String("/pincer/object/observation".into())),
-        ("candidates_topic", P::String("/pincer/grasp/candidates".into())),
         ("model_dir", P::String("config/grasp_point".into())),
         ("classifier", P::String("svm".into())),
         ("top_k", P::Integer(5)),
@@ -52,16 +50,16 @@ async fn run(cli: Cli) -> Result<()> {
     if model.features().metric() {
         anyhow::bail!("{}: this model's scales are metric, which the node does not support (it has no camera height)", p.string("model_dir"));
     }
-    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
-    let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
-    let out = n.publisher::<GraspCandidates>(&p.string("candidates_topic"), GraspCandidates::TYPE, &qos::reliable(10))?;
+    let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(3))?;
+    let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
+    let out = n.publisher::<GraspCandidates>(names::GRASP_CANDIDATES, GraspCandidates::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
     n.log.info(format!(
         "grasp_point up: {} classifier{} from {}, candidates on {}",
         kind.name(),
         if model.compact.is_some() { " (and its compact-footprint model)" } else { "" },
         p.string("model_dir"),
-        p.string("candidates_topic")
+        names::GRASP_CANDIDATES
     ));
     let (img_s, obs_s) = (img_sub.async_stream(), obs_sub.async_stream());
     futures::pin_mut!(img_s, obs_s);

@@ -11,6 +11,7 @@ use pincer_common::action::FeedbackTx;
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{Motion, MotionFeedback, MotionGoal, MotionResult};
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Duration, JointTrajectory, JointTrajectoryPoint};
+use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
 use pincer_common::tf::pose_to_iso;
 use pincer_common::{NodeArgs, PincerNode};
@@ -44,9 +45,6 @@ async fn run(cli: Cli) -> Result<()> {
         ("orientation_tol_rad", P::Double(3e-3)),
         ("arrive_tol_rad", P::Double(3e-3)),
         ("arrive_timeout_s", P::Double(3.0)),
-        ("action_name", P::String("/pincer/motion".into())),
-        ("joint_states_topic", P::String("/robot/joint_states".into())),
-        ("joint_command_topic", P::String("/robot/limb/right/joint_command".into())),
     ];
     let mut n = PincerNode::start("motion", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -69,10 +67,10 @@ async fn run(cli: Cli) -> Result<()> {
         ik: IkOptions { position_tol: p.f64("position_tol_m"), orientation_tol: p.f64("orientation_tol_rad"), ..IkOptions::default() },
     };
     let (arrive_tol, arrive_timeout) = (p.f64("arrive_tol_rad"), p.f64("arrive_timeout_s"));
-    let joints = JointCache::subscribe(&mut n, &p.string("joint_states_topic"))?;
-    let traj_pub = n.publisher::<JointTrajectory>(&p.string("joint_command_topic"), JointTrajectory::TYPE, &qos::reliable(10))?;
-    let action = p.string("action_name");
-    let server = n.action_server::<MotionGoal, MotionResult, MotionFeedback>(&action, (Motion::PACKAGE, Motion::NAME))?;
+    let joints = JointCache::subscribe(&mut n, names::JOINT_STATES)?;
+    let traj_pub = n.publisher::<JointTrajectory>(names::JOINT_COMMAND, JointTrajectory::TYPE, &qos::reliable(10))?;
+    let action = names::MOTION_ACTION;
+    let server = n.action_server::<MotionGoal, MotionResult, MotionFeedback>(action, (Motion::PACKAGE, Motion::NAME))?;
     let diag = diagnostics_publisher(&mut n)?;
     let counts = Arc::new(Mutex::new(Counts::default()));
     {

@@ -14,7 +14,7 @@ pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
     use ros2_client::ParameterValue as P;
     vec![
         // board top in base: table top 0.73 m + board 0.004 m, base at 0.93 m (config/sim_bridge.yaml)
-        ("board_plane_z", P::Double(-0.196)),
+        ("board_plane_z", P::Double(pincer_common::scene::Scene::defaults().board_plane_z)),
         // without a marker the pixel is projected onto the board plane raised by this much
         ("grasp_height", P::Double(0.015)),
         // a marker gives the depth only when it is this large in the image (mean side, pixels) ...

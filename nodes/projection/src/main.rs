@@ -10,6 +10,7 @@ use pincer_common::msg::pincer::{GraspCandidates, GraspPlan, GraspTarget, Marker
 use pincer_common::msg::{
     Bytes, CameraInfo, CompressedImage, DiagnosticArray, DiagnosticStatus, Header, Image, PolygonStamped, PoseStamped, TFMessage, Time,
 };
+use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::tf::{pose_to_iso, to_pose, TfBuffer};
 use pincer_common::{NodeArgs, PincerNode};
@@ -41,17 +42,7 @@ struct Pending {
 
 async fn run(cli: Cli) -> Result<()> {
     let mut defaults = vec![
-        ("observation_topic", P::String("/pincer/object/observation".into())),
-        ("workspace_topic", P::String("/pincer/workspace/polygon".into())),
-        ("detections_topic", P::String("/pincer/marker/detections".into())),
-        ("input_image", P::String("/pincer/camera/image".into())),
-        ("input_camera_info", P::String("/pincer/camera/camera_info".into())),
-        ("target_topic", P::String("/pincer/grasp/target".into())),
         ("pixel_source", P::String("centroid".into())),
-        ("candidates_topic", P::String("/pincer/grasp/candidates".into())),
-        ("pose_topic", P::String("/pincer/grasp/pose".into())),
-        ("debug_topic", P::String("/pincer/debug/image/compressed".into())),
-        ("plan_topic", P::String("/pincer/grasp/plan".into())),
         ("plan_draw_top", P::Integer(3)),
         ("base_frame", P::String("base".into())),
         ("tf_tolerance_s", P::Double(0.1)),
@@ -74,21 +65,21 @@ async fn run(cli: Cli) -> Result<()> {
         "grasp_point" => true,
         other => anyhow::bail!("pixel_source must be centroid or grasp_point, got '{other}'"),
     };
-    let cand_sub = n.subscribe::<GraspCandidates>(&p.string("candidates_topic"), GraspCandidates::TYPE, &qos::reliable(10))?;
-    let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
-    let det_sub = n.subscribe::<MarkerDetections>(&p.string("detections_topic"), MarkerDetections::TYPE, &qos::reliable(10))?;
-    let ws_sub = n.subscribe::<PolygonStamped>(&p.string("workspace_topic"), PolygonStamped::TYPE, &qos::reliable(10))?;
-    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
-    let ci_sub = n.subscribe::<CameraInfo>(&p.string("input_camera_info"), CameraInfo::TYPE, &qos::sensor(5))?;
+    let cand_sub = n.subscribe::<GraspCandidates>(names::GRASP_CANDIDATES, GraspCandidates::TYPE, &qos::reliable(10))?;
+    let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
+    let det_sub = n.subscribe::<MarkerDetections>(names::MARKER_DETECTIONS, MarkerDetections::TYPE, &qos::reliable(10))?;
+    let ws_sub = n.subscribe::<PolygonStamped>(names::WORKSPACE, PolygonStamped::TYPE, &qos::reliable(10))?;
+    let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(3))?;
+    let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
     let tf_sub = n.subscribe::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
-    let plan_sub = n.subscribe::<GraspPlan>(&p.string("plan_topic"), GraspPlan::TYPE, &qos::reliable(10))?;
+    let plan_sub = n.subscribe::<GraspPlan>(names::GRASP_PLAN, GraspPlan::TYPE, &qos::reliable(10))?;
     let draw_top = p.i64("plan_draw_top").max(0) as usize;
     let tfs_sub = n.subscribe::<TFMessage>("/tf_static", TFMessage::TYPE, &qos::latched())?;
-    let target_pub = n.publisher::<GraspTarget>(&p.string("target_topic"), GraspTarget::TYPE, &qos::reliable(10))?;
-    let pose_pub = n.publisher::<PoseStamped>(&p.string("pose_topic"), PoseStamped::TYPE, &qos::reliable(10))?;
-    let dbg_pub = n.publisher::<CompressedImage>(&p.string("debug_topic"), CompressedImage::TYPE, &qos::sensor(2))?;
+    let target_pub = n.publisher::<GraspTarget>(names::GRASP_TARGET, GraspTarget::TYPE, &qos::reliable(10))?;
+    let pose_pub = n.publisher::<PoseStamped>(names::GRASP_POSE, PoseStamped::TYPE, &qos::reliable(10))?;
+    let dbg_pub = n.publisher::<CompressedImage>(names::DEBUG_IMAGE, CompressedImage::TYPE, &qos::sensor(2))?;
     let diag = diagnostics_publisher(&mut n)?;
-    n.log.info(format!("projection up: grasp targets on {} in '{base}'", p.string("target_topic")));
+    n.log.info(format!("projection up: grasp targets on {} in '{base}'", names::GRASP_TARGET));
     let (obs_s, det_s, img_s, ci_s, tf_s, tfs_s) = (
         obs_sub.async_stream(),
         det_sub.async_stream(),

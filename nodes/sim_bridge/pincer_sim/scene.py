@@ -73,11 +73,12 @@ def sensor_noise(rng: np.random.Generator, shape, std: float) -> np.ndarray:
 class SceneConfig:
     physics_hz: float = 240.0
     base_xyz: Sequence[float] = (0.0, 0.0, 0.93)      # robot base in world
-    table_top_z: float = 0.73                         # world
+    # the table under the board: config/scene.yaml's board_plane_z is the board's top in the base frame
+    table_top_z: float = 0.93 + SHARED["board_plane_z"] - 0.004   # world
     table_size: Sequence[float] = (0.9, 1.2)
     table_center: Sequence[float] = (0.58, -0.30)     # base frame x, y (every placement reachable top-down)
-    board_center: Sequence[float] = (0.58, -0.30)     # base frame x, y (every placement reachable top-down)
-    board_size: Sequence[float] = (0.50, 0.40)
+    board_center: Sequence[float] = tuple(SHARED["board_center_xy"])   # base frame x, y (config/scene.yaml)
+    board_size: Sequence[float] = tuple(SHARED["board_size_xy"])
     board_thickness: float = 0.004
     board_rgba: Sequence[float] = (*SHARED["board_rgb"], 1.0)    # config/scene.yaml board_rgb
     # Rolling and spinning friction of the board, and of every object link whose URDF sets none (pybullet's

@@ -5,6 +5,7 @@ use futures::StreamExt;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::{JointState, TFMessage};
+use pincer_common::names;
 use pincer_common::ros::qos;
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
@@ -22,11 +23,7 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = [
-        ("urdf_path", P::String("urdf/baxter_right_arm.urdf".into())),
-        ("base_xyz", P::DoubleArray(vec![0.0, 0.0, 0.93])),
-        ("joint_states_topic", P::String("/robot/joint_states".into())),
-    ];
+    let defaults = [("urdf_path", P::String("urdf/baxter_right_arm.urdf".into())), ("base_xyz", P::DoubleArray(vec![0.0, 0.0, 0.93]))];
     let mut n = PincerNode::start("state_publisher", &defaults, &cli.node)?;
     let robot = Robot::from_file(std::path::Path::new(&n.params.string("urdf_path"))).context("loading the robot")?;
     let b = n.params.f64s("base_xyz");
@@ -34,8 +31,8 @@ async fn run(cli: Cli) -> Result<()> {
     let world_to_base = Isometry3::from_parts(Translation3::new(b[0], b[1], b[2]), UnitQuaternion::identity());
     let tf_static = n.publisher::<TFMessage>("/tf_static", TFMessage::TYPE, &qos::latched())?;
     let tf = n.publisher::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
-    let js_topic = n.params.string("joint_states_topic");
-    let sub = n.subscribe::<JointState>(&js_topic, JointState::TYPE, &qos::reliable(10))?;
+    let js_topic = names::JOINT_STATES;
+    let sub = n.subscribe::<JointState>(js_topic, JointState::TYPE, &qos::reliable(10))?;
     let stat = state_publisher::static_transforms(&robot, &world_to_base, &n.clock.now());
     tf_static.publish(TFMessage { transforms: stat.clone() }).map_err(|e| anyhow::anyhow!("tf_static: {e:?}"))?;
     n.log.info(format!("state_publisher up: {} ({} joints), {} static frames, listening on {js_topic}", robot.name, robot.joints.len(), stat.len()));

@@ -8,6 +8,7 @@ use opencv::prelude::*;
 use pincer_common::image::to_mat;
 use pincer_common::msg::pincer::{ObjectObservation, ToolClassification};
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image, Point32};
+use pincer_common::names;
 use pincer_common::pair::StampPairs;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
@@ -29,9 +30,6 @@ fn main() {
 
 async fn run(cli: Cli) -> Result<()> {
     let defaults = vec![
-        ("input_image", P::String("/pincer/camera/image".into())),
-        ("observation_topic", P::String("/pincer/object/observation".into())),
-        ("classification_topic", P::String("/pincer/tool/classification".into())),
         ("model_dir", P::String("out/tool_id/model".into())),
         ("board_distance", P::Double(45.0)),
         ("max_rate_hz", P::Double(0.0)),
@@ -49,11 +47,11 @@ async fn run(cli: Cli) -> Result<()> {
     }
     let min_gap_ns = if rate > 0.0 { (1e9 / rate) as i64 } else { 0 };
     let mut last_stamp: Option<i64> = None;
-    let img_sub = n.subscribe::<Image>(&p.string("input_image"), Image::TYPE, &qos::sensor(3))?;
-    let obs_sub = n.subscribe::<ObjectObservation>(&p.string("observation_topic"), ObjectObservation::TYPE, &qos::reliable(10))?;
-    let out = n.publisher::<ToolClassification>(&p.string("classification_topic"), ToolClassification::TYPE, &qos::reliable(10))?;
+    let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(3))?;
+    let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
+    let out = n.publisher::<ToolClassification>(names::TOOL_CLASSIFICATION, ToolClassification::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
-    n.log.info(format!("tool_id up: model from {}, classifications on {}", p.string("model_dir"), p.string("classification_topic")));
+    n.log.info(format!("tool_id up: model from {}, classifications on {}", p.string("model_dir"), names::TOOL_CLASSIFICATION));
     let (img_s, obs_s) = (img_sub.async_stream(), obs_sub.async_stream());
     futures::pin_mut!(img_s, obs_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
