@@ -22,6 +22,8 @@ USAGE = __doc__
 
 
 def main(argv=None):
+    import faulthandler
+    faulthandler.enable()  # a native crash (pybullet, EGL, DDS) prints every thread's Python stack to the log
     argv = list(sys.argv if argv is None else argv)
     own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     if any(a in ("-h", "--help") for a in own):

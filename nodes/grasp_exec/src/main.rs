@@ -11,17 +11,15 @@
 use anyhow::{anyhow, Result};
 use clap::Parser;
 use futures::StreamExt;
-use grasp_exec::planning::{choose, Choice, FailedGrasps, GripHeights};
-use grasp_exec::track::{onto_long_axis, Patch, TrackOptions};
-use grasp_exec::trial::{grip_holds, median, Attempt, Reason, Stage, TrialRecord};
-use grasp_planner::{Gripper, Plan, PlannerParams, Scene, P2};
-use motion::{look_down, Chain, MotionClient};
-use nalgebra::{Isometry3, Vector3};
-use opencv::core::{Mat, Point, Scalar, Vector as CvVector};
-use opencv::prelude::*;
+use grasp_exec::machine::{has_object, run_trial, safe_stop, Frame, Machine, Robot, TrialConfig};
+use grasp_exec::planning::GripHeights;
+use grasp_exec::track::TrackOptions;
+use grasp_exec::trial::{Reason, Stage, TrialRecord};
+use grasp_planner::{Gripper, Plan, PlannerParams, Scene};
+use motion::{Chain, MotionClient};
+use nalgebra::Isometry3;
 use pincer_common::action::{ActionCaller, FeedbackTx};
-use pincer_common::image::{to_mat, Pinhole};
-use pincer_common::kinematics::Robot;
+use pincer_common::image::Pinhole;
 use pincer_common::msg::pincer::{
     Approach, ApproachFeedback, ApproachGoal, ApproachResult, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal, MotionResult,
     ObjectObservation, PlannedGrasp, ToolClassification, Trial, TrialAttempt, TrialFeedback, TrialGoal, TrialResult,
@@ -31,8 +29,6 @@ use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
 use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
-use projection::parallax::{outline_height, Axis};
-use projection::DepthSource;
 use ros2_client::ParameterValue as P;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -70,42 +66,12 @@ fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) {
     }
 }
 
-struct Cfg {
-    board_z: f64,
-    plane_h: f64,
-    tcp_h: f64,
-    heights: GripHeights,
-    approach_h: f64,
-    descend_speed: f64,
-    force_fraction: f64,
-    grip_force: f64,
-    closed_gap: f64,
-    open_gap: f64,
-    settle: f64,
-    observe_frames: usize,
-    frame_timeout: f64,
-    no_object_frames: usize,
-    approach_timeout: f64,
-    motion_timeout: f64,
-    close_timeout: f64,
-    trial_timeout: f64,
-    max_attempts: u32,
-    default_source: String,
-    policy: String,
-    result_dir: PathBuf,
-    gripper: Gripper,
-    planner: PlannerParams,
-    parallax_shift: f64,
-    max_object_height: f64,
-}
-
 struct Ctx {
     cam_chain: Chain,
     joints: JointCache,
     latest: Arc<Mutex<Latest>>,
     clock: SimClock,
-    cfg: Cfg,
-    track: TrackOptions,
+    cfg: TrialConfig,
     motion: MotionClient,
     approach: ActionCaller<ApproachGoal, ApproachResult, ApproachFeedback>,
     gripper_pub: ros2_client::Publisher<GripperCommand>,
@@ -114,20 +80,6 @@ struct Ctx {
     snapshot: Mutex<Option<TrialRecord>>,
     plan_pub: ros2_client::Publisher<GraspPlan>,
     log: pincer_common::ros::Logger,
-}
-
-/// One camera frame's view of the object: observation, the chosen source's grasp pixel, the image.
-struct Frame {
-    obs: ObjectObservation,
-    pixel: Option<(f64, f64)>,
-    tool: Option<String>,
-    image: Option<Image>,
-    hull: Vec<(f64, f64)>,
-}
-
-fn has_object(o: &ObjectObservation) -> bool {
-    matches!(o.status, ObjectObservation::STATUS_OK | ObjectObservation::STATUS_SEVERAL_BLOBS | ObjectObservation::STATUS_TOUCHES_EDGE)
-        && o.area_px > 0.0
 }
 
 fn now(c: &SimClock) -> f64 {
@@ -274,153 +226,84 @@ impl Ctx {
             .await;
     }
 
-    /// The object's height above the board from motion parallax, with its one-sigma uncertainty: the camera
-    /// moves `parallax_shift` m along its image u, or v for a long outline lying along u ([`Axis::across`]) (height and
-    /// orientation kept), towards the object, and the top's edge (see [`far_edge_match_along`]) is triangulated from the two views
-    /// with their FK poses. Returns the estimate (None when unmeasured: no shift asked, the move failed, the
-    /// object left the view or touches an edge, or the height falls outside [-1 cm, max_object_height]) and
-    /// the newest frame.
-    async fn parallax(&self, first: &Frame, k: &Pinhole, cam: &Isometry3<f64>) -> (Option<(f64, f64)>, Frame) {
-        let c = &self.cfg;
-        let none = |f: Frame| (None, f);
-        let same = |f: &Frame| Frame { obs: f.obs.clone(), pixel: f.pixel, tool: f.tool.clone(), image: None, hull: f.hull.clone() };
-        let ok = |f: &Frame| has_object(&f.obs) && f.obs.status == ObjectObservation::STATUS_OK;
-        if c.parallax_shift <= 0.0 || !ok(first) {
-            return none(same(first));
-        }
-        let outline = |f: &Frame| f.obs.contour.iter().map(|p| (p.x as f64, p.y as f64)).collect::<Vec<_>>();
-        let a = outline(first);
-        // along u, or across a long outline lying along u (Axis::across)
-        let axis = Axis::across(first.obs.rect_angle, first.obs.rect_long, first.obs.rect_short);
-        let (centre, cam_axis) = match axis {
-            Axis::U => (first.obs.centroid_u - k.cx, Vector3::x()),
-            Axis::V => (first.obs.centroid_v - k.cy, Vector3::y()),
-        };
-        // towards the object: its image moves towards the centre, and the approach that follows starts over it
-        // (moving away once left an object out of view when the approach then went down to its height)
-        let image_dir = if centre >= 0.0 { -1.0 } else { 1.0 };
-        // the camera's +x (+y) moves the image towards -u (-v)
-        let shifted = Isometry3::from_parts((cam.translation.vector - cam.rotation * cam_axis * (image_dir * c.parallax_shift)).into(), cam.rotation);
-        if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED {
-            return none(same(first));
-        }
-        // a frame taken while the arm still settles would pair an image with the wrong pose: the pose before
-        // and after the frame must agree within 0.2 mm
-        let mut got = None;
-        for _ in 0..3 {
-            let before = self.camera();
-            let Some(f) = self.frame(None, false).await else { return none(same(first)) };
-            let after = self.camera();
-            match (before, after) {
-                (Some(p), Some(q)) if (p.translation.vector - q.translation.vector).norm() < 2e-4 => {
-                    got = Some((f, q));
-                    break;
-                }
-                _ => got = None,
-            }
-        }
-        let Some((after, cam2)) = got else { return none(same(first)) };
-        if !ok(&after) {
-            return none(after);
-        }
-        let (m, h) = outline_height(k, cam, &a, &cam2, &outline(&after), axis, c.board_z, c.max_object_height);
-        self.log.info(format!(
-            "parallax: camera moved {:.1} mm along image {axis:?}, top edge {} over {} rows: height {}",
-            (cam2.translation.vector - cam.translation.vector).norm() * 1e3,
-            m.map(|m| format!("{:.1} px (spread {:.1})", (m.b.0 - m.a.0).hypot(m.b.1 - m.a.1), m.spread)).unwrap_or_else(|| "unmatched".into()),
-            m.map(|m| m.rows).unwrap_or(0),
-            h.map(|(h, s)| format!("{:.1} +- {:.1} mm", h * 1e3, s * 1e3)).unwrap_or_else(|| "not measured".into())
-        ));
-        (h.map(|(h, s)| (h.max(0.0), s)), after)
-    }
-
     fn intrinsics(&self) -> Option<Pinhole> {
         let info = self.latest.lock().unwrap().info.clone();
         info.and_then(|i| Pinhole::from_info(&i).ok())
     }
 }
 
+/// The state machine's robot over DDS: the motion and approach actions, the gripper topic, the latest
+/// perception messages, sim time.
+impl Robot for Ctx {
+    fn now(&self) -> f64 {
+        now(&self.clock)
+    }
+    fn camera(&self) -> Option<Isometry3<f64>> {
+        Ctx::camera(self)
+    }
+    fn intrinsics(&self) -> Option<Pinhole> {
+        Ctx::intrinsics(self)
+    }
+    async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
+        Ctx::frame(self, source, want_image).await
+    }
+    async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
+        Ctx::motion(self, tip, pose, straight, speed, check_only).await
+    }
+    async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
+        Ctx::gripper(self, opening, force_limit).await
+    }
+    async fn gripper_after(&self, t: f64, timeout: f64) -> Option<GripperState> {
+        let clock = self.clock.clone();
+        self.wait_for(timeout, |l| l.gripper.as_ref().filter(|g| g.header.stamp.to_sec() >= t && now(&clock) >= t).cloned()).await
+    }
+    async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
+        Ctx::approach(self, object_height).await
+    }
+    fn cancel_goals(&self) -> (bool, bool) {
+        (self.approach.cancel_active(), self.motion.cancel())
+    }
+    async fn wait_still(&self, timeout: f64) -> bool {
+        let mut last: Option<Vec<f64>> = None;
+        let names = self.cam_chain.joint_names.clone();
+        let joints = self.joints.clone();
+        self.wait_for(timeout, move |_| {
+            let q = joints.get(&names)?;
+            let steady = last.as_ref().is_some_and(|p| p.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-4));
+            last = Some(q);
+            steady.then_some(())
+        })
+        .await
+        .is_some()
+    }
+    fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String) {
+        Ctx::event(self, trial, attempt, stage, message)
+    }
+    fn snapshot(&self, rec: &TrialRecord) {
+        *self.snapshot.lock().unwrap() = Some(rec.clone());
+    }
+    async fn publish_plan(&self, trial: &str, attempt: u32, f: &Frame, pl: &Plan, z: f64, chosen: Option<usize>, height: (f64, f64)) {
+        Ctx::publish_plan(self, trial, attempt, f, pl, z, chosen, height).await
+    }
+    async fn clear_plan(&self, trial: &str) {
+        let plan = GraspPlan {
+            header: header(&self.clock, "base"),
+            trial_id: trial.into(),
+            chosen: -1,
+            object_height: f64::NAN,
+            object_height_sigma: f64::NAN,
+            summary: "planning".into(),
+            ..Default::default()
+        };
+        let _ = self.plan_pub.async_publish(plan).await;
+    }
+    fn log(&self, msg: String) {
+        self.log.info(msg)
+    }
+}
+
 fn header(c: &SimClock, frame: &str) -> pincer_common::msg::Header {
     pincer_common::msg::Header { stamp: c.now(), frame_id: frame.into() }
-}
-
-fn rect_of(o: &ObjectObservation) -> contour::RotRect {
-    contour::RotRect { center: (o.rect_center_u, o.rect_center_v), long: o.rect_long, short: o.rect_short, angle: o.rect_angle }
-}
-
-/// The object's outline filled: where the grasp patch's keypoints may come from (the tracker grows it).
-fn object_mask(o: &ObjectObservation, w: i32, h: i32) -> opencv::Result<Mat> {
-    let mut m = Mat::new_rows_cols_with_default(h, w, opencv::core::CV_8UC1, Scalar::all(0.0))?;
-    let pts: CvVector<Point> = o.contour.iter().map(|p| Point::new(p.x as i32, p.y as i32)).collect();
-    if pts.len() >= 3 {
-        let mut polys = CvVector::<CvVector<Point>>::new();
-        polys.push(pts);
-        opencv::imgproc::fill_poly_def(&mut m, &polys, Scalar::all(255.0))?;
-    }
-    Ok(m)
-}
-
-/// The yaw equivalent to `yaw` modulo pi nearest `reference` (a parallel gripper is symmetric; this keeps the
-/// wrist from turning half a circle).
-fn nearest_equivalent(yaw: f64, reference: f64) -> f64 {
-    let pi = std::f64::consts::PI;
-    let mut y = yaw;
-    while y - reference > pi / 2.0 {
-        y -= pi
-    }
-    while y - reference < -pi / 2.0 {
-        y += pi
-    }
-    y
-}
-
-struct Target {
-    position: Vector3<f64>,
-    yaw: f64,
-    width: f64,
-    center: P2,
-    angle: f64,
-    centroid: P2,
-    rank: usize,
-}
-
-/// Why an observation gave no target: try again (no frame, no pixel), or end the trial.
-enum NoTarget {
-    Retry(String),
-    NoGrasp(String),
-    Exhausted(String),
-}
-
-/// Image pixels onto the horizontal plane `plane_z` of the base frame (x, y); None when a ray misses it.
-fn on_plane(k: &Pinhole, cam: &Isometry3<f64>, px: impl Iterator<Item = (f64, f64)>, plane_z: f64) -> Option<Vec<P2>> {
-    px.map(|(u, v)| {
-        projection::depth_on_plane(k, cam, u, v, plane_z).ok().map(|z| {
-            let p = projection::to_base(k, cam, u, v, z);
-            [p.x, p.y]
-        })
-    })
-    .collect()
-}
-
-/// The planner's view of one frame: the object's outline and the board hull on their planes, the priors.
-fn plan_frame(
-    k: &Pinhole,
-    cam: &Isometry3<f64>,
-    f: &Frame,
-    object_z: f64,
-    board_z: f64,
-    priors: &[(f64, f64)],
-    gripper: &Gripper,
-    params: &PlannerParams,
-) -> Result<Plan, String> {
-    let object =
-        on_plane(k, cam, f.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)), object_z).ok_or("the outline does not project onto the board")?;
-    // the hull is clipped by the image border: only a hull that lies inside the image bounds the fingers
-    let (w, h) = (k.width as f64, k.height as f64);
-    let clipped = f.hull.iter().any(|&(u, v)| u <= 1.0 || v <= 1.0 || u >= w - 2.0 || v >= h - 2.0);
-    let workspace = if f.hull.len() >= 3 && !clipped { on_plane(k, cam, f.hull.iter().copied(), board_z) } else { None };
-    let priors = on_plane(k, cam, priors.iter().copied(), object_z).unwrap_or_default();
-    grasp_planner::plan(&Scene { object, obstacles: vec![], workspace, priors }, gripper, params).map_err(|e| e.to_string())
 }
 
 async fn run(cli: Cli) -> Result<()> {
@@ -464,7 +347,7 @@ async fn run(cli: Cli) -> Result<()> {
     ];
     let mut n = PincerNode::start("grasp_exec", &defaults, &cli.node)?;
     let p = n.params.clone();
-    let robot = Robot::from_file(&PathBuf::from(p.string("urdf")))?;
+    let robot = pincer_common::kinematics::Robot::from_file(&PathBuf::from(p.string("urdf")))?;
     let cam_chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;
     let default_source = p.string("default_grasp_source");
     if default_source != "grasp_point" && default_source != "tool_id" {
@@ -478,7 +361,7 @@ async fn run(cli: Cli) -> Result<()> {
     if !(grip_force > 0.0 && grip_force.is_finite()) {
         anyhow::bail!("grip_force_n must be a positive force in N, got {grip_force}")
     }
-    let cfg = Cfg {
+    let mut cfg = TrialConfig {
         board_z: p.f64("board_plane_z"),
         plane_h: p.f64("grasp_height"),
         tcp_h: p.f64("tcp_grasp_height"),
@@ -518,6 +401,7 @@ async fn run(cli: Cli) -> Result<()> {
         planner: PlannerParams::default(),
         parallax_shift: p.f64("parallax_shift_m"),
         max_object_height: p.f64("max_object_height"),
+        track: TrackOptions::default(),
     };
     // the planner checks its gripper: a bad one is refused here, not at the first trial
     grasp_planner::plan(
@@ -533,7 +417,7 @@ async fn run(cli: Cli) -> Result<()> {
     if !(contrast > 0.0 && contrast < 1.0) {
         anyhow::bail!("track_contrast must be in (0, 1), got {contrast}")
     }
-    let track = TrackOptions {
+    cfg.track = TrackOptions {
         half_window: p.i64("track_half_window_px") as i32,
         min_inliers: p.i64("track_min_inliers") as usize,
         contrast,
@@ -592,8 +476,7 @@ async fn run(cli: Cli) -> Result<()> {
         joints,
         latest: latest.clone(),
         clock: n.clock.clone(),
-        cfg,
-        track,
+        cfg: cfg.clone(),
         motion,
         approach,
         gripper_pub,
@@ -621,7 +504,8 @@ async fn run(cli: Cli) -> Result<()> {
             }
         });
     }
-    let (ctx, counts) = (&ctx, &counts);
+    let machine = Machine { robot: ctx, cfg };
+    let (m, ctx, counts) = (&machine, &machine.robot, &counts);
     let started = Mutex::new(0.0f64);
     let started = &started;
     pincer_common::action::serve(
@@ -646,8 +530,12 @@ async fn run(cli: Cli) -> Result<()> {
             let mut rec = TrialRecord::new(&id, &source);
             *ctx.snapshot.lock().unwrap() = Some(rec.clone());
             let timeout = ctx.cfg.trial_timeout;
-            match ctx.clock.timeout(timeout, run_trial(ctx, &mut rec, &source, attempts)).await {
+            match ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts)).await {
                 Some((reason, msg)) => (rec.reason, rec.message) = (reason, msg),
+                None if now(&ctx.clock) - t0 < timeout => {
+                    (rec.reason, rec.message) =
+                        (Reason::Timeout, format!("the simulator's clock stopped ({:.0} s without /clock)", pincer_common::ros::CLOCK_STALL_S))
+                }
                 None => (rec.reason, rec.message) = (Reason::Timeout, format!("the trial took more than {timeout:.0} s of sim time")),
             }
             rec.sim_seconds = now(&ctx.clock) - t0;
@@ -660,7 +548,7 @@ async fn run(cli: Cli) -> Result<()> {
         || async move {
             let mut rec = ctx.snapshot.lock().unwrap().take().unwrap_or_else(|| TrialRecord::new("cancelled", ""));
             ctx.event(&rec.trial_id, rec.attempts.len() as u32, Stage::Cancel, "stopping the arm, opening the gripper".into());
-            let stopped = safe_stop(ctx).await;
+            let stopped = safe_stop(m).await;
             (rec.reason, rec.message) = (Reason::Cancelled, format!("cancelled by the client; {stopped}"));
             rec.sim_seconds = now(&ctx.clock) - *started.lock().unwrap();
             finish(ctx, rec)
@@ -669,39 +557,6 @@ async fn run(cli: Cli) -> Result<()> {
     .await;
     n.log.info("grasp_exec: shutting down");
     Ok(())
-}
-
-/// After a cancel: the motion and approach goals in flight are cancelled (the arm holds where it is), the
-/// gripper opens and the arm is waited for until it stands still. What was done, for the result message.
-async fn safe_stop(ctx: &Ctx) -> String {
-    let had_approach = ctx.approach.cancel_active();
-    let had_motion = ctx.motion.cancel();
-    let g = ctx.gripper(ctx.cfg.open_gap, 0.0).await;
-    let still = ctx
-        .wait_for(ctx.cfg.motion_timeout, {
-            let mut last: Option<Vec<f64>> = None;
-            let names = ctx.cam_chain.joint_names.clone();
-            let joints = ctx.joints.clone();
-            move |_| {
-                let q = joints.get(&names)?;
-                let steady = last.as_ref().is_some_and(|p| p.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-4));
-                last = Some(q);
-                steady.then_some(())
-            }
-        })
-        .await
-        .is_some();
-    format!(
-        "{}{}gripper {}, arm {}",
-        if had_approach { "approach cancelled, " } else { "" },
-        if had_motion { "motion cancelled, " } else { "" },
-        match g {
-            Some(g) if !g.moving => format!("open at {:.1} mm", g.position * 1000.0),
-            Some(_) => "still moving".into(),
-            None => "state unknown".into(),
-        },
-        if still { "still" } else { "still moving" }
-    )
 }
 
 /// The end of a trial: the done event, the record written to result_dir, and the action's result.
@@ -762,369 +617,4 @@ fn finish(ctx: &Ctx, mut rec: TrialRecord) -> TrialResult {
             .info(format!("trial {}: result texts shortened ({cuts} cuts) to fit one datagram; the whole record is {}", r.trial_id, r.record_file));
     }
     r
-}
-
-/// Times stages into the record.
-struct Stages {
-    current: Option<(Stage, f64)>,
-}
-impl Stages {
-    async fn enter(&mut self, ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, stage: Stage, msg: String) {
-        self.close(ctx, rec);
-        self.current = Some((stage, now(&ctx.clock)));
-        ctx.event(&rec.trial_id, attempt, stage, msg);
-        *ctx.snapshot.lock().unwrap() = Some(rec.clone());
-    }
-    fn close(&mut self, ctx: &Ctx, rec: &mut TrialRecord) {
-        if let Some((s, t)) = self.current.take() {
-            rec.stages.push((s.name().into(), now(&ctx.clock) - t));
-        }
-    }
-}
-
-/// The state machine of one trial; returns the reason it ended and a message. Attempts go into `rec`.
-async fn run_trial(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts: u32) -> (Reason, String) {
-    let mut st = Stages { current: None };
-    let r = trial_body(ctx, rec, source, max_attempts, &mut st).await;
-    st.close(ctx, rec);
-    r
-}
-
-async fn trial_body(ctx: &Ctx, rec: &mut TrialRecord, source: &str, max_attempts: u32, st: &mut Stages) -> (Reason, String) {
-    let c = &ctx.cfg;
-    // ---- check_reach: is there an object, and can the camera and the gripper get to it
-    st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
-    // a new trial has no plan yet: an empty one clears the last trial's from the debug image
-    let _ = ctx
-        .plan_pub
-        .async_publish(GraspPlan {
-            header: header(&ctx.clock, "base"),
-            trial_id: rec.trial_id.clone(),
-            chosen: -1,
-            object_height: f64::NAN,
-            object_height_sigma: f64::NAN,
-            summary: "planning".into(),
-            ..Default::default()
-        })
-        .await;
-    ctx.gripper(c.open_gap, 0.0).await;
-    let mut seen = None;
-    let mut last_status = String::new();
-    for _ in 0..c.no_object_frames {
-        match ctx.frame(None, false).await {
-            None => return (Reason::Timeout, "no camera frames".into()),
-            Some(f) if has_object(&f.obs) => {
-                seen = Some(f);
-                break;
-            }
-            Some(f) => last_status = f.obs.status_text,
-        }
-    }
-    let Some(first) = seen else {
-        return (Reason::NoObject, format!("no object on the board in {} frames (contour: {last_status})", c.no_object_frames));
-    };
-    let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
-        return (Reason::Error, "no calibrated camera_info or joint states".into());
-    };
-    let plane = c.board_z + c.plane_h;
-    let Ok(g0) = projection::grasp(&k, &cam, (first.obs.centroid_u, first.obs.centroid_v), &rect_of(&first.obs), plane, DepthSource::Board) else {
-        return (Reason::Error, "the object's centroid does not project onto the board".into());
-    };
-    let o = g0.pose.translation.vector;
-    let view = look_down(Vector3::new(o.x, o.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
-    let r = ctx.motion("right_hand_camera_optical", &view, false, 0.0, true).await;
-    if r.outcome != MotionResult::OUTCOME_REACHABLE {
-        return (Reason::OutOfReach, format!("the camera cannot look down on the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message));
-    }
-    let grasp = look_down(Vector3::new(o.x, o.y, c.board_z + c.tcp_h), g0.yaw);
-    let r = ctx.motion("right_gripper", &grasp, false, 0.0, true).await;
-    if r.outcome != MotionResult::OUTCOME_REACHABLE {
-        return (Reason::OutOfReach, format!("the gripper cannot reach the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message));
-    }
-    // the object's height from a sideways camera move, then: can any grasp fit it at all (no margin)?
-    let (est, latest) = ctx.parallax(&first, &k, &cam).await;
-    let height = est.map(|e| e.0);
-    rec.object_height = height.unwrap_or(f64::NAN);
-    rec.object_height_sigma = est.map(|e| e.1).unwrap_or(f64::NAN);
-    let object_z = c.board_z + height.unwrap_or(c.plane_h);
-    // the gripper's heights for this object: the grasp, the pre-grasp above it, the lift's end
-    let (grasp_h, pre_h, lift_h) = c.heights.for_object(height);
-    if latest.obs.status == ObjectObservation::STATUS_OK {
-        if let Some(cam) = ctx.camera() {
-            let loose = Gripper { margin: 0.0, ..c.gripper };
-            match plan_frame(&k, &cam, &latest, object_z, c.board_z, &[], &loose, &c.planner) {
-                Ok(pl) if pl.grasps.is_empty() => {
-                    ctx.publish_plan(&rec.trial_id, 0, &latest, &pl, object_z, None, (rec.object_height, rec.object_height_sigma)).await;
-                    return (Reason::NoGrasp, pl.summary());
-                }
-                Ok(_) => {}
-                Err(e) => return (Reason::Error, format!("grasp planner: {e}")),
-            }
-        }
-    }
-
-    let mut patch: Option<Patch> = None;
-    let mut last_seen = o;
-    let mut failed = FailedGrasps::default();
-    let mut tried: Option<(P2, P2, f64)> = None;
-    for attempt in 1..=max_attempts + 1 {
-        // the previous attempt's grasp failed (a success returns): remembered where the object lay
-        if let Some((centroid, center, angle)) = tried.take() {
-            failed.record(centroid, center, angle);
-        }
-        let fallback = attempt > max_attempts;
-        // ---- approach: the learned policy centres the camera over the object (again after a failure)
-        st.enter(ctx, rec, attempt, Stage::Approach, String::new()).await;
-        if attempt > 1 {
-            // back to the view the policy was trained for (camera yaw 90 deg, approach height) over where the
-            // object was last seen: the grasp turned the hand, and the policy's steps assume that view
-            let v = look_down(Vector3::new(last_seen.x, last_seen.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
-            let r = ctx.motion("right_hand_camera_optical", &v, false, 0.0, false).await;
-            if r.outcome != MotionResult::OUTCOME_REACHED {
-                return (Reason::Timeout, format!("could not return to the approach view: {}", r.message));
-            }
-        }
-        let Some(ar) = ctx.approach(rec.object_height).await else {
-            return (Reason::Timeout, format!("no approach result within {:.0} s", c.approach_timeout));
-        };
-        match ar.outcome.as_str() {
-            ApproachResult::OUTCOME_ALIGNED | ApproachResult::OUTCOME_HOVER | ApproachResult::OUTCOME_BUDGET => {}
-            ApproachResult::OUTCOME_LOST | ApproachResult::OUTCOME_LEFT_VIEW => {
-                return (Reason::NoObject, format!("approach {}: {}", ar.outcome, ar.message))
-            }
-            ApproachResult::OUTCOME_UNREACHABLE => return (Reason::OutOfReach, format!("approach: {}", ar.message)),
-            _ => return (Reason::Timeout, format!("approach {}: {}", ar.outcome, ar.message)),
-        }
-        let mut a = Attempt { attempt, ..Default::default() };
-        // ---- observe (and on retries re-track the grasp patch; the fallback servos on the optical axis)
-        let stage = if fallback {
-            Stage::Servo
-        } else if patch.is_some() {
-            Stage::Retrack
-        } else {
-            Stage::Observe
-        };
-        st.enter(ctx, rec, attempt, stage, String::new()).await;
-        let target = match observe(ctx, source, stage, &mut patch, &mut a, rec, object_z, c.board_z + grasp_h, &mut failed).await {
-            Ok(t) => t,
-            Err(NoTarget::Retry(msg)) => {
-                a.outcome = "no_target".into();
-                a.note(msg);
-                rec.attempts.push(a);
-                continue;
-            }
-            Err(NoTarget::NoGrasp(msg)) => {
-                a.outcome = "no_grasp".into();
-                a.note(&msg);
-                rec.attempts.push(a);
-                return (Reason::NoGrasp, msg);
-            }
-            Err(NoTarget::Exhausted(msg)) => {
-                a.outcome = "exhausted".into();
-                a.note(&msg);
-                rec.attempts.push(a);
-                return (Reason::AttemptsExhausted, msg);
-            }
-        };
-        tried = Some((target.centroid, target.center, target.angle));
-        a.width = target.width;
-        a.grasp_rank = target.rank + 1;
-        a.position = [target.position.x, target.position.y, target.position.z];
-        last_seen = target.position;
-        a.yaw = target.yaw;
-        rec.used_fallback = fallback;
-        // ---- descend: open, pre-grasp above the target, straight down
-        st.enter(
-            ctx,
-            rec,
-            attempt,
-            Stage::Descend,
-            format!(
-                "to ({:.3}, {:.3}) yaw {:.1} deg, width {:.1} mm",
-                target.position.x,
-                target.position.y,
-                target.yaw.to_degrees(),
-                target.width * 1e3
-            ),
-        )
-        .await;
-        ctx.gripper(c.open_gap, 0.0).await;
-        let cam_yaw = ctx
-            .camera()
-            .map(|t| {
-                let x = t.rotation * Vector3::x();
-                x.y.atan2(x.x)
-            })
-            .unwrap_or(0.0);
-        // the gripper's x (the jaw line's normal) along the object's long side; the hand yaw nearest the camera's
-        let yaw = nearest_equivalent(target.yaw, cam_yaw - std::f64::consts::FRAC_PI_2);
-        let pre = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + pre_h), yaw);
-        let down = look_down(target.position, yaw);
-        let r = ctx.motion("right_gripper", &pre, false, 0.0, false).await;
-        if r.outcome != MotionResult::OUTCOME_REACHED {
-            let o = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { "unreachable" } else { "timeout" };
-            fail_attempt(ctx, rec, st, a, o, format!("pre-grasp: {}", r.message), None).await;
-            continue;
-        }
-        let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
-        if r.outcome != MotionResult::OUTCOME_REACHED {
-            let o = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { "unreachable" } else { "timeout" };
-            fail_attempt(ctx, rec, st, a, o, format!("descent: {}", r.message), Some(&pre)).await;
-            continue;
-        }
-        // ---- close: the force must exceed force_fraction of the maximum
-        st.enter(ctx, rec, attempt, Stage::Close, String::new()).await;
-        let Some(gs) = ctx.gripper(0.0, c.grip_force).await else { return (Reason::Timeout, "no gripper state".into()) };
-        a.force_closed = gs.force;
-        if !grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
-            let note = format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force);
-            fail_attempt(ctx, rec, st, a, "no_force", note, Some(&pre)).await;
-            continue;
-        }
-        // ---- lift, then check the force again
-        st.enter(ctx, rec, attempt, Stage::Lift, format!("{:.1} N", gs.force)).await;
-        let up = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + lift_h), yaw);
-        let r = ctx.motion("right_gripper", &up, true, c.descend_speed, false).await;
-        if r.outcome != MotionResult::OUTCOME_REACHED {
-            // a grip that keeps the hand from rising is not a grasp (a finger pressing the object down)
-            fail_attempt(ctx, rec, st, a, "lift_blocked", format!("lift: {} ({})", r.outcome, r.message), Some(&pre)).await;
-            continue;
-        }
-        st.enter(ctx, rec, attempt, Stage::Recheck, r.outcome.clone()).await;
-        let t_check = now(&ctx.clock) + c.settle;
-        let clock = ctx.clock.clone();
-        let gs = ctx
-            .wait_for(c.close_timeout, |l| l.gripper.as_ref().filter(|g| g.header.stamp.to_sec() >= t_check && now(&clock) >= t_check).cloned())
-            .await;
-        let Some(gs) = gs else { return (Reason::Timeout, "no gripper state after the lift".into()) };
-        a.force_lifted = gs.force;
-        if grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
-            a.outcome = "ok".into();
-            a.note(format!("holding with {:.1} N at {:.1} mm", gs.force, gs.position * 1e3));
-            rec.attempts.push(a);
-            return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
-        }
-        fail_attempt(ctx, rec, st, a, "dropped", format!("force {:.1} N after the lift", gs.force), Some(&pre)).await;
-    }
-    (Reason::AttemptsExhausted, format!("{max_attempts} attempts and the visual-servo fallback failed"))
-}
-
-/// Ends a failed attempt: its outcome and note, the jaws opened and the hand back at the pre-grasp pose (when
-/// the descent had begun), the attempt recorded.
-async fn fail_attempt(ctx: &Ctx, rec: &mut TrialRecord, st: &mut Stages, mut a: Attempt, outcome: &str, note: String, pre: Option<&Isometry3<f64>>) {
-    a.outcome = outcome.into();
-    a.note(note);
-    if let Some(pre) = pre {
-        release(ctx, rec, a.attempt, st, pre).await;
-    }
-    rec.attempts.push(a);
-}
-
-async fn release(ctx: &Ctx, rec: &mut TrialRecord, attempt: u32, st: &mut Stages, pre: &Isometry3<f64>) {
-    st.enter(ctx, rec, attempt, Stage::Release, String::new()).await;
-    ctx.gripper(ctx.cfg.open_gap, 0.0).await;
-    let _ = ctx.motion("right_gripper", pre, true, 0.0, false).await;
-}
-
-/// The grasp target of one attempt. Observe: the source's grasp pixel over `observe_frames` frames (median),
-/// and the grasp patch kept. Retrack: the patch found again by SIFT (the source's pixel when SIFT fails).
-/// Servo: the pixel on the optical axis (the approach has just centred the object there). The outline is
-/// planned on the plane `object_z`; the target's TCP goes to `grasp_z`.
-async fn observe(
-    ctx: &Ctx,
-    source: &str,
-    stage: Stage,
-    patch: &mut Option<Patch>,
-    a: &mut Attempt,
-    rec: &mut TrialRecord,
-    object_z: f64,
-    grasp_z: f64,
-    failed: &mut FailedGrasps,
-) -> Result<Target, NoTarget> {
-    let c = &ctx.cfg;
-    let want_image = stage != Stage::Servo;
-    let mut frames = vec![];
-    for _ in 0..c.observe_frames * 3 {
-        // the fallback servos on the centroid: it needs no classifier's answer
-        let Some(f) = ctx.frame(if stage == Stage::Servo { None } else { Some(source) }, want_image).await else {
-            return Err(NoTarget::Retry(format!("no frame with a {source} answer within {:.0} s", c.frame_timeout)));
-        };
-        if has_object(&f.obs) && (f.pixel.is_some() || stage == Stage::Servo) {
-            frames.push(f);
-        }
-        if frames.len() >= c.observe_frames {
-            break;
-        }
-    }
-    let Some(last) = frames.last() else { return Err(NoTarget::Retry(format!("no {source} grasp pixel in {} frames", c.observe_frames * 3))) };
-    let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
-        return Err(NoTarget::Retry("no calibrated camera_info or joint states".into()));
-    };
-    if let Some(t) = frames.iter().rev().find_map(|f| f.tool.clone()) {
-        rec.tool = t;
-    }
-    let mut pixel = match stage {
-        Stage::Servo => {
-            a.pixel_source = "servo".into();
-            (k.cx, k.cy)
-        }
-        _ => {
-            a.pixel_source = source.into();
-            let us: Vec<f64> = frames.iter().filter_map(|f| f.pixel.map(|p| p.0)).collect();
-            let vs: Vec<f64> = frames.iter().filter_map(|f| f.pixel.map(|p| p.1)).collect();
-            (median(&us), median(&vs))
-        }
-    };
-    if let Some(img) = last.image.as_ref().and_then(|i| to_mat(i).ok()) {
-        let mask = object_mask(&last.obs, img.cols(), img.rows()).unwrap_or_default();
-        match (stage, patch.as_ref()) {
-            (Stage::Retrack, Some(pt)) => match pt.locate_on(&img, &Mat::default(), &mask) {
-                // the tracked patch must land on the object as it is now
-                Ok(l) if mask.at_2d::<u8>(l.pixel.1 as i32, l.pixel.0 as i32).map(|v| *v > 0).unwrap_or(false) => {
-                    a.pixel_source = "sift".into();
-                    pixel = onto_long_axis(l.pixel, &rect_of(&last.obs));
-                    a.note(format!("patch re-tracked: {} of {} candidate matches agree ({} distinctive), moved to ({:.0}, {:.0}) px ({:.0}, {:.0} on the long axis), turned {:.1} deg",
-                        l.inliers, l.candidates, l.distinctive, l.pixel.0, l.pixel.1, pixel.0, pixel.1, l.angle.to_degrees()));
-                }
-                Ok(l) => a.note(format!("SIFT match off the object at ({:.0}, {:.0}); using {source}", l.pixel.0, l.pixel.1)),
-                Err(e) => a.note(format!("SIFT: {e}; using {source}")),
-            },
-            (Stage::Observe, _) => match Patch::capture(&img, &mask, pixel, &ctx.track) {
-                Ok(pt) => {
-                    a.note(format!("grasp patch: {} SIFT keypoints", pt.keypoints()));
-                    *patch = Some(pt)
-                }
-                Err(e) => a.note(format!("no grasp patch kept: {e}")),
-            },
-            _ => {}
-        }
-    }
-    // the planner: grasps over the object's outline on the plane of its top, the source's (or SIFT's) pixel as the prior
-    let pl = plan_frame(&k, &cam, last, object_z, c.board_z, &[pixel], &c.gripper, &c.planner).map_err(NoTarget::Retry)?;
-    let failed_here = failed.for_object(pl.centroid, c.planner.distinct_dist / 2.0);
-    let n_failed = failed_here.len();
-    let choice = choose(&pl, failed_here, &c.planner);
-    let chosen = if let Choice::Grasp(_, rank) = choice { Some(rank) } else { None };
-    ctx.publish_plan(&rec.trial_id, a.attempt, last, &pl, object_z, chosen, (rec.object_height, rec.object_height_sigma)).await;
-    let (g, rank) = match choice {
-        Choice::Grasp(g, rank) => (g, rank),
-        Choice::NoGrasp => return Err(NoTarget::NoGrasp(pl.summary())),
-        Choice::Exhausted => {
-            return Err(NoTarget::Exhausted(format!(
-                "all {} distinct grasps failed on the object where it lies ({} failed)",
-                pl.grasps.len(),
-                n_failed
-            )))
-        }
-    };
-    a.note(format!("planner: {}; took {}", pl.summary(), g.reason));
-    Ok(Target {
-        position: Vector3::new(g.center[0], g.center[1], grasp_z),
-        yaw: g.gripper_yaw(),
-        width: g.width,
-        center: g.center,
-        angle: g.angle,
-        centroid: pl.centroid,
-        rank,
-    })
 }

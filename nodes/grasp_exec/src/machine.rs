@@ -1,0 +1,984 @@
+//! The grasp trial's state machine, behind the small [`Robot`] trait through which it talks to the arm,
+//! the gripper, the camera's perception results and the clock: the node (`main.rs`) implements it over DDS,
+//! the unit tests below with a scripted robot. Stages: check_reach -> approach -> observe (retrack on a retry,
+//! servo for the fallback) -> descend -> close -> lift -> recheck, with release between attempts.
+use crate::planning::{choose, Choice, FailedGrasps, GripHeights};
+use crate::track::{onto_long_axis, Patch, TrackOptions};
+use crate::trial::{grip_holds, median, Attempt, Reason, Stage, TrialRecord};
+use grasp_planner::{Gripper, Plan, PlannerParams, Scene, P2};
+use motion::look_down;
+use nalgebra::{Isometry3, Vector3};
+use opencv::core::{Mat, Point, Scalar, Vector as CvVector};
+use opencv::prelude::*;
+use pincer_common::image::{to_mat, Pinhole};
+use pincer_common::msg::pincer::{ApproachResult, GripperState, MotionResult, ObjectObservation};
+use pincer_common::msg::Image;
+use projection::parallax::{outline_height, Axis};
+use projection::DepthSource;
+use std::path::PathBuf;
+
+/// What the state machine needs of the robot and the perception graph. Every wait is the implementer's,
+/// bounded in its (sim) time; None means nothing came in time.
+#[allow(async_fn_in_trait)]
+pub trait Robot {
+    /// the clock, s
+    fn now(&self) -> f64;
+    /// the hand camera's pose in the base frame now (forward kinematics of the measured joints)
+    fn camera(&self) -> Option<Isometry3<f64>>;
+    /// the camera's intrinsics (camera_info)
+    fn intrinsics(&self) -> Option<Pinhole>;
+    /// the first frame taken from a moment after now that has what is asked for: with `source`, that node's
+    /// grasp pixel when the object is seen; with `want_image`, the image
+    async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame>;
+    /// a motion goal (a pose of `tip`), its result (a failed one when no result came)
+    async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult;
+    /// commands the gripper and waits until the fingers stop; the state then
+    async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState>;
+    /// the first gripper state stamped at or after `t`, waiting up to `timeout` s
+    async fn gripper_after(&self, t: f64, timeout: f64) -> Option<GripperState>;
+    /// an approach told the object's height (NaN: unknown)
+    async fn approach(&self, object_height: f64) -> Option<ApproachResult>;
+    /// cancels the motion and approach goals in flight: (an approach was cancelled, a motion was)
+    fn cancel_goals(&self) -> (bool, bool);
+    /// waits until the arm stands still, up to `timeout` s; false when it did not
+    async fn wait_still(&self, timeout: f64) -> bool;
+    /// a stage transition (the action's feedback)
+    fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String);
+    /// the record as of this stage (what a cancel reports)
+    fn snapshot(&self, rec: &TrialRecord);
+    /// a plan for inspection (the debug image draws it); `clear_plan` empties the last one
+    async fn publish_plan(&self, trial: &str, attempt: u32, f: &Frame, pl: &Plan, z: f64, chosen: Option<usize>, height: (f64, f64));
+    async fn clear_plan(&self, trial: &str);
+    fn log(&self, msg: String);
+}
+
+/// The trial's settings (grasp_exec's parameters; `config/grasp_exec.yaml` documents each).
+#[derive(Debug, Clone)]
+pub struct TrialConfig {
+    pub board_z: f64,
+    pub plane_h: f64,
+    pub tcp_h: f64,
+    pub heights: GripHeights,
+    pub approach_h: f64,
+    pub descend_speed: f64,
+    pub force_fraction: f64,
+    pub grip_force: f64,
+    pub closed_gap: f64,
+    pub open_gap: f64,
+    pub settle: f64,
+    pub observe_frames: usize,
+    pub frame_timeout: f64,
+    pub no_object_frames: usize,
+    pub approach_timeout: f64,
+    pub motion_timeout: f64,
+    pub close_timeout: f64,
+    pub trial_timeout: f64,
+    pub max_attempts: u32,
+    pub default_source: String,
+    pub policy: String,
+    pub result_dir: PathBuf,
+    pub gripper: Gripper,
+    pub planner: PlannerParams,
+    pub parallax_shift: f64,
+    pub max_object_height: f64,
+    pub track: TrackOptions,
+}
+
+/// The state machine over a robot.
+pub struct Machine<R: Robot> {
+    pub robot: R,
+    pub cfg: TrialConfig,
+}
+
+impl<R: Robot> Machine<R> {
+    fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String) {
+        self.robot.event(trial, attempt, stage, message)
+    }
+    async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
+        self.robot.frame(source, want_image).await
+    }
+    async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
+        self.robot.motion(tip, pose, straight, speed, check_only).await
+    }
+    async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
+        self.robot.gripper(opening, force_limit).await
+    }
+    async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
+        self.robot.approach(object_height).await
+    }
+    fn camera(&self) -> Option<Isometry3<f64>> {
+        self.robot.camera()
+    }
+    fn intrinsics(&self) -> Option<Pinhole> {
+        self.robot.intrinsics()
+    }
+    #[allow(clippy::too_many_arguments)]
+    async fn publish_plan(&self, trial: &str, attempt: u32, f: &Frame, pl: &Plan, z: f64, chosen: Option<usize>, height: (f64, f64)) {
+        self.robot.publish_plan(trial, attempt, f, pl, z, chosen, height).await
+    }
+
+    /// The object's height above the board from motion parallax, with its one-sigma uncertainty: the camera
+    /// moves `parallax_shift` m along its image u, or v for a long outline lying along u ([`Axis::across`]) (height and
+    /// orientation kept), towards the object, and the top's edge (see [`far_edge_match_along`]) is triangulated from the two views
+    /// with their FK poses. Returns the estimate (None when unmeasured: no shift asked, the move failed, the
+    /// object left the view or touches an edge, or the height falls outside [-1 cm, max_object_height]) and
+    /// the newest frame.
+    async fn parallax(&self, first: &Frame, k: &Pinhole, cam: &Isometry3<f64>) -> (Option<(f64, f64)>, Frame) {
+        let c = &self.cfg;
+        let none = |f: Frame| (None, f);
+        let same = |f: &Frame| Frame { obs: f.obs.clone(), pixel: f.pixel, tool: f.tool.clone(), image: None, hull: f.hull.clone() };
+        let ok = |f: &Frame| has_object(&f.obs) && f.obs.status == ObjectObservation::STATUS_OK;
+        if c.parallax_shift <= 0.0 || !ok(first) {
+            return none(same(first));
+        }
+        let outline = |f: &Frame| f.obs.contour.iter().map(|p| (p.x as f64, p.y as f64)).collect::<Vec<_>>();
+        let a = outline(first);
+        // along u, or across a long outline lying along u (Axis::across)
+        let axis = Axis::across(first.obs.rect_angle, first.obs.rect_long, first.obs.rect_short);
+        let (centre, cam_axis) = match axis {
+            Axis::U => (first.obs.centroid_u - k.cx, Vector3::x()),
+            Axis::V => (first.obs.centroid_v - k.cy, Vector3::y()),
+        };
+        // towards the object: its image moves towards the centre, and the approach that follows starts over it
+        // (moving away once left an object out of view when the approach then went down to its height)
+        let image_dir = if centre >= 0.0 { -1.0 } else { 1.0 };
+        // the camera's +x (+y) moves the image towards -u (-v)
+        let shifted = Isometry3::from_parts((cam.translation.vector - cam.rotation * cam_axis * (image_dir * c.parallax_shift)).into(), cam.rotation);
+        if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED {
+            return none(same(first));
+        }
+        // a frame taken while the arm still settles would pair an image with the wrong pose: the pose before
+        // and after the frame must agree within 0.2 mm
+        let mut got = None;
+        for _ in 0..3 {
+            let before = self.camera();
+            let Some(f) = self.frame(None, false).await else { return none(same(first)) };
+            let after = self.camera();
+            match (before, after) {
+                (Some(p), Some(q)) if (p.translation.vector - q.translation.vector).norm() < 2e-4 => {
+                    got = Some((f, q));
+                    break;
+                }
+                _ => got = None,
+            }
+        }
+        let Some((after, cam2)) = got else { return none(same(first)) };
+        if !ok(&after) {
+            return none(after);
+        }
+        let (m, h) = outline_height(k, cam, &a, &cam2, &outline(&after), axis, c.board_z, c.max_object_height);
+        self.robot.log(format!(
+            "parallax: camera moved {:.1} mm along image {axis:?}, top edge {} over {} rows: height {}",
+            (cam2.translation.vector - cam.translation.vector).norm() * 1e3,
+            m.map(|m| format!("{:.1} px (spread {:.1})", (m.b.0 - m.a.0).hypot(m.b.1 - m.a.1), m.spread)).unwrap_or_else(|| "unmatched".into()),
+            m.map(|m| m.rows).unwrap_or(0),
+            h.map(|(h, s)| format!("{:.1} +- {:.1} mm", h * 1e3, s * 1e3)).unwrap_or_else(|| "not measured".into())
+        ));
+        (h.map(|(h, s)| (h.max(0.0), s)), after)
+    }
+}
+
+/// One camera frame's view of the object: observation, the chosen source's grasp pixel, the image.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    pub obs: ObjectObservation,
+    pub pixel: Option<(f64, f64)>,
+    pub tool: Option<String>,
+    pub image: Option<Image>,
+    pub hull: Vec<(f64, f64)>,
+}
+
+pub fn has_object(o: &ObjectObservation) -> bool {
+    matches!(o.status, ObjectObservation::STATUS_OK | ObjectObservation::STATUS_SEVERAL_BLOBS | ObjectObservation::STATUS_TOUCHES_EDGE)
+        && o.area_px > 0.0
+}
+
+fn rect_of(o: &ObjectObservation) -> contour::RotRect {
+    contour::RotRect { center: (o.rect_center_u, o.rect_center_v), long: o.rect_long, short: o.rect_short, angle: o.rect_angle }
+}
+
+/// The object's outline filled: where the grasp patch's keypoints may come from (the tracker grows it).
+fn object_mask(o: &ObjectObservation, w: i32, h: i32) -> opencv::Result<Mat> {
+    let mut m = Mat::new_rows_cols_with_default(h, w, opencv::core::CV_8UC1, Scalar::all(0.0))?;
+    let pts: CvVector<Point> = o.contour.iter().map(|p| Point::new(p.x as i32, p.y as i32)).collect();
+    if pts.len() >= 3 {
+        let mut polys = CvVector::<CvVector<Point>>::new();
+        polys.push(pts);
+        opencv::imgproc::fill_poly_def(&mut m, &polys, Scalar::all(255.0))?;
+    }
+    Ok(m)
+}
+
+/// The yaw equivalent to `yaw` modulo pi nearest `reference` (a parallel gripper is symmetric; this keeps the
+/// wrist from turning half a circle).
+fn nearest_equivalent(yaw: f64, reference: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let mut y = yaw;
+    while y - reference > pi / 2.0 {
+        y -= pi
+    }
+    while y - reference < -pi / 2.0 {
+        y += pi
+    }
+    y
+}
+
+pub struct Target {
+    position: Vector3<f64>,
+    yaw: f64,
+    width: f64,
+    center: P2,
+    angle: f64,
+    centroid: P2,
+    rank: usize,
+}
+
+/// Why an observation gave no target: try again (no frame, no pixel), or end the trial.
+enum NoTarget {
+    Retry(String),
+    NoGrasp(String),
+    Exhausted(String),
+}
+
+/// Image pixels onto the horizontal plane `plane_z` of the base frame (x, y); None when a ray misses it.
+fn on_plane(k: &Pinhole, cam: &Isometry3<f64>, px: impl Iterator<Item = (f64, f64)>, plane_z: f64) -> Option<Vec<P2>> {
+    px.map(|(u, v)| {
+        projection::depth_on_plane(k, cam, u, v, plane_z).ok().map(|z| {
+            let p = projection::to_base(k, cam, u, v, z);
+            [p.x, p.y]
+        })
+    })
+    .collect()
+}
+
+/// The planner's view of one frame: the object's outline and the board hull on their planes, the priors.
+fn plan_frame(
+    k: &Pinhole,
+    cam: &Isometry3<f64>,
+    f: &Frame,
+    object_z: f64,
+    board_z: f64,
+    priors: &[(f64, f64)],
+    gripper: &Gripper,
+    params: &PlannerParams,
+) -> Result<Plan, String> {
+    let object =
+        on_plane(k, cam, f.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)), object_z).ok_or("the outline does not project onto the board")?;
+    // the hull is clipped by the image border: only a hull that lies inside the image bounds the fingers
+    let (w, h) = (k.width as f64, k.height as f64);
+    let clipped = f.hull.iter().any(|&(u, v)| u <= 1.0 || v <= 1.0 || u >= w - 2.0 || v >= h - 2.0);
+    let workspace = if f.hull.len() >= 3 && !clipped { on_plane(k, cam, f.hull.iter().copied(), board_z) } else { None };
+    let priors = on_plane(k, cam, priors.iter().copied(), object_z).unwrap_or_default();
+    grasp_planner::plan(&Scene { object, obstacles: vec![], workspace, priors }, gripper, params).map_err(|e| e.to_string())
+}
+
+/// After a cancel: the motion and approach goals in flight are cancelled (the arm holds where it is), the
+/// gripper opens and the arm is waited for until it stands still. What was done, for the result message.
+pub async fn safe_stop<R: Robot>(ctx: &Machine<R>) -> String {
+    let (had_approach, had_motion) = ctx.robot.cancel_goals();
+    let g = ctx.gripper(ctx.cfg.open_gap, 0.0).await;
+    let still = ctx.robot.wait_still(ctx.cfg.motion_timeout).await;
+    format!(
+        "{}{}gripper {}, arm {}",
+        if had_approach { "approach cancelled, " } else { "" },
+        if had_motion { "motion cancelled, " } else { "" },
+        match g {
+            Some(g) if !g.moving => format!("open at {:.1} mm", g.position * 1000.0),
+            Some(_) => "still moving".into(),
+            None => "state unknown".into(),
+        },
+        if still { "still" } else { "still moving" }
+    )
+}
+
+/// Times stages into the record.
+struct Stages {
+    current: Option<(Stage, f64)>,
+}
+impl Stages {
+    async fn enter<R: Robot>(&mut self, ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, stage: Stage, msg: String) {
+        self.close(ctx, rec);
+        self.current = Some((stage, ctx.robot.now()));
+        ctx.event(&rec.trial_id, attempt, stage, msg);
+        ctx.robot.snapshot(rec);
+    }
+    fn close<R: Robot>(&mut self, ctx: &Machine<R>, rec: &mut TrialRecord) {
+        if let Some((s, t)) = self.current.take() {
+            rec.stages.push((s.name().into(), ctx.robot.now() - t));
+        }
+    }
+}
+
+/// The state machine of one trial; returns the reason it ended and a message. Attempts go into `rec`.
+pub async fn run_trial<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &str, max_attempts: u32) -> (Reason, String) {
+    let mut st = Stages { current: None };
+    let r = trial_body(ctx, rec, source, max_attempts, &mut st).await;
+    st.close(ctx, rec);
+    r
+}
+
+async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &str, max_attempts: u32, st: &mut Stages) -> (Reason, String) {
+    let c = &ctx.cfg;
+    // ---- check_reach: is there an object, and can the camera and the gripper get to it
+    st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
+    // a new trial has no plan yet: an empty one clears the last trial's from the debug image
+    ctx.robot.clear_plan(&rec.trial_id).await;
+    ctx.gripper(c.open_gap, 0.0).await;
+    let mut seen = None;
+    let mut last_status = String::new();
+    for _ in 0..c.no_object_frames {
+        match ctx.frame(None, false).await {
+            None => return (Reason::Timeout, "no camera frames".into()),
+            Some(f) if has_object(&f.obs) => {
+                seen = Some(f);
+                break;
+            }
+            Some(f) => last_status = f.obs.status_text,
+        }
+    }
+    let Some(first) = seen else {
+        return (Reason::NoObject, format!("no object on the board in {} frames (contour: {last_status})", c.no_object_frames));
+    };
+    let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
+        return (Reason::Error, "no calibrated camera_info or joint states".into());
+    };
+    let plane = c.board_z + c.plane_h;
+    let Ok(g0) = projection::grasp(&k, &cam, (first.obs.centroid_u, first.obs.centroid_v), &rect_of(&first.obs), plane, DepthSource::Board) else {
+        return (Reason::Error, "the object's centroid does not project onto the board".into());
+    };
+    let o = g0.pose.translation.vector;
+    let view = look_down(Vector3::new(o.x, o.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
+    let r = ctx.motion("right_hand_camera_optical", &view, false, 0.0, true).await;
+    if r.outcome != MotionResult::OUTCOME_REACHABLE {
+        return (Reason::OutOfReach, format!("the camera cannot look down on the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message));
+    }
+    let grasp = look_down(Vector3::new(o.x, o.y, c.board_z + c.tcp_h), g0.yaw);
+    let r = ctx.motion("right_gripper", &grasp, false, 0.0, true).await;
+    if r.outcome != MotionResult::OUTCOME_REACHABLE {
+        return (Reason::OutOfReach, format!("the gripper cannot reach the object at ({:.3}, {:.3}): {}", o.x, o.y, r.message));
+    }
+    // the object's height from a sideways camera move, then: can any grasp fit it at all (no margin)?
+    let (est, latest) = ctx.parallax(&first, &k, &cam).await;
+    let height = est.map(|e| e.0);
+    rec.object_height = height.unwrap_or(f64::NAN);
+    rec.object_height_sigma = est.map(|e| e.1).unwrap_or(f64::NAN);
+    let object_z = c.board_z + height.unwrap_or(c.plane_h);
+    // the gripper's heights for this object: the grasp, the pre-grasp above it, the lift's end
+    let (grasp_h, pre_h, lift_h) = c.heights.for_object(height);
+    if latest.obs.status == ObjectObservation::STATUS_OK {
+        if let Some(cam) = ctx.camera() {
+            let loose = Gripper { margin: 0.0, ..c.gripper };
+            match plan_frame(&k, &cam, &latest, object_z, c.board_z, &[], &loose, &c.planner) {
+                Ok(pl) if pl.grasps.is_empty() => {
+                    ctx.publish_plan(&rec.trial_id, 0, &latest, &pl, object_z, None, (rec.object_height, rec.object_height_sigma)).await;
+                    return (Reason::NoGrasp, pl.summary());
+                }
+                Ok(_) => {}
+                Err(e) => return (Reason::Error, format!("grasp planner: {e}")),
+            }
+        }
+    }
+
+    let mut patch: Option<Patch> = None;
+    let mut last_seen = o;
+    let mut failed = FailedGrasps::default();
+    let mut tried: Option<(P2, P2, f64)> = None;
+    for attempt in 1..=max_attempts + 1 {
+        // the previous attempt's grasp failed (a success returns): remembered where the object lay
+        if let Some((centroid, center, angle)) = tried.take() {
+            failed.record(centroid, center, angle);
+        }
+        let fallback = attempt > max_attempts;
+        // ---- approach: the learned policy centres the camera over the object (again after a failure)
+        st.enter(ctx, rec, attempt, Stage::Approach, String::new()).await;
+        if attempt > 1 {
+            // back to the view the policy was trained for (camera yaw 90 deg, approach height) over where the
+            // object was last seen: the grasp turned the hand, and the policy's steps assume that view
+            let v = look_down(Vector3::new(last_seen.x, last_seen.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
+            let r = ctx.motion("right_hand_camera_optical", &v, false, 0.0, false).await;
+            if r.outcome != MotionResult::OUTCOME_REACHED {
+                return (Reason::Timeout, format!("could not return to the approach view: {}", r.message));
+            }
+        }
+        let Some(ar) = ctx.approach(rec.object_height).await else {
+            return (Reason::Timeout, format!("no approach result within {:.0} s", c.approach_timeout));
+        };
+        match ar.outcome.as_str() {
+            ApproachResult::OUTCOME_ALIGNED | ApproachResult::OUTCOME_HOVER | ApproachResult::OUTCOME_BUDGET => {}
+            ApproachResult::OUTCOME_LOST | ApproachResult::OUTCOME_LEFT_VIEW => {
+                return (Reason::NoObject, format!("approach {}: {}", ar.outcome, ar.message))
+            }
+            ApproachResult::OUTCOME_UNREACHABLE => return (Reason::OutOfReach, format!("approach: {}", ar.message)),
+            _ => return (Reason::Timeout, format!("approach {}: {}", ar.outcome, ar.message)),
+        }
+        let mut a = Attempt { attempt, ..Default::default() };
+        // ---- observe (and on retries re-track the grasp patch; the fallback servos on the optical axis)
+        let stage = if fallback {
+            Stage::Servo
+        } else if patch.is_some() {
+            Stage::Retrack
+        } else {
+            Stage::Observe
+        };
+        st.enter(ctx, rec, attempt, stage, String::new()).await;
+        let target = match observe(ctx, source, stage, &mut patch, &mut a, rec, object_z, c.board_z + grasp_h, &mut failed).await {
+            Ok(t) => t,
+            Err(NoTarget::Retry(msg)) => {
+                a.outcome = "no_target".into();
+                a.note(msg);
+                rec.attempts.push(a);
+                continue;
+            }
+            Err(NoTarget::NoGrasp(msg)) => {
+                a.outcome = "no_grasp".into();
+                a.note(&msg);
+                rec.attempts.push(a);
+                return (Reason::NoGrasp, msg);
+            }
+            Err(NoTarget::Exhausted(msg)) => {
+                a.outcome = "exhausted".into();
+                a.note(&msg);
+                rec.attempts.push(a);
+                return (Reason::AttemptsExhausted, msg);
+            }
+        };
+        tried = Some((target.centroid, target.center, target.angle));
+        a.width = target.width;
+        a.grasp_rank = target.rank + 1;
+        a.position = [target.position.x, target.position.y, target.position.z];
+        last_seen = target.position;
+        a.yaw = target.yaw;
+        rec.used_fallback = fallback;
+        // ---- descend: open, pre-grasp above the target, straight down
+        st.enter(
+            ctx,
+            rec,
+            attempt,
+            Stage::Descend,
+            format!(
+                "to ({:.3}, {:.3}) yaw {:.1} deg, width {:.1} mm",
+                target.position.x,
+                target.position.y,
+                target.yaw.to_degrees(),
+                target.width * 1e3
+            ),
+        )
+        .await;
+        ctx.gripper(c.open_gap, 0.0).await;
+        let cam_yaw = ctx
+            .camera()
+            .map(|t| {
+                let x = t.rotation * Vector3::x();
+                x.y.atan2(x.x)
+            })
+            .unwrap_or(0.0);
+        // the gripper's x (the jaw line's normal) along the object's long side; the hand yaw nearest the camera's
+        let yaw = nearest_equivalent(target.yaw, cam_yaw - std::f64::consts::FRAC_PI_2);
+        let pre = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + pre_h), yaw);
+        let down = look_down(target.position, yaw);
+        let r = ctx.motion("right_gripper", &pre, false, 0.0, false).await;
+        if r.outcome != MotionResult::OUTCOME_REACHED {
+            let o = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { "unreachable" } else { "timeout" };
+            fail_attempt(ctx, rec, st, a, o, format!("pre-grasp: {}", r.message), None).await;
+            continue;
+        }
+        let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
+        if r.outcome != MotionResult::OUTCOME_REACHED {
+            let o = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { "unreachable" } else { "timeout" };
+            fail_attempt(ctx, rec, st, a, o, format!("descent: {}", r.message), Some(&pre)).await;
+            continue;
+        }
+        // ---- close: the force must exceed force_fraction of the maximum
+        st.enter(ctx, rec, attempt, Stage::Close, String::new()).await;
+        let Some(gs) = ctx.gripper(0.0, c.grip_force).await else { return (Reason::Timeout, "no gripper state".into()) };
+        a.force_closed = gs.force;
+        if !grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
+            let note = format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force);
+            fail_attempt(ctx, rec, st, a, "no_force", note, Some(&pre)).await;
+            continue;
+        }
+        // ---- lift, then check the force again
+        st.enter(ctx, rec, attempt, Stage::Lift, format!("{:.1} N", gs.force)).await;
+        let up = look_down(Vector3::new(target.position.x, target.position.y, c.board_z + lift_h), yaw);
+        let r = ctx.motion("right_gripper", &up, true, c.descend_speed, false).await;
+        if r.outcome != MotionResult::OUTCOME_REACHED {
+            // a grip that keeps the hand from rising is not a grasp (a finger pressing the object down)
+            fail_attempt(ctx, rec, st, a, "lift_blocked", format!("lift: {} ({})", r.outcome, r.message), Some(&pre)).await;
+            continue;
+        }
+        st.enter(ctx, rec, attempt, Stage::Recheck, r.outcome.clone()).await;
+        let t_check = ctx.robot.now() + c.settle;
+        let gs = ctx.robot.gripper_after(t_check, c.close_timeout).await;
+        let Some(gs) = gs else { return (Reason::Timeout, "no gripper state after the lift".into()) };
+        a.force_lifted = gs.force;
+        if grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
+            a.outcome = "ok".into();
+            a.note(format!("holding with {:.1} N at {:.1} mm", gs.force, gs.position * 1e3));
+            rec.attempts.push(a);
+            return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
+        }
+        fail_attempt(ctx, rec, st, a, "dropped", format!("force {:.1} N after the lift", gs.force), Some(&pre)).await;
+    }
+    (Reason::AttemptsExhausted, format!("{max_attempts} attempts and the visual-servo fallback failed"))
+}
+
+/// Ends a failed attempt: its outcome and note, the jaws opened and the hand back at the pre-grasp pose (when
+/// the descent had begun), the attempt recorded.
+async fn fail_attempt<R: Robot>(
+    ctx: &Machine<R>,
+    rec: &mut TrialRecord,
+    st: &mut Stages,
+    mut a: Attempt,
+    outcome: &str,
+    note: String,
+    pre: Option<&Isometry3<f64>>,
+) {
+    a.outcome = outcome.into();
+    a.note(note);
+    if let Some(pre) = pre {
+        release(ctx, rec, a.attempt, st, pre).await;
+    }
+    rec.attempts.push(a);
+}
+
+async fn release<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, st: &mut Stages, pre: &Isometry3<f64>) {
+    st.enter(ctx, rec, attempt, Stage::Release, String::new()).await;
+    ctx.gripper(ctx.cfg.open_gap, 0.0).await;
+    let _ = ctx.motion("right_gripper", pre, true, 0.0, false).await;
+}
+
+/// The grasp target of one attempt. Observe: the source's grasp pixel over `observe_frames` frames (median),
+/// and the grasp patch kept. Retrack: the patch found again by SIFT (the source's pixel when SIFT fails).
+/// Servo: the pixel on the optical axis (the approach has just centred the object there). The outline is
+/// planned on the plane `object_z`; the target's TCP goes to `grasp_z`.
+async fn observe<R: Robot>(
+    ctx: &Machine<R>,
+    source: &str,
+    stage: Stage,
+    patch: &mut Option<Patch>,
+    a: &mut Attempt,
+    rec: &mut TrialRecord,
+    object_z: f64,
+    grasp_z: f64,
+    failed: &mut FailedGrasps,
+) -> Result<Target, NoTarget> {
+    let c = &ctx.cfg;
+    let want_image = stage != Stage::Servo;
+    let mut frames = vec![];
+    for _ in 0..c.observe_frames * 3 {
+        // the fallback servos on the centroid: it needs no classifier's answer
+        let Some(f) = ctx.frame(if stage == Stage::Servo { None } else { Some(source) }, want_image).await else {
+            return Err(NoTarget::Retry(format!("no frame with a {source} answer within {:.0} s", c.frame_timeout)));
+        };
+        if has_object(&f.obs) && (f.pixel.is_some() || stage == Stage::Servo) {
+            frames.push(f);
+        }
+        if frames.len() >= c.observe_frames {
+            break;
+        }
+    }
+    let Some(last) = frames.last() else { return Err(NoTarget::Retry(format!("no {source} grasp pixel in {} frames", c.observe_frames * 3))) };
+    let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
+        return Err(NoTarget::Retry("no calibrated camera_info or joint states".into()));
+    };
+    if let Some(t) = frames.iter().rev().find_map(|f| f.tool.clone()) {
+        rec.tool = t;
+    }
+    let mut pixel = match stage {
+        Stage::Servo => {
+            a.pixel_source = "servo".into();
+            (k.cx, k.cy)
+        }
+        _ => {
+            a.pixel_source = source.into();
+            let us: Vec<f64> = frames.iter().filter_map(|f| f.pixel.map(|p| p.0)).collect();
+            let vs: Vec<f64> = frames.iter().filter_map(|f| f.pixel.map(|p| p.1)).collect();
+            (median(&us), median(&vs))
+        }
+    };
+    if let Some(img) = last.image.as_ref().and_then(|i| to_mat(i).ok()) {
+        let mask = object_mask(&last.obs, img.cols(), img.rows()).unwrap_or_default();
+        match (stage, patch.as_ref()) {
+            (Stage::Retrack, Some(pt)) => match pt.locate_on(&img, &Mat::default(), &mask) {
+                // the tracked patch must land on the object as it is now
+                Ok(l) if mask.at_2d::<u8>(l.pixel.1 as i32, l.pixel.0 as i32).map(|v| *v > 0).unwrap_or(false) => {
+                    a.pixel_source = "sift".into();
+                    pixel = onto_long_axis(l.pixel, &rect_of(&last.obs));
+                    a.note(format!("patch re-tracked: {} of {} candidate matches agree ({} distinctive), moved to ({:.0}, {:.0}) px ({:.0}, {:.0} on the long axis), turned {:.1} deg",
+                        l.inliers, l.candidates, l.distinctive, l.pixel.0, l.pixel.1, pixel.0, pixel.1, l.angle.to_degrees()));
+                }
+                Ok(l) => a.note(format!("SIFT match off the object at ({:.0}, {:.0}); using {source}", l.pixel.0, l.pixel.1)),
+                Err(e) => a.note(format!("SIFT: {e}; using {source}")),
+            },
+            (Stage::Observe, _) => match Patch::capture(&img, &mask, pixel, &ctx.cfg.track) {
+                Ok(pt) => {
+                    a.note(format!("grasp patch: {} SIFT keypoints", pt.keypoints()));
+                    *patch = Some(pt)
+                }
+                Err(e) => a.note(format!("no grasp patch kept: {e}")),
+            },
+            _ => {}
+        }
+    }
+    // the planner: grasps over the object's outline on the plane of its top, the source's (or SIFT's) pixel as the prior
+    let pl = plan_frame(&k, &cam, last, object_z, c.board_z, &[pixel], &c.gripper, &c.planner).map_err(NoTarget::Retry)?;
+    let failed_here = failed.for_object(pl.centroid, c.planner.distinct_dist / 2.0);
+    let n_failed = failed_here.len();
+    let choice = choose(&pl, failed_here, &c.planner);
+    let chosen = if let Choice::Grasp(_, rank) = choice { Some(rank) } else { None };
+    ctx.publish_plan(&rec.trial_id, a.attempt, last, &pl, object_z, chosen, (rec.object_height, rec.object_height_sigma)).await;
+    let (g, rank) = match choice {
+        Choice::Grasp(g, rank) => (g, rank),
+        Choice::NoGrasp => return Err(NoTarget::NoGrasp(pl.summary())),
+        Choice::Exhausted => {
+            return Err(NoTarget::Exhausted(format!(
+                "all {} distinct grasps failed on the object where it lies ({} failed)",
+                pl.grasps.len(),
+                n_failed
+            )))
+        }
+    };
+    a.note(format!("planner: {}; took {}", pl.summary(), g.reason));
+    Ok(Target {
+        position: Vector3::new(g.center[0], g.center[1], grasp_z),
+        yaw: g.gripper_yaw(),
+        width: g.width,
+        center: g.center,
+        angle: g.angle,
+        centroid: pl.centroid,
+        rank,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    //! The state machine against a scripted robot: a camera 0.35 m above the board looking straight down at
+    //! an outline drawn in pixels, motion that arrives (or refuses), a gripper whose forces the test sets.
+    use super::*;
+    use pincer_common::msg::pincer::{ApproachResult as AR, MotionResult as MR};
+    use pincer_common::msg::{Header, Point32, Time};
+    use std::cell::{Cell, RefCell};
+
+    const BOARD_Z: f64 = -0.196;
+
+    struct Fake {
+        t: Cell<f64>,
+        k: Option<Pinhole>,
+        cam: Isometry3<f64>,
+        /// what every frame shows; None: the camera sends nothing
+        obs: Option<ObjectObservation>,
+        pixel: Option<(f64, f64)>,
+        check_reachable: bool,
+        approach: Option<&'static str>,
+        /// per close: (force after closing, force after the lift), the last repeated
+        forces: Vec<(f64, f64)>,
+        lift_blocked: bool,
+        closes: Cell<usize>,
+        /// every descent's (x, y, yaw) and the stages in order
+        descents: RefCell<Vec<(f64, f64, f64)>>,
+        stages: RefCell<Vec<(u32, Stage)>>,
+        gripper_at: Cell<f64>,
+        cancelled: Cell<bool>,
+    }
+
+    impl Fake {
+        /// A box of `long` x `short` m at the image centre, long side along image u.
+        fn with_box(long: f64, short: f64) -> Fake {
+            let k = Pinhole { fx: 410.0, fy: 410.0, cx: 320.0, cy: 200.0, width: 640, height: 400 };
+            let px = |m: f64| m * k.fx / 0.35;
+            let (hu, hv) = (px(long) / 2.0, px(short) / 2.0);
+            let mut contour = vec![];
+            let corners = [(-hu, -hv), (hu, -hv), (hu, hv), (-hu, hv)];
+            for i in 0..4 {
+                let (a, b) = (corners[i], corners[(i + 1) % 4]);
+                for s in 0..20 {
+                    let f = s as f64 / 20.0;
+                    contour.push(Point32 { x: (k.cx + a.0 + f * (b.0 - a.0)) as f32, y: (k.cy + a.1 + f * (b.1 - a.1)) as f32, z: 0.0 });
+                }
+            }
+            let obs = ObjectObservation {
+                status: ObjectObservation::STATUS_OK,
+                status_text: "ok".into(),
+                blob_count: 1,
+                area_px: 4.0 * hu * hv,
+                centroid_u: k.cx,
+                centroid_v: k.cy,
+                rect_center_u: k.cx,
+                rect_center_v: k.cy,
+                rect_long: 2.0 * hu,
+                rect_short: 2.0 * hv,
+                rect_angle: 0.0,
+                contour,
+                ..Default::default()
+            };
+            Fake {
+                t: Cell::new(0.0),
+                k: Some(k),
+                cam: look_down(Vector3::new(0.58, -0.30, BOARD_Z + 0.35), std::f64::consts::FRAC_PI_2),
+                obs: Some(obs),
+                pixel: Some((k.cx, k.cy)),
+                check_reachable: true,
+                approach: Some(AR::OUTCOME_ALIGNED),
+                forces: vec![(10.0, 10.0)],
+                lift_blocked: false,
+                closes: Cell::new(0),
+                descents: RefCell::default(),
+                stages: RefCell::default(),
+                gripper_at: Cell::new(0.056),
+                cancelled: Cell::new(false),
+            }
+        }
+        fn tick(&self, dt: f64) {
+            self.t.set(self.t.get() + dt);
+        }
+        fn force(&self, after_lift: bool) -> f64 {
+            let i = self.closes.get().saturating_sub(1).min(self.forces.len() - 1);
+            if after_lift {
+                self.forces[i].1
+            } else {
+                self.forces[i].0
+            }
+        }
+        fn state(&self, force: f64) -> GripperState {
+            GripperState {
+                header: Header { stamp: Time::from_nanos((self.t.get() * 1e9) as i64), frame_id: String::new() },
+                position: self.gripper_at.get(),
+                max_position: 0.056,
+                force,
+                max_force: 40.0,
+                force_limit: 20.0,
+                moving: false,
+                gripping: force > 0.0,
+            }
+        }
+    }
+
+    impl Robot for Fake {
+        fn now(&self) -> f64 {
+            self.t.get()
+        }
+        fn camera(&self) -> Option<Isometry3<f64>> {
+            Some(self.cam)
+        }
+        fn intrinsics(&self) -> Option<Pinhole> {
+            self.k
+        }
+        async fn frame(&self, source: Option<&str>, _want_image: bool) -> Option<Frame> {
+            self.tick(0.1);
+            let obs = self.obs.clone()?;
+            let pixel = if source.is_some() && has_object(&obs) { self.pixel } else { None };
+            Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![] })
+        }
+        async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, _speed: f64, check_only: bool) -> MotionResult {
+            self.tick(0.5);
+            let outcome = if check_only {
+                if self.check_reachable {
+                    MR::OUTCOME_REACHABLE
+                } else {
+                    MR::OUTCOME_UNREACHABLE
+                }
+            } else if tip == "right_gripper" && straight && pose.translation.z < BOARD_Z + 0.05 {
+                let x = pose.rotation * Vector3::x();
+                self.descents.borrow_mut().push((pose.translation.x, pose.translation.y, x.y.atan2(x.x)));
+                MR::OUTCOME_REACHED
+            } else if tip == "right_gripper" && straight && self.lift_blocked && self.closes.get() > 0 && self.gripper_at.get() < 0.05 {
+                MR::OUTCOME_FAILED
+            } else {
+                MR::OUTCOME_REACHED
+            };
+            MotionResult { outcome: outcome.into(), message: format!("scripted {outcome}"), ..Default::default() }
+        }
+        async fn gripper(&self, opening: f64, _force_limit: f64) -> Option<GripperState> {
+            self.tick(0.3);
+            if opening > 0.0 {
+                self.gripper_at.set(opening);
+                return Some(self.state(0.0));
+            }
+            self.closes.set(self.closes.get() + 1);
+            let f = self.force(false);
+            // on nothing the jaws shut; on the object they stop at its width
+            self.gripper_at.set(if f > 0.0 { 0.02 } else { 0.0005 });
+            Some(self.state(f))
+        }
+        async fn gripper_after(&self, t: f64, _timeout: f64) -> Option<GripperState> {
+            self.t.set(self.t.get().max(t));
+            Some(self.state(self.force(true)))
+        }
+        async fn approach(&self, _object_height: f64) -> Option<ApproachResult> {
+            self.tick(2.0);
+            self.approach.map(|o| AR { outcome: o.into(), message: format!("scripted {o}"), ..Default::default() })
+        }
+        fn cancel_goals(&self) -> (bool, bool) {
+            self.cancelled.set(true);
+            (false, true)
+        }
+        async fn wait_still(&self, _timeout: f64) -> bool {
+            true
+        }
+        fn event(&self, _trial: &str, attempt: u32, stage: Stage, _message: String) {
+            self.stages.borrow_mut().push((attempt, stage));
+        }
+        fn snapshot(&self, _rec: &TrialRecord) {}
+        async fn publish_plan(&self, _: &str, _: u32, _: &Frame, _: &Plan, _: f64, _: Option<usize>, _: (f64, f64)) {}
+        async fn clear_plan(&self, _trial: &str) {}
+        fn log(&self, _msg: String) {}
+    }
+
+    fn cfg() -> TrialConfig {
+        let gripper = Gripper::default();
+        TrialConfig {
+            board_z: BOARD_Z,
+            plane_h: 0.015,
+            tcp_h: 0.011,
+            heights: GripHeights { grasp: 0.011, pregrasp: 0.10, lift: 0.10, finger_above_tcp: 0.08, tip_below_tcp: 0.01, clearance: 0.015 },
+            approach_h: 0.35,
+            descend_speed: 0.12,
+            force_fraction: 0.1,
+            grip_force: 20.0,
+            closed_gap: 0.0011,
+            open_gap: gripper.open_gap,
+            settle: 0.25,
+            observe_frames: 3,
+            frame_timeout: 3.0,
+            no_object_frames: 3,
+            approach_timeout: 60.0,
+            motion_timeout: 15.0,
+            close_timeout: 3.0,
+            trial_timeout: 240.0,
+            max_attempts: 5,
+            default_source: "grasp_point".into(),
+            policy: "lspi".into(),
+            result_dir: PathBuf::from("/tmp"),
+            gripper,
+            planner: PlannerParams::default(),
+            parallax_shift: 0.0,
+            max_object_height: 0.2,
+            track: TrackOptions::default(),
+        }
+    }
+
+    fn run(robot: Fake, max_attempts: u32) -> (Reason, String, TrialRecord, Fake) {
+        let m = Machine { robot, cfg: cfg() };
+        let mut rec = TrialRecord::new("t", "grasp_point");
+        let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", max_attempts));
+        (reason, msg, rec, m.robot)
+    }
+
+    #[test]
+    fn a_box_is_grasped_on_the_first_attempt_through_every_stage_in_order() {
+        let (reason, msg, rec, robot) = run(Fake::with_box(0.06, 0.024), 5);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert_eq!(rec.attempts.len(), 1);
+        assert_eq!(rec.attempts[0].outcome, "ok");
+        assert!(rec.attempts[0].width > 0.02 && rec.attempts[0].width < 0.03, "jaws across the 24 mm side: {}", rec.attempts[0].width);
+        let stages: Vec<Stage> = robot.stages.borrow().iter().map(|s| s.1).collect();
+        use Stage::*;
+        assert_eq!(stages, vec![CheckReach, Approach, Observe, Descend, Close, Lift, Recheck]);
+        assert_eq!(rec.stage_totals().len(), 7);
+        // the descent went to the box's centre (the board plane under the image centre)
+        let (x, y, _) = robot.descents.borrow()[0];
+        assert!((x - 0.58).abs() < 0.005 && (y + 0.30).abs() < 0.005, "({x}, {y})");
+    }
+
+    #[test]
+    fn no_object_no_frames_no_camera_model_and_out_of_reach_end_with_their_reasons() {
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.obs.as_mut().unwrap().status = ObjectObservation::STATUS_NO_OBJECT;
+        r.obs.as_mut().unwrap().status_text = "no_object".into();
+        let (reason, msg, rec, robot) = run(r, 5);
+        assert_eq!(reason, Reason::NoObject, "{msg}");
+        assert!(msg.contains("no_object") && rec.attempts.is_empty() && robot.descents.borrow().is_empty(), "{msg}");
+
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.obs = None;
+        assert_eq!(run(r, 5).0, Reason::Timeout);
+
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.k = None;
+        assert_eq!(run(r, 5).0, Reason::Error);
+
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.check_reachable = false;
+        let (reason, msg, ..) = run(r, 5);
+        assert!(reason == Reason::OutOfReach && msg.contains("cannot look down"), "{reason:?} {msg}");
+    }
+
+    #[test]
+    fn approach_outcomes_map_to_the_trial_reasons() {
+        for (outcome, want) in [
+            (Some(AR::OUTCOME_LOST), Reason::NoObject),
+            (Some(AR::OUTCOME_LEFT_VIEW), Reason::NoObject),
+            (Some(AR::OUTCOME_UNREACHABLE), Reason::OutOfReach),
+            (Some(AR::OUTCOME_TIMEOUT), Reason::Timeout),
+            (None, Reason::Timeout),
+            (Some(AR::OUTCOME_BUDGET), Reason::Grasped),
+            (Some(AR::OUTCOME_HOVER), Reason::Grasped),
+        ] {
+            let mut r = Fake::with_box(0.06, 0.024);
+            r.approach = outcome;
+            let (reason, msg, ..) = run(r, 5);
+            assert_eq!(reason, want, "approach {outcome:?}: {msg}");
+        }
+    }
+
+    #[test]
+    fn an_object_wider_than_the_jaws_every_way_is_no_grasp_before_any_descent() {
+        let (reason, msg, rec, robot) = run(Fake::with_box(0.12, 0.11), 5);
+        assert_eq!(reason, Reason::NoGrasp, "{msg}");
+        assert!(robot.descents.borrow().is_empty() && rec.attempts.is_empty());
+        assert_eq!(robot.stages.borrow().iter().map(|s| s.1).collect::<Vec<_>>(), vec![Stage::CheckReach]);
+    }
+
+    #[test]
+    fn a_failed_close_is_retried_with_a_distinct_grasp() {
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.forces = vec![(0.0, 0.0), (10.0, 10.0)];
+        let (reason, msg, rec, robot) = run(r, 5);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert_eq!(rec.attempts.iter().map(|a| a.outcome.as_str()).collect::<Vec<_>>(), vec!["no_force", "ok"]);
+        let d = robot.descents.borrow();
+        let (a, b) = (d[0], d[1]);
+        let moved = (a.0 - b.0).hypot(a.1 - b.1);
+        let mut turned = (a.2 - b.2).abs() % std::f64::consts::PI;
+        turned = turned.min(std::f64::consts::PI - turned);
+        assert!(moved >= 0.01 || turned.to_degrees() >= 20.0, "second grasp {moved} m and {} deg from the first", turned.to_degrees());
+        // the failed attempt released before the next approach
+        let stages: Vec<(u32, Stage)> = robot.stages.borrow().clone();
+        assert!(stages.contains(&(1, Stage::Release)) && stages.contains(&(2, Stage::Approach)), "{stages:?}");
+    }
+
+    #[test]
+    fn drops_and_blocked_lifts_fail_the_attempt_and_every_failure_ends_exhausted() {
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.forces = vec![(10.0, 0.0)];
+        let (reason, msg, rec, _) = run(r, 3);
+        assert_eq!(reason, Reason::AttemptsExhausted, "{msg}");
+        assert!(!rec.attempts.is_empty() && rec.attempts.iter().all(|a| a.outcome == "dropped" || a.outcome == "exhausted"), "{:?}", rec.attempts);
+
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.lift_blocked = true;
+        let (reason, _, rec, _) = run(r, 2);
+        assert_eq!(reason, Reason::AttemptsExhausted);
+        assert_eq!(rec.attempts[0].outcome, "lift_blocked", "{:?}", rec.attempts[0]);
+    }
+
+    #[test]
+    fn after_the_attempts_the_visual_servo_fallback_grasps() {
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.forces = vec![(0.0, 0.0), (10.0, 10.0)];
+        let (reason, msg, rec, robot) = run(r, 1);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert!(rec.used_fallback && rec.attempts[1].pixel_source == "servo" && msg.contains("fallback"), "{msg} {:?}", rec.attempts);
+        assert!(robot.stages.borrow().contains(&(2, Stage::Servo)));
+    }
+
+    #[test]
+    fn safe_stop_cancels_the_goals_opens_the_gripper_and_waits_for_the_arm() {
+        let r = Fake::with_box(0.06, 0.024);
+        r.gripper_at.set(0.0);
+        let m = Machine { robot: r, cfg: cfg() };
+        let msg = futures::executor::block_on(safe_stop(&m));
+        assert!(m.robot.cancelled.get() && m.robot.gripper_at.get() > 0.05, "{msg}");
+        assert!(msg.contains("motion cancelled") && msg.contains("gripper open") && msg.contains("arm still"), "{msg}");
+    }
+}
