@@ -16,9 +16,9 @@ use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{
     Approach, ApproachFeedback, ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MotionGoal, MotionResult, ObjectObservation,
 };
-use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Header};
+use pincer_common::msg::{CameraInfo, DiagnosticStatus};
 use pincer_common::names;
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache};
+use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache};
 use pincer_common::tf::{pose_to_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
@@ -156,7 +156,6 @@ async fn run(cli: Cli) -> Result<()> {
     let steps = n.publisher::<ApproachStep>(names::APPROACH_STEP, ApproachStep::TYPE, &qos::reliable(50))?;
     let action = names::APPROACH_ACTION;
     let server = n.action_server::<ApproachGoal, ApproachResult, ApproachFeedback>(action, (Approach::PACKAGE, Approach::NAME))?;
-    let diag = diagnostics_publisher(&mut n)?;
     {
         let l = latest.clone();
         tokio::spawn(async move {
@@ -204,22 +203,16 @@ async fn run(cli: Cli) -> Result<()> {
     n.log.info(format!("approach up: action {action}, policies {:?}, default {default_policy}", policies.keys().collect::<Vec<_>>()));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {
-        let (counts, clock) = (counts.clone(), n.clock.clone());
-        tokio::spawn(async move {
-            let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
-            loop {
-                tick.tick().await;
-                let (done, succeeded) = *counts.lock().unwrap();
-                let st = diag_status(
-                    DiagnosticStatus::OK,
-                    "approach",
-                    &format!("{done} approaches, {succeeded} aligned or hovering"),
-                    &[("approaches", done.to_string()), ("succeeded", succeeded.to_string())],
-                );
-                let _ =
-                    diag.async_publish(DiagnosticArray { header: Header { stamp: clock.now(), frame_id: String::new() }, status: vec![st] }).await;
-            }
-        });
+        let counts = counts.clone();
+        spawn_diagnostics(&mut n, move || {
+            let (done, succeeded) = *counts.lock().unwrap();
+            diag_status(
+                DiagnosticStatus::OK,
+                "approach",
+                &format!("{done} approaches, {succeeded} aligned or hovering"),
+                &[("approaches", done.to_string()), ("succeeded", succeeded.to_string())],
+            )
+        })?;
     }
     let cfg = StepConfig { step_m, approach_h, hover_h, lost_frames, marker_min };
     let (ctx, policies, counts, log) = (&ctx, &policies, &counts, &n.log);

@@ -436,6 +436,22 @@ pub fn diagnostics_publisher(node: &mut PincerNode) -> Result<Publisher<Diagnost
     node.publisher("/diagnostics", DiagnosticArray::TYPE, &qos::reliable(10)).context("diagnostics")
 }
 
+/// Publishes `status()` on /diagnostics once a second (wall time: health reports keep coming when the
+/// simulator stops), stamped with the node's clock, from a task of its own.
+pub fn spawn_diagnostics(node: &mut PincerNode, status: impl Fn() -> DiagnosticStatus + Send + 'static) -> Result<()> {
+    let diag = diagnostics_publisher(node)?;
+    let clock = node.clock.clone();
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
+        loop {
+            tick.tick().await;
+            let header = Header { stamp: clock.now(), frame_id: String::new() };
+            let _ = diag.async_publish(DiagnosticArray { header, status: vec![status()] }).await;
+        }
+    });
+    Ok(())
+}
+
 static SHUTDOWN: std::sync::OnceLock<tokio::sync::watch::Receiver<bool>> = std::sync::OnceLock::new();
 
 /// Completes once Ctrl-C (SIGINT) or SIGTERM has been received, also when the signal came before this

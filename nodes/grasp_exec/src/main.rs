@@ -24,9 +24,9 @@ use pincer_common::msg::pincer::{
     Approach, ApproachFeedback, ApproachGoal, ApproachResult, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal, MotionResult,
     ObjectObservation, PlannedGrasp, ToolClassification, Trial, TrialAttempt, TrialFeedback, TrialGoal, TrialResult,
 };
-use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped};
+use pincer_common::msg::{CameraInfo, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped};
 use pincer_common::names;
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
+use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache, SimClock};
 use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
@@ -469,7 +469,6 @@ async fn run(cli: Cli) -> Result<()> {
     let plan_pub = n.publisher::<GraspPlan>(names::GRASP_PLAN, GraspPlan::TYPE, &qos::reliable(10))?;
     let action = names::TRIAL_ACTION;
     let server = n.action_server::<TrialGoal, TrialResult, TrialFeedback>(action, (Trial::PACKAGE, Trial::NAME))?;
-    let diag = diagnostics_publisher(&mut n)?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
     let ctx = Ctx {
         cam_chain,
@@ -488,21 +487,16 @@ async fn run(cli: Cli) -> Result<()> {
     n.log.info(format!("grasp_exec up: trial action {action}, results in {}", ctx.cfg.result_dir.display()));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {
-        let (counts, clock) = (counts.clone(), n.clock.clone());
-        tokio::spawn(async move {
-            let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
-            loop {
-                tick.tick().await;
-                let (trials, grasped) = *counts.lock().unwrap();
-                let st = diag_status(
-                    DiagnosticStatus::OK,
-                    "grasp_exec",
-                    &format!("{trials} trials, {grasped} grasped"),
-                    &[("trials", trials.to_string()), ("grasped", grasped.to_string())],
-                );
-                let _ = diag.async_publish(DiagnosticArray { header: header(&clock, ""), status: vec![st] }).await;
-            }
-        });
+        let counts = counts.clone();
+        spawn_diagnostics(&mut n, move || {
+            let (trials, grasped) = *counts.lock().unwrap();
+            diag_status(
+                DiagnosticStatus::OK,
+                "grasp_exec",
+                &format!("{trials} trials, {grasped} grasped"),
+                &[("trials", trials.to_string()), ("grasped", grasped.to_string())],
+            )
+        })?;
     }
     let machine = Machine { robot: ctx, cfg };
     let (m, ctx, counts) = (&machine, &machine.robot, &counts);

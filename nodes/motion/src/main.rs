@@ -10,9 +10,9 @@ use motion::{plan_joint, plan_line, Chain, IkOptions, PlanOptions};
 use pincer_common::action::FeedbackTx;
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{Motion, MotionFeedback, MotionGoal, MotionResult};
-use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Duration, JointTrajectory, JointTrajectoryPoint};
+use pincer_common::msg::{DiagnosticStatus, Duration, JointTrajectory, JointTrajectoryPoint};
 use pincer_common::names;
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos, JointCache, SimClock};
+use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache, SimClock};
 use pincer_common::tf::pose_to_iso;
 use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
@@ -71,30 +71,23 @@ async fn run(cli: Cli) -> Result<()> {
     let traj_pub = n.publisher::<JointTrajectory>(names::JOINT_COMMAND, JointTrajectory::TYPE, &qos::reliable(10))?;
     let action = names::MOTION_ACTION;
     let server = n.action_server::<MotionGoal, MotionResult, MotionFeedback>(action, (Motion::PACKAGE, Motion::NAME))?;
-    let diag = diagnostics_publisher(&mut n)?;
     let counts = Arc::new(Mutex::new(Counts::default()));
     {
-        let (counts, clock) = (counts.clone(), n.clock.clone());
-        tokio::spawn(async move {
-            let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
-            loop {
-                tick.tick().await;
-                let c = *counts.lock().unwrap();
-                let st = diag_status(
-                    DiagnosticStatus::OK,
-                    "motion",
-                    &format!("{} goals: {} refused, {} failed, {} cancelled", c.done, c.refused, c.failed, c.cancelled),
-                    &[
-                        ("goals", c.done.to_string()),
-                        ("refused", c.refused.to_string()),
-                        ("failed", c.failed.to_string()),
-                        ("cancelled", c.cancelled.to_string()),
-                    ],
-                );
-                let header = pincer_common::msg::Header { stamp: clock.now(), frame_id: String::new() };
-                let _ = diag.async_publish(DiagnosticArray { header, status: vec![st] }).await;
-            }
-        });
+        let counts = counts.clone();
+        spawn_diagnostics(&mut n, move || {
+            let c = *counts.lock().unwrap();
+            diag_status(
+                DiagnosticStatus::OK,
+                "motion",
+                &format!("{} goals: {} refused, {} failed, {} cancelled", c.done, c.refused, c.failed, c.cancelled),
+                &[
+                    ("goals", c.done.to_string()),
+                    ("refused", c.refused.to_string()),
+                    ("failed", c.failed.to_string()),
+                    ("cancelled", c.cancelled.to_string()),
+                ],
+            )
+        })?;
     }
     n.log.info(format!("motion up: action {action}, tips {:?}", chains.keys().collect::<Vec<_>>()));
     let mover = Mover { chains, default_tip, base, opts, arrive_tol, arrive_timeout, joints, traj_pub, clock: n.clock.clone(), log: n.log.clone() };
