@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import math
 import os
-import queue
 import sys
-import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -33,7 +31,7 @@ def main(argv=None):
     import numpy as np
     import rclpy
     from rclpy.node import Node
-    from rclpy.executors import SingleThreadedExecutor, ExternalShutdownException
+    from rclpy.executors import SingleThreadedExecutor, ExternalShutdownException, ShutdownException, TimeoutException
     from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, DurabilityPolicy
     from builtin_interfaces.msg import Time
     from rosgraph_msgs.msg import Clock
@@ -113,24 +111,20 @@ def main(argv=None):
     pub_gt = node.create_publisher(PoseStamped, "/sim/ground_truth/object_pose", latched)
     pub_diag = node.create_publisher(DiagnosticArray, "/diagnostics", reliable)
 
-    commands: "queue.Queue" = queue.Queue()
-
+    # Callbacks run on this thread, between physics steps (see pump() below): pybullet and the rclpy node
+    # are only ever touched from one thread, and nothing is spinning when the node is destroyed.
     def on_trajectory(msg: JointTrajectory):
-        commands.put(("trajectory", msg))
+        handle(("trajectory", msg))
 
     def on_gripper(msg: GripperCommand):
-        commands.put(("gripper", msg))
+        handle(("gripper", msg))
 
     def on_displace(msg):
-        commands.put(("displace", msg))
+        handle(("displace", msg))
 
     def on_reset(req, resp):
-        done = threading.Event()
         box = {}
-        commands.put(("reset", req, box, done))
-        if not done.wait(30.0):
-            resp.success, resp.message = False, "reset timed out"
-            return resp
+        handle(("reset", req, box))
         resp.success, resp.message = box["ok"], box["message"]
         resp.object_name = box.get("name", "")
         resp.object_height = float("nan") if box.get("height") is None else box["height"]
@@ -170,8 +164,17 @@ def main(argv=None):
 
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    spin_thread = threading.Thread(target=lambda: _spin(executor, ExternalShutdownException), daemon=True)
-    spin_thread.start()
+
+    def pump(max_callbacks=50):
+        """Runs the callbacks that are ready now (messages, service requests, parameter sets), without waiting."""
+        for _ in range(max_callbacks):
+            try:
+                handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0)
+            except (TimeoutException, ShutdownException):
+                return
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
 
     follower = TrajectoryFollower(ARM_JOINTS)
     cam = scene.camera
@@ -211,7 +214,7 @@ def main(argv=None):
         elif kind == "gripper":
             scene.set_gripper(cmd[1].position, cmd[1].force_limit)
         elif kind == "reset":
-            req, box, done = cmd[1], cmd[2], cmd[3]
+            req, box = cmd[1], cmd[2]
             try:
                 pose = (req.object_pose.x, req.object_pose.y, req.object_pose.theta) if req.use_pose else None
                 got = scene.reset(seed=req.seed, obj=req.object_urdf or req.object_type or P["object"], pose=pose,
@@ -226,7 +229,6 @@ def main(argv=None):
             except SceneError as e:
                 box.update(ok=False, message=str(e))
                 log.error(f"reset refused: {e}")
-            done.set()
 
     def publish_ground_truth(st):
         pose = scene.object_pose()
@@ -243,6 +245,7 @@ def main(argv=None):
     def every(hz):
         return max(1, int(round(cfg.physics_hz / hz)))
 
+    n_pump = every(P["clock_hz"])  # commands are read at the clock's rate (100 Hz: 10 ms of sim time)
     n_clock, n_js, n_cam = every(P["clock_hz"]), every(P["joint_state_hz"]), every(P["camera_hz"])
     n_grip, n_wrench, n_gt = every(P["gripper_state_hz"]), every(P["wrench_hz"]), every(P["ground_truth_hz"])
     rtf_target = float(P["real_time_factor"])
@@ -254,11 +257,8 @@ def main(argv=None):
     next_diag = time.monotonic() + P["diagnostics_period_s"]
     try:
         while rclpy.ok():
-            while True:
-                try:
-                    handle(commands.get_nowait())
-                except queue.Empty:
-                    break
+            if scene.steps % n_pump == 0:
+                pump()
             target = follower.sample(scene.sim_time)
             if target is not None:
                 scene.set_arm_target(target)
@@ -322,28 +322,19 @@ def main(argv=None):
                     time.sleep(ahead)
                 elif ahead < -0.5:  # fell behind: do not try to catch up in a burst
                     wall0 = time.monotonic() - (scene.sim_time - sim0) / rtf_target
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as e:  # a publish after Ctrl-C shut the context down ends the loop quietly
         if rclpy.ok():
             raise
         del e
     finally:
-        executor.shutdown(timeout_sec=1.0)
+        executor.shutdown(timeout_sec=0.0)
         scene.close()
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
     return 0
-
-
-def _spin(executor, external_shutdown):
-    try:
-        executor.spin()
-    except external_shutdown:
-        pass
-    except Exception:  # the context went away during shutdown
-        pass
 
 
 if __name__ == "__main__":
