@@ -3,13 +3,20 @@
 
   launch_scripts/launch [--help] [--nodes sim_bridge,state_publisher,camera_ingest,contour,aruco_pose,grasp_point,projection,approach,motion,grasp_exec[,tool_id]] [--log-dir DIR]
                         [--set NODE:NAME:=VALUE ...] [--remap NODE:FROM:=TO ...] [--duration S]
+                        [--launch-config FILE] [--no-respawn]
 
-Ctrl-C (or SIGTERM) stops every process cleanly; if any process dies, the rest are stopped and the
-exit status is non-zero. Nodes read config/<node>.yaml.
+Nodes read config/<node>.yaml. A node that dies is started again as config/launch.yaml says (respawn on or
+off per node, a back-off that doubles from respawn_delay_s up to respawn_delay_max_s, at most
+max_restarts_per_minute); each restart is logged to /rosout and counted on /diagnostics by the node
+/pincer_launch. A node that dies more often than its limit, or one with respawn off, stops the graph
+with a non-zero exit status; --no-respawn applies that to every node. Ctrl-C (or SIGTERM) stops every
+process cleanly.
 """
 from __future__ import annotations
 
 import argparse
+import collections
+import dataclasses
 import os
 import signal
 import subprocess
@@ -44,6 +51,62 @@ def command(node: str, overrides, remaps=()):
     return cmd + sum(maps, [])
 
 
+@dataclasses.dataclass
+class Respawn:
+    """How launch supervises one node (config/launch.yaml)."""
+    respawn: bool = True
+    respawn_delay_s: float = 0.5
+    respawn_delay_max_s: float = 4.0
+    max_restarts_per_minute: int = 5
+
+    def delay(self, recent: int) -> float:
+        """The wait before a restart when the node has already restarted `recent` times in the last minute."""
+        return min(self.respawn_delay_max_s, self.respawn_delay_s * 2 ** recent)
+
+
+def load_policy(path=None) -> dict[str, Respawn]:
+    """Per-node supervision from a launch config: its `defaults`, then each `nodes: {name: {...}}` entry."""
+    import yaml
+    path = path or os.path.join(ROOT, "config", "launch.yaml")
+    try:
+        with open(path) as f:
+            doc = yaml.safe_load(f) or {}
+    except (OSError, yaml.YAMLError) as e:
+        raise ValueError(f"launch config {path}: {e}") from None
+    fields = {f.name for f in dataclasses.fields(Respawn)}
+
+    def one(where, d, base):
+        if not isinstance(d, dict):
+            raise ValueError(f"launch config {path}: {where} must be a mapping")
+        bad = set(d) - fields
+        if bad:
+            raise ValueError(f"launch config {path}: {where} has unknown keys {sorted(bad)}; known: {sorted(fields)}")
+        r = dataclasses.replace(base, **d)
+        if not isinstance(r.respawn, bool):
+            raise ValueError(f"launch config {path}: {where}.respawn must be true or false")
+        for k in ("respawn_delay_s", "respawn_delay_max_s"):
+            v = getattr(r, k)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not 0.0 <= v <= 600.0:
+                raise ValueError(f"launch config {path}: {where}.{k} must be a number of seconds in [0, 600]")
+        if not isinstance(r.max_restarts_per_minute, int) or r.max_restarts_per_minute < 0:
+            raise ValueError(f"launch config {path}: {where}.max_restarts_per_minute must be a whole number >= 0")
+        return r
+
+    unknown = set(doc) - {"defaults", "nodes"}
+    if unknown:
+        raise ValueError(f"launch config {path}: unknown sections {sorted(unknown)}; known: defaults, nodes")
+    base = one("defaults", doc.get("defaults") or {}, Respawn())
+    nodes = doc.get("nodes") or {}
+    if not isinstance(nodes, dict):
+        raise ValueError(f"launch config {path}: nodes must be a mapping of node name to settings")
+    out = collections.defaultdict(lambda: base)
+    for n, d in nodes.items():
+        if n not in ALL_NODES + OPTIONAL_NODES:
+            raise ValueError(f"launch config {path}: unknown node {n!r}; known: {ALL_NODES + OPTIONAL_NODES}")
+        out[n] = one(f"nodes.{n}", d or {}, base)
+    return out
+
+
 def parse_overrides(items, flag, error):
     """`NODE:NAME:=VALUE` strings as (node, "NAME:=VALUE") pairs for Graph; `error` reports a malformed one."""
     out = []
@@ -56,34 +119,92 @@ def parse_overrides(items, flag, error):
 
 
 class Graph:
-    """A set of node processes, started together and stopped together."""
+    """A set of node processes, started together and stopped together. With a `respawn` policy
+    (load_policy()), `supervise()` starts a dead node again; without one, a dead node stays dead."""
 
-    def __init__(self, nodes, log_dir=None, overrides=(), env=None, quiet=False, remaps=()):
+    def __init__(self, nodes, log_dir=None, overrides=(), env=None, quiet=False, remaps=(), respawn=None, on_event=None):
         self.nodes, self.log_dir, self.overrides, self.remaps = list(nodes), log_dir, list(overrides), list(remaps)
         self.env = dict(os.environ if env is None else env)
         self.procs: dict[str, subprocess.Popen] = {}
         self.quiet = quiet
         self._threads = []
         self.lines: dict[str, list[str]] = {n: [] for n in self.nodes}
+        self.respawn = respawn
+        self.on_event = on_event or (lambda level, node, text: None)
+        self.restarts: dict[str, list[float]] = {n: [] for n in self.nodes}  # monotonic times of each restart
+        self.exits: list[tuple[float, str, int]] = []  # (monotonic time, node, exit code) of every death seen
+        self.given_up: dict[str, str] = {}  # node -> why supervision stopped restarting it
+        self.ups: list[tuple[float, str]] = []  # (monotonic time, node) of every "<node> up" line
+        self._up_from: dict[str, int] = {}  # index into lines[node] where the current process's output starts
+        self._due: dict[str, float] = {}  # node -> monotonic time of its pending restart
+        self._lock = threading.Lock()
 
     def start(self):
         if self.log_dir:
             os.makedirs(self.log_dir, exist_ok=True)
         for n in self.nodes:
-            p = subprocess.Popen(command(n, self.overrides, self.remaps), cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
-                                 stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
-            self.procs[n] = p
-            t = threading.Thread(target=self._pump, args=(n, p), daemon=True)
-            t.start()
-            self._threads.append(t)
+            self._spawn(n, "w")
         return self
 
-    def _pump(self, name, p):
-        f = open(os.path.join(self.log_dir, f"{name}.log"), "w") if self.log_dir else None
+    def _spawn(self, n, mode):
+        p = subprocess.Popen(command(n, self.overrides, self.remaps), cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
+        with self._lock:
+            self._up_from[n] = len(self.lines[n])
+            self.procs[n] = p
+        t = threading.Thread(target=self._pump, args=(n, p, mode), daemon=True)
+        t.start()
+        self._threads.append(t)
+
+    def supervise(self, now=None):
+        """Notes every node that died since the last call and restarts it when its policy allows (after its
+        back-off). Returns {node: reason} for the nodes that supervision gave up on (the caller stops the graph)."""
+        now = time.monotonic() if now is None else now
+        for n, p in list(self.procs.items()):
+            if n in self.given_up or p.poll() is None:
+                continue
+            if n not in self._due:
+                rc = p.returncode
+                self.exits.append((now, n, rc))
+                pol = self.respawn[n] if self.respawn is not None else None
+                recent = [t for t in self.restarts[n] if now - t < 60.0]
+                if pol is None or not pol.respawn:
+                    self.given_up[n] = f"exited with {rc} (respawn off)"
+                elif len(recent) >= pol.max_restarts_per_minute:
+                    self.given_up[n] = (f"exited with {rc} after {len(recent)} restarts in the last minute "
+                                        f"(max_restarts_per_minute {pol.max_restarts_per_minute})")
+                else:
+                    d = pol.delay(len(recent))
+                    self._due[n] = now + d
+                    self.on_event("warn", n, f"{n} exited with {rc}; restarting it in {d:.1f} s")
+                    continue
+                self.on_event("error", n, f"{n} {self.given_up[n]}; not restarting it")
+            elif now >= self._due[n]:
+                del self._due[n]
+                self.restarts[n].append(now)
+                self._spawn(n, "a")
+                self.on_event("info", n, f"{n} restarted (restart {len(self.restarts[n])}, pid {self.procs[n].pid})")
+        return dict(self.given_up)
+
+    def back_after(self, n, t):
+        """Seconds from `t` until `n` next logged its "up" line (None: not yet)."""
+        return next((u - t for u, m in self.ups if m == n and u >= t), None)
+
+    def status(self, n):
+        """(state, pid, restarts, last exit code) of one node: state is running, restarting or stopped."""
+        p = self.procs.get(n)
+        last = next((rc for _, m, rc in reversed(self.exits) if m == n), None)
+        state = "restarting" if n in self._due else "stopped" if (p is None or p.poll() is not None) else "running"
+        return state, (p.pid if p else 0), len(self.restarts[n]), last
+
+    def _pump(self, name, p, mode="w"):
+        f = open(os.path.join(self.log_dir, f"{name}.log"), mode) if self.log_dir else None
         for line in p.stdout:
             if line.startswith(("b3Warning", "b3Printf")) or "inertial" in line:
                 continue  # pybullet's URDF importer chatter
             self.lines[name].append(line)
+            if f"{name} up" in line:
+                self.ups.append((time.monotonic(), name))
             if f:
                 f.write(line)
                 f.flush()
@@ -93,8 +214,9 @@ class Graph:
             f.close()
 
     def not_up(self):
-        """Nodes that have not yet logged their "<node> up: ..." line (each logs it once its endpoints exist)."""
-        return [n for n in self.nodes if not any(f"{n} up" in line for line in list(self.lines[n]))]
+        """Nodes whose current process has not yet logged its "<node> up: ..." line (each logs it once its
+        endpoints exist)."""
+        return [n for n in self.nodes if not any(f"{n} up" in line for line in self.lines[n][self._up_from.get(n, 0):])]
 
     def wait_up(self, timeout=30.0):
         """Blocks until every node is up, one has died, or `timeout` s pass; returns the nodes not up."""
@@ -118,6 +240,8 @@ class Graph:
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
 
     def stop(self, timeout=8.0):
+        self._due.clear()
+        self.given_up.update({n: "stopped" for n in self.nodes})
         for p in self.procs.values():
             if p.poll() is None:
                 try:
@@ -141,6 +265,59 @@ class Graph:
         self.stop()
 
 
+class Reporter:
+    """The node /pincer_launch: each supervision event to /rosout, each node's state on /diagnostics (1 Hz)."""
+
+    def __init__(self, graph):
+        import rclpy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.rclpy, self.graph = rclpy, graph
+        rclpy.init(args=[])
+        self.node = rclpy.create_node("pincer_launch")
+        self.log = self.node.get_logger()
+        self.pub = self.node.create_publisher(DiagnosticArray, "/diagnostics",
+                                              QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.next = 0.0
+
+    def event(self, level, node, text):
+        print(f"[launch] {text}", flush=True)
+        # (rclpy's logger wants one severity per call site)
+        if level == "error":
+            self.log.error(text)
+        elif level == "warn":
+            self.log.warning(text)
+        else:
+            self.log.info(text)
+
+    def tick(self, seconds):
+        self.rclpy.spin_once(self.node, timeout_sec=seconds)
+        if time.monotonic() >= self.next:
+            self.next = time.monotonic() + 1.0
+            self.publish()
+
+    def publish(self):
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        d = DiagnosticArray()
+        d.header.stamp = self.node.get_clock().now().to_msg()
+        for n in self.graph.nodes:
+            state, pid, restarts, last = self.graph.status(n)
+            level = (DiagnosticStatus.ERROR if n in self.graph.given_up else
+                     DiagnosticStatus.WARN if state != "running" else DiagnosticStatus.OK)
+            s = DiagnosticStatus(level=level, name=f"pincer_launch: {n}", hardware_id="process",
+                                 message=f"{state}, {restarts} restarts" + (f", last exit {last}" if last is not None else ""))
+            s.values = [KeyValue(key="state", value=state), KeyValue(key="pid", value=str(pid)),
+                        KeyValue(key="restarts", value=str(restarts)),
+                        KeyValue(key="last_exit_code", value="" if last is None else str(last))]
+            d.status.append(s)
+        self.pub.publish(d)
+
+    def close(self):
+        self.node.destroy_node()
+        if self.rclpy.ok():
+            self.rclpy.shutdown()
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n\n", 1)[1])
@@ -149,29 +326,44 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE", help="parameter override")
     ap.add_argument("--remap", action="append", default=[], metavar="NODE:FROM:=TO", help="topic or action name remapping")
     ap.add_argument("--duration", type=float, default=0.0, help="stop after S seconds (0 = until Ctrl-C)")
+    ap.add_argument("--launch-config", default=os.path.join(ROOT, "config", "launch.yaml"), metavar="FILE",
+                    help="respawn policy per node (default: config/launch.yaml)")
+    ap.add_argument("--no-respawn", action="store_true", help="stop the whole graph when any node dies")
     a = ap.parse_args(argv)
     nodes = [n for n in a.nodes.split(",") if n]
     unknown = [n for n in nodes if n not in ALL_NODES + OPTIONAL_NODES]
     if unknown:
         ap.error(f"unknown nodes {unknown}; known: {ALL_NODES + OPTIONAL_NODES}")
     overrides = parse_overrides(a.set, "--set", ap.error)
-    g = Graph(nodes, a.log_dir, overrides, remaps=parse_overrides(a.remap, "--remap", ap.error))
+    try:
+        policy = None if a.no_respawn else load_policy(a.launch_config)
+    except ValueError as e:
+        ap.error(str(e))
+    g = Graph(nodes, a.log_dir, overrides, remaps=parse_overrides(a.remap, "--remap", ap.error), respawn=policy)
     stop = threading.Event()
+    g.start()
+    rep = Reporter(g)  # after the nodes: its participant joins a graph whose nodes are starting (docs/graph.md)
+    g.on_event = rep.event
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    g.start()
-    print(f"[launch] up: {', '.join(nodes)} in ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}; logs in {a.log_dir}", flush=True)
+    print(f"[launch] up: {', '.join(nodes)} in ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}; logs in {a.log_dir}"
+          + ("" if policy is not None else "; --no-respawn: any node's death stops the graph"), flush=True)
     t0 = time.monotonic()
     rc = 0
-    while not stop.wait(0.2):
-        d = g.dead()
-        if d:
-            print(f"[launch] process died: {d}; stopping the graph", flush=True)
-            rc = 1
-            break
-        if a.duration and time.monotonic() - t0 > a.duration:
-            break
-    g.stop()
+    try:
+        while not stop.is_set():
+            rep.tick(0.1)
+            gone = g.supervise()
+            if gone:
+                print(f"[launch] stopping the graph: {gone}", flush=True)
+                rc = 1
+                break
+            if a.duration and time.monotonic() - t0 > a.duration:
+                break
+        rep.publish()
+    finally:
+        g.stop()  # whatever went wrong here, no node is left running
+        rep.close()
     print("[launch] stopped", flush=True)
     return rc
 

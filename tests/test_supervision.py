@@ -1,0 +1,141 @@
+"""launch's supervision over real processes and DDS: a killed node is restarted, the restart is logged to /rosout
+and counted on /diagnostics, an rclpy participant that was already running sees the new process's data, and
+the restart limit and --no-respawn stop the graph."""
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from conftest import ROOT
+
+sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
+from pincer_launch import Respawn, load_policy  # noqa: E402
+
+# no simulator: state_publisher's latched /tf_static is data that a new process publishes again at once
+NODES = ["state_publisher", "contour"]
+WALL = [f"{n}:use_sim_time:=false" for n in NODES]
+
+
+class Launch:
+    """launch_scripts/launch as a user runs it, in the test's domain; its stdout collected."""
+
+    def __init__(self, tmp_path, *extra):
+        args = [os.path.join(ROOT, "launch_scripts", "launch"), "--nodes", ",".join(NODES), "--log-dir", str(tmp_path)]
+        for s in WALL:
+            args += ["--set", s]
+        self.p = subprocess.Popen(args + list(extra), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                  start_new_session=True)
+        self.out: list[str] = []
+        threading.Thread(target=lambda: [self.out.append(line) for line in self.p.stdout], daemon=True).start()
+
+    def wait_for(self, text, timeout, start=0):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            if any(text in line for line in self.out[start:]):
+                return True
+            if self.p.poll() is not None:
+                time.sleep(0.2)  # let the last lines in
+                return any(text in line for line in self.out[start:])
+            time.sleep(0.05)
+        return False
+
+    def pid_of(self, node):
+        """The pid of the node's process, a child of this launch."""
+        out = subprocess.run(["pgrep", "-P", str(self.p.pid), "-f", f"release/{node} "], capture_output=True, text=True)
+        pids = [int(x) for x in out.stdout.split()]
+        return pids[0] if pids else None
+
+    def stop(self):
+        if self.p.poll() is None:
+            os.killpg(self.p.pid, signal.SIGINT)
+            try:
+                self.p.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.p.pid, signal.SIGKILL)
+                self.p.wait()
+        return self.p.returncode
+
+
+def test_launch_config_is_checked(tmp_path):
+    p = load_policy()
+    assert isinstance(p["motion"], Respawn) and p["motion"].respawn
+    f = tmp_path / "l.yaml"
+    f.write_text("defaults: {respawn_delay_s: 1.0, max_restarts_per_minute: 2}\nnodes: {motion: {respawn: false}}\n")
+    p = load_policy(str(f))
+    assert not p["motion"].respawn and p["contour"].respawn_delay_s == 1.0 and p["contour"].max_restarts_per_minute == 2
+    assert p["contour"].delay(0) == 1.0 and p["contour"].delay(1) == 2.0 and p["contour"].delay(5) == p["contour"].respawn_delay_max_s
+    for bad, why in [("nodes: {motor: {}}", "unknown node"), ("defaults: {respwan: true}", "unknown keys"),
+                     ("defaults: {respawn_delay_s: -1}", "respawn_delay_s"), ("defaults: {respawn: 3}", "true or false"),
+                     ("other: 1", "unknown sections"), ("defaults: [", "launch config")]:
+        f.write_text(bad)
+        with pytest.raises(ValueError, match=why):
+            load_policy(str(f))
+    r = subprocess.run([os.path.join(ROOT, "launch_scripts", "launch"), "--launch-config", str(f)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "launch config" in r.stderr
+
+
+def test_a_killed_node_is_restarted_and_seen_by_a_running_participant(tmp_path, probe):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rcl_interfaces.msg import Log
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy
+    from tf2_msgs.msg import TFMessage
+    lim = tmp_path / "launch.yaml"
+    lim.write_text("defaults: {respawn_delay_s: 0.2, max_restarts_per_minute: 2}\n")
+    g = Launch(tmp_path, "--launch-config", str(lim))
+    try:
+        assert g.wait_for("state_publisher up", 60) and g.wait_for("contour up", 60), "".join(g.out[-30:])
+        statics, logs, diags = [], [], {}
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        probe.node.create_subscription(TFMessage, "/tf_static", statics.append, latched)
+        probe.node.create_subscription(Log, "/rosout", lambda m: logs.append(m) if m.name == "pincer_launch" else None, 50)
+
+        def on_diag(m):
+            for s in m.status:
+                if s.name.startswith("pincer_launch: "):
+                    diags[s.name.split(": ", 1)[1]] = {kv.key: kv.value for kv in s.values}
+        probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+        assert probe.spin(20, lambda: statics and len(diags) == 2), (len(statics), diags)
+        assert diags["state_publisher"]["state"] == "running" and diags["state_publisher"]["restarts"] == "0"
+        old = int(diags["state_publisher"]["pid"])
+        first = len(statics)
+
+        # the probe is running when the node dies and when its new process starts
+        os.kill(old, signal.SIGKILL)
+        mark = len(g.out)
+        assert g.wait_for("state_publisher restarted", 20, mark), "".join(g.out[mark:])
+        assert probe.spin(20, lambda: diags["state_publisher"]["restarts"] == "1" and len(statics) > first), (diags, len(statics))
+        new = int(diags["state_publisher"]["pid"])
+        assert new != old and diags["state_publisher"]["last_exit_code"] == str(-signal.SIGKILL)
+        assert probe.spin(10, lambda: any("restarted" in m.msg for m in logs)), [m.msg for m in logs]
+        assert any("state_publisher exited with -9" in m.msg for m in logs), [m.msg for m in logs]
+        # the new process's writer under its node name, as a user's `ros2 topic info` sees it
+        assert probe.spin(20, lambda: "state_publisher" in {i.node_name for i in probe.node.get_publishers_info_by_topic("/tf_static")})
+
+        # past the limit (2 restarts a minute) the graph stops with a non-zero status
+        for _ in range(2):
+            mark = len(g.out)
+            pid = int(diags["state_publisher"]["pid"])
+            os.kill(pid, signal.SIGKILL)
+            assert g.wait_for("restarted", 20, mark) or g.wait_for("not restarting", 1, mark), "".join(g.out[mark:])
+            probe.spin(3, lambda: diags["state_publisher"]["pid"] != str(pid))
+        assert g.wait_for("stopping the graph", 20), "".join(g.out[-20:])
+        assert g.p.wait(30) == 1
+    finally:
+        g.stop()
+
+
+def test_no_respawn_stops_the_graph(tmp_path):
+    g = Launch(tmp_path, "--no-respawn")
+    try:
+        assert g.wait_for("contour up", 60), "".join(g.out[-30:])
+        pid = g.pid_of("contour")
+        assert pid, "".join(g.out[-30:])
+        os.kill(pid, signal.SIGKILL)
+        assert g.p.wait(30) == 1
+        assert g.wait_for("stopping the graph", 5) and g.wait_for("respawn off", 1), "".join(g.out[-20:])
+    finally:
+        g.stop()
