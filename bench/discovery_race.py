@@ -1,12 +1,15 @@
 #!/usr/bin/env python3
 """Measures the discovery race between an rclpy (Fast DDS) probe and starting ros2-client (RustDDS) nodes.
 
-  python bench/discovery_race.py [--join before|with|up] [--runs N] [--wait S]   (after . launch_scripts/env.sh)
+  python bench/discovery_race.py [--join before|with|up|restart] [--runs N] [--wait S]   (after . launch_scripts/env.sh)
 
 Each run starts the perception graph's ros2-client nodes (state_publisher, camera_ingest, contour, aruco_pose,
 projection; no simulator, discovery only) in a fresh domain, and an rclpy probe: `before` = the probe's participant
 exists 1 s before the nodes start; `with` = it starts just before them (as a test's probe fixture did);
-`up` = once every node has logged its "up" line (what tests/conftest.py does now). A run
+`up` = once every node has logged its "up" line (what tests/conftest.py does now); `restart` = the probe joins
+once the graph is up and sees every writer, then one node (each in turn) is killed with SIGKILL and restarted
+by launch's supervision (Graph.supervise), and the probe must see the new process's writer (a new endpoint
+GID under the node's name). A run
 fails when, within --wait s, the probe's graph does not show each node's main writer under that node's name
 (a missed ros_discovery_info shows the writer as _CREATED_BY_BARE_DDS_APP_; a missed publication shows nothing,
 and a subscription to it receives nothing). Prints each failure and the count.
@@ -34,15 +37,40 @@ def missing(probe):
     return out
 
 
+def restarted_seen(probe, node, topic, old_gids):
+    return any(i.node_name == node and bytes(i.endpoint_gid) not in old_gids for i in probe.node.get_publishers_info_by_topic(topic))
+
+
+def restart_run(p, g, i, wait):
+    """Kills one node under the running probe; True when the probe sees the restarted process's writer."""
+    import signal
+    node = list(WRITERS)[i % len(WRITERS)]
+    topic = WRITERS[node]
+    if not p.spin(wait, lambda: not missing(p)):
+        print(f"run {i}: the probe missed {missing(p)} before any restart", flush=True)
+        return False
+    old = {bytes(x.endpoint_gid) for x in p.node.get_publishers_info_by_topic(topic)}
+    os.kill(g.procs[node].pid, signal.SIGKILL)
+    t0 = time.monotonic()
+    ok = p.spin(wait, lambda: (g.supervise() or True) and restarted_seen(p, node, topic, old))
+    print(f"run {i}: {node} restarted; " + (f"its new writer seen {time.monotonic() - t0:.1f} s after the kill" if ok else
+          f"after {wait:.0f} s the probe does not see the new {topic} writer"), flush=True)
+    return ok
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n\n", 1)[1])
-    ap.add_argument("--join", choices=["before", "with", "up"], default="up")
+    ap.add_argument("--join", choices=["before", "with", "up", "restart"], default="up")
     ap.add_argument("--runs", type=int, default=20)
+    ap.add_argument("--settle", type=float, default=None,
+                    help="the nodes' PINCER_DISCOVERY_SETTLE_S (default: theirs, 1 s; 0 = no settle, the race's baseline)")
     ap.add_argument("--wait", type=float, default=20.0, help="seconds a run may take to see every writer")
     a = ap.parse_args()
     from conftest import RosProbe
     from pincer_launch import Graph
+    if a.settle is not None:
+        os.environ["PINCER_DISCOVERY_SETTLE_S"] = str(a.settle)
     fails = 0
     for i in range(a.runs):
         d = 150 + (os.getpid() + i) % 70
@@ -51,9 +79,14 @@ def main():
         if a.join in ("before", "with"):
             p.node  # noqa: B018 (creates the participant)
             time.sleep(1.0 if a.join == "before" else 0.0)
-        g = Graph(list(WRITERS), quiet=True, overrides=[(n, "use_sim_time:=false") for n in WRITERS]).start()
+        from pincer_launch import Respawn
+        policy = {n: Respawn(respawn_delay_s=0.2) for n in WRITERS} if a.join == "restart" else None
+        g = Graph(list(WRITERS), quiet=True, overrides=[(n, "use_sim_time:=false") for n in WRITERS], respawn=policy).start()
         try:
             g.require_up(40.0)
+            if a.join == "restart":
+                fails += 0 if restart_run(p, g, i, a.wait) else 1
+                continue
             t0 = time.monotonic()
             ok = p.spin(a.wait, lambda: not missing(p))
             if not ok:
@@ -64,7 +97,7 @@ def main():
         finally:
             p.close()
             g.stop()
-    print(f"join {a.join}: {fails} of {a.runs} runs missed a writer")
+    print(f"join {a.join}, settle {os.environ.get('PINCER_DISCOVERY_SETTLE_S', 'default')}: {fails} of {a.runs} runs missed a writer")
     return 0
 
 

@@ -77,6 +77,23 @@ pub fn domain_id() -> Result<u16> {
     }
 }
 
+/// How long a new DDS participant announces itself before it creates any endpoint. A Fast DDS participant
+/// that is already running drops the endpoint announcements of a participant it does not know yet, and
+/// after that never shows those writers (docs/graph.md, "Discovery"): the settle makes the participant known
+/// first, so a node that starts, or restarts, under a running graph is seen whole. The environment variable
+/// `PINCER_DISCOVERY_SETTLE_S` overrides it (0 brings the race back: `bench/discovery_race.py --settle 0`).
+pub const DISCOVERY_SETTLE_S: f64 = 1.0;
+
+fn discovery_settle_s() -> Result<f64> {
+    match std::env::var("PINCER_DISCOVERY_SETTLE_S") {
+        Err(_) => Ok(DISCOVERY_SETTLE_S),
+        Ok(s) => match s.trim().parse::<f64>() {
+            Ok(v) if (0.0..=30.0).contains(&v) => Ok(v),
+            _ => Err(anyhow!("PINCER_DISCOVERY_SETTLE_S must be seconds in [0, 30], got '{s}'")),
+        },
+    }
+}
+
 pub fn context() -> Result<Context> {
     let domain = domain_id()?;
     let mut b = ros2_client::dds::rustdds::DomainParticipantBuilder::new(domain);
@@ -84,6 +101,7 @@ pub fn context() -> Result<Context> {
         b = b.with_only_networks(vec![std::net::IpAddr::from([127, 0, 0, 1])]);
     }
     let dp = b.build().map_err(|e| anyhow!("DDS participant for domain {domain}: {e:?}"))?;
+    std::thread::sleep(std::time::Duration::from_secs_f64(discovery_settle_s()?));
     Context::from_domain_participant(dp).map_err(|e| anyhow!("ROS context: {e:?}"))
 }
 
