@@ -136,6 +136,9 @@ class Runner:
         self.out_dir = out_dir
         self.frame_dir = None
         self.on_event = None
+        self.graph = None  # the runner's own graph (--graph): supervised from spin(), its exits seen by trials
+        self.kill = None  # (node, wall s after the goal's acceptance): the fault this trial injects
+        self.killed_at = None  # monotonic time of the last injected kill
 
     def _on_gt(self, m):
         self.gt = m
@@ -157,15 +160,31 @@ class Runner:
         t0 = time.monotonic()
         while time.monotonic() - t0 < seconds:
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
+            if self.graph is not None:
+                gone = self.graph.supervise()
+                if gone:
+                    raise GraphLost(gone)
             if until and until():
                 return True
         return False
 
+    def exits_since(self, t):
+        """The graph's node deaths at or after monotonic time `t`: [(node, exit code, time)]."""
+        return [] if self.graph is None else [(n, rc, te) for te, n, rc in self.graph.exits if te >= t]
+
+    def wait_graph_whole(self, timeout=60.0):
+        """After a restart: waits until every node's current process is up and grasp_exec's trial server is
+        discovered again. True when it is."""
+        if self.graph is None:
+            return True
+        ok = self.spin(timeout, until=lambda: not self.graph.not_up() and not self.graph._due)
+        return ok and self.spin(timeout, until=self.trial_client.server_is_ready)
+
     def wait_ready(self, timeout=120.0, graph=None):
         t0 = time.monotonic()
         while not self.reset_cli.wait_for_service(timeout_sec=1.0):
-            if graph is not None and graph.dead():
-                raise RuntimeError(f"graph process died: {graph.dead()} (see its log)")
+            if graph is not None and graph.supervise():
+                raise RuntimeError(f"graph process died: {graph.given_up} (see its log)")
             if time.monotonic() - t0 > timeout:
                 raise RuntimeError("/sim/reset did not appear")
         # grasp_exec serves the trial action: wait until it is discovered
@@ -240,7 +259,11 @@ class Runner:
         self.frame_dir = None
         wall = time.monotonic() - t0
         if r is None:
-            return dict(trial_id=trial_id, object=obj, seed=seed, success=False, verified=False, reason="runner_timeout",
+            # grasp_exec died with the trial: the runner records its one result
+            lost = [n for n, _, _ in self.exits_since(t0) if n == "grasp_exec"]
+            # (verified None: no result of grasp_exec's to check against the ground truth)
+            return dict(trial_id=trial_id, object=obj, seed=seed, success=False, verified=None if lost else False,
+                        reason=self.Trial.Result.REASON_NODE_LOST if lost else "runner_timeout",
                         message=why, attempts=0, wall_s=wall, sim_s=0.0, attempt_log=[], stages={})
         full = read_record(r.record_file)
         self.spin(0.3)  # the latest ground truth
@@ -268,14 +291,35 @@ class Runner:
             return None, "grasp_exec rejected the trial goal (busy, or invalid values: see its log)"
         self.goal_handle = gh
         res = gh.get_result_async()
+        t_goal = time.monotonic()
+        killed = []
+
+        def done():
+            if self.kill and not killed and time.monotonic() - t_goal >= self.kill[1]:
+                killed.append(self.inject(self.kill[0]))
+            return res.done() or any(n == "grasp_exec" for n, _, _ in self.exits_since(t_goal))
         try:
-            if not self.spin(timeout, until=res.done):
+            if not self.spin(timeout, until=done):
                 gh.cancel_goal_async()
                 if not self.spin(60.0, until=res.done):
                     return None, f"no trial result within {timeout:.0f} s, nor after a cancel"
+            if not res.done():
+                rc = next(rc for n, rc, _ in self.exits_since(t_goal) if n == "grasp_exec")
+                return None, f"grasp_exec died during the trial (exit code {rc}); the trial runner recorded this result"
             return res.result().result, None
         finally:
             self.goal_handle = None
+
+    def inject(self, node):
+        """SIGKILL of one of the graph's nodes (the fault bench); the wall time of the kill."""
+        import signal
+        p = self.graph.procs[node]
+        t = self.killed_at = time.monotonic()
+        try:
+            os.kill(p.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        return t
 
     def cancel_trial(self):
         """Asks grasp_exec to cancel the running trial (from a feedback callback); False when none runs."""
@@ -289,6 +333,14 @@ class Runner:
         self.node.destroy_node()
         if self._own:
             self.rclpy.shutdown()
+
+
+class GraphLost(RuntimeError):
+    """A node that supervision does not restart (sim_bridge, or one past its restart limit) died."""
+
+    def __init__(self, gone):
+        super().__init__(f"graph lost: {gone}")
+        self.gone = gone
 
 
 def read_record(path):
@@ -356,7 +408,7 @@ def summarise(rows):
     wall = sorted(r["wall_s"] for r in rows)
     lines.append(f"median wall time per trial {wall[len(wall) // 2]:.1f} s, p95 {p95(wall):.1f} s (headless, {len(rows)} trials)")
     lines += height_lines(rows)
-    bad = [r for r in rows if not r["verified"]]
+    bad = [r for r in rows if r["verified"] is False]
     lines.append(f"ground truth disagrees with grasp_exec on {len(bad)} trials" + (": " + ", ".join(r["trial_id"] for r in bad) if bad else ""))
     return lines
 
@@ -456,6 +508,36 @@ def write_report(rows, out_dir, title):
         f.write("\n".join(md))
 
 
+def write_faults(rows, out_dir):
+    """faults.md: each faulted trial's node, kill time, result and reason, the node's time until back, and
+    the next trial's result. Returns the summary lines."""
+    md = ["# Fault bench: a node killed (SIGKILL) mid-trial", "",
+          "| trial | node killed | at (s after goal) | result | reason | node back after (s) | next trial |",
+          "|---|---|---:|---|---|---:|---|"]
+    n = ended = back5 = next_ok = 0
+    for i, r in enumerate(rows):
+        if "kill" not in r:
+            continue
+        n += 1
+        k = r["kill"]
+        hit = [x for x in r.get("faults", []) if x["node"] == k["node"]]
+        back = hit[0]["back_s"] if hit else None
+        nxt = rows[i + 1] if i + 1 < len(rows) else None
+        ended += 1 if r.get("reason") and r["reason"] != "runner_timeout" else 0
+        back5 += 1 if back is not None and back <= 5.0 else 0
+        next_ok += 1 if nxt is not None and correct(nxt) else 0
+        msg = (r.get("message") or "").replace("|", "/")[:160]
+        md.append(f"| {r['trial_id']} | {k['node']} | {k['at_s']:.1f} | {'grasped' if r['success'] else 'failed'} | "
+                  f"{r['reason']}: {msg} | {'not killed (the trial ended first)' if not hit else ('-' if back is None else f'{back:.1f}')} | "
+                  f"{'-' if nxt is None else ('grasped' if nxt['success'] else nxt['reason']) + ('' if correct(nxt) else ' (wrong)')} |")
+    lines = [f"{ended}/{n} faulted trials ended with a result", f"{back5}/{n} killed nodes back within 5 s",
+             f"{next_ok}/{n} next trials correct"]
+    md += ["", *[f"- {x}" for x in lines], ""]
+    with open(os.path.join(out_dir, "faults.md"), "w") as f:
+        f.write("\n".join(md))
+    return lines + [f"fault table: {os.path.join(out_dir, 'faults.md')}"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n\n", 1)[1])
@@ -472,6 +554,13 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
                     help="a node parameter over its config/NODE.yaml value (with --graph), e.g. approach:settle_s:=0.1")
     ap.add_argument("--report-only", nargs="+", metavar="TRIALS.jsonl", help="write the report from these trial files and stop")
+    ap.add_argument("--no-respawn", action="store_true", help="(with --graph) a node's death ends the batch instead of a restart")
+    ap.add_argument("--kill", metavar="NODE[,NODE...]|all",
+                    help="the fault bench (with --graph): SIGKILL each node at a random moment of --kill-trials trials, each "
+                         "followed by a trial without a fault; writes faults.md")
+    ap.add_argument("--kill-trials", type=int, default=3, help="faulted trials per killed node (default 3)")
+    ap.add_argument("--kill-window", default="1,12", metavar="A,B",
+                    help="the kill comes uniformly A..B wall s after the trial's goal is accepted (default 1,12)")
     a = ap.parse_args(argv)
     if a.trials < 1:
         ap.error("--trials must be at least 1")
@@ -493,6 +582,28 @@ def main(argv=None):
         ap.error("--set needs --graph (the nodes read their parameters when they start)")
     entries = expand(a.objects, a.trials, a.seed)
     objects = [o for o, _, _ in entries]
+    plan = [(o.replace("*", SIZES[k % 3]), s0 + k, None) for o, n, s0 in entries for k in range(n)]
+    if a.kill:
+        if not a.graph:
+            ap.error("--kill needs --graph (the runner kills the nodes it started)")
+        if a.no_respawn:
+            ap.error("--kill needs the graph's supervision (drop --no-respawn)")
+        from pincer_launch import ALL_NODES as _all
+        victims = list(_all) if a.kill == "all" else [n for n in a.kill.split(",") if n]
+        if [n for n in victims if n not in _all]:
+            ap.error(f"--kill: unknown nodes {[n for n in victims if n not in _all]}; known: {_all}")
+        try:
+            lo, hi = (float(x) for x in a.kill_window.split(","))
+            assert 0 <= lo <= hi
+        except (ValueError, AssertionError):
+            ap.error("--kill-window wants A,B seconds with 0 <= A <= B")
+        import random
+        rng = random.Random(a.seed)
+        base, plan = plan, []
+        for j, node in enumerate(v for v in victims for _ in range(a.kill_trials)):
+            o1, s1, _ = base[(2 * j) % len(base)]
+            o2, s2, _ = base[(2 * j + 1) % len(base)]
+            plan += [(o1, s1, (node, round(rng.uniform(lo, hi), 2))), (o2, s2, None)]
     os.makedirs(a.out, exist_ok=True)
     graph = None
     if a.graph:
@@ -509,7 +620,13 @@ def main(argv=None):
         if a.gui:
             sets.append(("sim_bridge", "gui:=true"))
         sets += extra
-        graph = Graph(nodes, log_dir=os.path.join(a.out, "logs"), overrides=sets, quiet=True).start()
+        from pincer_launch import load_policy
+        policy = None if a.no_respawn else load_policy()
+
+        def new_graph():
+            return Graph(nodes, log_dir=os.path.join(a.out, "logs"), overrides=sets, quiet=True, respawn=policy,
+                         on_event=lambda level, n, text: print(f"\n[trial] {text}", flush=True)).start()
+        graph = new_graph()
     runner = None
     rows = []
     rc = 0
@@ -518,20 +635,52 @@ def main(argv=None):
             # the runner's rclpy participant joins once every node's endpoints exist (see bench/discovery_race.py)
             graph.require_up(60.0)
         runner = Runner(a.out, os.path.join(a.out, "bags") if a.record else None)
+        runner.graph = graph
         runner.wait_ready(graph=graph)
-        plan = [(o.replace("*", SIZES[k % 3]), s0 + k) for o, n, s0 in entries for k in range(n)]
         t0 = time.monotonic()
         with open(os.path.join(a.out, "trials.jsonl"), "w") as f:
-            for i, (obj, seed) in enumerate(plan):
-                if graph is not None and graph.dead():
-                    raise RuntimeError(f"graph process died: {graph.dead()}; logs in {a.out}/logs")
-                tid = f"{os.path.splitext(os.path.basename(obj))[0]}_s{seed}"
-                r = runner.trial(tid, obj, seed, max_attempts=a.max_attempts, timeout=a.timeout)
+            for i, (obj, seed, kill) in enumerate(plan):
+                tid = f"{os.path.splitext(os.path.basename(obj))[0]}_s{seed}" + (f"_kill_{kill[0]}" if kill else "")
+                runner.kill = kill
+                t_trial = time.monotonic()
+                restarted, gone = None, {}
+                try:
+                    r = runner.trial(tid, obj, seed, max_attempts=a.max_attempts, timeout=a.timeout)
+                except GraphLost as e:
+                    # a node that is not restarted alone (the simulator) died: the whole graph again, the batch goes on
+                    gone, t_lost = e.gone, runner.killed_at or t_trial
+                    if graph is None or policy is None:
+                        raise
+                    print(f"\n[trial] {e}; starting the graph again", flush=True)
+                    runner.close()
+                    graph.stop()
+                    graph = new_graph()
+                    graph.require_up(60.0)
+                    restarted = time.monotonic()
+                    runner = Runner(a.out, os.path.join(a.out, "bags") if a.record else None)
+                    runner.graph = graph
+                    runner.wait_ready(graph=graph)
+                    r = dict(trial_id=tid, object=obj, seed=seed, success=False, verified=None,
+                             reason=runner.Trial.Result.REASON_NODE_LOST,
+                             message=f"{', '.join(f'{n} {why}' for n, why in gone.items())}; the graph was started again",
+                             attempts=0, wall_s=time.monotonic() - t_trial, sim_s=0.0, attempt_log=[], stages={})
+                runner.kill = None
+                faults = runner.exits_since(t_trial) if restarted is None else [(n, None, t_lost) for n in gone]
+                if faults or kill:
+                    # every node's current process up again before the next trial, and how long each took
+                    whole = restarted is not None or runner.wait_graph_whole(60.0)
+                    r["faults"] = []
+                    for n, rc, te in faults:
+                        back = (restarted - te) if restarted is not None else graph.back_after(n, te) if whole else None
+                        r["faults"].append(dict(node=n, exit_code=rc, after_s=round(te - t_trial, 2),
+                                                back_s=None if back is None else round(back, 2)))
+                    if kill:
+                        r["kill"] = dict(node=kill[0], at_s=kill[1])
                 r["ended"] = time.strftime("%Y-%m-%dT%H:%M:%S")
                 rows.append(r)
                 f.write(json.dumps(r) + "\n")
                 f.flush()
-                verdict = ("grasped" if r["success"] else r["reason"]) + ("" if correct(r) else " (wrong)")
+                verdict = ("grasped" if r["success"] else r["reason"]) + ("" if correct(r) else " (fault)" if r.get("faults") else " (wrong)")
                 if len(plan) > 1:
                     progress(i + 1, len(plan), t0, f"{tid} {verdict} in {r['attempts']} ({r['wall_s']:.0f} s)")
                 else:
@@ -546,8 +695,11 @@ def main(argv=None):
         if a.report:
             write_report(rows, a.out, f"Grasp trials: {a.objects} (default {a.trials} per object), seeds from {a.seed}")
             print(f"[trial] report: {os.path.join(a.out, 'report.md')}")
+        if a.kill:
+            for line in write_faults(rows, a.out):
+                print(f"[trial] {line}")
         print(f"[trial] results: {a.out}/trials.jsonl, per-trial JSON in {a.out}/results, debug frames in {a.out}/frames")
-        rc = 0 if all(correct(r) for r in rows) else 1
+        rc = 0 if all(correct(r) for r in rows if not r.get("faults")) else 1
     except (RuntimeError, KeyboardInterrupt) as e:
         print(f"\n[trial] stopped: {e}", file=sys.stderr)
         rc = 2

@@ -85,6 +85,7 @@ impl Ctx {
         match r.outcome.as_str() {
             MotionResult::OUTCOME_REACHED => self.joints().ok_or((ApproachResult::OUTCOME_TIMEOUT, "no joint states".into())),
             MotionResult::OUTCOME_UNREACHABLE => Err((ApproachResult::OUTCOME_UNREACHABLE, r.message)),
+            MotionResult::OUTCOME_LOST => Err((ApproachResult::OUTCOME_NODE_LOST, r.message)),
             _ => Err((ApproachResult::OUTCOME_TIMEOUT, r.message)),
         }
     }
@@ -320,7 +321,9 @@ async fn approach_once(
     let mut px_per_step: Option<f64> = None;
     let mut last: Option<((f64, f64), approach::Action)> = None;
     loop {
-        let Some((obs, dets)) = ctx.fresh_frame().await else { return (R::OUTCOME_TIMEOUT, steps, 0.0, -1, "no camera frames".into()) };
+        let Some((obs, dets)) = ctx.fresh_frame().await else {
+            return (R::OUTCOME_NODE_LOST, steps, 0.0, -1, "no perception frames in time (camera_ingest, contour, aruco_pose)".into());
+        };
         let cam = ctx.chain.fk(&q);
         // marker hand-off: the moment a usable marker is seen, straight to hover_height above it
         if use_marker {

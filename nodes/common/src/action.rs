@@ -188,6 +188,23 @@ where
         }
     }
 
+    /// Asks the server to cancel every goal it runs, whoever sent it (ROS 2's zero goal id and stamp), and
+    /// waits up to `timeout_s` (sim time) for its answer: what a restarted client uses to stop the goals its
+    /// dead predecessor left running. The number of goals cancelled, or None when no answer came.
+    pub async fn cancel_all(&self, timeout_s: f64) -> Option<usize> {
+        let _one = self.call.lock().await;
+        let id = self.client.cancel_all_goals().ok()?;
+        let poll = async {
+            loop {
+                match self.client.receive_cancel_response(id) {
+                    Ok(Some(r)) => return r.goals_canceling.len(),
+                    _ => tokio::time::sleep(std::time::Duration::from_millis(20)).await,
+                }
+            }
+        };
+        self.clock.timeout(timeout_s, poll).await
+    }
+
     /// Cancels every goal this caller (and its clones) has in flight; true when there was one.
     pub fn cancel_active(&self) -> bool {
         let goals: Vec<GoalId> = self.active.lock().unwrap_or_else(|e| e.into_inner()).clone();
@@ -228,6 +245,13 @@ pub async fn serve<G, R, F, W, WF, C, CF>(
                 Ok(h) => h,
                 Err(e) => { log.warn(format!("goal request unreadable: {e:?}")); continue }
             },
+            // a cancel while idle cancels nothing; answered now, or it would wait and cancel the next goal
+            c = server.receive_cancel_request() => {
+                if let Ok(c) = c {
+                    let _ = server.respond_to_cancel_requests(&c, std::iter::empty()).await;
+                }
+                continue;
+            }
         };
         let Some(goal) = server.get_new_goal(handle.clone()) else { continue };
         if let Err(why) = check(&goal) {

@@ -88,9 +88,24 @@ pub struct TrialConfig {
 pub struct Machine<R: Robot> {
     pub robot: R,
     pub cfg: TrialConfig,
+    /// the first node of this trial that stopped answering (motion, approach, the gripper's state), if any
+    lost: std::sync::Mutex<Option<String>>,
 }
 
 impl<R: Robot> Machine<R> {
+    pub fn new(robot: R, cfg: TrialConfig) -> Self {
+        Machine { robot, cfg, lost: std::sync::Mutex::new(None) }
+    }
+    fn mark_lost(&self, what: String) {
+        let mut l = self.lost.lock().unwrap_or_else(|e| e.into_inner());
+        if l.is_none() {
+            self.robot.log(format!("node lost: {what}"));
+            *l = Some(what);
+        }
+    }
+    fn lost(&self) -> Option<String> {
+        self.lost.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
     fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String) {
         self.robot.event(trial, attempt, stage, message)
     }
@@ -98,13 +113,27 @@ impl<R: Robot> Machine<R> {
         self.robot.frame(source, want_image).await
     }
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
-        self.robot.motion(tip, pose, straight, speed, check_only).await
+        let r = self.robot.motion(tip, pose, straight, speed, check_only).await;
+        if r.outcome == MotionResult::OUTCOME_LOST {
+            self.mark_lost(r.message.clone());
+        }
+        r
     }
     async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
-        self.robot.gripper(opening, force_limit).await
+        let g = self.robot.gripper(opening, force_limit).await;
+        if g.is_none() {
+            self.mark_lost(format!("no gripper state within {:.0} s (sim_bridge)", self.cfg.close_timeout));
+        }
+        g
     }
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
-        self.robot.approach(object_height).await
+        let r = self.robot.approach(object_height).await;
+        match &r {
+            None => self.mark_lost(format!("no result from the approach node within {:.0} s", self.cfg.approach_timeout)),
+            Some(ar) if ar.outcome == ApproachResult::OUTCOME_NODE_LOST => self.mark_lost(format!("approach: {}", ar.message)),
+            Some(_) => {}
+        }
+        r
     }
     fn camera(&self) -> Option<Isometry3<f64>> {
         self.robot.camera()
@@ -310,9 +339,20 @@ impl Stages {
 }
 
 /// The state machine of one trial; returns the reason it ended and a message. Attempts go into `rec`.
+/// A trial that lost a node it needs ends at once with `node_lost` (naming the node and the stage), after
+/// `safe_stop`; unless it had grasped already.
 pub async fn run_trial<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &str, max_attempts: u32) -> (Reason, String) {
+    *ctx.lost.lock().unwrap_or_else(|e| e.into_inner()) = None;
     let mut st = Stages { current: None };
-    let r = trial_body(ctx, rec, source, max_attempts, &mut st).await;
+    let (reason, msg) = trial_body(ctx, rec, source, max_attempts, &mut st).await;
+    let stage = st.current.map(|(s, _)| s.name()).unwrap_or("");
+    let r = match ctx.lost() {
+        Some(lost) if reason != Reason::Grasped => {
+            let stopped = safe_stop(ctx).await;
+            (Reason::NodeLost, format!("{lost} (stage {stage}); {stopped}"))
+        }
+        _ => (reason, msg),
+    };
     st.close(ctx, rec);
     r
 }
@@ -328,7 +368,10 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
     let mut last_status = String::new();
     for _ in 0..c.no_object_frames {
         match ctx.frame(None, false).await {
-            None => return (Reason::Timeout, "no camera frames".into()),
+            None => {
+                ctx.mark_lost(format!("no camera frames within {:.0} s (camera_ingest, contour)", c.settle + c.frame_timeout));
+                return (Reason::NodeLost, "no camera frames".into());
+            }
             Some(f) if has_object(&f.obs) => {
                 seen = Some(f);
                 break;
@@ -387,6 +430,9 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
         // the previous attempt's grasp failed (a success returns): remembered where the object lay
         if let Some((centroid, center, angle)) = tried.take() {
             failed.record(centroid, center, angle);
+        }
+        if let Some(lost) = ctx.lost() {
+            return (Reason::NodeLost, lost);
         }
         let fallback = attempt > max_attempts;
         // ---- approach: the learned policy centres the camera over the object (again after a failure)
@@ -535,7 +581,8 @@ async fn fail_attempt<R: Robot>(
 ) {
     a.outcome = outcome.into();
     a.note(note);
-    if let Some(pre) = pre {
+    // a lost node ends the trial (run_trial's safe stop): no release moves sent to it
+    if let (Some(pre), None) = (pre, ctx.lost()) {
         release(ctx, rec, a.attempt, st, pre).await;
     }
     rec.attempts.push(a);
@@ -679,6 +726,8 @@ mod tests {
         stages: RefCell<Vec<(u32, Stage)>>,
         gripper_at: Cell<f64>,
         cancelled: Cell<bool>,
+        /// the motion node dies at the first descent: that goal and every later one get no result
+        motion_dies: Cell<bool>,
     }
 
     impl Fake {
@@ -726,6 +775,7 @@ mod tests {
                 stages: RefCell::default(),
                 gripper_at: Cell::new(0.056),
                 cancelled: Cell::new(false),
+                motion_dies: Cell::new(false),
             }
         }
         fn tick(&self, dt: f64) {
@@ -771,6 +821,15 @@ mod tests {
         }
         async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, _speed: f64, check_only: bool) -> MotionResult {
             self.tick(0.5);
+            let dead = self.motion_dies.get() && (!self.descents.borrow().is_empty() || (straight && pose.translation.z < BOARD_Z + 0.05));
+            if dead {
+                self.descents.borrow_mut().push((f64::NAN, f64::NAN, f64::NAN));
+                return MotionResult {
+                    outcome: MR::OUTCOME_LOST.into(),
+                    message: "no result from the motion node within 15.0 s".into(),
+                    ..Default::default()
+                };
+            }
             let outcome = if check_only {
                 if self.check_reachable {
                     MR::OUTCOME_REACHABLE
@@ -858,7 +917,7 @@ mod tests {
     }
 
     fn run(robot: Fake, max_attempts: u32) -> (Reason, String, TrialRecord, Fake) {
-        let m = Machine { robot, cfg: cfg() };
+        let m = Machine::new(robot, cfg());
         let mut rec = TrialRecord::new("t", "grasp_point");
         let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", max_attempts));
         (reason, msg, rec, m.robot)
@@ -889,9 +948,11 @@ mod tests {
         assert_eq!(reason, Reason::NoObject, "{msg}");
         assert!(msg.contains("no_object") && rec.attempts.is_empty() && robot.descents.borrow().is_empty(), "{msg}");
 
+        // no frames at all: the perception nodes are not publishing
         let mut r = Fake::with_box(0.06, 0.024);
         r.obs = None;
-        assert_eq!(run(r, 5).0, Reason::Timeout);
+        let (reason, msg, ..) = run(r, 5);
+        assert!(reason == Reason::NodeLost && msg.contains("camera_ingest"), "{reason:?} {msg}");
 
         let mut r = Fake::with_box(0.06, 0.024);
         r.k = None;
@@ -910,7 +971,8 @@ mod tests {
             (Some(AR::OUTCOME_LEFT_VIEW), Reason::NoObject),
             (Some(AR::OUTCOME_UNREACHABLE), Reason::OutOfReach),
             (Some(AR::OUTCOME_TIMEOUT), Reason::Timeout),
-            (None, Reason::Timeout),
+            (Some(AR::OUTCOME_NODE_LOST), Reason::NodeLost),
+            (None, Reason::NodeLost),
             (Some(AR::OUTCOME_BUDGET), Reason::Grasped),
             (Some(AR::OUTCOME_HOVER), Reason::Grasped),
         ] {
@@ -973,10 +1035,22 @@ mod tests {
     }
 
     #[test]
+    fn a_lost_motion_node_ends_the_trial_at_once_with_node_lost_and_the_arm_safe() {
+        let r = Fake::with_box(0.06, 0.024);
+        r.motion_dies.set(true);
+        let (reason, msg, rec, robot) = run(r, 5);
+        assert_eq!(reason, Reason::NodeLost, "{msg}");
+        assert!(msg.contains("motion node") && msg.contains("stage descend"), "{msg}");
+        // no retry against a dead node; the gripper opened and the goals were cancelled
+        assert_eq!(rec.attempts.len(), 1, "{:?}", rec.attempts);
+        assert!(robot.cancelled.get() && robot.gripper_at.get() > 0.05 && msg.contains("gripper open"), "{msg}");
+    }
+
+    #[test]
     fn safe_stop_cancels_the_goals_opens_the_gripper_and_waits_for_the_arm() {
         let r = Fake::with_box(0.06, 0.024);
         r.gripper_at.set(0.0);
-        let m = Machine { robot: r, cfg: cfg() };
+        let m = Machine::new(r, cfg());
         let msg = futures::executor::block_on(safe_stop(&m));
         assert!(m.robot.cancelled.get() && m.robot.gripper_at.get() > 0.05, "{msg}");
         assert!(msg.contains("motion cancelled") && msg.contains("gripper open") && msg.contains("arm still"), "{msg}");

@@ -18,6 +18,7 @@ use grasp_exec::trial::{Reason, Stage, TrialRecord};
 use grasp_planner::{Gripper, Plan, PlannerParams, Scene};
 use motion::{Chain, MotionClient};
 use nalgebra::Isometry3;
+use pincer_common::action::GOAL_ANSWER_TIMEOUT_S;
 use pincer_common::action::{ActionCaller, FeedbackTx};
 use pincer_common::image::Pinhole;
 use pincer_common::msg::pincer::{
@@ -498,7 +499,7 @@ async fn run(cli: Cli) -> Result<()> {
             )
         })?;
     }
-    let machine = Machine { robot: ctx, cfg };
+    let machine = Machine::new(ctx, cfg);
     let (m, ctx, counts) = (&machine, &machine.robot, &counts);
     let started = Mutex::new(0.0f64);
     let started = &started;
@@ -521,6 +522,18 @@ async fn run(cli: Cli) -> Result<()> {
             let t0 = now(&ctx.clock);
             *started.lock().unwrap() = t0;
             *ctx.feedback.lock().unwrap() = Some(fb);
+            if number == 1 {
+                // a grasp_exec that died mid-trial can have left its approach and motion goals running: this
+                // process's first trial stops every goal of both servers and waits for the arm to stand still
+                let a = ctx.approach.cancel_all(GOAL_ANSWER_TIMEOUT_S).await;
+                let m = ctx.motion.cancel_all(GOAL_ANSWER_TIMEOUT_S).await;
+                if a.unwrap_or(0) + m.unwrap_or(0) > 0 {
+                    ctx.log.warn(format!("stopped goals left running: {} of approach, {} of motion", a.unwrap_or(0), m.unwrap_or(0)));
+                }
+                if !ctx.wait_still(ctx.cfg.motion_timeout).await {
+                    ctx.log.warn("the arm did not stand still before the first trial");
+                }
+            }
             let mut rec = TrialRecord::new(&id, &source);
             *ctx.snapshot.lock().unwrap() = Some(rec.clone());
             let timeout = ctx.cfg.trial_timeout;

@@ -52,6 +52,7 @@ pub enum Reason {
     Timeout,
     Cancelled,
     Error,
+    NodeLost,
 }
 
 impl Reason {
@@ -67,6 +68,7 @@ impl Reason {
             Reason::Timeout => R::REASON_TIMEOUT,
             Reason::Cancelled => R::REASON_CANCELLED,
             Reason::Error => R::REASON_ERROR,
+            Reason::NodeLost => R::REASON_NODE_LOST,
         }
     }
 }

@@ -14,19 +14,30 @@ impl MotionClient {
     }
 
     /// Sends `goal` and waits up to `timeout` s of sim time for motion's result; a goal that got no result
-    /// (no server, rejected as busy, timed out) comes back as `failed` with the reason in the message.
+    /// from a running server comes back as `failed`; one that got no answer or no result in time (the node is
+    /// not running, died, or restarts) as `lost`, with the reason in the message.
     pub async fn request(&self, goal: MotionGoal, timeout: f64) -> MotionResult {
         match self.0.call(goal, timeout, |_| {}).await {
             Ok((_, r)) => r,
             Err(e) => MotionResult {
-                outcome: MotionResult::OUTCOME_FAILED.into(),
+                outcome: match e {
+                    CallError::NoServer | CallError::Timeout => MotionResult::OUTCOME_LOST,
+                    _ => MotionResult::OUTCOME_FAILED,
+                }
+                .into(),
                 message: match e {
-                    CallError::Timeout => format!("no motion result within {timeout:.1} s"),
+                    CallError::Timeout => format!("no result from the motion node within {timeout:.1} s"),
                     e => format!("motion: {e}"),
                 },
                 ..Default::default()
             },
         }
+    }
+
+    /// Asks motion to cancel every goal it runs, from any caller, and waits for its answer
+    /// (ActionCaller::cancel_all).
+    pub async fn cancel_all(&self, timeout_s: f64) -> Option<usize> {
+        self.0.cancel_all(timeout_s).await
     }
 
     /// Cancels the goal in flight, if any (the arm then holds where it is).

@@ -1,0 +1,37 @@
+"""A node killed mid-trial (the fault bench's small slice): `trial --kill` SIGKILLs motion and then grasp_exec
+while a trial runs on the whole graph. Each faulted trial ends with exactly one result that names the lost
+node (or grasps, when the restarted node answered in time), the node is restarted, and the next trial is
+judged correct by the simulator's ground truth. The long run is `launch_scripts/trial --kill all` (docs/faults.md)."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT, fresh_domain
+
+pytestmark = pytest.mark.timeout(900)
+
+
+def test_a_trial_survives_its_motion_node_and_its_grasp_exec_being_killed(tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
+    out = tmp_path / "faults"
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "launch_scripts", "trial_runner.py"), "--graph", "--objects", "box", "--trials", "2",
+                        "--seed", "3", "--kill", "motion,grasp_exec", "--kill-trials", "1", "--kill-window", "2,4",
+                        "--out", str(out)], env=env, capture_output=True, text=True, timeout=840)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    rows = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+    assert len(rows) == 4, [x["trial_id"] for x in rows]  # one result per trial: 2 faulted, each followed by a clean one
+    for faulted, nxt in ((rows[0], rows[1]), (rows[2], rows[3])):
+        node = faulted["kill"]["node"]
+        killed = [f for f in faulted["faults"] if f["node"] == node]
+        assert killed and killed[0]["exit_code"] == -9, faulted
+        assert killed[0]["back_s"] is not None, faulted  # restarted and up before the next trial
+        if faulted["success"]:
+            assert faulted["verified"], faulted  # the restarted node answered in time: a real grasp
+        else:
+            assert faulted["reason"] == "node_lost" and node in faulted["message"], (faulted["reason"], faulted["message"])
+        assert "faults" not in nxt and nxt["success"] and nxt["verified"], (nxt["reason"], nxt["message"])
+    table = (out / "faults.md").read_text()
+    assert "| motion |" in table and "| grasp_exec |" in table and "2/2 faulted trials ended with a result" in table, table
