@@ -231,3 +231,33 @@ def test_bad_input_is_a_clear_error_not_a_panic(tmp_path):
     assert r.returncode != 0 and "rate" in r.stderr and "panicked" not in r.stderr, r.stderr
     r = subprocess.run([BAG, "record", "-o", str(tmp_path / "junk")], capture_output=True, text=True, timeout=30)
     assert r.returncode == 1 and "already exists" in r.stderr, r.stderr
+
+
+def test_damaged_and_foreign_bags_end_with_a_clear_answer(tmp_path, domain):
+    """A real recorded bag cut, bit-flipped, and files that are not bags, through the CLI: info, play and
+    reindex each end (no hang) with a status of 0 or 1 and never a panic; a cut inside the magic or a foreign
+    file is a clear error. (The seeded property tests in nodes/recorder/tests/damage.rs cover every byte.)"""
+    import random
+    import shutil
+    src = Path(__file__).parent / "bags" / "cylinder_s2"
+    data = next(src.glob("*.mcap")).read_bytes()
+    rng = random.Random(7)
+    cases = {f"cut_{n}": data[:n] for n in (0, 4, 9, 100, len(data) // 3, len(data) // 2, len(data) - 10)}
+    for k in range(6):
+        b = bytearray(data)
+        for _ in range(rng.randint(1, 5)):
+            b[rng.randrange(len(b))] ^= rng.randint(1, 255)
+        cases[f"flip_{k}"] = bytes(b)
+    cases["png"] = b"\x89PNG\r\n\x1a\n" + bytes(rng.randrange(256) for _ in range(500))
+    for name, b in cases.items():
+        d = tmp_path / name
+        shutil.copytree(src, d)
+        next(d.glob("*.mcap")).write_bytes(b)
+        for cmd in (["info", str(d)], ["play", str(d), "--rate", "20"], ["reindex", str(d)], ["info", str(d)]):
+            r = subprocess.run([BAG, *cmd], capture_output=True, text=True, timeout=60)
+            assert r.returncode in (0, 1) and "panicked" not in r.stderr, (name, cmd, r.returncode, r.stderr[-600:])
+            if name in ("cut_0", "cut_4", "png"):
+                assert r.returncode == 1 and ("MCAP" in r.stderr or "mcap" in r.stderr), (name, cmd, r.stderr[-300:])
+    # a bag cut mid-way keeps a readable prefix after reindex
+    r = subprocess.run([BAG, "info", str(tmp_path / f"cut_{len(data) // 2}")], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "Messages:" in r.stdout, r.stdout + r.stderr

@@ -336,12 +336,24 @@ impl BagReader {
                 bail!("{}: not an MCAP file (bad magic)", path.display())
             }
             let mut scan = Scan { messages: 0, channels: vec![], stopped: None, has_footer: mcap::read::footer(&map).is_ok() };
-            let stream = mcap::MessageStream::new_with_options(&map, enumset::enum_set!(mcap::read::Options::IgnoreEndMagic))
-                .with_context(|| format!("{}: not an MCAP file", path.display()))?;
+            // the sans-io reader with a record length limit: a damaged length field (a chunk's or a record's)
+            // is an error here, not an allocation of its value (mcap's MessageStream sets no limit)
+            let limit = map.len().max(MIN_RECORD_LIMIT);
+            let mut reader = mcap::sans_io::MessageReader::new_with_options(
+                mcap::sans_io::LinearReaderOptions::default().with_skip_end_magic(true).with_record_length_limit(limit),
+            );
+            let mut rest: &[u8] = &map;
             let mut known: BTreeMap<u16, (Arc<str>, Arc<str>)> = BTreeMap::new();
-            for m in stream {
-                let m = match m {
-                    Ok(m) => m,
+            while let Some(ev) = reader.next_event() {
+                let m = match ev {
+                    Ok(mcap::sans_io::MessageReadEvent::ReadRequest(n)) => {
+                        let len = n.min(rest.len());
+                        reader.insert(len).copy_from_slice(&rest[..len]);
+                        reader.notify_read(len);
+                        rest = &rest[len..];
+                        continue;
+                    }
+                    Ok(mcap::sans_io::MessageReadEvent::Message(m)) => m,
                     Err(e) => {
                         scan.stopped = Some(e.to_string());
                         break;
@@ -374,6 +386,10 @@ impl BagReader {
         Ok(scans)
     }
 }
+
+/// The smallest record length limit when reading: a record (a chunk, or a message in one) may be longer than
+/// a small compressed file, never longer than this.
+const MIN_RECORD_LIMIT: usize = 256 << 20;
 
 fn channel_info(c: &mcap::Channel) -> ChannelInfo {
     ChannelInfo {
