@@ -139,11 +139,12 @@ class Graph:
         self._due: dict[str, float] = {}  # node -> monotonic time of its pending restart
         self._lock = threading.Lock()
 
-    def start(self):
+    def start(self, append_logs=False):
+        """Starts every node; its log file in log_dir is started afresh, or appended to with `append_logs`."""
         if self.log_dir:
             os.makedirs(self.log_dir, exist_ok=True)
         for n in self.nodes:
-            self._spawn(n, "w")
+            self._spawn(n, "a" if append_logs else "w")
         return self
 
     def _spawn(self, n, mode):

@@ -623,9 +623,10 @@ def main(argv=None):
         from pincer_launch import load_policy
         policy = None if a.no_respawn else load_policy()
 
-        def new_graph():
+        def new_graph(again=False):
+            # (a graph started again appends to the first one's logs: what led to the restart stays readable)
             return Graph(nodes, log_dir=os.path.join(a.out, "logs"), overrides=sets, quiet=True, respawn=policy,
-                         on_event=lambda level, n, text: print(f"\n[trial] {text}", flush=True)).start()
+                         on_event=lambda level, n, text: print(f"\n[trial] {text}", flush=True)).start(append_logs=again)
         graph = new_graph()
     runner = None
     rows = []
@@ -641,20 +642,21 @@ def main(argv=None):
         with open(os.path.join(a.out, "trials.jsonl"), "w") as f:
             for i, (obj, seed, kill) in enumerate(plan):
                 tid = f"{os.path.splitext(os.path.basename(obj))[0]}_s{seed}" + (f"_kill_{kill[0]}" if kill else "")
-                runner.kill = kill
+                runner.kill, runner.killed_at = kill, None
                 t_trial = time.monotonic()
                 restarted, gone = None, {}
                 try:
                     r = runner.trial(tid, obj, seed, max_attempts=a.max_attempts, timeout=a.timeout)
                 except GraphLost as e:
                     # a node that is not restarted alone (the simulator) died: the whole graph again, the batch goes on
-                    gone, t_lost = e.gone, runner.killed_at or t_trial
+                    # the node's death: the kill when this trial injected one, else when supervision saw it
+                    gone, t_lost = e.gone, runner.killed_at or time.monotonic()
                     if graph is None or policy is None:
                         raise
                     print(f"\n[trial] {e}; starting the graph again", flush=True)
                     runner.close()
                     graph.stop()
-                    graph = new_graph()
+                    graph = new_graph(again=True)
                     graph.require_up(60.0)
                     restarted = time.monotonic()
                     runner = Runner(a.out, os.path.join(a.out, "bags") if a.record else None)

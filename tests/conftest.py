@@ -28,9 +28,8 @@ def domain(monkeypatch):
 class RosProbe:
     """An rclpy node in the test process (in the test's domain). Its DDS participant is created on first use, so a
     test that starts its graph first (start_graph waits for every node's "up" line) joins a graph whose endpoints
-    all exist. A Fast DDS participant that starts with RustDDS participants sometimes never shows some of their
-    writers (acked on the wire, missing from its graph: 27 of 40 runs of `bench/discovery_race.py --join with`,
-    0 of 40 with `--join up`), and a subscription to such a writer gets nothing."""
+    all exist. (The Rust nodes' discovery settle, docs/faults.md, makes an earlier participant safe too: 0 of
+    40 runs of `bench/discovery_race.py --join with` missed a writer, 16 of 40 with `--settle 0`.)"""
 
     def __init__(self, domain_id: int):
         self.domain_id = domain_id

@@ -28,7 +28,7 @@ NODES = ["sim_bridge", "state_publisher", "camera_ingest"]
 @pytest.fixture
 def graph(probe):
     # The probe's participant joins once every node is up (conftest.start_graph waits, the probe is lazy): one
-    # that starts before or with ros2-client nodes sometimes misses their writers (bench/discovery_race.py; README).
+    # that started with ros2-client nodes could miss their writers before their discovery settle (docs/faults.md).
     g = start_graph(NODES)
     yield g
     g.stop()
