@@ -187,6 +187,10 @@ class Graph:
                 self.on_event("info", n, f"{n} restarted (restart {len(self.restarts[n])}, pid {self.procs[n].pid})")
         return dict(self.given_up)
 
+    def restarting(self):
+        """The nodes waiting for their restart's back-off."""
+        return list(self._due)
+
     def back_after(self, n, t):
         """Seconds from `t` until `n` next logged its "up" line (None: not yet)."""
         return next((u - t for u, m in self.ups if m == n and u >= t), None)

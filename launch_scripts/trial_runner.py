@@ -177,7 +177,7 @@ class Runner:
         discovered again. True when it is."""
         if self.graph is None:
             return True
-        ok = self.spin(timeout, until=lambda: not self.graph.not_up() and not self.graph._due)
+        ok = self.spin(timeout, until=lambda: not self.graph.not_up() and not self.graph.restarting())
         return ok and self.spin(timeout, until=self.trial_client.server_is_ready)
 
     def wait_ready(self, timeout=120.0, graph=None):

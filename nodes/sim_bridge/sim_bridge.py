@@ -165,16 +165,25 @@ def main(argv=None):
     executor = SingleThreadedExecutor()
     executor.add_node(node)
 
+    dropped = {"n": 0}
+
     def pump(max_callbacks=50):
-        """Runs the callbacks that are ready now (messages, service requests, parameter sets), without waiting."""
+        """Runs the callbacks that are ready now (messages, service requests, parameter sets), without waiting.
+        A sample that cannot be taken (malformed on the wire) or a callback that fails is logged, counted on
+        /diagnostics (dropped_inputs) and dropped; the simulation goes on."""
         for _ in range(max_callbacks):
             try:
                 handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0)
             except (TimeoutException, ShutdownException):
                 return
             handler()
-            if handler.exception() is not None:
-                raise handler.exception()
+            e = handler.exception()
+            if e is not None:
+                if not rclpy.ok():
+                    raise e
+                dropped["n"] += 1
+                if dropped["n"] <= 20 or dropped["n"] % 1000 == 0:
+                    log.warning(f"dropped an input ({dropped['n']} so far): {type(e).__name__}: {e}")
 
     follower = TrajectoryFollower(ARM_JOINTS)
     cam = scene.camera
@@ -206,12 +215,21 @@ def main(argv=None):
                 follower.set(now, scene.joint_positions(), list(msg.joint_names), pts)
             except ValueError as e:
                 log.error(f"rejected joint trajectory: {e}")
+                dropped["n"] += 1
         elif kind == "displace":
             m = cmd[1]
+            if not all(math.isfinite(v) and abs(v) < 10.0 for v in (m.x, m.y, m.theta)):
+                log.error(f"rejected displacement ({m.x}, {m.y}, {m.theta}): want finite metres and radians")
+                dropped["n"] += 1
+                return
             scene.displace_object(m.x, m.y, m.theta)
             log.info(f"object displaced by ({m.x:.3f}, {m.y:.3f}) m, {math.degrees(m.theta):.1f} deg")
             publish_ground_truth(stamp(scene.sim_time))
         elif kind == "gripper":
+            if not (math.isfinite(cmd[1].position) and math.isfinite(cmd[1].force_limit)):
+                log.error(f"rejected gripper command ({cmd[1].position}, {cmd[1].force_limit}): not finite")
+                dropped["n"] += 1
+                return
             scene.set_gripper(cmd[1].position, cmd[1].force_limit)
         elif kind == "reset":
             req, box = cmd[1], cmd[2]
@@ -307,6 +325,7 @@ def main(argv=None):
                 status.values = [KeyValue(key="real_time_factor", value=f"{rtf:.3f}"),
                                  KeyValue(key="sim_time", value=f"{scene.sim_time:.3f}"),
                                  KeyValue(key="camera_frames", value=str(frames)),
+                                 KeyValue(key="dropped_inputs", value=str(dropped["n"])),
                                  KeyValue(key="camera_rate_hz", value=f"{frames / max(1e-9, scene.sim_time - win_sim):.2f}"),
                                  KeyValue(key="render_ms_mean", value=f"{1000 * render_s / max(1, frames):.1f}"),
                                  KeyValue(key="renderer", value=cfg.renderer)]

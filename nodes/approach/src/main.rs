@@ -160,12 +160,12 @@ async fn run(cli: Cli) -> Result<()> {
     {
         let l = latest.clone();
         tokio::spawn(async move {
-            let (a, b) = (obs_sub.async_stream(), det_sub.async_stream());
+            let (a, b) = (pincer_common::ros::readable(obs_sub.async_stream()), pincer_common::ros::readable(det_sub.async_stream()));
             futures::pin_mut!(a, b);
             loop {
                 tokio::select! {
-                    Some(Ok((m, _))) = a.next() => l.lock().unwrap().obs = Some(m),
-                    Some(Ok((m, _))) = b.next() => {
+                    Some((m, _)) = a.next() => l.lock().unwrap().obs = Some(m),
+                    Some((m, _)) = b.next() => {
                         let mut g = l.lock().unwrap();
                         g.dets.insert(m.header.stamp.to_nanos(), m);
                         while g.dets.len() > 20 { g.dets.pop_first(); }

@@ -44,7 +44,7 @@ async fn run(cli: Cli) -> Result<()> {
     let (publish_tf, prefix) = (p.bool("publish_tf"), p.string("frame_prefix"));
     n.log.info(format!("aruco_pose up: dictionary {dict}, marker side {side} m"));
     let imgs = img_sub.async_stream();
-    let infos = ci_sub.async_stream();
+    let infos = pincer_common::ros::readable(ci_sub.async_stream());
     futures::pin_mut!(imgs, infos);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     let mut info: Option<CameraInfo> = None;
@@ -53,7 +53,7 @@ async fn run(cli: Cli) -> Result<()> {
     loop {
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some(Ok((ci, _))) = infos.next() => info = Some(ci),
+            Some((ci, _)) = infos.next() => info = Some(ci),
             Some(m) = imgs.next() => {
                 let Ok((img, _)) = m else { continue };
                 // intrinsics: the live camera_info, which must be calibrated

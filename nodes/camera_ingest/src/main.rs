@@ -42,7 +42,7 @@ async fn run(cli: Cli) -> Result<()> {
     let mut last_seq_stamp: Option<f64> = None;
     let mut last_error = String::new();
     let imgs = img_sub.async_stream();
-    let infos = ci_sub.async_stream();
+    let infos = pincer_common::ros::readable(ci_sub.async_stream());
     futures::pin_mut!(imgs, infos);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     let name = "camera_ingest: right_hand_camera";
@@ -53,7 +53,7 @@ async fn run(cli: Cli) -> Result<()> {
         let mut ready: Vec<(Image, Result<(CameraInfo, Option<opencv::core::Mat>), camera_ingest::Reject>)> = vec![];
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some(Ok((ci, _))) = infos.next() => {
+            Some((ci, _)) = infos.next() => {
                 let t = ci.header.stamp.clone();
                 checker.add_info(ci);
                 if let Some(i) = waiting.iter().position(|w| w.header.stamp == t) {

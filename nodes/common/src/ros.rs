@@ -105,6 +105,17 @@ pub fn context() -> Result<Context> {
     Context::from_domain_participant(dp).map_err(|e| anyhow!("ROS context: {e:?}"))
 }
 
+/// A subscription's stream without its unreadable samples (malformed CDR from a broken or hostile peer): a
+/// `select!` arm that matches only `Some(Ok(..))` is disabled by one bad sample, and with every arm disabled
+/// the loop ends (or panics), so loops read this instead.
+pub fn readable<T, E>(s: impl futures::Stream<Item = std::result::Result<T, E>>) -> impl futures::Stream<Item = T> {
+    use futures::StreamExt;
+    s.filter_map(|r| futures::future::ready(r.ok()))
+}
+
+/// Seconds a received message's stamp may run ahead of the receiver's clock (`SimClock::stamp_plausible`).
+pub const MAX_STAMP_AHEAD_S: f64 = 2.0;
+
 /// Sim time from /clock (rosgraph_msgs/Clock), or wall time when `use_sim_time` is false.
 #[derive(Clone)]
 pub struct SimClock {
@@ -132,6 +143,12 @@ impl SimClock {
     }
     pub fn is_sim(&self) -> bool {
         self.use_sim_time
+    }
+    /// Whether a received message's stamp can be real: not more than `MAX_STAMP_AHEAD_S` ahead of this clock
+    /// (always true before the first /clock). A store keyed by stamp would keep a forged future stamp as its
+    /// newest entry for good, so such messages are dropped.
+    pub fn stamp_plausible(&self, t: &Time) -> bool {
+        !self.has_time() || t.to_nanos() <= self.now().to_nanos() + (MAX_STAMP_AHEAD_S * 1e9) as i64
     }
     /// Runs `fut` for at most `secs` of this clock's time; None when the time ran out. A sim clock that
     /// stops advancing (no /clock for `CLOCK_STALL_S` of wall time: the simulator is gone) also ends the wait.

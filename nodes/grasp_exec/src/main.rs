@@ -33,6 +33,7 @@ use pincer_common::{NodeArgs, PincerNode};
 use ros2_client::ParameterValue as P;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 
 #[derive(Parser)]
@@ -425,15 +426,24 @@ async fn run(cli: Cli) -> Result<()> {
         ..TrackOptions::default()
     };
     let latest = Arc::new(Mutex::new(Latest::default()));
+    // messages stamped implausibly far ahead of the clock (forged, or another clock's), dropped and counted
+    let future_stamps = Arc::new(std::sync::atomic::AtomicU64::new(0));
     macro_rules! sub {
         ($ty:ty, $topic:expr, $q:expr, |$l:ident, $m:ident| $body:expr) => {{
             let s = n.subscribe::<$ty>($topic, <$ty>::TYPE, &$q)?;
             let l2 = latest.clone();
+            let (clock, dropped, log) = (n.clock.clone(), future_stamps.clone(), n.log.clone());
             tokio::spawn(async move {
                 let st = s.async_stream();
                 futures::pin_mut!(st);
                 while let Some(m) = st.next().await {
                     if let Ok(($m, _)) = m {
+                        if !clock.stamp_plausible(&$m.header.stamp) {
+                            if dropped.fetch_add(1, Ordering::Relaxed) < 5 {
+                                log.warn(format!("dropped a message on {} stamped {:.3} s, ahead of the clock", $topic, $m.header.stamp.to_sec()));
+                            }
+                            continue;
+                        }
                         let mut $l = l2.lock().unwrap();
                         $body;
                     }
@@ -488,14 +498,18 @@ async fn run(cli: Cli) -> Result<()> {
     n.log.info(format!("grasp_exec up: trial action {action}, results in {}", ctx.cfg.result_dir.display()));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {
-        let counts = counts.clone();
+        let (counts, future) = (counts.clone(), future_stamps.clone());
         spawn_diagnostics(&mut n, move || {
             let (trials, grasped) = *counts.lock().unwrap();
+            let future = future.load(Ordering::Relaxed);
             diag_status(
-                DiagnosticStatus::OK,
+                if future > 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK },
                 "grasp_exec",
-                &format!("{trials} trials, {grasped} grasped"),
-                &[("trials", trials.to_string()), ("grasped", grasped.to_string())],
+                &format!(
+                    "{trials} trials, {grasped} grasped{}",
+                    if future > 0 { format!(", {future} messages stamped ahead of the clock dropped") } else { String::new() }
+                ),
+                &[("trials", trials.to_string()), ("grasped", grasped.to_string()), ("future_stamps_dropped", future.to_string())],
             )
         })?;
     }

@@ -61,7 +61,7 @@ async fn run(cli: Cli) -> Result<()> {
         p.string("model_dir"),
         names::GRASP_CANDIDATES
     ));
-    let (img_s, obs_s) = (img_sub.async_stream(), obs_sub.async_stream());
+    let (img_s, obs_s) = (pincer_common::ros::readable(img_sub.async_stream()), pincer_common::ros::readable(obs_sub.async_stream()));
     futures::pin_mut!(img_s, obs_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     // frames wait here (by stamp) until both their image and their observation are in
@@ -73,8 +73,8 @@ async fn run(cli: Cli) -> Result<()> {
         let pair: Option<(Image, ObjectObservation)>;
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some(Ok((m, _))) = img_s.next() => { pair = pairs.push_a(m.header.stamp.to_nanos(), m); }
-            Some(Ok((m, _))) = obs_s.next() => { pair = pairs.push_b(m.header.stamp.to_nanos(), m); }
+            Some((m, _)) = img_s.next() => { pair = pairs.push_a(m.header.stamp.to_nanos(), m); }
+            Some((m, _)) = obs_s.next() => { pair = pairs.push_b(m.header.stamp.to_nanos(), m); }
             _ = tick.tick() => {
                 let level = if errors > 0 || frames == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
                 let msg = if !last_error.is_empty() { last_error.clone() } else if frames == 0 { "no frames yet".into() } else { format!("{scored} frames scored") };

@@ -81,14 +81,18 @@ async fn run(cli: Cli) -> Result<()> {
     let diag = diagnostics_publisher(&mut n)?;
     n.log.info(format!("projection up: grasp targets on {} in '{base}'", names::GRASP_TARGET));
     let (obs_s, det_s, img_s, ci_s, tf_s, tfs_s) = (
-        obs_sub.async_stream(),
-        det_sub.async_stream(),
-        img_sub.async_stream(),
-        ci_sub.async_stream(),
-        tf_sub.async_stream(),
-        tfs_sub.async_stream(),
+        pincer_common::ros::readable(obs_sub.async_stream()),
+        pincer_common::ros::readable(det_sub.async_stream()),
+        pincer_common::ros::readable(img_sub.async_stream()),
+        pincer_common::ros::readable(ci_sub.async_stream()),
+        pincer_common::ros::readable(tf_sub.async_stream()),
+        pincer_common::ros::readable(tfs_sub.async_stream()),
     );
-    let (ws_s, cand_s, plan_s) = (ws_sub.async_stream(), cand_sub.async_stream(), plan_sub.async_stream());
+    let (ws_s, cand_s, plan_s) = (
+        pincer_common::ros::readable(ws_sub.async_stream()),
+        pincer_common::ros::readable(cand_sub.async_stream()),
+        pincer_common::ros::readable(plan_sub.async_stream()),
+    );
     futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s, cand_s, plan_s);
     // grasp_exec's newest plan: drawn on every frame until the next one (it is in base, so any view can show it)
     let mut plan: Option<GraspPlan> = None;
@@ -101,21 +105,21 @@ async fn run(cli: Cli) -> Result<()> {
         let stamp: Option<i64>;
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some(Ok((m, _))) = tf_s.next() => { tf.insert_msg(&m, false); continue }
-            Some(Ok((m, _))) = tfs_s.next() => { tf.insert_msg(&m, true); continue }
-            Some(Ok((m, _))) = ci_s.next() => { info = Some(m); continue }
-            Some(Ok((m, _))) = plan_s.next() => { plan = Some(m); continue }
-            Some(Ok((m, _))) = ws_s.next() => {
+            Some((m, _)) = tf_s.next() => { tf.insert_msg(&m, false); continue }
+            Some((m, _)) = tfs_s.next() => { tf.insert_msg(&m, true); continue }
+            Some((m, _)) = ci_s.next() => { info = Some(m); continue }
+            Some((m, _)) = plan_s.next() => { plan = Some(m); continue }
+            Some((m, _)) = ws_s.next() => {
                 if debug { pending.entry(m.header.stamp.to_nanos()).or_default().hull = m.polygon.points.iter().map(|q| (q.x as i32, q.y as i32)).collect(); }
                 continue
             }
-            Some(Ok((m, _))) = obs_s.next() => { let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().obs = Some(m); stamp = Some(t) }
-            Some(Ok((m, _))) = det_s.next() => { let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().dets = Some(m); stamp = Some(t) }
-            Some(Ok((m, _))) = cand_s.next() => {
+            Some((m, _)) = obs_s.next() => { let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().obs = Some(m); stamp = Some(t) }
+            Some((m, _)) = det_s.next() => { let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().dets = Some(m); stamp = Some(t) }
+            Some((m, _)) = cand_s.next() => {
                 if !use_candidates { continue }
                 let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().cands = Some(m); stamp = Some(t)
             }
-            Some(Ok((m, _))) = img_s.next() => {
+            Some((m, _)) = img_s.next() => {
                 if !debug { continue }
                 let t = m.header.stamp.to_nanos(); pending.entry(t).or_default().img = Some(m); stamp = Some(t)
             }

@@ -1,6 +1,8 @@
 """Joint trajectory following for the simulated arm: interpolation of trajectory_msgs points in time."""
 from __future__ import annotations
 
+import math
+
 import bisect
 from typing import List, Optional, Sequence
 
@@ -39,6 +41,8 @@ class TrajectoryFollower:
                 raise ValueError(f"point has {len(pos)} positions for {len(names)} joints")
             if vel and len(vel) != len(names):
                 raise ValueError(f"point has {len(vel)} velocities for {len(names)} joints")
+            if not all(math.isfinite(x) for x in [t, *pos, *vel]):
+                raise ValueError("a time, position or velocity is not a finite number")
             if t < last_t:
                 raise ValueError("time_from_start must not decrease")
             last_t = t
