@@ -135,9 +135,8 @@ class Graph:
         self.exits: list[tuple[float, str, int]] = []  # (monotonic time, node, exit code) of every death seen
         self.given_up: dict[str, str] = {}  # node -> why supervision stopped restarting it
         self.ups: list[tuple[float, str]] = []  # (monotonic time, node) of every "<node> up" line
-        self._up_from: dict[str, int] = {}  # index into lines[node] where the current process's output starts
+        self._spawned: dict[str, float] = {}  # node -> monotonic time its current process started
         self._due: dict[str, float] = {}  # node -> monotonic time of its pending restart
-        self._lock = threading.Lock()
 
     def start(self, append_logs=False):
         """Starts every node; its log file in log_dir is started afresh, or appended to with `append_logs`."""
@@ -150,9 +149,8 @@ class Graph:
     def _spawn(self, n, mode):
         p = subprocess.Popen(command(n, self.overrides, self.remaps), cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
-        with self._lock:
-            self._up_from[n] = len(self.lines[n])
-            self.procs[n] = p
+        self._spawned[n] = time.monotonic()
+        self.procs[n] = p
         t = threading.Thread(target=self._pump, args=(n, p, mode), daemon=True)
         t.start()
         self._threads.append(t)
@@ -221,7 +219,7 @@ class Graph:
     def not_up(self):
         """Nodes whose current process has not yet logged its "<node> up: ..." line (each logs it once its
         endpoints exist)."""
-        return [n for n in self.nodes if not any(f"{n} up" in line for line in self.lines[n][self._up_from.get(n, 0):])]
+        return [n for n in self.nodes if self.back_after(n, self._spawned.get(n, 0.0)) is None]
 
     def wait_up(self, timeout=30.0):
         """Blocks until every node is up, one has died, or `timeout` s pass; returns the nodes not up."""

@@ -138,7 +138,7 @@ class Runner:
         self.on_event = None
         self.graph = None  # the runner's own graph (--graph): supervised from spin(), its exits seen by trials
         self.kill = None  # (node, wall s after the goal's acceptance): the fault this trial injects
-        self.killed_at = None  # monotonic time of the last injected kill
+        self.killed_at = None  # monotonic time of this trial's injected kill (the batch loop clears it per trial)
 
     def _on_gt(self, m):
         self.gt = m
@@ -292,11 +292,10 @@ class Runner:
         self.goal_handle = gh
         res = gh.get_result_async()
         t_goal = time.monotonic()
-        killed = []
 
         def done():
-            if self.kill and not killed and time.monotonic() - t_goal >= self.kill[1]:
-                killed.append(self.inject(self.kill[0]))
+            if self.kill and self.killed_at is None and time.monotonic() - t_goal >= self.kill[1]:
+                self.inject(self.kill[0])
             return res.done() or any(n == "grasp_exec" for n, _, _ in self.exits_since(t_goal))
         try:
             if not self.spin(timeout, until=done):
@@ -311,15 +310,13 @@ class Runner:
             self.goal_handle = None
 
     def inject(self, node):
-        """SIGKILL of one of the graph's nodes (the fault bench); the wall time of the kill."""
+        """SIGKILL of one of the graph's nodes (the fault bench), its time in `killed_at`."""
         import signal
-        p = self.graph.procs[node]
-        t = self.killed_at = time.monotonic()
+        self.killed_at = time.monotonic()
         try:
-            os.kill(p.pid, signal.SIGKILL)
+            os.kill(self.graph.procs[node].pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
-        return t
 
     def cancel_trial(self):
         """Asks grasp_exec to cancel the running trial (from a feedback callback); False when none runs."""
@@ -648,8 +645,8 @@ def main(argv=None):
                 try:
                     r = runner.trial(tid, obj, seed, max_attempts=a.max_attempts, timeout=a.timeout)
                 except GraphLost as e:
-                    # a node that is not restarted alone (the simulator) died: the whole graph again, the batch goes on
-                    # the node's death: the kill when this trial injected one, else when supervision saw it
+                    # a node that is not restarted alone (the simulator) died: the whole graph again, the batch goes
+                    # on; the death's time is the kill's when this trial injected one, else when supervision saw it
                     gone, t_lost = e.gone, runner.killed_at or time.monotonic()
                     if graph is None or policy is None:
                         raise

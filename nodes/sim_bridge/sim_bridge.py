@@ -111,35 +111,6 @@ def main(argv=None):
     pub_gt = node.create_publisher(PoseStamped, "/sim/ground_truth/object_pose", latched)
     pub_diag = node.create_publisher(DiagnosticArray, "/diagnostics", reliable)
 
-    # Callbacks run on this thread, between physics steps (see pump() below): pybullet and the rclpy node
-    # are only ever touched from one thread, and nothing is spinning when the node is destroyed.
-    def on_trajectory(msg: JointTrajectory):
-        handle(("trajectory", msg))
-
-    def on_gripper(msg: GripperCommand):
-        handle(("gripper", msg))
-
-    def on_displace(msg):
-        handle(("displace", msg))
-
-    def on_reset(req, resp):
-        box = {}
-        handle(("reset", req, box))
-        resp.success, resp.message = box["ok"], box["message"]
-        resp.object_name = box.get("name", "")
-        resp.object_height = float("nan") if box.get("height") is None else box["height"]
-        if "pose" in box:
-            (px, py, pz), (qx, qy, qz, qw) = box["pose"]
-            resp.pose.position.x, resp.pose.position.y, resp.pose.position.z = px, py, pz
-            resp.pose.orientation.x, resp.pose.orientation.y, resp.pose.orientation.z, resp.pose.orientation.w = qx, qy, qz, qw
-        return resp
-
-    node.create_subscription(JointTrajectory, "/robot/limb/right/joint_command", on_trajectory, reliable)
-    node.create_subscription(GripperCommand, "/robot/end_effector/right_gripper/command", on_gripper, reliable)
-    node.create_service(ResetScene, "/sim/reset", on_reset)
-    # tests knock the object aside through this (dx, dy in the base frame, dtheta about z)
-    node.create_subscription(Pose2D, "/sim/displace_object", on_displace, reliable)
-
     def on_set_parameters(changes):
         from rcl_interfaces.msg import SetParametersResult
         for c in changes:
@@ -202,51 +173,64 @@ def main(argv=None):
         ci.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
         return ci
 
-    def handle(cmd):
-        kind = cmd[0]
-        if kind == "trajectory":
-            msg = cmd[1]
-            start = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            now = scene.sim_time
-            t0 = start if start > now else now
-            pts = [(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 + (t0 - now), list(p.positions), list(p.velocities))
-                   for p in msg.points]
-            try:
-                follower.set(now, scene.joint_positions(), list(msg.joint_names), pts)
-            except ValueError as e:
-                log.error(f"rejected joint trajectory: {e}")
-                dropped["n"] += 1
-        elif kind == "displace":
-            m = cmd[1]
-            if not all(math.isfinite(v) and abs(v) < 10.0 for v in (m.x, m.y, m.theta)):
-                log.error(f"rejected displacement ({m.x}, {m.y}, {m.theta}): want finite metres and radians")
-                dropped["n"] += 1
-                return
-            scene.displace_object(m.x, m.y, m.theta)
-            log.info(f"object displaced by ({m.x:.3f}, {m.y:.3f}) m, {math.degrees(m.theta):.1f} deg")
-            publish_ground_truth(stamp(scene.sim_time))
-        elif kind == "gripper":
-            if not (math.isfinite(cmd[1].position) and math.isfinite(cmd[1].force_limit)):
-                log.error(f"rejected gripper command ({cmd[1].position}, {cmd[1].force_limit}): not finite")
-                dropped["n"] += 1
-                return
-            scene.set_gripper(cmd[1].position, cmd[1].force_limit)
-        elif kind == "reset":
-            req, box = cmd[1], cmd[2]
-            try:
-                pose = (req.object_pose.x, req.object_pose.y, req.object_pose.theta) if req.use_pose else None
-                got = scene.reset(seed=req.seed, obj=req.object_urdf or req.object_type or P["object"], pose=pose,
-                                  with_marker=req.with_marker, marker_id=req.marker_id)
-                follower.clear()
-                box.update(ok=True, message=f"scene reset: {scene.object_name} seed {req.seed}", name=scene.object_name)
-                if got is not None:
-                    box["pose"] = (tuple(got[0]), tuple(got[1]))
-                    box["height"] = scene.object_top_height()
-                log.info(box["message"])
-                publish_ground_truth(stamp(scene.sim_time))
-            except SceneError as e:
-                box.update(ok=False, message=str(e))
-                log.error(f"reset refused: {e}")
+    # Callbacks run on this thread, between physics steps (see pump() above): pybullet and the rclpy node
+    # are only ever touched from one thread, and nothing is spinning when the node is destroyed.
+    def reject(what):
+        log.error(f"rejected {what}")
+        dropped["n"] += 1
+
+    def on_trajectory(msg: JointTrajectory):
+        start = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        now = scene.sim_time
+        t0 = start if start > now else now
+        pts = [(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 + (t0 - now), list(p.positions), list(p.velocities))
+               for p in msg.points]
+        try:
+            follower.set(now, scene.joint_positions(), list(msg.joint_names), pts)
+        except ValueError as e:
+            reject(f"joint trajectory: {e}")
+
+    def on_gripper(msg: GripperCommand):
+        if not (math.isfinite(msg.position) and math.isfinite(msg.force_limit)):
+            return reject(f"gripper command ({msg.position}, {msg.force_limit}): not finite")
+        scene.set_gripper(msg.position, msg.force_limit)
+
+    def on_displace(m: Pose2D):
+        if not all(math.isfinite(v) and abs(v) < 10.0 for v in (m.x, m.y, m.theta)):
+            return reject(f"displacement ({m.x}, {m.y}, {m.theta}): want finite metres and radians")
+        scene.displace_object(m.x, m.y, m.theta)
+        log.info(f"object displaced by ({m.x:.3f}, {m.y:.3f}) m, {math.degrees(m.theta):.1f} deg")
+        publish_ground_truth(stamp(scene.sim_time))
+
+    def on_reset(req, resp):
+        try:
+            pose = (req.object_pose.x, req.object_pose.y, req.object_pose.theta) if req.use_pose else None
+            got = scene.reset(seed=req.seed, obj=req.object_urdf or req.object_type or P["object"], pose=pose,
+                              with_marker=req.with_marker, marker_id=req.marker_id)
+        except SceneError as e:
+            resp.success, resp.message = False, str(e)
+            resp.object_height = float("nan")
+            log.error(f"reset refused: {e}")
+            return resp
+        follower.clear()
+        resp.success, resp.message = True, f"scene reset: {scene.object_name} seed {req.seed}"
+        resp.object_name = scene.object_name
+        resp.object_height = float("nan")
+        if got is not None:
+            (px, py, pz), (qx, qy, qz, qw) = got
+            resp.pose.position.x, resp.pose.position.y, resp.pose.position.z = map(float, (px, py, pz))
+            resp.pose.orientation.x, resp.pose.orientation.y, resp.pose.orientation.z, resp.pose.orientation.w = map(float, (qx, qy, qz, qw))
+            h = scene.object_top_height()
+            resp.object_height = float("nan") if h is None else h
+        log.info(resp.message)
+        publish_ground_truth(stamp(scene.sim_time))
+        return resp
+
+    node.create_subscription(JointTrajectory, "/robot/limb/right/joint_command", on_trajectory, reliable)
+    node.create_subscription(GripperCommand, "/robot/end_effector/right_gripper/command", on_gripper, reliable)
+    node.create_service(ResetScene, "/sim/reset", on_reset)
+    # tests knock the object aside through this (dx, dy in the base frame, dtheta about z)
+    node.create_subscription(Pose2D, "/sim/displace_object", on_displace, reliable)
 
     def publish_ground_truth(st):
         pose = scene.object_pose()

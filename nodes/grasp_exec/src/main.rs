@@ -18,8 +18,7 @@ use grasp_exec::trial::{Reason, Stage, TrialRecord};
 use grasp_planner::{Gripper, Plan, PlannerParams, Scene};
 use motion::{Chain, MotionClient};
 use nalgebra::Isometry3;
-use pincer_common::action::GOAL_ANSWER_TIMEOUT_S;
-use pincer_common::action::{ActionCaller, FeedbackTx};
+use pincer_common::action::{ActionCaller, FeedbackTx, GOAL_ANSWER_TIMEOUT_S};
 use pincer_common::image::Pinhole;
 use pincer_common::msg::pincer::{
     Approach, ApproachFeedback, ApproachGoal, ApproachResult, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal, MotionResult,
