@@ -5,7 +5,8 @@ way it was done before, measured in the same run.
 - render: the bridge's live camera renders with ER_NO_SEGMENTATION_MASK (no mask is published); the
   dataset generators still ask for pybullet's second, segmentation pass.
 - noise: one random byte per channel through a 256-level Gaussian quantile table, against numpy's
-  standard_normal for every channel.
+  standard_normal for every channel; and the bridge's byte table (grey level and random byte to the noisy
+  byte in one lookup) against the same quantile table in float32, with a check that both give the same bytes.
 
 usage: bench/render_cost.py [--frames N] [--renderer egl|tiny] [--object NAME]
 """
@@ -17,7 +18,13 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "nodes", "sim_bridge"))
-from pincer_sim.scene import Scene, SceneConfig, sensor_noise  # noqa: E402
+from pincer_sim.scene import Scene, SceneConfig, add_sensor_noise, sensor_noise  # noqa: E402
+
+
+def float_path_with(rng, f, std):
+    g = f + np.float32(0.5)
+    g += sensor_noise(rng, f.shape, std)
+    return np.clip(g, 0, 255).astype(np.uint8)
 
 
 def main(argv=None):
@@ -47,12 +54,18 @@ def main(argv=None):
     bgr = s.render()
     rng = np.random.default_rng(1)
     f = bgr.astype(np.float32)
-    rows += [("noise: standard_normal (before)", median_ms(lambda: f + rng.standard_normal(f.shape, dtype=np.float32) * np.float32(noise_std))),
-             ("noise: quantile table (now)", median_ms(lambda: f + sensor_noise(rng, f.shape, noise_std)))]
+    def float_path():  # the quantile table in float32, then clip and round back to bytes
+        return float_path_with(rng, f, noise_std)
+
+    rows += [("noise: standard_normal", median_ms(lambda: f + rng.standard_normal(f.shape, dtype=np.float32) * np.float32(noise_std))),
+             ("noise: quantile table, float32", median_ms(float_path)),
+             ("noise: byte table (the bridge)", median_ms(lambda: add_sensor_noise(rng, bgr, noise_std)))]
+    same = np.array_equal(float_path_with(np.random.default_rng(5), f, noise_std), add_sensor_noise(np.random.default_rng(5), bgr, noise_std))
     for name, ms in rows:
         print(f"{name:36s} median {ms:6.1f} ms over {a.frames} frames ({a.renderer}, {s.camera.width}x{s.camera.height})")
     print(f"ratio render image-only / with segmentation: {rows[1][1] / rows[0][1]:.2f}")
     print(f"ratio noise quantile table / standard_normal: {rows[3][1] / rows[2][1]:.2f}")
+    print(f"ratio noise byte table / float32 quantile table: {rows[4][1] / rows[3][1]:.2f} (same bytes: {same})")
     print(f"whole frame as the bridge renders it: {median_ms(lambda: s.render()):.1f} ms")
     s.close()
     return 0

@@ -14,3 +14,6 @@
     board_size_xy: [0.50, 0.40]
     # the parallel gripper's opening when fully open, m (two fingers of 27.5 mm stroke: urdf/generate_baxter.py)
     open_gap_m: 0.056
+    # the hand camera's frame rate in sim time, Hz: the simulator renders at it, the perception nodes count the
+    # frames they missed against it (frames_missed on /diagnostics)
+    camera_hz: 10.0

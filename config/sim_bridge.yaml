@@ -6,14 +6,17 @@ sim_bridge:
     with_marker: false
     marker_id: 0
     physics_hz: 240.0
-    real_time_factor: 1.0       # pacing target; 0 = as fast as possible
+    real_time_factor: 1.0       # pacing target: sim seconds per wall second, or max (as fast as the graph keeps up); settable at run time
+    keep_up_topics: [/pincer/object/observation, /pincer/grasp/candidates, /pincer/marker/detections]   # each answers every frame
+    keep_up_lag_frames: 1       # the next frame waits until each of keep_up_topics has answered the frame this many before the last
+    keep_up_timeout_s: 1.0      # wall seconds the simulator waits for a slow topic before it goes on (a stall, on /diagnostics)
     renderer: egl               # egl (Mesa llvmpipe, ~3x faster) | tiny (pybullet's CPU renderer)
     camera_width: 640
     camera_height: 400
-    camera_hz: 10.0
     camera_fovy_deg: 50.0
     joint_state_hz: 100.0
     clock_hz: 100.0
+    command_hz: 50.0            # joint and gripper commands, /sim/reset and parameter sets are read at this rate of sim time
     gripper_state_hz: 50.0
     wrench_hz: 50.0
     ground_truth_hz: 10.0

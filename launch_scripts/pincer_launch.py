@@ -242,6 +242,20 @@ class Graph:
     def dead(self):
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
 
+    def cpu_seconds(self) -> dict:
+        """CPU seconds (user + system, every thread) each running node's process has used so far, from
+        /proc/<pid>/stat; a node that was restarted counts its current process only."""
+        tick = os.sysconf("SC_CLK_TCK")
+        out = {}
+        for n, p in self.procs.items():
+            try:
+                with open(f"/proc/{p.pid}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+                out[n] = (int(fields[11]) + int(fields[12])) / tick  # utime, stime (fields 14 and 15 of stat)
+            except (OSError, IndexError, ValueError):
+                pass
+        return out
+
     def stop(self, timeout=8.0):
         self._due.clear()
         self.given_up.update({n: "stopped" for n in self.nodes})

@@ -79,6 +79,18 @@ def expand(objects: str, trials: int, seed: int):
     return out
 
 
+def rtf_arg(v: str) -> str:
+    """--rtf: 'max' or a positive number, checked here so a typo fails before the graph starts."""
+    if v != "max":
+        try:
+            ok = float(v) > 0 and math.isfinite(float(v))
+        except ValueError:
+            ok = False
+        if not ok:
+            raise argparse.ArgumentTypeError(f"want max or a positive number, got '{v}'")
+    return v
+
+
 def is_tool(obj: str) -> bool:
     return os.path.basename(obj).startswith("tool_")
 
@@ -131,6 +143,7 @@ class Runner:
         self.displace_pub = self.node.create_publisher(Pose2D, "/sim/displace_object", rel)
         self.reset_cli = self.node.create_client(ResetScene, "/sim/reset")
         self.events, self.gt, self.debug = [], None, None
+        self.event_wall = []  # monotonic time of each event's arrival: wall time per stage
         self.node.create_subscription(PoseStamped, "/sim/ground_truth/object_pose", self._on_gt, latched)
         self.node.create_subscription(CompressedImage, "/pincer/debug/image/compressed", self._on_debug, qos_profile_sensor_data)
         self.out_dir = out_dir
@@ -148,6 +161,7 @@ class Runner:
 
     def _on_event(self, m):
         self.events.append(m)
+        self.event_wall.append(time.monotonic())
         if self.frame_dir and self.debug is not None:
             ext = "jpg" if "jpeg" in self.debug.format else "png"
             name = f"{len(self.events):02d}_a{m.attempt}_{m.stage}.{ext}"
@@ -252,12 +266,14 @@ class Runner:
         self.spin(1.0, until=lambda: none or self.gt is not None)
         z0 = self.gt_z()
         self.events.clear()
+        self.event_wall.clear()
         self.frame_dir = os.path.join(self.out_dir, "frames", trial_id)
         os.makedirs(self.frame_dir, exist_ok=True)
         src = source or ("tool_id" if is_tool(obj) else "grasp_point")
         r, why = self.send_trial(self.Trial.Goal(trial_id=trial_id, grasp_source=src, max_attempts=max_attempts), timeout)
         self.frame_dir = None
-        wall = time.monotonic() - t0
+        t_end = time.monotonic()
+        wall = t_end - t0
         if r is None:
             # grasp_exec died with the trial: the runner records its one result
             lost = [n for n, _, _ in self.exits_since(t0) if n == "grasp_exec"]
@@ -276,9 +292,20 @@ class Runner:
                                       message=full_attempt_message(full, i, a.message),
                                       force_closed=a.force_closed, force_lifted=a.force_lifted, yaw=a.yaw,
                                       position=[a.position.x, a.position.y, a.position.z]) for i, a in enumerate(r.attempt_log)],
-                    stages=dict(zip(r.stage_names, r.stage_seconds)), sim_s=r.sim_seconds, wall_s=wall,
+                    stages=dict(zip(r.stage_names, r.stage_seconds)), stages_wall=self.stage_wall(t0, t_end), sim_s=r.sim_seconds, wall_s=wall,
                     true_height=finite(reply.object_height), object_height=finite(r.object_height),
                     object_height_sigma=finite(r.object_height_sigma))
+
+    def stage_wall(self, t0, t_end):
+        """Wall seconds per stage from the arrival times of the trial's events: each stage runs from its event to
+        the next one; `setup` is the scene reset and the goal's acceptance before the first event."""
+        out = {}
+        marks = list(zip(self.event_wall, [e.stage for e in self.events])) + [(t_end, None)]
+        if marks[0][1] is not None:
+            out["setup"] = marks[0][0] - t0
+        for (t, s), (t_next, _) in zip(marks, marks[1:]):
+            out[s] = out.get(s, 0.0) + (t_next - t)
+        return out
 
     def send_trial(self, goal, timeout):
         """Sends a Trial action goal (its feedback to _on_event) and waits up to `timeout` s for the result.
@@ -465,17 +492,33 @@ def write_report(rows, out_dir, title):
     md += [f"- {k}: {v}" for k, v in sorted(reasons.items())] or ["- none"]
     wall = sorted(r["wall_s"] for r in rows)
     sim = sorted(r["sim_s"] for r in rows)
+    rtf = [r["sim_s"] / r["wall_s"] for r in rows if r["wall_s"] > 0 and r["sim_s"] > 0]
     md += ["", "## Time per trial", "", f"- wall: median {wall[len(wall) // 2]:.1f} s, p95 {p95(wall):.1f} s, max {wall[-1]:.1f} s",
-           f"- sim: median {sim[len(sim) // 2]:.1f} s", ""]
+           f"- sim: median {sim[len(sim) // 2]:.1f} s"]
+    if rtf:
+        md.append(f"- real-time factor (sim s / wall s per trial): median {sorted(rtf)[len(rtf) // 2]:.2f}, "
+                  f"whole batch {sum(r['sim_s'] for r in rows) / max(1e-9, sum(r['wall_s'] for r in rows)):.2f}")
+    md.append("")
     stage_names = []
     for r in rows:
-        for s in r["stages"]:
+        for s in list(r.get("stages_wall", {})) + list(r["stages"]):
             if s not in stage_names:
                 stage_names.append(s)
-    md += ["| stage | median sim s |", "|---|---|"]
+    md += ["| stage | median sim s | median wall s | wall share of the batch |", "|---|---|---|---|"]
+    total_wall = max(1e-9, sum(r["wall_s"] for r in rows))
     for s in stage_names:
         v = sorted(r["stages"].get(s, 0.0) for r in rows)
-        md.append(f"| {s} | {v[len(v) // 2]:.2f} |")
+        w = sorted(r.get("stages_wall", {}).get(s, 0.0) for r in rows)
+        share = sum(r.get("stages_wall", {}).get(s, 0.0) for r in rows) / total_wall
+        md.append(f"| {s} | {v[len(v) // 2]:.2f} | {w[len(w) // 2]:.2f} | {100 * share:.1f} % |")
+    cpu_file = os.path.join(out_dir, "cpu.json")
+    if os.path.isfile(cpu_file):
+        c = json.load(open(cpu_file))
+        sim_total = max(1e-9, c["sim_s"])
+        md += ["", f"CPU of each node's process over the batch (CPU s per sim s; {os.cpu_count()} cores here):", "",
+               "| node | CPU s | CPU s per sim s |", "|---|---|---|"]
+        md += [f"| {n} | {s:.1f} | {s / sim_total:.2f} |" for n, s in sorted(c["cpu_s"].items(), key=lambda kv: -kv[1])]
+        md.append(f"| all | {sum(c['cpu_s'].values()):.1f} | {sum(c['cpu_s'].values()) / sim_total:.2f} |")
     bad = [r for r in rows if not correct(r)]
     if bad:
         md += ["", "## Failed trials", "", "| trial | object | seed | reason | message |", "|---|---|---|---|---|"]
@@ -544,6 +587,9 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "trial"), help="results, frames, report")
     ap.add_argument("--graph", action="store_true", help="bring the graph up (and down) here")
     ap.add_argument("--gui", action="store_true", help="pybullet's GUI window (needs a display); default headless")
+    ap.add_argument("--rtf", type=rtf_arg, default=None, metavar="X|max",
+                    help="(with --graph) the simulator's real-time factor target: max (as fast as the graph keeps up; "
+                         "the default headless) or a number (1.0: real time, the default with --gui)")
     ap.add_argument("--report", action="store_true", help="write report.md and report.png")
     ap.add_argument("--max-attempts", type=int, default=0, help="attempts before the fallback (0 = grasp_exec's default, 5)")
     ap.add_argument("--timeout", type=float, default=400.0, help="wall seconds per trial before giving up")
@@ -616,6 +662,8 @@ def main(argv=None):
             sets.append(("tool_id", "max_rate_hz:=3.0"))  # grasp_exec needs a few classified frames, not all
         if a.gui:
             sets.append(("sim_bridge", "gui:=true"))
+        # headless trials run as fast as the graph keeps up; with the GUI, at real time to watch
+        sets.append(("sim_bridge", f"real_time_factor:={a.rtf or ('1.0' if a.gui else 'max')}"))
         sets += extra
         from pincer_launch import load_policy
         policy = None if a.no_respawn else load_policy()
@@ -691,6 +739,14 @@ def main(argv=None):
             print()
         for line in summarise(rows):
             print(f"[trial] {line}")
+        if graph is not None:
+            cpu = graph.cpu_seconds()
+            sim = sum(r["sim_s"] for r in rows)
+            with open(os.path.join(a.out, "cpu.json"), "w") as f:
+                json.dump(dict(cpu_s=cpu, sim_s=sim, wall_s=time.monotonic() - t0), f, indent=1)
+            top = sorted(cpu.items(), key=lambda kv: -kv[1])
+            print("[trial] CPU s per sim s: " + ", ".join(f"{n} {c / max(sim, 1e-9):.2f}" for n, c in top) +
+                  f"; all nodes {sum(cpu.values()) / max(sim, 1e-9):.2f} (this machine: {os.cpu_count()} cores)")
         if a.report:
             write_report(rows, a.out, f"Grasp trials: {a.objects} (default {a.trials} per object), seeds from {a.seed}")
             print(f"[trial] report: {os.path.join(a.out, 'report.md')}")

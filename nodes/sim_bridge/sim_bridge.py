@@ -19,6 +19,29 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 USAGE = __doc__
 
 
+def cli_overrides(argv) -> dict:
+    """The `-p NAME:=VALUE` (or `--param`, or `sim_bridge:NAME:=VALUE`) assignments after --ros-args, each value
+    read as YAML. rcl files them under /**, where the node's own section of a params file wins over them, and a
+    params file's type cannot be changed by them: the node applies them itself, last, as ROS 2 users expect."""
+    import yaml
+    out = {}
+    toks = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
+    for flag, arg in zip(toks, toks[1:]):
+        if flag not in ("-p", "--param"):
+            continue
+        name, sep, value = arg.partition(":=")
+        if not sep:
+            continue
+        node, _, name = name.rpartition(":")
+        if node in ("", "sim_bridge", "/sim_bridge"):
+            out[name] = yaml.safe_load(value) if value.strip() else ""
+    return out
+# the perception nodes' per-frame results (each frame's stamp in its header): the simulator's default
+# keep_up_topics, so the graph is never more than keep_up_lag_frames behind the camera. tool_id is not among
+# them: the trial rate-limits it (max_rate_hz), and a topic that answers some frames only would stall every frame.
+KEEP_UP_TOPICS = ("/pincer/object/observation", "/pincer/grasp/candidates", "/pincer/marker/detections")
+
+
 def main(argv=None):
     import faulthandler
     faulthandler.enable()  # a native crash (pybullet, EGL, DDS) prints every thread's Python stack to the log
@@ -44,20 +67,47 @@ def main(argv=None):
 
     from pincer_sim.scene import Scene, SceneConfig, SceneError, ARM_JOINTS, SHARED
     from pincer_sim.trajectory import TrajectoryFollower
+    from pincer_sim.pacing import KeepUp, parse_rtf
+    from rcl_interfaces.msg import ParameterDescriptor
 
     rclpy.init(args=argv)
     node = Node("sim_bridge", automatically_declare_parameters_from_overrides=False)
     defaults = SceneConfig()
-    params = dict(seed=1, object="box", with_marker=False, marker_id=0, physics_hz=240.0, real_time_factor=1.0,
-                  renderer="egl", camera_width=640, camera_height=400, camera_hz=10.0, camera_fovy_deg=50.0,
-                  joint_state_hz=100.0, clock_hz=100.0, gripper_state_hz=50.0, wrench_hz=50.0, ground_truth_hz=10.0,
+    params = dict(seed=1, object="box", with_marker=False, marker_id=0, physics_hz=240.0,
+                  renderer="egl", camera_width=640, camera_height=400, camera_hz=float(SHARED["camera_hz"]), camera_fovy_deg=50.0,
+                  joint_state_hz=100.0, clock_hz=100.0, command_hz=50.0, gripper_state_hz=50.0, wrench_hz=50.0, ground_truth_hz=10.0,
                   diagnostics_period_s=2.0, gripper_max_force=40.0, base_xyz=list(defaults.base_xyz),
                   board_center_xy=list(defaults.board_center), board_size_xy=list(defaults.board_size),
                   board_plane_z=float(SHARED["board_plane_z"]),
                   start_joints=list(defaults.start_joints), exposure=1.0, gui=False, slip_closes=0,
-                  board_rgb=list(defaults.board_rgba[:3]))
-    P = {k: node.declare_parameter(k, v).value for k, v in params.items()}
+                  board_rgb=list(defaults.board_rgba[:3]), keep_up_lag_frames=1, keep_up_timeout_s=1.0)
     log = node.get_logger()
+    from rclpy.exceptions import InvalidParameterTypeException
+    try:
+        P = {k: node.declare_parameter(k, v).value for k, v in params.items()}
+        # a number or 'max': the YAML and `param set` may give either type
+        P["real_time_factor"] = node.declare_parameter("real_time_factor", 1.0, ParameterDescriptor(dynamic_typing=True)).value
+        # the per-frame results the simulator waits for before the next frame (empty: it never waits)
+        P["keep_up_topics"] = node.declare_parameter("keep_up_topics", list(KEEP_UP_TOPICS)).value
+    except InvalidParameterTypeException as e:
+        log.fatal(f"bad parameter: {e}")
+        node.destroy_node()
+        rclpy.shutdown()
+        return 2
+    from rclpy.parameter import Parameter
+    for k, v in cli_overrides(argv).items():
+        if k not in P:
+            continue
+        if isinstance(P[k], float) and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
+        try:
+            node.set_parameters([Parameter(k, value=v)])
+        except Exception as e:  # a value of the wrong type: refused with the reason
+            log.fatal(f"-p {k}:={v!r}: {e}")
+            node.destroy_node()
+            rclpy.shutdown()
+            return 2
+        P[k] = node.get_parameter(k).value
 
     def bad(msg):
         log.fatal(msg)
@@ -67,7 +117,7 @@ def main(argv=None):
 
     if P["renderer"] not in ("egl", "tiny"):
         return bad(f"parameter renderer must be 'egl' or 'tiny', got '{P['renderer']}'")
-    for k in ("physics_hz", "camera_hz", "joint_state_hz", "clock_hz"):
+    for k in ("physics_hz", "camera_hz", "joint_state_hz", "clock_hz", "command_hz"):
         if P[k] <= 0:
             return bad(f"parameter {k} must be > 0, got {P[k]}")
     if P["camera_width"] < 16 or P["camera_height"] < 16:
@@ -76,6 +126,12 @@ def main(argv=None):
         return bad(f"parameter exposure must be in (0, 10], got {P['exposure']}")
     if len(P["start_joints"]) != 7:
         return bad("start_joints needs 7 values (s0 s1 e0 e1 w0 w1 w2)")
+    try:
+        rtf = {"target": parse_rtf(P["real_time_factor"])}
+    except ValueError as e:
+        return bad(str(e))
+    if P["keep_up_lag_frames"] < 0 or not P["keep_up_timeout_s"] > 0:
+        return bad("keep_up_lag_frames must be >= 0 and keep_up_timeout_s > 0")
     if len(P["board_rgb"]) != 3 or not all(0.0 <= float(c) <= 1.0 for c in P["board_rgb"]):
         return bad(f"board_rgb needs three values in 0..1, got {list(P['board_rgb'])}")
 
@@ -120,6 +176,11 @@ def main(argv=None):
             elif c.name == "slip_closes":
                 if not 0 <= int(c.value) <= 100:
                     return SetParametersResult(successful=False, reason="slip_closes must be in [0, 100]")
+            elif c.name == "real_time_factor":
+                try:
+                    parse_rtf(c.value)
+                except ValueError as e:
+                    return SetParametersResult(successful=False, reason=str(e))
             elif c.name in P and c.value != P[c.name]:
                 return SetParametersResult(successful=False, reason=f"{c.name} is read at start-up only; restart to change it")
         for c in changes:
@@ -129,6 +190,10 @@ def main(argv=None):
             elif c.name == "slip_closes":
                 scene.slip_closes = int(c.value)  # tests: the next N closes slip (the grasp fails, the object stays)
                 log.info(f"the next {scene.slip_closes} closes of the jaws slip")
+            elif c.name == "real_time_factor":
+                rtf["target"] = parse_rtf(c.value)
+                rtf["anchor"] = None  # the pacing restarts from this moment
+                log.info(f"real-time factor target set to {rtf['target'] or 'max'}")
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set_parameters)
@@ -138,13 +203,13 @@ def main(argv=None):
 
     dropped = {"n": 0}
 
-    def pump(max_callbacks=50):
-        """Runs the callbacks that are ready now (messages, service requests, parameter sets), without waiting.
-        A sample that cannot be taken (malformed on the wire) or a callback that fails is logged, counted on
-        /diagnostics (dropped_inputs) and dropped; the simulation goes on."""
-        for _ in range(max_callbacks):
+    def pump(max_callbacks=50, wait_s=0.0):
+        """Runs the callbacks that are ready now (messages, service requests, parameter sets), waiting up to
+        `wait_s` for the first. A sample that cannot be taken (malformed on the wire) or a callback that fails is
+        logged, counted on /diagnostics (dropped_inputs) and dropped; the simulation goes on."""
+        for i in range(max_callbacks):
             try:
-                handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0)
+                handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=wait_s if i == 0 else 0.0)
             except (TimeoutException, ShutdownException):
                 return
             handler()
@@ -247,16 +312,63 @@ def main(argv=None):
     def every(hz):
         return max(1, int(round(cfg.physics_hz / hz)))
 
-    n_pump = every(P["clock_hz"])  # commands are read at the clock's rate (100 Hz: 10 ms of sim time)
+    # commands, service calls and parameter sets are read at command_hz of sim time (50 Hz: within 20 ms); each
+    # read costs about 1 ms of rclpy's wait-set handling, a tenth of a frame's work at 100 Hz
+    n_pump = every(P["command_hz"])
     n_clock, n_js, n_cam = every(P["clock_hz"]), every(P["joint_state_hz"]), every(P["camera_hz"])
     n_grip, n_wrench, n_gt = every(P["gripper_state_hz"]), every(P["wrench_hz"]), every(P["ground_truth_hz"])
-    rtf_target = float(P["real_time_factor"])
+    keep = KeepUp(P["keep_up_topics"], P["keep_up_lag_frames"])
+    watched = {}  # topic -> its subscription, made once the topic's type is known from the graph
+    live = set()  # watched topics that have a publisher now
+
+    def stamp_ns(h) -> int:
+        return h.stamp.sec * 1_000_000_000 + h.stamp.nanosec
+
+    def refresh_watch():
+        """Subscribes each keep-up topic once a publisher shows its type, and notes which have publishers."""
+        types = dict(node.get_topic_names_and_types())
+        for t in keep.topics:
+            if t in watched or t not in types:
+                continue
+            try:
+                pkg, kind, name = types[t][0].split("/")
+                cls = getattr(__import__(f"{pkg}.{kind}", fromlist=[name]), name)
+            except (ImportError, AttributeError, ValueError) as e:
+                log.warning(f"keep_up_topics: cannot watch {t} ({types[t][0]}): {e}")
+                watched[t] = None
+                continue
+            if "header" not in cls.get_fields_and_field_types():
+                log.warning(f"keep_up_topics: {t} ({types[t][0]}) has no header stamp: not watched")
+                watched[t] = None
+                continue
+            watched[t] = node.create_subscription(cls, t, lambda m, t=t: keep.answered(t, stamp_ns(m.header)),
+                                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        live.clear()
+        live.update(t for t, s in watched.items() if s is not None and node.count_publishers(t) > 0)
+
+    def keep_up():
+        """Waits (callbacks running) until the graph has answered the due frame, at most keep_up_timeout_s."""
+        behind = keep.behind(live)
+        if not behind:
+            return
+        t0 = time.monotonic()
+        while behind and time.monotonic() - t0 < P["keep_up_timeout_s"] and rclpy.ok():
+            pump(wait_s=0.002)
+            behind = keep.behind(live)
+        keep.waited(time.monotonic() - t0)
+        if behind:
+            keep.stalled(behind, time.monotonic() - t0)
+            n = sum(keep.stalls.values())
+            if n <= 20 or n % 100 == 0:
+                log.warning(f"the graph did not keep up with the camera: no answer to the frame of "
+                            f"{keep.due() / 1e9:.2f} s on {', '.join(behind)} within {P['keep_up_timeout_s']:.1f} s "
+                            f"({n} stalls so far); not waiting on them until they catch up")
+
     log.info(f"sim_bridge up: {scene.object_name} seed {P['seed']}, camera {cam.width}x{cam.height} @ {P['camera_hz']} Hz "
              f"({cfg.renderer} renderer), fx={cam.fx:.2f} cx={cam.cx:.2f} cy={cam.cy:.2f}, physics {cfg.physics_hz} Hz")
-    wall0 = time.monotonic()
-    sim0 = scene.sim_time
-    win_wall, win_sim, frames, render_s = time.monotonic(), scene.sim_time, 0, 0.0
+    win_wall, win_sim, frames, render_s, win_wait = time.monotonic(), scene.sim_time, 0, 0.0, 0.0
     next_diag = time.monotonic() + P["diagnostics_period_s"]
+    next_watch = time.monotonic()
     try:
         while rclpy.ok():
             if scene.steps % n_pump == 0:
@@ -289,6 +401,10 @@ def main(argv=None):
             if k % n_gt == 0:
                 publish_ground_truth(st)
             if k % n_cam == 0:
+                if time.monotonic() >= next_watch:
+                    refresh_watch()
+                    next_watch = time.monotonic() + 1.0
+                keep_up()
                 t = time.monotonic()
                 bgr = scene.render()
                 render_s += time.monotonic() - t
@@ -297,34 +413,51 @@ def main(argv=None):
                 img.data = bgr.tobytes()
                 pub_info.publish(camera_info(st))
                 pub_img.publish(img)
+                keep.frame_sent(stamp_ns(img.header))
                 frames += 1
             now = time.monotonic()
             if now >= next_diag:
-                rtf = (scene.sim_time - win_sim) / max(1e-9, now - win_wall)
+                wall = max(1e-9, now - win_wall)
+                rtf_now = (scene.sim_time - win_sim) / wall
+                target = rtf["target"]
+                waited = keep.wait_s - win_wait
+                behind_now = [t for t in keep.topics if t in live and t in keep.skipped]
+                ok = (target == 0 or rtf_now >= 0.95 * target) and not behind_now
                 d = DiagnosticArray()
                 d.header.stamp = st
-                status = DiagnosticStatus(level=DiagnosticStatus.OK if rtf_target == 0 or rtf >= 0.95 * rtf_target else DiagnosticStatus.WARN,
+                why = f"; not keeping up: {', '.join(behind_now)}" if behind_now else ""
+                status = DiagnosticStatus(level=DiagnosticStatus.OK if ok else DiagnosticStatus.WARN,
                                           name="sim_bridge: simulation", hardware_id="pybullet",
-                                          message=f"real-time factor {rtf:.2f}")
-                status.values = [KeyValue(key="real_time_factor", value=f"{rtf:.3f}"),
+                                          message=f"real-time factor {rtf_now:.2f} (target {target or 'max'}){why}")
+                status.values = [KeyValue(key="real_time_factor", value=f"{rtf_now:.3f}"),
+                                 KeyValue(key="real_time_factor_target", value=str(target or "max")),
                                  KeyValue(key="sim_time", value=f"{scene.sim_time:.3f}"),
                                  KeyValue(key="camera_frames", value=str(frames)),
                                  KeyValue(key="dropped_inputs", value=str(dropped["n"])),
                                  KeyValue(key="camera_rate_hz", value=f"{frames / max(1e-9, scene.sim_time - win_sim):.2f}"),
                                  KeyValue(key="render_ms_mean", value=f"{1000 * render_s / max(1, frames):.1f}"),
+                                 KeyValue(key="wall_share_render", value=f"{render_s / wall:.3f}"),
+                                 KeyValue(key="wall_share_keep_up_wait", value=f"{waited / wall:.3f}"),
+                                 KeyValue(key="keep_up_topics_live", value=str(len(live))),
+                                 KeyValue(key="keep_up_waits", value=str(keep.waits)),
                                  KeyValue(key="renderer", value=cfg.renderer)]
+                status.values += [KeyValue(key=f"keep_up_stalls{t}", value=str(n)) for t, n in keep.stalls.items()]
                 d.status = [status]
                 pub_diag.publish(d)
-                log.info(f"real-time factor {rtf:.2f}, sim time {scene.sim_time:.1f} s, "
-                         f"render {1000 * render_s / max(1, frames):.0f} ms/frame")
-                win_wall, win_sim, frames, render_s = now, scene.sim_time, 0, 0.0
+                log.info(f"real-time factor {rtf_now:.2f}, sim time {scene.sim_time:.1f} s, "
+                         f"render {1000 * render_s / max(1, frames):.0f} ms/frame ({100 * render_s / wall:.0f} % of wall), "
+                         f"waiting on the graph {100 * waited / wall:.0f} %")
+                win_wall, win_sim, frames, render_s, win_wait = now, scene.sim_time, 0, 0.0, keep.wait_s
                 next_diag = now + P["diagnostics_period_s"]
-            if rtf_target > 0:
-                ahead = (scene.sim_time - sim0) / rtf_target - (time.monotonic() - wall0)
+            if rtf["target"] > 0:
+                if rtf.get("anchor") is None:
+                    rtf["anchor"] = (time.monotonic(), scene.sim_time)
+                wall0, sim0 = rtf["anchor"]
+                ahead = (scene.sim_time - sim0) / rtf["target"] - (time.monotonic() - wall0)
                 if ahead > 0:
                     time.sleep(ahead)
                 elif ahead < -0.5:  # fell behind: do not try to catch up in a burst
-                    wall0 = time.monotonic() - (scene.sim_time - sim0) / rtf_target
+                    rtf["anchor"] = (time.monotonic() - (scene.sim_time - sim0) / rtf["target"], sim0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as e:  # a publish after Ctrl-C shut the context down ends the loop quietly

@@ -26,7 +26,12 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut defaults = vec![("publish_tf", P::Boolean(true)), ("frame_prefix", P::String("aruco_".into())), ("diagnostics_period_s", P::Double(1.0))];
+    let mut defaults = vec![
+        ("publish_tf", P::Boolean(true)),
+        ("frame_prefix", P::String("aruco_".into())),
+        ("diagnostics_period_s", P::Double(1.0)),
+        pincer_common::rate::camera_hz_param(),
+    ];
     defaults.extend(aruco_pose::ros_defaults());
     let mut n = PincerNode::start("aruco_pose", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -49,6 +54,7 @@ async fn run(cli: Cli) -> Result<()> {
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     let mut info: Option<CameraInfo> = None;
     let (mut frames, mut seen, mut last_error) = (0u64, 0u64, String::new());
+    let mut gaps = pincer_common::rate::FrameGaps::new(p.f64("camera_hz"));
     let name = "aruco_pose: markers";
     loop {
         tokio::select! {
@@ -56,6 +62,7 @@ async fn run(cli: Cli) -> Result<()> {
             Some((ci, _)) = infos.next() => info = Some(ci),
             Some(m) = imgs.next() => {
                 let Ok((img, _)) = m else { continue };
+                gaps.observe(img.header.stamp.to_nanos());
                 // intrinsics: the live camera_info, which must be calibrated
                 let k = match info.as_ref().map(Pinhole::from_info) {
                     None => Err("no camera_info received yet: cannot estimate marker poses".to_string()),
@@ -102,10 +109,13 @@ async fn run(cli: Cli) -> Result<()> {
                 last_error.clear();
             }
             _ = tick.tick() => {
+                let slow = gaps.warning();
                 let (level, msg) = if !last_error.is_empty() { (DiagnosticStatus::ERROR, last_error.clone()) }
+                    else if let Some(w) = slow { (DiagnosticStatus::WARN, w) }
                     else if frames == 0 { (DiagnosticStatus::WARN, "no frames yet".to_string()) }
                     else { (DiagnosticStatus::OK, format!("markers in {seen} of {frames} frames")) };
-                let values = [("frames", frames.to_string()), ("frames_with_markers", seen.to_string()), ("dictionary", dict.clone()), ("marker_side", side.to_string())];
+                let mut values = vec![("frames", frames.to_string()), ("frames_with_markers", seen.to_string()), ("dictionary", dict.clone()), ("marker_side", side.to_string())];
+                values.extend(gaps.values());
                 let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, name, &msg, &values)] }).await;
             }
         }

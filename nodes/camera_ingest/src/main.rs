@@ -24,7 +24,8 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = [("expected_rate_hz", P::Double(10.0)), ("diagnostics_period_s", P::Double(1.0))];
+    // camera_hz: config/scene.yaml, the one source the simulator renders at
+    let defaults = [("camera_hz", P::Double(pincer_common::scene::Scene::defaults().camera_hz)), ("diagnostics_period_s", P::Double(1.0))];
     let mut n = PincerNode::start("camera_ingest", &defaults, &cli.node)?;
     let p = n.params.clone();
     let img_sub = n.subscribe::<Image>(names::CAMERA_RAW, Image::TYPE, &qos::sensor(5))?;
@@ -32,7 +33,7 @@ async fn run(cli: Cli) -> Result<()> {
     let img_pub = n.publisher::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(5))?;
     let ci_pub = n.publisher::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
     let diag = diagnostics_publisher(&mut n)?;
-    let expected = p.f64("expected_rate_hz");
+    let expected = p.f64("camera_hz");
     n.log.info(format!("camera_ingest up: {} -> {}", names::CAMERA_RAW, names::IMAGE));
 
     let mut checker = Checker::default();

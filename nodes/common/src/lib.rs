@@ -7,6 +7,7 @@ pub mod msg;
 pub mod names;
 pub mod pair;
 pub mod params;
+pub mod rate;
 pub mod ros;
 pub mod scene;
 pub mod stats;

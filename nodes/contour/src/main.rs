@@ -46,7 +46,7 @@ pub fn observation_msg(o: &contour::Observation, header: pincer_common::msg::Hea
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut defaults = vec![("diagnostics_period_s", P::Double(1.0))];
+    let mut defaults = vec![("diagnostics_period_s", P::Double(1.0)), pincer_common::rate::camera_hz_param()];
     defaults.extend(contour::ros_defaults());
     // the board filter and the object test change at run time (`param set`); the topics do not
     let runtime: Vec<&str> = contour::ros_defaults().iter().map(|(k, _)| *k).collect();
@@ -65,11 +65,13 @@ async fn run(cli: Cli) -> Result<()> {
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     let mut counts: BTreeMap<&'static str, u64> = BTreeMap::new();
     let (mut frames_n, mut errors, mut ms_sum, mut last_status) = (0u64, 0u64, 0.0f64, None::<Status>);
+    let mut gaps = pincer_common::rate::FrameGaps::new(p.f64("camera_hz"));
     loop {
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
             Some(m) = frames.next() => {
                 let Ok((img, _)) = m else { continue };
+                gaps.observe(img.header.stamp.to_nanos());
                 if let Some(live) = n.live.changed(&mut seen) {
                     match Params::from_ros(&live).map_err(|e| e.to_string()).and_then(|q| finder.set_params(q).map_err(|e| e.to_string())) {
                         Ok(()) => n.log.info("parameters changed: the new values apply from this frame"),
@@ -99,10 +101,12 @@ async fn run(cli: Cli) -> Result<()> {
                 }
             }
             _ = tick.tick() => {
-                let level = if errors > 0 || frames_n == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
-                let msg = match last_status { Some(s) => s.text().to_string(), None => "no frames yet".into() };
+                let slow = gaps.warning();
+                let level = if errors > 0 || frames_n == 0 || slow.is_some() { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+                let msg = match (slow, last_status) { (Some(w), _) => w, (None, Some(s)) => s.text().to_string(), (None, None) => "no frames yet".into() };
                 let mut values = vec![("frames", frames_n.to_string()), ("errors", errors.to_string()),
                                       ("mean_ms", format!("{:.2}", if frames_n > 0 { ms_sum / frames_n as f64 } else { 0.0 }))];
+                values.extend(gaps.values());
                 let per: Vec<(String, String)> = counts.iter().map(|(k, v)| (format!("status_{k}"), v.to_string())).collect();
                 values.extend(per.iter().map(|(k, v)| (k.as_str(), v.clone())));
                 let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "contour: object", &msg, &values)] }).await;

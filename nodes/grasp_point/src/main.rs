@@ -34,6 +34,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("top_k", P::Integer(5)),
         ("consensus_k", P::Integer(5)),
         ("diagnostics_period_s", P::Double(1.0)),
+        pincer_common::rate::camera_hz_param(),
     ];
     let mut n = PincerNode::start("grasp_point", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -65,21 +66,23 @@ async fn run(cli: Cli) -> Result<()> {
     futures::pin_mut!(img_s, obs_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     // frames wait here (by stamp) until both their image and their observation are in
-    // frames wait here (by stamp) until both their image and their observation are in
     let mut pairs: StampPairs<Image, ObjectObservation> = StampPairs::new(6);
     let (mut frames, mut scored, mut errors, mut ms_sum, mut last_error) = (0u64, 0u64, 0u64, 0.0f64, String::new());
     let mut compact_frames = 0u64;
+    let mut gaps = pincer_common::rate::FrameGaps::new(p.f64("camera_hz"));
     loop {
         let pair: Option<(Image, ObjectObservation)>;
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some((m, _)) = img_s.next() => { pair = pairs.push_a(m.header.stamp.to_nanos(), m); }
+            Some((m, _)) = img_s.next() => { gaps.observe(m.header.stamp.to_nanos()); pair = pairs.push_a(m.header.stamp.to_nanos(), m); }
             Some((m, _)) = obs_s.next() => { pair = pairs.push_b(m.header.stamp.to_nanos(), m); }
             _ = tick.tick() => {
-                let level = if errors > 0 || frames == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
-                let msg = if !last_error.is_empty() { last_error.clone() } else if frames == 0 { "no frames yet".into() } else { format!("{scored} frames scored") };
-                let values = [("frames", frames.to_string()), ("scored", scored.to_string()), ("errors", errors.to_string()),
+                let slow = gaps.warning();
+                let level = if errors > 0 || frames == 0 || slow.is_some() { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+                let msg = if !last_error.is_empty() { last_error.clone() } else if let Some(w) = slow { w } else if frames == 0 { "no frames yet".into() } else { format!("{scored} frames scored") };
+                let mut values = vec![("frames", frames.to_string()), ("scored", scored.to_string()), ("errors", errors.to_string()),
                               ("mean_ms", format!("{:.2}", if scored > 0 { ms_sum / scored as f64 } else { 0.0 })), ("classifier", kind.name().to_string()), ("compact_frames", compact_frames.to_string())];
+                values.extend(gaps.values());
                 let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "grasp_point: candidates", &msg, &values)] }).await;
                 continue
             }

@@ -7,6 +7,7 @@ Deterministic: the same seed and settings give bit-identical poses and images.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import tempfile
@@ -67,6 +68,23 @@ def sensor_noise(rng: np.random.Generator, shape, std: float) -> np.ndarray:
     (bench/render_cost.py)."""
     idx = np.frombuffer(rng.bytes(int(np.prod(shape))), dtype=np.uint8).reshape(shape)
     return np.take(_GAUSS_LUT * np.float32(std), idx)
+
+
+@functools.lru_cache(maxsize=8)
+def _noisy_pixel_table(std: float) -> np.ndarray:
+    """65536 bytes: entry (grey level << 8 | random byte) is that level plus the byte's quantile noise, rounded
+    and clipped exactly as the float path (level + 0.5 + noise, clipped to 0..255, truncated) computes it."""
+    level = np.arange(256, dtype=np.float32)[:, None] + np.float32(0.5)
+    return np.clip(level + (_GAUSS_LUT * np.float32(std))[None, :], 0, 255).astype(np.uint8).reshape(-1)
+
+
+def add_sensor_noise(rng: np.random.Generator, bgr: np.ndarray, std: float) -> np.ndarray:
+    """`bgr` (uint8, any layout) with Gaussian noise of `std` grey levels, as a new contiguous uint8 array: one
+    table lookup per value, the same bytes as the float path for the same random draws at a third of its cost
+    (bench/render_cost.py)."""
+    key = bgr.astype(np.uint16) << 8
+    key |= np.frombuffer(rng.bytes(bgr.size), dtype=np.uint8).reshape(bgr.shape)
+    return np.take(_noisy_pixel_table(float(std)), key)
 
 
 @dataclasses.dataclass
@@ -490,8 +508,11 @@ class Scene:
                                              flags=self._render_flags(segmentation, link_index),
                                              physicsClientId=self.client)
         img = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
-        bgr = np.ascontiguousarray(img[:, :, 2::-1])
-        if cfg.exposure != 1.0 or cfg.camera_noise_std > 0:
+        if cfg.exposure == 1.0 and cfg.camera_noise_std > 0:
+            bgr = add_sensor_noise(self._noise_rng, img[:, :, 2::-1], cfg.camera_noise_std)
+        else:
+            bgr = np.ascontiguousarray(img[:, :, 2::-1])
+        if cfg.exposure != 1.0:
             f = bgr.astype(np.float32) * np.float32(cfg.exposure) + np.float32(0.5)
             if cfg.camera_noise_std > 0:
                 f += sensor_noise(self._noise_rng, f.shape, cfg.camera_noise_std)

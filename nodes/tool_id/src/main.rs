@@ -34,6 +34,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("board_distance", P::Double(45.0)),
         ("max_rate_hz", P::Double(0.0)),
         ("diagnostics_period_s", P::Double(1.0)),
+        pincer_common::rate::camera_hz_param(),
     ];
     let mut n = PincerNode::start("tool_id", &defaults, &cli.node)?;
     let p = n.params.clone();
@@ -57,17 +58,20 @@ async fn run(cli: Cli) -> Result<()> {
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
     // frames wait here (by stamp) until both their image and their observation are in
     let mut pairs: StampPairs<Image, ObjectObservation> = StampPairs::new(6);
+    let mut gaps = pincer_common::rate::FrameGaps::new(p.f64("camera_hz"));
     let (mut frames, mut classified, mut errors, mut last_error, mut last_tool) = (0u64, 0u64, 0u64, String::new(), String::new());
     loop {
         let pair: Option<(Image, ObjectObservation)>;
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some((m, _)) = img_s.next() => { pair = pairs.push_a(m.header.stamp.to_nanos(), m); }
+            Some((m, _)) = img_s.next() => { gaps.observe(m.header.stamp.to_nanos()); pair = pairs.push_a(m.header.stamp.to_nanos(), m); }
             Some((m, _)) = obs_s.next() => { pair = pairs.push_b(m.header.stamp.to_nanos(), m); }
             _ = tick.tick() => {
-                let level = if errors > 0 || frames == 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
-                let msg = if !last_error.is_empty() { last_error.clone() } else if frames == 0 { "no frames yet".into() } else { format!("{classified} frames classified, last: {last_tool}") };
-                let values = [("frames", frames.to_string()), ("classified", classified.to_string()), ("errors", errors.to_string())];
+                let slow = gaps.warning();
+                let level = if errors > 0 || frames == 0 || slow.is_some() { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+                let msg = if !last_error.is_empty() { last_error.clone() } else if let Some(w) = slow { w } else if frames == 0 { "no frames yet".into() } else { format!("{classified} frames classified, last: {last_tool}") };
+                let mut values = vec![("frames", frames.to_string()), ("classified", classified.to_string()), ("errors", errors.to_string())];
+                values.extend(gaps.values());
                 let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "tool_id: classification", &msg, &values)] }).await;
                 continue
             }

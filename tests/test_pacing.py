@@ -1,0 +1,76 @@
+"""The simulator's pacing (pincer_sim.pacing): the real-time factor parameter and the keep-up rule that holds
+the next camera frame until the perception nodes have answered the last ones. No ROS: the stamps are fed in."""
+import math
+
+import pytest
+
+from pincer_sim.pacing import KeepUp, parse_rtf
+
+MS = 1_000_000
+OBS, TOOL = "/pincer/object/observation", "/pincer/tool/classification"
+
+
+@pytest.mark.parametrize("value, want", [("max", 0.0), ("MAX ", 0.0), (0, 0.0), (0.0, 0.0), (1, 1.0), (2.5, 2.5), ("3", 3.0)])
+def test_rtf_parses_numbers_and_max(value, want):
+    assert parse_rtf(value) == want
+
+
+@pytest.mark.parametrize("value", ["fast", "", -1.0, math.nan, math.inf, True, None, [1.0]])
+def test_rtf_refuses_anything_else_with_the_reason(value):
+    with pytest.raises(ValueError, match="real_time_factor must be a positive number or 'max'"):
+        parse_rtf(value)
+
+
+def frames(k, n, period=100):
+    for i in range(n):
+        k.frame_sent((i + 1) * period * MS)
+
+
+def test_the_next_frame_waits_for_the_frame_lag_before_the_last():
+    k = KeepUp([OBS], lag_frames=1)
+    k.frame_sent(100 * MS)
+    assert k.behind({OBS}) == []  # one frame out: nothing due yet
+    k.frame_sent(200 * MS)
+    assert k.due() == 100 * MS and k.behind({OBS}) == [OBS]
+    k.answered(OBS, 100 * MS)
+    assert k.behind({OBS}) == []  # the node works on frame 2 while frame 3 renders
+    assert k.behind(set()) == []  # a topic with no publisher is not waited on
+    k0 = KeepUp([OBS], lag_frames=0)
+    k0.frame_sent(100 * MS)
+    assert k0.behind({OBS}) == [OBS]
+
+
+def test_a_stalled_topic_is_skipped_until_it_catches_up():
+    k = KeepUp([OBS, TOOL], lag_frames=1)
+    frames(k, 2)
+    k.answered(TOOL, 100 * MS)
+    assert k.behind({OBS, TOOL}) == [OBS]
+    k.stalled([OBS], 1.0)
+    assert k.stalls[OBS] == 1 and k.stalls[TOOL] == 0
+    k.frame_sent(300 * MS)
+    k.answered(TOOL, 200 * MS)
+    assert k.behind({OBS, TOOL}) == []  # skipped: the simulator does not wait on it at every frame
+    k.answered(OBS, 100 * MS)  # it answers the frame it missed: waited on again
+    assert OBS not in k.skipped and k.behind({OBS, TOOL}) == [OBS]
+
+
+def test_command_line_assignments_are_read_for_the_node_itself():
+    """sim_bridge applies `-p` last (rcl would let its params file's section win, and keep the file's type)."""
+    from sim_bridge import cli_overrides
+    argv = ["sim_bridge.py", "--ros-args", "--params-file", "f.yaml", "-p", "real_time_factor:=max", "--param", "seed:=3",
+            "-p", "sim_bridge:camera_hz:=5.0", "-p", "other_node:seed:=9", "-p", "keep_up_topics:=[/a, /b]", "-r", "x:=y"]
+    assert cli_overrides(argv) == {"real_time_factor": "max", "seed": 3, "camera_hz": 5.0, "keep_up_topics": ["/a", "/b"]}
+    assert cli_overrides(["sim_bridge.py", "-p", "seed:=3"]) == {}  # not ROS arguments
+
+
+@pytest.mark.parametrize("arg, why", [("real_time_factor:=fast", "positive number or 'max'"), ("seed:=abc", "expecting type 'INTEGER'")])
+def test_a_bad_assignment_stops_the_simulator_with_the_reason(arg, why):
+    import os
+    import subprocess
+    import sys
+    from conftest import ROOT
+    p = subprocess.run([sys.executable, os.path.join(ROOT, "nodes", "sim_bridge", "sim_bridge.py"), "--ros-args", "--params-file",
+                        os.path.join(ROOT, "config", "sim_bridge.yaml"), "-p", arg],
+                       capture_output=True, text=True, timeout=60, env=dict(os.environ, ROS_DOMAIN_ID="199"))
+    assert p.returncode == 2 and why in p.stderr + p.stdout, (p.returncode, p.stderr[-2000:])
+    assert "Traceback" not in p.stderr, p.stderr[-2000:]
