@@ -38,15 +38,15 @@ def test_a_trial_survives_its_motion_node_and_its_grasp_exec_being_killed(tmp_pa
 
 
 def test_mutated_messages_on_every_subscribed_topic_leave_the_graph_grasping(tmp_path):
-    """The live fuzz's slice: 20 s of damaged and ill-valued messages on every topic a node subscribes to but
-    /clock (a forged clock is an open limit, docs/faults.md); no node dies or stops its graph, and the trial
-    afterwards ends with a result. (Whether it grasps is not asserted: after the 10-minute run it did not,
-    an open limit in docs/faults.md; launch_scripts/live_fuzz.py.)"""
+    """The live fuzz's slice: 20 s of damaged and ill-valued messages on every topic a node subscribes to,
+    /clock included (each node refuses clock samples off its clock's line, pincer_common::clock); no node dies
+    or stops its graph, and the trial afterwards ends with a result. (Whether it grasps is not asserted: after
+    the 10-minute run it did not, an open limit in docs/faults.md; launch_scripts/live_fuzz.py.)"""
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     out = tmp_path / "fuzz"
     r = subprocess.run([sys.executable, os.path.join(ROOT, "launch_scripts", "live_fuzz.py"), "--seconds", "20", "--rate", "200",
-                        "--seed", "2", "--skip", "/clock", "--out", str(out)], env=env, capture_output=True, text=True, timeout=600)
+                        "--seed", "2", "--out", str(out)], env=env, capture_output=True, text=True, timeout=600)
     rep = json.loads((out / "live_fuzz.json").read_text()) if (out / "live_fuzz.json").exists() else {}
     assert r.returncode in (0, 1) and rep, (r.stdout[-3000:], r.stderr[-2000:])
-    assert not rep["died"] and rep["messages"] >= 3000 and len(rep["sent"]) >= 14 and rep["kinds"]["huge_length"] > 100, rep
+    assert not rep["died"] and rep["messages"] >= 3000 and len(rep["sent"]) >= 15 and "/clock" in rep["sent"] and rep["kinds"]["huge_length"] > 100, rep
     assert rep["trial"] is not None and rep["trial"]["reason"], rep

@@ -1,6 +1,7 @@
 //! Pincer's shared library: ROS plumbing ([`ros`], [`params`], [`action`]), message twins ([`msg`]), image and camera
 //! conversion ([`image`]) and URDF kinematics ([`kinematics`]). Everything but [`ros`] works without DDS.
 pub mod action;
+pub mod clock;
 pub mod image;
 pub mod kinematics;
 pub mod msg;

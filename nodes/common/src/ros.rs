@@ -354,12 +354,27 @@ impl PincerNode {
         if pn.clock.use_sim_time {
             let sub: Subscription<Clock> = pn.subscribe("/clock", Clock::TYPE, &qos::sensor(1))?;
             let c = pn.clock.clone();
+            let log = pn.log.clone();
             tokio::spawn(async move {
                 let s = sub.async_stream();
                 futures::pin_mut!(s);
+                // a damaged or forged /clock sample would move every sim-time wait and stamp check
+                let mut filter = crate::clock::ClockFilter::default();
                 while let Some(m) = s.next().await {
-                    if let Ok((m, _)) = m {
+                    let Ok((m, _)) = m else { continue };
+                    let restarts = filter.restarts;
+                    if filter.accept(m.clock.to_nanos()) {
                         c.set(&m.clock);
+                        if filter.restarts > restarts {
+                            log.warn(format!("/clock started again at {:.2} s: a new simulator", m.clock.to_sec()));
+                        }
+                    } else if filter.refused <= 10 || filter.refused % 1000 == 0 {
+                        log.warn(format!(
+                            "refused a /clock sample of {:.3} s (this clock: {:.3} s; {} refused so far)",
+                            m.clock.to_sec(),
+                            c.now().to_sec(),
+                            filter.refused
+                        ));
                     }
                 }
             });
