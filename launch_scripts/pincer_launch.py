@@ -31,6 +31,16 @@ ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco
 OPTIONAL_NODES = ["tool_id"]
 
 
+def process_resources(pid) -> dict | None:
+    """{rss_kb, fds, threads} of a process from /proc, or None when it is gone."""
+    try:
+        status = open(f"/proc/{pid}/status").read()
+        vals = {line.split(":")[0]: line.split(":")[1].split() for line in status.splitlines() if ":" in line}
+        return dict(rss_kb=int(vals["VmRSS"][0]), threads=int(vals["Threads"][0]), fds=len(os.listdir(f"/proc/{pid}/fd")))
+    except (OSError, KeyError, IndexError, ValueError):
+        return None
+
+
 def command(node: str, overrides, remaps=()):
     cfg = os.path.join(ROOT, "config", f"{node}.yaml")
     # the shared scene values first (ROS 2's /** section: each node takes what it declares), then the node's own
@@ -254,6 +264,16 @@ class Graph:
                 out[n] = (int(fields[11]) + int(fields[12])) / tick  # utime, stime (fields 14 and 15 of stat)
             except (OSError, IndexError, ValueError):
                 pass
+        return out
+
+    def resources(self) -> dict:
+        """Each running node's resident memory (kB), open file descriptors and threads, from /proc: what a soak
+        samples to show nothing grows."""
+        out = {}
+        for n, p in self.procs.items():
+            r = process_resources(p.pid)
+            if r:
+                out[n] = r
         return out
 
     def stop(self, timeout=8.0):

@@ -437,6 +437,51 @@ def summarise(rows):
     return lines
 
 
+def growth(series, warm):
+    """(value at trial `warm`, last value, relative growth) of one sampled series."""
+    a, b = series[min(warm, len(series) - 1)], series[-1]
+    return a, b, (b - a) / a if a else 0.0
+
+
+def resources_section(rows, out_dir):
+    """The soak's part of the report: each process's resident memory, open descriptors and threads after every
+    trial, their growth from trial 50 (or a sixth of the batch, if shorter) to the last, and report_resources.png."""
+    sampled = [r for r in rows if r.get("resources")]
+    if len(sampled) < 2:
+        return []
+    warm = min(50, len(sampled) // 6)
+    procs = sorted({n for r in sampled for n, v in r["resources"].items() if v})
+    md = ["", f"## Resources over the batch ({len(sampled)} trials sampled; growth from trial {warm + 1} to the last)", "",
+          "| process | memory MB | growth | descriptors | growth | threads | growth |", "|---|---|---|---|---|---|---|"]
+    worst = 0.0
+    series = {}
+    for n in procs:
+        cells = []
+        for key, scale in (("rss_kb", 1 / 1024), ("fds", 1), ("threads", 1)):
+            s = [r["resources"][n][key] * scale for r in sampled if r["resources"].get(n)]
+            series[(n, key)] = s
+            a, b, g = growth(s, warm)
+            worst = max(worst, g)
+            cells.append(f"{a:.0f} → {b:.0f}" if key != "rss_kb" else f"{a:.1f} → {b:.1f}")
+            cells.append(f"{100 * g:+.1f} %")
+        md.append(f"| {n} | " + " | ".join(cells) + " |")
+    md.append(f"\nLargest growth: {100 * worst:+.1f} % (the soak's bound: 10 %). A restarted node starts its series again.")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
+    for i, (key, label) in enumerate((("rss_kb", "resident memory MB"), ("fds", "open descriptors"), ("threads", "threads"))):
+        for n in procs:
+            ax[i].plot(series[(n, key)], label=n)
+        ax[i].set_xlabel("trial")
+        ax[i].set_title(label)
+    ax[0].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out_dir, "report_resources.png"), dpi=80)
+    plt.close(fig)
+    return md + ["", "![resources](report_resources.png)"]
+
+
 def write_report(rows, out_dir, title):
     import matplotlib
     matplotlib.use("Agg")
@@ -519,6 +564,7 @@ def write_report(rows, out_dir, title):
                "| node | CPU s | CPU s per sim s |", "|---|---|---|"]
         md += [f"| {n} | {s:.1f} | {s / sim_total:.2f} |" for n, s in sorted(c["cpu_s"].items(), key=lambda kv: -kv[1])]
         md.append(f"| all | {sum(c['cpu_s'].values()):.1f} | {sum(c['cpu_s'].values()) / sim_total:.2f} |")
+    md += resources_section(rows, out_dir)
     bad = [r for r in rows if not correct(r)]
     if bad:
         md += ["", "## Failed trials", "", "| trial | object | seed | reason | message |", "|---|---|---|---|---|"]
@@ -724,6 +770,10 @@ def main(argv=None):
                     if kill:
                         r["kill"] = dict(node=kill[0], at_s=kill[1])
                 r["ended"] = time.strftime("%Y-%m-%dT%H:%M:%S")
+                if graph is not None:
+                    # the soak's samples: each process's memory, descriptors and threads after every trial
+                    from pincer_launch import process_resources
+                    r["resources"] = dict(graph.resources(), trial_runner=process_resources(os.getpid()))
                 rows.append(r)
                 f.write(json.dumps(r) + "\n")
                 f.flush()

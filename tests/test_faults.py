@@ -19,10 +19,16 @@ def test_a_trial_survives_its_motion_node_and_its_grasp_exec_being_killed(tmp_pa
     out = tmp_path / "faults"
     r = subprocess.run([sys.executable, os.path.join(ROOT, "launch_scripts", "trial_runner.py"), "--graph", "--objects", "box", "--trials", "2",
                         "--seed", "3", "--kill", "motion,grasp_exec", "--kill-trials", "1", "--kill-window", "2,4",
-                        "--out", str(out)], env=env, capture_output=True, text=True, timeout=840)
+                        "--report", "--out", str(out)], env=env, capture_output=True, text=True, timeout=840)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     rows = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
     assert len(rows) == 4, [x["trial_id"] for x in rows]  # one result per trial: 2 faulted, each followed by a clean one
+    # the soak's samples after every trial: each node's memory, descriptors and threads, in the report too
+    for x in rows:
+        res = x["resources"]
+        assert res["sim_bridge"]["rss_kb"] > 10_000 and res["contour"]["fds"] > 3 and res["trial_runner"]["threads"] >= 1, res
+    assert "## Resources over the batch (4 trials sampled" in (out / "report.md").read_text()
+    assert (out / "report_resources.png").stat().st_size > 1000
     for faulted, nxt in ((rows[0], rows[1]), (rows[2], rows[3])):
         node = faulted["kill"]["node"]
         killed = [f for f in faulted["faults"] if f["node"] == node]
