@@ -265,14 +265,23 @@ impl Robot for Ctx {
         (self.approach.cancel_active(), self.motion.cancel())
     }
     async fn wait_still(&self, timeout: f64) -> bool {
-        let mut last: Option<Vec<f64>> = None;
+        // still: every joint within 1e-4 rad of where it was STILL_S of sim time ago. (Two reads a few ms of wall
+        // time apart can return the same joint-state message while the simulator is slow: not a sign of rest.)
+        const STILL_S: f64 = 0.2;
+        let mut since: Option<(Vec<f64>, f64)> = None;
         let names = self.cam_chain.joint_names.clone();
         let joints = self.joints.clone();
+        let clock = self.clock.clone();
         self.wait_for(timeout, move |_| {
             let q = joints.get(&names)?;
-            let steady = last.as_ref().is_some_and(|p| p.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-4));
-            last = Some(q);
-            steady.then_some(())
+            let t = now(&clock);
+            match &since {
+                Some((q0, t0)) if q0.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-4) => (t - t0 >= STILL_S).then_some(()),
+                _ => {
+                    since = Some((q, t));
+                    None
+                }
+            }
         })
         .await
         .is_some()
