@@ -20,12 +20,6 @@ sys.path.insert(0, os.path.join(ROOT, "tests"))
 BIN = os.environ.get("PINCER_BIN") or os.path.expanduser("~/.cache/pincer/target/release")
 
 
-def cpu_seconds(pid):
-    with open(f"/proc/{pid}/stat") as f:
-        parts = f.read().rsplit(")", 1)[1].split()
-    return (int(parts[11]) + int(parts[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=60.0)
@@ -35,7 +29,7 @@ def main():
     if a.seconds <= 0 or a.hz <= 0:
         ap.error("--seconds and --hz must be > 0")
     os.environ["ROS_DOMAIN_ID"] = os.environ.get("ROS_DOMAIN_ID", "77")
-    from pincer_launch import Graph
+    from pincer_launch import Graph, process_cpu_seconds
     from conftest import RosProbe
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image
@@ -50,7 +44,7 @@ def main():
         probe.spin(1.0)
         m = Image(height=400, width=640, encoding="bgr8", step=1920)
         row = bytes((x * 7) % 251 for x in range(1920))
-        c0, t0, n = cpu_seconds(rec.pid), time.monotonic(), 0
+        c0, t0, n = process_cpu_seconds(rec.pid), time.monotonic(), 0
         while time.monotonic() - t0 < a.seconds:
             m.header.frame_id = str(n)
             m.data = row[n % 200:] + row[:n % 200]
@@ -62,7 +56,7 @@ def main():
             probe.spin(max(0.0, t0 + n / a.hz - time.monotonic()))
         wall = time.monotonic() - t0
         probe.spin(1.0)
-        cpu = cpu_seconds(rec.pid) - c0
+        cpu = process_cpu_seconds(rec.pid) - c0
         rec.send_signal(signal.SIGINT)
         log = rec.communicate(timeout=60)[0]
     finally:

@@ -31,6 +31,17 @@ ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco
 OPTIONAL_NODES = ["tool_id"]
 
 
+def process_cpu_seconds(pid) -> float | None:
+    """CPU seconds (user + system, every thread) a process has used so far, from /proc/<pid>/stat (utime and
+    stime, its fields 14 and 15), or None when it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def process_resources(pid) -> dict | None:
     """{rss_kb, fds, threads} of a process from /proc, or None when it is gone."""
     try:
@@ -253,28 +264,14 @@ class Graph:
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
 
     def cpu_seconds(self) -> dict:
-        """CPU seconds (user + system, every thread) each running node's process has used so far, from
-        /proc/<pid>/stat; a node that was restarted counts its current process only."""
-        tick = os.sysconf("SC_CLK_TCK")
-        out = {}
-        for n, p in self.procs.items():
-            try:
-                with open(f"/proc/{p.pid}/stat") as f:
-                    fields = f.read().rsplit(")", 1)[1].split()
-                out[n] = (int(fields[11]) + int(fields[12])) / tick  # utime, stime (fields 14 and 15 of stat)
-            except (OSError, IndexError, ValueError):
-                pass
-        return out
+        """CPU seconds each running node's process has used so far (process_cpu_seconds); a node that was
+        restarted counts its current process only."""
+        return {n: c for n, p in self.procs.items() if (c := process_cpu_seconds(p.pid)) is not None}
 
     def resources(self) -> dict:
         """Each running node's resident memory (kB), open file descriptors and threads, from /proc: what a soak
         samples to show nothing grows."""
-        out = {}
-        for n, p in self.procs.items():
-            r = process_resources(p.pid)
-            if r:
-                out[n] = r
-        return out
+        return {n: r for n, p in self.procs.items() if (r := process_resources(p.pid))}
 
     def stop(self, timeout=8.0):
         self._due.clear()

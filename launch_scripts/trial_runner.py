@@ -27,7 +27,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pincer_launch import BIN, ROOT, parse_overrides  # noqa: E402
+from pincer_launch import BIN, ROOT, parse_overrides, process_resources  # noqa: E402
 TOOL_TYPES = ("brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver")
 SIZES = ("small", "medium", "large")
 GROUPS = {
@@ -538,11 +538,12 @@ def write_report(rows, out_dir, title):
     wall = sorted(r["wall_s"] for r in rows)
     sim = sorted(r["sim_s"] for r in rows)
     rtf = [r["sim_s"] / r["wall_s"] for r in rows if r["wall_s"] > 0 and r["sim_s"] > 0]
+    total_wall = max(1e-9, sum(r["wall_s"] for r in rows))
     md += ["", "## Time per trial", "", f"- wall: median {wall[len(wall) // 2]:.1f} s, p95 {p95(wall):.1f} s, max {wall[-1]:.1f} s",
            f"- sim: median {sim[len(sim) // 2]:.1f} s"]
     if rtf:
         md.append(f"- real-time factor (sim s / wall s per trial): median {sorted(rtf)[len(rtf) // 2]:.2f}, "
-                  f"whole batch {sum(r['sim_s'] for r in rows) / max(1e-9, sum(r['wall_s'] for r in rows)):.2f}")
+                  f"whole batch {sum(r['sim_s'] for r in rows) / total_wall:.2f}")
     md.append("")
     stage_names = []
     for r in rows:
@@ -550,7 +551,6 @@ def write_report(rows, out_dir, title):
             if s not in stage_names:
                 stage_names.append(s)
     md += ["| stage | median sim s | median wall s | wall share of the batch |", "|---|---|---|---|"]
-    total_wall = max(1e-9, sum(r["wall_s"] for r in rows))
     for s in stage_names:
         v = sorted(r["stages"].get(s, 0.0) for r in rows)
         w = sorted(r.get("stages_wall", {}).get(s, 0.0) for r in rows)
@@ -772,7 +772,6 @@ def main(argv=None):
                 r["ended"] = time.strftime("%Y-%m-%dT%H:%M:%S")
                 if graph is not None:
                     # the soak's samples: each process's memory, descriptors and threads after every trial
-                    from pincer_launch import process_resources
                     r["resources"] = dict(graph.resources(), trial_runner=process_resources(os.getpid()))
                 rows.append(r)
                 f.write(json.dumps(r) + "\n")

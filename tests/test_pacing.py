@@ -45,7 +45,7 @@ def test_a_stalled_topic_is_skipped_until_it_catches_up():
     frames(k, 2)
     k.answered(TOOL, 100 * MS)
     assert k.behind({OBS, TOOL}) == [OBS]
-    k.stalled([OBS], 1.0)
+    k.stalled([OBS])
     assert k.stalls[OBS] == 1 and k.stalls[TOOL] == 0
     k.frame_sent(300 * MS)
     k.answered(TOOL, 200 * MS)

@@ -357,7 +357,7 @@ def main(argv=None):
             behind = keep.behind(live)
         keep.waited(time.monotonic() - t0)
         if behind:
-            keep.stalled(behind, time.monotonic() - t0)
+            keep.stalled(behind)
             n = sum(keep.stalls.values())
             if n <= 20 or n % 100 == 0:
                 log.warning(f"the graph did not keep up with the camera: no answer to the frame of "

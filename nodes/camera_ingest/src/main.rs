@@ -25,7 +25,7 @@ fn main() {
 
 async fn run(cli: Cli) -> Result<()> {
     // camera_hz: config/scene.yaml, the one source the simulator renders at
-    let defaults = [("camera_hz", P::Double(pincer_common::scene::Scene::defaults().camera_hz)), ("diagnostics_period_s", P::Double(1.0))];
+    let defaults = [pincer_common::rate::camera_hz_param(), ("diagnostics_period_s", P::Double(1.0))];
     let mut n = PincerNode::start("camera_ingest", &defaults, &cli.node)?;
     let p = n.params.clone();
     let img_sub = n.subscribe::<Image>(names::CAMERA_RAW, Image::TYPE, &qos::sensor(5))?;
@@ -37,10 +37,11 @@ async fn run(cli: Cli) -> Result<()> {
     n.log.info(format!("camera_ingest up: {} -> {}", names::CAMERA_RAW, names::IMAGE));
 
     let mut checker = Checker::default();
-    let (mut received, mut forwarded, mut dropped) = (0u64, 0u64, 0u64);
+    let (mut received, mut forwarded) = (0u64, 0u64);
+    // frames missing between two checked ones (a gap of more than 1.5 periods) count as dropped
+    let mut gaps = pincer_common::rate::FrameGaps::new(expected);
     let mut rejected: BTreeMap<&'static str, u64> = BTreeMap::new();
     let mut stamps: VecDeque<f64> = VecDeque::new();
-    let mut last_seq_stamp: Option<f64> = None;
     let mut last_error = String::new();
     let imgs = img_sub.async_stream();
     let infos = pincer_common::ros::readable(ci_sub.async_stream());
@@ -83,7 +84,7 @@ async fn run(cli: Cli) -> Result<()> {
                     else if expected > 0.0 && hz < 0.8 * expected { (DiagnosticStatus::WARN, format!("rate {hz:.1} Hz below expected {expected:.1} Hz")) }
                     else { (DiagnosticStatus::OK, format!("{hz:.1} Hz")) };
                 let mut values = vec![("rate_hz", format!("{hz:.2}")), ("received", received.to_string()), ("forwarded", forwarded.to_string()),
-                                      ("dropped", dropped.to_string()), ("rejected", total_rej.to_string()), ("last_error", last_error.clone())];
+                                      ("dropped", gaps.missed.to_string()), ("rejected", total_rej.to_string()), ("last_error", last_error.clone())];
                 let per: Vec<(String, String)> = rejected.iter().map(|(k, v)| (format!("rejected_{k}"), v.to_string())).collect();
                 values.extend(per.iter().map(|(k, v)| (k.as_str(), v.clone())));
                 let st = diag_status(level, name, &msg, &values);
@@ -94,15 +95,8 @@ async fn run(cli: Cli) -> Result<()> {
         for (img, result) in ready {
             match result {
                 Ok((ci, mat)) => {
-                    let t = img.header.stamp.to_sec();
-                    // a gap of more than 1.5 periods in the stamps counts the missing frames as dropped
-                    if let Some(prev) = last_seq_stamp {
-                        if expected > 0.0 {
-                            dropped += (((t - prev) * expected).round() as i64 - 1).max(0) as u64;
-                        }
-                    }
-                    last_seq_stamp = Some(t);
-                    stamps.push_back(t);
+                    gaps.observe(img.header.stamp.to_nanos());
+                    stamps.push_back(img.header.stamp.to_sec());
                     while stamps.len() > 50 {
                         stamps.pop_front();
                     }

@@ -69,7 +69,7 @@ class KeepUp:
             return []
         return [t for t in self.topics if t in live and t not in self.skipped and self.last.get(t, -1) < due]
 
-    def stalled(self, topics, waited_s: float) -> None:
+    def stalled(self, topics) -> None:
         due = self.due()
         for t in topics:
             self.stalls[t] = self.stalls.get(t, 0) + 1
@@ -79,9 +79,3 @@ class KeepUp:
         if seconds > 0:
             self.waits += 1
             self.wait_s += seconds
-
-    def lag_frames_of(self, topic: str, period_ns: int) -> float | None:
-        """How many camera periods the topic's newest answer is behind the newest frame sent."""
-        if not self.sent or topic not in self.last or period_ns <= 0:
-            return None
-        return max(0.0, (self.sent[-1] - self.last[topic]) / period_ns)
