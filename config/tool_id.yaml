@@ -2,7 +2,7 @@
 tool_id:
   ros__parameters:
     use_sim_time: true
-    model_dir: out/tool_id/model      # model.json, mlp.yml, pca.bin (launch_scripts/tool_id_eval trains it)
+    model_dir: out/tool_id/model      # model.json, mlp.json, pca.bin (launch_scripts/setup trains it)
     board_distance: 45.0              # pixels inside the outline this close to the board colour are holes (contour's diff_threshold)
     diagnostics_period_s: 1.0
     max_rate_hz: 0.0              # classify at most this often (frame stamps; 0 = every frame: ~40 ms CPU each); the trial uses 3

@@ -27,7 +27,7 @@ import time
 ROOT = os.environ.get("PINCER_ROOT") or os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/pincer/target"), "release")
 ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "grasp_point", "projection", "approach", "motion", "grasp_exec"]
-# started only when named: tool_id needs a trained model (launch_scripts/tool_id_eval writes out/tool_id/model)
+# started only when named: tool_id needs a trained model (launch_scripts/setup writes out/tool_id/model)
 OPTIONAL_NODES = ["tool_id"]
 
 

@@ -703,7 +703,7 @@ def main(argv=None):
         if any(is_tool(o) for o in objects):
             # (a tool_* name with a '*' size is resolved per trial)
             if not os.path.isfile(os.path.join(TOOL_MODEL, "model.json")):
-                raise SystemExit(f"trial_runner: hand tools need the tool_id model in {TOOL_MODEL}: run launch_scripts/tool_id_eval first")
+                raise SystemExit(f"trial_runner: hand tools need the tool_id model in {TOOL_MODEL}: run launch_scripts/setup (it trains the model)")
             nodes.append("tool_id")
             sets.append(("tool_id", "max_rate_hz:=3.0"))  # grasp_exec needs a few classified frames, not all
         if a.gui:

@@ -1,7 +1,8 @@
 """Hand-tool recognition (issue 6): a seeded slice of the paper's protocol trained and evaluated end to end, the
 CLI's errors, and the tool_id node over DDS on the live camera stream against the simulator's tool.
 
-The full evaluation (504 images, docs/tool_id/report.md) is `launch_scripts/tool_id_eval`; this is its slice."""
+The full evaluation (504 images, docs/tool_id/report.md) is `launch_scripts/tool_id_eval`; this is its slice.
+The node and trial tests use the model launch_scripts/setup trained (out/tool_id/model), as a user's trial does."""
 import json
 import math
 import os
@@ -10,10 +11,11 @@ import sys
 
 import pytest
 
-from conftest import BIN, ROOT, ik_look_down, start_graph
+from conftest import BIN, ROOT, fresh_domain, ik_look_down, start_graph
 from pincer_scene import SCENE
 
 TOOL = os.path.join(BIN, "pincer_tool_id")
+SETUP_MODEL = os.path.join(ROOT, "out", "tool_id", "model")
 
 
 def run(cmd, **kw):
@@ -55,7 +57,7 @@ def test_dataset_follows_the_papers_protocol(trained):
 
 def test_a_slice_trains_and_recognises_unseen_angles(trained):
     r = trained["results"]
-    assert "PCA of 336 images" in trained["train_log"]  # 84 images in 4 flips
+    assert "PCA of 84 images in 4 flips (336 rows)" in trained["train_log"]
     assert rate(r, "train", "recognised") == 1.0
     assert rate(r, "test", "recognised") >= 0.85, r["totals"]
     assert rate(r, "test", "grasp_ok") >= 0.85, r["totals"]
@@ -76,7 +78,20 @@ def test_classify_and_bad_inputs(trained, tmp_path):
     assert p.returncode == 1 and "model.json" in p.stderr and "panicked" not in p.stderr
 
 
-def test_tool_id_node_on_the_live_stream(trained, probe):
+def test_setup_trained_the_model_and_a_hand_tool_trial_runs_on_it(tmp_path):
+    meta = json.load(open(os.path.join(SETUP_MODEL, "model.json")))  # launch_scripts/setup ran before the tests
+    assert meta["converged"] and meta["train_images"] == 336 and meta["components"] == 200, meta
+    env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
+    out = tmp_path / "trial"
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "launch_scripts", "trial_runner.py"), "--graph", "--objects", "tool_open_end_wrench_small",
+                        "--trials", "1", "--seed", "2", "--out", str(out)], env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    (row,) = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+    assert row["success"] and row["verified"], (row["reason"], row["message"])
+    assert row["tool"] == "open_end_wrench", row["tool"]  # recognised on the way down
+
+
+def test_tool_id_node_on_the_live_stream(probe):
     """Over DDS: reset the simulator with a tool, look at it from 0.3048 m, and check the node's class, size
     class and grasp point (on the tool's graspable part: judged in the tool's frame from the simulator's pose)."""
     from geometry_msgs.msg import Pose2D
@@ -87,7 +102,7 @@ def test_tool_id_node_on_the_live_stream(trained, probe):
     from pincer_moves import reached, trajectory
 
     nodes = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "tool_id"]
-    g = start_graph(nodes, overrides=[("tool_id", f"model_dir:={trained['model']}")])
+    g = start_graph(nodes)  # the tool_id node's default model: setup's
     try:
         got, js = [], []
         probe.node.create_subscription(ToolClassification, "/pincer/tool/classification", got.append, 10)

@@ -4,6 +4,7 @@ pub mod action;
 pub mod clock;
 pub mod image;
 pub mod kinematics;
+pub mod linalg;
 pub mod msg;
 pub mod names;
 pub mod pair;

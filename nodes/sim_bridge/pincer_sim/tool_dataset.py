@@ -11,7 +11,7 @@ The camera looks straight down from 0.3048 m (1 ft) above the board, as in the p
 Written per image: `NNNN.png` (BGR), `NNNN_mask.png` (0 elsewhere, 128 tool, 255 its graspable part, from the
 renderer's per-link segmentation) and a line of `manifest.jsonl` (tool, size, split, angle, light, pixel counts).
 
-  python -m pincer_sim.tool_dataset --out DIR [--seed 1] [--repeats 3] [--random 4]
+  python -m pincer_sim.tool_dataset --out DIR [--seed 1] [--repeats 3] [--random 4] [--splits train,test,random]
 """
 from __future__ import annotations
 
@@ -64,6 +64,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3, help="renders per training angle (default 3)")
     ap.add_argument("--random", type=int, default=4, help="random-set images per tool and size (default 4)")
     ap.add_argument("--tools", default="", help="comma-separated tool types (default all)")
+    ap.add_argument("--splits", default="train,test,random",
+                    help="comma-separated splits to render (default all; an image's seed does not depend on the others)")
     ap.add_argument("--renderer", default="egl", choices=["egl", "tiny"])
     ap.add_argument("--ik", default=DEFAULT_IK, help=f"pincer_ik binary (default {DEFAULT_IK})")
     a = ap.parse_args(argv)
@@ -74,6 +76,9 @@ def main(argv=None):
     for k in kinds:
         if k not in g.TOOLS:
             ap.error(f"unknown tool '{k}' (known: {', '.join(g.TOOLS)})")
+    splits = [s for s in a.splits.split(",") if s]
+    if not splits or any(s not in ("train", "test", "random") for s in splits):
+        ap.error(f"--splits takes train, test and random, got '{a.splits}'")
     jobs = [(k, s, "train", ang, r) for k in kinds for s in g.TOOL_SIZES for ang in TRAIN_ANGLES for r in range(a.repeats)]
     jobs += [(k, s, "test", ang, 0) for k in kinds for s in g.TOOL_SIZES for ang in TEST_ANGLES]
     jobs += [(k, s, "random", None, r) for k in kinds for s in g.TOOL_SIZES for r in range(a.random)]
@@ -83,7 +88,9 @@ def main(argv=None):
     gx, gy = scene.cfg.board_center
     t0, n = time.monotonic(), 0
     with open(os.path.join(a.out, "manifest.jsonl"), "w") as man:
-        for i, (kind, size, split, ang, rep) in enumerate(jobs):
+        # an image's index (and so its seed) is its place among every split's jobs
+        todo = [(i, job) for i, job in enumerate(jobs) if job[2] in splits]
+        for done, (i, (kind, size, split, ang, rep)) in enumerate(todo):
             name = f"tool_{kind}_{size}"
             seed = a.seed * 1000003 + i
             rng = np.random.default_rng(seed)
@@ -114,8 +121,8 @@ def main(argv=None):
                                       angle=ang, yaw=yaw, seed=seed, exposure=scene.cfg.exposure, height=CAMERA_HEIGHT,
                                       tool_px=int((mask > 0).sum()), grasp_px=int((mask == 255).sum()))) + "\n")
             n += 1
-            if (i + 1) % 50 == 0 or i + 1 == len(jobs):
-                print(f"  {i + 1}/{len(jobs)} images, {time.monotonic() - t0:.1f} s", file=sys.stderr)
+            if (done + 1) % 50 == 0 or done + 1 == len(todo):
+                print(f"  {done + 1}/{len(todo)} images, {time.monotonic() - t0:.1f} s", file=sys.stderr)
     ik.close()
     scene.close()
     print(f"wrote {n} images to {a.out} in {time.monotonic() - t0:.1f} s", file=sys.stderr)

@@ -5,14 +5,16 @@
 //!   third moment, mirrored likewise: Pincer's addition, so the test angles look like the training ones),
 //!   background zeroed, resized into 500x200 with one scale (centred; Pincer's change: stretching a thin
 //!   tool to the full height amplified rasterisation noise).
-//! * [`Model`]: PCA to 200 components (OpenCV `PCA`), standardised, and a backprop MLP 200-100-7 with
-//!   symmetric sigmoid units (OpenCV `ANN_MLP`, BACKPROP), trained an epoch at a time until converged so the
-//!   iteration count is known. Size class: the nearest (in log area) of the recognised type's three trained
+//! * [`Model`]: PCA to 200 components (exact, of the training images in their four flips: [`pca`]), scaled,
+//!   and a backprop MLP 200-100-7 with symmetric sigmoid units ([`mlp`]: mini-batches with momentum), trained
+//!   an epoch at a time until converged so the iteration count is known. Size class: the nearest (in log area) of the recognised type's three trained
 //!   mean pixel areas at the fixed camera height.
 //! * [`grasp_region`]: the paper's rules: grasp point at the centre for the brush, on the ring for the washer
 //!   (the filled ring, so the grasp lands on metal and not in the hole), at the centroid otherwise; the region
 //!   is a rectangle +-30 px along the tool's long axis around it, across the whole tool.
+pub mod mlp;
 pub mod model;
+pub mod pca;
 
 use grasp_point::features::{frame_of_points, ObjectFrame};
 use opencv::core::{self, Mat, Rect, Scalar, Size};

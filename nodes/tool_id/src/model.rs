@@ -1,13 +1,16 @@
-//! PCA (OpenCV) + backprop MLP 200-100-7 (OpenCV ANN_MLP) + size classes; saved as `<dir>/model.json`,
-//! `<dir>/mlp.yml` and `<dir>/pca.bin` (mean and eigenvectors, little-endian f32).
+//! PCA of the training images in their four flips (exact, [`crate::pca`]) + MLP 200-100-7 with symmetric
+//! sigmoid units trained by backpropagation with momentum ([`crate::mlp`]) + size classes; saved as
+//! `<dir>/model.json` (options, scale, size areas, training record), `<dir>/mlp.json` (weights) and
+//! `<dir>/pca.bin` (mean and components, little-endian f32).
+use crate::mlp::{Mlp, Trainer};
 use crate::{OUT_H, OUT_W};
-use opencv::core::{self, Mat, Ptr, TermCriteria};
-use opencv::ml::{self, TrainData, ANN_MLP};
+use opencv::core::{self, Mat};
 use opencv::prelude::*;
+use pincer_common::linalg::{gemm, View};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-pub const MODEL_VERSION: u32 = 1;
+pub const MODEL_VERSION: u32 = 2;
 /// one-hot targets inside the symmetric sigmoid's (-1, 1) range, so they can be reached
 const TARGET: f32 = 0.8;
 
@@ -19,6 +22,10 @@ pub struct Options {
     pub target_error: f64,
     pub learning_rate: f64,
     pub momentum: f64,
+    /// examples per weight update
+    pub batch: usize,
+    /// weight initialisation and example order
+    pub seed: u64,
     pub min_area_px: i32,
     pub half_band_px: f64,
 }
@@ -31,7 +38,9 @@ impl Default for Options {
             max_iterations: 3000,
             target_error: 1e-3,
             learning_rate: 0.05,
-            momentum: 0.1,
+            momentum: 0.9,
+            batch: 32,
+            seed: 1,
             min_area_px: 40,
             half_band_px: 30.0,
         }
@@ -50,14 +59,20 @@ pub struct Meta {
     pub converged: bool,
     pub train_accuracy: f64,
     pub train_seconds: f64,
+    /// of `train_seconds`: the PCA, and the MLP's epochs with their convergence checks
+    #[serde(default)]
+    pub pca_seconds: f64,
+    #[serde(default)]
+    pub mlp_seconds: f64,
     pub train_images: usize,
 }
 
 pub struct Model {
     pub meta: Meta,
-    mean: Mat,
-    vectors: Mat,
-    mlp: Ptr<ANN_MLP>,
+    mean: Vec<f32>,
+    /// components x pixels, row-major
+    vectors: Vec<f32>,
+    mlp: Mlp,
 }
 
 #[derive(Clone, Debug)]
@@ -67,10 +82,24 @@ pub struct Prediction {
     pub size: usize,
 }
 
-fn flat(img: &Mat) -> opencv::Result<Mat> {
-    let mut f = Mat::default();
-    img.convert_to(&mut f, core::CV_32F, 1.0 / 255.0, 0.0)?;
-    f.reshape(1, 1)?.try_clone()
+fn pixels(img: &Mat) -> anyhow::Result<Vec<f32>> {
+    anyhow::ensure!(
+        img.typ() == core::CV_8UC1 && img.rows() == OUT_H && img.cols() == OUT_W,
+        "expected a {OUT_W}x{OUT_H} grey image, got {}x{} of type {}",
+        img.cols(),
+        img.rows(),
+        img.typ()
+    );
+    let scale = |b: &[u8]| b.iter().map(|v| *v as f32 / 255.0).collect();
+    if img.is_continuous() {
+        Ok(scale(img.data_bytes()?))
+    } else {
+        Ok(scale(img.try_clone()?.data_bytes()?))
+    }
+}
+
+fn argmax(r: &[f32]) -> usize {
+    (0..r.len()).max_by(|&a, &b| r[a].total_cmp(&r[b])).unwrap_or(0)
 }
 
 impl Model {
@@ -80,70 +109,43 @@ impl Model {
             !images.is_empty() && images.len() == tools.len() && tools.len() == sizes.len() && sizes.len() == areas.len(),
             "inconsistent training data"
         );
+        anyhow::ensure!(o.components > 0 && o.hidden > 0 && o.batch > 0, "components, hidden units and batch must be positive");
         let t0 = std::time::Instant::now();
-        // every training image in its four flips
-        let (tools, sizes, areas): (Vec<usize>, Vec<usize>, Vec<f64>) = (
-            tools.iter().flat_map(|&t| [t; 4]).collect(),
-            sizes.iter().flat_map(|&t| [t; 4]).collect(),
-            areas.iter().flat_map(|&t| [t; 4]).collect(),
-        );
-        let (tools, sizes, areas) = (&tools[..], &sizes[..], &areas[..]);
-        let mut data = Mat::new_rows_cols_with_default(images.len() as i32 * 4, OUT_W * OUT_H, core::CV_32F, core::Scalar::all(0.0))?;
-        for (i, im) in images.iter().enumerate() {
-            for (k, v) in flips(im)?.iter().enumerate() {
-                flat(v)?.copy_to(&mut data.row_mut(4 * i as i32 + k as i32)?)?;
-            }
+        let (h, w) = (OUT_H as usize, OUT_W as usize);
+        let mut data = Vec::with_capacity(images.len() * h * w);
+        for im in images {
+            data.extend(pixels(im)?);
         }
+        let n = images.len();
         if progress {
-            eprintln!("  PCA of {} images (4 flips each) of {} pixels ...", data.rows(), data.cols());
+            eprintln!("  PCA of {n} images in 4 flips ({} rows) of {} pixels ...", 4 * n, h * w);
         }
-        let k = o.components.min(data.rows() - 1);
-        let pca = core::PCA::new(&data, &core::no_array(), core::PCA_DATA_AS_ROW, k)?;
-        let mut proj = Mat::default();
-        pca.project_to(&data, &mut proj)?;
-        let comps = proj.cols();
+        let pca = crate::pca::fit(&data, n, h, w, o.components as usize);
+        drop(data);
+        let pca_seconds = t0.elapsed().as_secs_f64();
+        let comps = pca.eigenvalues.len();
+        anyhow::ensure!(comps > 0, "the training images do not vary: no principal component");
         // one scale for every component (the first's deviation): whitening would blow the noise components up
         // to the size of the informative ones
-        let mut s0 = 0f64;
-        for i in 0..proj.rows() {
-            let v = *proj.at_2d::<f32>(i, 0)? as f64;
-            s0 += v * v;
-        }
-        let scale = vec![((s0 / proj.rows() as f64).sqrt().max(1e-6)) as f32; comps as usize];
-        let x = scaled(&proj, &scale)?;
-        let mut y = Mat::new_rows_cols_with_default(data.rows(), 7, core::CV_32F, core::Scalar::all(-TARGET as f64))?;
-        for (i, &t) in tools.iter().enumerate() {
-            *y.at_2d_mut::<f32>(i as i32, t as i32)? = TARGET;
-        }
-        let mut mlp = ANN_MLP::create()?;
-        let layers = Mat::from_slice(&[comps, o.hidden, 7])?.try_clone()?;
-        mlp.set_layer_sizes(&layers)?;
-        mlp.set_activation_function(ml::ANN_MLP_SIGMOID_SYM, 1.0, 1.0)?;
-        mlp.set_train_method(ml::ANN_MLP_BACKPROP, o.learning_rate, o.momentum)?;
-        mlp.set_term_criteria(TermCriteria::new(core::TermCriteria_COUNT, 1, 0.0)?)?;
-        let td = TrainData::create_def(&x, ml::ROW_SAMPLE, &y)?;
-        mlp.train_with_data(&td, 0)?;
-        let (mut it, mut acc, mut converged) = (1usize, 0.0, false);
+        let rows = 4 * n;
+        let s0 = (pca.eigenvalues[0] / rows as f64).sqrt().max(1e-6) as f32;
+        let scale = vec![s0; comps];
+        let x: Vec<f32> = pca.coords.iter().map(|v| v / s0).collect();
+        // row 4 i + a is image i in flip a
+        let row_tool = |r: usize| tools[r / 4];
+        let t: Vec<f32> = (0..rows).flat_map(|r| (0..7).map(move |j| if j == row_tool(r) { TARGET } else { -TARGET })).collect();
+        let mut mlp = Mlp::new(comps, o.hidden as usize, 7, o.seed);
+        let mut trainer = Trainer::new(&mlp, o.learning_rate as f32, o.momentum as f32, o.batch, o.seed);
+        let (mut it, mut acc, mut converged) = (0usize, 0.0, false);
         while it < o.max_iterations {
-            mlp.train_with_data(&td, ml::ANN_MLP_UPDATE_WEIGHTS)?;
+            trainer.epoch(&mut mlp, &x, &t, rows);
             it += 1;
-            if it % 10 == 0 {
-                let mut out = Mat::default();
-                mlp.predict(&x, &mut out, 0)?;
-                let (mut mse, mut ok) = (0.0, 0);
-                for i in 0..out.rows() {
-                    let r = out.at_row::<f32>(i)?;
-                    let best = (0..7).max_by(|&a, &b| r[a].total_cmp(&r[b])).unwrap();
-                    if best == tools[i as usize] {
-                        ok += 1;
-                    }
-                    for j in 0..7 {
-                        let t = if j == tools[i as usize] { TARGET } else { -TARGET };
-                        mse += ((r[j] - t) as f64).powi(2);
-                    }
-                }
-                mse /= (out.rows() * 7) as f64;
-                acc = ok as f64 / out.rows() as f64;
+            if it % 10 == 0 || it == o.max_iterations {
+                let out = mlp.predict(&x, rows);
+                let mse = out.iter().zip(&t).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>() / out.len() as f64;
+                let ok = (0..rows).filter(|&r| argmax(&out[r * 7..(r + 1) * 7]) == row_tool(r)).count();
+                acc = ok as f64 / rows as f64;
+                anyhow::ensure!(mse.is_finite(), "training diverged at iteration {it}: lower the learning rate");
                 if progress && it % 100 == 0 {
                     eprintln!("  mlp iteration {it}: training error {mse:.5}, training accuracy {:.1} %", 100.0 * acc);
                 }
@@ -157,36 +159,59 @@ impl Model {
         // size classes: mean area of each (tool, size)
         let mut sum = [[0f64; 3]; 7];
         let mut cnt = [[0usize; 3]; 7];
-        for i in 0..tools.len() {
+        for i in 0..n {
             sum[tools[i]][sizes[i]] += areas[i].ln();
             cnt[tools[i]][sizes[i]] += 1;
         }
         let size_areas = (0..7).map(|t| [0, 1, 2].map(|s| if cnt[t][s] > 0 { (sum[t][s] / cnt[t][s] as f64).exp() } else { f64::NAN })).collect();
+        let train_seconds = t0.elapsed().as_secs_f64();
         let meta = Meta {
             version: MODEL_VERSION,
             options: o.clone(),
-            components: comps,
+            components: comps as i32,
             scale,
             size_areas,
             iterations: it,
             converged,
             train_accuracy: acc,
-            train_seconds: t0.elapsed().as_secs_f64(),
-            train_images: images.len(),
+            train_seconds,
+            pca_seconds,
+            mlp_seconds: train_seconds - pca_seconds,
+            train_images: n,
         };
-        Ok(Model { meta, mean: pca.mean().try_clone()?, vectors: pca.eigenvectors().try_clone()?, mlp })
+        Ok(Model { meta, mean: pca.mean, vectors: pca.vectors, mlp })
     }
 
     /// Scores averaged over the image and its three flips (the classifier was trained on all four).
     pub fn predict(&self, img: &Mat, area: f64) -> anyhow::Result<Prediction> {
-        let mut scores = [0f32; 7];
-        for v in flips(img)? {
-            let s = self.scores_of(&v)?;
-            for j in 0..7 {
-                scores[j] += s[j] / 4.0;
+        let (h, w) = (OUT_H as usize, OUT_W as usize);
+        let d = h * w;
+        let px = pixels(img)?;
+        let k = self.meta.components as usize;
+        let mut rows = vec![0f32; 4 * d];
+        for f in 0..4 {
+            crate::pca::flip_into(&px, h, w, f, &mut rows[f * d..(f + 1) * d]);
+        }
+        for r in rows.chunks_exact_mut(d) {
+            for (v, m) in r.iter_mut().zip(&self.mean) {
+                *v -= m;
             }
         }
-        let tool = (0..7).max_by(|&a, &b| scores[a].total_cmp(&scores[b])).unwrap();
+        let mut x = vec![0f32; 4 * k];
+        gemm(1.0, View::new(&rows, 4, d), View::transposed(&self.vectors, k, d), 0.0, &mut x);
+        for r in x.chunks_exact_mut(k) {
+            for (v, s) in r.iter_mut().zip(&self.meta.scale) {
+                *v /= s;
+            }
+        }
+        let out = self.mlp.predict(&x, 4);
+        let mut scores = [0f32; 7];
+        for r in out.chunks_exact(7) {
+            for j in 0..7 {
+                scores[j] += r[j] / 4.0;
+            }
+        }
+        let tool = argmax(&scores);
         let la = area.max(1.0).ln();
         let size = (0..3)
             .filter(|&s| self.meta.size_areas[tool][s].is_finite())
@@ -195,36 +220,13 @@ impl Model {
         Ok(Prediction { tool, scores, size })
     }
 
-    fn scores_of(&self, img: &Mat) -> anyhow::Result<[f32; 7]> {
-        let f = flat(img)?;
-        anyhow::ensure!(f.cols() == self.mean.cols(), "image of {} pixels, model expects {}", f.cols(), self.mean.cols());
-        let mut centred = Mat::default();
-        core::subtract(&f, &self.mean, &mut centred, &core::no_array(), -1)?;
-        // one dot product per component (gemm with a transposed 200x100000 operand copies it on every call)
-        let mut proj = Mat::new_rows_cols_with_default(1, self.vectors.rows(), core::CV_32F, core::Scalar::all(0.0))?;
-        for j in 0..self.vectors.rows() {
-            *proj.at_2d_mut::<f32>(0, j)? = centred.dot(&self.vectors.row(j)?)? as f32;
-        }
-        let x = scaled(&proj, &self.meta.scale)?;
-        let mut out = Mat::default();
-        self.mlp.predict(&x, &mut out, 0)?;
-        let r = out.at_row::<f32>(0)?;
-        let mut scores = [0f32; 7];
-        scores.copy_from_slice(&r[..7]);
-        Ok(scores)
-    }
-
     pub fn save(&self, dir: &Path) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir)?;
         std::fs::write(dir.join("model.json"), serde_json::to_string_pretty(&self.meta)? + "\n")?;
-        self.mlp.save(dir.join("mlp.yml").to_string_lossy().as_ref())?;
-        let mut bytes = Vec::with_capacity(((self.vectors.rows() + 1) * self.vectors.cols() * 4) as usize);
-        for m in [&self.mean, &self.vectors] {
-            for i in 0..m.rows() {
-                for v in m.at_row::<f32>(i)? {
-                    bytes.extend_from_slice(&v.to_le_bytes());
-                }
-            }
+        std::fs::write(dir.join("mlp.json"), serde_json::to_string(&self.mlp)? + "\n")?;
+        let mut bytes = Vec::with_capacity((self.mean.len() + self.vectors.len()) * 4);
+        for v in self.mean.iter().chain(&self.vectors) {
+            bytes.extend_from_slice(&v.to_le_bytes());
         }
         std::fs::write(dir.join("pca.bin"), bytes)?;
         Ok(())
@@ -232,44 +234,32 @@ impl Model {
 
     pub fn load(dir: &Path) -> anyhow::Result<Model> {
         let jp = dir.join("model.json");
-        let meta: Meta =
-            serde_json::from_str(&std::fs::read_to_string(&jp).map_err(|e| {
-                anyhow::anyhow!("cannot read {}: {e} (train with `pincer_tool_id train` or launch_scripts/tool_id_eval)", jp.display())
-            })?)?;
+        let meta: Meta = serde_json::from_str(
+            &std::fs::read_to_string(&jp)
+                .map_err(|e| anyhow::anyhow!("cannot read {}: {e} (launch_scripts/setup trains it; or `pincer_tool_id train`)", jp.display()))?,
+        )
+        .map_err(|e| anyhow::anyhow!("{}: {e}: retrain", jp.display()))?;
         anyhow::ensure!(meta.version == MODEL_VERSION, "{}: model version {}, this build reads {MODEL_VERSION}: retrain", jp.display(), meta.version);
         let n = (OUT_W * OUT_H) as usize;
-        let raw = std::fs::read(dir.join("pca.bin"))?;
+        let pp = dir.join("pca.bin");
+        let raw = std::fs::read(&pp).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", pp.display()))?;
         let k = meta.components as usize;
-        anyhow::ensure!(raw.len() == (k + 1) * n * 4, "{}: {} bytes, expected {}", dir.join("pca.bin").display(), raw.len(), (k + 1) * n * 4);
-        let vals: Vec<f32> = raw.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
-        let mean = Mat::from_slice(&vals[..n])?.try_clone()?;
-        let vectors = Mat::from_slice(&vals[n..])?.reshape(1, k as i32)?.try_clone()?;
-        let mp = dir.join("mlp.yml");
-        anyhow::ensure!(mp.is_file(), "missing {}", mp.display());
-        let mlp = ANN_MLP::load(mp.to_string_lossy().as_ref())?;
-        Ok(Model { meta, mean, vectors, mlp })
+        anyhow::ensure!(raw.len() == (k + 1) * n * 4, "{}: {} bytes, expected {}", pp.display(), raw.len(), (k + 1) * n * 4);
+        anyhow::ensure!(meta.scale.len() == k && meta.size_areas.len() == 7, "{}: scale or size areas do not fit {k} components", jp.display());
+        let mut vals: Vec<f32> = raw.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let vectors = vals.split_off(n);
+        let mp = dir.join("mlp.json");
+        let mlp: Mlp = serde_json::from_str(&std::fs::read_to_string(&mp).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", mp.display()))?)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", mp.display()))?;
+        mlp.check().map_err(|e| anyhow::anyhow!("{}: {e}", mp.display()))?;
+        anyhow::ensure!(
+            mlp.inputs == k && mlp.outputs == 7,
+            "{}: a {}-{}-{} network for {k} components",
+            mp.display(),
+            mlp.inputs,
+            mlp.hidden,
+            mlp.outputs
+        );
+        Ok(Model { meta, mean: vals, vectors, mlp })
     }
-}
-
-/// The image and its flips about the long axis, the short axis and both: a tool's canonical direction from its
-/// third moments is a coin toss when the tool is nearly symmetric, so the classifier learns all four.
-pub fn flips(img: &Mat) -> opencv::Result<Vec<Mat>> {
-    let mut out = vec![img.try_clone()?];
-    for code in [0, 1, -1] {
-        let mut f = Mat::default();
-        core::flip(img, &mut f, code)?;
-        out.push(f);
-    }
-    Ok(out)
-}
-
-fn scaled(proj: &Mat, scale: &[f32]) -> opencv::Result<Mat> {
-    let mut x = proj.try_clone()?;
-    for i in 0..x.rows() {
-        let r = x.at_row_mut::<f32>(i)?;
-        for (v, s) in r.iter_mut().zip(scale) {
-            *v /= s;
-        }
-    }
-    Ok(x)
 }

@@ -29,8 +29,18 @@ enum Cmd {
         #[arg(long, default_value = "out/tool_id/model")]
         out: PathBuf,
         /// stop here if the MLP has not converged (every training image right, mean squared error < 0.001)
-        #[arg(long, default_value_t = 3000)]
+        #[arg(long, default_value_t = Options::default().max_iterations)]
         max_iterations: usize,
+        /// examples per weight update
+        #[arg(long, default_value_t = Options::default().batch)]
+        batch: usize,
+        #[arg(long, default_value_t = Options::default().learning_rate)]
+        learning_rate: f64,
+        #[arg(long, default_value_t = Options::default().momentum)]
+        momentum: f64,
+        /// weight initialisation and example order
+        #[arg(long, default_value_t = Options::default().seed)]
+        seed: u64,
     },
     /// Recognition, grasp detection and size class per tool on every split; report.md, results.json, confusion.png, examples.png
     Evaluate {
@@ -137,8 +147,12 @@ fn run(cli: Cli) -> Result<()> {
     core::set_num_threads(1).ok();
     let o = Options::default();
     match cli.cmd {
-        Cmd::Train { data, out, max_iterations } => {
-            let o = Options { max_iterations, ..o };
+        Cmd::Train { data, out, max_iterations, batch, learning_rate, momentum, seed } => {
+            let o = Options { max_iterations, batch, learning_rate, momentum, seed, ..o };
+            anyhow::ensure!(
+                batch > 0 && learning_rate > 0.0 && (0.0..1.0).contains(&momentum),
+                "need --batch > 0, --learning-rate > 0, 0 <= --momentum < 1"
+            );
             let (s, skipped) = load(&data, &["train"], o.min_area_px)?;
             if s.is_empty() {
                 bail!("no training images in {}", data.display());
@@ -150,8 +164,10 @@ fn run(cli: Cli) -> Result<()> {
             let m = Model::train(&imgs, &tools, &sizes, &s.iter().map(|x| x.area).collect::<Vec<_>>(), &o, true)?;
             m.save(&out)?;
             eprintln!(
-                "  trained in {:.1} s: {} PCA components, {} after {} iterations, training accuracy {:.1} % -> {}",
+                "  trained in {:.1} s (PCA {:.1} s, MLP {:.1} s): {} PCA components, {} after {} iterations, training accuracy {:.1} % -> {}",
                 m.meta.train_seconds,
+                m.meta.pca_seconds,
+                m.meta.mlp_seconds,
                 m.meta.components,
                 if m.meta.converged { "converged" } else { "stopped (iteration limit)" },
                 m.meta.iterations,
