@@ -104,7 +104,7 @@ def main(argv=None):
            "sklearn_svm_params": params.get("elongated"), "sklearn_svm_params_by_footprint": params, "rows": []}
     print(f"\n| split | object | Pincer LR | sklearn LR | Pincer SVM | sklearn SVM (own grid search) | sklearn SVM (Pincer's C, gamma) | Pincer SVM grasp-point | sklearn SVM top patch is a grasp patch |")
     print("|---|---|---|---|---|---|---|---|---|")
-    worst = 0.0
+    worst, worst_lr = 0.0, 0.0
     for (sp, ob) in sorted({(s, b) for s, b in zip(split, shown) if s != "balanced_train"}):
         m = (split == sp) & (shown == ob)
         mine = {k: next(r for r in ours[k] if r["split"] == sp and r["object"] == ob) for k in ("lr", "svm")}
@@ -117,13 +117,17 @@ def main(argv=None):
             hits += int(y[mi][np.argmax(scores["svm"][mi])] == 1)
             n += 1
         worst = max(worst, abs(theirs["same"] - mine["svm"]["balanced_accuracy"]))
+        worst_lr = max(worst_lr, abs(theirs["lr"] - mine["lr"]["balanced_accuracy"]))
         out["rows"].append(dict(split=sp, object=ob, pincer=dict((k, mine[k]["balanced_accuracy"]) for k in mine), sklearn=theirs,
                                 pincer_svm_grasp=mine["svm"]["grasp_success"], sklearn_svm_top_patch_label=hits / max(1, n)))
         print(f"| {sp} | {ob} | {100 * mine['lr']['balanced_accuracy']:.2f} % | {100 * theirs['lr']:.2f} % | "
               f"{100 * mine['svm']['balanced_accuracy']:.2f} % | {100 * theirs['svm']:.2f} % | {100 * theirs['same']:.2f} % | {100 * mine['svm']['grasp_success']:.1f} % | {100 * hits / max(1, n):.1f} % |")
     out["max_svm_accuracy_gap_points"] = 100 * worst
+    out["max_lr_accuracy_gap_points"] = 100 * worst_lr
+    out["lr_ratio"], out["svm_ratio"] = t_ours["lr"] / t_lr, t_ours["svm"] / t_svm
     chosen = "; ".join(f"{fp} C {p['C']}, gamma {p['gamma']} (Pincer's C {metas[fp]['svm']['c']}, gamma {metas[fp]['svm']['gamma']})" for fp, p in params.items())
-    print(f"\nlargest SVM accuracy gap at the same C and gamma: {100 * worst:.2f} points (sklearn's own search chose {chosen})")
+    print(f"\nlargest SVM accuracy gap at the same C and gamma: {100 * worst:.2f} points (sklearn's own search chose {chosen}); "
+          f"largest LR gap (the same objective, C = 1): {100 * worst_lr:.2f} points")
     print(f"training time ({out['pincer_times']}, both footprints), Pincer / scikit-learn: LR {t_ours['lr']:.2f} s / {t_lr:.2f} s = {t_ours['lr'] / t_lr:.2f}x; "
           f"SVM grid search {t_ours['svm']:.2f} s / {t_svm:.2f} s = {t_ours['svm'] / t_svm:.2f}x")
     if a.out:

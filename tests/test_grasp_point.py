@@ -191,6 +191,7 @@ def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path
          "--results", str(report / "results.json"), "--out", str(sk)])
     sk = json.load(open(sk))
     assert sk["max_svm_accuracy_gap_points"] <= 1.0 and len(sk["rows"]) == 8, sk
+    assert sk["max_lr_accuracy_gap_points"] <= 0.5, sk  # Pincer's Newton LR and scikit-learn's lbfgs: one optimum
     assert set(sk["sklearn_svm_params_by_footprint"]) == {"elongated", "compact"}, sk
     assert sk["pincer_times"] == "this run" and sk["pincer_svm_seconds"] > 0 and sk["sklearn_svm_seconds"] > 0
     # the analysis benches on the same models: at margin 0 / the model's own setting they reproduce its accuracies

@@ -4,6 +4,7 @@
 pub mod dataset;
 pub mod eval;
 pub mod features;
+pub mod logistic;
 pub mod model;
 
 use features::{describe, Patch};

@@ -1,4 +1,5 @@
-//! The two classifiers (OpenCV ml): logistic regression and an RBF-kernel SVM whose C and gamma come from a
+//! The two classifiers: L2-regularised logistic regression fitted by Newton's method ([`crate::logistic`]: the
+//! objective of scikit-learn's LogisticRegression with C = 1/`lr_alpha`) and an RBF-kernel SVM (OpenCV ml) whose C and gamma come from a
 //! 5x5 grid search with cross-validation: leave-one-object-out when the samples carry their object (each setting
 //! is judged on an object it never saw, which is what the never-trained objects ask of it), else OpenCV's
 //! stratified k-fold `SVM::train_auto`. Features are
@@ -14,7 +15,7 @@
 use crate::dataset::Balance;
 use crate::features::{Feature, FeatureParams, FEATURE_LEN, FEATURE_VERSION};
 use opencv::core::{self, Mat, Ptr, TermCriteria};
-use opencv::ml::{self, LogisticRegression, ParamGrid, TrainData, SVM};
+use opencv::ml::{self, ParamGrid, TrainData, SVM};
 use opencv::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -51,8 +52,15 @@ pub struct TrainOptions {
     pub gamma_step: f64,
     pub grid_points: u32,
     pub folds: i32,
-    pub lr_learning_rate: f64,
-    pub lr_iterations: i32,
+    /// logistic regression: weight of the L2 penalty (alpha/2 |w|^2 plus the summed log-loss; scikit-learn's C = 1/alpha)
+    #[serde(default = "one")]
+    pub lr_alpha: f64,
+    /// logistic regression: Newton's method stops at this many steps or when the gradient's norm per training row
+    /// is below the tolerance
+    #[serde(default = "lr_iterations")]
+    pub lr_max_iterations: u64,
+    #[serde(default = "lr_tolerance")]
+    pub lr_gradient_tolerance: f64,
     /// how the training rows were drawn (dataset::balanced); recorded so benches can export the same rows
     #[serde(default = "global")]
     pub balance: Balance,
@@ -67,6 +75,15 @@ fn global() -> Balance {
 fn cap_3000() -> usize {
     3000
 }
+fn one() -> f64 {
+    1.0
+}
+fn lr_iterations() -> u64 {
+    100
+}
+fn lr_tolerance() -> f64 {
+    1e-4
+}
 
 impl Default for TrainOptions {
     fn default() -> Self {
@@ -77,8 +94,9 @@ impl Default for TrainOptions {
             gamma_step: 5.0,
             grid_points: 5,
             folds: 5,
-            lr_learning_rate: 1.0,
-            lr_iterations: 3000,
+            lr_alpha: one(),
+            lr_max_iterations: lr_iterations(),
+            lr_gradient_tolerance: lr_tolerance(),
             balance: Balance::Global,
             max_per_class: 3000,
         }
@@ -328,24 +346,13 @@ impl Model {
                 Model { meta, svm: Some(svm), lr_theta: vec![] }
             }
             Kind::Lr => {
-                let yf: Vec<f32> = y.iter().map(|&l| l as f32).collect();
-                let responses = Mat::from_slice(&yf)?.t()?.to_mat()?;
-                let mut lr = LogisticRegression::create()?;
-                lr.set_learning_rate(o.lr_learning_rate)?;
-                lr.set_iterations(o.lr_iterations)?;
-                lr.set_regularization(ml::LogisticRegression_REG_L2)?;
-                lr.set_train_method(ml::LogisticRegression_BATCH)?;
-                lr.set_term_criteria(TermCriteria::new(core::TermCriteria_MAX_ITER + core::TermCriteria_EPS, o.lr_iterations, 1e-6)?)?;
-                lr.train(&samples, ml::ROW_SAMPLE, &responses)?;
-                let th = lr.get_learnt_thetas()?;
-                let mut theta = Vec::with_capacity(FEATURE_LEN + 1);
-                let mut thf = Mat::default();
-                th.convert_to(&mut thf, core::CV_64F, 1.0, 0.0)?;
-                for j in 0..thf.cols() {
-                    theta.push(*thf.at_2d::<f64>(0, j)?);
-                }
-                if theta.len() != FEATURE_LEN + 1 {
-                    return Err(ModelError::Bad(format!("logistic regression gave {} weights", theta.len())));
+                let xs: Vec<f64> = x.iter().flat_map(|r| (0..FEATURE_LEN).map(|j| ((r[j] - meta.mean[j]) / meta.scale[j]) as f64)).collect();
+                let ys: Vec<bool> = y.iter().map(|&l| l == 1).collect();
+                let fit = crate::logistic::fit(&xs, x.len(), FEATURE_LEN, &ys, o.lr_alpha, o.lr_max_iterations as usize, o.lr_gradient_tolerance)
+                    .map_err(|e| ModelError::Bad(format!("logistic regression: {e}")))?;
+                let theta: Vec<f64> = std::iter::once(fit.intercept).chain(fit.weights).collect();
+                if theta.len() != FEATURE_LEN + 1 || theta.iter().any(|v| !v.is_finite()) {
+                    return Err(ModelError::Bad(format!("logistic regression gave {} weights, or one not finite", theta.len())));
                 }
                 Model { meta, svm: None, lr_theta: theta }
             }
@@ -520,12 +527,48 @@ mod tests {
         (x, (0..n).map(|i| (i % 2) as i32).collect())
     }
 
+    /// The fitted weights minimise scikit-learn's objective (C = 1): |w|^2 / 2 plus the summed log-loss, the
+    /// intercept unpenalised. At the optimum its gradient vanishes.
+    #[test]
+    fn logistic_regression_reaches_the_penalised_log_loss_optimum() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let n = 400;
+        let x: Vec<Feature> = (0..n)
+            .map(|_| {
+                let mut f = [0f32; FEATURE_LEN];
+                f.iter_mut().for_each(|v| *v = rng.gen_range(-1.0..1.0));
+                f
+            })
+            .collect();
+        // noisy labels from a linear rule: not separable, so the optimum is finite even without the penalty
+        let y: Vec<i32> = x.iter().map(|f| (f[0] + 0.5 * f[1] - 0.2 + rng.gen_range(-0.5f32..0.5) > 0.0) as i32).collect();
+        let m = Model::train(Kind::Lr, &x, &y, &vec![0; n], &FeatureParams::default(), &TrainOptions::default(), false).unwrap();
+        let z: Vec<Vec<f64>> = x.iter().map(|f| (0..FEATURE_LEN).map(|j| ((f[j] - m.meta.mean[j]) / m.meta.scale[j]) as f64).collect()).collect();
+        // the score's sign makes "grasping point" positive: the weights of that class's logit
+        let s = m.meta.sign as f64;
+        let (b, w): (f64, Vec<f64>) = (s * m.lr_theta[0], m.lr_theta[1..].iter().map(|v| s * v).collect());
+        let mut grad = w.clone();
+        let mut gb = 0.0;
+        for (zi, &yi) in z.iter().zip(&y) {
+            let p = 1.0 / (1.0 + (-(b + zi.iter().zip(&w).map(|(a, c)| a * c).sum::<f64>())).exp());
+            let r = p - yi as f64;
+            gb += r;
+            grad.iter_mut().zip(zi).for_each(|(g, a)| *g += r * a);
+        }
+        // the stopping rule: under the tolerance per row, far below the gradient at zero weights
+        let norm = (grad.iter().map(|g| g * g).sum::<f64>() + gb * gb).sqrt() / n as f64;
+        assert!(norm < 2e-4, "gradient norm per row {norm} at the fitted weights");
+        let acc = balanced_accuracy(&y, &m.scores(&x).unwrap().iter().map(|&v| (v > m.meta.threshold) as i32).collect::<Vec<_>>());
+        assert!(acc > 0.75, "training accuracy {acc}");
+    }
+
     #[test]
     fn a_classifier_routes_compact_footprints_to_its_compact_model() {
         let dir = std::env::temp_dir().join(format!("pincer_clf_{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let fp = FeatureParams::default();
-        let o = TrainOptions { lr_iterations: 200, ..TrainOptions::default() };
+        let o = TrainOptions { lr_max_iterations: 200, ..TrainOptions::default() };
         let (x, y) = rows(40, 0.0);
         Model::train(Kind::Lr, &x, &y, &vec![0; 40], &fp, &o, false).unwrap().save(&dir).unwrap();
         let only = Classifier::load(&dir, Kind::Lr).unwrap();

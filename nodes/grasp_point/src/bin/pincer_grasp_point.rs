@@ -218,7 +218,7 @@ fn run(cli: Cli) -> Result<()> {
                     if k == Kind::Svm {
                         format!("C in {:?}, gamma in {:?}, leave-one-object-out", opts.c_values(), opts.gamma_values())
                     } else {
-                        "batch gradient descent, L2".into()
+                        format!("Newton's method, L2 weight {} (scikit-learn's C = {})", opts.lr_alpha, 1.0 / opts.lr_alpha)
                     }
                 );
                 let m = Model::train(k, x, y, groups, &fp, &opts, true)?;
