@@ -1,6 +1,5 @@
 """Pincer's grasp-point features as arrays, for the scikit-learn benches: `pincer_grasp_point export` into a
 CSV (kept at `keep` when given, else in a temporary directory) and read back by column name."""
-import argparse
 import csv
 import json
 import os
@@ -73,14 +72,11 @@ def standardiser(x):
 
 
 def export_options(meta):
-    """The export options that reproduce a saved model's training rows (its svm.json / lr.json): its descriptor
-    options, how its rows were balanced, its cap per class (models saved before those were recorded: over all
-    patches, the cap being its positives) and its folds (the compact-footprint rows' groups)."""
-    f, o = meta["features"], meta.get("options", {})
-    return ((["--compact-ratio", str(f["compact_ratio"])] if f.get("compact_ratio") else [])
-            + (["--centred-bins"] if f.get("centred_bins") else [])
-            + ["--balance", o.get("balance", "global"), "--max-per-class", str(o.get("max_per_class", meta["train_positives"])),
-               "--folds", str(o.get("folds", 5))])
+    """The export options that reproduce a saved model's training rows (its svm.json / lr.json): its
+    cap per class (models saved before it was recorded: its positives) and its folds (the compact-footprint rows'
+    groups)."""
+    o = meta.get("options", {})
+    return ["--max-per-class", str(o.get("max_per_class", meta["train_positives"])), "--folds", str(o.get("folds", 5))]
 
 
 def load_models(models):
@@ -95,60 +91,7 @@ def load_models(models):
     return out
 
 
-def fit_footprints(rows, metas, SVC, c=None, gamma=None):
-    """Pincer's SVM of each footprint (`load_models`) fitted again with scikit-learn on its own training rows, at
-    its C and gamma (or `c`, `gamma` for every footprint): the predictions for every row, each by the model its
-    footprint selects, as Pincer scores it."""
-    pred = np.zeros(len(rows.lab), dtype=int)
-    route = rows.route()
-    for fp in rows.footprints():
-        meta = metas[fp]["svm"]
-        t, at = rows.train & (rows.footprint == fp), route == fp
-        z = standardiser(rows.fx[t])
-        m = SVC(C=meta["c"] if c is None else c, gamma=meta["gamma"] if gamma is None else gamma).fit(z(rows.fx[t]), rows.lab[t])
-        pred[at] = m.predict(z(rows.fx[at]))
-    return pred
-
-
 def svm_grid(options):
     """The C and gamma values of a saved model's grid search (its `options`: c_min * c_step^k, k < grid_points)."""
     return ([options["c_min"] * options["c_step"] ** k for k in range(options["grid_points"])],
             [options["gamma_min"] * options["gamma_step"] ** k for k in range(options["grid_points"])])
-
-
-def manifest(data):
-    """The dataset's manifest.jsonl as {image index: record}."""
-    with open(os.path.join(data, "manifest.jsonl")) as f:
-        return {r["index"]: r for r in (json.loads(line) for line in f if line.strip())}
-
-
-def read_png_grey(path):
-    """A grey PNG (a truth mask) as integers 0..255."""
-    import matplotlib.image as mpimg
-    m = mpimg.imread(path)
-    if m.ndim == 3:
-        m = m[..., 0]
-    return (m * 255).round().astype(int) if m.dtype != np.uint8 else m.astype(int)
-
-
-def bench_parser(doc, models_help):
-    """The options every scikit-learn bench on a saved model takes (--data, --models, --out, --bin), the usage from
-    the script's docstring."""
-    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
-                                 epilog=doc.split("\n\n", 1)[1])
-    ap.add_argument("--data", required=True, help="a dataset of python -m pincer_sim.grasp_dataset")
-    ap.add_argument("--models", default="config/grasp_point", help=models_help)
-    ap.add_argument("--out", help="write the table as JSON here too")
-    ap.add_argument("--bin", default=os.environ.get("PINCER_BIN", os.path.expanduser("~/.cache/pincer/target/release")))
-    return ap
-
-
-def sklearn_svc(data):
-    """scikit-learn's SVC, after checking it is installed and `data` holds a dataset (else a clear exit)."""
-    try:
-        from sklearn.svm import SVC
-    except ImportError:
-        sys.exit("scikit-learn is not installed: run launch_scripts/setup")
-    if not os.path.exists(os.path.join(data, "manifest.jsonl")):
-        sys.exit(f"no dataset at {data} (write one with python -m pincer_sim.grasp_dataset --out {data})")
-    return SVC

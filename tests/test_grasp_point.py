@@ -87,24 +87,24 @@ def test_a_render_that_is_not_the_labelled_object_is_refused(tmp_path):
         scene.close()
 
 
-def test_the_band_compact_rule_and_the_export_options(tmp_path):
-    """`--compact-rule band` (bench/grasp_point_variants.py): a compact footprint's region is the band's own
-    half-width in every direction; `export` writes each patch's pixel and takes the descriptor options."""
+def test_the_compact_rule_and_the_export(tmp_path):
+    """A compact footprint's region is the inner 60 % of its radius, an elongated one's a band; `export` writes
+    each patch's pixel, label and footprint."""
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "nodes", "sim_bridge"))
     d = tmp_path / "data"
     run([sys.executable, "-m", "pincer_sim.grasp_dataset", "--out", str(d), "--seed", "3", "--train", "0", "--test", "0", "--novel", "2",
-         "--novel-objects", "cylinder,stapler", "--compact-rule", "band", "--standing-train", "0", "--standing-test", "0",
+         "--novel-objects", "cylinder,stapler", "--standing-train", "0", "--standing-test", "0",
          "--ik", os.path.join(BIN, "pincer_ik")], env=env)
     recs = [json.loads(l) for l in open(d / "manifest.jsonl")]
     for r in recs:
         share = r["grasp_px"] / r["object_px"]
         if r["object"] == "cylinder":
-            # 7 mm (20 % of the 35 mm diameter) of the top face's 17.5 mm radius: (0.4)^2 of the top disc at most
-            assert r["region"][0] == "disc" and abs(r["region"][3] - 0.007) < 1e-9 and 0.08 < share < 0.16, r
+            # 30 % of the 35 mm diameter: 10.5 mm of the top face's 17.5 mm radius, (0.6)^2 of the top disc at most
+            assert r["region"][0] == "disc" and abs(r["region"][3] - 0.0105) < 1e-9 and 0.15 < share < 0.4, r
         else:
-            assert r["region"][0] == "band" and 0.15 < share < 0.45, r  # the same band as with the default rule
-    for opts in ([], ["--compact-ratio", "1.4", "--centred-bins"]):
-        out = tmp_path / f"f{len(opts)}.csv"
+            assert r["region"][0] == "band" and 0.15 < share < 0.45, r
+    for opts in ([],):
+        out = tmp_path / "f.csv"
         run([TOOL, "export", "--data", str(d), "--out", str(out)] + opts)
         rows = [l.split(",") for l in open(out).read().splitlines()]
         assert rows[0][:4] == ["split", "object", "image", "label"]
@@ -120,9 +120,9 @@ def test_the_band_compact_rule_and_the_export_options(tmp_path):
         frac = [float(r[68]) for r in test]
         assert all(0 <= f <= 1 and int(r[3]) == (f >= 0.5) for r, f in zip(test, frac)), "label is not grasp_fraction >= 0.5"
         assert any(f == 0 for f in frac) and any(f >= 0.5 for f in frac) and any(0 < f < 1 for f in frac)
-    p = subprocess.run([TOOL, "export", "--data", str(d), "--out", str(tmp_path / "x.csv"), "--compact-ratio=-1"],
+    p = subprocess.run([TOOL, "export", "--data", str(d), "--out", str(tmp_path / "x.csv"), "--folds", "1"],
                        capture_output=True, text=True, timeout=60)
-    assert p.returncode == 1 and "compact_ratio must be >= 0" in p.stderr and "panicked" not in p.stderr
+    assert p.returncode == 1 and "--folds must be >= 2" in p.stderr and "panicked" not in p.stderr
 
 
 def test_a_standing_martini_glass_is_a_compact_training_pose(tmp_path):
@@ -194,21 +194,6 @@ def test_a_slice_trains_both_classifiers_and_they_generalise(slice_dir, tmp_path
     assert sk["max_lr_accuracy_gap_points"] <= 0.5, sk  # Pincer's Newton LR and scikit-learn's lbfgs: one optimum
     assert set(sk["sklearn_svm_params_by_footprint"]) == {"elongated", "compact"}, sk
     assert sk["pincer_times"] == "this run" and sk["pincer_svm_seconds"] > 0 and sk["sklearn_svm_seconds"] > 0
-    # the analysis benches on the same models: at margin 0 / the model's own setting they reproduce its accuracies
-    pincer = {(x["split"], x["object"]): x["balanced_accuracy"] for x in json.load(open(report / "results.json"))["svm"]}
-    ig = tmp_path / "ignore.json"
-    run([sys.executable, os.path.join(ROOT, "bench", "grasp_point_ignore.py"), "--data", str(slice_dir), "--models", str(models),
-         "--margins", "0,0.5", "--out", str(ig)])
-    ig = json.load(open(ig))
-    m0, m5 = ig["rows"]
-    assert (m0["c"], m0["gamma"]) == (svm["c"], svm["gamma"]) and m5["fit_rows"] < m0["fit_rows"], ig
-    # it studies the elongated model alone: the objects that model scores entirely
-    alone = {(sp, o) for sp, o in pincer if r[("svm", sp, o)]["compact_images"] == 0}
-    assert len(alone) >= 5 and all(abs(m0["objects"][o] - pincer[(sp, o)]) <= 0.01 for sp, o in alone), (m0["objects"], pincer)
-    bd = tmp_path / "boundary.json"
-    run([sys.executable, os.path.join(ROOT, "bench", "grasp_point_boundary.py"), "--data", str(slice_dir), "--models", str(models), "--out", str(bd)])
-    bd = json.load(open(bd))["rows"]
-    assert len(bd) == 8 and all(abs(r["all"] - pincer[(r["split"], r["object"])]) <= 0.01 and 0 < r["edge_share"] < 1 for r in bd), bd
 
 
 def test_committed_models_on_images_they_never_saw(slice_dir, tmp_path):

@@ -203,29 +203,20 @@ def footprint_box(parts):
     return min(xs), max(xs), min(ys), max(ys)
 
 
-COMPACT_RULES = ("inner60", "band")
-
-
-def grasp_region(parts, compact="inner60"):
+def grasp_region(parts):
     """Where an object may be grasped (issue 5's ground truth), from its geometry, in its link frame seen from
     above. An elongated footprint (long side >= 1.4 x short side): a band across the long axis, centred on the
     middle of its length, half-width b = min(20 mm, 20 % of the length), over the parts narrower than the open
-    gripper: ("band", x_min, x_max, max_width). A compact footprint, by `compact`:
-      "inner60" (the committed dataset's): the inner 60 % of it about its centre, ("disc", cx, cy, radius);
-      "band": the band's own b measured in every direction (a compact footprint has no long axis), over the
-              parts narrower than the open gripper, ("disc", cx, cy, b, max_width).
+    gripper: ("band", x_min, x_max, max_width). A compact footprint: the inner 60 % of it about its centre,
+    ("disc", cx, cy, radius).
     A pixel of the object is a grasp pixel when the surface point it shows lies in the region. parts:
     [(shape, size, xyz)] with the long axis along x."""
-    if compact not in COMPACT_RULES:
-        raise ValueError(f"unknown compact rule '{compact}' (known: {', '.join(COMPACT_RULES)})")
     x0, x1, y0, y1 = footprint_box(parts)
     lx, ly = x1 - x0, y1 - y0
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     b = min(0.020, 0.2 * max(lx, ly))
     if lx >= 1.4 * ly:
         return ("band", cx - b, cx + b, GRIPPER_OPEN)
-    if compact == "band":
-        return ("disc", cx, cy, b, GRIPPER_OPEN)
     return ("disc", cx, cy, 0.3 * min(lx, ly))
 
 

@@ -38,11 +38,6 @@ pub struct CameraRecord {
 }
 
 impl Record {
-    /// Pixels per metre at the board plane (fx / height), when the manifest gives the camera.
-    pub fn px_per_m(&self) -> Option<f64> {
-        self.camera.as_ref().map(|c| c.fx / self.height)
-    }
-
     /// Whether the ground truth labelled this image by its compact-footprint rule (a disc), when the manifest says.
     pub fn disc_rule(&self) -> Option<bool> {
         self.region.as_ref()?.first()?.as_str().map(|r| r == "disc")
@@ -131,10 +126,7 @@ pub fn image_samples(dir: &Path, rec: &Record, fp: &FeatureParams, finder: &mut 
         anyhow::bail!("{}: mask size differs from the image", rec.mask);
     }
     let Ok((object, _)) = object_mask(&bgr, finder)? else { return Ok(None) };
-    if fp.metric() && rec.px_per_m().is_none() {
-        anyhow::bail!("{}: metric scales need the manifest's camera (fx)", rec.image);
-    }
-    let (patches, feats, frame) = describe(&bgr, &object, fp, rec.px_per_m())?;
+    let (patches, feats, frame) = describe(&bgr, &object, fp)?;
     let compact = frame.as_ref().is_some_and(crate::features::is_compact);
     let counts = grasp_counts(&patches, &object, &truth)?;
     let labels = counts.iter().map(|&(g, n)| (2 * g >= n) as i32).collect();
@@ -172,27 +164,16 @@ pub struct Balanced {
     pub refs: Vec<(usize, usize)>,
 }
 
-/// How `balanced` evens out the classes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Balance {
-    /// the majority class subsampled over all patches, so each object weighs by its number of patches
-    Global,
-    /// each object gives as many grasping points as other patches (the majority subsampled), at most
-    /// max_per_class / objects of each: objects with many patches do not outweigh the rest
-    Object,
-}
-
-/// The training set: every patch of the images, the majority class subsampled (seeded), per object or over
-/// all (`balance`), each class capped at `max_per_class` in all (0 = no cap).
-pub fn balanced(images: &[&ImageSamples], seed: u64, max_per_class: usize, balance: Balance) -> Balanced {
+/// The training set: every patch of the images, the majority class subsampled over all patches (seeded; so
+/// each object weighs by its number of patches), each class capped at `max_per_class` (0 = no cap).
+pub fn balanced(images: &[&ImageSamples], seed: u64, max_per_class: usize) -> Balanced {
     let objects: Vec<String> = images.iter().map(|s| s.rec.object.clone()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-    let n_pools = if balance == Balance::Object { objects.len() } else { 1 };
-    // (positives, negatives) per pool: per object, or one pool of all
+    let n_pools = 1;
+    // (positives, negatives) of every patch: (image, patch, object)
     let mut pools: Vec<(Vec<(usize, usize, usize)>, Vec<(usize, usize, usize)>)> = vec![(vec![], vec![]); n_pools];
     for (i, s) in images.iter().enumerate() {
         let g = objects.iter().position(|o| *o == s.rec.object).unwrap();
-        let pool = &mut pools[if balance == Balance::Object { g } else { 0 }];
+        let pool = &mut pools[0];
         for (k, &l) in s.labels.iter().enumerate() {
             if l == 1 {
                 pool.0.push((i, k, g))
@@ -245,12 +226,12 @@ pub struct TrainSets<'a> {
     pub compact: Option<(Vec<&'a ImageSamples>, Balanced)>,
 }
 
-pub fn train_sets<'a>(images: &[&'a ImageSamples], seed: u64, max_per_class: usize, balance: Balance, folds: usize) -> TrainSets<'a> {
+pub fn train_sets<'a>(images: &[&'a ImageSamples], seed: u64, max_per_class: usize, folds: usize) -> TrainSets<'a> {
     let (el, co): (Vec<&ImageSamples>, Vec<&ImageSamples>) = images.iter().copied().partition(|s| !s.rec.disc_rule().unwrap_or(s.compact));
-    let elongated = balanced(&el, seed, max_per_class, balance);
+    let elongated = balanced(&el, seed, max_per_class);
     let compact = (folds >= 2 && co.len() >= folds)
         .then(|| {
-            let mut b = balanced(&co, seed, max_per_class, Balance::Global);
+            let mut b = balanced(&co, seed, max_per_class);
             b.groups = b.refs.iter().map(|&(im, _)| im % folds).collect();
             (co, b)
         })
@@ -287,34 +268,29 @@ mod tests {
         }
     }
 
-    fn count(b: &Balanced, g: usize, l: i32) -> usize {
-        b.groups.iter().zip(&b.y).filter(|&(&h, &y)| h == g && y == l).count()
-    }
-
     #[test]
-    fn balancing_per_object_or_over_all_and_the_cap() {
+    fn balancing_over_all_and_the_cap() {
         // object a: 10 grasping points, 50 others; object b: 40 and 40
         let a = image("a", (0..60).map(|i| (i < 10) as i32).collect());
         let b = image("b", (0..80).map(|i| (i < 40) as i32).collect());
         let imgs = [&a, &b];
-        let per = balanced(&imgs, 1, 0, Balance::Object);
-        assert_eq!((count(&per, 0, 1), count(&per, 0, 0), count(&per, 1, 1), count(&per, 1, 0)), (10, 10, 40, 40));
-        let all = balanced(&imgs, 1, 0, Balance::Global);
+        let all = balanced(&imgs, 1, 0);
         assert_eq!(all.y.iter().filter(|&&l| l == 1).count(), 50);
         assert_eq!(all.y.len(), 100);
-        // the cap is per class in all: 30 per class over two objects is 15 of each per object, fewer where fewer exist
-        let capped = balanced(&imgs, 1, 30, Balance::Object);
-        assert_eq!((count(&capped, 0, 1), count(&capped, 1, 1), count(&capped, 1, 0)), (10, 15, 15));
-        assert_eq!(balanced(&imgs, 1, 30, Balance::Global).y.len(), 60);
-        // every row is the patch it refers to, with its label; the draw is seeded
-        for bal in [&per, &all, &capped] {
-            for ((x, &y), &(im, k)) in bal.x.iter().zip(&bal.y).zip(&bal.refs) {
+        // the cap is per class in all
+        let capped = balanced(&imgs, 1, 30);
+        assert_eq!(capped.y.len(), 60);
+        assert_eq!(capped.y.iter().filter(|&&l| l == 1).count(), 30);
+        // every row is the patch it refers to, with its label, in its object's group; the draw is seeded
+        for bal in [&all, &capped] {
+            for (((x, &y), &(im, k)), &g) in bal.x.iter().zip(&bal.y).zip(&bal.refs).zip(&bal.groups) {
                 assert_eq!(x[0], imgs[im].feats[k][0]);
                 assert_eq!(y, imgs[im].labels[k]);
+                assert_eq!(bal.objects[g], imgs[im].rec.object);
             }
         }
-        assert_eq!(balanced(&imgs, 1, 30, Balance::Object).refs, capped.refs);
-        assert_ne!(balanced(&imgs, 2, 30, Balance::Object).refs, capped.refs);
+        assert_eq!(balanced(&imgs, 1, 30).refs, capped.refs);
+        assert_ne!(balanced(&imgs, 2, 30).refs, capped.refs);
     }
 
     #[test]
@@ -337,7 +313,7 @@ mod tests {
             with("pen", None, false),
         ];
         let refs: Vec<&ImageSamples> = imgs.iter().collect();
-        let sets = train_sets(&refs, 1, 0, Balance::Global, 2);
+        let sets = train_sets(&refs, 1, 0, 2);
         let (el, _) = &sets.elongated;
         assert_eq!(
             el.iter().map(|s| (s.rec.object.as_str(), s.rec.disc_rule())).collect::<Vec<_>>(),
@@ -350,8 +326,8 @@ mod tests {
             assert_eq!(g, im % 2, "round robin over images");
         }
         // too few disc-rule images for the folds: no compact model
-        assert!(train_sets(&refs, 1, 0, Balance::Global, 5).compact.is_none());
-        assert!(train_sets(&refs[..2], 1, 0, Balance::Global, 2).compact.is_none());
+        assert!(train_sets(&refs, 1, 0, 5).compact.is_none());
+        assert!(train_sets(&refs[..2], 1, 0, 2).compact.is_none());
     }
 
     #[test]

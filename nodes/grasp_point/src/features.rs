@@ -15,16 +15,8 @@
 //!   toward its normal, both pointed from the patch toward the object's centre, so the descriptor does not
 //!   change with yaw, and mirror-image patches of a symmetric object look alike.
 //!
-//! Three options, off by default (the committed models do not use them; `bench/grasp_point_variants.py` measures
-//! the first two, docs/history.md; the README the third):
-//! * `compact_ratio` (try 1.4, the grasp-region rule's own threshold): a compact object (its extents along the
-//!   two axes within that ratio) has no principal axis, since the second moments of a disc point anywhere. Its
-//!   patches then measure angles from the direction toward the object's centre, which is what the principal
-//!   axis is for a patch on an elongated object's axis;
-//! * `centred_bins`: the 4 angle bins centred on those axes (toward the centre, to one side, away, to the other
-//!   side) instead of bounded by them, where an elongated object's long edges, along its axis, fall;
-//! * `metric_scales_m`: R of each scale in metres at the board plane (the image's pixels per metre from the
-//!   camera's height), so the descriptor sees the object's absolute size.
+//! Descriptor variants measured and rejected (radial angles for compact objects, angle bins centred on the
+//! axes, scales in metres) are in docs/history.md.
 //!
 //! [`is_compact`] tells which of the ground truth's two rules an object's footprint falls under; the classifier
 //! keeps one model per rule (model.rs, `Classifier`).
@@ -51,57 +43,18 @@ pub struct FeatureParams {
     pub scale_fractions: [f64; SCALES],
     pub margin_px: i32,
     pub min_object_fraction: f64,
-    /// angle bins centred on the patch frame's axes (toward the centre, sideways, away) instead of bounded by them
-    /// (absent in models saved before the option existed: false, as they were computed)
-    #[serde(default)]
-    pub centred_bins: bool,
-    /// a compact object (extents along its two axes within this ratio) has no principal axis: measure angles
-    /// from the direction toward its centre instead (0 = always the principal axis)
-    #[serde(default)]
-    pub compact_ratio: f64,
-    /// R of each scale in metres at the board plane instead of a fraction of the object's length (all 0 = off,
-    /// as in models saved before the option existed); needs the image's pixels per metre at the board
-    #[serde(default, skip_serializing_if = "all_zero")]
-    pub metric_scales_m: [f64; SCALES],
-}
-
-fn all_zero(r: &[f64; SCALES]) -> bool {
-    r.iter().all(|v| *v == 0.0)
 }
 
 impl Default for FeatureParams {
     fn default() -> Self {
-        FeatureParams {
-            canny_low: 40.0,
-            canny_high: 120.0,
-            samples: 300,
-            scale_fractions: [0.15, 0.4, 1.0],
-            margin_px: 6,
-            min_object_fraction: 0.25,
-            centred_bins: false,
-            compact_ratio: 0.0,
-            metric_scales_m: [0.0; SCALES],
-        }
+        FeatureParams { canny_low: 40.0, canny_high: 120.0, samples: 300, scale_fractions: [0.15, 0.4, 1.0], margin_px: 6, min_object_fraction: 0.25 }
     }
 }
 
 impl FeatureParams {
-    /// Whether the scales are metric (`metric_scales_m`), so describing an image needs its pixels per metre.
-    pub fn metric(&self) -> bool {
-        self.metric_scales_m.iter().any(|r| *r != 0.0)
-    }
-
-    /// R of each scale in pixels, for an object `length_px` long in an image of `px_per_m` pixels per metre at the
-    /// board (needed only by metric scales).
-    pub fn radii(&self, length_px: f64, px_per_m: Option<f64>) -> Result<[f64; SCALES], String> {
-        if !self.metric() {
-            return Ok(self.scale_fractions.map(|f| f * length_px));
-        }
-        match px_per_m {
-            Some(k) if k > 0.0 && k.is_finite() => Ok(self.metric_scales_m.map(|r| r * k)),
-            Some(k) => Err(format!("pixels per metre must be > 0, got {k}")),
-            None => Err("metric scales need the image's pixels per metre (camera fx / height above the board)".into()),
-        }
+    /// R of each scale in pixels, for an object `length_px` long.
+    pub fn radii(&self, length_px: f64) -> [f64; SCALES] {
+        self.scale_fractions.map(|f| f * length_px)
     }
 
     pub fn validate(&self) -> Result<(), String> {
@@ -119,13 +72,6 @@ impl FeatureParams {
         }
         if self.margin_px < 0 {
             return Err("margin_px must be >= 0".into());
-        }
-        if !(self.compact_ratio >= 0.0 && self.compact_ratio.is_finite()) {
-            return Err("compact_ratio must be >= 0".into());
-        }
-        let m = &self.metric_scales_m;
-        if m.iter().any(|r| !(*r >= 0.0 && r.is_finite())) || (self.metric() && m.contains(&0.0)) {
-            return Err(format!("metric_scales_m must be all > 0 (or all 0 = off), got {m:?}"));
         }
         Ok(())
     }
@@ -207,15 +153,9 @@ pub fn frame_of_points(pts: &[(f64, f64)]) -> Option<ObjectFrame> {
 
 /// The axes a patch at `at` measures angles in: the object's principal axis and its normal, each pointed from
 /// the patch toward the object's centre (kept as they are within 1 px of it), so that mirror-image patches
-/// (about either of the object's axes) get the same descriptor. For a compact object (`length < compact_ratio
-/// x width`) the axis is the direction toward the centre itself (the principal axis within 1 px of it).
-pub fn patch_frame(f: &ObjectFrame, at: (f64, f64), compact_ratio: f64) -> ((f64, f64), (f64, f64)) {
+/// (about either of the object's axes) get the same descriptor.
+pub fn patch_frame(f: &ObjectFrame, at: (f64, f64)) -> ((f64, f64), (f64, f64)) {
     let (dx, dy) = (f.centre.0 - at.0, f.centre.1 - at.1);
-    let d = dx.hypot(dy);
-    if f.length < compact_ratio * f.width && d >= 1.0 {
-        let axis = (dx / d, dy / d);
-        return (axis, (-axis.1, axis.0));
-    }
     let flip = |a: (f64, f64)| {
         let d = dx * a.0 + dy * a.1;
         if d < -1.0 {
@@ -272,14 +212,7 @@ pub fn sample_evenly(points: &[(f32, f32)], n: usize) -> Vec<(f32, f32)> {
 /// The 60-value descriptor of `samples` around `centre`, angles from `axis` toward `normal`, outer radii `radii`;
 /// with `centred` the angle bins are centred on the axes (bin 0 is +-45 degrees about `axis`), else bounded by
 /// them (bin 0 is 0..90 degrees).
-pub fn shape_context(
-    samples: &[(f32, f32)],
-    centre: (f64, f64),
-    axis: (f64, f64),
-    normal: (f64, f64),
-    radii: [f64; SCALES],
-    centred: bool,
-) -> Feature {
+pub fn shape_context(samples: &[(f32, f32)], centre: (f64, f64), axis: (f64, f64), normal: (f64, f64), radii: [f64; SCALES]) -> Feature {
     let mut h = [0f32; FEATURE_LEN];
     if samples.is_empty() {
         return h;
@@ -291,7 +224,7 @@ pub fn shape_context(
         let a = dx * axis.0 + dy * axis.1;
         let b = dx * normal.0 + dy * normal.1;
         let r = a.hypot(b);
-        let th = (b.atan2(a) + if centred { sector / 2.0 } else { 0.0 }).rem_euclid(std::f64::consts::TAU);
+        let th = b.atan2(a).rem_euclid(std::f64::consts::TAU);
         let ab = ((th / sector) as usize).min(ANGLE_BINS - 1);
         for (s, &rmax) in radii.iter().enumerate() {
             if r > rmax {
@@ -345,8 +278,7 @@ pub fn patches(mask: &Mat, bbox: Rect, p: &FeatureParams) -> opencv::Result<Vec<
 
 /// Candidate patches of the object in `mask` (CV_8UC1, non-zero = object) and their descriptors, from the
 /// BGR (or grey) image `img`. Empty when the mask holds no object.
-/// `px_per_m`: the image's pixels per metre at the board plane, used only by metric scales.
-pub fn describe(img: &Mat, mask: &Mat, p: &FeatureParams, px_per_m: Option<f64>) -> opencv::Result<(Vec<Patch>, Vec<Feature>, Option<ObjectFrame>)> {
+pub fn describe(img: &Mat, mask: &Mat, p: &FeatureParams) -> opencv::Result<(Vec<Patch>, Vec<Feature>, Option<ObjectFrame>)> {
     let bbox = imgproc::bounding_rect(mask)?;
     if bbox.width == 0 || bbox.height == 0 {
         return Ok((vec![], vec![], None));
@@ -361,13 +293,13 @@ pub fn describe(img: &Mat, mask: &Mat, p: &FeatureParams, px_per_m: Option<f64>)
         ((bbox.y + bbox.height + m).min(img.rows()) - roi.y).max(1),
     );
     let samples = sample_evenly(&edge_points(img, roi, p)?, p.samples);
-    let radii = p.radii(frame.length, px_per_m).map_err(|e| opencv::Error::new(core::StsBadArg, e))?;
+    let radii = p.radii(frame.length);
     let cells = patches(mask, bbox, p)?;
     let feats = cells
         .iter()
         .map(|c| {
-            let (axis, normal) = patch_frame(&frame, (c.u, c.v), p.compact_ratio);
-            shape_context(&samples, (c.u, c.v), axis, normal, radii, p.centred_bins)
+            let (axis, normal) = patch_frame(&frame, (c.u, c.v));
+            shape_context(&samples, (c.u, c.v), axis, normal, radii)
         })
         .collect();
     Ok((cells, feats, Some(frame)))
@@ -398,7 +330,7 @@ mod tests {
     #[test]
     fn one_point_lands_in_its_angle_and_radius_bin_at_every_scale_that_reaches_it() {
         // a point 10 px right of the centre and slightly below (+v): angle ~0 -> bin 0
-        let h = shape_context(&[(110.0, 100.5)], (100.0, 100.0), AX, NO, [8.0, 20.0, 160.0], false);
+        let h = shape_context(&[(110.0, 100.5)], (100.0, 100.0), AX, NO, [8.0, 20.0, 160.0]);
         // scale 0 (R = 8): beyond R, not counted
         assert!(h[0..20].iter().all(|&x| x == 0.0));
         // scale 1 (R = 20): r/R = 0.5 -> bin 4 ([R/2, R])
@@ -413,7 +345,7 @@ mod tests {
         // image axes: +u (0), +v (pi/2, bin 1), -u (bin 2), -v (bin 3); nudged into each sector's interior
         let c = (50.0, 50.0);
         let pts = [(60.0, 50.5), (49.5, 60.0), (40.0, 49.5), (50.5, 40.0)];
-        let h = shape_context(&pts, c, AX, NO, [100.0; 3], false);
+        let h = shape_context(&pts, c, AX, NO, [100.0; 3]);
         for ab in 0..4 {
             assert_eq!(h[idx(0, 1, ab)], 0.25, "angle bin {ab}: {:?}", &h[0..20]);
         } // r/R = 0.1: [R/16, R/8)
@@ -423,10 +355,10 @@ mod tests {
     fn radius_bins_are_log_spaced_octaves() {
         let r = 160.0;
         for (dist, bin) in [(5.0, 0), (9.9, 0), (10.0, 1), (19.9, 1), (20.0, 2), (40.0, 3), (80.0, 4), (159.0, 4)] {
-            let h = shape_context(&[(dist as f32, 0.25)], (0.0, 0.0), AX, NO, [r; 3], false);
+            let h = shape_context(&[(dist as f32, 0.25)], (0.0, 0.0), AX, NO, [r; 3]);
             assert_eq!(h[idx(0, bin, 0)], 1.0, "distance {dist} -> bin {bin}: {:?}", &h[0..20]);
         }
-        let h = shape_context(&[(160.5, 0.0)], (0.0, 0.0), AX, NO, [r; 3], false);
+        let h = shape_context(&[(160.5, 0.0)], (0.0, 0.0), AX, NO, [r; 3]);
         assert_eq!(h.iter().sum::<f32>(), 0.0, "beyond R is not counted");
     }
 
@@ -446,9 +378,8 @@ mod tests {
         let (f0, f1) = (frame_of_points(&pts).unwrap(), frame_of_points(&turned).unwrap());
         assert!((f0.length - f1.length).abs() < 1e-6);
         let as32 = |v: &[(f64, f64)]| v.iter().map(|&(x, y)| (x as f32, y as f32)).collect::<Vec<_>>();
-        let probe = |f: &ObjectFrame, p: (f64, f64)| {
-            shape_context(&as32(if p.0 > 250.0 { &turned } else { &pts }), p, f.axis, f.normal, [10.0, 30.0, 80.0], false)
-        };
+        let probe =
+            |f: &ObjectFrame, p: (f64, f64)| shape_context(&as32(if p.0 > 250.0 { &turned } else { &pts }), p, f.axis, f.normal, [10.0, 30.0, 80.0]);
         let p0 = (10.0, 3.0);
         let p1 = (300.0 + c * p0.0 - s * p0.1, 200.0 + s * p0.0 + c * p0.1);
         let (h0, h1) = (probe(&f0, p0), probe(&f1, p1));
@@ -463,7 +394,7 @@ mod tests {
         for m in [&mut img, &mut mask] {
             imgproc::rectangle(m, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
         }
-        let (cells, feats, _) = describe(&img, &mask, &FeatureParams::default(), None).unwrap();
+        let (cells, feats, _) = describe(&img, &mask, &FeatureParams::default()).unwrap();
         // cell 0 (left end, top row) and cell 19 (right end, top row) mirror each other about the bar's middle
         assert_eq!((cells[0].y, cells[19].y), (90, 90));
         let diff: f32 = feats[0].iter().zip(&feats[19]).map(|(a, b)| (a - b).abs()).sum();
@@ -471,48 +402,6 @@ mod tests {
                                                                      // and an end differs from the middle
         let mid: f32 = feats[0].iter().zip(&feats[9]).map(|(a, b)| (a - b).abs()).sum();
         assert!(mid > 0.5, "end and middle differ by only {mid}");
-    }
-
-    #[test]
-    fn centred_bins_put_the_axes_in_the_middle_of_a_bin() {
-        // along the axis (toward the centre), the normal, away, the other side; and just either side of the axis
-        let c = (50.0, 50.0);
-        for (p, bin) in [((60.0, 50.0), 0), ((50.0, 60.0), 1), ((40.0, 50.0), 2), ((50.0, 40.0), 3), ((60.0, 50.5), 0), ((60.0, 49.5), 0)] {
-            let h = shape_context(&[p], c, AX, NO, [100.0; 3], true);
-            assert_eq!(h[idx(0, 1, bin)], 1.0, "{p:?} -> bin {bin}: {:?}", &h[0..20]);
-        }
-        // bounded bins split the two points just either side of the axis
-        let h = shape_context(&[(60.0, 50.5), (60.0, 49.5)], c, AX, NO, [100.0; 3], false);
-        assert_eq!((h[idx(0, 1, 0)], h[idx(0, 1, 3)]), (0.5, 0.5));
-    }
-
-    #[test]
-    fn a_compact_object_measures_angles_toward_its_centre() {
-        // a drawn disc: its second moments give no axis worth the name, so a patch right of the centre and one
-        // below it (the same patch turned by 90 degrees) should look alike, as they do in the radial frame
-        let mut img = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(40.0)).unwrap();
-        let mut mask = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(0.0)).unwrap();
-        imgproc::circle(&mut img, core::Point::new(150, 100), 40, core::Scalar::all(220.0), -1, imgproc::LINE_8, 0).unwrap();
-        imgproc::circle(&mut mask, core::Point::new(150, 100), 40, core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
-        let pair = |p: &FeatureParams| {
-            let (cells, feats, frame) = describe(&img, &mask, p, None).unwrap();
-            let f = frame.unwrap();
-            assert!(f.length < 1.05 * f.width, "a disc: {f:?}");
-            let at = |x, y| cells.iter().position(|c| c.x == x && c.y == y).unwrap();
-            let (a, b) = (&feats[at(170, 100)], &feats[at(150, 120)]);
-            a.iter().zip(b.iter()).map(|(x, y)| (x - y).abs()).sum::<f32>()
-        };
-        let radial = pair(&FeatureParams { compact_ratio: 1.4, ..FeatureParams::default() });
-        let principal = pair(&FeatureParams::default());
-        // measured: 0.16 in the radial frame, 0.87 in the principal-axis one (a disc's largest total is 6)
-        assert!(radial < 0.25, "turned patches differ by {radial} in the radial frame");
-        assert!(principal > 3.0 * radial, "in the principal-axis frame they differ by {principal} (radial {radial})");
-        // an elongated object keeps its principal axis
-        let f = ObjectFrame { centre: (0.0, 0.0), axis: (1.0, 0.0), normal: (0.0, 1.0), length: 200.0, width: 20.0 };
-        assert_eq!(patch_frame(&f, (30.0, 5.0), 1.4), ((-1.0, 0.0), (0.0, -1.0)));
-        let g = ObjectFrame { length: 40.0, width: 38.0, ..f };
-        let (ax, _) = patch_frame(&g, (30.0, 0.0), 1.4);
-        assert!((ax.0 + 1.0).abs() < 1e-9 && ax.1.abs() < 1e-9, "toward the centre: {ax:?}");
     }
 
     #[test]
@@ -539,40 +428,13 @@ mod tests {
     }
 
     #[test]
-    fn metric_scales_follow_the_pixels_per_metre_not_the_object() {
-        let rel = FeatureParams::default();
-        assert_eq!(rel.radii(200.0, None).unwrap(), [30.0, 80.0, 200.0]);
-        let m = FeatureParams { metric_scales_m: [0.02, 0.05, 0.1], ..FeatureParams::default() };
-        assert!(m.validate().is_ok() && m.metric());
-        let r = m.radii(200.0, Some(1000.0)).unwrap();
-        assert!((r[0] - 20.0).abs() < 1e-9 && (r[2] - 100.0).abs() < 1e-9, "{r:?}");
-        assert_eq!(m.radii(50.0, Some(1000.0)).unwrap(), r, "the object's length does not matter");
-        assert!(m.radii(200.0, None).unwrap_err().contains("pixels per metre"));
-        assert!(m.radii(200.0, Some(0.0)).is_err());
-        assert!(FeatureParams { metric_scales_m: [0.02, 0.0, 0.1], ..FeatureParams::default() }.validate().is_err());
-        // describing an image with metric scales but no scale is an error, not a panic
-        let mut img = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(40.0)).unwrap();
-        let mut mask = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(0.0)).unwrap();
-        for x in [&mut img, &mut mask] {
-            imgproc::rectangle(x, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
-        }
-        assert!(describe(&img, &mask, &m, None).is_err());
-        let (b, fb, frame) = describe(&img, &mask, &FeatureParams { scale_fractions: [0.2, 0.5, 1.0], ..FeatureParams::default() }, None).unwrap();
-        let length = frame.unwrap().length; // about 200 px
-        let (a, fa, _) = describe(&img, &mask, &m, Some(length / 0.1)).unwrap();
-        assert_eq!(a, b);
-        let diff: f32 = fa.iter().flatten().zip(fb.iter().flatten()).map(|(x, y)| (x - y).abs()).sum();
-        assert!(diff < 1e-4, "0.02/0.05/0.1 m at length/0.1 px per metre are the bar's 0.2/0.5/1.0 of its length: {diff}");
-    }
-
-    #[test]
     fn a_drawn_bar_gives_patches_edges_and_full_histograms() {
         let mut img = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(40.0)).unwrap();
         imgproc::rectangle(&mut img, Rect::new(50, 90, 200, 20), core::Scalar::all(220.0), -1, imgproc::LINE_8, 0).unwrap();
         let mut mask = Mat::new_rows_cols_with_default(200, 300, core::CV_8UC1, core::Scalar::all(0.0)).unwrap();
         imgproc::rectangle(&mut mask, Rect::new(50, 90, 200, 20), core::Scalar::all(255.0), -1, imgproc::LINE_8, 0).unwrap();
         let p = FeatureParams::default();
-        let (cells, feats, frame) = describe(&img, &mask, &p, None).unwrap();
+        let (cells, feats, frame) = describe(&img, &mask, &p).unwrap();
         assert_eq!(cells.len(), 20 * 2, "a 200x20 bar is 20x2 full cells");
         let f = frame.unwrap();
         assert!((f.length - 200.0).abs() < 1.0 && f.axis.0.abs() > 0.999);

@@ -28,9 +28,9 @@ pub struct Scored {
 }
 
 /// Scores every patch of the object in `mask` with the model its footprint selects and returns the candidates
-/// best first. `px_per_m`: the image's pixels per metre at the board plane (needed only by metric scales).
-pub fn score_frame(clf: &Classifier, img: &Mat, mask: &Mat, px_per_m: Option<f64>) -> Result<Scored, ModelError> {
-    let (patches, feats, frame) = describe(img, mask, clf.features(), px_per_m)?;
+/// best first.
+pub fn score_frame(clf: &Classifier, img: &Mat, mask: &Mat) -> Result<Scored, ModelError> {
+    let (patches, feats, frame) = describe(img, mask, clf.features())?;
     let compact = frame.as_ref().is_some_and(features::is_compact);
     Ok(Scored { candidates: candidates(&patches, &clf.for_footprint(compact).scores(&feats)?), by_compact_model: compact && clf.compact.is_some() })
 }

@@ -48,9 +48,6 @@ async fn run(cli: Cli) -> Result<()> {
         anyhow::bail!("consensus_k must be >= 1, got {consensus_k}");
     }
     let model = Classifier::load(&PathBuf::from(p.string("model_dir")), kind)?;
-    if model.features().metric() {
-        anyhow::bail!("{}: this model's scales are metric, which the node does not support (it has no camera height)", p.string("model_dir"));
-    }
     let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(3))?;
     let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
     let out = n.publisher::<GraspCandidates>(names::GRASP_CANDIDATES, GraspCandidates::TYPE, &qos::reliable(10))?;
@@ -108,7 +105,7 @@ async fn run(cli: Cli) -> Result<()> {
             let res = to_mat(&img).map_err(|e| anyhow::anyhow!("{e}")).and_then(|bgr| {
                 let contour: Vec<(i32, i32)> = obs.contour.iter().map(|q| (q.x.round() as i32, q.y.round() as i32)).collect();
                 let mask = mask_from_contour(bgr.cols(), bgr.rows(), &contour)?;
-                let s = grasp_point::score_frame(&model, &bgr, &mask, None)?;
+                let s = grasp_point::score_frame(&model, &bgr, &mask)?;
                 let g = grasp_point::grasp_pixel(&s.candidates, &mask, consensus_k as usize);
                 Ok((s, g))
             });

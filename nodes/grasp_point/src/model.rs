@@ -12,7 +12,6 @@
 //! across an elongated object's long axis, a disc about a compact one's centre. A [`Classifier`] holds one model
 //! per rule: `<kind>.*` for elongated footprints and, when the training images hold compact ones,
 //! `<kind>_compact.*`; each object is scored by the one its mask's footprint selects.
-use crate::dataset::Balance;
 use crate::features::{Feature, FeatureParams, FEATURE_LEN, FEATURE_VERSION};
 use opencv::core::{self, Mat, Ptr, TermCriteria};
 use opencv::ml::{self, ParamGrid, TrainData, SVM};
@@ -61,17 +60,11 @@ pub struct TrainOptions {
     pub lr_max_iterations: u64,
     #[serde(default = "lr_tolerance")]
     pub lr_gradient_tolerance: f64,
-    /// how the training rows were drawn (dataset::balanced); recorded so benches can export the same rows
-    #[serde(default = "global")]
-    pub balance: Balance,
     #[serde(default = "cap_3000")]
     pub max_per_class: usize,
 }
 
 // what models saved before these options existed were trained with
-fn global() -> Balance {
-    Balance::Global
-}
 fn cap_3000() -> usize {
     3000
 }
@@ -97,7 +90,6 @@ impl Default for TrainOptions {
             lr_alpha: one(),
             lr_max_iterations: lr_iterations(),
             lr_gradient_tolerance: lr_tolerance(),
-            balance: Balance::Global,
             max_per_class: 3000,
         }
     }
@@ -588,7 +580,7 @@ mod tests {
         std::fs::copy(dir.join("lr.json"), dir.join("lr_compact.json")).unwrap();
         assert!(Classifier::load(&dir, Kind::Lr).is_err());
         // models of different feature parameters do not pair
-        let mut c = Model::train(Kind::Lr, &x2, &y2, &vec![0; 40], &FeatureParams { compact_ratio: 1.4, ..fp.clone() }, &o, false).unwrap();
+        let mut c = Model::train(Kind::Lr, &x2, &y2, &vec![0; 40], &FeatureParams { samples: 200, ..fp.clone() }, &o, false).unwrap();
         c.meta.footprint = Some("compact".into());
         c.save(&dir).unwrap();
         assert!(Classifier::load(&dir, Kind::Lr).err().unwrap().to_string().contains("different feature parameters"));

@@ -156,8 +156,6 @@ def main(argv=None):
     ap.add_argument("--standing-train", type=int, default=40,
                     help=f"extra training images of {', '.join(UPRIGHT)} standing, for the compact-footprint classifier (default 40)")
     ap.add_argument("--standing-test", type=int, default=30, help="extra held-out images of it standing (default 30)")
-    ap.add_argument("--compact-rule", default="inner60", choices=generate_objects().COMPACT_RULES,
-                    help="grasp region of a compact footprint (grasp_region in urdf/generate_objects.py; default inner60)")
     ap.add_argument("--renderer", default="egl", choices=["egl", "tiny"])
     ap.add_argument("--ik", default=DEFAULT_IK, help=f"pincer_ik binary (default {DEFAULT_IK})")
     a = ap.parse_args(argv)
@@ -208,7 +206,7 @@ def main(argv=None):
             if joints is None:
                 print(f"image {i}: viewpoint unreachable, skipped", file=sys.stderr)
                 continue
-            region = g.grasp_region(parts, a.compact_rule)
+            region = g.grasp_region(parts)
             bgr, mask = truth_mask(scene, region, parts)
             name = f"{i:04d}"
             write_png(os.path.join(a.out, name + ".png"), bgr)

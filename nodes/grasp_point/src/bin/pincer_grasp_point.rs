@@ -1,7 +1,7 @@
 //! pincer_grasp_point: train, evaluate and apply the grasp-point classifiers (issue 5).
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
-use grasp_point::dataset::{self, Balance, ImageSamples};
+use grasp_point::dataset::{self, ImageSamples};
 use grasp_point::eval::{best, evaluate, in_truth, ObjectScore};
 use grasp_point::features::{FeatureParams, COMPACT_RATIO, FEATURE_LEN, PATCH_PX};
 use grasp_point::model::{Classifier, Kind, Model, TrainOptions};
@@ -21,33 +21,6 @@ struct Cli {
     cmd: Cmd,
 }
 
-/// Descriptor choices beyond the defaults (saved with the model; see features.rs)
-#[derive(clap::Args, Clone)]
-struct FeatureArgs {
-    /// compact objects (extents within this ratio) measure angles from the direction to their centre (0 = never)
-    #[arg(long, default_value_t = 0.0)]
-    compact_ratio: f64,
-    /// angle bins centred on the patch frame's axes instead of bounded by them
-    #[arg(long)]
-    centred_bins: bool,
-    /// R of the 3 scales in metres at the board ("0.02,0.054,0.135") instead of fractions of the object's length
-    #[arg(long, value_delimiter = ',', value_name = "R1,R2,R3")]
-    metric_scales: Option<Vec<f64>>,
-}
-
-impl FeatureArgs {
-    fn params(self) -> Result<FeatureParams> {
-        let metric_scales_m = match self.metric_scales.as_deref() {
-            None => [0.0; 3],
-            Some([a, b, c]) => [*a, *b, *c],
-            Some(v) => bail!("--metric-scales takes 3 values, got {}", v.len()),
-        };
-        let p = FeatureParams { compact_ratio: self.compact_ratio, centred_bins: self.centred_bins, metric_scales_m, ..FeatureParams::default() };
-        p.validate().map_err(|e| anyhow::anyhow!("bad feature option: {e}"))?;
-        Ok(p)
-    }
-}
-
 #[derive(Subcommand)]
 enum Cmd {
     /// Train LR and/or SVM on the dataset's `train` split (balanced, 5x5 grid search for the SVM), one pair on the band rule's images and, when there are disc-rule images, one for compact footprints; save the models
@@ -64,10 +37,6 @@ enum Cmd {
         /// cap on training patches per class, in all (0 = all)
         #[arg(long, default_value_t = 3000)]
         max_per_class: usize,
-        /// classes balanced over all patches (the committed models) or within each object (each at most
-        /// max-per-class / objects; measured in docs/history.md)
-        #[arg(long, value_enum, default_value_t = Balance::Global)]
-        balance: Balance,
         #[arg(long, default_value_t = 5)]
         folds: i32,
         /// smallest gamma of the 5-point grid (gamma_min * gamma_step^k, k = 0..4)
@@ -80,8 +49,6 @@ enum Cmd {
         c_min: Option<f64>,
         #[arg(long)]
         c_step: Option<f64>,
-        #[command(flatten)]
-        features: FeatureArgs,
     },
     /// Patch accuracy per object and grasp-point success on the `test` and `novel` splits; writes report.md, results.json, examples.png
     Evaluate {
@@ -105,14 +72,9 @@ enum Cmd {
         seed: u64,
         #[arg(long, default_value_t = 3000)]
         max_per_class: usize,
-        /// as for train
-        #[arg(long, value_enum, default_value_t = Balance::Global)]
-        balance: Balance,
         /// as for train: the compact-footprint rows' folds (their `group`)
         #[arg(long, default_value_t = 5)]
         folds: usize,
-        #[command(flatten)]
-        features: FeatureArgs,
     },
     /// Best grasp pixel of one image (the object found as the contour node finds it, scored by the model its footprint selects)
     Score {
@@ -123,12 +85,6 @@ enum Cmd {
         kind: String,
         #[arg(long, default_value_t = 5)]
         top: usize,
-        /// the camera's height above the board, m (needed by a model with metric scales)
-        #[arg(long)]
-        camera_height: Option<f64>,
-        /// the camera's focal length, px (the hand camera's by default)
-        #[arg(long, default_value_t = 428.90138410191173)]
-        fx: f64,
     },
 }
 
@@ -167,8 +123,8 @@ fn main() {
 fn run(cli: Cli) -> Result<()> {
     opencv::core::set_num_threads(1).ok();
     match cli.cmd {
-        Cmd::Train { data, out, kind, seed, max_per_class, balance, folds, gamma_min, gamma_step, c_min, c_step, features } => {
-            let fp = features.params()?;
+        Cmd::Train { data, out, kind, seed, max_per_class, folds, gamma_min, gamma_step, c_min, c_step } => {
+            let fp = FeatureParams::default();
             let ks = kinds(&kind)?;
             let (images, skipped) = dataset::load(&data, &["train"], &fp, 50)?;
             if images.is_empty() {
@@ -177,13 +133,13 @@ fn run(cli: Cli) -> Result<()> {
             if folds < 2 {
                 bail!("--folds must be >= 2, got {folds}");
             }
-            let sets = dataset::train_sets(&images.iter().collect::<Vec<_>>(), seed, max_per_class, balance, folds as usize);
+            let sets = dataset::train_sets(&images.iter().collect::<Vec<_>>(), seed, max_per_class, folds as usize);
             let (el, dataset::Balanced { x, y, groups, objects, .. }) = &sets.elongated;
             let all: usize = el.iter().map(|s| s.labels.len()).sum();
             let pos: usize = el.iter().map(|s| s.labels.iter().filter(|&&l| l == 1).count()).sum();
             let per: Vec<String> = objects.iter().enumerate().map(|(g, o)| format!("{o} {}", groups.iter().filter(|&&h| h == g).count())).collect();
-            eprintln!("train: {} images ({skipped} without an object), {} labelled by the band rule: {all} patches, {pos} grasping points; balanced ({}) set {} patches: {}",
-                      images.len(), el.len(), if balance == Balance::Object { "per object" } else { "over all" }, x.len(), per.join(", "));
+            eprintln!("train: {} images ({skipped} without an object), {} labelled by the band rule: {all} patches, {pos} grasping points; balanced set {} patches: {}",
+                      images.len(), el.len(), x.len(), per.join(", "));
             let d = TrainOptions::default();
             let opts = TrainOptions {
                 folds,
@@ -191,7 +147,6 @@ fn run(cli: Cli) -> Result<()> {
                 gamma_step: gamma_step.unwrap_or(d.gamma_step),
                 c_min: c_min.unwrap_or(d.c_min),
                 c_step: c_step.unwrap_or(d.c_step),
-                balance,
                 max_per_class,
                 ..d
             };
@@ -232,8 +187,7 @@ fn run(cli: Cli) -> Result<()> {
                             k.name(),
                             if k == Kind::Svm { format!("the same grid, {folds} folds by image") } else { "as above".into() }
                         );
-                        // its rows are always balanced over all (dataset::train_sets), whatever --balance says
-                        let mut m = Model::train(k, &b.x, &b.y, &b.groups, &fp, &TrainOptions { balance: Balance::Global, ..opts.clone() }, true)?;
+                        let mut m = Model::train(k, &b.x, &b.y, &b.groups, &fp, &opts, true)?;
                         m.meta.footprint = Some("compact".into());
                         m.save(&out)?;
                         report_trained(&m, "held-out-image", &out);
@@ -283,11 +237,14 @@ fn run(cli: Cli) -> Result<()> {
             eprintln!("wrote {}/report.md, results.json, examples.png", report.display());
             Ok(())
         }
-        Cmd::Export { data, out, seed, max_per_class, balance, folds, features } => {
-            let fp = features.params()?;
+        Cmd::Export { data, out, seed, max_per_class, folds } => {
+            if folds < 2 {
+                bail!("--folds must be >= 2, got {folds}");
+            }
+            let fp = FeatureParams::default();
             let (images, _) = dataset::load(&data, &["train", "test", "novel"], &fp, 50)?;
             let train: Vec<&ImageSamples> = images.iter().filter(|s| s.rec.split == "train").collect();
-            let sets = dataset::train_sets(&train, seed, max_per_class, balance, folds);
+            let sets = dataset::train_sets(&train, seed, max_per_class, folds);
             let mut f = std::io::BufWriter::new(std::fs::File::create(&out).with_context(|| format!("create {}", out.display()))?);
             write!(f, "split,object,image,label")?;
             for j in 0..FEATURE_LEN {
@@ -338,17 +295,8 @@ fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
-        Cmd::Score { image, models, kind, top, camera_height, fx } => {
+        Cmd::Score { image, models, kind, top } => {
             let m = Classifier::load(&models, Kind::parse(&kind).map_err(anyhow::Error::msg)?)?;
-            if m.features().metric() && camera_height.is_none() {
-                bail!("this model's scales are metric: give --camera-height (m above the board)");
-            }
-            if let Some(h) = camera_height {
-                if !(h > 0.0 && h.is_finite()) {
-                    bail!("--camera-height must be > 0, got {h}");
-                }
-            }
-            let px_per_m = camera_height.map(|h| fx / h);
             let bgr = imgcodecs::imread(&image, imgcodecs::IMREAD_COLOR)?;
             if bgr.empty() {
                 bail!("cannot read image {}", image.display());
@@ -358,7 +306,7 @@ fn run(cli: Cli) -> Result<()> {
                 Ok(x) => x,
                 Err(s) => bail!("no object to score: {}", s.text()),
             };
-            let scored = grasp_point::score_frame(&m, &bgr, &mask, px_per_m)?;
+            let scored = grasp_point::score_frame(&m, &bgr, &mask)?;
             let c = scored.candidates;
             println!(
                 "object: status {}, centroid ({:.1}, {:.1}), {} patches scored by {}{}",
@@ -387,7 +335,7 @@ fn score_timing(m: &Classifier, data: &Path, images: &[ImageSamples]) -> Result<
         let bgr = imgcodecs::imread(data.join(&s.rec.image), imgcodecs::IMREAD_COLOR)?;
         for _ in 0..3 {
             let t0 = std::time::Instant::now();
-            let c = grasp_point::score_frame(m, &bgr, &s.object, s.rec.px_per_m())?;
+            let c = grasp_point::score_frame(m, &bgr, &s.object)?;
             t.push(t0.elapsed().as_secs_f64() * 1e3);
             std::hint::black_box(c);
         }
