@@ -88,6 +88,8 @@ pub enum CallError {
     Rejected,
     /// accepted, but no result within the caller's bound
     Timeout,
+    /// accepted, but neither feedback nor a result for this many seconds (the server is gone)
+    Silent(f64),
     /// DDS failed to write or read
     Transport(String),
 }
@@ -98,6 +100,7 @@ impl std::fmt::Display for CallError {
             CallError::NoServer => write!(f, "the action server did not answer"),
             CallError::Rejected => write!(f, "the action server rejected the goal"),
             CallError::Timeout => write!(f, "no result in time"),
+            CallError::Silent(s) => write!(f, "no feedback or result for {s:.0} s"),
             CallError::Transport(e) => write!(f, "DDS: {e}"),
         }
     }
@@ -151,7 +154,20 @@ where
     /// Sends `goal` and waits up to `timeout_s` of sim time for the result (plus the goal's answer, up to
     /// `GOAL_ANSWER_TIMEOUT_S`). Dropping the returned future cancels nothing by itself: call
     /// `cancel_active` for that.
-    pub async fn call(&self, goal: G, timeout_s: f64, mut on_feedback: impl FnMut(F)) -> Result<(GoalStatusEnum, R), CallError> {
+    pub async fn call(&self, goal: G, timeout_s: f64, on_feedback: impl FnMut(F)) -> Result<(GoalStatusEnum, R), CallError> {
+        self.call_watched(goal, timeout_s, f64::INFINITY, on_feedback).await
+    }
+
+    /// As `call`, and also gives up with `Silent` (cancelling the goal) when neither feedback nor the result
+    /// comes for `silence_s` of sim time: for a server that sends feedback as it works, a dead one is noticed
+    /// long before the whole call's bound.
+    pub async fn call_watched(
+        &self,
+        goal: G,
+        timeout_s: f64,
+        silence_s: f64,
+        mut on_feedback: impl FnMut(F),
+    ) -> Result<(GoalStatusEnum, R), CallError> {
         let _one = self.call.lock().await;
         let sent = self.clock.timeout(GOAL_ANSWER_TIMEOUT_S, self.client.async_send_goal(goal)).await;
         let (goal_id, answer) = match sent {
@@ -165,6 +181,7 @@ where
         self.active.lock().unwrap_or_else(|e| e.into_inner()).push(goal_id);
         let _guard = ActiveGuard(self.active.clone(), goal_id);
         let client = self.client.clone();
+        let clock = self.clock.clone();
         let result = async move {
             use futures::StreamExt;
             let feedback = client.feedback_stream(goal_id);
@@ -172,9 +189,18 @@ where
             let result = client.async_request_result(goal_id);
             futures::pin_mut!(result);
             loop {
-                tokio::select! {
-                    r = &mut result => break r,
-                    Some(f) = feedback.next() => if let Ok(f) = f { on_feedback(f) },
+                let next = clock
+                    .timeout(silence_s, async {
+                        tokio::select! {
+                            r = &mut result => Some(r),
+                            Some(f) = feedback.next() => { if let Ok(f) = f { on_feedback(f) }; None },
+                        }
+                    })
+                    .await;
+                match next {
+                    None => break None,
+                    Some(Some(r)) => break Some(r),
+                    Some(None) => {}
                 }
             }
         };
@@ -183,8 +209,12 @@ where
                 let _ = self.client.cancel_goal(goal_id);
                 Err(CallError::Timeout)
             }
-            Some(Err(e)) => Err(CallError::Transport(format!("{e:?}"))),
-            Some(Ok(r)) => Ok(r),
+            Some(None) => {
+                let _ = self.client.cancel_goal(goal_id);
+                Err(CallError::Silent(silence_s))
+            }
+            Some(Some(Err(e))) => Err(CallError::Transport(format!("{e:?}"))),
+            Some(Some(Ok(r))) => Ok(r),
         }
     }
 

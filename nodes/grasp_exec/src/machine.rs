@@ -70,6 +70,8 @@ pub struct TrialConfig {
     pub frame_timeout: f64,
     pub no_object_frames: usize,
     pub approach_timeout: f64,
+    /// the approach node sends a step (feedback) at least this often; silence this long means it is gone
+    pub approach_silence: f64,
     pub motion_timeout: f64,
     pub close_timeout: f64,
     pub trial_timeout: f64,
@@ -129,7 +131,10 @@ impl<R: Robot> Machine<R> {
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
         let r = self.robot.approach(object_height).await;
         match &r {
-            None => self.mark_lost(format!("no result from the approach node within {:.0} s", self.cfg.approach_timeout)),
+            None => self.mark_lost(format!(
+                "the approach node stopped answering (no step for {:.0} s, or no result within {:.0} s)",
+                self.cfg.approach_silence, self.cfg.approach_timeout
+            )),
             Some(ar) if ar.outcome == ApproachResult::OUTCOME_NODE_LOST => self.mark_lost(format!("approach: {}", ar.message)),
             Some(_) => {}
         }
@@ -901,6 +906,7 @@ mod tests {
             frame_timeout: 3.0,
             no_object_frames: 3,
             approach_timeout: 60.0,
+            approach_silence: 25.0,
             motion_timeout: 15.0,
             close_timeout: 3.0,
             trial_timeout: 240.0,

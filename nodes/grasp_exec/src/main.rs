@@ -179,7 +179,7 @@ impl Ctx {
     /// An approach, told the object's height (NaN: unknown) so that its first step is scaled for the top.
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
         let g = ApproachGoal { policy: self.cfg.policy.clone(), max_steps: 0, use_marker: true, object_height };
-        match self.approach.call(g, self.cfg.approach_timeout, |_| {}).await {
+        match self.approach.call_watched(g, self.cfg.approach_timeout, self.cfg.approach_silence, |_| {}).await {
             Ok((_, r)) => Some(r),
             Err(e) => {
                 self.log.warn(format!("approach: {e}"));
@@ -338,6 +338,7 @@ async fn run(cli: Cli) -> Result<()> {
         ("frame_timeout_s", P::Double(3.0)),
         ("no_object_frames", P::Integer(3)),
         ("approach_timeout_s", P::Double(60.0)),
+        ("approach_silence_s", P::Double(25.0)),
         ("motion_timeout_s", P::Double(15.0)),
         ("close_timeout_s", P::Double(3.0)),
         ("trial_timeout_s", P::Double(240.0)),
@@ -394,6 +395,7 @@ async fn run(cli: Cli) -> Result<()> {
         frame_timeout: p.f64("frame_timeout_s"),
         no_object_frames: p.i64("no_object_frames").max(1) as usize,
         approach_timeout: p.f64("approach_timeout_s"),
+        approach_silence: p.f64("approach_silence_s"),
         motion_timeout: p.f64("motion_timeout_s"),
         close_timeout: p.f64("close_timeout_s"),
         trial_timeout: p.f64("trial_timeout_s"),
@@ -503,6 +505,36 @@ async fn run(cli: Cli) -> Result<()> {
         plan_pub,
         log: n.log.clone(),
     };
+    // a grasp_exec that died mid-trial can have left its approach and motion goals running; they are stopped
+    // before this process says it is up, so the trial runner's next scene reset is not followed by the old
+    // approach stepping the arm away (a cancel sent before the servers are matched is lost: sent again). A
+    // DDS handshake, bounded in wall time (5 s): the clock may not run yet, and a graph without those servers
+    // must still come up.
+    let (a, m) = tokio::time::timeout(std::time::Duration::from_secs(5), async {
+        tokio::join!(
+            async {
+                for _ in 0..10 {
+                    if let Some(k) = ctx.approach.cancel_all(0.5).await {
+                        return Some(k);
+                    }
+                }
+                None
+            },
+            async {
+                for _ in 0..10 {
+                    if let Some(k) = ctx.motion.cancel_all(0.5).await {
+                        return Some(k);
+                    }
+                }
+                None
+            }
+        )
+    })
+    .await
+    .unwrap_or((None, None));
+    if a.unwrap_or(0) + m.unwrap_or(0) > 0 {
+        n.log.warn(format!("stopped goals left running: {} of approach, {} of motion", a.unwrap_or(0), m.unwrap_or(0)));
+    }
     n.log.info(format!("grasp_exec up: trial action {action}, results in {}", ctx.cfg.result_dir.display()));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {
