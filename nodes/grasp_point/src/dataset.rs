@@ -168,47 +168,35 @@ pub struct Balanced {
 /// each object weighs by its number of patches), each class capped at `max_per_class` (0 = no cap).
 pub fn balanced(images: &[&ImageSamples], seed: u64, max_per_class: usize) -> Balanced {
     let objects: Vec<String> = images.iter().map(|s| s.rec.object.clone()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
-    let n_pools = 1;
-    // (positives, negatives) of every patch: (image, patch, object)
-    let mut pools: Vec<(Vec<(usize, usize, usize)>, Vec<(usize, usize, usize)>)> = vec![(vec![], vec![]); n_pools];
+    // (image, patch, object) of every grasping point and of every other patch
+    let (mut pos, mut neg) = (vec![], vec![]);
     for (i, s) in images.iter().enumerate() {
         let g = objects.iter().position(|o| *o == s.rec.object).unwrap();
-        let pool = &mut pools[0];
         for (k, &l) in s.labels.iter().enumerate() {
             if l == 1 {
-                pool.0.push((i, k, g))
+                pos.push((i, k, g))
             } else {
-                pool.1.push((i, k, g))
+                neg.push((i, k, g))
             }
         }
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let cap = if max_per_class > 0 { max_per_class / n_pools } else { usize::MAX };
-    let picked: Vec<_> = pools
-        .into_iter()
-        .map(|(mut pos, mut neg)| {
-            pos.shuffle(&mut rng);
-            neg.shuffle(&mut rng);
-            let n = pos.len().min(neg.len()).min(cap);
-            (pos, neg, n)
-        })
-        .collect();
-    let total: usize = picked.iter().map(|p| 2 * p.2).sum();
+    pos.shuffle(&mut rng);
+    neg.shuffle(&mut rng);
+    let n = pos.len().min(neg.len()).min(if max_per_class > 0 { max_per_class } else { usize::MAX });
     let mut b = Balanced {
-        x: Vec::with_capacity(total),
-        y: Vec::with_capacity(total),
-        groups: Vec::with_capacity(total),
+        x: Vec::with_capacity(2 * n),
+        y: Vec::with_capacity(2 * n),
+        groups: Vec::with_capacity(2 * n),
         objects,
-        refs: Vec::with_capacity(total),
+        refs: Vec::with_capacity(2 * n),
     };
-    for (pos, neg, n) in &picked {
-        for i in 0..*n {
-            for (&(im, k, g), l) in [(&pos[i], 1), (&neg[i], 0)] {
-                b.x.push(images[im].feats[k]);
-                b.y.push(l);
-                b.groups.push(g);
-                b.refs.push((im, k));
-            }
+    for i in 0..n {
+        for (&(im, k, g), l) in [(&pos[i], 1), (&neg[i], 0)] {
+            b.x.push(images[im].feats[k]);
+            b.y.push(l);
+            b.groups.push(g);
+            b.refs.push((im, k));
         }
     }
     b

@@ -210,8 +210,7 @@ pub fn sample_evenly(points: &[(f32, f32)], n: usize) -> Vec<(f32, f32)> {
 }
 
 /// The 60-value descriptor of `samples` around `centre`, angles from `axis` toward `normal`, outer radii `radii`;
-/// with `centred` the angle bins are centred on the axes (bin 0 is +-45 degrees about `axis`), else bounded by
-/// them (bin 0 is 0..90 degrees).
+/// the angle bins are bounded by the axes (bin 0 is 0..90 degrees).
 pub fn shape_context(samples: &[(f32, f32)], centre: (f64, f64), axis: (f64, f64), normal: (f64, f64), radii: [f64; SCALES]) -> Feature {
     let mut h = [0f32; FEATURE_LEN];
     if samples.is_empty() {
