@@ -67,28 +67,28 @@ pub fn fit(images: &[f32], n: usize, h: usize, w: usize, k: usize) -> FlipPca {
         }
     }
     let centred: Vec<f32> = images.chunks_exact(d).flat_map(|im| im.iter().zip(&mean).map(|(v, m)| v - m)).collect();
-    // flipped copies of the centred images, F[f] (n x d)
-    let flipped: Vec<Vec<f32>> = (0..4)
-        .map(|f| {
-            let mut out = vec![0f32; n * d];
-            for (s, o) in centred.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-                flip_into(s, h, w, f, o);
-            }
-            out
-        })
-        .collect();
-    let mut found: Vec<(f64, usize, Vec<f64>)> = vec![];
-    let mut ys = Vec::with_capacity(4);
-    for c in 0..4 {
-        let mut y = vec![0f32; n * d];
-        for (f, fl) in flipped.iter().enumerate() {
-            let s = chi(c, f);
-            for (yv, v) in y.iter_mut().zip(fl) {
-                *yv += s * v;
+    // Y_c = sum_f chi_c(f) F_f, each image's four flips made in one scratch buffer (not four flipped copies of
+    // the whole set)
+    let mut ys: Vec<Vec<f32>> = (0..4).map(|_| vec![0f32; n * d]).collect();
+    let mut scratch = vec![0f32; 4 * d];
+    for (i, src) in centred.chunks_exact(d).enumerate() {
+        for (f, o) in scratch.chunks_exact_mut(d).enumerate() {
+            flip_into(src, h, w, f, o);
+        }
+        for (c, y) in ys.iter_mut().enumerate() {
+            let y = &mut y[i * d..(i + 1) * d];
+            for (f, fl) in scratch.chunks_exact(d).enumerate() {
+                let s = chi(c, f);
+                for (yv, v) in y.iter_mut().zip(fl) {
+                    *yv += s * v;
+                }
             }
         }
+    }
+    let mut found: Vec<(f64, usize, Vec<f64>)> = vec![];
+    for (c, y) in ys.iter().enumerate() {
         let mut m = vec![0f32; n * n];
-        gemm(1.0, View::new(&centred, n, d), View::transposed(&y, n, d), 0.0, &mut m);
+        gemm(1.0, View::new(&centred, n, d), View::transposed(y, n, d), 0.0, &mut m);
         let sym = DMatrix::<f64>::from_fn(n, n, |i, j| 0.5 * (m[i * n + j] as f64 + m[j * n + i] as f64));
         let e = SymmetricEigen::new(sym);
         for (j, &lambda) in e.eigenvalues.iter().enumerate() {
@@ -100,7 +100,6 @@ pub fn fit(images: &[f32], n: usize, h: usize, w: usize, k: usize) -> FlipPca {
             }
             found.push((lambda, c, u));
         }
-        ys.push(y);
     }
     found.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
     let scale = found.first().map(|f| f.0).unwrap_or(0.0);
