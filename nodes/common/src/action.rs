@@ -189,14 +189,14 @@ where
             let result = client.async_request_result(goal_id);
             futures::pin_mut!(result);
             loop {
-                let next = clock
-                    .timeout(silence_s, async {
-                        tokio::select! {
-                            r = &mut result => Some(r),
-                            Some(f) = feedback.next() => { if let Ok(f) = f { on_feedback(f) }; None },
-                        }
-                    })
-                    .await;
+                let step = async {
+                    tokio::select! {
+                        r = &mut result => Some(r),
+                        Some(f) = feedback.next() => { if let Ok(f) = f { on_feedback(f) }; None },
+                    }
+                };
+                // no silence bound (`call`): no sim-time deadline polled beside every wait
+                let next = if silence_s.is_finite() { clock.timeout(silence_s, step).await } else { Some(step.await) };
                 match next {
                     None => break None,
                     Some(Some(r)) => break Some(r),

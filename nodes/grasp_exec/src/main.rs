@@ -91,7 +91,30 @@ async fn sleep_ms(ms: u64) {
     tokio::time::sleep(std::time::Duration::from_millis(ms)).await
 }
 
+/// Asks `cancel` (a server's cancel-all, answered or None) until it answers: a request sent before the server is
+/// matched is lost.
+async fn until_answered<Fut: std::future::Future<Output = Option<usize>>>(cancel: impl Fn() -> Fut) -> Option<usize> {
+    for _ in 0..10 {
+        if let Some(k) = cancel().await {
+            return Some(k);
+        }
+    }
+    None
+}
+
 impl Ctx {
+    /// Stops every goal of the approach and motion servers (what a grasp_exec that died mid-trial left running),
+    /// bounded in wall time by `wall_s`: a DDS handshake, made while the clock may not run yet, and a graph
+    /// without those servers must still come up. True when both servers answered.
+    async fn stop_left_goals(&self, wall_s: f64) -> bool {
+        let both = async { tokio::join!(until_answered(|| self.approach.cancel_all(0.5)), until_answered(|| self.motion.cancel_all(0.5))) };
+        let (a, m) = tokio::time::timeout(std::time::Duration::from_secs_f64(wall_s), both).await.unwrap_or((None, None));
+        if a.unwrap_or(0) + m.unwrap_or(0) > 0 {
+            self.log.warn(format!("stopped goals left running: {} of approach, {} of motion", a.unwrap_or(0), m.unwrap_or(0)));
+        }
+        a.is_some() && m.is_some()
+    }
+
     fn joints(&self) -> Option<Vec<f64>> {
         self.joints.get(&self.cam_chain.joint_names)
     }
@@ -505,36 +528,9 @@ async fn run(cli: Cli) -> Result<()> {
         plan_pub,
         log: n.log.clone(),
     };
-    // a grasp_exec that died mid-trial can have left its approach and motion goals running; they are stopped
-    // before this process says it is up, so the trial runner's next scene reset is not followed by the old
-    // approach stepping the arm away (a cancel sent before the servers are matched is lost: sent again). A
-    // DDS handshake, bounded in wall time (5 s): the clock may not run yet, and a graph without those servers
-    // must still come up.
-    let (a, m) = tokio::time::timeout(std::time::Duration::from_secs(5), async {
-        tokio::join!(
-            async {
-                for _ in 0..10 {
-                    if let Some(k) = ctx.approach.cancel_all(0.5).await {
-                        return Some(k);
-                    }
-                }
-                None
-            },
-            async {
-                for _ in 0..10 {
-                    if let Some(k) = ctx.motion.cancel_all(0.5).await {
-                        return Some(k);
-                    }
-                }
-                None
-            }
-        )
-    })
-    .await
-    .unwrap_or((None, None));
-    if a.unwrap_or(0) + m.unwrap_or(0) > 0 {
-        n.log.warn(format!("stopped goals left running: {} of approach, {} of motion", a.unwrap_or(0), m.unwrap_or(0)));
-    }
+    // goals a grasp_exec that died mid-trial left running are stopped before this process says it is up, so the
+    // trial runner's next scene reset is not followed by the old approach stepping the arm away
+    let stopped_at_start = ctx.stop_left_goals(5.0).await;
     n.log.info(format!("grasp_exec up: trial action {action}, results in {}", ctx.cfg.result_dir.display()));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {
@@ -577,12 +573,10 @@ async fn run(cli: Cli) -> Result<()> {
             *started.lock().unwrap() = t0;
             *ctx.feedback.lock().unwrap() = Some(fb);
             if number == 1 {
-                // a grasp_exec that died mid-trial can have left its approach and motion goals running: this
-                // process's first trial stops every goal of both servers and waits for the arm to stand still
-                let a = ctx.approach.cancel_all(GOAL_ANSWER_TIMEOUT_S).await;
-                let m = ctx.motion.cancel_all(GOAL_ANSWER_TIMEOUT_S).await;
-                if a.unwrap_or(0) + m.unwrap_or(0) > 0 {
-                    ctx.log.warn(format!("stopped goals left running: {} of approach, {} of motion", a.unwrap_or(0), m.unwrap_or(0)));
+                // the first trial: left goals stopped now if a server did not answer at start-up, then the arm
+                // must stand still
+                if !stopped_at_start {
+                    ctx.stop_left_goals(2.0 * GOAL_ANSWER_TIMEOUT_S).await;
                 }
                 if !ctx.wait_still(ctx.cfg.motion_timeout).await {
                     ctx.log.warn("the arm did not stand still before the first trial");
