@@ -154,7 +154,7 @@ def test_player_replays_a_subset_faster_with_clock(recorded):
     subs = [probe.node.create_subscription(String, "/t/str", lambda m: got["/t/str"].append((time.monotonic(), m)), rel),
             probe.node.create_subscription(GripperState, "/t/grip", lambda m: got["/t/grip"].append((time.monotonic(), m)), rel),
             probe.node.create_subscription(type(image(0)), "/t/img", lambda m: got["/t/img"].append(m), QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)),
-            probe.node.create_subscription(Clock, "/clock", lambda m: got["/clock"].append(m.clock.sec * 10**9 + m.clock.nanosec), QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))]
+            probe.node.create_subscription(Clock, "/clock", lambda m: got["/clock"].append((time.monotonic(), m.clock.sec * 10**9 + m.clock.nanosec)), QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))]
     p = subprocess.Popen([BAG, "play", str(out), "--topics", "/t/str", "/t/grip", "--rate", "2", "--clock-hz", "50", "--wait-for-subscribers", "10"],
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -170,11 +170,19 @@ def test_player_replays_a_subset_faster_with_clock(recorded):
     assert [m.data for _, m in got["/t/str"]] == [m.data for m in sent["/t/str"]], log
     assert [m.force for _, m in got["/t/grip"]] == [m.force for m in sent["/t/grip"]]
     assert got["/t/img"] == [], "a topic left out of --topics was replayed"
-    # recorded about 0.1 s apart: at 2x the 20 strings span about 1 s instead of 2 s
-    span = got["/t/str"][-1][0] - got["/t/str"][0][0]
-    assert 0.5 < span < 1.6, span
+    # the replay rate is the slope of bag time (/clock) against arrival time, fitted over every clock
+    # message: one late delivery moves a fitted slope little, where it moves a first-to-last span a lot
+    arrivals = [(w, c) for w, c in got["/clock"]]
+    n = len(arrivals)
+    assert n > 10, arrivals[:5]
+    mw = sum(w for w, _ in arrivals) / n
+    mc = sum(c for _, c in arrivals) / n
+    slope = sum((w - mw) * (c - mc) for w, c in arrivals) / sum((w - mw) ** 2 for w, _ in arrivals) / 1e9
+    assert 1.5 < slope < 2.7, f"replayed at {slope:.2f}x, asked for 2x"
+    span = got["/t/str"][-1][0] - got["/t/str"][0][0]   # recorded about 0.1 s apart: about 1 s at 2x
+    assert 0.5 < span < 2.0, span
     info = json.loads(subprocess.run([BAG, "info", "--json", str(out)], capture_output=True, text=True, timeout=30, check=True).stdout)
-    clocks = got["/clock"]
+    clocks = [c for _, c in arrivals]
     assert len(clocks) > 10 and clocks == sorted(clocks), clocks[:5]
     assert info["start_ns"] <= clocks[0] and clocks[-1] <= info["start_ns"] + info["duration_s"] * 1e9 + 1e8
 
