@@ -15,4 +15,6 @@ contour:
     model_alpha: 0.3              # EMA rate of the board colour model
     relight_jump: 0.15            # relative lightness jump that resets the model (a light change)
     max_contour_points: 400
+    track_gate_px: 20.0           # /pincer/objects: an object keeps its id while its centroid moves at most this far per frame
+    track_max_missed: 10          # frames an unseen object keeps its id before it is forgotten
     diagnostics_period_s: 1.0

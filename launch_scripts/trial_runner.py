@@ -58,6 +58,24 @@ UNGRASPABLE = set(_names("ungraspable.txt"))
 # standing objects 50-150 mm tall (height from parallax, grasps below the top)
 GROUPS["@tall"] = [os.path.join("urdf", "hard", f"{n}.urdf") for n in _names("tall.txt")]
 GROUPS["@all_tools"] = [f"tool_{t}_{s}" for t in TOOL_TYPES for s in SIZES]
+# the groups a clear-the-board scene draws from, each slot from a group chosen at random (every group is drawn)
+CLUTTER_GROUPS = ("@objects", "@all_tools", "@unseen", "@hard", "@meshes")
+
+
+def clutter_scene(seed: int, n: int) -> list:
+    """n different objects for a seeded scene of several: each from a group of CLUTTER_GROUPS drawn at random."""
+    import numpy as np
+    rng = np.random.default_rng([seed, 4242])
+    groups = [g for g in CLUTTER_GROUPS if GROUPS.get(g)]
+    out = []
+    while len(out) < n:
+        pool = GROUPS[groups[int(rng.integers(len(groups)))]]
+        pick = pool[int(rng.integers(len(pool)))]
+        if pick not in out:
+            out.append(pick)
+    return out
+
+
 LIFTED_M = 0.05  # the object's base must end this much higher than it started
 TOOL_MODEL = os.path.join(ROOT, "out", "tool_id", "model")
 

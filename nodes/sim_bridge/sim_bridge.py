@@ -2,8 +2,9 @@
 """sim_bridge: the pybullet world standing in for Baxter, bridged to ROS 2 with rclpy.
 
 Publishes /clock, joint states, the hand camera (image + camera_info with one header), gripper state,
-wrist wrench and the ground-truth object pose; follows joint trajectories and gripper commands;
-serves /sim/reset. Parameters: config/sim_bridge.yaml (pass --ros-args --params-file FILE).
+wrist wrench and the ground truth (the first object's pose, every object's pose and whether it is on the board);
+follows joint trajectories and gripper commands; serves /sim/reset (one object or several) and
+/sim/ground_truth/view (what the camera sees of each object now). Parameters: config/sim_bridge.yaml (pass --ros-args --params-file FILE).
 
   sim_bridge.py [--help] [--ros-args --params-file config/sim_bridge.yaml -p seed:=3]
 """
@@ -59,11 +60,11 @@ def main(argv=None):
     from builtin_interfaces.msg import Time
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Image, CameraInfo, JointState
-    from geometry_msgs.msg import WrenchStamped, PoseStamped, Pose2D
+    from geometry_msgs.msg import WrenchStamped, PoseStamped, Pose2D, Pose
     from trajectory_msgs.msg import JointTrajectory
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    from pincer_msgs.msg import GripperState, GripperCommand
-    from pincer_msgs.srv import ResetScene
+    from pincer_msgs.msg import GripperState, GripperCommand, SceneObjects
+    from pincer_msgs.srv import ResetScene, ViewTruth
 
     from pincer_sim.scene import Scene, SceneConfig, SceneError, ARM_JOINTS, SHARED
     from pincer_sim.trajectory import TrajectoryFollower
@@ -165,6 +166,7 @@ def main(argv=None):
     pub_grip = node.create_publisher(GripperState, "/robot/end_effector/right_gripper/state", reliable)
     pub_wrench = node.create_publisher(WrenchStamped, "/robot/limb/right/wrench", reliable)
     pub_gt = node.create_publisher(PoseStamped, "/sim/ground_truth/object_pose", latched)
+    pub_gt_all = node.create_publisher(SceneObjects, "/sim/ground_truth/objects", latched)
     pub_diag = node.create_publisher(DiagnosticArray, "/diagnostics", reliable)
 
     def on_set_parameters(changes):
@@ -267,26 +269,40 @@ def main(argv=None):
         log.info(f"object displaced by ({m.x:.3f}, {m.y:.3f}) m, {math.degrees(m.theta):.1f} deg")
         publish_ground_truth(stamp(scene.sim_time))
 
+    def fill_pose(m, pos, orn):
+        m.position.x, m.position.y, m.position.z = map(float, pos)
+        m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = map(float, orn)
+
     def on_reset(req, resp):
         try:
-            pose = (req.object_pose.x, req.object_pose.y, req.object_pose.theta) if req.use_pose else None
-            got = scene.reset(seed=req.seed, obj=req.object_urdf or req.object_type or P["object"], pose=pose,
-                              with_marker=req.with_marker, marker_id=req.marker_id)
+            if req.objects:
+                poses = [(p.x, p.y, p.theta) for p in req.object_poses] or None
+                got = scene.reset_many(req.seed, list(req.objects), poses=poses)
+            else:
+                pose = (req.object_pose.x, req.object_pose.y, req.object_pose.theta) if req.use_pose else None
+                got = scene.reset(seed=req.seed, obj=req.object_urdf or req.object_type or P["object"], pose=pose,
+                                  with_marker=req.with_marker, marker_id=req.marker_id)
         except SceneError as e:
             resp.success, resp.message = False, str(e)
             resp.object_height = float("nan")
             log.error(f"reset refused: {e}")
             return resp
         follower.clear()
-        resp.success, resp.message = True, f"scene reset: {scene.object_name} seed {req.seed}"
+        for (body, _), (name, pos, orn) in zip(scene.bodies, scene.objects_state()):
+            resp.object_names.append(name)
+            m = Pose()
+            fill_pose(m, pos, orn)
+            resp.poses.append(m)
+            h = scene.body_top_height(body)
+            resp.object_heights.append(float("nan") if h is None else h)
+        got = scene.object_pose()
+        names = ", ".join(resp.object_names) or scene.object_name
+        resp.success, resp.message = True, f"scene reset: {names} seed {req.seed}"
         resp.object_name = scene.object_name
         resp.object_height = float("nan")
         if got is not None:
-            (px, py, pz), (qx, qy, qz, qw) = got
-            resp.pose.position.x, resp.pose.position.y, resp.pose.position.z = map(float, (px, py, pz))
-            resp.pose.orientation.x, resp.pose.orientation.y, resp.pose.orientation.z, resp.pose.orientation.w = map(float, (qx, qy, qz, qw))
-            h = scene.object_top_height()
-            resp.object_height = float("nan") if h is None else h
+            fill_pose(resp.pose, *got)
+            resp.object_height = resp.object_heights[0]
         log.info(resp.message)
         publish_ground_truth(stamp(scene.sim_time))
         return resp
@@ -294,10 +310,32 @@ def main(argv=None):
     node.create_subscription(JointTrajectory, "/robot/limb/right/joint_command", on_trajectory, reliable)
     node.create_subscription(GripperCommand, "/robot/end_effector/right_gripper/command", on_gripper, reliable)
     node.create_service(ResetScene, "/sim/reset", on_reset)
+
+    def on_view(req, resp):
+        resp.stamp = stamp(scene.sim_time)
+        for name, n, u, v, clear, touches in scene.view_truth():
+            resp.board_clearance_px.append(clear)
+            resp.touches_other.append(touches)
+            resp.names.append(name)
+            resp.area_px.append(n)
+            resp.centroid_u.append(u)
+            resp.centroid_v.append(v)
+        return resp
+
+    node.create_service(ViewTruth, "/sim/ground_truth/view", on_view)
     # tests knock the object aside through this (dx, dy in the base frame, dtheta about z)
     node.create_subscription(Pose2D, "/sim/displace_object", on_displace, reliable)
 
     def publish_ground_truth(st):
+        every_one = SceneObjects()
+        every_one.header.stamp, every_one.header.frame_id = st, "world"
+        for (body, _), (name, pos, orn) in zip(scene.bodies, scene.objects_state()):
+            every_one.names.append(name)
+            m = Pose()
+            fill_pose(m, pos, orn)
+            every_one.poses.append(m)
+            every_one.on_board.append(scene.on_board(body))
+        pub_gt_all.publish(every_one)
         pose = scene.object_pose()
         if pose is None:
             return

@@ -129,6 +129,9 @@ mod tests {
             ("msg/TrialAttempt.msg", TrialAttempt::FIELDS),
             ("msg/PlannedGrasp.msg", PlannedGrasp::FIELDS),
             ("msg/GraspPlan.msg", GraspPlan::FIELDS),
+            ("msg/DetectedObject.msg", DetectedObject::FIELDS),
+            ("msg/DetectedObjects.msg", DetectedObjects::FIELDS),
+            ("msg/SceneObjects.msg", SceneObjects::FIELDS),
         ];
         let mut files: Vec<_> = std::fs::read_dir(root.join("msg")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         files.sort();
@@ -142,6 +145,10 @@ mod tests {
         let (req, resp) = rs.split_once("\n---").unwrap();
         assert_eq!(parse(req), own(ResetSceneRequest::FIELDS));
         assert_eq!(parse(resp), own(ResetSceneResponse::FIELDS));
+        let vt = std::fs::read_to_string(root.join("srv/ViewTruth.srv")).unwrap();
+        let (req, resp) = vt.split_once("---").unwrap();
+        assert_eq!(parse(req), own(ViewTruthRequest::FIELDS));
+        assert_eq!(parse(resp), own(ViewTruthResponse::FIELDS));
         let actions: &[(&str, [&[(&str, &str)]; 3])] = &[
             ("Motion", [MotionGoal::FIELDS, MotionResult::FIELDS, MotionFeedback::FIELDS]),
             ("Approach", [ApproachGoal::FIELDS, ApproachResult::FIELDS, ApproachFeedback::FIELDS]),

@@ -10,6 +10,8 @@ pub const IMAGE: &str = "/pincer/camera/image";
 pub const CAMERA_INFO: &str = "/pincer/camera/camera_info";
 /// contour
 pub const OBSERVATION: &str = "/pincer/object/observation";
+/// every object on the board (pincer_msgs/DetectedObjects, contour)
+pub const OBJECTS: &str = "/pincer/objects";
 pub const WORKSPACE: &str = "/pincer/workspace/polygon";
 /// aruco_pose
 pub const MARKER_DETECTIONS: &str = "/pincer/marker/detections";

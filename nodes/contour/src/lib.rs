@@ -17,6 +17,12 @@
 //!
 //! Every frame gives a defined [`Status`]: no board, no object, several blobs (largest reported),
 //! touching the board edge or image border (visible part reported), or OK.
+//!
+//! 4. **Every object**: each blob is described the same way ([`Blob`], largest first), and [`track::Tracker`]
+//!    gives each an id that stays while the object stays, and flags a blob into which objects tracked apart
+//!    have merged (touching objects).
+pub mod track;
+
 use opencv::core::{self, Mat, Point, Point2f, Rect, Scalar, Size, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
@@ -57,6 +63,10 @@ pub struct Params {
     pub relight_jump: f64,
     /// contour points kept in the observation (the contour is subsampled evenly beyond this)
     pub max_contour_points: usize,
+    /// an object keeps its id from one frame to the next when its centroid moved at most this far (px)
+    pub track_gate_px: f64,
+    /// a tracked object that is not seen for more than this many frames is forgotten (its id is not reused)
+    pub track_max_missed: u32,
 }
 
 impl Default for Params {
@@ -74,6 +84,8 @@ impl Default for Params {
             model_alpha: 0.3,
             relight_jump: 0.15,
             max_contour_points: 400,
+            track_gate_px: 20.0,
+            track_max_missed: 10,
         }
     }
 }
@@ -95,6 +107,8 @@ pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
         ("model_alpha", P::Double(d.model_alpha)),
         ("relight_jump", P::Double(d.relight_jump)),
         ("max_contour_points", P::Integer(d.max_contour_points as i64)),
+        ("track_gate_px", P::Double(d.track_gate_px)),
+        ("track_max_missed", P::Integer(d.track_max_missed as i64)),
     ]
 }
 
@@ -138,6 +152,8 @@ impl Params {
             model_alpha: p.f64("model_alpha"),
             relight_jump: p.f64("relight_jump"),
             max_contour_points: p.i64("max_contour_points").max(0) as usize,
+            track_gate_px: p.f64("track_gate_px"),
+            track_max_missed: p.i64("track_max_missed").clamp(0, u32::MAX as i64) as u32,
         };
         out.validate()?;
         Ok(out)
@@ -176,6 +192,9 @@ impl Params {
         }
         if self.max_contour_points < 4 {
             return bad("max_contour_points must be >= 4");
+        }
+        if !(self.track_gate_px > 0.0 && self.track_gate_px.is_finite()) {
+            return bad("track_gate_px must be a finite number > 0");
         }
         Ok(())
     }
@@ -226,6 +245,18 @@ pub struct RotRect {
     pub angle: f64,
 }
 
+/// One blob on the board: the object (or the objects touching each other) it shows.
+#[derive(Debug, Clone, Default)]
+pub struct Blob {
+    pub area: f64,
+    pub centroid: (f64, f64),
+    pub rect: RotRect,
+    /// outer contour, subsampled to at most max_contour_points
+    pub contour: Vec<(i32, i32)>,
+    pub touches_board_edge: bool,
+    pub touches_image_border: bool,
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct Observation {
     pub status: Option<Status>,
@@ -241,6 +272,8 @@ pub struct Observation {
     pub board_fraction: f64,
     pub touches_board_edge: bool,
     pub touches_image_border: bool,
+    /// every blob of at least min_blob_area_px, largest first (the first is the one the fields above describe)
+    pub objects: Vec<Blob>,
 }
 
 impl Observation {
@@ -501,36 +534,20 @@ impl Finder {
         }
         blobs.sort_by(|a, b| b.0.total_cmp(&a.0));
         obs.blob_count = blobs.len();
-        let Some((_, contour)) = blobs.into_iter().next() else {
+        if blobs.is_empty() {
             obs.status = Some(if self.has_blob(&faint)? { Status::LowContrast } else { Status::NoObject });
             return Ok(obs);
-        };
-        // the blob's own pixels (its outer contour filled, holes kept as in the mask) in its bounding box
-        let br: Rect = imgproc::bounding_rect(&contour)?;
-        let roi_mask = Mat::roi(&opened, br)?;
-        let mut filled = Mat::new_rows_cols_with_default(br.height, br.width, core::CV_8UC1, Scalar::all(0.0))?;
-        let one: Vector<Vector<Point>> = Vector::from_iter([contour.clone()]);
-        imgproc::draw_contours(&mut filled, &one, 0, Scalar::all(255.0), -1, imgproc::LINE_8, &core::no_array(), i32::MAX, Point::new(-br.x, -br.y))?;
-        let mut blob = Mat::default();
-        core::bitwise_and(&filled, &roi_mask, &mut blob, &core::no_array())?;
-        let m = imgproc::moments(&blob, true)?;
-        obs.area = m.m00;
-        obs.centroid = (m.m10 / m.m00 + br.x as f64, m.m01 / m.m00 + br.y as f64);
-        obs.rect = rect_from(&imgproc::min_area_rect(&contour)?)?;
-        let all = to_pts(&contour);
-        let step = all.len().div_ceil(p.max_contour_points).max(1);
-        obs.contour = all.iter().step_by(step).copied().collect();
-        // touching: the blob reaches the image border, or a contour pixel's neighbour is outside the search region
-        obs.touches_image_border = br.x <= 0 || br.y <= 0 || br.x + br.width >= w || br.y + br.height >= h;
-        let sm = search.data_bytes()?;
-        obs.touches_board_edge = all.iter().any(|&(x, y)| {
-            (-1..=1).any(|dy| {
-                (-1..=1).any(|dx| {
-                    let (u, v) = (x + dx, y + dy);
-                    u >= 0 && v >= 0 && u < w && v < h && sm[(v * w + u) as usize] == 0
-                })
-            })
-        });
+        }
+        for (_, contour) in &blobs {
+            obs.objects.push(describe(contour, &opened, &search, p.max_contour_points)?);
+        }
+        let first = obs.objects[0].clone();
+        obs.area = first.area;
+        obs.centroid = first.centroid;
+        obs.rect = first.rect;
+        obs.contour = first.contour;
+        obs.touches_board_edge = first.touches_board_edge;
+        obs.touches_image_border = first.touches_image_border;
         obs.status = Some(if obs.touches_board_edge || obs.touches_image_border {
             Status::TouchesEdge
         } else if obs.blob_count > 1 {
@@ -540,6 +557,40 @@ impl Finder {
         });
         Ok(obs)
     }
+}
+
+/// One blob's measures: its own pixels (the outer contour filled, holes kept as in the mask) give area and
+/// centroid; the contour gives the minimum-area rectangle; touching: the blob reaches the image border, or a
+/// contour pixel's neighbour is outside the search region.
+fn describe(contour: &Vector<Point>, mask: &Mat, search: &Mat, max_points: usize) -> Result<Blob, ContourError> {
+    let (w, h) = (mask.cols(), mask.rows());
+    let br: Rect = imgproc::bounding_rect(contour)?;
+    let roi_mask = Mat::roi(mask, br)?;
+    let mut filled = Mat::new_rows_cols_with_default(br.height, br.width, core::CV_8UC1, Scalar::all(0.0))?;
+    let one: Vector<Vector<Point>> = Vector::from_iter([contour.clone()]);
+    imgproc::draw_contours(&mut filled, &one, 0, Scalar::all(255.0), -1, imgproc::LINE_8, &core::no_array(), i32::MAX, Point::new(-br.x, -br.y))?;
+    let mut blob = Mat::default();
+    core::bitwise_and(&filled, &roi_mask, &mut blob, &core::no_array())?;
+    let m = imgproc::moments(&blob, true)?;
+    let all = to_pts(contour);
+    let step = all.len().div_ceil(max_points).max(1);
+    let sm = search.data_bytes()?;
+    let touches_board_edge = all.iter().any(|&(x, y)| {
+        (-1..=1).any(|dy| {
+            (-1..=1).any(|dx| {
+                let (u, v) = (x + dx, y + dy);
+                u >= 0 && v >= 0 && u < w && v < h && sm[(v * w + u) as usize] == 0
+            })
+        })
+    });
+    Ok(Blob {
+        area: m.m00,
+        centroid: (m.m10 / m.m00 + br.x as f64, m.m01 / m.m00 + br.y as f64),
+        rect: rect_from(&imgproc::min_area_rect(contour)?)?,
+        contour: all.iter().step_by(step).copied().collect(),
+        touches_board_edge,
+        touches_image_border: br.x <= 0 || br.y <= 0 || br.x + br.width >= w || br.y + br.height >= h,
+    })
 }
 
 /// Draws a solid rotated rectangle (test and benchmark helper).
@@ -650,6 +701,32 @@ mod tests {
         let o = Finder::new(Params::default()).unwrap().observe(&img).unwrap();
         assert_eq!((o.status(), o.blob_count), (Status::SeveralBlobs, 2));
         assert!((o.centroid.0 - 200.0).abs() < 1.0 && (o.centroid.1 - 200.0).abs() < 1.0);
+    }
+
+    #[test]
+    fn every_object_is_described_largest_first_with_ids_that_stay() {
+        let mut img = scene(1.0);
+        fill_rot_rect(&mut img, (200.0, 200.0), (80.0, 40.0), 30.0, (20, 30, 200)).unwrap();
+        fill_rot_rect(&mut img, (450.0, 120.0), (30.0, 30.0), 0.0, (200, 200, 200)).unwrap();
+        fill_rot_rect(&mut img, (420.0, 300.0), (50.0, 20.0), -60.0, (40, 180, 40)).unwrap();
+        let mut f = Finder::new(Params::default()).unwrap();
+        let mut t = track::Tracker::new(20.0, 10);
+        let o = f.observe(&img).unwrap();
+        let want = [((200.0, 200.0), 3200.0, 30.0), ((420.0, 300.0), 1000.0, -60.0), ((450.0, 120.0), 900.0, 0.0)];
+        assert_eq!(o.objects.len(), 3);
+        for (b, (c, a, deg)) in o.objects.iter().zip(want) {
+            assert!((b.centroid.0 - c.0).abs() < 1.0 && (b.centroid.1 - c.1).abs() < 1.0, "{b:?}");
+            assert!((b.area - a).abs() / a < 0.1, "{b:?}");
+            if deg != 0.0 {
+                assert!((b.rect.angle.to_degrees() - deg).abs() < 2.0, "{b:?}");
+            }
+            assert!(!b.touches_board_edge && !b.touches_image_border);
+        }
+        let first: Vec<u32> = t.update(&o.objects).iter().map(|x| x.id).collect();
+        for _ in 0..5 {
+            let again: Vec<u32> = t.update(&f.observe(&img).unwrap().objects).iter().map(|x| x.id).collect();
+            assert_eq!(again, first);
+        }
     }
 
     #[test]

@@ -1,11 +1,12 @@
 //! contour: the workspace board and the object on it, for every checked camera frame.
-//! Publishes pincer_msgs/ObjectObservation and the board hull as geometry_msgs/PolygonStamped (pixels).
+//! Publishes pincer_msgs/ObjectObservation (the largest object), pincer_msgs/DetectedObjects (every object, with
+//! ids tracked across frames) and the board hull as geometry_msgs/PolygonStamped (pixels).
 use anyhow::Result;
 use clap::Parser;
 use contour::{Finder, Params, Status};
 use futures::StreamExt;
 use pincer_common::image::to_mat;
-use pincer_common::msg::pincer::ObjectObservation;
+use pincer_common::msg::pincer::{DetectedObject, DetectedObjects, ObjectObservation};
 use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image, Point32, Polygon, PolygonStamped};
 use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
@@ -39,7 +40,57 @@ pub fn observation_msg(o: &contour::Observation, header: pincer_common::msg::Hea
         rect_long: o.rect.long,
         rect_short: o.rect.short,
         rect_angle: o.rect.angle,
-        contour: o.contour.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect(),
+        contour: points(&o.contour),
+        board_bgr: [o.board_bgr[0] as f32, o.board_bgr[1] as f32, o.board_bgr[2] as f32],
+        board_fraction: o.board_fraction as f32,
+    }
+}
+
+fn points(c: &[(i32, i32)]) -> Vec<Point32> {
+    c.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect()
+}
+
+/// Every object of one frame with the tracker's ids; the frame status is ObjectObservation's (OK, NO_BOARD,
+/// NO_OBJECT, LOW_CONTRAST: an object touching the edge or several of them are per-object facts here).
+pub fn objects_msg(o: &contour::Observation, ids: &[contour::track::Tracked], header: pincer_common::msg::Header) -> DetectedObjects {
+    let st = match o.status() {
+        Status::SeveralBlobs | Status::TouchesEdge => Status::Ok,
+        s => s,
+    };
+    let objects = o
+        .objects
+        .iter()
+        .zip(ids)
+        .map(|(b, t)| {
+            let (status, text) = if t.touching_ids.len() > 1 {
+                (DetectedObject::STATUS_TOUCHING, "objects touching: one blob holds every id in touching_ids")
+            } else if b.touches_board_edge || b.touches_image_border {
+                (DetectedObject::STATUS_TOUCHES_EDGE, Status::TouchesEdge.text())
+            } else {
+                (DetectedObject::STATUS_OK, "ok")
+            };
+            DetectedObject {
+                id: t.id,
+                status,
+                status_text: text.to_string(),
+                area_px: b.area,
+                centroid_u: b.centroid.0,
+                centroid_v: b.centroid.1,
+                rect_center_u: b.rect.center.0,
+                rect_center_v: b.rect.center.1,
+                rect_long: b.rect.long,
+                rect_short: b.rect.short,
+                rect_angle: b.rect.angle,
+                contour: points(&b.contour),
+                touching_ids: t.touching_ids.clone(),
+            }
+        })
+        .collect();
+    DetectedObjects {
+        header,
+        status: st as u8,
+        status_text: st.text().to_string(),
+        objects,
         board_bgr: [o.board_bgr[0] as f32, o.board_bgr[1] as f32, o.board_bgr[2] as f32],
         board_fraction: o.board_fraction as f32,
     }
@@ -54,12 +105,14 @@ async fn run(cli: Cli) -> Result<()> {
         PincerNode::start_with_runtime("contour", &defaults, &cli.node, &runtime, |p| Params::from_ros(p).map(|_| ()).map_err(|e| e.to_string()))?;
     let p = n.params.clone();
     let mut finder = Finder::new(Params::from_ros(&p)?)?;
+    let mut tracker = contour::track::Tracker::new(finder.params.track_gate_px, finder.params.track_max_missed);
     let mut seen = n.live.version();
     let sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(2))?;
     let obs_pub = n.publisher::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
+    let objs_pub = n.publisher::<DetectedObjects>(names::OBJECTS, DetectedObjects::TYPE, &qos::reliable(10))?;
     let ws_pub = n.publisher::<PolygonStamped>(names::WORKSPACE, PolygonStamped::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
-    n.log.info(format!("contour up: {} -> {}", names::IMAGE, names::OBSERVATION));
+    n.log.info(format!("contour up: {} -> {}, {}", names::IMAGE, names::OBSERVATION, names::OBJECTS));
     let frames = sub.async_stream();
     futures::pin_mut!(frames);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
@@ -74,7 +127,11 @@ async fn run(cli: Cli) -> Result<()> {
                 gaps.observe(img.header.stamp.to_nanos());
                 if let Some(live) = n.live.changed(&mut seen) {
                     match Params::from_ros(&live).map_err(|e| e.to_string()).and_then(|q| finder.set_params(q).map_err(|e| e.to_string())) {
-                        Ok(()) => n.log.info("parameters changed: the new values apply from this frame"),
+                        Ok(()) => {
+                            tracker.gate_px = finder.params.track_gate_px;
+                            tracker.max_missed = finder.params.track_max_missed;
+                            n.log.info("parameters changed: the new values apply from this frame")
+                        }
                         Err(e) => n.log.error(format!("parameters not applied: {e}")),
                     }
                 }
@@ -93,6 +150,8 @@ async fn run(cli: Cli) -> Result<()> {
                         let hull = Polygon { points: o.hull.iter().map(|&(x, y)| Point32 { x: x as f32, y: y as f32, z: 0.0 }).collect() };
                         let _ = ws_pub.async_publish(PolygonStamped { header: img.header.clone(), polygon: hull }).await;
                         let _ = obs_pub.async_publish(observation_msg(&o, img.header.clone())).await;
+                        let ids = tracker.update(&o.objects);
+                        let _ = objs_pub.async_publish(objects_msg(&o, &ids, img.header.clone())).await;
                     }
                     Err(e) => {
                         errors += 1;

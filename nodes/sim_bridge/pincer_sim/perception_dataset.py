@@ -335,8 +335,7 @@ def main(argv=None):
             hy = scene.cfg.board_size[1] / 2
             # 1. no object on the board
             scene.reset(seed=1, obj="box")
-            pb.removeBody(scene.object_id, physicsClientId=scene.client)
-            scene.object_id = None
+            scene.remove_objects()
             j = hover_view(scene, ik, rng, (gx, gy), 0.30, 0.0)
             write(record(scene, base_idx, 1, "none", False, 0, j, dict(kind="no_object", expect_status="no_object")))
             # 2. no board in view: camera over the table beside the board

@@ -1,5 +1,5 @@
 """The pybullet world standing in for Baxter: table, blue workspace board, right arm with an electric
-parallel gripper and hand camera, one object (optionally carrying an ArUco marker plate).
+parallel gripper and hand camera, one object (optionally carrying an ArUco marker plate) or several.
 
 Plain library code: no ROS here, so tests and tools can drive it directly. Units REP 103 (m, rad, s).
 Deterministic: the same seed and settings give bit-identical poses and images.
@@ -45,6 +45,17 @@ def shared_scene() -> dict:
 
 
 SHARED = shared_scene()
+
+
+def _rects_apart(a, b, gap: float) -> bool:
+    """Whether two oriented rectangles (centre, axes as rows, half sizes) are at least `gap` apart along one of
+    their four axes (separating axes)."""
+    for axis in (*a[1], *b[1]):
+        ra = np.abs(a[1] @ axis) @ a[2]
+        rb = np.abs(b[1] @ axis) @ b[2]
+        if abs(float((a[0] - b[0]) @ axis)) >= ra + rb + gap:
+            return True
+    return False
 
 
 class SceneError(ValueError):
@@ -106,6 +117,12 @@ class SceneConfig:
     contact_rolling_friction: float = 0.001
     contact_spinning_friction: float = 0.001
     placement_margin: float = 0.08                    # keep random objects this far inside the board edge
+    # scenes of several objects: each object's footprint (its axis-aligned box at its yaw) lies wholly on the board,
+    # at least scene_edge_margin inside its edge and scene_min_gap clear of every other footprint
+    scene_edge_margin: float = 0.01
+    scene_min_gap: float = 0.02
+    scene_max_objects: int = 6
+    scene_placement_tries: int = 400                  # random poses tried per object before the scene is refused
     camera_width: int = 640
     camera_height: int = 400
     camera_fovy_deg: float = 50.0
@@ -172,7 +189,8 @@ class Scene:
             self._load_egl()
         self.camera = camera_model(self.cfg)
         self._tmp = tempfile.TemporaryDirectory(prefix="pincer_sim_")
-        self.object_id: Optional[int] = None
+        self.object_id: Optional[int] = None   # the first object: what single-object tools and tests act on
+        self.bodies: list = []                 # every object in the scene: (body id, name), in the order placed
         self.slip_closes = 0      # the next this many closes of the jaws slip (tests: a grasp that fails in place)
         self._slipping = None
         self.object_name = ""
@@ -286,9 +304,9 @@ class Scene:
         q = self.joint_positions(FINGER_JOINTS)
         opening = 2 * FINGER_INNER_GAP + q[0] + q[1]
         force = 0.0
-        if self.object_id is not None:
+        for body, _ in self.bodies:
             for f in self.fingers:
-                for cp in pb.getContactPoints(self.robot, self.object_id, linkIndexA=f, physicsClientId=self.client):
+                for cp in pb.getContactPoints(self.robot, body, linkIndexA=f, physicsClientId=self.client):
                     force += cp[9]
         v = max(abs(pb.getJointState(self.robot, f, physicsClientId=self.client)[1]) for f in self.fingers)
         moving = v > 1e-3 and abs(q[0] - self.gripper_target) > 5e-4
@@ -340,9 +358,7 @@ class Scene:
         x, y, yaw = pose if pose is not None else self.random_board_pose(rng)
         self._marker_offset = None  # the plate goes back to its parking spot under the floor
         pb.resetBasePositionAndOrientation(self.marker_body, self._marker_parking, [0, 0, 0, 1], physicsClientId=self.client)
-        if self.object_id is not None:
-            pb.removeBody(self.object_id, physicsClientId=self.client)
-            self.object_id = None
+        self.remove_objects()
         self.gripper_target = FINGER_STROKE
         self.gripper_force_limit = self.cfg.gripper_max_force
         self._slipping = None
@@ -361,6 +377,7 @@ class Scene:
             raise SceneError(f"pybullet could not load {urdf}: {e}") from None
         self.object_id = oid
         self.object_name = os.path.splitext(os.path.basename(urdf))[0]
+        self.bodies = [(oid, self.object_name)]
         self._default_contact(oid, urdf)
         # drop it onto the board: lowest point of its AABB 1 mm above the board
         lo, hi = self._body_aabb(oid)
@@ -373,6 +390,155 @@ class Scene:
         for _ in range(int(settle_s * self.cfg.physics_hz)):
             self.step()
         return self.object_pose()
+
+    def remove_objects(self):
+        """Takes every object off the board (an empty scene)."""
+        for body, _ in self.bodies:
+            pb.removeBody(body, physicsClientId=self.client)
+        self.bodies, self.object_id = [], None
+
+    def reset_many(self, seed: int, objects: Sequence[str], poses=None, settle_s=0.5):
+        """A scene of several objects: arm to its start pose, gripper open, each object (a built-in name or a
+        URDF path, repeats allowed) dropped on the board at a seeded pose whose footprint lies on the board and
+        clear of the others (SceneConfig.scene_min_gap). poses: one (x, y, yaw) per object in the base frame,
+        used as given (no overlap check: tests put objects side by side). Returns [(name, position, quaternion)]."""
+        cfg = self.cfg
+        if not 1 <= len(objects) <= cfg.scene_max_objects:
+            raise SceneError(f"a scene holds 1 to {cfg.scene_max_objects} objects, not {len(objects)}")
+        if poses is not None and len(poses) != len(objects):
+            raise SceneError(f"{len(poses)} poses for {len(objects)} objects: give one per object or none")
+        if poses is not None and not all(len(p) == 3 and all(math.isfinite(v) for v in p) for p in poses):
+            raise SceneError("object poses must be finite (x, y, yaw)")
+        urdfs = [self.object_urdf(o) for o in objects]      # every name checked before the scene changes
+        rng = np.random.default_rng(seed)
+        self._noise_rng = np.random.default_rng([seed, 7919])
+        self._marker_offset = None
+        self.marker_id = None
+        pb.resetBasePositionAndOrientation(self.marker_body, self._marker_parking, [0, 0, 0, 1], physicsClientId=self.client)
+        self.remove_objects()
+        self.gripper_target = FINGER_STROKE
+        self.gripper_force_limit = cfg.gripper_max_force
+        self._slipping = None
+        self.reset_arm(cfg.start_joints)
+        bx, by, _ = cfg.base_xyz
+        gx, gy = cfg.board_center
+        feet = []   # each object's footprint in its own frame: centre offset and half sizes (its AABB at yaw 0)
+        for urdf in urdfs:
+            try:
+                body = pb.loadURDF(urdf, basePosition=[bx + gx, by + gy, self.board_top_z + 0.5], physicsClientId=self.client)
+            except pb.error as e:
+                self.remove_objects()
+                raise SceneError(f"pybullet could not load {urdf}: {e}") from None
+            self.bodies.append((body, os.path.splitext(os.path.basename(urdf))[0]))
+            self._default_contact(body, urdf)
+            lo, hi = self._body_aabb(body)
+            pos, _ = pb.getBasePositionAndOrientation(body, physicsClientId=self.client)
+            feet.append(((lo[:2] + hi[:2]) / 2 - np.array(pos[:2]), (hi[:2] - lo[:2]) / 2, lo[2] - pos[2]))
+        if poses is None:
+            poses = self._layout(rng, feet)
+        for (body, _), (x, y, yaw), (_, _, drop) in zip(self.bodies, poses, feet):
+            # lowest point 0.5 mm above the board
+            pb.resetBasePositionAndOrientation(body, [bx + x, by + y, self.board_top_z - drop + 0.0005],
+                                               pb.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=self.client)
+        self.object_id, self.object_name = self.bodies[0]
+        for _ in range(int(settle_s * cfg.physics_hz)):
+            self.step()
+        return self.objects_state()
+
+    def _layout(self, rng, feet):
+        """Seeded poses (x, y, yaw in the base frame) for objects with these footprints: each rectangle wholly on
+        the board (scene_edge_margin inside it) and scene_min_gap clear of the others. The largest is placed first;
+        when one finds no place in scene_placement_tries draws, the whole layout starts again (20 rounds)."""
+        cfg = self.cfg
+        gx, gy = cfg.board_center
+        hx, hy = cfg.board_size[0] / 2 - cfg.scene_edge_margin, cfg.board_size[1] / 2 - cfg.scene_edge_margin
+        order = sorted(range(len(feet)), key=lambda i: -feet[i][1][0] * feet[i][1][1])
+        for _ in range(20):
+            rects = {}
+            for i in order:
+                off, half, _ = feet[i]
+                for _ in range(cfg.scene_placement_tries):
+                    yaw = rng.uniform(-math.pi, math.pi)
+                    c, sn = math.cos(yaw), math.sin(yaw)
+                    axes = np.array([[c, sn], [-sn, c]])          # the footprint's x and y axes, as rows
+                    ext = np.abs(axes.T) @ half                    # half sizes of its axis-aligned bound
+                    x = rng.uniform(gx - hx + ext[0], gx + hx - ext[0]) if hx > ext[0] else None
+                    y = rng.uniform(gy - hy + ext[1], gy + hy - ext[1]) if hy > ext[1] else None
+                    if x is None or y is None:
+                        break
+                    centre = np.array([x, y])                    # the footprint's centre; its base is centre - R off
+                    if all(_rects_apart((centre, axes, half), r, cfg.scene_min_gap) for r in rects.values()):
+                        rects[i] = (centre, axes, half)
+                        break
+                if i not in rects:
+                    break
+            if len(rects) == len(feet):
+                return [tuple(rects[i][0] - rects[i][1].T @ feet[i][0]) + (math.atan2(rects[i][1][0][1], rects[i][1][0][0]),)
+                        for i in range(len(feet))]
+        self.remove_objects()
+        raise SceneError(f"could not place {len(feet)} objects on the board without overlap "
+                         f"({cfg.scene_placement_tries} poses per object, 20 layouts tried): use fewer or smaller objects")
+
+    def objects_state(self):
+        """[(name, position, quaternion xyzw)] of every object in the scene, world frame, in the order placed."""
+        out = []
+        for body, name in self.bodies:
+            pos, orn = pb.getBasePositionAndOrientation(body, physicsClientId=self.client)
+            out.append((name, np.array(pos), np.array(orn)))
+        return out
+
+    def on_board(self, body) -> bool:
+        """Ground truth: the body's lowest point is within 5 mm of the board top and its centre over the board."""
+        lo, hi = self._body_aabb(body)
+        pos, _ = pb.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        bx, by, _ = self.cfg.base_xyz
+        gx, gy = self.cfg.board_center
+        sx, sy = self.cfg.board_size
+        over = abs(pos[0] - bx - gx) <= sx / 2 and abs(pos[1] - by - gy) <= sy / 2
+        return bool(over and lo[2] <= self.board_top_z + 0.005)
+
+    def board_image_polygon(self):
+        """The board's top face in the hand camera's image now: its four corners' pixels (u, v), or None when a
+        corner is behind the camera."""
+        bx, by, _ = self.cfg.base_xyz
+        gx, gy = self.cfg.board_center
+        sx, sy = self.cfg.board_size
+        corners = [(bx + gx + ex * sx / 2, by + gy + ey * sy / 2, self.board_top_z) for ex, ey in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        px = [self.project(c) for c in corners]
+        return None if any(p is None for p in px) else np.array(px)
+
+    def view_truth(self):
+        """What the hand camera sees of each object now: [(name, visible pixels, centroid u, centroid v, board
+        clearance px)] from a segmentation render. The centroid is NaN when none of it is in view; the clearance
+        is the smallest distance from any of its pixels to the edge of the board's image, negative when some of
+        it lies outside that image (NaN when not in view or the board is not wholly in front of the camera); the
+        last entry, whether its image touches another object's (a pixel of it next to one of another)."""
+        _, seg = self.render(segmentation=True)
+        poly = self.board_image_polygon()
+        ids = {b for b, _ in self.bodies}
+        # pairs of 4-neighbour pixels that belong to two different objects
+        touching = set()
+        for a, b in ((seg[:, :-1], seg[:, 1:]), (seg[:-1, :], seg[1:, :])):
+            diff = (a != b) & np.isin(a, list(ids)) & np.isin(b, list(ids))
+            touching |= set(np.unique(a[diff]).tolist()) | set(np.unique(b[diff]).tolist())
+        out = []
+        for body, name in self.bodies:
+            vs, us = np.nonzero(seg == body)
+            n = int(us.size)
+            clear = float("nan")
+            if n and poly is not None:
+                pts = np.stack([us, vs], axis=1).astype(float)
+                area2 = sum(poly[i, 0] * poly[(i + 1) % 4, 1] - poly[(i + 1) % 4, 0] * poly[i, 1] for i in range(4))
+                d = np.full(n, np.inf)
+                for i in range(4):   # signed distance to each edge line, positive inside (a convex quadrilateral)
+                    a, b = poly[i], poly[(i + 1) % 4]
+                    e = b - a
+                    normal = np.array([-e[1], e[0]]) * (1.0 if area2 > 0 else -1.0) / np.hypot(*e)
+                    d = np.minimum(d, (pts - a) @ normal)
+                clear = float(d.min())
+            out.append((name, n, float(us.mean()) if n else float("nan"), float(vs.mean()) if n else float("nan"), clear,
+                        body in touching))
+        return out
 
     def _default_contact(self, body, urdf):
         """Rolling and spinning friction for each link whose URDF <contact> sets none (see SceneConfig)."""
@@ -441,7 +607,11 @@ class Scene:
         pybullet's collision margin). None without an object."""
         if self.object_id is None:
             return None
-        lo, hi = self._body_aabb(self.object_id)
+        return self.body_top_height(self.object_id, step)
+
+    def body_top_height(self, body, step=0.002):
+        """object_top_height of any object in the scene (None when no ray meets it)."""
+        lo, hi = self._body_aabb(body)
         xs, ys = np.arange(lo[0], hi[0] + step, step), np.arange(lo[1], hi[1] + step, step)
         top = hi[2] + 0.05
         starts = [[x, y, top] for x in xs for y in ys]
@@ -450,7 +620,7 @@ class Scene:
             chunk = starts[i:i + 4000]
             ends = [[x, y, self.board_top_z - 0.01] for x, y, _ in chunk]
             for hit in pb.rayTestBatch(chunk, ends, physicsClientId=self.client):
-                if hit[0] == self.object_id:
+                if hit[0] == body:
                     best = hit[3][2] if best is None else max(best, hit[3][2])
         return None if best is None else float(best - self.board_top_z)
 
