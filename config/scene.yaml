@@ -12,6 +12,9 @@
     # the board's centre (x, y) and size in the base frame, m (the simulator's board; every placement reachable)
     board_center_xy: [0.58, -0.30]
     board_size_xy: [0.50, 0.40]
+    # where a pick puts the object down (x, y in the base frame, m): on the table beside the board's far edge
+    # (y -0.5), outside contour's board hull
+    drop_zone_xy: [0.58, -0.65]
     # the parallel gripper's opening when fully open, m (two fingers of 27.5 mm stroke: urdf/generate_baxter.py)
     open_gap_m: 0.056
     # the hand camera's frame rate in sim time, Hz: the simulator renders at it, the perception nodes count the

@@ -6,8 +6,8 @@ render of the same view): every object found, its centroid against its true imag
 
   clutter_eval.py [--help] [--scenes N] [--seed S] [--min-objects 3] [--max-objects 5] [--out DIR] [--graph]
 
-An object that the camera sees wholly on the board (6 px or more inside the edge of the board's image) and apart
-from the others must be found with status OK and its centroid within --max-error-px (3); one seen partly beyond
+An object that the camera sees wholly on the board (6 px or more inside the edge of the board's image), apart
+from the others and still (its true centroid the same, within 1 px, before and after the frames) must be found with status OK and its centroid within --max-error-px (3); one seen partly beyond
 the board (a tall object near the edge, in perspective) must be reported TOUCHES_EDGE. Objects whose images touch
 from the first frame (tall objects side by side, in perspective) are one blob to contour: they are counted apart,
 and the scene's object count is judged without them. With --graph the script brings the graph up
@@ -72,6 +72,9 @@ def run(a, probe, log=print):
             rows.append(row)
             continue
         frames = [m for m in got if stamp_ns(m.header.stamp) > after][:20]
+        # the truth again after the frames: an object that moved meanwhile (still settling) is not judged
+        v2 = call(view, ViewTruth.Request(), "/sim/ground_truth/view")
+        moved = [math.hypot(a - b, c - d) > 1.0 for a, b, c, d in zip(v.centroid_u, v2.centroid_u, v.centroid_v, v2.centroid_v)]
         probe.spin(5, lambda: truth and list(truth[-1].names) == list(r.object_names))
         on_board = list(truth[-1].on_board) if truth and list(truth[-1].names) == list(r.object_names) else []
         if not on_board or not all(on_board):
@@ -86,12 +89,13 @@ def run(a, probe, log=print):
         t = row["touching_in_image"]   # objects in groups that touch in the image: each group is at least one blob
         if last.status != ObjectObservation.STATUS_OK or not n - t + (t > 0) <= len(last.objects) <= n:
             row["errors"].append(f"{len(last.objects)} objects found of {n} ({last.status_text})")
-        for name, area, u, vv, clear, touches in zip(v.names, v.area_px, v.centroid_u, v.centroid_v, v.board_clearance_px, v.touches_other):
+        for name, area, u, vv, clear, touches, mv in zip(v.names, v.area_px, v.centroid_u, v.centroid_v, v.board_clearance_px,
+                                                          v.touches_other, moved):
             near = min(last.objects, key=lambda o: math.hypot(o.centroid_u - u, o.centroid_v - vv), default=None)
             err = math.hypot(near.centroid_u - u, near.centroid_v - vv) if near is not None else math.inf
             o = dict(object=name, area_px=int(area), clearance_px=round(float(clear), 1), error_px=round(err, 2),
-                     status=near.status_text if near is not None else None, inside=bool(clear > INSIDE_PX and not touches),
-                     touches_other=bool(touches))
+                     status=near.status_text if near is not None else None, inside=bool(clear > INSIDE_PX and not touches and not mv),
+                     touches_other=bool(touches), moved=bool(mv))
             if o["inside"] and (err > a.max_error_px or near.status != DetectedObject.STATUS_OK):
                 row["errors"].append(f"{name}: centroid {err:.1f} px from its true image, status {o['status']}")
             if clear < 0 and (near is None or near.status != DetectedObject.STATUS_TOUCHES_EDGE):
@@ -108,6 +112,7 @@ def run(a, probe, log=print):
     return dict(scenes=a.scenes, seed=a.seed, objects=objects, wall_s=time.monotonic() - t0,
                 touching_in_image=sum(r.get("touching_in_image", 0) for r in rows),
                 beyond_board=sum(o["clearance_px"] < 0 for r in rows for o in r["per_object"]),
+                moved=sum(o["moved"] for r in rows for o in r["per_object"]),
                 scenes_without_error=sum(not r["errors"] for r in rows),
                 objects_inside=len(inside), centroid_error_px=dict(median=q(inside, 50), p95=q(inside, 95), max=max(inside, default=None)),
                 ids_stable=sum(bool(r.get("ids_stable")) for r in rows), rows=rows)
@@ -118,11 +123,11 @@ def markdown(rep) -> str:
     fmt = (lambda x: "-" if x is None else f"{x:.2f}")
     return (f"# Perception of scenes with several objects\n\n{rep['scenes']} seeded scenes (seed {rep['seed']}), "
             f"{rep['objects']} objects, {rep['wall_s']:.0f} s wall.\n\n"
-            "| scenes without error | objects judged (wholly on the board's image, apart) | touching another in the image | "
-            "seen partly beyond the board | centroid error median / p95 / max (px) | ids stable over 20 frames |\n"
-            "|---|---|---|---|---|---|\n"
+            "| scenes without error | objects judged (wholly on the board's image, apart, still) | touching another in the image | "
+            "seen partly beyond the board | moved during the frames | centroid error median / p95 / max (px) | ids stable over 20 frames |\n"
+            "|---|---|---|---|---|---|---|\n"
             f"| {rep['scenes_without_error']} / {rep['scenes']} | {rep['objects_inside']} of {rep['objects']} | "
-            f"{rep['touching_in_image']} | {rep['beyond_board']} | "
+            f"{rep['touching_in_image']} | {rep['beyond_board']} | {rep['moved']} | "
             f"{fmt(c['median'])} / {fmt(c['p95'])} / {fmt(c['max'])} | {rep['ids_stable']} / {rep['scenes']} |\n")
 
 

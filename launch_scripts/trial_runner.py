@@ -666,6 +666,9 @@ def main(argv=None):
                     help="the fault bench (with --graph): SIGKILL each node at a random moment of --kill-trials trials, each "
                          "followed by a trial without a fault; writes faults.md")
     ap.add_argument("--kill-trials", type=int, default=3, help="faulted trials per killed node (default 3)")
+    ap.add_argument("--clear", type=int, default=0, metavar="N",
+                    help="clear-the-board scenes of N objects (2-6) drawn from every group, --trials scenes from --seed: "
+                         "picks placed beside the board until none is left or one fails (OUT/clear.md)")
     ap.add_argument("--kill-window", default="1,12", metavar="A,B",
                     help="the kill comes uniformly A..B wall s after the trial's goal is accepted (default 1,12)")
     a = ap.parse_args(argv)
@@ -687,6 +690,10 @@ def main(argv=None):
     extra = parse_overrides(a.set, "--set", ap.error)
     if extra and not a.graph:
         ap.error("--set needs --graph (the nodes read their parameters when they start)")
+    if a.clear and not 2 <= a.clear <= 6:
+        ap.error("--clear wants 2 to 6 objects per scene")
+    if a.clear and a.kill:
+        ap.error("--clear and --kill do not go together")
     entries = expand(a.objects, a.trials, a.seed)
     objects = [o for o, _, _ in entries]
     plan = [(o.replace("*", SIZES[k % 3]), s0 + k, None) for o, n, s0 in entries for k in range(n)]
@@ -748,6 +755,23 @@ def main(argv=None):
         runner.graph = graph
         runner.wait_ready(graph=graph)
         t0 = time.monotonic()
+        if a.clear:
+            import clear_board
+            board = clear_board.Board(runner.node)
+            scenes = []
+            with open(os.path.join(a.out, "scenes.jsonl"), "w") as f:
+                for k in range(a.trials):
+                    seed = a.seed + k
+                    objs = clutter_scene(seed, a.clear)
+                    row = clear_board.clear_scene(runner, board, f"scene_s{seed}", objs, seed, max_picks=2 * a.clear, timeout=a.timeout)
+                    scenes.append(row)
+                    f.write(json.dumps(row) + "\n")
+                    f.flush()
+                    progress(k + 1, a.trials, t0, f"scene_s{seed}: {row['cleared']} of {len(objs)} cleared in {len(row['picks'])} picks")
+            print()
+            for line in clear_board.write_report(scenes, a.out, f"Clear the board: {a.trials} scenes of {a.clear} objects, seeds from {a.seed}"):
+                print(f"[trial] {line}")
+            return 0 if all(not r.get("error") for r in scenes) else 1
         with open(os.path.join(a.out, "trials.jsonl"), "w") as f:
             for i, (obj, seed, kill) in enumerate(plan):
                 tid = f"{os.path.splitext(os.path.basename(obj))[0]}_s{seed}" + (f"_kill_{kill[0]}" if kill else "")

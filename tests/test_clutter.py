@@ -41,20 +41,23 @@ def test_reset_many_places_every_object_on_the_board_clear_of_the_others(tmp_pat
         sx, sy = s.cfg.board_size
         for seed in range(6):
             objs = clutter_scene(seed, 3 + seed % 3)
-            got = s.reset_many(seed, [os.path.join(ROOT, o) if o.endswith(".urdf") and not os.path.isabs(o) else o for o in objs])
+            paths = [os.path.join(ROOT, o) if o.endswith(".urdf") and not os.path.isabs(o) else o for o in objs]
+            # as placed: at least 10 mm between any two objects' shapes (footprints 20 mm apart)
+            s.reset_many(seed, paths, settle_s=0.0)
+            for i, (a, na) in enumerate(s.bodies):
+                for b, nb in s.bodies[i + 1:]:
+                    assert not pb.getClosestPoints(a, b, 0.010, physicsClientId=s.client), (seed, na, nb)
+            got = s.reset_many(seed, paths)
             assert [n for n, _, _ in got] == [os.path.splitext(os.path.basename(o))[0] for o in objs]
+            # settled (a mesh may tip or slide toward a neighbour): every object on the board
             for body, name in s.bodies:
                 lo, hi = s._body_aabb(body)
                 assert s.on_board(body), (seed, name)
-                # the footprint on the board after settling (pybullet's AABB carries a few mm of collision margin)
+                # the footprint on the board (pybullet's AABB carries a few mm of collision margin)
                 assert lo[0] >= gx - sx / 2 - 0.005 and hi[0] <= gx + sx / 2 + 0.005, (seed, name, lo, hi)
                 assert lo[1] >= gy - sy / 2 - 0.005 and hi[1] <= gy + sy / 2 + 0.005, (seed, name, lo, hi)
-            for i, (a, na) in enumerate(s.bodies):
-                for b, nb in s.bodies[i + 1:]:
-                    # at least 10 mm between any two objects' shapes (placed 20 mm apart, then settled)
-                    assert not pb.getClosestPoints(a, b, 0.010, physicsClientId=s.client), (seed, na, nb)
             # the same seed gives the same scene
-            again = s.reset_many(seed, [os.path.join(ROOT, o) if o.endswith(".urdf") and not os.path.isabs(o) else o for o in objs])
+            again = s.reset_many(seed, paths)
             assert all(np.allclose(p1, p2) for (_, p1, _), (_, p2, _) in zip(got, again))
         for bad, why in [(["box"] * 7, "1 to 6"), (["box", "no_such_thing"], "unknown object"),
                          ([str(slab), str(slab)], "without overlap")]:

@@ -261,3 +261,25 @@ def test_a_tall_object_is_measured_by_parallax_and_gripped_below_its_top(trial_g
     board_z = SCENE["board_plane_z"]
     z = r["attempt_log"][0]["position"][2] - board_z
     assert 0.05 < z < 0.15, z
+
+
+def test_clear_the_board_picks_two_objects_one_by_one_and_puts_them_beside_it(trial_graph):
+    """Issue 23's pick-and-place loop on a two-object scene: each Trial goal with place lifts one object off the
+    board and lets go of it in the drop zone; the simulator's ground truth has both off the board, none moved
+    by the other's pick."""
+    import clear_board
+    runner, g, out = trial_graph
+    board = clear_board.Board(runner.node)
+    row = clear_board.clear_scene(runner, board, "t_clear", ["box", "cylinder"], 7, max_picks=4, timeout=400,
+                                  poses=[(0.50, -0.38, 0.4), (0.66, -0.22, 0.0)])
+    assert not row.get("error"), row
+    assert row["cleared"] == 2 and len(row["picks"]) == 2, json.dumps(row, indent=1)
+    assert all(p["success"] and p["placed"] and len(p["left_board"]) == 1 for p in row["picks"]), row["picks"]
+    assert row["two_at_once"] == 0 and row["disturbed"] == 0, row
+    # the place stage ran: the feedback of the last pick named it before done
+    stages = [e.stage for e in runner.events]
+    assert "place" in stages and stages.index("place") > stages.index("recheck"), stages
+    # what judges a pick: objects that leave the board, neighbours that move
+    before = [("a", (0.5, -0.3, 0.75), True), ("b", (0.6, -0.3, 0.75), True)]
+    assert clear_board.judge_pick(before, [("a", (0.58, -0.65, 0.73), False), ("b", (0.6, -0.28, 0.75), True)]) == (["a"], ["b"])
+

@@ -11,6 +11,60 @@ pub mod qlearning;
 pub use mdp::{Action, Mdp, Model, ACTIONS};
 pub use policy::{Policy, PolicyKind};
 
+pincer_common::node_config! {
+    /// The approach node's parameters (`config/approach.yaml`).
+    pub struct ApproachConfig {
+        /// the robot description
+        urdf: String = "urdf/baxter_right_arm.urdf".into(),
+        /// where lspi.json and q.json are (pincer_approach_train writes them)
+        policy_dir: String = "config/policies".into(),
+        /// the policy a goal with an empty name uses: lspi or q
+        default_policy: String = "lspi".into(),
+        /// steps before a goal without its own budget gives up
+        max_steps: u32 = 60,
+        /// one hand step, m
+        step_m: f64 = 0.01,
+        /// the camera first goes this high above the board (the policies' training depth), m
+        approach_height: f64 = 0.35,
+        /// camera above the marker after the hand-off, m
+        hover_height: f64 = 0.20,
+        /// the board's top in the base frame, m (config/scene.yaml)
+        board_plane_z: f64 = pincer_common::scene::Scene::defaults().board_plane_z,
+        /// smaller markers are not used for the hand-off, px
+        marker_min_side_px: f64 = 30.0,
+        /// frames without an object before "lost"
+        lost_frames: u32 = 3,
+        /// each step's duration asked of motion, sim s
+        move_time_s: f64 = 0.15,
+        /// wait after arriving before the frame that decides the next step, sim s
+        settle_s: f64 = 0.1,
+        /// longest wait for motion's answer or a fresh frame, sim s
+        wait_timeout_s: f64 = 10.0,
+    }
+}
+
+impl pincer_common::config::Validate for ApproachConfig {
+    fn validate(&self) -> Result<(), String> {
+        use pincer_common::config::{non_negative, one_of, positive};
+        positive(&[
+            ("step_m", self.step_m),
+            ("approach_height", self.approach_height),
+            ("hover_height", self.hover_height),
+            ("move_time_s", self.move_time_s),
+            ("wait_timeout_s", self.wait_timeout_s),
+        ])?;
+        non_negative(&[("settle_s", self.settle_s)])?;
+        if !self.board_plane_z.is_finite() {
+            return Err(format!("board_plane_z must be finite, got {}", self.board_plane_z));
+        }
+        one_of("default_policy", &self.default_policy, &["lspi", "q"])?;
+        if self.max_steps == 0 {
+            return Err("max_steps must be >= 1".into());
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::mdp::rollout;

@@ -6,7 +6,7 @@
 //! Publishes each step (topic and action feedback) and one result per goal; every wait is bounded on sim
 //! time; a cancel stops the step in progress.
 use anyhow::{anyhow, Result};
-use approach::Policy;
+use approach::{ApproachConfig, Policy};
 use clap::Parser;
 use futures::StreamExt;
 use motion::{look_down, Chain, MotionClient};
@@ -21,7 +21,6 @@ use pincer_common::names;
 use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache};
 use pincer_common::tf::{pose_to_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
-use ros2_client::ParameterValue as P;
 use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -116,27 +115,12 @@ impl Ctx {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = [
-        ("urdf", P::String("urdf/baxter_right_arm.urdf".into())),
-        ("policy_dir", P::String("config/policies".into())),
-        ("default_policy", P::String("lspi".into())),
-        ("max_steps", P::Integer(60)),
-        ("step_m", P::Double(0.01)),
-        ("approach_height", P::Double(0.35)),
-        ("hover_height", P::Double(0.20)),
-        ("board_plane_z", P::Double(pincer_common::scene::Scene::defaults().board_plane_z)),
-        ("marker_min_side_px", P::Double(30.0)),
-        ("lost_frames", P::Integer(3)),
-        ("move_time_s", P::Double(0.15)),
-        ("settle_s", P::Double(0.1)),
-        ("wait_timeout_s", P::Double(10.0)),
-    ];
-    let mut n = PincerNode::start("approach", &defaults, &cli.node)?;
-    let p = n.params.clone();
-    let robot = Robot::from_file(&PathBuf::from(p.string("urdf")))?;
+    let mut n = PincerNode::start("approach", &ApproachConfig::defaults(), &cli.node)?;
+    let cfg = ApproachConfig::from_params(&n.params)?;
+    let robot = Robot::from_file(&PathBuf::from(&cfg.urdf))?;
     let chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;
-    let policy_dir = PathBuf::from(p.string("policy_dir"));
-    let default_policy = p.string("default_policy");
+    let policy_dir = PathBuf::from(&cfg.policy_dir);
+    let default_policy = cfg.default_policy.clone();
     // load every policy up front: a missing file is a start-up error, not a surprise mid-trial
     let mut policies: HashMap<String, Policy> = HashMap::new();
     for name in ["lspi", "q"] {
@@ -194,13 +178,13 @@ async fn run(cli: Cli) -> Result<()> {
         clock: n.clock.clone(),
         motion,
         steps,
-        board_z: p.f64("board_plane_z"),
-        move_time: p.f64("move_time_s"),
-        settle: p.f64("settle_s"),
-        wait_timeout: p.f64("wait_timeout_s"),
+        board_z: cfg.board_plane_z,
+        move_time: cfg.move_time_s,
+        settle: cfg.settle_s,
+        wait_timeout: cfg.wait_timeout_s,
     };
-    let (step_m, approach_h, hover_h) = (p.f64("step_m"), p.f64("approach_height"), p.f64("hover_height"));
-    let (max_default, lost_frames, marker_min) = (p.i64("max_steps") as u32, p.i64("lost_frames") as u32, p.f64("marker_min_side_px"));
+    let (step_m, approach_h, hover_h) = (cfg.step_m, cfg.approach_height, cfg.hover_height);
+    let (max_default, lost_frames, marker_min) = (cfg.max_steps, cfg.lost_frames, cfg.marker_min_side_px);
     n.log.info(format!("approach up: action {action}, policies {:?}, default {default_policy}", policies.keys().collect::<Vec<_>>()));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {

@@ -19,10 +19,33 @@ pub enum ArucoError {
     OpenCv(#[from] opencv::Error),
 }
 
-/// The ROS parameters of the aruco_pose node that the algorithm uses (names, defaults).
-pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
-    use ros2_client::ParameterValue as P;
-    vec![("dictionary", P::String("4x4_50".into())), ("marker_side", P::Double(0.030))]
+pincer_common::node_config! {
+    /// The aruco_pose node's parameters (`config/aruco_pose.yaml`).
+    pub struct ArucoConfig {
+        /// the marker dictionary: 4x4_50, 5x5_100, ... (OpenCV's predefined ones)
+        dictionary: String = "4x4_50".into(),
+        /// the black square's side, m (sim_bridge's marker plates)
+        marker_side: f64 = 0.030,
+        /// publish each marker as /tf frame <frame_prefix><id>, parent the camera optical frame
+        publish_tf: bool = true,
+        /// prefix of the marker frames
+        frame_prefix: String = "aruco_".into(),
+        /// period of the /diagnostics status, wall s
+        diagnostics_period_s: f64 = 1.0,
+        /// the camera's frame rate in sim time, Hz (config/scene.yaml): frames missed are counted against it
+        camera_hz: f64 = pincer_common::scene::Scene::defaults().camera_hz,
+    }
+}
+
+impl pincer_common::config::Validate for ArucoConfig {
+    fn validate(&self) -> Result<(), String> {
+        dictionary(&self.dictionary).map_err(|e| e.to_string())?;
+        pincer_common::config::positive(&[
+            ("marker_side", self.marker_side),
+            ("diagnostics_period_s", self.diagnostics_period_s),
+            ("camera_hz", self.camera_hz),
+        ])
+    }
 }
 
 /// A predefined dictionary from its name (`4x4_50`, `DICT_4X4_50`, ...), with its size.

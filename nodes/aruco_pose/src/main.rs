@@ -12,7 +12,6 @@ use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::tf::{from_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
-use ros2_client::ParameterValue as P;
 
 #[derive(Parser)]
 #[command(about = "Detects ArUco markers and estimates their pose with the camera_info intrinsics")]
@@ -26,19 +25,9 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut defaults = vec![
-        ("publish_tf", P::Boolean(true)),
-        ("frame_prefix", P::String("aruco_".into())),
-        ("diagnostics_period_s", P::Double(1.0)),
-        pincer_common::rate::camera_hz_param(),
-    ];
-    defaults.extend(aruco_pose::ros_defaults());
-    let mut n = PincerNode::start("aruco_pose", &defaults, &cli.node)?;
-    let p = n.params.clone();
-    let (dict, side) = (p.string("dictionary"), p.f64("marker_side"));
-    if !(side > 0.0) {
-        anyhow::bail!("marker_side must be > 0 m, got {side}");
-    }
+    let mut n = PincerNode::start("aruco_pose", &aruco_pose::ArucoConfig::defaults(), &cli.node)?;
+    let cfg = aruco_pose::ArucoConfig::from_params(&n.params)?;
+    let (dict, side) = (cfg.dictionary.clone(), cfg.marker_side);
     let detector = Detector::new(&dict)?;
     let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(2))?;
     let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
@@ -46,15 +35,15 @@ async fn run(cli: Cli) -> Result<()> {
     let pose_pub = n.publisher::<PoseStamped>(names::MARKER_POSE, PoseStamped::TYPE, &qos::reliable(10))?;
     let tf_pub = n.publisher::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
     let diag = diagnostics_publisher(&mut n)?;
-    let (publish_tf, prefix) = (p.bool("publish_tf"), p.string("frame_prefix"));
+    let (publish_tf, prefix) = (cfg.publish_tf, cfg.frame_prefix.clone());
     n.log.info(format!("aruco_pose up: dictionary {dict}, marker side {side} m"));
     let imgs = img_sub.async_stream();
     let infos = pincer_common::ros::readable(ci_sub.async_stream());
     futures::pin_mut!(imgs, infos);
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
     let mut info: Option<CameraInfo> = None;
     let (mut frames, mut seen, mut last_error) = (0u64, 0u64, String::new());
-    let mut gaps = pincer_common::rate::FrameGaps::new(p.f64("camera_hz"));
+    let mut gaps = pincer_common::rate::FrameGaps::new(cfg.camera_hz);
     let name = "aruco_pose: markers";
     loop {
         tokio::select! {

@@ -3,6 +3,22 @@ use pincer_common::image::{self, CameraInfoError, ImageError, Pinhole};
 use pincer_common::msg::{CameraInfo, Image};
 use std::collections::VecDeque;
 
+pincer_common::node_config! {
+    /// The camera_ingest node's parameters (`config/camera_ingest.yaml`).
+    pub struct IngestConfig {
+        /// the camera's frame rate in sim time, Hz (config/scene.yaml, the one source the simulator renders at)
+        camera_hz: f64 = pincer_common::scene::Scene::defaults().camera_hz,
+        /// period of the /diagnostics status, wall s
+        diagnostics_period_s: f64 = 1.0,
+    }
+}
+
+impl pincer_common::config::Validate for IngestConfig {
+    fn validate(&self) -> Result<(), String> {
+        pincer_common::config::positive(&[("camera_hz", self.camera_hz), ("diagnostics_period_s", self.diagnostics_period_s)])
+    }
+}
+
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum Reject {
     #[error("bad image: {0}")]

@@ -9,7 +9,6 @@ use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Header, 
 use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
-use ros2_client::ParameterValue as P;
 use std::collections::{BTreeMap, VecDeque};
 
 #[derive(Parser)]
@@ -24,16 +23,14 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    // camera_hz: config/scene.yaml, the one source the simulator renders at
-    let defaults = [pincer_common::rate::camera_hz_param(), ("diagnostics_period_s", P::Double(1.0))];
-    let mut n = PincerNode::start("camera_ingest", &defaults, &cli.node)?;
-    let p = n.params.clone();
+    let mut n = PincerNode::start("camera_ingest", &camera_ingest::IngestConfig::defaults(), &cli.node)?;
+    let cfg = camera_ingest::IngestConfig::from_params(&n.params)?;
     let img_sub = n.subscribe::<Image>(names::CAMERA_RAW, Image::TYPE, &qos::sensor(5))?;
     let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_RAW_INFO, CameraInfo::TYPE, &qos::sensor(10))?;
     let img_pub = n.publisher::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(5))?;
     let ci_pub = n.publisher::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
     let diag = diagnostics_publisher(&mut n)?;
-    let expected = p.f64("camera_hz");
+    let expected = cfg.camera_hz;
     n.log.info(format!("camera_ingest up: {} -> {}", names::CAMERA_RAW, names::IMAGE));
 
     let mut checker = Checker::default();
@@ -46,7 +43,7 @@ async fn run(cli: Cli) -> Result<()> {
     let imgs = img_sub.async_stream();
     let infos = pincer_common::ros::readable(ci_sub.async_stream());
     futures::pin_mut!(imgs, infos);
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
     let name = "camera_ingest: right_hand_camera";
     // an image can arrive before its camera_info: it waits (at most `max_waiting` frames) for the pair
     let mut waiting: VecDeque<Image> = VecDeque::new();

@@ -2,6 +2,7 @@
 //! conversion ([`image`]) and URDF kinematics ([`kinematics`]). Everything but [`ros`] works without DDS.
 pub mod action;
 pub mod clock;
+pub mod config;
 pub mod image;
 pub mod kinematics;
 pub mod linalg;

@@ -138,47 +138,13 @@ impl Params {
         Ok(())
     }
 
-    pub fn iter(&self) -> impl Iterator<Item = (&String, &ParameterValue)> {
-        self.values.iter()
+    /// The value of a declared parameter.
+    pub fn get(&self, k: &str) -> Option<&ParameterValue> {
+        self.values.get(k)
     }
 
-    pub fn f64(&self, k: &str) -> f64 {
-        match self.values.get(k) {
-            Some(ParameterValue::Double(d)) => *d,
-            Some(ParameterValue::Integer(i)) => *i as f64,
-            v => panic!("parameter {k} is not a double: {v:?}"),
-        }
-    }
-    pub fn i64(&self, k: &str) -> i64 {
-        match self.values.get(k) {
-            Some(ParameterValue::Integer(i)) => *i,
-            v => panic!("parameter {k} is not an integer: {v:?}"),
-        }
-    }
-    pub fn bool(&self, k: &str) -> bool {
-        match self.values.get(k) {
-            Some(ParameterValue::Boolean(b)) => *b,
-            v => panic!("parameter {k} is not a bool: {v:?}"),
-        }
-    }
-    pub fn string(&self, k: &str) -> String {
-        match self.values.get(k) {
-            Some(ParameterValue::String(s)) => s.clone(),
-            v => panic!("parameter {k} is not a string: {v:?}"),
-        }
-    }
-    pub fn f64s(&self, k: &str) -> Vec<f64> {
-        match self.values.get(k) {
-            Some(ParameterValue::DoubleArray(a)) => a.clone(),
-            Some(ParameterValue::IntegerArray(a)) => a.iter().map(|&i| i as f64).collect(),
-            v => panic!("parameter {k} is not a double array: {v:?}"),
-        }
-    }
-    pub fn strings(&self, k: &str) -> Vec<String> {
-        match self.values.get(k) {
-            Some(ParameterValue::StringArray(a)) => a.clone(),
-            v => panic!("parameter {k} is not a string array: {v:?}"),
-        }
+    pub fn iter(&self) -> impl Iterator<Item = (&String, &ParameterValue)> {
+        self.values.iter()
     }
 }
 
@@ -194,16 +160,16 @@ mod tests {
             ("xs", ParameterValue::DoubleArray(vec![])),
         ]);
         p.load_str("n:\n  ros__parameters:\n    rate: 3\n    xs: [1, 2.5]\nother:\n  ros__parameters:\n    rate: 9\n", "n").unwrap();
-        assert_eq!(p.f64("rate"), 3.0);
-        assert_eq!(p.f64s("xs"), vec![1.0, 2.5]);
+        assert_eq!(crate::config::field::<f64>(&p, "rate").unwrap(), 3.0);
+        assert_eq!(crate::config::field::<Vec<f64>>(&p, "xs").unwrap(), vec![1.0, 2.5]);
         p.apply_override("name:=hello").unwrap();
-        assert_eq!(p.string("name"), "hello");
+        assert_eq!(crate::config::field::<String>(&p, "name").unwrap(), "hello");
         assert!(p.apply_override("nope:=1").unwrap_err().to_string().contains("unknown parameter"));
         assert!(p.apply_override("rate:=abc").is_err());
         assert!(p.load_str("n:\n  ros__parameters:\n    typo: 1\n", "n").is_err());
         // a shared file: every node takes the `/**` names it declares and leaves the others
         p.load_str("/**:\n  ros__parameters:\n    rate: 4.5\n    other_nodes_value: 1\n", "n").unwrap();
-        assert_eq!(p.f64("rate"), 4.5);
+        assert_eq!(crate::config::field::<f64>(&p, "rate").unwrap(), 4.5);
         assert!(p.load_str("/**:\n  ros__parameters:\n    rate: abc\n", "n").is_err(), "a declared name still has its type");
     }
 }

@@ -3,11 +3,6 @@
 //! too slow and its reader queue overwrote them, or the transport lost them). Each perception node reports
 //! the counts on /diagnostics.
 
-/// The `camera_hz` parameter a frame-reading node declares, its default from config/scene.yaml.
-pub fn camera_hz_param() -> (&'static str, ros2_client::ParameterValue) {
-    ("camera_hz", ros2_client::ParameterValue::Double(crate::scene::Scene::defaults().camera_hz))
-}
-
 /// Counts received and missed frames from their stamps (nanoseconds of sim time).
 #[derive(Debug, Clone)]
 pub struct FrameGaps {

@@ -348,7 +348,7 @@ impl PincerNode {
                 eprintln!("spinner stopped: {e:?}");
             }
         });
-        let clock = SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: params.bool("use_sim_time") };
+        let clock = SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: crate::config::field::<bool>(&params, "use_sim_time")? };
         let log = Logger { handle: Arc::new(node.logging_handle()), name: name.to_string() };
         let mut pn = PincerNode { node, params, live, clock, log, name: name.to_string(), remaps, _context: ctx };
         if pn.clock.use_sim_time {

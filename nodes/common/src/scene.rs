@@ -16,6 +16,8 @@ pub struct Scene {
     pub board_size_xy: [f64; 2],
     /// the gripper fully open, m
     pub open_gap_m: f64,
+    /// where a pick puts the object down, beside the board (x, y in the base frame), m
+    pub drop_zone_xy: [f64; 2],
     /// the hand camera's frame rate in sim time, Hz
     pub camera_hz: f64,
 }

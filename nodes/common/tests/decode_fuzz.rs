@@ -118,6 +118,7 @@ fuzz! {
     joint_trajectory: JointTrajectory = JointTrajectory { header: header(), joint_names: vec!["s0".into()], points: vec![JointTrajectoryPoint { positions: vec![0.5], velocities: vec![0.0], ..Default::default() }] };
     diagnostic_array: DiagnosticArray = DiagnosticArray { header: header(), status: vec![DiagnosticStatus { level: 1, name: "n".into(), message: "m".into(), hardware_id: "h".into(), values: vec![KeyValue { key: "k".into(), value: "v".into() }] }] };
     object_observation: ObjectObservation = ObjectObservation { header: header(), status_text: "ok".into(), contour: vec![pt(1.0), pt(4.0)], ..Default::default() };
+    detected_objects: DetectedObjects = DetectedObjects { header: header(), status_text: "ok".into(), objects: vec![DetectedObject { id: 3, contour: vec![pt(1.0), pt(2.0)], touching_ids: vec![1, 2], ..Default::default() }], ..Default::default() };
     grasp_candidates: GraspCandidates = GraspCandidates { header: header(), classifier: "svm".into(), candidates: vec![GraspCandidate::default(), GraspCandidate::default()], ..Default::default() };
     grasp_plan: GraspPlan = GraspPlan { header: header(), trial_id: "t".into(), grasps: vec![PlannedGrasp::default()], summary: "s".into(), ..Default::default() };
     grasp_target: GraspTarget = GraspTarget { header: header(), ..Default::default() };
@@ -128,6 +129,6 @@ fuzz! {
     reset_scene_request: ResetSceneRequest = ResetSceneRequest { object_type: "stapler".into(), seed: 4, ..Default::default() };
     motion_goal: MotionGoal = MotionGoal { frame_id: "base".into(), tip: "right_gripper".into(), ..Default::default() };
     approach_goal: ApproachGoal = ApproachGoal { policy: "lspi".into(), object_height: 0.03, ..Default::default() };
-    trial_goal: TrialGoal = TrialGoal { trial_id: "t1".into(), grasp_source: "grasp_point".into(), max_attempts: 2 };
+    trial_goal: TrialGoal = TrialGoal { trial_id: "t1".into(), grasp_source: "grasp_point".into(), max_attempts: 2, place: true };
     approach_step: ApproachStep = ApproachStep { header: header(), ..Default::default() };
 }

@@ -36,6 +36,8 @@ pub enum ContourError {
     Param(String),
     #[error("opencv: {0}")]
     OpenCv(#[from] opencv::Error),
+    #[error("{0}")]
+    Config(#[from] pincer_common::config::ConfigError),
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -67,6 +69,10 @@ pub struct Params {
     pub track_gate_px: f64,
     /// a tracked object that is not seen for more than this many frames is forgotten (its id is not reused)
     pub track_max_missed: u32,
+    /// period of the /diagnostics status, wall s (the node's; fixed at start-up)
+    pub diagnostics_period_s: f64,
+    /// the camera's frame rate in sim time, Hz (config/scene.yaml): frames missed are counted against it
+    pub camera_hz: f64,
 }
 
 impl Default for Params {
@@ -86,9 +92,14 @@ impl Default for Params {
             max_contour_points: 400,
             track_gate_px: 20.0,
             track_max_missed: 10,
+            diagnostics_period_s: 1.0,
+            camera_hz: pincer_common::scene::Scene::defaults().camera_hz,
         }
     }
 }
+
+/// The contour node's parameters that are fixed at start-up (the others change at run time).
+pub const READ_ONLY: [&str; 2] = ["diagnostics_period_s", "camera_hz"];
 
 /// The ROS parameters of the contour node (names, defaults) and their mapping to [`Params`].
 pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
@@ -109,6 +120,8 @@ pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
         ("max_contour_points", P::Integer(d.max_contour_points as i64)),
         ("track_gate_px", P::Double(d.track_gate_px)),
         ("track_max_missed", P::Integer(d.track_max_missed as i64)),
+        ("diagnostics_period_s", P::Double(d.diagnostics_period_s)),
+        ("camera_hz", P::Double(d.camera_hz)),
     ]
 }
 
@@ -128,32 +141,36 @@ impl Params {
     }
 
     pub fn from_ros(p: &pincer_common::params::Params) -> Result<Params, ContourError> {
-        let byte = |k: &str, v: f64| -> Result<u8, ContourError> {
+        use pincer_common::config::field;
+        let byte = |k: &str| -> Result<u8, ContourError> {
+            let v: f64 = field(p, k)?;
             if (0.0..=255.0).contains(&v) {
                 Ok(v as u8)
             } else {
                 Err(ContourError::Param(format!("{k} must be 0..255, got {v}")))
             }
         };
-        let rgb = p.f64s("board_rgb");
+        let rgb: Vec<f64> = field(p, "board_rgb")?;
         if rgb.len() != 3 {
             return Err(ContourError::Param(format!("board_rgb needs [r, g, b] in 0..1, got {rgb:?}")));
         }
         let out = Params {
             board_rgb: [rgb[0], rgb[1], rgb[2]],
-            board_hue_tolerance: byte("board_hue_tolerance", p.f64("board_hue_tolerance"))?,
-            board_s_min: byte("board_saturation_min", p.f64("board_saturation_min"))?,
-            board_v_min: byte("board_value_min", p.f64("board_value_min"))?,
-            min_board_fraction: p.f64("min_board_fraction"),
-            diff_threshold: p.f64("diff_threshold"),
-            min_blob_area_px: p.f64("min_blob_area_px"),
-            edge_margin_px: p.i64("edge_margin_px") as i32,
-            faint_fraction: p.f64("faint_fraction"),
-            model_alpha: p.f64("model_alpha"),
-            relight_jump: p.f64("relight_jump"),
-            max_contour_points: p.i64("max_contour_points").max(0) as usize,
-            track_gate_px: p.f64("track_gate_px"),
-            track_max_missed: p.i64("track_max_missed").clamp(0, u32::MAX as i64) as u32,
+            board_hue_tolerance: byte("board_hue_tolerance")?,
+            board_s_min: byte("board_saturation_min")?,
+            board_v_min: byte("board_value_min")?,
+            min_board_fraction: field(p, "min_board_fraction")?,
+            diff_threshold: field(p, "diff_threshold")?,
+            min_blob_area_px: field(p, "min_blob_area_px")?,
+            edge_margin_px: field::<i64>(p, "edge_margin_px")?.clamp(-1, i32::MAX as i64) as i32,
+            faint_fraction: field(p, "faint_fraction")?,
+            model_alpha: field(p, "model_alpha")?,
+            relight_jump: field(p, "relight_jump")?,
+            max_contour_points: field(p, "max_contour_points")?,
+            track_gate_px: field(p, "track_gate_px")?,
+            track_max_missed: field(p, "track_max_missed")?,
+            diagnostics_period_s: field(p, "diagnostics_period_s")?,
+            camera_hz: field(p, "camera_hz")?,
         };
         out.validate()?;
         Ok(out)
@@ -193,9 +210,12 @@ impl Params {
         if self.max_contour_points < 4 {
             return bad("max_contour_points must be >= 4");
         }
-        if !(self.track_gate_px > 0.0 && self.track_gate_px.is_finite()) {
-            return bad("track_gate_px must be a finite number > 0");
-        }
+        pincer_common::config::positive(&[
+            ("track_gate_px", self.track_gate_px),
+            ("diagnostics_period_s", self.diagnostics_period_s),
+            ("camera_hz", self.camera_hz),
+        ])
+        .map_err(ContourError::Param)?;
         Ok(())
     }
 }

@@ -11,7 +11,6 @@ use pincer_common::msg::{DiagnosticArray, DiagnosticStatus, Image, Point32, Poly
 use pincer_common::names;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
-use ros2_client::ParameterValue as P;
 use std::collections::BTreeMap;
 
 #[derive(Parser)]
@@ -97,14 +96,13 @@ pub fn objects_msg(o: &contour::Observation, ids: &[contour::track::Tracked], he
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut defaults = vec![("diagnostics_period_s", P::Double(1.0)), pincer_common::rate::camera_hz_param()];
-    defaults.extend(contour::ros_defaults());
-    // the board filter and the object test change at run time (`param set`); the topics do not
-    let runtime: Vec<&str> = contour::ros_defaults().iter().map(|(k, _)| *k).collect();
+    let defaults = contour::ros_defaults();
+    // the board filter, the object test and the tracker change at run time (`param set`)
+    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !contour::READ_ONLY.contains(k)).collect();
     let mut n =
         PincerNode::start_with_runtime("contour", &defaults, &cli.node, &runtime, |p| Params::from_ros(p).map(|_| ()).map_err(|e| e.to_string()))?;
-    let p = n.params.clone();
-    let mut finder = Finder::new(Params::from_ros(&p)?)?;
+    let mut finder = Finder::new(Params::from_ros(&n.params)?)?;
+    let (diagnostics_period_s, camera_hz) = (finder.params.diagnostics_period_s, finder.params.camera_hz);
     let mut tracker = contour::track::Tracker::new(finder.params.track_gate_px, finder.params.track_max_missed);
     let mut seen = n.live.version();
     let sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(2))?;
@@ -115,10 +113,10 @@ async fn run(cli: Cli) -> Result<()> {
     n.log.info(format!("contour up: {} -> {}, {}", names::IMAGE, names::OBSERVATION, names::OBJECTS));
     let frames = sub.async_stream();
     futures::pin_mut!(frames);
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(diagnostics_period_s.max(0.05)));
     let mut counts: BTreeMap<&'static str, u64> = BTreeMap::new();
     let (mut frames_n, mut errors, mut ms_sum, mut last_status) = (0u64, 0u64, 0.0f64, None::<Status>);
-    let mut gaps = pincer_common::rate::FrameGaps::new(p.f64("camera_hz"));
+    let mut gaps = pincer_common::rate::FrameGaps::new(camera_hz);
     loop {
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,

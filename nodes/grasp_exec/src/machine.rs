@@ -84,6 +84,10 @@ pub struct TrialConfig {
     pub parallax_shift: f64,
     pub max_object_height: f64,
     pub track: TrackOptions,
+    /// where a placed object is put down: (x, y) in the base frame, beside the board
+    pub drop_zone: (f64, f64),
+    /// the jaws open this far above the height the object was gripped at, m
+    pub place_clearance: f64,
 }
 
 /// The state machine over a robot.
@@ -160,7 +164,14 @@ impl<R: Robot> Machine<R> {
     async fn parallax(&self, first: &Frame, k: &Pinhole, cam: &Isometry3<f64>) -> (Option<(f64, f64)>, Frame) {
         let c = &self.cfg;
         let none = |f: Frame| (None, f);
-        let same = |f: &Frame| Frame { obs: f.obs.clone(), pixel: f.pixel, tool: f.tool.clone(), image: None, hull: f.hull.clone() };
+        let same = |f: &Frame| Frame {
+            obs: f.obs.clone(),
+            pixel: f.pixel,
+            tool: f.tool.clone(),
+            image: None,
+            hull: f.hull.clone(),
+            others: f.others.clone(),
+        };
         let ok = |f: &Frame| has_object(&f.obs) && f.obs.status == ObjectObservation::STATUS_OK;
         if c.parallax_shift <= 0.0 || !ok(first) {
             return none(same(first));
@@ -220,6 +231,8 @@ pub struct Frame {
     pub tool: Option<String>,
     pub image: Option<Image>,
     pub hull: Vec<(f64, f64)>,
+    /// the outlines (pixels) of the other objects in the same frame: the fingers must land clear of them
+    pub others: Vec<Vec<(f64, f64)>>,
 }
 
 pub fn has_object(o: &ObjectObservation) -> bool {
@@ -303,7 +316,9 @@ fn plan_frame(
     let clipped = f.hull.iter().any(|&(u, v)| u <= 1.0 || v <= 1.0 || u >= w - 2.0 || v >= h - 2.0);
     let workspace = if f.hull.len() >= 3 && !clipped { on_plane(k, cam, f.hull.iter().copied(), board_z) } else { None };
     let priors = on_plane(k, cam, priors.iter().copied(), object_z).unwrap_or_default();
-    grasp_planner::plan(&Scene { object, obstacles: vec![], workspace, priors }, gripper, params).map_err(|e| e.to_string())
+    // the other objects' outlines on the board plane (their heights are not measured)
+    let obstacles = f.others.iter().filter_map(|o| on_plane(k, cam, o.iter().copied(), board_z)).collect();
+    grasp_planner::plan(&Scene { object, obstacles, workspace, priors }, gripper, params).map_err(|e| e.to_string())
 }
 
 /// After a cancel: the motion and approach goals in flight are cancelled (the arm holds where it is), the
@@ -328,6 +343,10 @@ pub async fn safe_stop<R: Robot>(ctx: &Machine<R>) -> String {
 /// Times stages into the record.
 struct Stages {
     current: Option<(Stage, f64)>,
+    /// the grasp that holds the object: TCP height and hand yaw (what the place stage puts down)
+    held: Option<(f64, f64)>,
+    /// the camera's pose when the trial began: the place stage returns to it, so that the next trial sees the board
+    start_cam: Option<Isometry3<f64>>,
 }
 impl Stages {
     async fn enter<R: Robot>(&mut self, ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, stage: Stage, msg: String) {
@@ -346,10 +365,17 @@ impl Stages {
 /// The state machine of one trial; returns the reason it ended and a message. Attempts go into `rec`.
 /// A trial that lost a node it needs ends at once with `node_lost` (naming the node and the stage), after
 /// `safe_stop`; unless it had grasped already.
-pub async fn run_trial<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &str, max_attempts: u32) -> (Reason, String) {
+/// With `place`, a grasped object is then carried to the drop zone and put down there ([`place`]).
+pub async fn run_trial<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &str, max_attempts: u32, place: bool) -> (Reason, String) {
     *ctx.lost.lock().unwrap_or_else(|e| e.into_inner()) = None;
-    let mut st = Stages { current: None };
-    let (reason, msg) = trial_body(ctx, rec, source, max_attempts, &mut st).await;
+    let mut st = Stages { current: None, held: None, start_cam: ctx.camera() };
+    let (reason, mut msg) = trial_body(ctx, rec, source, max_attempts, &mut st).await;
+    if place && reason == Reason::Grasped {
+        let attempt = rec.attempts.len() as u32;
+        let (placed, note) = place_held(ctx, rec, attempt, &mut st).await;
+        rec.placed = Some(placed);
+        msg = format!("{msg}; {note}");
+    }
     let stage = st.current.map(|(s, _)| s.name()).unwrap_or("");
     let r = match ctx.lost() {
         Some(lost) if reason != Reason::Grasped => {
@@ -566,11 +592,52 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
             a.outcome = "ok".into();
             a.note(format!("holding with {:.1} N at {:.1} mm", gs.force, gs.position * 1e3));
             rec.attempts.push(a);
+            st.held = Some((target.position.z, yaw));
             return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
         }
         fail_attempt(ctx, rec, st, a, "dropped", format!("force {:.1} N after the lift", gs.force), Some(&pre)).await;
     }
     (Reason::AttemptsExhausted, format!("{max_attempts} attempts and the visual-servo fallback failed"))
+}
+
+/// The place stage: the held object carried at lift height to the drop zone beside the board, lowered to
+/// `place_clearance` above the height it was gripped at, the jaws opened (placed: the force falls to the
+/// no-grip level), the hand raised again. (placed, what happened).
+async fn place_held<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, st: &mut Stages) -> (bool, String) {
+    let c = &ctx.cfg;
+    let Some((tcp_z, yaw)) = st.held else { return (false, "place: no grasp held".into()) };
+    let (x, y) = c.drop_zone;
+    st.enter(ctx, rec, attempt, Stage::Place, format!("to the drop zone ({x:.3}, {y:.3})")).await;
+    let lift_z = tcp_z.max(c.board_z + c.heights.lift);
+    let above = look_down(Vector3::new(x, y, lift_z), yaw);
+    let r = ctx.motion("right_gripper", &above, true, 0.0, false).await;
+    if r.outcome != MotionResult::OUTCOME_REACHED {
+        return (false, format!("place: the drop zone: {} ({})", r.outcome, r.message));
+    }
+    let down = look_down(Vector3::new(x, y, tcp_z + c.place_clearance), yaw);
+    let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
+    if r.outcome != MotionResult::OUTCOME_REACHED {
+        // blocked on the way down (something under the drop zone): the object is let go from here
+        rec.notes.push(format!("place: lowering {} ({}), released from there", r.outcome, r.message));
+    }
+    let g = ctx.gripper(c.open_gap, 0.0).await;
+    let t = ctx.robot.now() + c.settle;
+    let after = ctx.robot.gripper_after(t, c.close_timeout).await.or(g);
+    let _ = ctx.motion("right_gripper", &above, true, c.descend_speed, false).await;
+    // back to the view the trial began with: the next pick starts from a view of the board
+    if let Some(cam) = st.start_cam {
+        let r = ctx.motion("right_hand_camera_optical", &cam, false, 0.0, false).await;
+        if r.outcome != MotionResult::OUTCOME_REACHED {
+            rec.notes.push(format!("place: back to the start view: {} ({})", r.outcome, r.message));
+        }
+    }
+    match after {
+        Some(gs) if gs.force <= c.force_fraction * gs.max_force => {
+            (true, format!("placed at ({x:.3}, {y:.3}): force {:.1} N after opening", gs.force))
+        }
+        Some(gs) => (false, format!("place: the force stayed at {:.1} N after opening", gs.force)),
+        None => (false, "place: no gripper state after opening".into()),
+    }
 }
 
 /// Ends a failed attempt: its outcome and note, the jaws opened and the hand back at the pre-grasp pose (when
@@ -733,6 +800,8 @@ mod tests {
         cancelled: Cell<bool>,
         /// the motion node dies at the first descent: that goal and every later one get no result
         motion_dies: Cell<bool>,
+        /// other objects' outlines in every frame (pixels)
+        others: Vec<Vec<(f64, f64)>>,
     }
 
     impl Fake {
@@ -781,6 +850,7 @@ mod tests {
                 gripper_at: Cell::new(0.056),
                 cancelled: Cell::new(false),
                 motion_dies: Cell::new(false),
+                others: vec![],
             }
         }
         fn tick(&self, dt: f64) {
@@ -822,7 +892,7 @@ mod tests {
             self.tick(0.1);
             let obs = self.obs.clone()?;
             let pixel = if source.is_some() && has_object(&obs) { self.pixel } else { None };
-            Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![] })
+            Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![], others: self.others.clone() })
         }
         async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, _speed: f64, check_only: bool) -> MotionResult {
             self.tick(0.5);
@@ -866,7 +936,8 @@ mod tests {
         }
         async fn gripper_after(&self, t: f64, _timeout: f64) -> Option<GripperState> {
             self.t.set(self.t.get().max(t));
-            Some(self.state(self.force(true)))
+            // open jaws hold nothing
+            Some(self.state(if self.gripper_at.get() >= 0.05 { 0.0 } else { self.force(true) }))
         }
         async fn approach(&self, _object_height: f64) -> Option<ApproachResult> {
             self.tick(2.0);
@@ -919,14 +990,60 @@ mod tests {
             parallax_shift: 0.0,
             max_object_height: 0.2,
             track: TrackOptions::default(),
+            drop_zone: (0.58, -0.65),
+            place_clearance: 0.01,
         }
     }
 
-    fn run(robot: Fake, max_attempts: u32) -> (Reason, String, TrialRecord, Fake) {
+    fn run_placing(robot: Fake, max_attempts: u32, place: bool) -> (Reason, String, TrialRecord, Fake) {
         let m = Machine::new(robot, cfg());
         let mut rec = TrialRecord::new("t", "grasp_point");
-        let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", max_attempts));
+        let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", max_attempts, place));
         (reason, msg, rec, m.robot)
+    }
+
+    fn run(robot: Fake, max_attempts: u32) -> (Reason, String, TrialRecord, Fake) {
+        run_placing(robot, max_attempts, false)
+    }
+
+    #[test]
+    fn a_placed_object_is_carried_to_the_drop_zone_and_let_go_there() {
+        let (reason, msg, rec, robot) = run_placing(Fake::with_box(0.06, 0.024), 5, true);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert_eq!(rec.placed, Some(true), "{msg}");
+        let stages: Vec<Stage> = robot.stages.borrow().iter().map(|s| s.1).collect();
+        assert_eq!(&stages[stages.len() - 2..], &[Stage::Recheck, Stage::Place], "{stages:?}");
+        // the last low straight move is the lowering at the drop zone, at the grasp's height + the clearance
+        let d = *robot.descents.borrow().last().unwrap();
+        assert!((d.0 - 0.58).abs() < 1e-9 && (d.1 + 0.65).abs() < 1e-9, "{d:?}");
+        assert!(robot.gripper_at.get() >= 0.05, "the jaws are open at the end");
+        assert!(msg.contains("placed at (0.580, -0.650)"), "{msg}");
+        // without place the trial ends holding the object
+        let (_, _, rec, robot) = run(Fake::with_box(0.06, 0.024), 5);
+        assert_eq!(rec.placed, None);
+        assert!(robot.gripper_at.get() < 0.05);
+    }
+
+    #[test]
+    fn other_objects_beside_the_jaw_line_turn_the_grasp_away_from_them() {
+        // a box 60 x 24 mm: alone, the jaws close across its 24 mm side (the jaw line along image v); with
+        // objects 2 mm beyond both long sides, the fingers cannot land there
+        let (_, _, rec, _) = run(Fake::with_box(0.06, 0.024), 5);
+        let alone = rec.attempts[0].width;
+        let mut robot = Fake::with_box(0.06, 0.024);
+        let k = robot.k.unwrap();
+        let px = |m: f64| m * k.fx / 0.35;
+        let (hu, hv) = (px(0.06) / 2.0, px(0.024) / 2.0);
+        let slab = |v0: f64, v1: f64| vec![(k.cx - hu, v0), (k.cx + hu, v0), (k.cx + hu, v1), (k.cx - hu, v1)];
+        let gap = px(0.002);
+        robot.others = vec![slab(k.cy - hv - gap - px(0.03), k.cy - hv - gap), slab(k.cy + hv + gap, k.cy + hv + gap + px(0.03))];
+        let (reason, msg, rec, _) = run(robot, 5);
+        // no finger fits beside the long sides: either the jaws close along the length, or no grasp fits
+        match reason {
+            Reason::Grasped => assert!(rec.attempts[0].width > alone + 0.02, "{} vs {alone}: {msg}", rec.attempts[0].width),
+            Reason::NoGrasp => {}
+            r => panic!("{r:?}: {msg}"),
+        }
     }
 
     #[test]

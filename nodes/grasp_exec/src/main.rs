@@ -11,25 +11,23 @@
 use anyhow::{anyhow, Result};
 use clap::Parser;
 use futures::StreamExt;
+use grasp_exec::config::GraspExecConfig;
 use grasp_exec::machine::{has_object, run_trial, safe_stop, Frame, Machine, Robot, TrialConfig};
-use grasp_exec::planning::GripHeights;
-use grasp_exec::track::TrackOptions;
 use grasp_exec::trial::{Reason, Stage, TrialRecord};
-use grasp_planner::{Gripper, Plan, PlannerParams, Scene};
+use grasp_planner::{Plan, Scene};
 use motion::{Chain, MotionClient};
 use nalgebra::Isometry3;
 use pincer_common::action::{ActionCaller, FeedbackTx, GOAL_ANSWER_TIMEOUT_S};
 use pincer_common::image::Pinhole;
 use pincer_common::msg::pincer::{
-    Approach, ApproachFeedback, ApproachGoal, ApproachResult, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal, MotionResult,
-    ObjectObservation, PlannedGrasp, ToolClassification, Trial, TrialAttempt, TrialFeedback, TrialGoal, TrialResult,
+    Approach, ApproachFeedback, ApproachGoal, ApproachResult, DetectedObjects, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal,
+    MotionResult, ObjectObservation, PlannedGrasp, ToolClassification, Trial, TrialAttempt, TrialFeedback, TrialGoal, TrialResult,
 };
 use pincer_common::msg::{CameraInfo, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped};
 use pincer_common::names;
 use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache, SimClock};
 use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
-use ros2_client::ParameterValue as P;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
@@ -57,8 +55,16 @@ struct Latest {
     tools: BTreeMap<i64, ToolClassification>,
     images: BTreeMap<i64, Image>,
     hulls: BTreeMap<i64, PolygonStamped>,
+    objects: BTreeMap<i64, DetectedObjects>,
     info: Option<CameraInfo>,
     gripper: Option<GripperState>,
+}
+
+/// The outlines of a frame's objects other than the observed one (the blob nearest its centroid).
+fn other_outlines(d: &DetectedObjects, obs: &ObjectObservation) -> Vec<Vec<(f64, f64)>> {
+    let dist = |o: &pincer_common::msg::pincer::DetectedObject| (o.centroid_u - obs.centroid_u).hypot(o.centroid_v - obs.centroid_v);
+    let own = d.objects.iter().enumerate().min_by(|a, b| dist(a.1).total_cmp(&dist(b.1))).map(|(i, _)| i);
+    d.objects.iter().enumerate().filter(|(i, _)| Some(*i) != own).map(|(_, o)| o.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect()).collect()
 }
 
 fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) {
@@ -153,8 +159,14 @@ impl Ctx {
                 }
                 let hull: Vec<(f64, f64)> =
                     l.hulls.get(t).map(|h| h.polygon.points.iter().map(|q| (q.x as f64, q.y as f64)).collect()).unwrap_or_default();
+                // every object of the frame but the observed one (contour publishes both per frame)
+                let others = match l.objects.get(t) {
+                    Some(d) => other_outlines(d, obs),
+                    None if !l.objects.is_empty() => continue,
+                    None => vec![],
+                };
                 if source.is_none() || !has_object(obs) {
-                    return Some(Frame { obs: obs.clone(), pixel: None, tool: None, image, hull });
+                    return Some(Frame { obs: obs.clone(), pixel: None, tool: None, image, hull, others });
                 }
                 let (pixel, tool) = match source {
                     Some("tool_id") => match l.tools.get(t) {
@@ -172,7 +184,7 @@ impl Ctx {
                     },
                 };
                 if let Some(pixel) = pixel {
-                    return Some(Frame { obs: obs.clone(), pixel, tool, image, hull });
+                    return Some(Frame { obs: obs.clone(), pixel, tool, image, hull, others });
                 }
             }
             None
@@ -340,104 +352,11 @@ fn header(c: &SimClock, frame: &str) -> pincer_common::msg::Header {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = [
-        ("urdf", P::String("urdf/baxter_right_arm.urdf".into())),
-        ("board_plane_z", P::Double(pincer_common::scene::Scene::defaults().board_plane_z)),
-        ("grasp_height", P::Double(0.015)),
-        ("tcp_grasp_height", P::Double(0.011)),
-        ("pregrasp_height", P::Double(0.10)),
-        ("lift_height", P::Double(0.10)),
-        ("finger_above_tcp_m", P::Double(0.08)),
-        ("fingertip_below_tcp_m", P::Double(0.01)),
-        ("top_clearance_m", P::Double(0.015)),
-        ("approach_height", P::Double(0.35)),
-        ("descend_speed", P::Double(0.12)),
-        ("force_fraction", P::Double(0.1)),
-        ("grip_force_n", P::Double(20.0)),
-        ("closed_gap_m", P::Double(0.0011)),
-        ("open_gap_m", P::Double(pincer_common::scene::Scene::defaults().open_gap_m)),
-        ("settle_s", P::Double(0.25)),
-        ("observe_frames", P::Integer(3)),
-        ("frame_timeout_s", P::Double(3.0)),
-        ("no_object_frames", P::Integer(3)),
-        ("approach_timeout_s", P::Double(60.0)),
-        ("approach_silence_s", P::Double(25.0)),
-        ("motion_timeout_s", P::Double(15.0)),
-        ("close_timeout_s", P::Double(3.0)),
-        ("trial_timeout_s", P::Double(240.0)),
-        ("max_attempts", P::Integer(5)),
-        ("default_grasp_source", P::String("grasp_point".into())),
-        ("approach_policy", P::String("lspi".into())),
-        ("result_dir", P::String("out/trial/results".into())),
-        ("track_half_window_px", P::Integer(160)),
-        ("track_min_inliers", P::Integer(4)),
-        ("track_contrast", P::Double(0.005)),
-        ("grasp_margin_m", P::Double(Gripper::default().margin)),
-        ("finger_width_m", P::Double(Gripper::default().finger_width)),
-        ("finger_thickness_m", P::Double(Gripper::default().finger_thickness)),
-        ("friction_cone_deg", P::Double(Gripper::default().friction_cone_deg)),
-        ("parallax_shift_m", P::Double(0.06)),
-        ("max_object_height", P::Double(0.20)),
-    ];
-    let mut n = PincerNode::start("grasp_exec", &defaults, &cli.node)?;
-    let p = n.params.clone();
-    let robot = pincer_common::kinematics::Robot::from_file(&PathBuf::from(p.string("urdf")))?;
+    let mut n = PincerNode::start("grasp_exec", &GraspExecConfig::defaults(), &cli.node)?;
+    let params = GraspExecConfig::from_params(&n.params)?;
+    let robot = pincer_common::kinematics::Robot::from_file(&PathBuf::from(&params.urdf))?;
     let cam_chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;
-    let default_source = p.string("default_grasp_source");
-    if default_source != "grasp_point" && default_source != "tool_id" {
-        anyhow::bail!("default_grasp_source must be grasp_point or tool_id, got '{default_source}'")
-    }
-    let max_attempts = p.i64("max_attempts");
-    if !(1..=20).contains(&max_attempts) {
-        anyhow::bail!("max_attempts must be 1..20, got {max_attempts}")
-    }
-    let grip_force = p.f64("grip_force_n");
-    if !(grip_force > 0.0 && grip_force.is_finite()) {
-        anyhow::bail!("grip_force_n must be a positive force in N, got {grip_force}")
-    }
-    let mut cfg = TrialConfig {
-        board_z: p.f64("board_plane_z"),
-        plane_h: p.f64("grasp_height"),
-        tcp_h: p.f64("tcp_grasp_height"),
-        heights: GripHeights {
-            grasp: p.f64("tcp_grasp_height"),
-            pregrasp: p.f64("pregrasp_height"),
-            lift: p.f64("lift_height"),
-            finger_above_tcp: p.f64("finger_above_tcp_m"),
-            tip_below_tcp: p.f64("fingertip_below_tcp_m"),
-            clearance: p.f64("top_clearance_m"),
-        },
-        approach_h: p.f64("approach_height"),
-        descend_speed: p.f64("descend_speed"),
-        force_fraction: p.f64("force_fraction"),
-        grip_force,
-        closed_gap: p.f64("closed_gap_m"),
-        open_gap: p.f64("open_gap_m"),
-        settle: p.f64("settle_s"),
-        observe_frames: p.i64("observe_frames").max(1) as usize,
-        frame_timeout: p.f64("frame_timeout_s"),
-        no_object_frames: p.i64("no_object_frames").max(1) as usize,
-        approach_timeout: p.f64("approach_timeout_s"),
-        approach_silence: p.f64("approach_silence_s"),
-        motion_timeout: p.f64("motion_timeout_s"),
-        close_timeout: p.f64("close_timeout_s"),
-        trial_timeout: p.f64("trial_timeout_s"),
-        max_attempts: max_attempts as u32,
-        default_source,
-        policy: p.string("approach_policy"),
-        result_dir: PathBuf::from(p.string("result_dir")),
-        gripper: Gripper {
-            open_gap: p.f64("open_gap_m"),
-            margin: p.f64("grasp_margin_m"),
-            finger_width: p.f64("finger_width_m"),
-            finger_thickness: p.f64("finger_thickness_m"),
-            friction_cone_deg: p.f64("friction_cone_deg"),
-        },
-        planner: PlannerParams::default(),
-        parallax_shift: p.f64("parallax_shift_m"),
-        max_object_height: p.f64("max_object_height"),
-        track: TrackOptions::default(),
-    };
+    let cfg = params.trial_config();
     // the planner checks its gripper: a bad one is refused here, not at the first trial
     grasp_planner::plan(
         &Scene { object: grasp_planner::shapes::rect([0.0, 0.0], 0.02, 0.01, 0.0), ..Default::default() },
@@ -445,19 +364,6 @@ async fn run(cli: Cli) -> Result<()> {
         &cfg.planner,
     )
     .map_err(|e| anyhow!("grasp planner settings: {e}"))?;
-    if !(cfg.parallax_shift >= 0.0 && cfg.parallax_shift <= 0.1) {
-        anyhow::bail!("parallax_shift_m must be in [0, 0.1], got {}", cfg.parallax_shift)
-    }
-    let contrast = p.f64("track_contrast");
-    if !(contrast > 0.0 && contrast < 1.0) {
-        anyhow::bail!("track_contrast must be in (0, 1), got {contrast}")
-    }
-    cfg.track = TrackOptions {
-        half_window: p.i64("track_half_window_px") as i32,
-        min_inliers: p.i64("track_min_inliers") as usize,
-        contrast,
-        ..TrackOptions::default()
-    };
     let latest = Arc::new(Mutex::new(Latest::default()));
     // messages stamped implausibly far ahead of the clock (forged, or another clock's), dropped and counted
     let future_stamps = Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -507,6 +413,10 @@ async fn run(cli: Cli) -> Result<()> {
         keep(&mut l.hulls, KEEP)
     });
     sub!(GripperState, names::GRIPPER_STATE, qos::reliable(10), |l, m| l.gripper = Some(m));
+    sub!(DetectedObjects, names::OBJECTS, qos::reliable(10), |l, m| {
+        l.objects.insert(m.header.stamp.to_nanos(), m);
+        keep(&mut l.objects, KEEP)
+    });
     let motion = MotionClient::new(&mut n, names::MOTION_ACTION)?;
     let approach = n.action_caller(names::APPROACH_ACTION, (Approach::PACKAGE, Approach::NAME))?;
     let gripper_pub = n.publisher::<GripperCommand>(names::GRIPPER_COMMAND, GripperCommand::TYPE, &qos::reliable(10))?;
@@ -585,7 +495,7 @@ async fn run(cli: Cli) -> Result<()> {
             let mut rec = TrialRecord::new(&id, &source);
             *ctx.snapshot.lock().unwrap() = Some(rec.clone());
             let timeout = ctx.cfg.trial_timeout;
-            match ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts)).await {
+            match ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts, goal.place)).await {
                 Some((reason, msg)) => (rec.reason, rec.message) = (reason, msg),
                 None if now(&ctx.clock) - t0 < timeout => {
                     (rec.reason, rec.message) =
@@ -661,6 +571,7 @@ fn finish(ctx: &Ctx, mut rec: TrialRecord) -> TrialResult {
         tool: rec.tool.clone(),
         object_height: rec.object_height,
         object_height_sigma: rec.object_height_sigma,
+        placed: rec.placed.unwrap_or(false),
     };
     let cuts = pincer_common::action::fit_reply(&mut r, |r| {
         let mut v: Vec<&mut String> = r.attempt_log.iter_mut().map(|a| &mut a.message).collect();

@@ -15,6 +15,7 @@ pub enum Stage {
     Recheck,
     Release,
     Servo,
+    Place,
     Cancel,
     Done,
 }
@@ -34,6 +35,7 @@ impl Stage {
             Stage::Recheck => F::STAGE_RECHECK,
             Stage::Release => F::STAGE_RELEASE,
             Stage::Servo => F::STAGE_SERVO,
+            Stage::Place => F::STAGE_PLACE,
             Stage::Cancel => F::STAGE_CANCEL,
             Stage::Done => F::STAGE_DONE,
         }
@@ -116,6 +118,10 @@ pub struct TrialRecord {
     /// uncertainty, m (NaN: not measured)
     pub object_height: f64,
     pub object_height_sigma: f64,
+    /// after a grasp with place asked for: whether the object was put down in the drop zone (None: not asked)
+    pub placed: Option<bool>,
+    /// what happened outside any attempt (the place stage's detours)
+    pub notes: Vec<String>,
 }
 
 impl TrialRecord {
@@ -133,6 +139,8 @@ impl TrialRecord {
             tool: String::new(),
             object_height: f64::NAN,
             object_height_sigma: f64::NAN,
+            placed: None,
+            notes: vec![],
         }
     }
     /// Total sim seconds spent in each stage name, in first-run order.

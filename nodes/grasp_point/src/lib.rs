@@ -7,6 +7,34 @@ pub mod features;
 pub mod logistic;
 pub mod model;
 
+pincer_common::node_config! {
+    /// The grasp_point node's parameters (`config/grasp_point.yaml`).
+    pub struct GraspPointConfig {
+        /// lr.json, svm.json + svm.yml (pincer_grasp_point train writes them)
+        model_dir: String = "config/grasp_point".into(),
+        /// the classifier: svm or lr
+        classifier: String = "svm".into(),
+        /// candidates published per frame, best first
+        top_k: u32 = 5,
+        /// the grasp pixel is the mean of this many best candidates' pixels
+        consensus_k: u32 = 5,
+        /// period of the /diagnostics status, wall s
+        diagnostics_period_s: f64 = 1.0,
+        /// the camera's frame rate in sim time, Hz (config/scene.yaml): frames missed are counted against it
+        camera_hz: f64 = pincer_common::scene::Scene::defaults().camera_hz,
+    }
+}
+
+impl pincer_common::config::Validate for GraspPointConfig {
+    fn validate(&self) -> Result<(), String> {
+        model::Kind::parse(&self.classifier)?;
+        if self.top_k < 1 || self.consensus_k < 1 {
+            return Err(format!("top_k and consensus_k must be >= 1, got {} and {}", self.top_k, self.consensus_k));
+        }
+        pincer_common::config::positive(&[("diagnostics_period_s", self.diagnostics_period_s), ("camera_hz", self.camera_hz)])
+    }
+}
+
 use features::{describe, Patch};
 use model::{Classifier, ModelError};
 use opencv::core::Mat;

@@ -13,7 +13,6 @@ use pincer_common::names;
 use pincer_common::pair::StampPairs;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
-use ros2_client::ParameterValue as P;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -28,26 +27,11 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = vec![
-        ("model_dir", P::String("config/grasp_point".into())),
-        ("classifier", P::String("svm".into())),
-        ("top_k", P::Integer(5)),
-        ("consensus_k", P::Integer(5)),
-        ("diagnostics_period_s", P::Double(1.0)),
-        pincer_common::rate::camera_hz_param(),
-    ];
-    let mut n = PincerNode::start("grasp_point", &defaults, &cli.node)?;
-    let p = n.params.clone();
-    let kind = Kind::parse(&p.string("classifier")).map_err(anyhow::Error::msg)?;
-    let top_k = p.i64("top_k");
-    if top_k < 1 {
-        anyhow::bail!("top_k must be >= 1, got {top_k}");
-    }
-    let consensus_k = p.i64("consensus_k");
-    if consensus_k < 1 {
-        anyhow::bail!("consensus_k must be >= 1, got {consensus_k}");
-    }
-    let model = Classifier::load(&PathBuf::from(p.string("model_dir")), kind)?;
+    let mut n = PincerNode::start("grasp_point", &grasp_point::GraspPointConfig::defaults(), &cli.node)?;
+    let cfg = grasp_point::GraspPointConfig::from_params(&n.params)?;
+    let kind = Kind::parse(&cfg.classifier).map_err(anyhow::Error::msg)?;
+    let (top_k, consensus_k) = (cfg.top_k as i64, cfg.consensus_k as i64);
+    let model = Classifier::load(&PathBuf::from(&cfg.model_dir), kind)?;
     let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(3))?;
     let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
     let out = n.publisher::<GraspCandidates>(names::GRASP_CANDIDATES, GraspCandidates::TYPE, &qos::reliable(10))?;
@@ -56,17 +40,17 @@ async fn run(cli: Cli) -> Result<()> {
         "grasp_point up: {} classifier{} from {}, candidates on {}",
         kind.name(),
         if model.compact.is_some() { " (and its compact-footprint model)" } else { "" },
-        p.string("model_dir"),
+        cfg.model_dir,
         names::GRASP_CANDIDATES
     ));
     let (img_s, obs_s) = (pincer_common::ros::readable(img_sub.async_stream()), pincer_common::ros::readable(obs_sub.async_stream()));
     futures::pin_mut!(img_s, obs_s);
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
     // frames wait here (by stamp) until both their image and their observation are in
     let mut pairs: StampPairs<Image, ObjectObservation> = StampPairs::new(6);
     let (mut frames, mut scored, mut errors, mut ms_sum, mut last_error) = (0u64, 0u64, 0u64, 0.0f64, String::new());
     let mut compact_frames = 0u64;
-    let mut gaps = pincer_common::rate::FrameGaps::new(p.f64("camera_hz"));
+    let mut gaps = pincer_common::rate::FrameGaps::new(cfg.camera_hz);
     loop {
         let pair: Option<(Image, ObjectObservation)>;
         tokio::select! {

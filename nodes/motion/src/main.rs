@@ -15,7 +15,6 @@ use pincer_common::names;
 use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache, SimClock};
 use pincer_common::tf::pose_to_iso;
 use pincer_common::{NodeArgs, PincerNode};
-use ros2_client::ParameterValue as P;
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -32,41 +31,27 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = [
-        ("urdf", P::String("urdf/baxter_right_arm.urdf".into())),
-        ("base_frame", P::String("base".into())),
-        ("default_tip", P::String("right_gripper".into())),
-        ("waypoint_spacing_m", P::Double(0.01)),
-        ("max_tip_speed", P::Double(0.25)),
-        ("max_joint_speed", P::Double(1.5)),
-        ("max_joint_step", P::Double(0.25)),
-        ("min_duration_s", P::Double(0.15)),
-        ("position_tol_m", P::Double(5e-4)),
-        ("orientation_tol_rad", P::Double(3e-3)),
-        ("arrive_tol_rad", P::Double(3e-3)),
-        ("arrive_timeout_s", P::Double(3.0)),
-    ];
-    let mut n = PincerNode::start("motion", &defaults, &cli.node)?;
-    let p = n.params.clone();
-    let robot = Robot::from_file(&PathBuf::from(p.string("urdf")))?;
-    let base = p.string("base_frame");
+    let mut n = PincerNode::start("motion", &motion::MotionConfig::defaults(), &cli.node)?;
+    let cfg = motion::MotionConfig::from_params(&n.params)?;
+    let robot = Robot::from_file(&PathBuf::from(&cfg.urdf))?;
+    let base = cfg.base_frame.clone();
     let mut chains: HashMap<String, Chain> = HashMap::new();
     for tip in ["right_gripper", "right_hand_camera_optical"] {
         chains.insert(tip.into(), Chain::new(&robot, &base, tip).map_err(|e| anyhow!("{e}"))?);
     }
-    let default_tip = p.string("default_tip");
+    let default_tip = cfg.default_tip.clone();
     if !chains.contains_key(&default_tip) {
         anyhow::bail!("default_tip must be right_gripper or right_hand_camera_optical, got '{default_tip}'")
     }
     let opts = PlanOptions {
-        waypoint_spacing: p.f64("waypoint_spacing_m"),
-        max_tip_speed: p.f64("max_tip_speed"),
-        max_joint_speed: p.f64("max_joint_speed"),
-        max_joint_step: p.f64("max_joint_step"),
-        min_duration: p.f64("min_duration_s"),
-        ik: IkOptions { position_tol: p.f64("position_tol_m"), orientation_tol: p.f64("orientation_tol_rad"), ..IkOptions::default() },
+        waypoint_spacing: cfg.waypoint_spacing_m,
+        max_tip_speed: cfg.max_tip_speed,
+        max_joint_speed: cfg.max_joint_speed,
+        max_joint_step: cfg.max_joint_step,
+        min_duration: cfg.min_duration_s,
+        ik: IkOptions { position_tol: cfg.position_tol_m, orientation_tol: cfg.orientation_tol_rad, ..IkOptions::default() },
     };
-    let (arrive_tol, arrive_timeout) = (p.f64("arrive_tol_rad"), p.f64("arrive_timeout_s"));
+    let (arrive_tol, arrive_timeout) = (cfg.arrive_tol_rad, cfg.arrive_timeout_s);
     let joints = JointCache::subscribe(&mut n, names::JOINT_STATES)?;
     let traj_pub = n.publisher::<JointTrajectory>(names::JOINT_COMMAND, JointTrajectory::TYPE, &qos::reliable(10))?;
     let action = names::MOTION_ACTION;

@@ -9,19 +9,51 @@ use thiserror::Error;
 pub mod draw;
 pub mod parallax;
 
-/// The ROS parameters of the projection node that the algorithm uses (names, defaults).
-pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
-    use ros2_client::ParameterValue as P;
-    vec![
-        // board top in base: table top 0.73 m + board 0.004 m, base at 0.93 m (config/sim_bridge.yaml)
-        ("board_plane_z", P::Double(pincer_common::scene::Scene::defaults().board_plane_z)),
-        // without a marker the pixel is projected onto the board plane raised by this much
-        ("grasp_height", P::Double(0.015)),
-        // a marker gives the depth only when it is this large in the image (mean side, pixels) ...
-        ("marker_min_side_px", P::Double(40.0)),
-        // ... and its plane lies between the board and this height above it (metres)
-        ("max_object_height", P::Double(0.20)),
-    ]
+pincer_common::node_config! {
+    /// The projection node's parameters (`config/projection.yaml`).
+    pub struct ProjectionConfig {
+        /// the board's top in the base frame, m (config/scene.yaml)
+        board_plane_z: f64 = pincer_common::scene::Scene::defaults().board_plane_z,
+        /// without a marker or a height from parallax the pixel is projected onto the board plane raised by this, m
+        grasp_height: f64 = 0.015,
+        /// a marker gives the depth only when it is this large in the image (mean side, px) ...
+        marker_min_side_px: f64 = 40.0,
+        /// ... and its plane lies between the board and this height above it, m
+        max_object_height: f64 = 0.20,
+        /// the grasp pixel: centroid, or grasp_point (the best of grasp_point's candidates, per frame)
+        pixel_source: String = "centroid".into(),
+        /// the plan's best this many grasps are drawn on the debug image (the chosen one in yellow)
+        plan_draw_top: u32 = 3,
+        /// the frame targets are given in
+        base_frame: String = "base".into(),
+        /// the camera pose is taken from /tf within this of the image stamp, s
+        tf_tolerance_s: f64 = 0.1,
+        /// publish the annotated debug image
+        debug_image: bool = true,
+        /// its encoding: jpeg or png
+        debug_format: String = "jpeg".into(),
+        /// JPEG quality 1..100
+        debug_jpeg_quality: u32 = 80,
+        /// period of the /diagnostics status, wall s
+        diagnostics_period_s: f64 = 1.0,
+    }
+}
+
+impl pincer_common::config::Validate for ProjectionConfig {
+    fn validate(&self) -> Result<(), String> {
+        use pincer_common::config::{non_negative, one_of, positive};
+        one_of("pixel_source", &self.pixel_source, &["centroid", "grasp_point"])?;
+        one_of("debug_format", &self.debug_format, &["jpeg", "png"])?;
+        if !(1..=100).contains(&self.debug_jpeg_quality) {
+            return Err(format!("debug_jpeg_quality must be 1..100, got {}", self.debug_jpeg_quality));
+        }
+        non_negative(&[("grasp_height", self.grasp_height), ("max_object_height", self.max_object_height), ("tf_tolerance_s", self.tf_tolerance_s)])?;
+        positive(&[("diagnostics_period_s", self.diagnostics_period_s), ("marker_min_side_px", self.marker_min_side_px)])?;
+        if !self.board_plane_z.is_finite() {
+            return Err(format!("board_plane_z must be finite, got {}", self.board_plane_z));
+        }
+        Ok(())
+    }
 }
 
 /// The height in base of a detected marker's plane, when the marker can be trusted for depth: seen large

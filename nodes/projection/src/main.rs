@@ -16,7 +16,6 @@ use pincer_common::tf::{pose_to_iso, to_pose, TfBuffer};
 use pincer_common::{NodeArgs, PincerNode};
 use projection::draw::{annotate, encode, project_base, MarkerAxes, Overlay};
 use projection::{grasp, grasp_plane};
-use ros2_client::ParameterValue as P;
 use std::collections::BTreeMap;
 
 #[derive(Parser)]
@@ -41,30 +40,12 @@ struct Pending {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut defaults = vec![
-        ("pixel_source", P::String("centroid".into())),
-        ("plan_draw_top", P::Integer(3)),
-        ("base_frame", P::String("base".into())),
-        ("tf_tolerance_s", P::Double(0.1)),
-        ("debug_image", P::Boolean(true)),
-        ("debug_format", P::String("jpeg".into())),
-        ("debug_jpeg_quality", P::Integer(80)),
-        ("diagnostics_period_s", P::Double(1.0)),
-    ];
-    defaults.extend(projection::ros_defaults());
-    let mut n = PincerNode::start("projection", &defaults, &cli.node)?;
-    let p = n.params.clone();
-    let (board_z, grasp_h, base, tol) = (p.f64("board_plane_z"), p.f64("grasp_height"), p.string("base_frame"), p.f64("tf_tolerance_s"));
-    let (marker_min_px, max_height) = (p.f64("marker_min_side_px"), p.f64("max_object_height"));
-    let (debug, fmt, quality) = (p.bool("debug_image"), p.string("debug_format"), p.i64("debug_jpeg_quality") as i32);
-    if fmt != "jpeg" && fmt != "png" {
-        anyhow::bail!("debug_format must be jpeg or png, got '{fmt}'");
-    }
-    let use_candidates = match p.string("pixel_source").as_str() {
-        "centroid" => false,
-        "grasp_point" => true,
-        other => anyhow::bail!("pixel_source must be centroid or grasp_point, got '{other}'"),
-    };
+    let mut n = PincerNode::start("projection", &projection::ProjectionConfig::defaults(), &cli.node)?;
+    let cfg = projection::ProjectionConfig::from_params(&n.params)?;
+    let (board_z, grasp_h, base, tol) = (cfg.board_plane_z, cfg.grasp_height, cfg.base_frame.clone(), cfg.tf_tolerance_s);
+    let (marker_min_px, max_height) = (cfg.marker_min_side_px, cfg.max_object_height);
+    let (debug, fmt, quality) = (cfg.debug_image, cfg.debug_format.clone(), cfg.debug_jpeg_quality as i32);
+    let use_candidates = cfg.pixel_source == "grasp_point";
     let cand_sub = n.subscribe::<GraspCandidates>(names::GRASP_CANDIDATES, GraspCandidates::TYPE, &qos::reliable(10))?;
     let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
     let det_sub = n.subscribe::<MarkerDetections>(names::MARKER_DETECTIONS, MarkerDetections::TYPE, &qos::reliable(10))?;
@@ -73,7 +54,7 @@ async fn run(cli: Cli) -> Result<()> {
     let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
     let tf_sub = n.subscribe::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
     let plan_sub = n.subscribe::<GraspPlan>(names::GRASP_PLAN, GraspPlan::TYPE, &qos::reliable(10))?;
-    let draw_top = p.i64("plan_draw_top").max(0) as usize;
+    let draw_top = cfg.plan_draw_top as usize;
     let tfs_sub = n.subscribe::<TFMessage>("/tf_static", TFMessage::TYPE, &qos::latched())?;
     let target_pub = n.publisher::<GraspTarget>(names::GRASP_TARGET, GraspTarget::TYPE, &qos::reliable(10))?;
     let pose_pub = n.publisher::<PoseStamped>(names::GRASP_POSE, PoseStamped::TYPE, &qos::reliable(10))?;
@@ -96,7 +77,7 @@ async fn run(cli: Cli) -> Result<()> {
     futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s, cand_s, plan_s);
     // grasp_exec's newest plan: drawn on every frame until the next one (it is in base, so any view can show it)
     let mut plan: Option<GraspPlan> = None;
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
     let mut tf = TfBuffer::default();
     let mut info: Option<CameraInfo> = None;
     let mut pending: BTreeMap<i64, Pending> = BTreeMap::new();

@@ -159,24 +159,13 @@ fn default_bag_name() -> PathBuf {
 }
 
 async fn record(topics: Vec<String>, output: Option<PathBuf>, exclude: Vec<String>, duration: Option<f64>, args: NodeArgs) -> Result<()> {
-    let defaults = vec![
-        ("use_sim_time", P::Boolean(false)),
-        ("compression", P::String("zstd".into())),
-        ("chunk_size_mb", P::Double(4.0)),
-        ("chunk_max_age_s", P::Double(1.0)),
-        ("metadata_every_s", P::Double(2.0)),
-        ("queue_depth", P::Integer(100)),
-        ("discovery_period_s", P::Double(0.25)),
-        ("progress_every_s", P::Double(5.0)),
-        ("exclude", P::StringArray(vec![])),
-    ];
-    let n = PincerNode::start("recorder", &defaults, &args)?;
-    let p = n.params.clone();
+    let n = PincerNode::start("recorder", &pincer_bag::RecorderConfig::defaults(), &args)?;
+    let cfg = pincer_bag::RecorderConfig::from_params(&n.params)?;
     let opts = WriterOptions {
-        compression: p.string("compression"),
-        chunk_size: (p.f64("chunk_size_mb") * 1048576.0).max(1024.0) as u64,
-        chunk_max_age: Duration::from_secs_f64(p.f64("chunk_max_age_s").max(0.01)),
-        metadata_every: Duration::from_secs_f64(p.f64("metadata_every_s").max(0.1)),
+        compression: cfg.compression.clone(),
+        chunk_size: (cfg.chunk_size_mb * 1048576.0).max(1024.0) as u64,
+        chunk_max_age: Duration::from_secs_f64(cfg.chunk_max_age_s.max(0.01)),
+        metadata_every: Duration::from_secs_f64(cfg.metadata_every_s.max(0.1)),
         ros_distro: std::env::var("ROS_DISTRO").unwrap_or_else(|_| "kilted".into()),
     };
     if let Some(d) = duration {
@@ -185,7 +174,7 @@ async fn record(topics: Vec<String>, output: Option<PathBuf>, exclude: Vec<Strin
         }
     }
     let mut excluded: BTreeSet<String> = exclude.into_iter().collect();
-    excluded.extend(p.strings("exclude"));
+    excluded.extend(cfg.exclude.iter().cloned());
     for t in topics.iter().chain(excluded.iter()) {
         if !t.starts_with('/') {
             bail!("topic names are absolute: '{t}' should start with '/'")
@@ -196,7 +185,7 @@ async fn record(topics: Vec<String>, output: Option<PathBuf>, exclude: Vec<Strin
     let paths = MsgPaths::from_env();
     let dp = n.participant();
     let subscriber = dp.create_subscriber(&dds_qos(false, false, 1)).map_err(|e| anyhow!("DDS subscriber: {e:?}"))?;
-    let depth = p.i64("queue_depth").clamp(1, 100_000) as i32;
+    let depth = cfg.queue_depth as i32;
     let (tx, mut rx) = tokio::sync::mpsc::channel::<Got>(4096);
     let wanted: BTreeSet<String> = topics.iter().cloned().collect();
     let mut started: BTreeSet<String> = BTreeSet::new();
@@ -211,8 +200,8 @@ async fn record(topics: Vec<String>, output: Option<PathBuf>, exclude: Vec<Strin
     ));
     let t0 = Instant::now();
     let stop_at = duration.map(|d| t0 + Duration::from_secs_f64(d));
-    let mut discover = tokio::time::interval(Duration::from_secs_f64(p.f64("discovery_period_s").max(0.02)));
-    let mut progress = tokio::time::interval(Duration::from_secs_f64(p.f64("progress_every_s").max(0.5)));
+    let mut discover = tokio::time::interval(Duration::from_secs_f64(cfg.discovery_period_s.max(0.02)));
+    let mut progress = tokio::time::interval(Duration::from_secs_f64(cfg.progress_every_s.max(0.5)));
     progress.tick().await;
     loop {
         tokio::select! {

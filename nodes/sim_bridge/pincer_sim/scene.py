@@ -123,6 +123,7 @@ class SceneConfig:
     scene_min_gap: float = 0.02
     scene_max_objects: int = 6
     scene_placement_tries: int = 400                  # random poses tried per object before the scene is refused
+    scene_settle_max_s: float = 3.0                   # longest extra settling of a scene of several objects
     camera_width: int = 640
     camera_height: int = 400
     camera_fovy_deg: float = 50.0
@@ -443,6 +444,13 @@ class Scene:
         self.object_id, self.object_name = self.bodies[0]
         for _ in range(int(settle_s * cfg.physics_hz)):
             self.step()
+        # objects that still move (a mesh tipping over, a round part rolling) settle for up to scene_settle_max_s
+        # more, until every one is slower than 1 mm/s and 0.02 rad/s (settle_s 0: no settling at all)
+        for _ in range(int(cfg.scene_settle_max_s * cfg.physics_hz) if settle_s > 0 else 0):
+            if all(np.linalg.norm(v) < 1e-3 and np.linalg.norm(w) < 0.02
+                   for v, w in (pb.getBaseVelocity(b, physicsClientId=self.client) for b, _ in self.bodies)):
+                break
+            self.step()
         return self.objects_state()
 
     def _layout(self, rng, feet):
@@ -512,13 +520,17 @@ class Scene:
         clearance px)] from a segmentation render. The centroid is NaN when none of it is in view; the clearance
         is the smallest distance from any of its pixels to the edge of the board's image, negative when some of
         it lies outside that image (NaN when not in view or the board is not wholly in front of the camera); the
-        last entry, whether its image touches another object's (a pixel of it next to one of another)."""
+        last entry, whether its image touches another object's (a pixel of it within 2 px of one of another)."""
         _, seg = self.render(segmentation=True)
         poly = self.board_image_polygon()
         ids = {b for b, _ in self.bodies}
-        # pairs of 4-neighbour pixels that belong to two different objects
+        # objects with pixels within 2 px of another object's (a thinner gap of board than the camera resolves,
+        # once blur and the colour threshold join them)
         touching = set()
-        for a, b in ((seg[:, :-1], seg[:, 1:]), (seg[:-1, :], seg[1:, :])):
+        h, w = seg.shape
+        for dy, dx in ((0, 1), (0, 2), (1, 0), (2, 0), (1, 1), (1, -1), (2, 1), (1, 2), (2, -1), (1, -2)):
+            a = seg[0:h - dy, max(0, -dx):w - max(0, dx)]
+            b = seg[dy:h, max(0, dx):w - max(0, -dx)]
             diff = (a != b) & np.isin(a, list(ids)) & np.isin(b, list(ids))
             touching |= set(np.unique(a[diff]).tolist()) | set(np.unique(b[diff]).tolist())
         out = []

@@ -4,6 +4,26 @@ use pincer_common::kinematics::{JointKind, Robot};
 use pincer_common::msg::{Header, Quaternion, Time, Transform, TransformStamped, Vector3};
 use std::collections::HashMap;
 
+pincer_common::node_config! {
+    /// The state_publisher node's parameters (`config/state_publisher.yaml`).
+    pub struct StatePublisherConfig {
+        /// the robot description
+        urdf_path: String = "urdf/baxter_right_arm.urdf".into(),
+        /// the robot's base in the world frame, m (the simulator's base_xyz)
+        base_xyz: [f64; 3] = [0.0, 0.0, 0.93],
+    }
+}
+
+impl pincer_common::config::Validate for StatePublisherConfig {
+    fn validate(&self) -> Result<(), String> {
+        if self.base_xyz.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(format!("base_xyz must be finite, got {:?}", self.base_xyz))
+        }
+    }
+}
+
 pub fn to_transform(iso: &Isometry3<f64>) -> Transform {
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion();

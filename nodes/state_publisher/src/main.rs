@@ -8,7 +8,6 @@ use pincer_common::msg::{JointState, TFMessage};
 use pincer_common::names;
 use pincer_common::ros::qos;
 use pincer_common::{NodeArgs, PincerNode};
-use ros2_client::ParameterValue as P;
 use std::collections::HashMap;
 
 #[derive(Parser)]
@@ -23,11 +22,10 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = [("urdf_path", P::String("urdf/baxter_right_arm.urdf".into())), ("base_xyz", P::DoubleArray(vec![0.0, 0.0, 0.93]))];
-    let mut n = PincerNode::start("state_publisher", &defaults, &cli.node)?;
-    let robot = Robot::from_file(std::path::Path::new(&n.params.string("urdf_path"))).context("loading the robot")?;
-    let b = n.params.f64s("base_xyz");
-    anyhow::ensure!(b.len() == 3, "base_xyz needs 3 values");
+    let mut n = PincerNode::start("state_publisher", &state_publisher::StatePublisherConfig::defaults(), &cli.node)?;
+    let cfg = state_publisher::StatePublisherConfig::from_params(&n.params)?;
+    let robot = Robot::from_file(std::path::Path::new(&cfg.urdf_path)).context("loading the robot")?;
+    let b = cfg.base_xyz;
     let world_to_base = Isometry3::from_parts(Translation3::new(b[0], b[1], b[2]), UnitQuaternion::identity());
     let tf_static = n.publisher::<TFMessage>("/tf_static", TFMessage::TYPE, &qos::latched())?;
     let tf = n.publisher::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;

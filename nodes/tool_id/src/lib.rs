@@ -16,6 +16,33 @@ pub mod mlp;
 pub mod model;
 pub mod pca;
 
+pincer_common::node_config! {
+    /// The tool_id node's parameters (`config/tool_id.yaml`).
+    pub struct ToolIdConfig {
+        /// model.json, mlp.json, pca.bin (launch_scripts/setup trains them)
+        model_dir: String = "out/tool_id/model".into(),
+        /// pixels inside the outline this close to the board colour are holes (contour's diff_threshold)
+        board_distance: f64 = 45.0,
+        /// classify at most this often, by frame stamps (0 = every frame: about 40 ms of CPU each)
+        max_rate_hz: f64 = 0.0,
+        /// period of the /diagnostics status, wall s
+        diagnostics_period_s: f64 = 1.0,
+        /// the camera's frame rate in sim time, Hz (config/scene.yaml): frames missed are counted against it
+        camera_hz: f64 = pincer_common::scene::Scene::defaults().camera_hz,
+    }
+}
+
+impl pincer_common::config::Validate for ToolIdConfig {
+    fn validate(&self) -> Result<(), String> {
+        pincer_common::config::non_negative(&[("max_rate_hz", self.max_rate_hz)])?;
+        pincer_common::config::positive(&[
+            ("board_distance", self.board_distance),
+            ("diagnostics_period_s", self.diagnostics_period_s),
+            ("camera_hz", self.camera_hz),
+        ])
+    }
+}
+
 use grasp_point::features::{frame_of_points, ObjectFrame};
 use opencv::core::{self, Mat, Rect, Scalar, Size};
 use opencv::imgproc;

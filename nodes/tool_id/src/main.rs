@@ -12,7 +12,6 @@ use pincer_common::names;
 use pincer_common::pair::StampPairs;
 use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
 use pincer_common::{NodeArgs, PincerNode};
-use ros2_client::ParameterValue as P;
 use std::path::PathBuf;
 use tool_id::model::Model;
 use tool_id::{grasp_region, preprocess, refine_mask, SIZES, TOOLS};
@@ -29,36 +28,26 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = vec![
-        ("model_dir", P::String("out/tool_id/model".into())),
-        ("board_distance", P::Double(45.0)),
-        ("max_rate_hz", P::Double(0.0)),
-        ("diagnostics_period_s", P::Double(1.0)),
-        pincer_common::rate::camera_hz_param(),
-    ];
-    let mut n = PincerNode::start("tool_id", &defaults, &cli.node)?;
-    let p = n.params.clone();
-    let model = Model::load(&PathBuf::from(p.string("model_dir")))?;
-    let diff_threshold = p.f64("board_distance");
+    let mut n = PincerNode::start("tool_id", &tool_id::ToolIdConfig::defaults(), &cli.node)?;
+    let cfg = tool_id::ToolIdConfig::from_params(&n.params)?;
+    let model = Model::load(&PathBuf::from(&cfg.model_dir))?;
+    let diff_threshold = cfg.board_distance;
     // classifying costs ~40 ms of CPU a frame (PCA of 4 flips): a rate limit on the frames' stamps leaves the
     // CPU to the simulator when nobody needs every frame (0 = every frame)
-    let rate = p.f64("max_rate_hz");
-    if !(rate >= 0.0 && rate.is_finite()) {
-        anyhow::bail!("max_rate_hz must be >= 0, got {rate}")
-    }
+    let rate = cfg.max_rate_hz;
     let min_gap_ns = if rate > 0.0 { (1e9 / rate) as i64 } else { 0 };
     let mut last_stamp: Option<i64> = None;
     let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(3))?;
     let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
     let out = n.publisher::<ToolClassification>(names::TOOL_CLASSIFICATION, ToolClassification::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
-    n.log.info(format!("tool_id up: model from {}, classifications on {}", p.string("model_dir"), names::TOOL_CLASSIFICATION));
+    n.log.info(format!("tool_id up: model from {}, classifications on {}", cfg.model_dir, names::TOOL_CLASSIFICATION));
     let (img_s, obs_s) = (pincer_common::ros::readable(img_sub.async_stream()), pincer_common::ros::readable(obs_sub.async_stream()));
     futures::pin_mut!(img_s, obs_s);
-    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(p.f64("diagnostics_period_s").max(0.05)));
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
     // frames wait here (by stamp) until both their image and their observation are in
     let mut pairs: StampPairs<Image, ObjectObservation> = StampPairs::new(6);
-    let mut gaps = pincer_common::rate::FrameGaps::new(p.f64("camera_hz"));
+    let mut gaps = pincer_common::rate::FrameGaps::new(cfg.camera_hz);
     let (mut frames, mut classified, mut errors, mut last_error, mut last_tool) = (0u64, 0u64, 0u64, String::new(), String::new());
     loop {
         let pair: Option<(Image, ObjectObservation)>;

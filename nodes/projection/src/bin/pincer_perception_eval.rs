@@ -55,11 +55,11 @@ fn main() -> Result<()> {
         Ok(p)
     };
     let cp = contour::Params::from_ros(&load(contour::ros_defaults(), &cli.contour_params, "contour")?)?;
-    let ap = load(aruco_pose::ros_defaults(), &cli.aruco_params, "aruco_pose")?;
-    let pp = load(projection::ros_defaults(), &cli.projection_params, "projection")?;
-    let (dict, side) = (ap.string("dictionary"), ap.f64("marker_side"));
-    let (board_z, grasp_h) = (pp.f64("board_plane_z"), pp.f64("grasp_height"));
-    let (marker_min_px, max_height) = (pp.f64("marker_min_side_px"), pp.f64("max_object_height"));
+    let ap = aruco_pose::ArucoConfig::from_params(&load(aruco_pose::ArucoConfig::defaults(), &cli.aruco_params, "aruco_pose")?)?;
+    let pp = projection::ProjectionConfig::from_params(&load(projection::ProjectionConfig::defaults(), &cli.projection_params, "projection")?)?;
+    let (dict, side) = (ap.dictionary.clone(), ap.marker_side);
+    let (board_z, grasp_h) = (pp.board_plane_z, pp.grasp_height);
+    let (marker_min_px, max_height) = (pp.marker_min_side_px, pp.max_object_height);
     let detector = aruco_pose::Detector::new(&dict)?;
     let robot = Robot::from_file(&cli.urdf)?;
     let manifest =

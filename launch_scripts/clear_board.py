@@ -1,0 +1,138 @@
+"""Clear-the-board trials (trial_runner.py --clear N): a seeded scene of N objects (clutter_scene), then Trial
+goals with `place` until the board is empty or a pick fails, each judged against the simulator's ground truth
+(/sim/ground_truth/objects): which objects left the board (cleared), which moved more than 1 cm while staying
+on it (disturbed), and whether one pick took two objects. grasp_exec picks the object contour reports (the
+largest blob in view) with the other objects as obstacles for the fingers; the scene ends at the first pick that
+does not clear an object, with that pick's reason."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+DISTURBED_M = 0.01   # a neighbour that moved this far while staying on the board was disturbed by the pick
+
+
+class Board:
+    """The latest ground truth of every object (a SceneObjects subscription on the runner's node)."""
+
+    def __init__(self, node):
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from pincer_msgs.msg import SceneObjects
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.last = None
+        node.create_subscription(SceneObjects, "/sim/ground_truth/objects", self._on, latched)
+
+    def _on(self, m):
+        self.last = m
+
+    def snapshot(self):
+        """[(name, (x, y, z), on_board)] or None before the first message."""
+        m = self.last
+        if m is None:
+            return None
+        return [(n, (p.position.x, p.position.y, p.position.z), bool(b)) for n, p, b in zip(m.names, m.poses, m.on_board)]
+
+
+def judge_pick(before, after):
+    """What one pick did to the scene: the objects that left the board, and those that moved more than
+    DISTURBED_M while staying on it."""
+    left, disturbed = [], []
+    for (n, p0, on0), (_, p1, on1) in zip(before, after):
+        if on0 and not on1:
+            left.append(n)
+        elif on0 and on1 and math.dist(p0[:2], p1[:2]) > DISTURBED_M:
+            disturbed.append(n)
+    return left, disturbed
+
+
+def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_picks: int, timeout: float, poses=None):
+    """One scene: reset (seeded poses, or `poses`: one (x, y, yaw) per object), picks until the board is clear or a
+    pick fails. Returns the scene's row."""
+    req = runner.ResetScene.Request(seed=seed, objects=[os.path.abspath(o) if o.endswith(".urdf") else o for o in objects])
+    for x, y, yaw in poses or []:
+        req.object_poses.append(runner.Pose2D(x=float(x), y=float(y), theta=float(yaw)))
+    fut = runner.reset_cli.call_async(req)
+    runner.spin(60.0, until=fut.done)
+    if not fut.done() or not fut.result().success:
+        return dict(scene_id=scene_id, seed=seed, objects=objects, error=f"reset failed: {fut.result().message if fut.done() else 'timed out'}",
+                    picks=[], cleared=0, graspable=0)
+    names = list(fut.result().object_names)
+    board.last = None
+    runner.spin(5.0, until=lambda: board.snapshot() is not None and [n for n, _, _ in board.snapshot()] == names)
+    picks, t0 = [], time.monotonic()
+    for k in range(max_picks):
+        before = board.snapshot()
+        if before is None or not any(on for _, _, on in before):
+            break
+        tid = f"{scene_id}_pick{k + 1}"
+        runner.events.clear()
+        runner.event_wall.clear()
+        runner.frame_dir = os.path.join(runner.out_dir, "frames", tid)
+        os.makedirs(runner.frame_dir, exist_ok=True)
+        t_pick = time.monotonic()
+        r, why = runner.send_trial(runner.Trial.Goal(trial_id=tid, grasp_source="grasp_point", place=True), timeout)
+        runner.frame_dir = None
+        runner.spin(1.0)   # the ground truth after the place
+        after = board.snapshot() or before
+        left, disturbed = judge_pick(before, after)
+        pick = dict(trial_id=tid, wall_s=time.monotonic() - t_pick, left_board=left, disturbed=disturbed)
+        if r is None:
+            pick.update(reason="runner_timeout", success=False, placed=False, message=why, sim_s=0.0, attempts=0)
+        else:
+            pick.update(reason=r.reason, success=bool(r.success), placed=bool(r.placed), message=r.message, sim_s=r.sim_seconds,
+                        attempts=int(r.attempts))
+        picks.append(pick)
+        if not (pick["success"] and pick["placed"] and left):
+            break
+    final = board.snapshot() or []
+    on_board = [n for n, _, on in final if on]
+    from trial_runner import expects_no_grasp
+    ungraspable = [o for o in objects if expects_no_grasp(o)]
+    return dict(scene_id=scene_id, seed=seed, objects=objects, names=names, picks=picks,
+                cleared=len(names) - len(on_board), left_on_board=on_board, graspable=len(names) - len(ungraspable),
+                ungraspable=[os.path.splitext(os.path.basename(o))[0] for o in ungraspable],
+                two_at_once=sum(len(p["left_board"]) > 1 for p in picks), disturbed=sum(len(p["disturbed"]) for p in picks),
+                wall_s=time.monotonic() - t0)
+
+
+def summary(rows) -> dict:
+    picks = [p for r in rows for p in r["picks"]]
+    good = [p for p in picks if p["success"] and p["placed"] and len(p["left_board"]) == 1]
+    cleared = sum(r["cleared"] for r in rows)
+    graspable = sum(r["graspable"] for r in rows)
+    reasons = {}
+    for p in picks:
+        if not (p["success"] and p["placed"]):
+            reasons[p["reason"]] = reasons.get(p["reason"], 0) + 1
+    times = sorted(p["wall_s"] for p in good)
+    return dict(scenes=len(rows), objects=sum(len(r["objects"]) for r in rows), graspable=graspable, cleared=cleared,
+                cleared_share=cleared / graspable if graspable else None, picks=len(picks),
+                picks_per_cleared=len(picks) / cleared if cleared else None,
+                two_at_once=sum(r["two_at_once"] for r in rows), disturbed=sum(r["disturbed"] for r in rows),
+                failures=reasons, scenes_with_error=sum(1 for r in rows if r.get("error")),
+                median_pick_wall_s=times[len(times) // 2] if times else None)
+
+
+def write_report(rows, out_dir, title) -> list:
+    s = summary(rows)
+    with open(os.path.join(out_dir, "clear.json"), "w") as f:
+        json.dump(dict(summary=s, scenes=rows), f, indent=1)
+    fmt = (lambda x, p=2: "-" if x is None else f"{x:.{p}f}")
+    lines = [f"# {title}", "",
+             "| scenes | objects (graspable) | cleared | picks per cleared object | two at once | neighbours disturbed | median pick (wall s) | failures |",
+             "|---|---|---|---|---|---|---|---|",
+             f"| {s['scenes']} | {s['objects']} ({s['graspable']}) | {s['cleared']} ({fmt(100 * s['cleared_share'] if s['cleared_share'] is not None else None, 1)} %) | "
+             f"{fmt(s['picks_per_cleared'])} | {s['two_at_once']} | {s['disturbed']} | {fmt(s['median_pick_wall_s'], 1)} | "
+             f"{', '.join(f'{k} {v}' for k, v in sorted(s['failures'].items())) or '-'} |", "",
+             "| scene | objects | cleared | picks (reason of the last) | left on the board |", "|---|---|---|---|---|"]
+    for r in rows:
+        last = r["picks"][-1]["reason"] if r["picks"] else r.get("error", "-")
+        lines.append(f"| {r['scene_id']} | {', '.join(os.path.splitext(os.path.basename(o))[0] for o in r['objects'])} | "
+                     f"{r['cleared']} / {len(r['objects'])} | {len(r['picks'])} ({last}) | {', '.join(r.get('left_on_board', [])) or '-'} |")
+    with open(os.path.join(out_dir, "clear.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return [f"{s['cleared']} of {s['graspable']} graspable objects cleared in {s['scenes']} scenes, {s['picks']} picks, "
+            f"{s['two_at_once']} picks took two objects, {s['disturbed']} neighbours disturbed; failures {s['failures'] or 'none'}",
+            f"report: {os.path.join(out_dir, 'clear.md')}"]

@@ -1,0 +1,224 @@
+//! grasp_exec's parameters (`config/grasp_exec.yaml`): one typed struct, and the trial settings built from it.
+use crate::machine::TrialConfig;
+use crate::planning::GripHeights;
+use crate::track::TrackOptions;
+use grasp_planner::{Gripper, PlannerParams};
+use std::path::PathBuf;
+
+pincer_common::node_config! {
+    /// The grasp_exec node's parameters. Units: m, rad, s (sim time), N.
+    pub struct GraspExecConfig {
+        /// the robot description
+        urdf: String = "urdf/baxter_right_arm.urdf".into(),
+        /// the board's top in the base frame (config/scene.yaml)
+        board_plane_z: f64 = pincer_common::scene::Scene::defaults().board_plane_z,
+        /// the grasp pixel is back-projected onto the board plane raised by this
+        grasp_height: f64 = 0.015,
+        /// right_gripper above the board at the grasp: fingertips 1 mm above it
+        tcp_grasp_height: f64 = 0.011,
+        /// TCP above the board before the straight descent, for a flat object
+        pregrasp_height: f64 = 0.10,
+        /// TCP above the board after the lift, for a flat object (a tall one: as far above its grasp)
+        lift_height: f64 = 0.10,
+        /// finger length above the TCP, to the palm
+        finger_above_tcp_m: f64 = 0.08,
+        /// fingertips below the TCP
+        fingertip_below_tcp_m: f64 = 0.01,
+        /// palm and fingertips keep this from the object's top (its parallax height)
+        top_clearance_m: f64 = 0.015,
+        /// camera height of the approach (reach check)
+        approach_height: f64 = 0.35,
+        /// m/s for the descent and the lift
+        descend_speed: f64 = 0.12,
+        /// the grip holds when force > this x the gripper's max force
+        force_fraction: f64 = 0.1,
+        /// the jaws close with this force limit, N
+        grip_force_n: f64 = 20.0,
+        /// the fingers closed further than this gap closed on nothing
+        closed_gap_m: f64 = 0.0011,
+        /// the gripper's opening when fully open (config/scene.yaml)
+        open_gap_m: f64 = pincer_common::scene::Scene::defaults().open_gap_m,
+        /// frames and forces are read this long after the arm stopped
+        settle_s: f64 = 0.25,
+        /// grasp pixel: median over this many frames
+        observe_frames: u32 = 3,
+        /// longest wait for a frame
+        frame_timeout_s: f64 = 3.0,
+        /// an empty board for this many frames ends the trial: no_object
+        no_object_frames: u32 = 3,
+        /// longest approach
+        approach_timeout_s: f64 = 60.0,
+        /// no approach step (feedback) for this long: the approach node is lost
+        approach_silence_s: f64 = 25.0,
+        /// longest motion goal
+        motion_timeout_s: f64 = 15.0,
+        /// longest close of the jaws
+        close_timeout_s: f64 = 3.0,
+        /// longest trial
+        trial_timeout_s: f64 = 240.0,
+        /// attempts before the visual-servo fallback, 1..20 (a goal may ask for fewer or more)
+        max_attempts: u32 = 5,
+        /// grasp_point or tool_id (a Trial goal may choose)
+        default_grasp_source: String = "grasp_point".into(),
+        /// the approach node's policy: lspi or q
+        approach_policy: String = "lspi".into(),
+        /// <trial_id>.json per trial
+        result_dir: String = "out/trial/results".into(),
+        /// SIFT grasp patch: window half side around the grasp pixel, px
+        track_half_window_px: u32 = 160,
+        /// SIFT matches needed to re-find the patch
+        track_min_inliers: u32 = 4,
+        /// SIFT contrast threshold, in (0, 1)
+        track_contrast: f64 = 0.005,
+        /// clearance the object must leave beside each open finger (the grasp's position error)
+        grasp_margin_m: f64 = Gripper::default().margin,
+        /// finger extent across the jaw line
+        finger_width_m: f64 = Gripper::default().finger_width,
+        /// finger extent along the jaw line
+        finger_thickness_m: f64 = Gripper::default().finger_thickness,
+        /// contact normals within this of the jaw line, degrees
+        friction_cone_deg: f64 = Gripper::default().friction_cone_deg,
+        /// sideways camera move at check_reach that measures the object's height, in [0, 0.1] (0 = off)
+        parallax_shift_m: f64 = 0.06,
+        /// a parallax height above this (or below -1 cm) is not trusted
+        max_object_height: f64 = 0.20,
+        /// where a trial with place puts the object down (x, y in the base frame; config/scene.yaml)
+        drop_zone_xy: [f64; 2] = pincer_common::scene::Scene::defaults().drop_zone_xy,
+        /// the jaws open this far above the height the object was gripped at
+        place_clearance_m: f64 = 0.01,
+    }
+}
+
+impl pincer_common::config::Validate for GraspExecConfig {
+    fn validate(&self) -> Result<(), String> {
+        use pincer_common::config::{non_negative, one_of, positive};
+        one_of("default_grasp_source", &self.default_grasp_source, &["grasp_point", "tool_id"])?;
+        one_of("approach_policy", &self.approach_policy, &["lspi", "q"])?;
+        if !(1..=20).contains(&self.max_attempts) {
+            return Err(format!("max_attempts must be 1..20, got {}", self.max_attempts));
+        }
+        if !(self.parallax_shift_m >= 0.0 && self.parallax_shift_m <= 0.1) {
+            return Err(format!("parallax_shift_m must be in [0, 0.1], got {}", self.parallax_shift_m));
+        }
+        if !(self.track_contrast > 0.0 && self.track_contrast < 1.0) {
+            return Err(format!("track_contrast must be in (0, 1), got {}", self.track_contrast));
+        }
+        if self.observe_frames < 1 || self.no_object_frames < 1 {
+            return Err("observe_frames and no_object_frames must be >= 1".into());
+        }
+        if !self.board_plane_z.is_finite() {
+            return Err(format!("board_plane_z must be finite, got {}", self.board_plane_z));
+        }
+        non_negative(&[
+            ("grasp_height", self.grasp_height),
+            ("settle_s", self.settle_s),
+            ("top_clearance_m", self.top_clearance_m),
+            ("place_clearance_m", self.place_clearance_m),
+        ])?;
+        if !self.drop_zone_xy.iter().all(|v| v.is_finite()) {
+            return Err(format!("drop_zone_xy must be finite, got {:?}", self.drop_zone_xy));
+        }
+        positive(&[
+            ("grip_force_n", self.grip_force_n),
+            ("tcp_grasp_height", self.tcp_grasp_height),
+            ("pregrasp_height", self.pregrasp_height),
+            ("lift_height", self.lift_height),
+            ("approach_height", self.approach_height),
+            ("descend_speed", self.descend_speed),
+            ("force_fraction", self.force_fraction),
+            ("closed_gap_m", self.closed_gap_m),
+            ("open_gap_m", self.open_gap_m),
+            ("frame_timeout_s", self.frame_timeout_s),
+            ("approach_timeout_s", self.approach_timeout_s),
+            ("approach_silence_s", self.approach_silence_s),
+            ("motion_timeout_s", self.motion_timeout_s),
+            ("close_timeout_s", self.close_timeout_s),
+            ("trial_timeout_s", self.trial_timeout_s),
+            ("max_object_height", self.max_object_height),
+        ])
+    }
+}
+
+impl GraspExecConfig {
+    /// The trial's settings. The gripper's own checks are the grasp planner's (the node runs them at start-up).
+    pub fn trial_config(&self) -> TrialConfig {
+        TrialConfig {
+            board_z: self.board_plane_z,
+            plane_h: self.grasp_height,
+            tcp_h: self.tcp_grasp_height,
+            heights: GripHeights {
+                grasp: self.tcp_grasp_height,
+                pregrasp: self.pregrasp_height,
+                lift: self.lift_height,
+                finger_above_tcp: self.finger_above_tcp_m,
+                tip_below_tcp: self.fingertip_below_tcp_m,
+                clearance: self.top_clearance_m,
+            },
+            approach_h: self.approach_height,
+            descend_speed: self.descend_speed,
+            force_fraction: self.force_fraction,
+            grip_force: self.grip_force_n,
+            closed_gap: self.closed_gap_m,
+            open_gap: self.open_gap_m,
+            settle: self.settle_s,
+            observe_frames: self.observe_frames as usize,
+            frame_timeout: self.frame_timeout_s,
+            no_object_frames: self.no_object_frames as usize,
+            approach_timeout: self.approach_timeout_s,
+            approach_silence: self.approach_silence_s,
+            motion_timeout: self.motion_timeout_s,
+            close_timeout: self.close_timeout_s,
+            trial_timeout: self.trial_timeout_s,
+            max_attempts: self.max_attempts,
+            default_source: self.default_grasp_source.clone(),
+            policy: self.approach_policy.clone(),
+            result_dir: PathBuf::from(&self.result_dir),
+            gripper: Gripper {
+                open_gap: self.open_gap_m,
+                margin: self.grasp_margin_m,
+                finger_width: self.finger_width_m,
+                finger_thickness: self.finger_thickness_m,
+                friction_cone_deg: self.friction_cone_deg,
+            },
+            planner: PlannerParams::default(),
+            parallax_shift: self.parallax_shift_m,
+            max_object_height: self.max_object_height,
+            track: TrackOptions {
+                half_window: self.track_half_window_px.min(i32::MAX as u32) as i32,
+                min_inliers: self.track_min_inliers as usize,
+                contrast: self.track_contrast,
+                ..TrackOptions::default()
+            },
+            drop_zone: (self.drop_zone_xy[0], self.drop_zone_xy[1]),
+            place_clearance: self.place_clearance_m,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pincer_common::params::Params;
+
+    #[test]
+    fn the_yaml_file_sets_only_declared_parameters_and_reads_back() {
+        let mut p = Params::new(&GraspExecConfig::defaults());
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/grasp_exec.yaml");
+        let unknown = p.load_file_known(&path, "grasp_exec").unwrap();
+        assert!(unknown.iter().all(|k| k == "use_sim_time"), "{unknown:?}");
+        let c = GraspExecConfig::from_params(&p).unwrap();
+        assert_eq!(c.trial_config().max_attempts, c.max_attempts);
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_the_parameter_named() {
+        for (set, name) in
+            [("max_attempts:=0", "max_attempts"), ("approach_policy:=greedy", "approach_policy"), ("descend_speed:=-1.0", "descend_speed")]
+        {
+            let mut p = Params::new(&GraspExecConfig::defaults());
+            p.apply_override(set).unwrap();
+            let e = GraspExecConfig::from_params(&p).unwrap_err().to_string();
+            assert!(e.contains(name), "{set}: {e}");
+        }
+    }
+}
