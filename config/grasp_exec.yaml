@@ -42,3 +42,8 @@ grasp_exec:
     parallax_shift_m: 0.06          # sideways camera move at check_reach that measures the object's height (0 = off):
                                     # about 74 px of shift at the board from 0.35 m
     max_object_height: 0.20         # a parallax height above this (or below -1 cm) is not trusted
+    # place (a Trial goal with place; drop_zone_xy, the row's centre, comes from config/scene.yaml)
+    drop_slots: 5                   # spots along x in the drop zone, used in turn (centre, +1, -1, +2, -2)
+    drop_spacing_m: 0.07
+    place_clearance_m: 0.03         # the jaws open this far above the height the object was gripped at
+    place_rise_m: 0.30              # then the hand rises straight this far above the board before it turns back to the board

@@ -82,10 +82,17 @@ pincer_common::node_config! {
         parallax_shift_m: f64 = 0.06,
         /// a parallax height above this (or below -1 cm) is not trusted
         max_object_height: f64 = 0.20,
-        /// where a trial with place puts the object down (x, y in the base frame; config/scene.yaml)
+        /// where a trial with place puts the object down (x, y in the base frame; config/scene.yaml): the centre
+        /// of a row of drop spots along x
         drop_zone_xy: [f64; 2] = pincer_common::scene::Scene::defaults().drop_zone_xy,
-        /// the jaws open this far above the height the object was gripped at
-        place_clearance_m: f64 = 0.01,
+        /// spots in the row, used in turn (centre first) so that placed objects do not pile up
+        drop_slots: u32 = 5,
+        /// spacing of the spots
+        drop_spacing_m: f64 = 0.07,
+        /// the jaws open this far above the height the object was gripped at (it drops the rest)
+        place_clearance_m: f64 = 0.03,
+        /// after letting go the hand rises straight to this far above the board before it returns to the start view
+        place_rise_m: f64 = 0.30,
     }
 }
 
@@ -114,7 +121,12 @@ impl pincer_common::config::Validate for GraspExecConfig {
             ("settle_s", self.settle_s),
             ("top_clearance_m", self.top_clearance_m),
             ("place_clearance_m", self.place_clearance_m),
+            ("drop_spacing_m", self.drop_spacing_m),
+            ("place_rise_m", self.place_rise_m),
         ])?;
+        if self.drop_slots < 1 {
+            return Err("drop_slots must be >= 1".into());
+        }
         if !self.drop_zone_xy.iter().all(|v| v.is_finite()) {
             return Err(format!("drop_zone_xy must be finite, got {:?}", self.drop_zone_xy));
         }
@@ -190,6 +202,9 @@ impl GraspExecConfig {
                 ..TrackOptions::default()
             },
             drop_zone: (self.drop_zone_xy[0], self.drop_zone_xy[1]),
+            drop_slots: self.drop_slots.max(1),
+            drop_spacing: self.drop_spacing_m,
+            place_rise: self.place_rise_m,
             place_clearance: self.place_clearance_m,
         }
     }

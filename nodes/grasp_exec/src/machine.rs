@@ -84,8 +84,13 @@ pub struct TrialConfig {
     pub parallax_shift: f64,
     pub max_object_height: f64,
     pub track: TrackOptions,
-    /// where a placed object is put down: (x, y) in the base frame, beside the board
+    /// where a placed object is put down: (x, y) in the base frame, beside the board: the centre of a row of
+    /// `drop_slots` spots `drop_spacing` apart along x, used in turn (centre first) so objects are not piled up
     pub drop_zone: (f64, f64),
+    pub drop_slots: u32,
+    pub drop_spacing: f64,
+    /// after letting go the hand rises straight to this far above the board before it turns back to the board
+    pub place_rise: f64,
     /// the jaws open this far above the height the object was gripped at, m
     pub place_clearance: f64,
 }
@@ -96,11 +101,13 @@ pub struct Machine<R: Robot> {
     pub cfg: TrialConfig,
     /// the first node of this trial that stopped answering (motion, approach, the gripper's state), if any
     lost: std::sync::Mutex<Option<String>>,
+    /// objects put down so far: the next place goes to the next drop spot
+    places: std::sync::atomic::AtomicU32,
 }
 
 impl<R: Robot> Machine<R> {
     pub fn new(robot: R, cfg: TrialConfig) -> Self {
-        Machine { robot, cfg, lost: std::sync::Mutex::new(None) }
+        Machine { robot, cfg, lost: std::sync::Mutex::new(None), places: std::sync::atomic::AtomicU32::new(0) }
     }
     fn mark_lost(&self, what: String) {
         let mut l = self.lost.lock().unwrap_or_else(|e| e.into_inner());
@@ -606,14 +613,27 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
 async fn place_held<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, st: &mut Stages) -> (bool, String) {
     let c = &ctx.cfg;
     let Some((tcp_z, yaw)) = st.held else { return (false, "place: no grasp held".into()) };
-    let (x, y) = c.drop_zone;
+    let n = ctx.places.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let (x, y) = drop_spot(c.drop_zone, c.drop_slots, c.drop_spacing, n);
     st.enter(ctx, rec, attempt, Stage::Place, format!("to the drop zone ({x:.3}, {y:.3})")).await;
     let lift_z = tcp_z.max(c.board_z + c.heights.lift);
-    let above = look_down(Vector3::new(x, y, lift_z), yaw);
-    let r = ctx.motion("right_gripper", &above, true, 0.0, false).await;
-    if r.outcome != MotionResult::OUTCOME_REACHED {
-        return (false, format!("place: the drop zone: {} ({})", r.outcome, r.message));
+    // a straight line at lift height; where the wrist would have to turn over on the way (an IK branch change),
+    // the same grip turned half a turn (a parallel gripper's equivalent), then a joint move
+    let mut tried = vec![];
+    let mut chosen = None;
+    for (yaw, straight) in [(yaw, true), (yaw + std::f64::consts::PI, true), (yaw, false)] {
+        let above = look_down(Vector3::new(x, y, lift_z), yaw);
+        let r = ctx.motion("right_gripper", &above, straight, 0.0, false).await;
+        if r.outcome == MotionResult::OUTCOME_REACHED {
+            chosen = Some((yaw, above));
+            break;
+        }
+        tried.push(format!("{} ({})", r.outcome, r.message));
+        if r.outcome != MotionResult::OUTCOME_UNREACHABLE {
+            break; // it moved and failed: no other way is tried from an unknown pose
+        }
     }
+    let Some((yaw, _)) = chosen else { return (false, format!("place: the drop zone: {}", tried.join("; "))) };
     let down = look_down(Vector3::new(x, y, tcp_z + c.place_clearance), yaw);
     let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
     if r.outcome != MotionResult::OUTCOME_REACHED {
@@ -623,8 +643,10 @@ async fn place_held<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: 
     let g = ctx.gripper(c.open_gap, 0.0).await;
     let t = ctx.robot.now() + c.settle;
     let after = ctx.robot.gripper_after(t, c.close_timeout).await.or(g);
-    let _ = ctx.motion("right_gripper", &above, true, c.descend_speed, false).await;
-    // back to the view the trial began with: the next pick starts from a view of the board
+    // straight up well clear of the objects on the board, then back to the view the trial began with (a joint
+    // move from lift height swept objects off the board): the next pick starts from a view of the board
+    let clear = look_down(Vector3::new(x, y, lift_z.max(c.board_z + c.place_rise)), yaw);
+    let _ = ctx.motion("right_gripper", &clear, true, 0.0, false).await;
     if let Some(cam) = st.start_cam {
         let r = ctx.motion("right_hand_camera_optical", &cam, false, 0.0, false).await;
         if r.outcome != MotionResult::OUTCOME_REACHED {
@@ -638,6 +660,13 @@ async fn place_held<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: 
         Some(gs) => (false, format!("place: the force stayed at {:.1} N after opening", gs.force)),
         None => (false, "place: no gripper state after opening".into()),
     }
+}
+
+/// The n-th drop spot: the row's centre, then one spacing either side, then two, ... (in turn).
+pub fn drop_spot(centre: (f64, f64), slots: u32, spacing: f64, n: u32) -> (f64, f64) {
+    let k = (n % slots.max(1)) as i64;
+    let offset = if k % 2 == 1 { (k + 1) / 2 } else { -(k / 2) };
+    (centre.0 + offset as f64 * spacing, centre.1)
 }
 
 /// Ends a failed attempt: its outcome and note, the jaws opened and the hand back at the pre-grasp pose (when
@@ -991,7 +1020,10 @@ mod tests {
             max_object_height: 0.2,
             track: TrackOptions::default(),
             drop_zone: (0.58, -0.65),
-            place_clearance: 0.01,
+            drop_slots: 5,
+            drop_spacing: 0.07,
+            place_clearance: 0.03,
+            place_rise: 0.30,
         }
     }
 
@@ -1018,6 +1050,9 @@ mod tests {
         assert!((d.0 - 0.58).abs() < 1e-9 && (d.1 + 0.65).abs() < 1e-9, "{d:?}");
         assert!(robot.gripper_at.get() >= 0.05, "the jaws are open at the end");
         assert!(msg.contains("placed at (0.580, -0.650)"), "{msg}");
+        // the drop spots in turn: centre, +1, -1, +2, -2, centre again
+        let xs: Vec<f64> = (0..6).map(|n| (drop_spot((0.58, -0.65), 5, 0.07, n).0 * 100.0).round() / 100.0).collect();
+        assert_eq!(xs, vec![0.58, 0.65, 0.51, 0.72, 0.44, 0.58]);
         // without place the trial ends holding the object
         let (_, _, rec, robot) = run(Fake::with_box(0.06, 0.024), 5);
         assert_eq!(rec.placed, None);
