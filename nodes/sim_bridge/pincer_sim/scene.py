@@ -355,15 +355,8 @@ class Scene:
             if not os.path.isfile(marker_png):
                 raise SceneError(f"no marker image for id {marker_id}: {marker_png}")
         rng = np.random.default_rng(seed)
-        self._noise_rng = np.random.default_rng([seed, 7919])
         x, y, yaw = pose if pose is not None else self.random_board_pose(rng)
-        self._marker_offset = None  # the plate goes back to its parking spot under the floor
-        pb.resetBasePositionAndOrientation(self.marker_body, self._marker_parking, [0, 0, 0, 1], physicsClientId=self.client)
-        self.remove_objects()
-        self.gripper_target = FINGER_STROKE
-        self.gripper_force_limit = self.cfg.gripper_max_force
-        self._slipping = None
-        self.reset_arm(self.cfg.start_joints)
+        self._clear(seed)
         bx, by, bz = self.cfg.base_xyz
         if urdf is None:
             self.object_name, self.marker_id = "none", None
@@ -392,6 +385,19 @@ class Scene:
             self.step()
         return self.object_pose()
 
+    def _clear(self, seed: int):
+        """What every reset starts with: the camera noise re-seeded, the marker plate parked under the floor, every
+        object taken away, the gripper open at full force, the arm at its start pose."""
+        self._noise_rng = np.random.default_rng([seed, 7919])
+        self._marker_offset = None
+        self.marker_id = None
+        pb.resetBasePositionAndOrientation(self.marker_body, self._marker_parking, [0, 0, 0, 1], physicsClientId=self.client)
+        self.remove_objects()
+        self.gripper_target = FINGER_STROKE
+        self.gripper_force_limit = self.cfg.gripper_max_force
+        self._slipping = None
+        self.reset_arm(self.cfg.start_joints)
+
     def remove_objects(self):
         """Takes every object off the board (an empty scene)."""
         for body, _ in self.bodies:
@@ -412,15 +418,7 @@ class Scene:
             raise SceneError("object poses must be finite (x, y, yaw)")
         urdfs = [self.object_urdf(o) for o in objects]      # every name checked before the scene changes
         rng = np.random.default_rng(seed)
-        self._noise_rng = np.random.default_rng([seed, 7919])
-        self._marker_offset = None
-        self.marker_id = None
-        pb.resetBasePositionAndOrientation(self.marker_body, self._marker_parking, [0, 0, 0, 1], physicsClientId=self.client)
-        self.remove_objects()
-        self.gripper_target = FINGER_STROKE
-        self.gripper_force_limit = cfg.gripper_max_force
-        self._slipping = None
-        self.reset_arm(cfg.start_joints)
+        self._clear(seed)
         bx, by, _ = cfg.base_xyz
         gx, gy = cfg.board_center
         feet = []   # each object's footprint in its own frame: centre offset and half sizes (its AABB at yaw 0)
