@@ -133,26 +133,9 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.starts < 1:
         ap.error("--starts must be >= 1")
-    sys.path.insert(0, os.path.join(ROOT, "tests"))
-    sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
-    from conftest import RosProbe
-    g = None
-    if a.graph:
-        os.environ["ROS_DOMAIN_ID"] = str(60 + os.getpid() % 100)
-    probe = RosProbe(int(os.environ.get("ROS_DOMAIN_ID", "0")))
-    if a.graph:
-        from pincer_launch import Graph
-        try:  # the probe's participant joins after the nodes' endpoints exist
-            g = Graph(["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "motion", "approach"], quiet=True,
-                      overrides=[("projection", "debug_image:=false")]).start().require_up(60.0)
-        except RuntimeError as e:
-            raise SystemExit(f"approach_eval: {e}")
-    try:
-        rep = run(a, probe)
-    finally:
-        if g:
-            g.stop()
-        probe.close()
+    from pincer_launch import run_probed
+    nodes = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "motion", "approach"]
+    rep = run_probed(lambda probe: run(a, probe), "approach_eval", nodes if a.graph else None, [("projection", "debug_image:=false")])
     os.makedirs(a.out, exist_ok=True)
     base = os.path.join(a.out, f"approach_{a.policy}")
     with open(base + ".json", "w") as f:

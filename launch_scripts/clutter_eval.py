@@ -24,7 +24,6 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pincer_launch import ROOT  # noqa: E402
 from trial_runner import clutter_scene  # noqa: E402
 
 NODES = ["sim_bridge", "camera_ingest", "contour"]
@@ -144,24 +143,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.scenes < 1 or not 1 <= a.min_objects <= a.max_objects <= 6:
         ap.error("--scenes must be >= 1 and 1 <= --min-objects <= --max-objects <= 6")
-    sys.path.insert(0, os.path.join(ROOT, "tests"))
-    from conftest import RosProbe
-    g = None
-    if a.graph:
-        os.environ["ROS_DOMAIN_ID"] = str(60 + os.getpid() % 100)
-    probe = RosProbe(int(os.environ.get("ROS_DOMAIN_ID", "0")))
-    if a.graph:
-        from pincer_launch import Graph
-        try:  # the probe's participant joins after the nodes' endpoints exist
-            g = Graph(NODES, quiet=True).start().require_up(60.0)
-        except RuntimeError as e:
-            raise SystemExit(f"clutter_eval: {e}")
-    try:
-        rep = run(a, probe)
-    finally:
-        if g:
-            g.stop()
-        probe.close()
+    from pincer_launch import run_probed
+    rep = run_probed(lambda probe: run(a, probe), "clutter_eval", NODES if a.graph else None)
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, "perception.json"), "w") as f:
         json.dump(rep, f, indent=1)

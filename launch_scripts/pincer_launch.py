@@ -299,6 +299,30 @@ class Graph:
         self.stop()
 
 
+def run_probed(run, tool: str, nodes=None, overrides=()):
+    """`run(probe)` with an rclpy probe (tests/conftest.RosProbe): with `nodes`, in a graph of those nodes that this
+    brings up in a fresh ROS_DOMAIN_ID and stops afterwards (the probe's participant joins once every node's
+    endpoints exist); without, in the running graph of this ROS_DOMAIN_ID. A graph that does not come up ends
+    the tool with the reason."""
+    sys.path.insert(0, os.path.join(ROOT, "tests"))
+    from conftest import RosProbe
+    if nodes:
+        os.environ["ROS_DOMAIN_ID"] = str(60 + os.getpid() % 100)
+    probe = RosProbe(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    g = None
+    try:
+        if nodes:
+            try:
+                g = Graph(list(nodes), quiet=True, overrides=list(overrides)).start().require_up(60.0)
+            except RuntimeError as e:
+                raise SystemExit(f"{tool}: {e}")
+        return run(probe)
+    finally:
+        if g:
+            g.stop()
+        probe.close()
+
+
 class Reporter:
     """The node /pincer_launch: each supervision event to /rosout, each node's state on /diagnostics (1 Hz)."""
 
