@@ -17,4 +17,5 @@ contour:
     max_contour_points: 400
     track_gate_px: 20.0           # /pincer/objects: an object keeps its id while its centroid moves at most this far per frame
     track_max_missed: 10          # frames an unseen object keeps its id before it is forgotten
+    track_max_shift_px: 80.0      # the largest shift of the whole view per frame (the camera moving) that ids follow
     diagnostics_period_s: 1.0

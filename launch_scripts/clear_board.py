@@ -1,9 +1,11 @@
 """Clear-the-board trials (trial_runner.py --clear N): a seeded scene of N objects (clutter_scene), then Trial
 goals with `place` until the board is empty or a pick fails, each judged against the simulator's ground truth
 (/sim/ground_truth/objects): which objects left the board (cleared), which moved more than 1 cm while staying
-on it (disturbed), and whether one pick took two objects. grasp_exec picks the object contour reports (the
-largest blob in view) with the other objects as obstacles for the fingers; the scene ends at the first pick that
-does not clear an object, with that pick's reason."""
+on it (disturbed), and whether one pick took two objects. grasp_exec chooses the object of each pick itself, easiest
+first (every object in view planned with the others as the fingers' obstacles), so a scene ends when the board is
+clear, when no object left has a grasp (`no_grasp`), or at the first pick that does not clear an object, with that
+pick's reason. An object counts as cleared when a pick that grasped and placed it took it, alone, off the board;
+objects that left the board otherwise (knocked off, or a second one lifted with it) are counted apart."""
 from __future__ import annotations
 
 import json
@@ -22,10 +24,16 @@ class Board:
         from pincer_msgs.msg import SceneObjects
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.last = None
+        self.in_jaws = set()   # indices of the objects seen in the jaws' grasp region since the last clear_jaws()
         node.create_subscription(SceneObjects, "/sim/ground_truth/objects", self._on, latched)
 
     def _on(self, m):
         self.last = m
+        # only while the object rests on the board: the drop zone holds the objects placed before
+        self.in_jaws |= {i for i, (j, on) in enumerate(zip(m.in_jaws, m.on_board)) if j and on}
+
+    def clear_jaws(self):
+        self.in_jaws = set()
 
     def snapshot(self):
         """[(name, (x, y, z), on_board)] or None before the first message."""
@@ -72,12 +80,17 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
         runner.frame_dir = os.path.join(runner.out_dir, "frames", tid)
         os.makedirs(runner.frame_dir, exist_ok=True)
         t_pick = time.monotonic()
+        board.clear_jaws()
         r, why = runner.send_trial(runner.Trial.Goal(trial_id=tid, grasp_source="grasp_point", place=True), timeout)
         runner.frame_dir = None
         runner.spin(1.0)   # the ground truth after the place
         after = board.snapshot() or before
         left, disturbed = judge_pick(before, after)
-        pick = dict(trial_id=tid, wall_s=time.monotonic() - t_pick, left_board=left, disturbed=disturbed)
+        # the hand-tool method's second grasp-region condition, on ground truth: every object on the board that
+        # was ever in the jaws' region during the pick (the fingers open on the way down, closed in the lift)
+        in_jaws = [names[i] for i in sorted(board.in_jaws) if i < len(names)]
+        pick = dict(trial_id=tid, wall_s=time.monotonic() - t_pick, left_board=left, disturbed=disturbed, in_jaws=in_jaws,
+                    stages=[e.stage for e in runner.events])
         if r is None:
             pick.update(reason="runner_timeout", success=False, placed=False, message=why, sim_s=0.0, attempts=0)
         else:
@@ -90,15 +103,35 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
     on_board = [n for n, _, on in final if on]
     from trial_runner import expects_no_grasp
     ungraspable = [o for o in objects if expects_no_grasp(o)]
+    placed = [p for p in picks if p["success"] and p["placed"] and p["left_board"]]
+    cleared = len(placed)
+    knocked_off = (len(names) - len(on_board)) - cleared
+    ungraspable_names = [os.path.splitext(os.path.basename(o))[0] for o in ungraspable]
+    last = picks[-1]["reason"] if picks else None
     return dict(scene_id=scene_id, seed=seed, objects=objects, names=names, picks=picks,
-                cleared=len(names) - len(on_board), left_on_board=on_board, graspable=len(names) - len(ungraspable),
-                ungraspable=[os.path.splitext(os.path.basename(o))[0] for o in ungraspable],
+                cleared=cleared, knocked_off=knocked_off, left_on_board=on_board, graspable=len(names) - len(ungraspable),
+                ungraspable=ungraspable_names,
+                # an ungraspable object still on the board at the end, and the scene's last pick said no_grasp
+                ungraspable_left_no_grasp=sum(1 for n in ungraspable_names if n in on_board) if last == "no_grasp" else 0,
                 two_at_once=sum(len(p["left_board"]) > 1 for p in picks), disturbed=sum(len(p["disturbed"]) for p in picks),
                 wall_s=time.monotonic() - t0)
 
 
+def region_clear(pick) -> bool:
+    """A grasped pick's region check: no object but the one it took off the board was ever in the jaws' region."""
+    return len(pick["left_board"]) == 1 and pick.get("in_jaws", []) == pick["left_board"]
+
+
+def tools_in(row) -> int:
+    from trial_runner import is_tool
+    return sum(1 for o in row["objects"] if is_tool(o))
+
+
 def summary(rows) -> dict:
     picks = [p for r in rows for p in r["picks"]]
+    # the region check over the grasped picks, of every scene and of the scenes with two or more tools
+    grasped = [p for p in picks if p["success"]]
+    tool_grasped = [p for r in rows if tools_in(r) >= 2 for p in r["picks"] if p["success"]]
     good = [p for p in picks if p["success"] and p["placed"] and len(p["left_board"]) == 1]
     cleared = sum(r["cleared"] for r in rows)
     graspable = sum(r["graspable"] for r in rows)
@@ -111,6 +144,12 @@ def summary(rows) -> dict:
                 cleared_share=cleared / graspable if graspable else None, picks=len(picks),
                 picks_per_cleared=len(picks) / cleared if cleared else None,
                 two_at_once=sum(r["two_at_once"] for r in rows), disturbed=sum(r["disturbed"] for r in rows),
+                knocked_off=sum(r.get("knocked_off", 0) for r in rows),
+                ungraspable=sum(len(r.get("ungraspable", [])) for r in rows),
+                ungraspable_left_no_grasp=sum(r.get("ungraspable_left_no_grasp", 0) for r in rows),
+                region_checked=len(grasped), region_clear=sum(region_clear(p) for p in grasped),
+                tool_scenes=sum(1 for r in rows if tools_in(r) >= 2), tool_region_checked=len(tool_grasped),
+                tool_region_clear=sum(region_clear(p) for p in tool_grasped),
                 failures=reasons, scenes_with_error=sum(1 for r in rows if r.get("error")),
                 median_pick_wall_s=times[len(times) // 2] if times else None)
 
@@ -121,11 +160,15 @@ def write_report(rows, out_dir, title) -> list:
         json.dump(dict(summary=s, scenes=rows), f, indent=1)
     fmt = (lambda x, p=2: "-" if x is None else f"{x:.{p}f}")
     lines = [f"# {title}", "",
-             "| scenes | objects (graspable) | cleared | picks per cleared object | two at once | neighbours disturbed | median pick (wall s) | failures |",
-             "|---|---|---|---|---|---|---|---|",
+             "| scenes | objects (graspable) | cleared | picks per cleared object | two at once | knocked off | neighbours disturbed | ungraspable left as no_grasp | median pick (wall s) | failures |",
+             "|---|---|---|---|---|---|---|---|---|---|",
              f"| {s['scenes']} | {s['objects']} ({s['graspable']}) | {s['cleared']} ({fmt(100 * s['cleared_share'] if s['cleared_share'] is not None else None, 1)} %) | "
-             f"{fmt(s['picks_per_cleared'])} | {s['two_at_once']} | {s['disturbed']} | {fmt(s['median_pick_wall_s'], 1)} | "
+             f"{fmt(s['picks_per_cleared'])} | {s['two_at_once']} | {s['knocked_off']} | {s['disturbed']} | {s['ungraspable_left_no_grasp']} of {s['ungraspable']} | "
+             f"{fmt(s['median_pick_wall_s'], 1)} | "
              f"{', '.join(f'{k} {v}' for k, v in sorted(s['failures'].items())) or '-'} |", "",
+             f"Grasp region (nothing but the picked object in the jaws' region, simulator ground truth): "
+             f"{s['region_clear']} of {s['region_checked']} grasped picks; in the {s['tool_scenes']} scenes with two or more tools "
+             f"{s['tool_region_clear']} of {s['tool_region_checked']}.", "",
              "| scene | objects | cleared | picks (reason of the last) | left on the board |", "|---|---|---|---|---|"]
     for r in rows:
         last = r["picks"][-1]["reason"] if r["picks"] else r.get("error", "-")

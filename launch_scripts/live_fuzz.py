@@ -27,8 +27,8 @@ def targets():
     """(topic, message class, sample) of every topic a graph node subscribes to, with a sample with content."""
     from builtin_interfaces.msg import Time
     from geometry_msgs.msg import Pose2D, Point32
-    from pincer_msgs.msg import (GraspCandidates, GripperCommand, GripperState, MarkerDetections, ObjectObservation,
-                                 ToolClassification, GraspPlan, MarkerPose)
+    from pincer_msgs.msg import (DetectedObject, DetectedObjects, GraspCandidates, GripperCommand, GripperState, MarkerDetections,
+                                 ObjectFocus, ObjectObservation, ToolClassification, GraspPlan, MarkerPose)
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import CameraInfo, Image, JointState
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -48,6 +48,8 @@ def targets():
         ("/robot/end_effector/right_gripper/state", GripperState, GripperState(position=0.01)),
         ("/robot/end_effector/right_gripper/command", GripperCommand, GripperCommand(position=0.05, force_limit=20.0)),
         ("/pincer/object/observation", ObjectObservation, obs),
+        ("/pincer/objects", DetectedObjects, DetectedObjects(status_text="ok", objects=[DetectedObject(id=1, contour=obs.contour)])),
+        ("/pincer/focus", ObjectFocus, ObjectFocus(id=1)),
         ("/pincer/marker/detections", MarkerDetections, MarkerDetections(markers=[MarkerPose(dictionary="4x4_50")])),
         ("/pincer/grasp/candidates", GraspCandidates, GraspCandidates(classifier="svm")),
         ("/pincer/tool/classification", ToolClassification, ToolClassification()),

@@ -62,6 +62,22 @@ GROUPS["@all_tools"] = [f"tool_{t}_{s}" for t in TOOL_TYPES for s in SIZES]
 CLUTTER_GROUPS = ("@objects", "@all_tools", "@unseen", "@hard", "@meshes")
 
 
+def clear_sizes(text: str):
+    """`--clear N` or `--clear A-B` (objects per scene, 2 to 6): (A, B), or None when malformed."""
+    lo, dash, hi = text.partition("-")
+    try:
+        a, b = int(lo), int(hi if dash else lo)
+    except ValueError:
+        return None
+    return (a, b) if 2 <= a <= b <= 6 else None
+
+
+def clear_size(seed: int, sizes) -> int:
+    """The number of objects of the clear-the-board scene of `seed`, drawn in sizes = (A, B)."""
+    import numpy as np
+    return int(np.random.default_rng([seed, 4343]).integers(sizes[0], sizes[1] + 1))
+
+
 def clutter_scene(seed: int, n: int) -> list:
     """n different objects for a seeded scene of several: each from a group of CLUTTER_GROUPS drawn at random."""
     import numpy as np
@@ -666,9 +682,10 @@ def main(argv=None):
                     help="the fault bench (with --graph): SIGKILL each node at a random moment of --kill-trials trials, each "
                          "followed by a trial without a fault; writes faults.md")
     ap.add_argument("--kill-trials", type=int, default=3, help="faulted trials per killed node (default 3)")
-    ap.add_argument("--clear", type=int, default=0, metavar="N",
-                    help="clear-the-board scenes of N objects (2-6) drawn from every group, --trials scenes from --seed: "
-                         "picks placed beside the board until none is left or one fails (OUT/clear.md)")
+    ap.add_argument("--clear", default=None, metavar="N|A-B",
+                    help="clear-the-board scenes of N objects (or A to B, seeded per scene; 2-6) drawn from every group, "
+                         "--trials scenes from --seed: picks placed beside the board until none is left, none has a grasp "
+                         "or one fails (OUT/clear.md)")
     ap.add_argument("--kill-window", default="1,12", metavar="A,B",
                     help="the kill comes uniformly A..B wall s after the trial's goal is accepted (default 1,12)")
     a = ap.parse_args(argv)
@@ -690,8 +707,8 @@ def main(argv=None):
     extra = parse_overrides(a.set, "--set", ap.error)
     if extra and not a.graph:
         ap.error("--set needs --graph (the nodes read their parameters when they start)")
-    if a.clear and not 2 <= a.clear <= 6:
-        ap.error("--clear wants 2 to 6 objects per scene")
+    if a.clear is not None:
+        a.clear = clear_sizes(a.clear) or ap.error(f"--clear wants N or A-B objects per scene, 2 to 6, not {a.clear!r}")
     if a.clear and a.kill:
         ap.error("--clear and --kill do not go together")
     entries = expand(a.objects, a.trials, a.seed)
@@ -762,14 +779,15 @@ def main(argv=None):
             with open(os.path.join(a.out, "scenes.jsonl"), "w") as f:
                 for k in range(a.trials):
                     seed = a.seed + k
-                    objs = clutter_scene(seed, a.clear)
-                    row = clear_board.clear_scene(runner, board, f"scene_s{seed}", objs, seed, max_picks=2 * a.clear, timeout=a.timeout)
+                    objs = clutter_scene(seed, clear_size(seed, a.clear))
+                    row = clear_board.clear_scene(runner, board, f"scene_s{seed}", objs, seed, max_picks=2 * len(objs), timeout=a.timeout)
                     scenes.append(row)
                     f.write(json.dumps(row) + "\n")
                     f.flush()
                     progress(k + 1, a.trials, t0, f"scene_s{seed}: {row['cleared']} of {len(objs)} cleared in {len(row['picks'])} picks")
             print()
-            for line in clear_board.write_report(scenes, a.out, f"Clear the board: {a.trials} scenes of {a.clear} objects, seeds from {a.seed}"):
+            n_text = str(a.clear[0]) if a.clear[0] == a.clear[1] else f"{a.clear[0]}-{a.clear[1]}"
+            for line in clear_board.write_report(scenes, a.out, f"Clear the board: {a.trials} scenes of {n_text} objects, seeds from {a.seed}"):
                 print(f"[trial] {line}")
             return 0 if all(not r.get("error") for r in scenes) else 1
         with open(os.path.join(a.out, "trials.jsonl"), "w") as f:

@@ -19,6 +19,12 @@ def test_clutter_scenes_draw_from_every_group_and_are_seeded():
     assert all(len(set(sc)) == 4 for sc in scenes)
     drawn = {g for sc in scenes for o in sc for g in CLUTTER_GROUPS if o in GROUPS.get(g, [])}
     assert drawn == {g for g in CLUTTER_GROUPS if GROUPS.get(g)}, drawn
+    # `trial --clear N|A-B`: the scene sizes, seeded, every size of the range drawn
+    from trial_runner import clear_size, clear_sizes
+    assert clear_sizes("4") == (4, 4) and clear_sizes("3-5") == (3, 5)
+    assert all(clear_sizes(t) is None for t in ("1", "7", "5-3", "x", "3-", "2-9"))
+    sizes = [clear_size(s, (3, 5)) for s in range(50)]
+    assert sizes == [clear_size(s, (3, 5)) for s in range(50)] and set(sizes) == {3, 4, 5}
 
 
 SLAB = """<?xml version="1.0"?>
@@ -105,17 +111,23 @@ def test_contour_reports_every_object_with_stable_ids_over_dds(probe):
 
 
 def test_objects_pushed_together_are_reported_touching_and_part_with_their_ids(probe):
+    """Also the focus (/pincer/focus): the observation follows the object asked for, by id."""
     from geometry_msgs.msg import Pose2D
-    from pincer_msgs.msg import DetectedObject, DetectedObjects
+    from pincer_msgs.msg import DetectedObject, DetectedObjects, ObjectFocus, ObjectObservation
     from pincer_msgs.srv import ResetScene
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     g = start_graph(PERCEIVE)
     try:
-        got = []
+        got, seen = [], {}
         probe.node.create_subscription(DetectedObjects, "/pincer/objects", got.append, 10)
-        push = probe.node.create_publisher(Pose2D, "/sim/displace_object", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        probe.node.create_subscription(ObjectObservation, "/pincer/object/observation",
+                                       lambda m: seen.__setitem__((m.header.stamp.sec, m.header.stamp.nanosec), m), 10)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        push = probe.node.create_publisher(Pose2D, "/sim/displace_object", reliable)
+        focus = probe.node.create_publisher(ObjectFocus, "/pincer/focus", reliable)
         reset = probe.node.create_client(ResetScene, "/sim/reset")
-        assert probe.spin(40, lambda: reset.service_is_ready() and got and push.get_subscription_count() > 0)
+        assert probe.spin(40, lambda: reset.service_is_ready() and got and push.get_subscription_count() > 0
+                          and focus.get_subscription_count() > 0)
         # two boxes 60 x 30 mm side by side along y with a 45 mm gap; the first is pushed toward the second in 5 mm steps
         gx, gy = 0.58, -0.30
         r = _reset(probe, reset, seed=5, objects=["box", "box"],
@@ -125,6 +137,27 @@ def test_objects_pushed_together_are_reported_touching_and_part_with_their_ids(p
         before = _frames(probe, got, 3)[-1]
         assert len(before.objects) == 2, [o.status_text for o in before.objects]
         ids = sorted(o.id for o in before.objects)
+
+        def observed(f):
+            key = (f.header.stamp.sec, f.header.stamp.nanosec)
+            assert probe.spin(5, lambda: key in seen), "no observation of the same frame"
+            return seen[key]
+
+        # each object in turn: the observation (same frame) is that object's, and DetectedObjects names it
+        for fid in ids + [ids[0]]:
+            focus.publish(ObjectFocus(id=fid))
+            probe.spin(0.5)
+            f = _frames(probe, got, 2)[-1]
+            o = next(x for x in f.objects if x.id == fid)
+            ob = observed(f)
+            assert f.observed_id == fid and abs(ob.centroid_u - o.centroid_u) < 1e-6 and abs(ob.centroid_v - o.centroid_v) < 1e-6, \
+                (fid, f.observed_id, (ob.centroid_u, ob.centroid_v), (o.centroid_u, o.centroid_v))
+        # an id that is not in view is refused: the largest is reported, as with ID_NONE
+        for fid in (9999, ObjectFocus.ID_NONE):
+            focus.publish(ObjectFocus(id=fid))
+            probe.spin(0.5)
+            f = _frames(probe, got, 2)[-1]
+            assert f.observed_id == f.objects[0].id, (fid, f.observed_id)
 
         def step(dy, k):
             for _ in range(k):

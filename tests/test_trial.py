@@ -263,22 +263,29 @@ def test_a_tall_object_is_measured_by_parallax_and_gripped_below_its_top(trial_g
     assert 0.05 < z < 0.15, z
 
 
-def test_clear_the_board_picks_two_objects_one_by_one_and_puts_them_beside_it(trial_graph):
-    """Issue 23's pick-and-place loop on a two-object scene: each Trial goal with place lifts one object off the
-    board and lets go of it in the drop zone; the simulator's ground truth has both off the board, none moved
-    by the other's pick."""
+def test_clear_the_board_picks_the_graspable_objects_one_by_one_and_leaves_the_rest_as_no_grasp(trial_graph):
+    """Issue 23's pick-and-place loop on a three-object scene whose largest object is wider than the jaws every
+    way: grasp_exec picks the easiest first, so each Trial goal with place lifts the box or the cylinder off the
+    board and lets go of it in the drop zone, and the last ends with no_grasp on the square; the simulator's
+    ground truth has the two off the board, none moved by the other's pick."""
     import clear_board
     runner, g, out = trial_graph
     board = clear_board.Board(runner.node)
-    row = clear_board.clear_scene(runner, board, "t_clear", ["box", "cylinder"], 7, max_picks=4, timeout=400,
-                                  poses=[(0.50, -0.38, 0.4), (0.66, -0.22, 0.0)])
+    square = os.path.join(ROOT, "urdf", "hard", "big_square.urdf")
+    row = clear_board.clear_scene(runner, board, "t_clear", [square, "box", "cylinder"], 7, max_picks=4, timeout=400,
+                                  poses=[(0.48, -0.20, 0.3), (0.50, -0.38, 0.4), (0.66, -0.22, 0.0)])
     assert not row.get("error"), row
-    assert row["cleared"] == 2 and len(row["picks"]) == 2, json.dumps(row, indent=1)
-    assert all(p["success"] and p["placed"] and len(p["left_board"]) == 1 for p in row["picks"]), row["picks"]
+    assert row["cleared"] == 2 and len(row["picks"]) == 3, json.dumps(row, indent=1)
+    assert all(p["success"] and p["placed"] and len(p["left_board"]) == 1 for p in row["picks"][:2]), row["picks"]
+    # the grasp region (simulator ground truth): the picked object, and nothing else, was between the jaws
+    assert all(p["in_jaws"] == p["left_board"] for p in row["picks"][:2]), [(p["in_jaws"], p["left_board"]) for p in row["picks"]]
+    assert row["picks"][2]["reason"] == "no_grasp" and row["left_on_board"] == ["big_square"], row["picks"][2]
+    assert row["ungraspable_left_no_grasp"] == 1 and row["knocked_off"] == 0, row
     assert row["two_at_once"] == 0 and row["disturbed"] == 0, row
-    # the place stage ran: the feedback of the last pick named it before done
-    stages = [e.stage for e in runner.events]
-    assert "place" in stages and stages.index("place") > stages.index("recheck"), stages
+    # the place stage ran: the feedback of each pick named it after recheck; the no_grasp pick never moved
+    for p in row["picks"][:2]:
+        assert "place" in p["stages"] and p["stages"].index("place") > p["stages"].index("recheck"), p["stages"]
+    assert row["picks"][2]["stages"] == ["check_reach", "done"], row["picks"][2]["stages"]
     # what judges a pick: objects that leave the board, neighbours that move
     before = [("a", (0.5, -0.3, 0.75), True), ("b", (0.6, -0.3, 0.75), True)]
     assert clear_board.judge_pick(before, [("a", (0.58, -0.65, 0.73), False), ("b", (0.6, -0.28, 0.75), True)]) == (["a"], ["b"])

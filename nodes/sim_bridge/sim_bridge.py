@@ -329,12 +329,13 @@ def main(argv=None):
     def publish_ground_truth(st):
         every_one = SceneObjects()
         every_one.header.stamp, every_one.header.frame_id = st, "world"
-        for (body, _), (name, pos, orn) in zip(scene.bodies, scene.objects_state()):
+        for (body, _), (name, pos, orn), jaws in zip(scene.bodies, scene.objects_state(), scene.jaw_region_hits()):
             every_one.names.append(name)
             m = Pose()
             fill_pose(m, pos, orn)
             every_one.poses.append(m)
             every_one.on_board.append(scene.on_board(body))
+            every_one.in_jaws.append(jaws)
         pub_gt_all.publish(every_one)
         pose = scene.object_pose()
         if pose is None:

@@ -6,6 +6,9 @@ uint8 status
 string status_text
 # largest first
 DetectedObject[] objects
+# the id of the object /pincer/observation describes in the same frame (the focus, see ObjectFocus; else the
+# largest), 0 when none
+uint32 observed_id
 # board colour model in use (median B, G, R of the board) and the board's share of the image
 float32[3] board_bgr
 float32 board_fraction

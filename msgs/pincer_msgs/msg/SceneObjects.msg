@@ -6,3 +6,6 @@ string[] names
 geometry_msgs/Pose[] poses
 # whether each object still rests on the board: its lowest point within 5 mm of the board top, its centre over it
 bool[] on_board
+# whether any part of each object lies in the jaws' grasp region now: the box between the fingers' inner faces,
+# as deep and as long as the fingers
+bool[] in_jaws

@@ -132,6 +132,7 @@ mod tests {
             ("msg/DetectedObject.msg", DetectedObject::FIELDS),
             ("msg/DetectedObjects.msg", DetectedObjects::FIELDS),
             ("msg/SceneObjects.msg", SceneObjects::FIELDS),
+            ("msg/ObjectFocus.msg", ObjectFocus::FIELDS),
         ];
         let mut files: Vec<_> = std::fs::read_dir(root.join("msg")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         files.sort();

@@ -12,6 +12,8 @@ pub const CAMERA_INFO: &str = "/pincer/camera/camera_info";
 pub const OBSERVATION: &str = "/pincer/object/observation";
 /// every object on the board (pincer_msgs/DetectedObjects, contour)
 pub const OBJECTS: &str = "/pincer/objects";
+/// which object contour reports on OBSERVATION (pincer_msgs/ObjectFocus, grasp_exec)
+pub const FOCUS: &str = "/pincer/focus";
 pub const WORKSPACE: &str = "/pincer/workspace/polygon";
 /// aruco_pose
 pub const MARKER_DETECTIONS: &str = "/pincer/marker/detections";

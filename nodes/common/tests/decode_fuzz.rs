@@ -118,6 +118,7 @@ fuzz! {
     joint_trajectory: JointTrajectory = JointTrajectory { header: header(), joint_names: vec!["s0".into()], points: vec![JointTrajectoryPoint { positions: vec![0.5], velocities: vec![0.0], ..Default::default() }] };
     diagnostic_array: DiagnosticArray = DiagnosticArray { header: header(), status: vec![DiagnosticStatus { level: 1, name: "n".into(), message: "m".into(), hardware_id: "h".into(), values: vec![KeyValue { key: "k".into(), value: "v".into() }] }] };
     object_observation: ObjectObservation = ObjectObservation { header: header(), status_text: "ok".into(), contour: vec![pt(1.0), pt(4.0)], ..Default::default() };
+    object_focus: ObjectFocus = ObjectFocus { header: header(), id: 2 };
     detected_objects: DetectedObjects = DetectedObjects { header: header(), status_text: "ok".into(), objects: vec![DetectedObject { id: 3, contour: vec![pt(1.0), pt(2.0)], touching_ids: vec![1, 2], ..Default::default() }], ..Default::default() };
     grasp_candidates: GraspCandidates = GraspCandidates { header: header(), classifier: "svm".into(), candidates: vec![GraspCandidate::default(), GraspCandidate::default()], ..Default::default() };
     grasp_plan: GraspPlan = GraspPlan { header: header(), trial_id: "t".into(), grasps: vec![PlannedGrasp::default()], summary: "s".into(), ..Default::default() };

@@ -69,6 +69,9 @@ pub struct Params {
     pub track_gate_px: f64,
     /// a tracked object that is not seen for more than this many frames is forgotten (its id is not reused)
     pub track_max_missed: u32,
+    /// the largest motion of the whole view from one frame to the next that the tracker follows (px; the
+    /// camera moving): objects keep their ids through it
+    pub track_max_shift_px: f64,
     /// period of the /diagnostics status, wall s (the node's; fixed at start-up)
     pub diagnostics_period_s: f64,
     /// the camera's frame rate in sim time, Hz (config/scene.yaml): frames missed are counted against it
@@ -92,6 +95,7 @@ impl Default for Params {
             max_contour_points: 400,
             track_gate_px: 20.0,
             track_max_missed: 10,
+            track_max_shift_px: 80.0,
             diagnostics_period_s: 1.0,
             camera_hz: pincer_common::scene::Scene::defaults().camera_hz,
         }
@@ -120,6 +124,7 @@ pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
         ("max_contour_points", P::Integer(d.max_contour_points as i64)),
         ("track_gate_px", P::Double(d.track_gate_px)),
         ("track_max_missed", P::Integer(d.track_max_missed as i64)),
+        ("track_max_shift_px", P::Double(d.track_max_shift_px)),
         ("diagnostics_period_s", P::Double(d.diagnostics_period_s)),
         ("camera_hz", P::Double(d.camera_hz)),
     ]
@@ -169,6 +174,7 @@ impl Params {
             max_contour_points: field(p, "max_contour_points")?,
             track_gate_px: field(p, "track_gate_px")?,
             track_max_missed: field(p, "track_max_missed")?,
+            track_max_shift_px: field(p, "track_max_shift_px")?,
             diagnostics_period_s: field(p, "diagnostics_period_s")?,
             camera_hz: field(p, "camera_hz")?,
         };
@@ -210,6 +216,7 @@ impl Params {
         if self.max_contour_points < 4 {
             return bad("max_contour_points must be >= 4");
         }
+        pincer_common::config::non_negative(&[("track_max_shift_px", self.track_max_shift_px)]).map_err(ContourError::Param)?;
         pincer_common::config::positive(&[
             ("track_gate_px", self.track_gate_px),
             ("diagnostics_period_s", self.diagnostics_period_s),
@@ -299,6 +306,39 @@ pub struct Observation {
 impl Observation {
     pub fn status(&self) -> Status {
         self.status.unwrap_or(Status::NoBoard)
+    }
+
+    /// Makes blob `i` of `objects` the reported object (its measures in the observation's own fields; the
+    /// status TouchesEdge, SeveralBlobs or Ok). Out of range: nothing changes.
+    pub fn report(&mut self, i: usize) {
+        let Some(b) = self.objects.get(i).cloned() else { return };
+        self.area = b.area;
+        self.centroid = b.centroid;
+        self.rect = b.rect;
+        self.contour = b.contour;
+        self.touches_board_edge = b.touches_board_edge;
+        self.touches_image_border = b.touches_image_border;
+        self.status = Some(if b.touches_board_edge || b.touches_image_border {
+            Status::TouchesEdge
+        } else if self.blob_count > 1 {
+            Status::SeveralBlobs
+        } else {
+            Status::Ok
+        });
+    }
+
+    /// Reports no object (the one asked for is not in this frame); `objects` and the board stay.
+    pub fn report_none(&mut self) {
+        if self.status() == Status::NoBoard {
+            return;
+        }
+        self.area = 0.0;
+        self.centroid = (0.0, 0.0);
+        self.rect = RotRect::default();
+        self.contour.clear();
+        self.touches_board_edge = false;
+        self.touches_image_border = false;
+        self.status = Some(Status::NoObject);
     }
 }
 
@@ -561,20 +601,7 @@ impl Finder {
         for (_, contour) in &blobs {
             obs.objects.push(describe(contour, &opened, &search, p.max_contour_points)?);
         }
-        let first = obs.objects[0].clone();
-        obs.area = first.area;
-        obs.centroid = first.centroid;
-        obs.rect = first.rect;
-        obs.contour = first.contour;
-        obs.touches_board_edge = first.touches_board_edge;
-        obs.touches_image_border = first.touches_image_border;
-        obs.status = Some(if obs.touches_board_edge || obs.touches_image_border {
-            Status::TouchesEdge
-        } else if obs.blob_count > 1 {
-            Status::SeveralBlobs
-        } else {
-            Status::Ok
-        });
+        obs.report(0);
         Ok(obs)
     }
 }
@@ -730,7 +757,7 @@ mod tests {
         fill_rot_rect(&mut img, (450.0, 120.0), (30.0, 30.0), 0.0, (200, 200, 200)).unwrap();
         fill_rot_rect(&mut img, (420.0, 300.0), (50.0, 20.0), -60.0, (40, 180, 40)).unwrap();
         let mut f = Finder::new(Params::default()).unwrap();
-        let mut t = track::Tracker::new(20.0, 10);
+        let mut t = track::Tracker::new(20.0, 10, 80.0);
         let o = f.observe(&img).unwrap();
         let want = [((200.0, 200.0), 3200.0, 30.0), ((420.0, 300.0), 1000.0, -60.0), ((450.0, 120.0), 900.0, 0.0)];
         assert_eq!(o.objects.len(), 3);
@@ -747,6 +774,15 @@ mod tests {
             let again: Vec<u32> = t.update(&f.observe(&img).unwrap().objects).iter().map(|x| x.id).collect();
             assert_eq!(again, first);
         }
+        // any blob can be the reported one (the focus); none: no object, the blobs and the board stay
+        let mut o = o;
+        assert_eq!((o.status(), o.centroid), (Status::SeveralBlobs, o.objects[0].centroid));
+        o.report(2);
+        assert_eq!((o.status(), o.centroid, o.area), (Status::SeveralBlobs, o.objects[2].centroid, o.objects[2].area));
+        assert_eq!(o.contour, o.objects[2].contour);
+        o.report_none();
+        assert_eq!((o.status(), o.area, o.objects.len()), (Status::NoObject, 0.0, 3));
+        assert!(o.contour.is_empty() && !o.hull.is_empty());
     }
 
     #[test]

@@ -1,6 +1,9 @@
 //! Ids for the objects on the board that stay the same from frame to frame while an object stays put.
 //!
-//! Each frame's blobs are matched to the tracks of the frames before: first, a blob that holds the last
+//! Each frame's blobs are matched to the tracks of the frames before. First the scene's common motion in the
+//! image (the camera moving) is estimated: of the shifts that carry one earlier centroid onto one blob, at most
+//! `max_shift_px` long, the one that brings the most earlier objects within `gate_px` of a blob (then the
+//! smallest residual); every track's last centroid is moved by it before matching. Then a blob that holds the last
 //! centroids of two or more tracks seen in the frame before is objects that touch (they were seen apart and
 //! have merged, or one was pushed against another); it keeps the largest of their ids, and the others stay
 //! alive inside it, so each gets its own id back when they part. (A track not seen in the frame before, e.g.
@@ -29,6 +32,7 @@ struct Track {
 pub struct Tracker {
     pub gate_px: f64,
     pub max_missed: u32,
+    pub max_shift_px: f64,
     tracks: Vec<Track>,
     next_id: u32,
 }
@@ -48,8 +52,54 @@ fn inside(poly: &[(i32, i32)], p: (f64, f64)) -> bool {
 }
 
 impl Tracker {
-    pub fn new(gate_px: f64, max_missed: u32) -> Tracker {
-        Tracker { gate_px, max_missed, tracks: vec![], next_id: 1 }
+    pub fn new(gate_px: f64, max_missed: u32, max_shift_px: f64) -> Tracker {
+        Tracker { gate_px, max_missed, max_shift_px, tracks: vec![], next_id: 1 }
+    }
+
+    /// Whether `id` is a live track (seen within the last `max_missed` frames).
+    pub fn alive(&self, id: u32) -> bool {
+        self.tracks.iter().any(|t| t.id == id)
+    }
+
+    fn same_size(blob: &Blob, tr: &Track) -> bool {
+        (0.5..=2.0).contains(&(blob.area / tr.area.max(1.0)))
+    }
+
+    /// The common image motion from the tracks seen in the frame before to `blobs` (see the module notes).
+    fn common_shift(&self, blobs: &[Blob]) -> (f64, f64) {
+        let recent: Vec<&Track> = self.tracks.iter().filter(|t| t.missed == 0).collect();
+        let mut shifts = vec![(0.0, 0.0)];
+        for b in blobs {
+            for t in &recent {
+                let s = (b.centroid.0 - t.centroid.0, b.centroid.1 - t.centroid.1);
+                if Self::same_size(b, t) && s.0.hypot(s.1) <= self.max_shift_px {
+                    shifts.push(s);
+                }
+            }
+        }
+        let score = |s: &(f64, f64)| {
+            let (mut n, mut residual) = (0usize, 0.0);
+            for t in &recent {
+                let best = blobs
+                    .iter()
+                    .filter(|b| Self::same_size(b, t))
+                    .map(|b| (b.centroid.0 - t.centroid.0 - s.0).hypot(b.centroid.1 - t.centroid.1 - s.1))
+                    .fold(f64::INFINITY, f64::min);
+                if best <= self.gate_px {
+                    n += 1;
+                    residual += best;
+                }
+            }
+            (n, residual)
+        };
+        let mut best = ((0.0, 0.0), score(&(0.0, 0.0)));
+        for s in &shifts[1..] {
+            let sc = score(s);
+            if sc.0 > best.1 .0 || (sc.0 == best.1 .0 && sc.1 < best.1 .1 - 1e-9) {
+                best = (*s, sc);
+            }
+        }
+        best.0
     }
 
     /// Forget every track (ids go on from where they were).
@@ -61,6 +111,10 @@ impl Tracker {
     pub fn update(&mut self, blobs: &[Blob]) -> Vec<Tracked> {
         let mut out: Vec<Option<Tracked>> = vec![None; blobs.len()];
         let mut used = vec![false; self.tracks.len()];
+        let shift = self.common_shift(blobs);
+        for t in &mut self.tracks {
+            t.centroid = (t.centroid.0 + shift.0, t.centroid.1 + shift.1);
+        }
         // 1. merged blobs: two or more earlier objects' centroids inside one blob
         for (b, blob) in blobs.iter().enumerate() {
             let within: Vec<usize> = (0..self.tracks.len())
@@ -86,8 +140,7 @@ impl Tracker {
             }
             for (t, tr) in self.tracks.iter().enumerate() {
                 let d = (blob.centroid.0 - tr.centroid.0).hypot(blob.centroid.1 - tr.centroid.1);
-                let ratio = blob.area / tr.area.max(1.0);
-                if !used[t] && d <= self.gate_px && (0.5..=2.0).contains(&ratio) {
+                if !used[t] && d <= self.gate_px && Self::same_size(blob, tr) {
                     pairs.push((d, b, t));
                 }
             }
@@ -141,7 +194,7 @@ mod tests {
 
     #[test]
     fn ids_stay_while_objects_stay_and_new_objects_get_new_ids() {
-        let mut t = Tracker::new(20.0, 3);
+        let mut t = Tracker::new(20.0, 3, 0.0);
         let a = t.update(&[square(100, 100, 10), square(300, 100, 12)]);
         assert_eq!(a.iter().map(|x| x.id).collect::<Vec<_>>(), vec![1, 2]);
         // order of blobs changes (area ranking), small jitter: same ids
@@ -160,7 +213,7 @@ mod tests {
 
     #[test]
     fn objects_that_merge_are_reported_touching_and_part_with_their_ids() {
-        let mut t = Tracker::new(20.0, 3);
+        let mut t = Tracker::new(20.0, 3, 0.0);
         t.update(&[square(100, 100, 10), square(130, 100, 10)]);
         let merged = t.update(&[Blob {
             area: 800.0,
@@ -176,7 +229,7 @@ mod tests {
 
     #[test]
     fn an_object_gone_from_view_does_not_make_a_new_one_in_its_place_look_touching() {
-        let mut t = Tracker::new(20.0, 10);
+        let mut t = Tracker::new(20.0, 10, 0.0);
         t.update(&[square(100, 100, 10)]);
         t.update(&[]);
         // a larger object now covers where the old one was, and is seen for a few frames: never "touching"
@@ -187,8 +240,28 @@ mod tests {
     }
 
     #[test]
+    fn ids_follow_objects_when_the_whole_view_shifts_farther_than_the_gate() {
+        let mut t = Tracker::new(20.0, 3, 80.0);
+        let scene = |dx: i32, dy: i32| [square(100 + dx, 100 + dy, 10), square(160 + dx, 110 + dy, 12), square(130 + dx, 200 + dy, 8)];
+        let first: Vec<u32> = t.update(&scene(0, 0)).iter().map(|x| x.id).collect();
+        // the camera moves: 35 px, then 70 px more, in two steps of the scene (objects 60-100 px apart)
+        for (dx, dy) in [(35, 0), (70, 30), (40, -20)] {
+            let got: Vec<u32> = t.update(&scene(dx, dy)).iter().map(|x| x.id).collect();
+            assert_eq!(got, first, "shift ({dx}, {dy})");
+        }
+        // one object moves on its own while the view stays: its id goes, the others keep theirs
+        let got: Vec<u32> = t.update(&[square(140, 80, 10), square(200, 90, 12), square(130, 260, 8)]).iter().map(|x| x.id).collect();
+        assert_eq!(&got[..2], &first[..2]);
+        assert_ne!(got[2], first[2]);
+        // no shift beyond max_shift_px is believed
+        let mut t = Tracker::new(20.0, 3, 30.0);
+        let a = t.update(&scene(0, 0))[0].id;
+        assert_ne!(t.update(&scene(50, 0))[0].id, a);
+    }
+
+    #[test]
     fn a_blob_of_very_different_size_is_not_the_same_object() {
-        let mut t = Tracker::new(20.0, 3);
+        let mut t = Tracker::new(20.0, 3, 0.0);
         t.update(&[square(100, 100, 10)]);
         let got = t.update(&[square(100, 100, 30)]);
         assert_eq!(got[0].id, 2);

@@ -3,6 +3,7 @@
 //! the unit tests below with a scripted robot. Stages: check_reach -> approach -> observe (retrack on a retry,
 //! servo for the fallback) -> descend -> close -> lift -> recheck, with release between attempts.
 use crate::planning::{choose, Choice, FailedGrasps, GripHeights};
+use crate::select::{self, Seen};
 use crate::track::{onto_long_axis, Patch, TrackOptions};
 use crate::trial::{grip_holds, median, Attempt, Reason, Stage, TrialRecord};
 use grasp_planner::{Gripper, Plan, PlannerParams, Scene, P2};
@@ -11,7 +12,7 @@ use nalgebra::{Isometry3, Vector3};
 use opencv::core::{Mat, Point, Scalar, Vector as CvVector};
 use opencv::prelude::*;
 use pincer_common::image::{to_mat, Pinhole};
-use pincer_common::msg::pincer::{ApproachResult, GripperState, MotionResult, ObjectObservation};
+use pincer_common::msg::pincer::{ApproachResult, GripperState, MotionResult, ObjectFocus, ObjectObservation};
 use pincer_common::msg::Image;
 use projection::parallax::{outline_height, Axis};
 use projection::DepthSource;
@@ -38,6 +39,8 @@ pub trait Robot {
     async fn gripper_after(&self, t: f64, timeout: f64) -> Option<GripperState>;
     /// an approach told the object's height (NaN: unknown)
     async fn approach(&self, object_height: f64) -> Option<ApproachResult>;
+    /// Asks contour to report object `id` of /pincer/objects as the observation (ObjectFocus::ID_NONE: the largest).
+    async fn focus(&self, id: u32);
     /// cancels the motion and approach goals in flight: (an approach was cancelled, a motion was)
     fn cancel_goals(&self) -> (bool, bool);
     /// waits until the arm stands still, up to `timeout` s; false when it did not
@@ -178,8 +181,11 @@ impl<R: Robot> Machine<R> {
             image: None,
             hull: f.hull.clone(),
             others: f.others.clone(),
+            objects: f.objects.clone(),
+            observed_id: f.observed_id,
         };
-        let ok = |f: &Frame| has_object(&f.obs) && f.obs.status == ObjectObservation::STATUS_OK;
+        // the observed object alone or the focused one of several, not one cut by an edge
+        let ok = |f: &Frame| has_object(&f.obs) && matches!(f.obs.status, ObjectObservation::STATUS_OK | ObjectObservation::STATUS_SEVERAL_BLOBS);
         if c.parallax_shift <= 0.0 || !ok(first) {
             return none(same(first));
         }
@@ -240,6 +246,9 @@ pub struct Frame {
     pub hull: Vec<(f64, f64)>,
     /// the outlines (pixels) of the other objects in the same frame: the fingers must land clear of them
     pub others: Vec<Vec<(f64, f64)>>,
+    /// every object of the frame (contour's /pincer/objects), and the id of the one `obs` describes (0: none)
+    pub objects: Vec<Seen>,
+    pub observed_id: u32,
 }
 
 pub fn has_object(o: &ObjectObservation) -> bool {
@@ -306,6 +315,7 @@ fn on_plane(k: &Pinhole, cam: &Isometry3<f64>, px: impl Iterator<Item = (f64, f6
 }
 
 /// The planner's view of one frame: the object's outline and the board hull on their planes, the priors.
+#[allow(clippy::too_many_arguments)]
 fn plan_frame(
     k: &Pinhole,
     cam: &Isometry3<f64>,
@@ -316,16 +326,88 @@ fn plan_frame(
     gripper: &Gripper,
     params: &PlannerParams,
 ) -> Result<Plan, String> {
-    let object =
-        on_plane(k, cam, f.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)), object_z).ok_or("the outline does not project onto the board")?;
+    let outline: Vec<(f64, f64)> = f.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect();
+    plan_outline(k, cam, &outline, &f.others, &f.hull, object_z, board_z, priors, gripper, params)
+}
+
+/// The planner on one outline (pixels) with `others` as the fingers' obstacles, inside the board's `hull`.
+#[allow(clippy::too_many_arguments)]
+fn plan_outline(
+    k: &Pinhole,
+    cam: &Isometry3<f64>,
+    outline: &[(f64, f64)],
+    others: &[Vec<(f64, f64)>],
+    hull: &[(f64, f64)],
+    object_z: f64,
+    board_z: f64,
+    priors: &[(f64, f64)],
+    gripper: &Gripper,
+    params: &PlannerParams,
+) -> Result<Plan, String> {
+    let object = on_plane(k, cam, outline.iter().copied(), object_z).ok_or("the outline does not project onto the board")?;
     // the hull is clipped by the image border: only a hull that lies inside the image bounds the fingers
     let (w, h) = (k.width as f64, k.height as f64);
-    let clipped = f.hull.iter().any(|&(u, v)| u <= 1.0 || v <= 1.0 || u >= w - 2.0 || v >= h - 2.0);
-    let workspace = if f.hull.len() >= 3 && !clipped { on_plane(k, cam, f.hull.iter().copied(), board_z) } else { None };
+    let clipped = hull.iter().any(|&(u, v)| u <= 1.0 || v <= 1.0 || u >= w - 2.0 || v >= h - 2.0);
+    let workspace = if hull.len() >= 3 && !clipped { on_plane(k, cam, hull.iter().copied(), board_z) } else { None };
     let priors = on_plane(k, cam, priors.iter().copied(), object_z).unwrap_or_default();
     // the other objects' outlines on the board plane (their heights are not measured)
-    let obstacles = f.others.iter().filter_map(|o| on_plane(k, cam, o.iter().copied(), board_z)).collect();
+    let obstacles = others.iter().filter_map(|o| on_plane(k, cam, o.iter().copied(), board_z)).collect();
     grasp_planner::plan(&Scene { object, obstacles, workspace, priors }, gripper, params).map_err(|e| e.to_string())
+}
+
+/// In a view of several objects: ranks them easiest first ([`select::rank`], each planned with the others as
+/// obstacles), asks contour to report the first and returns the first frame that does. Every object without a
+/// grasp: `no_grasp`, with each one's reason.
+async fn select_target<R: Robot>(
+    ctx: &Machine<R>,
+    rec: &mut TrialRecord,
+    first: &Frame,
+    k: &Pinhole,
+    cam: &Isometry3<f64>,
+) -> Result<Frame, (Reason, String)> {
+    let c = &ctx.cfg;
+    let objects = &first.objects;
+    let ranked = select::rank(objects, |i| {
+        let others: Vec<Vec<(f64, f64)>> = objects.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| o.contour.clone()).collect();
+        plan_outline(k, cam, &objects[i].contour, &others, &first.hull, c.board_z + c.plane_h, c.board_z, &[], &c.gripper, &c.planner)
+    });
+    let order = select::summary(&ranked);
+    rec.notes.push(format!("{} objects in view, easiest first: {order}", objects.len()));
+    ctx.robot.log(format!("trial {}: {} objects in view, easiest first: {order}", rec.trial_id, objects.len()));
+    let Some(best) = ranked.first().filter(|r| r.graspable()) else {
+        return Err((Reason::NoGrasp, format!("none of the {} objects in view has a grasp: {order}", objects.len())));
+    };
+    ctx.robot.focus(best.id).await;
+    for _ in 0..c.no_object_frames {
+        match ctx.frame(None, false).await {
+            None => {
+                ctx.mark_lost(format!("no camera frames within {:.0} s (camera_ingest, contour)", c.settle + c.frame_timeout));
+                return Err((Reason::NodeLost, "no camera frames".into()));
+            }
+            Some(f) if f.observed_id == best.id && has_object(&f.obs) => return Ok(f),
+            Some(_) => {}
+        }
+    }
+    Err((Reason::NoObject, format!("contour did not report the chosen object {} in {} frames", best.id, c.no_object_frames)))
+}
+
+/// Before a retry's approach in a view of several objects: the focus goes to the object nearest where the
+/// target was last seen (`at`, board plane), which may have a new id after it was pushed.
+async fn refocus<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, at: P2) {
+    let c = &ctx.cfg;
+    let (Some(f), Some(k), Some(cam)) = (ctx.frame(None, false).await, ctx.intrinsics(), ctx.camera()) else { return };
+    if f.objects.len() < 2 {
+        return;
+    }
+    let points: Vec<Option<P2>> =
+        f.objects.iter().map(|o| on_plane(&k, &cam, std::iter::once(o.centroid), c.board_z + c.plane_h).map(|p| p[0])).collect();
+    if let Some(i) = select::nearest(&points, at) {
+        let id = f.objects[i].id;
+        if id != f.observed_id {
+            rec.notes.push(format!("retry: the target is now object {id} (nearest where it was last seen)"));
+            ctx.robot.focus(id).await;
+        }
+    }
 }
 
 /// After a cancel: the motion and approach goals in flight are cancelled (the arm holds where it is), the
@@ -376,7 +458,10 @@ impl Stages {
 pub async fn run_trial<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &str, max_attempts: u32, place: bool) -> (Reason, String) {
     *ctx.lost.lock().unwrap_or_else(|e| e.into_inner()) = None;
     let mut st = Stages { current: None, held: None, start_cam: ctx.camera() };
+    // a trial starts with no object chosen: the choice is check_reach's, and it ends with the trial
+    ctx.robot.focus(ObjectFocus::ID_NONE).await;
     let (reason, mut msg) = trial_body(ctx, rec, source, max_attempts, &mut st).await;
+    ctx.robot.focus(ObjectFocus::ID_NONE).await;
     if place && reason == Reason::Grasped {
         let attempt = rec.attempts.len() as u32;
         let (placed, note) = place_held(ctx, rec, attempt, &mut st).await;
@@ -417,12 +502,18 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
             Some(f) => last_status = f.obs.status_text,
         }
     }
-    let Some(first) = seen else {
+    let Some(mut first) = seen else {
         return (Reason::NoObject, format!("no object on the board in {} frames (contour: {last_status})", c.no_object_frames));
     };
     let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
         return (Reason::Error, "no calibrated camera_info or joint states".into());
     };
+    if first.objects.len() > 1 {
+        match select_target(ctx, rec, &first, &k, &cam).await {
+            Ok(f) => first = f,
+            Err(r) => return r,
+        }
+    }
     let plane = c.board_z + c.plane_h;
     let Ok(g0) = projection::grasp(&k, &cam, (first.obs.centroid_u, first.obs.centroid_v), &rect_of(&first.obs), plane, DepthSource::Board) else {
         return (Reason::Error, "the object's centroid does not project onto the board".into());
@@ -446,7 +537,7 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
     let object_z = c.board_z + height.unwrap_or(c.plane_h);
     // the gripper's heights for this object: the grasp, the pre-grasp above it, the lift's end
     let (grasp_h, pre_h, lift_h) = c.heights.for_object(height);
-    if latest.obs.status == ObjectObservation::STATUS_OK {
+    if matches!(latest.obs.status, ObjectObservation::STATUS_OK | ObjectObservation::STATUS_SEVERAL_BLOBS) {
         if let Some(cam) = ctx.camera() {
             let loose = Gripper { margin: 0.0, ..c.gripper };
             match plan_frame(&k, &cam, &latest, object_z, c.board_z, &[], &loose, &c.planner) {
@@ -483,6 +574,7 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
             if r.outcome != MotionResult::OUTCOME_REACHED {
                 return (Reason::Timeout, format!("could not return to the approach view: {}", r.message));
             }
+            refocus(ctx, rec, [last_seen.x, last_seen.y]).await;
         }
         let Some(ar) = ctx.approach(rec.object_height).await else {
             return (Reason::Timeout, format!("no approach result within {:.0} s", c.approach_timeout));
@@ -831,38 +923,47 @@ mod tests {
         motion_dies: Cell<bool>,
         /// other objects' outlines in every frame (pixels)
         others: Vec<Vec<(f64, f64)>>,
+        /// a view of several objects (ids 1, 2, ...; empty: `obs` alone) and the one contour is asked to report
+        scene: Vec<ObjectObservation>,
+        focused: Cell<u32>,
+        focus_log: RefCell<Vec<u32>>,
+    }
+
+    /// A box of `long` x `short` m centred `du` m along image u from the image centre, long side along u.
+    fn box_obs(k: &Pinhole, long: f64, short: f64, du: f64) -> ObjectObservation {
+        let px = |m: f64| m * k.fx / 0.35;
+        let (hu, hv, cu) = (px(long) / 2.0, px(short) / 2.0, k.cx + px(du));
+        let mut contour = vec![];
+        let corners = [(-hu, -hv), (hu, -hv), (hu, hv), (-hu, hv)];
+        for i in 0..4 {
+            let (a, b) = (corners[i], corners[(i + 1) % 4]);
+            for s in 0..20 {
+                let f = s as f64 / 20.0;
+                contour.push(Point32 { x: (cu + a.0 + f * (b.0 - a.0)) as f32, y: (k.cy + a.1 + f * (b.1 - a.1)) as f32, z: 0.0 });
+            }
+        }
+        ObjectObservation {
+            status: ObjectObservation::STATUS_OK,
+            status_text: "ok".into(),
+            blob_count: 1,
+            area_px: 4.0 * hu * hv,
+            centroid_u: cu,
+            centroid_v: k.cy,
+            rect_center_u: cu,
+            rect_center_v: k.cy,
+            rect_long: 2.0 * hu,
+            rect_short: 2.0 * hv,
+            rect_angle: 0.0,
+            contour,
+            ..Default::default()
+        }
     }
 
     impl Fake {
         /// A box of `long` x `short` m at the image centre, long side along image u.
         fn with_box(long: f64, short: f64) -> Fake {
             let k = Pinhole { fx: 410.0, fy: 410.0, cx: 320.0, cy: 200.0, width: 640, height: 400 };
-            let px = |m: f64| m * k.fx / 0.35;
-            let (hu, hv) = (px(long) / 2.0, px(short) / 2.0);
-            let mut contour = vec![];
-            let corners = [(-hu, -hv), (hu, -hv), (hu, hv), (-hu, hv)];
-            for i in 0..4 {
-                let (a, b) = (corners[i], corners[(i + 1) % 4]);
-                for s in 0..20 {
-                    let f = s as f64 / 20.0;
-                    contour.push(Point32 { x: (k.cx + a.0 + f * (b.0 - a.0)) as f32, y: (k.cy + a.1 + f * (b.1 - a.1)) as f32, z: 0.0 });
-                }
-            }
-            let obs = ObjectObservation {
-                status: ObjectObservation::STATUS_OK,
-                status_text: "ok".into(),
-                blob_count: 1,
-                area_px: 4.0 * hu * hv,
-                centroid_u: k.cx,
-                centroid_v: k.cy,
-                rect_center_u: k.cx,
-                rect_center_v: k.cy,
-                rect_long: 2.0 * hu,
-                rect_short: 2.0 * hv,
-                rect_angle: 0.0,
-                contour,
-                ..Default::default()
-            };
+            let obs = box_obs(&k, long, short, 0.0);
             Fake {
                 t: Cell::new(0.0),
                 k: Some(k),
@@ -880,7 +981,23 @@ mod tests {
                 cancelled: Cell::new(false),
                 motion_dies: Cell::new(false),
                 others: vec![],
+                scene: vec![],
+                focused: Cell::new(0),
+                focus_log: RefCell::default(),
             }
+        }
+
+        /// Boxes (long, short, offset along u, m) side by side, largest first as contour orders them.
+        fn with_boxes(boxes: &[(f64, f64, f64)]) -> Fake {
+            let mut f = Fake::with_box(boxes[0].0, boxes[0].1);
+            let k = f.k.unwrap();
+            f.scene = boxes.iter().map(|&(l, s, du)| box_obs(&k, l, s, du)).collect();
+            f.scene.sort_by(|a, b| b.area_px.total_cmp(&a.area_px));
+            for o in &mut f.scene {
+                o.status = ObjectObservation::STATUS_SEVERAL_BLOBS;
+                o.blob_count = boxes.len() as u32;
+            }
+            f
         }
         fn tick(&self, dt: f64) {
             self.t.set(self.t.get() + dt);
@@ -919,9 +1036,28 @@ mod tests {
         }
         async fn frame(&self, source: Option<&str>, _want_image: bool) -> Option<Frame> {
             self.tick(0.1);
+            if !self.scene.is_empty() {
+                // contour's view of several objects: the focused one (else the largest) is the observation
+                let i = (self.focused.get() as usize).saturating_sub(1).min(self.scene.len() - 1);
+                let obs = self.scene[i].clone();
+                let outline = |o: &ObjectObservation| o.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect::<Vec<_>>();
+                let objects = self
+                    .scene
+                    .iter()
+                    .enumerate()
+                    .map(|(j, o)| Seen { id: j as u32 + 1, status: 0, centroid: (o.centroid_u, o.centroid_v), area: o.area_px, contour: outline(o) })
+                    .collect();
+                let others = self.scene.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| outline(o)).collect();
+                let pixel = source.map(|_| (obs.centroid_u, obs.centroid_v));
+                return Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![], others, objects, observed_id: i as u32 + 1 });
+            }
             let obs = self.obs.clone()?;
             let pixel = if source.is_some() && has_object(&obs) { self.pixel } else { None };
-            Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![], others: self.others.clone() })
+            Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![], others: self.others.clone(), objects: vec![], observed_id: 0 })
+        }
+        async fn focus(&self, id: u32) {
+            self.focused.set(id);
+            self.focus_log.borrow_mut().push(id);
         }
         async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, _speed: f64, check_only: bool) -> MotionResult {
             self.tick(0.5);
@@ -1079,6 +1215,33 @@ mod tests {
             Reason::NoGrasp => {}
             r => panic!("{r:?}: {msg}"),
         }
+    }
+
+    #[test]
+    fn of_several_objects_the_easiest_is_chosen_and_the_grasp_goes_to_it() {
+        // the largest blob (a block wider than the jaws) has no grasp; of the two boxes the one farther from
+        // the block is free of it; the trial must not end at the block
+        let (reason, msg, rec, robot) = run(Fake::with_boxes(&[(0.10, 0.09, -0.09), (0.06, 0.024, 0.12), (0.05, 0.024, 0.0)]), 5);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        let order = rec.notes.iter().find(|n| n.contains("easiest first")).expect("the order is noted");
+        assert!(order.contains("1 (no grasp"), "{order}");
+        let log = robot.focus_log.borrow().clone();
+        let chosen = *log.iter().find(|&&id| id != ObjectFocus::ID_NONE).expect("an object was focused");
+        assert_ne!(chosen, 1, "{order}");
+        assert_eq!(robot.focused.get(), ObjectFocus::ID_NONE, "the focus ends with the trial");
+        // the descent went to the chosen box (its centroid on the board plane), not to the largest blob
+        let o = &robot.scene[chosen as usize - 1];
+        let at = on_plane(&robot.k.unwrap(), &robot.cam, std::iter::once((o.centroid_u, o.centroid_v)), BOARD_Z + 0.01).unwrap()[0];
+        let d = robot.descents.borrow()[0];
+        assert!((d.0 - at[0]).hypot(d.1 - at[1]) < 0.02, "descent {d:?}, chosen box at {at:?}");
+    }
+
+    #[test]
+    fn when_no_object_in_view_has_a_grasp_the_trial_is_no_grasp_naming_each() {
+        let (reason, msg, _, robot) = run(Fake::with_boxes(&[(0.10, 0.09, -0.07), (0.09, 0.09, 0.07)]), 5);
+        assert_eq!(reason, Reason::NoGrasp, "{msg}");
+        assert!(msg.contains("none of the 2 objects") && msg.contains("1 (no grasp") && msg.contains("2 (no grasp"), "{msg}");
+        assert!(robot.descents.borrow().is_empty());
     }
 
     #[test]

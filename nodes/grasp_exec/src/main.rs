@@ -13,6 +13,7 @@ use clap::Parser;
 use futures::StreamExt;
 use grasp_exec::config::GraspExecConfig;
 use grasp_exec::machine::{has_object, run_trial, safe_stop, Frame, Machine, Robot, TrialConfig};
+use grasp_exec::select::Seen;
 use grasp_exec::trial::{Reason, Stage, TrialRecord};
 use grasp_planner::{Plan, Scene};
 use motion::{Chain, MotionClient};
@@ -21,7 +22,7 @@ use pincer_common::action::{ActionCaller, FeedbackTx, GOAL_ANSWER_TIMEOUT_S};
 use pincer_common::image::Pinhole;
 use pincer_common::msg::pincer::{
     Approach, ApproachFeedback, ApproachGoal, ApproachResult, DetectedObjects, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal,
-    MotionResult, ObjectObservation, PlannedGrasp, ToolClassification, Trial, TrialAttempt, TrialFeedback, TrialGoal, TrialResult,
+    MotionResult, ObjectFocus, ObjectObservation, PlannedGrasp, ToolClassification, Trial, TrialAttempt, TrialFeedback, TrialGoal, TrialResult,
 };
 use pincer_common::msg::{CameraInfo, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped};
 use pincer_common::names;
@@ -60,10 +61,15 @@ struct Latest {
     gripper: Option<GripperState>,
 }
 
-/// The outlines of a frame's objects other than the observed one (the blob nearest its centroid).
+/// The outlines of a frame's objects other than the observed one (contour's observed_id; else the blob nearest
+/// the observation's centroid).
 fn other_outlines(d: &DetectedObjects, obs: &ObjectObservation) -> Vec<Vec<(f64, f64)>> {
     let dist = |o: &pincer_common::msg::pincer::DetectedObject| (o.centroid_u - obs.centroid_u).hypot(o.centroid_v - obs.centroid_v);
-    let own = d.objects.iter().enumerate().min_by(|a, b| dist(a.1).total_cmp(&dist(b.1))).map(|(i, _)| i);
+    let own = match d.objects.iter().position(|o| o.id == d.observed_id && d.observed_id != 0) {
+        Some(i) => Some(i),
+        None if !has_object(obs) => None,
+        None => d.objects.iter().enumerate().min_by(|a, b| dist(a.1).total_cmp(&dist(b.1))).map(|(i, _)| i),
+    };
     d.objects.iter().enumerate().filter(|(i, _)| Some(*i) != own).map(|(_, o)| o.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect()).collect()
 }
 
@@ -86,6 +92,7 @@ struct Ctx {
     feedback: Mutex<Option<FeedbackTx<TrialFeedback>>>,
     snapshot: Mutex<Option<TrialRecord>>,
     plan_pub: ros2_client::Publisher<GraspPlan>,
+    focus_pub: ros2_client::Publisher<ObjectFocus>,
     log: pincer_common::ros::Logger,
 }
 
@@ -160,13 +167,13 @@ impl Ctx {
                 let hull: Vec<(f64, f64)> =
                     l.hulls.get(t).map(|h| h.polygon.points.iter().map(|q| (q.x as f64, q.y as f64)).collect()).unwrap_or_default();
                 // every object of the frame but the observed one (contour publishes both per frame)
-                let others = match l.objects.get(t) {
-                    Some(d) => other_outlines(d, obs),
+                let (others, objects, observed_id) = match l.objects.get(t) {
+                    Some(d) => (other_outlines(d, obs), d.objects.iter().map(Seen::from_msg).collect(), d.observed_id),
                     None if !l.objects.is_empty() => continue,
-                    None => vec![],
+                    None => (vec![], vec![], 0),
                 };
                 if source.is_none() || !has_object(obs) {
-                    return Some(Frame { obs: obs.clone(), pixel: None, tool: None, image, hull, others });
+                    return Some(Frame { obs: obs.clone(), pixel: None, tool: None, image, hull, others, objects, observed_id });
                 }
                 let (pixel, tool) = match source {
                     Some("tool_id") => match l.tools.get(t) {
@@ -184,7 +191,7 @@ impl Ctx {
                     },
                 };
                 if let Some(pixel) = pixel {
-                    return Some(Frame { obs: obs.clone(), pixel, tool, image, hull, others });
+                    return Some(Frame { obs: obs.clone(), pixel, tool, image, hull, others, objects, observed_id });
                 }
             }
             None
@@ -295,6 +302,9 @@ impl Robot for Ctx {
     }
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
         Ctx::approach(self, object_height).await
+    }
+    async fn focus(&self, id: u32) {
+        let _ = self.focus_pub.async_publish(ObjectFocus { header: header(&self.clock, ""), id }).await;
     }
     fn cancel_goals(&self) -> (bool, bool) {
         (self.approach.cancel_active(), self.motion.cancel())
@@ -421,6 +431,7 @@ async fn run(cli: Cli) -> Result<()> {
     let approach = n.action_caller(names::APPROACH_ACTION, (Approach::PACKAGE, Approach::NAME))?;
     let gripper_pub = n.publisher::<GripperCommand>(names::GRIPPER_COMMAND, GripperCommand::TYPE, &qos::reliable(10))?;
     let plan_pub = n.publisher::<GraspPlan>(names::GRASP_PLAN, GraspPlan::TYPE, &qos::reliable(10))?;
+    let focus_pub = n.publisher::<ObjectFocus>(names::FOCUS, ObjectFocus::TYPE, &qos::reliable(10))?;
     let action = names::TRIAL_ACTION;
     let server = n.action_server::<TrialGoal, TrialResult, TrialFeedback>(action, (Trial::PACKAGE, Trial::NAME))?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
@@ -436,6 +447,7 @@ async fn run(cli: Cli) -> Result<()> {
         feedback: Mutex::new(None),
         snapshot: Mutex::new(None),
         plan_pub,
+        focus_pub,
         log: n.log.clone(),
     };
     // goals a grasp_exec that died mid-trial left running are stopped before this process says it is up, so the

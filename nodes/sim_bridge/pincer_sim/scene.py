@@ -22,8 +22,20 @@ ROBOT_URDF = os.path.join(URDF_DIR, "baxter_right_arm.urdf")
 BUILTIN_OBJECTS = ("box", "cylinder", "screwdriver", "stapler")
 ARM_JOINTS = ("right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2")
 FINGER_JOINTS = ("right_gripper_l_finger_joint", "right_gripper_r_finger_joint")
-FINGER_INNER_GAP = 0.0005 # must match urdf/generate_baxter.py
-FINGER_STROKE = 0.0275  # must match urdf/generate_baxter.py
+
+
+def _gripper_geometry():
+    """The gripper's dimensions from the generator of the arm's URDF (their one source)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("generate_baxter", os.path.join(URDF_DIR, "generate_baxter.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.FINGER_INNER_GAP, mod.FINGER_STROKE, mod.FINGER_SIZE, mod.GRIPPER_BASE_Z
+
+
+# inner face offset from the centre line when closed; each finger's stroke; finger depth, thickness, length;
+# the fingers' base in the right_hand frame
+FINGER_INNER_GAP, FINGER_STROKE, FINGER_SIZE, GRIPPER_BASE_Z = _gripper_geometry()
 
 
 def urdf_contact_keys(path: str) -> dict:
@@ -314,6 +326,25 @@ class Scene:
         return dict(position=opening, max_position=2 * FINGER_INNER_GAP + 2 * FINGER_STROKE, force=force,
                     max_force=self.cfg.gripper_max_force, force_limit=self.gripper_force_limit, moving=moving,
                     gripping=force > 0.1 * self.cfg.gripper_max_force and q[0] > 5e-5)
+
+    def jaw_region_hits(self) -> list:
+        """Ground truth of the jaws' grasp region: for each object (in `bodies` order), whether any part of it lies
+        in the box between the two fingers' inner faces, as deep and as long as the fingers, where they are now."""
+        if not self.bodies:
+            return []
+        q = self.joint_positions(FINGER_JOINTS)
+        fx, _, fz = FINGER_SIZE
+        gap = 2 * FINGER_INNER_GAP + q[0] + q[1]
+        st = pb.getLinkState(self.robot, self.joint_index["right_hand"], computeForwardKinematics=True, physicsClientId=self.client)
+        centre, orn = pb.multiplyTransforms(st[4], st[5], (0.0, (q[0] - q[1]) / 2, GRIPPER_BASE_Z + fz / 2), (0, 0, 0, 1))
+        # one box per millimetre of gap, made once (pybullet cannot free a collision shape): at most 57
+        mm = max(1, int(round(gap * 1000)))
+        shapes = self.__dict__.setdefault("_jaw_shapes", {})
+        if mm not in shapes:
+            shapes[mm] = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[fx / 2, mm / 2000, fz / 2], physicsClientId=self.client)
+        return [bool(pb.getClosestPoints(bodyA=body, bodyB=-1, distance=0.0, collisionShapeB=shapes[mm], collisionShapePositionB=centre,
+                                         collisionShapeOrientationB=orn, physicsClientId=self.client))
+                for body, _ in self.bodies]
 
     def wrench(self):
         """Force/torque at the wrist (the right_hand joint), in the right_hand frame."""

@@ -1,0 +1,140 @@
+//! Which object of a cluttered view to pick first: every object in view is planned with the others as the
+//! fingers' obstacles, and the objects are ranked easiest first: an object alone on the board with a grasp,
+//! then one that crosses the board's edge, then a blob of objects that touch (a grasp there may lift two),
+//! each class by its best grasp's score; objects with no grasp come last, with the planner's reason.
+use grasp_planner::Plan;
+use pincer_common::msg::pincer::DetectedObject;
+
+/// One object in view (contour's /pincer/objects entry).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Seen {
+    pub id: u32,
+    /// DetectedObject's STATUS_OK, STATUS_TOUCHES_EDGE or STATUS_TOUCHING
+    pub status: u8,
+    pub centroid: (f64, f64),
+    pub area: f64,
+    /// the outline, pixels
+    pub contour: Vec<(f64, f64)>,
+}
+
+impl Seen {
+    pub fn from_msg(o: &DetectedObject) -> Seen {
+        Seen {
+            id: o.id,
+            status: o.status,
+            centroid: (o.centroid_u, o.centroid_v),
+            area: o.area_px,
+            contour: o.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect(),
+        }
+    }
+}
+
+/// One object's place in the order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ranked {
+    pub id: u32,
+    /// 0 alone, 1 crossing the board's edge, 2 touching another object, 3 no grasp
+    pub class: u8,
+    /// the best grasp's score (NaN without one)
+    pub score: f64,
+    pub grasps: usize,
+    /// why it ranks where it does
+    pub why: String,
+}
+
+impl Ranked {
+    pub fn graspable(&self) -> bool {
+        self.grasps > 0
+    }
+}
+
+/// Ranks `objects` easiest first; `plan(i)` plans object `i` with every other object as an obstacle.
+pub fn rank(objects: &[Seen], mut plan: impl FnMut(usize) -> Result<Plan, String>) -> Vec<Ranked> {
+    let mut out: Vec<Ranked> = objects
+        .iter()
+        .enumerate()
+        .map(|(i, o)| match plan(i) {
+            Ok(pl) if !pl.grasps.is_empty() => {
+                let (class, what) = match o.status {
+                    DetectedObject::STATUS_TOUCHES_EDGE => (1, "crosses the board's edge"),
+                    DetectedObject::STATUS_TOUCHING => (2, "touches another object"),
+                    _ => (0, "alone"),
+                };
+                let score = pl.grasps[0].score;
+                Ranked { id: o.id, class, score, grasps: pl.grasps.len(), why: format!("{what}, best grasp {score:.2} of {}", pl.grasps.len()) }
+            }
+            Ok(pl) => Ranked { id: o.id, class: 3, score: f64::NAN, grasps: 0, why: format!("no grasp: {}", pl.summary()) },
+            Err(e) => Ranked { id: o.id, class: 3, score: f64::NAN, grasps: 0, why: format!("not planned: {e}") },
+        })
+        .collect();
+    // stable: equal classes and scores keep contour's order (largest first)
+    out.sort_by(|a, b| a.class.cmp(&b.class).then(b.score.total_cmp(&a.score).then(std::cmp::Ordering::Equal)));
+    out
+}
+
+/// The order in one line: `id (why); ...`.
+pub fn summary(ranked: &[Ranked]) -> String {
+    ranked.iter().map(|r| format!("{} ({})", r.id, r.why)).collect::<Vec<_>>().join("; ")
+}
+
+/// The object nearest `p` of `points` (one per object, on the board plane), as an index.
+pub fn nearest(points: &[Option<[f64; 2]>], p: [f64; 2]) -> Option<usize> {
+    points.iter().enumerate().filter_map(|(i, q)| q.map(|q| (i, (q[0] - p[0]).hypot(q[1] - p[1])))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(i, _)| i)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use grasp_planner::{Gripper, PlannerParams, Scene};
+
+    /// A w x h m rectangle centred at (x, y), as outline points.
+    fn rect(x: f64, y: f64, w: f64, h: f64) -> Vec<[f64; 2]> {
+        vec![[x - w / 2.0, y - h / 2.0], [x + w / 2.0, y - h / 2.0], [x + w / 2.0, y + h / 2.0], [x - w / 2.0, y + h / 2.0]]
+    }
+
+    fn seen(id: u32, status: u8) -> Seen {
+        Seen { id, status, ..Default::default() }
+    }
+
+    /// Plans each of `outlines` with the others as obstacles, as grasp_exec does on the board plane.
+    fn ranked(outlines: &[Vec<[f64; 2]>], status: &[u8]) -> Vec<Ranked> {
+        let objects: Vec<Seen> = (0..outlines.len()).map(|i| seen(i as u32 + 1, status[i])).collect();
+        let g = Gripper::default();
+        rank(&objects, |i| {
+            let obstacles = outlines.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| o.clone()).collect();
+            grasp_planner::plan(&Scene { object: outlines[i].clone(), obstacles, workspace: None, priors: vec![] }, &g, &PlannerParams::default())
+                .map_err(|e| e.to_string())
+        })
+    }
+
+    #[test]
+    fn a_free_object_comes_before_one_hemmed_in_and_one_too_wide_comes_last() {
+        let ok = DetectedObject::STATUS_OK;
+        let jaws = Gripper::default().open_gap;
+        // 1: a block wider than the jaws every way; 2: a bar with a small part (3) close beside its middle, so
+        // that only grasps off its centre are left; 4: the same bar alone
+        let outlines =
+            vec![rect(0.0, 0.0, jaws * 1.6, jaws * 1.6), rect(0.3, 0.0, 0.12, 0.03), rect(0.3, 0.035, 0.03, 0.02), rect(0.6, 0.0, 0.12, 0.03)];
+        let r = ranked(&outlines, &[ok; 4]);
+        let order: Vec<u32> = r.iter().map(|x| x.id).collect();
+        assert_eq!(*order.last().unwrap(), 1, "{}", summary(&r));
+        assert!(!r.last().unwrap().graspable() && r.last().unwrap().why.starts_with("no grasp"), "{}", summary(&r));
+        assert!(r[..3].iter().all(|x| x.graspable()), "{}", summary(&r));
+        let pos = |id| order.iter().position(|&x| x == id).unwrap();
+        assert!(pos(4) < pos(2), "the free bar first: {}", summary(&r));
+    }
+
+    #[test]
+    fn touching_and_edge_objects_rank_after_free_ones_whatever_their_scores() {
+        let outlines = vec![rect(0.0, 0.0, 0.04, 0.03), rect(0.3, 0.0, 0.04, 0.03), rect(0.6, 0.0, 0.04, 0.03)];
+        let r = ranked(&outlines, &[DetectedObject::STATUS_TOUCHING, DetectedObject::STATUS_TOUCHES_EDGE, DetectedObject::STATUS_OK]);
+        assert_eq!(r.iter().map(|x| x.id).collect::<Vec<_>>(), vec![3, 2, 1], "{}", summary(&r));
+        assert!(r.iter().all(|x| x.graspable()));
+    }
+
+    #[test]
+    fn nearest_skips_objects_that_do_not_project() {
+        assert_eq!(nearest(&[Some([0.0, 0.0]), None, Some([0.1, 0.0])], [0.09, 0.0]), Some(2));
+        assert_eq!(nearest(&[None], [0.0, 0.0]), None);
+    }
+}
