@@ -3,8 +3,9 @@ goals with `place` until the board is empty or a pick fails, each judged against
 (/sim/ground_truth/objects): which objects left the board (cleared), which moved more than 1 cm while staying
 on it (disturbed), and whether one pick took two objects. grasp_exec chooses the object of each pick itself, easiest
 first (every object in view planned with the others as the fingers' obstacles), so a scene ends when the board is
-clear, when no object left has a grasp (`no_grasp`), or at the first pick that does not clear an object, with that
-pick's reason. An object counts as cleared when a pick that grasped and placed it took it, alone, off the board;
+clear, when no object left has a grasp (`no_grasp`), or when the picks that failed are as many as the objects
+left. A pick that fails on an object sends its place (the last attempt's grasp point) in every later goal's
+`pick_last`, so grasp_exec tries the other objects before it comes back to that one. An object counts as cleared when a pick that grasped and placed it took it, alone, off the board;
 objects that left the board otherwise (knocked off, or a second one lifted with it) are counted apart."""
 from __future__ import annotations
 
@@ -69,7 +70,8 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
     names = list(fut.result().object_names)
     board.last = None
     runner.spin(5.0, until=lambda: board.snapshot() is not None and [n for n, _, _ in board.snapshot()] == names)
-    picks, t0 = [], time.monotonic()
+    from geometry_msgs.msg import Point
+    picks, t0, pick_last = [], time.monotonic(), []
     for k in range(max_picks):
         before = board.snapshot()
         if before is None or not any(on for _, _, on in before):
@@ -81,7 +83,8 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
         os.makedirs(runner.frame_dir, exist_ok=True)
         t_pick = time.monotonic()
         board.clear_jaws()
-        r, why = runner.send_trial(runner.Trial.Goal(trial_id=tid, grasp_source="grasp_point", place=True), timeout)
+        goal = runner.Trial.Goal(trial_id=tid, grasp_source="grasp_point", place=True, pick_last=[Point(x=x, y=y) for x, y in pick_last])
+        r, why = runner.send_trial(goal, timeout)
         runner.frame_dir = None
         runner.spin(1.0)   # the ground truth after the place
         after = board.snapshot() or before
@@ -98,7 +101,12 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
                         attempts=int(r.attempts))
         picks.append(pick)
         if not (pick["success"] and pick["placed"] and left):
-            break
+            failed = [p for p in picks if not (p["success"] and p["placed"] and p["left_board"])]
+            tried_at = [(a.position.x, a.position.y) for a in (r.attempt_log if r is not None else [])]
+            still_on = sum(on for _, _, on in after)
+            if pick["reason"] == "no_grasp" or not tried_at or len(failed) >= still_on:
+                break
+            pick_last.append(tried_at[-1])
     final = board.snapshot() or []
     on_board = [n for n, _, on in final if on]
     from trial_runner import expects_no_grasp

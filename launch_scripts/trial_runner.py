@@ -114,14 +114,14 @@ def expand(objects: str, trials: int, seed: int):
 
 
 def rtf_arg(v: str) -> str:
-    """--rtf: 'max' or a positive number, checked here so a typo fails before the graph starts."""
-    if v != "max":
-        try:
-            ok = float(v) > 0 and math.isfinite(float(v))
-        except ValueError:
-            ok = False
-        if not ok:
-            raise argparse.ArgumentTypeError(f"want max or a positive number, got '{v}'")
+    """--rtf: sim_bridge's real_time_factor ('max' or a positive number, pincer_sim.pacing.parse_rtf), checked here
+    so a typo fails before the graph starts."""
+    sys.path.insert(0, os.path.join(ROOT, "nodes", "sim_bridge"))
+    from pincer_sim.pacing import parse_rtf
+    try:
+        parse_rtf(v)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
     return v
 
 

@@ -130,6 +130,6 @@ fuzz! {
     reset_scene_request: ResetSceneRequest = ResetSceneRequest { object_type: "stapler".into(), seed: 4, ..Default::default() };
     motion_goal: MotionGoal = MotionGoal { frame_id: "base".into(), tip: "right_gripper".into(), ..Default::default() };
     approach_goal: ApproachGoal = ApproachGoal { policy: "lspi".into(), object_height: 0.03, ..Default::default() };
-    trial_goal: TrialGoal = TrialGoal { trial_id: "t1".into(), grasp_source: "grasp_point".into(), max_attempts: 2, place: true };
+    trial_goal: TrialGoal = TrialGoal { trial_id: "t1".into(), grasp_source: "grasp_point".into(), max_attempts: 2, place: true, pick_last: vec![Point { x: 0.5, y: -0.3, z: 0.0 }] };
     approach_step: ApproachStep = ApproachStep { header: header(), ..Default::default() };
 }

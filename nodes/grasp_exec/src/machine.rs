@@ -355,6 +355,20 @@ fn plan_outline(
     grasp_planner::plan(&Scene { object, obstacles, workspace, priors }, gripper, params).map_err(|e| e.to_string())
 }
 
+/// Whether an outline (pixels of the view from `cam`, on the plane `plane_z`) stays wholly in the image of the
+/// same camera lowered (or raised) to height `z`, looking straight down with its yaw.
+fn stays_in_view(k: &Pinhole, cam: &Isometry3<f64>, outline: &[(f64, f64)], plane_z: f64, z: f64) -> bool {
+    let Some(world) = on_plane(k, cam, outline.iter().copied(), plane_z) else { return false };
+    let x = cam.rotation * Vector3::x();
+    let there = look_down(Vector3::new(cam.translation.x, cam.translation.y, z), x.y.atan2(x.x));
+    let (w, h) = (k.width as f64, k.height as f64);
+    !world.is_empty()
+        && world.iter().all(|p| {
+            let q = there.inverse_transform_point(&nalgebra::Point3::new(p[0], p[1], plane_z));
+            k.project([q.x, q.y, q.z]).is_some_and(|(u, v)| u >= 0.0 && v >= 0.0 && u <= w - 1.0 && v <= h - 1.0)
+        })
+}
+
 /// In a view of several objects: ranks them easiest first ([`select::rank`], each planned with the others as
 /// obstacles), asks contour to report the first and returns the first frame that does. Every object without a
 /// grasp: `no_grasp`, with each one's reason.
@@ -364,12 +378,18 @@ async fn select_target<R: Robot>(
     first: &Frame,
     k: &Pinhole,
     cam: &Isometry3<f64>,
+    pick_last: &[P2],
 ) -> Result<Frame, (Reason, String)> {
     let c = &ctx.cfg;
     let objects = &first.objects;
-    let ranked = select::rank(objects, |i| {
+    let z = c.board_z + c.plane_h;
+    let last: Vec<bool> = objects
+        .iter()
+        .map(|o| on_plane(k, cam, o.contour.iter().copied(), z).is_some_and(|poly| pick_last.iter().any(|p| grasp_planner::inside(&poly, *p))))
+        .collect();
+    let ranked = select::rank(objects, &last, |i| {
         let others: Vec<Vec<(f64, f64)>> = objects.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| o.contour.clone()).collect();
-        plan_outline(k, cam, &objects[i].contour, &others, &first.hull, c.board_z + c.plane_h, c.board_z, &[], &c.gripper, &c.planner)
+        plan_outline(k, cam, &objects[i].contour, &others, &first.hull, z, c.board_z, &[], &c.gripper, &c.planner)
     });
     let order = select::summary(&ranked);
     rec.notes.push(format!("{} objects in view, easiest first: {order}", objects.len()));
@@ -455,12 +475,20 @@ impl Stages {
 /// A trial that lost a node it needs ends at once with `node_lost` (naming the node and the stage), after
 /// `safe_stop`; unless it had grasped already.
 /// With `place`, a grasped object is then carried to the drop zone and put down there ([`place`]).
-pub async fn run_trial<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &str, max_attempts: u32, place: bool) -> (Reason, String) {
+/// `pick_last`: points on the board of objects to choose only when no other object with a grasp is in view.
+pub async fn run_trial<R: Robot>(
+    ctx: &Machine<R>,
+    rec: &mut TrialRecord,
+    source: &str,
+    max_attempts: u32,
+    place: bool,
+    pick_last: &[P2],
+) -> (Reason, String) {
     *ctx.lost.lock().unwrap_or_else(|e| e.into_inner()) = None;
     let mut st = Stages { current: None, held: None, start_cam: ctx.camera() };
     // a trial starts with no object chosen: the choice is check_reach's, and it ends with the trial
     ctx.robot.focus(ObjectFocus::ID_NONE).await;
-    let (reason, mut msg) = trial_body(ctx, rec, source, max_attempts, &mut st).await;
+    let (reason, mut msg) = trial_body(ctx, rec, source, max_attempts, &mut st, pick_last).await;
     ctx.robot.focus(ObjectFocus::ID_NONE).await;
     if place && reason == Reason::Grasped {
         let attempt = rec.attempts.len() as u32;
@@ -480,7 +508,14 @@ pub async fn run_trial<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source
     r
 }
 
-async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &str, max_attempts: u32, st: &mut Stages) -> (Reason, String) {
+async fn trial_body<R: Robot>(
+    ctx: &Machine<R>,
+    rec: &mut TrialRecord,
+    source: &str,
+    max_attempts: u32,
+    st: &mut Stages,
+    pick_last: &[P2],
+) -> (Reason, String) {
     let c = &ctx.cfg;
     // ---- check_reach: is there an object, and can the camera and the gripper get to it
     st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
@@ -508,8 +543,9 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
     let (Some(k), Some(cam)) = (ctx.intrinsics(), ctx.camera()) else {
         return (Reason::Error, "no calibrated camera_info or joint states".into());
     };
-    if first.objects.len() > 1 {
-        match select_target(ctx, rec, &first, &k, &cam).await {
+    let several = first.objects.len() > 1;
+    if several {
+        match select_target(ctx, rec, &first, &k, &cam, pick_last).await {
             Ok(f) => first = f,
             Err(r) => return r,
         }
@@ -551,6 +587,11 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
         }
     }
 
+    // the approach goes down to approach height where the camera is: an object off the centre of a wide view can
+    // leave the image on the way, and among several the focus must follow one object; then the camera goes to
+    // the approach view over the object first, as on a retry
+    let outline: Vec<(f64, f64)> = first.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect();
+    let over_first = several || !stays_in_view(&k, &cam, &outline, plane, c.board_z + c.approach_h);
     let mut patch: Option<Patch> = None;
     let mut last_seen = o;
     let mut failed = FailedGrasps::default();
@@ -566,7 +607,7 @@ async fn trial_body<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, source: &
         let fallback = attempt > max_attempts;
         // ---- approach: the learned policy centres the camera over the object (again after a failure)
         st.enter(ctx, rec, attempt, Stage::Approach, String::new()).await;
-        if attempt > 1 {
+        if attempt > 1 || over_first {
             // back to the view the policy was trained for (camera yaw 90 deg, approach height) over where the
             // object was last seen: the grasp turned the hand, and the policy's steps assume that view
             let v = look_down(Vector3::new(last_seen.x, last_seen.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
@@ -1166,7 +1207,7 @@ mod tests {
     fn run_placing(robot: Fake, max_attempts: u32, place: bool) -> (Reason, String, TrialRecord, Fake) {
         let m = Machine::new(robot, cfg());
         let mut rec = TrialRecord::new("t", "grasp_point");
-        let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", max_attempts, place));
+        let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", max_attempts, place, &[]));
         (reason, msg, rec, m.robot)
     }
 
@@ -1234,6 +1275,43 @@ mod tests {
         let at = on_plane(&robot.k.unwrap(), &robot.cam, std::iter::once((o.centroid_u, o.centroid_v)), BOARD_Z + 0.01).unwrap()[0];
         let d = robot.descents.borrow()[0];
         assert!((d.0 - at[0]).hypot(d.1 - at[1]) < 0.02, "descent {d:?}, chosen box at {at:?}");
+    }
+
+    #[test]
+    fn an_outline_near_the_edge_of_a_high_view_leaves_the_image_when_the_camera_goes_down() {
+        let k = Pinhole { fx: 410.0, fy: 410.0, cx: 320.0, cy: 200.0, width: 640, height: 400 };
+        let high = look_down(Vector3::new(0.58, -0.30, BOARD_Z + 0.55), std::f64::consts::FRAC_PI_2);
+        let square = |u: f64, v: f64| vec![(u - 10.0, v - 10.0), (u + 10.0, v - 10.0), (u + 10.0, v + 10.0), (u - 10.0, v + 10.0)];
+        let low = BOARD_Z + 0.35;
+        assert!(stays_in_view(&k, &high, &square(330.0, 210.0), BOARD_Z, low));
+        // 250 px right of the centre at 0.55 m is 393 px at 0.35 m: beyond the 320 px half-width
+        assert!(!stays_in_view(&k, &high, &square(570.0, 200.0), BOARD_Z, low));
+        // going up brings it in
+        assert!(stays_in_view(&k, &look_down(Vector3::new(0.58, -0.30, low), 0.0), &square(600.0, 200.0), BOARD_Z, BOARD_Z + 0.55));
+    }
+
+    #[test]
+    fn an_object_asked_to_be_picked_last_is_passed_over_while_another_has_a_grasp() {
+        let robot = Fake::with_boxes(&[(0.06, 0.024, -0.08), (0.05, 0.024, 0.08)]);
+        let at = |i: usize| {
+            let o = &robot.scene[i];
+            on_plane(&robot.k.unwrap(), &robot.cam, std::iter::once((o.centroid_u, o.centroid_v)), BOARD_Z).unwrap()[0]
+        };
+        let (first, second) = (at(0), at(1));
+        let pick = |last: Vec<P2>, robot: Fake| {
+            let m = Machine::new(robot, cfg());
+            let mut rec = TrialRecord::new("t", "grasp_point");
+            let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", 5, false, &last));
+            assert_eq!(reason, Reason::Grasped, "{msg}");
+            let d = m.robot.descents.borrow()[0];
+            [d.0, d.1]
+        };
+        let dist = |a: P2, b: P2| (a[0] - b[0]).hypot(a[1] - b[1]);
+        // with the first-ranked object asked for last, the grasp goes to the other
+        let free = pick(vec![], robot);
+        let (chosen, other) = if dist(free, first) < dist(free, second) { (first, second) } else { (second, first) };
+        let d = pick(vec![chosen], Fake::with_boxes(&[(0.06, 0.024, -0.08), (0.05, 0.024, 0.08)]));
+        assert!(dist(d, other) < 0.02, "descent {d:?}, the other object at {other:?}");
     }
 
     #[test]

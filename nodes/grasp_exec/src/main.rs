@@ -507,7 +507,8 @@ async fn run(cli: Cli) -> Result<()> {
             let mut rec = TrialRecord::new(&id, &source);
             *ctx.snapshot.lock().unwrap() = Some(rec.clone());
             let timeout = ctx.cfg.trial_timeout;
-            match ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts, goal.place)).await {
+            let pick_last: Vec<[f64; 2]> = goal.pick_last.iter().filter(|p| p.x.is_finite() && p.y.is_finite()).map(|p| [p.x, p.y]).collect();
+            match ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts, goal.place, &pick_last)).await {
                 Some((reason, msg)) => (rec.reason, rec.message) = (reason, msg),
                 None if now(&ctx.clock) - t0 < timeout => {
                     (rec.reason, rec.message) =

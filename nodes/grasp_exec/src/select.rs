@@ -1,7 +1,8 @@
 //! Which object of a cluttered view to pick first: every object in view is planned with the others as the
 //! fingers' obstacles, and the objects are ranked easiest first: an object alone on the board with a grasp,
 //! then one that crosses the board's edge, then a blob of objects that touch (a grasp there may lift two),
-//! each class by its best grasp's score; objects with no grasp come last, with the planner's reason.
+//! each class by its best grasp's score; then the objects asked to be picked last (a pick failed on them);
+//! objects with no grasp come last, with the planner's reason.
 use grasp_planner::Plan;
 use pincer_common::msg::pincer::DetectedObject;
 
@@ -33,7 +34,7 @@ impl Seen {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ranked {
     pub id: u32,
-    /// 0 alone, 1 crossing the board's edge, 2 touching another object, 3 no grasp
+    /// 0 alone, 1 crossing the board's edge, 2 touching another object, 3 asked to be picked last, 4 no grasp
     pub class: u8,
     /// the best grasp's score (NaN without one)
     pub score: f64,
@@ -48,14 +49,16 @@ impl Ranked {
     }
 }
 
-/// Ranks `objects` easiest first; `plan(i)` plans object `i` with every other object as an obstacle.
-pub fn rank(objects: &[Seen], mut plan: impl FnMut(usize) -> Result<Plan, String>) -> Vec<Ranked> {
+/// Ranks `objects` easiest first; `plan(i)` plans object `i` with every other object as an obstacle;
+/// `last[i]`: object `i` is to be picked only after every other object with a grasp.
+pub fn rank(objects: &[Seen], last: &[bool], mut plan: impl FnMut(usize) -> Result<Plan, String>) -> Vec<Ranked> {
     let mut out: Vec<Ranked> = objects
         .iter()
         .enumerate()
         .map(|(i, o)| match plan(i) {
             Ok(pl) if !pl.grasps.is_empty() => {
                 let (class, what) = match o.status {
+                    _ if last.get(i).copied().unwrap_or(false) => (3, "asked to be picked last"),
                     DetectedObject::STATUS_TOUCHES_EDGE => (1, "crosses the board's edge"),
                     DetectedObject::STATUS_TOUCHING => (2, "touches another object"),
                     _ => (0, "alone"),
@@ -63,8 +66,8 @@ pub fn rank(objects: &[Seen], mut plan: impl FnMut(usize) -> Result<Plan, String
                 let score = pl.grasps[0].score;
                 Ranked { id: o.id, class, score, grasps: pl.grasps.len(), why: format!("{what}, best grasp {score:.2} of {}", pl.grasps.len()) }
             }
-            Ok(pl) => Ranked { id: o.id, class: 3, score: f64::NAN, grasps: 0, why: format!("no grasp: {}", pl.summary()) },
-            Err(e) => Ranked { id: o.id, class: 3, score: f64::NAN, grasps: 0, why: format!("not planned: {e}") },
+            Ok(pl) => Ranked { id: o.id, class: 4, score: f64::NAN, grasps: 0, why: format!("no grasp: {}", pl.summary()) },
+            Err(e) => Ranked { id: o.id, class: 4, score: f64::NAN, grasps: 0, why: format!("not planned: {e}") },
         })
         .collect();
     // stable: equal classes and scores keep contour's order (largest first)
@@ -98,9 +101,13 @@ mod tests {
 
     /// Plans each of `outlines` with the others as obstacles, as grasp_exec does on the board plane.
     fn ranked(outlines: &[Vec<[f64; 2]>], status: &[u8]) -> Vec<Ranked> {
+        ranked_last(outlines, status, &[])
+    }
+
+    fn ranked_last(outlines: &[Vec<[f64; 2]>], status: &[u8], last: &[bool]) -> Vec<Ranked> {
         let objects: Vec<Seen> = (0..outlines.len()).map(|i| seen(i as u32 + 1, status[i])).collect();
         let g = Gripper::default();
-        rank(&objects, |i| {
+        rank(&objects, last, |i| {
             let obstacles = outlines.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| o.clone()).collect();
             grasp_planner::plan(&Scene { object: outlines[i].clone(), obstacles, workspace: None, priors: vec![] }, &g, &PlannerParams::default())
                 .map_err(|e| e.to_string())
@@ -130,6 +137,16 @@ mod tests {
         let r = ranked(&outlines, &[DetectedObject::STATUS_TOUCHING, DetectedObject::STATUS_TOUCHES_EDGE, DetectedObject::STATUS_OK]);
         assert_eq!(r.iter().map(|x| x.id).collect::<Vec<_>>(), vec![3, 2, 1], "{}", summary(&r));
         assert!(r.iter().all(|x| x.graspable()));
+    }
+
+    #[test]
+    fn an_object_asked_to_be_picked_last_comes_after_every_other_with_a_grasp() {
+        let jaws = Gripper::default().open_gap;
+        let outlines = vec![rect(0.0, 0.0, 0.04, 0.03), rect(0.3, 0.0, 0.06, 0.02), rect(0.6, 0.0, jaws * 1.6, jaws * 1.6)];
+        let ok = DetectedObject::STATUS_OK;
+        let r = ranked_last(&outlines, &[DetectedObject::STATUS_TOUCHING, ok, ok], &[false, true, false]);
+        assert_eq!(r.iter().map(|x| x.id).collect::<Vec<_>>(), vec![1, 2, 3], "{}", summary(&r));
+        assert!(r[1].why.contains("picked last") && r[1].graspable(), "{}", summary(&r));
     }
 
     #[test]
