@@ -3,8 +3,8 @@ goals with `place` until the board is empty or a pick fails, each judged against
 (/sim/ground_truth/objects): which objects left the board (cleared), which moved more than 1 cm while staying
 on it (disturbed), and whether one pick took two objects. grasp_exec chooses the object of each pick itself, easiest
 first (every object in view planned with the others as the fingers' obstacles), so a scene ends when the board is
-clear, when no object left has a grasp (`no_grasp`), or when the picks that failed are as many as the objects
-left. A pick that fails on an object sends its place (the last attempt's grasp point) in every later goal's
+clear, when no object left has a grasp (`no_grasp`), or when the picks that failed with their object still on the
+board are as many as the objects left. A pick that fails on an object sends its place (the last attempt's grasp point) in every later goal's
 `pick_last`, so grasp_exec tries the other objects before it comes back to that one. An object counts as cleared when a pick that grasped and placed it took it, alone, off the board;
 objects that left the board otherwise (knocked off, or a second one lifted with it) are counted apart."""
 from __future__ import annotations
@@ -101,7 +101,8 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
                         attempts=int(r.attempts))
         picks.append(pick)
         if not (pick["success"] and pick["placed"] and left):
-            failed = [p for p in picks if not (p["success"] and p["placed"] and p["left_board"])]
+            # the failed picks whose object is still on the board (a grasp that was not put down took it off)
+            failed = [p for p in picks if not (p["success"] and p["placed"] and p["left_board"]) and not p["left_board"]]
             tried_at = [(a.position.x, a.position.y) for a in (r.attempt_log if r is not None else [])]
             still_on = sum(on for _, _, on in after)
             if pick["reason"] == "no_grasp" or not tried_at or len(failed) >= still_on:

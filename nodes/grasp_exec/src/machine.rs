@@ -495,6 +495,9 @@ pub async fn run_trial<R: Robot>(
         let (placed, note) = place_held(ctx, rec, attempt, &mut st).await;
         rec.placed = Some(placed);
         msg = format!("{msg}; {note}");
+    } else if place && ctx.lost().is_none() && !rec.attempts.is_empty() {
+        // a pick of a series that failed also ends where the trial began, so the next one sees the board
+        back_to_start(ctx, rec, &st).await;
     }
     let stage = st.current.map(|(s, _)| s.name()).unwrap_or("");
     let r = match ctx.lost() {
@@ -795,6 +798,17 @@ async fn place_held<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: 
     }
 }
 
+/// After a failed pick: the camera straight up to at least the approach height, then to the start view.
+async fn back_to_start<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, st: &Stages) {
+    let c = &ctx.cfg;
+    let (Some(now), Some(start)) = (ctx.camera(), st.start_cam) else { return };
+    let mut up = now;
+    up.translation.vector.z = now.translation.vector.z.max(c.board_z + c.approach_h);
+    let _ = ctx.motion("right_hand_camera_optical", &up, true, 0.0, false).await;
+    let r = ctx.motion("right_hand_camera_optical", &start, false, 0.0, false).await;
+    rec.notes.push(format!("after the failed pick, back to the start view: {}", r.outcome));
+}
+
 /// The n-th drop spot: the row's centre, then one spacing either side, then two, ... (in turn).
 pub fn drop_spot(centre: (f64, f64), slots: u32, spacing: f64, n: u32) -> (f64, f64) {
     let k = (n % slots.max(1)) as i64;
@@ -968,6 +982,8 @@ mod tests {
         scene: Vec<ObjectObservation>,
         focused: Cell<u32>,
         focus_log: RefCell<Vec<u32>>,
+        /// every motion that moved (tip, pose), in order
+        moves: RefCell<Vec<(String, Isometry3<f64>)>>,
     }
 
     /// A box of `long` x `short` m centred `du` m along image u from the image centre, long side along u.
@@ -1025,6 +1041,7 @@ mod tests {
                 scene: vec![],
                 focused: Cell::new(0),
                 focus_log: RefCell::default(),
+                moves: RefCell::default(),
             }
         }
 
@@ -1110,6 +1127,9 @@ mod tests {
                     message: "no result from the motion node within 15.0 s".into(),
                     ..Default::default()
                 };
+            }
+            if !check_only {
+                self.moves.borrow_mut().push((tip.to_string(), *pose));
             }
             let outcome = if check_only {
                 if self.check_reachable {
@@ -1421,6 +1441,24 @@ mod tests {
         let (reason, _, rec, _) = run(r, 2);
         assert_eq!(reason, Reason::AttemptsExhausted);
         assert_eq!(rec.attempts[0].outcome, "lift_blocked", "{:?}", rec.attempts[0]);
+    }
+
+    #[test]
+    fn a_failed_pick_of_a_series_ends_with_the_camera_back_at_the_start_view() {
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.forces = vec![(10.0, 0.0)];
+        let start = r.cam;
+        let (reason, msg, _, robot) = run_placing(r, 2, true);
+        assert_eq!(reason, Reason::AttemptsExhausted, "{msg}");
+        let moves = robot.moves.borrow();
+        let (tip, pose) = moves.last().unwrap();
+        assert_eq!(tip, "right_hand_camera_optical");
+        assert!((pose.translation.vector - start.translation.vector).norm() < 1e-9, "{pose:?}");
+        // without place a failed trial leaves the arm where the release left it
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.forces = vec![(10.0, 0.0)];
+        let (_, _, _, robot) = run(r, 2);
+        assert_eq!(robot.moves.borrow().last().unwrap().0, "right_gripper");
     }
 
     #[test]
