@@ -66,11 +66,16 @@ impl Tracker {
     }
 
     /// The common image motion from the tracks seen in the frame before to `blobs` (see the module notes).
+    /// Shifts are drawn from the `SHIFT_FROM` largest blobs and tracks only, and none is sought when nothing
+    /// moved (every recent track within the gate of a blob): a view full of small blobs (a marker's cells)
+    /// costs little.
     fn common_shift(&self, blobs: &[Blob]) -> (f64, f64) {
-        let recent: Vec<&Track> = self.tracks.iter().filter(|t| t.missed == 0).collect();
+        const SHIFT_FROM: usize = 8;
+        let mut recent: Vec<&Track> = self.tracks.iter().filter(|t| t.missed == 0).collect();
+        recent.sort_by(|a, b| b.area.total_cmp(&a.area));
         let mut shifts = vec![(0.0, 0.0)];
-        for b in blobs {
-            for t in &recent {
+        for b in blobs.iter().take(SHIFT_FROM) {
+            for t in recent.iter().take(SHIFT_FROM) {
                 let s = (b.centroid.0 - t.centroid.0, b.centroid.1 - t.centroid.1);
                 if Self::same_size(b, t) && s.0.hypot(s.1) <= self.max_shift_px {
                     shifts.push(s);
@@ -93,6 +98,9 @@ impl Tracker {
             (n, residual)
         };
         let mut best = ((0.0, 0.0), score(&(0.0, 0.0)));
+        if best.1 .0 == recent.len() {
+            return (0.0, 0.0);
+        }
         for s in &shifts[1..] {
             let sc = score(s);
             if sc.0 > best.1 .0 || (sc.0 == best.1 .0 && sc.1 < best.1 .1 - 1e-9) {
