@@ -102,7 +102,7 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
         picks.append(pick)
         if not (pick["success"] and pick["placed"] and left):
             # the failed picks whose object is still on the board (a grasp that was not put down took it off)
-            failed = [p for p in picks if not (p["success"] and p["placed"] and p["left_board"]) and not p["left_board"]]
+            failed = [p for p in picks if not p["left_board"]]
             tried_at = [(a.position.x, a.position.y) for a in (r.attempt_log if r is not None else [])]
             still_on = sum(on for _, _, on in after)
             if pick["reason"] == "no_grasp" or not tried_at or len(failed) >= still_on:

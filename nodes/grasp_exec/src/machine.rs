@@ -385,7 +385,10 @@ async fn select_target<R: Robot>(
     let z = c.board_z + c.plane_h;
     let last: Vec<bool> = objects
         .iter()
-        .map(|o| on_plane(k, cam, o.contour.iter().copied(), z).is_some_and(|poly| pick_last.iter().any(|p| grasp_planner::inside(&poly, *p))))
+        .map(|o| {
+            !pick_last.is_empty()
+                && on_plane(k, cam, o.contour.iter().copied(), z).is_some_and(|poly| pick_last.iter().any(|p| grasp_planner::inside(&poly, *p)))
+        })
         .collect();
     let ranked = select::rank(objects, &last, |i| {
         let others: Vec<Vec<(f64, f64)>> = objects.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| o.contour.clone()).collect();

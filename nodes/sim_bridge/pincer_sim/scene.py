@@ -253,6 +253,7 @@ class Scene:
             self.link_index[info[12].decode()] = j
         self.arm = [self.joint_index[n] for n in ARM_JOINTS]
         self.fingers = [self.joint_index[n] for n in FINGER_JOINTS]
+        self._jaw_shapes = {}   # jaw_region_hits' boxes by gap in mm, made once each
         self.arm_effort = [pb.getJointInfo(self.robot, j, physicsClientId=c)[10] for j in self.arm]
         # the fingers move together: gear constraint, pybullet ignores URDF mimic joints
         gear = pb.createConstraint(self.robot, self.fingers[0], self.robot, self.fingers[1], pb.JOINT_GEAR,
@@ -339,10 +340,9 @@ class Scene:
         centre, orn = pb.multiplyTransforms(st[4], st[5], (0.0, (q[0] - q[1]) / 2, GRIPPER_BASE_Z + fz / 2), (0, 0, 0, 1))
         # one box per millimetre of gap, made once (pybullet cannot free a collision shape): at most 57
         mm = max(1, int(round(gap * 1000)))
-        shapes = self.__dict__.setdefault("_jaw_shapes", {})
-        if mm not in shapes:
-            shapes[mm] = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[fx / 2, mm / 2000, fz / 2], physicsClientId=self.client)
-        return [bool(pb.getClosestPoints(bodyA=body, bodyB=-1, distance=0.0, collisionShapeB=shapes[mm], collisionShapePositionB=centre,
+        if mm not in self._jaw_shapes:
+            self._jaw_shapes[mm] = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[fx / 2, mm / 2000, fz / 2], physicsClientId=self.client)
+        return [bool(pb.getClosestPoints(bodyA=body, bodyB=-1, distance=0.0, collisionShapeB=self._jaw_shapes[mm], collisionShapePositionB=centre,
                                          collisionShapeOrientationB=orn, physicsClientId=self.client))
                 for body, _ in self.bodies]
 
