@@ -209,6 +209,44 @@ def test_gripper_closes_on_object_and_reports_force():
         s.close()
 
 
+def test_a_finger_pressed_down_on_an_object_reads_no_grip_force():
+    """The grip force is what the fingers' drive feels along the closing axis. The open left finger driven down
+    onto the middle of the box's top presses on it harder than the gripper's maximum, yet squeezes
+    nothing: the force reads zero and the gripper is not gripping."""
+    from pincer_moves import look_down
+    from pincer_sim.scene import FINGER_INNER_GAP, FINGER_STROKE, FINGER_SIZE
+    s = Scene(SceneConfig(renderer="tiny"))
+    try:
+        s.reset(seed=0, obj="box", pose=(0.40, -0.45, 0.0))
+        x, y, board_z = 0.58, -0.30, s.board_top_z - s.cfg.base_xyz[2]
+        pre, down = look_down([(x, y, board_z + 0.10), (x, y, board_z + 0.047)], yaw=0.0, tip="right_gripper")
+        assert pre["ok"] and down["ok"], (pre, down)
+        s.reset_arm(pre["joints"])
+        for _ in range(120):
+            s.step()
+        # the box under the left finger's middle (the fingers open), its long side along the finger's depth
+        tcp, q = s.link_pose("right_gripper")
+        rot = np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)
+        at = np.array(tcp) + (FINGER_INNER_GAP + FINGER_STROKE + FINGER_SIZE[1] / 2) * rot[:, 1]
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        pb.resetBasePositionAndOrientation(s.object_id, [at[0], at[1], s.board_top_z], pb.getQuaternionFromEuler([0, 0, yaw]),
+                                           physicsClientId=s.client)
+        for _ in range(60):
+            s.step()
+        a, b = np.array(pre["joints"]), np.array(down["joints"])
+        for i in range(181):   # the fingertips' target 3 mm into the 40 mm box (the TCP is 10 mm above them)
+            s.set_arm_target(list(a + (b - a) * i / 180))
+            s.step()
+        for _ in range(60):
+            s.step()
+        pressed = sum(cp[9] for f in s.fingers for cp in pb.getContactPoints(s.robot, s.object_id, linkIndexA=f, physicsClientId=s.client))
+        g = s.gripper_state()
+        assert pressed > g["max_force"], pressed
+        assert g["force"] < 0.02 * g["max_force"] and not g["gripping"], (g, pressed)
+    finally:
+        s.close()
+
+
 def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011, off=(0.0, 0.0)):
     """grasp_exec's descent, close and lift without the graph: the object at (x, y), the gripper straight down
     onto (x, y) + `off` at hand yaw `hand_yaw`, closed with `force` N, lifted 9 cm. Returns (force after the

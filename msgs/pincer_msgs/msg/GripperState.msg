@@ -3,7 +3,8 @@ std_msgs/Header header
 # Opening between the fingertips, metres (0 = fully closed, max_position = fully open).
 float64 position
 float64 max_position
-# Grip force: sum of contact normal forces between the fingers and any object, newtons.
+# Grip force: what the fingers' drive feels, newtons: per finger, the net of its contacts' normal forces
+# along its opening axis (not below zero), summed over both fingers. Pressing down on something is no grip.
 float64 force
 # The most force the gripper can apply, newtons.
 float64 max_force

@@ -317,11 +317,18 @@ class Scene:
     def gripper_state(self):
         q = self.joint_positions(FINGER_JOINTS)
         opening = 2 * FINGER_INNER_GAP + q[0] + q[1]
+        # the grip force a finger's drive feels: each contact's normal force along that finger's opening axis
+        # (the hand's +y for the left finger, -y for the right), net per finger and never below zero. A finger
+        # pressed down on something or touching it with its outer face squeezes nothing and reads no force.
+        hand = pb.getLinkState(self.robot, self.link_index["right_hand"], computeForwardKinematics=True, physicsClientId=self.client)
+        y = np.array(pb.getMatrixFromQuaternion(hand[5])).reshape(3, 3)[:, 1]
         force = 0.0
-        for body, _ in self.bodies:
-            for f in self.fingers:
+        for f, sign in zip(self.fingers, (1.0, -1.0)):
+            along = 0.0
+            for body, _ in self.bodies:
                 for cp in pb.getContactPoints(self.robot, body, linkIndexA=f, physicsClientId=self.client):
-                    force += cp[9]
+                    along += cp[9] * sign * float(np.dot(cp[7], y))   # cp[7]: the normal on the object, towards the finger
+            force += max(0.0, along)
         v = max(abs(pb.getJointState(self.robot, f, physicsClientId=self.client)[1]) for f in self.fingers)
         moving = v > 1e-3 and abs(q[0] - self.gripper_target) > 5e-4
         return dict(position=opening, max_position=2 * FINGER_INNER_GAP + 2 * FINGER_STROKE, force=force,
