@@ -619,7 +619,9 @@ async fn trial_body<R: Robot>(
             let v = look_down(Vector3::new(last_seen.x, last_seen.y, c.board_z + c.approach_h), std::f64::consts::FRAC_PI_2);
             let r = ctx.motion("right_hand_camera_optical", &v, false, 0.0, false).await;
             if r.outcome != MotionResult::OUTCOME_REACHED {
-                return (Reason::Timeout, format!("could not return to the approach view: {}", r.message));
+                // refused (no IK solution there) is out of reach; moved and did not arrive is a timeout
+                let reason = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { Reason::OutOfReach } else { Reason::Timeout };
+                return (reason, format!("could not return to the approach view: {} ({})", r.outcome, r.message));
             }
             refocus(ctx, rec, [last_seen.x, last_seen.y]).await;
         }
@@ -971,6 +973,8 @@ mod tests {
         /// per close: (force after closing, force after the lift), the last repeated
         forces: Vec<(f64, f64)>,
         lift_blocked: bool,
+        /// camera moves (not straight lines) are refused as unreachable
+        camera_moves_refused: bool,
         closes: Cell<usize>,
         /// every descent's (x, y, yaw) and the stages in order
         descents: RefCell<Vec<(f64, f64, f64)>>,
@@ -1034,6 +1038,7 @@ mod tests {
                 approach: Some(AR::OUTCOME_ALIGNED),
                 forces: vec![(10.0, 10.0)],
                 lift_blocked: false,
+                camera_moves_refused: false,
                 closes: Cell::new(0),
                 descents: RefCell::default(),
                 stages: RefCell::default(),
@@ -1144,6 +1149,8 @@ mod tests {
                 let x = pose.rotation * Vector3::x();
                 self.descents.borrow_mut().push((pose.translation.x, pose.translation.y, x.y.atan2(x.x)));
                 MR::OUTCOME_REACHED
+            } else if tip == "right_hand_camera_optical" && !straight && self.camera_moves_refused {
+                MR::OUTCOME_UNREACHABLE
             } else if tip == "right_gripper" && straight && self.lift_blocked && self.closes.get() > 0 && self.gripper_at.get() < 0.05 {
                 MR::OUTCOME_FAILED
             } else {
@@ -1444,6 +1451,16 @@ mod tests {
         let (reason, _, rec, _) = run(r, 2);
         assert_eq!(reason, Reason::AttemptsExhausted);
         assert_eq!(rec.attempts[0].outcome, "lift_blocked", "{:?}", rec.attempts[0]);
+    }
+
+    #[test]
+    fn a_retry_view_the_arm_cannot_reach_ends_out_of_reach() {
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.forces = vec![(0.0, 0.0)];
+        r.camera_moves_refused = true;
+        let (reason, msg, rec, _) = run(r, 3);
+        assert!(reason == Reason::OutOfReach && msg.contains("approach view") && msg.contains("unreachable"), "{reason:?} {msg}");
+        assert_eq!(rec.attempts.len(), 1, "{:?}", rec.attempts);
     }
 
     #[test]
