@@ -9,6 +9,7 @@ board are as many as the objects left. A pick that fails on an object sends its 
 objects that left the board otherwise (knocked off, or a second one lifted with it) are counted apart."""
 from __future__ import annotations
 
+import collections
 import json
 import math
 import os
@@ -111,19 +112,30 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
     final = board.snapshot() or []
     on_board = [n for n, _, on in final if on]
     from trial_runner import expects_no_grasp
-    ungraspable = [o for o in objects if expects_no_grasp(o)]
-    placed = [p for p in picks if p["success"] and p["placed"] and p["left_board"]]
-    cleared = len(placed)
-    knocked_off = (len(names) - len(on_board)) - cleared
-    ungraspable_names = [os.path.splitext(os.path.basename(o))[0] for o in ungraspable]
+    ungraspable_names = [os.path.splitext(os.path.basename(o))[0] for o in objects if expects_no_grasp(o)]
     last = picks[-1]["reason"] if picks else None
-    return dict(scene_id=scene_id, seed=seed, objects=objects, names=names, picks=picks,
-                cleared=cleared, knocked_off=knocked_off, left_on_board=on_board, graspable=len(names) - len(ungraspable),
-                ungraspable=ungraspable_names,
-                # an ungraspable object still on the board at the end, and the scene's last pick said no_grasp
-                ungraspable_left_no_grasp=sum(1 for n in ungraspable_names if n in on_board) if last == "no_grasp" else 0,
-                two_at_once=sum(len(p["left_board"]) > 1 for p in picks), disturbed=sum(len(p["disturbed"]) for p in picks),
-                wall_s=time.monotonic() - t0)
+    row = dict(scene_id=scene_id, seed=seed, objects=objects, names=names, picks=picks, left_on_board=on_board,
+               ungraspable=ungraspable_names,
+               # an ungraspable object still on the board at the end, and the scene's last pick said no_grasp
+               ungraspable_left_no_grasp=sum(1 for n in ungraspable_names if n in on_board) if last == "no_grasp" else 0,
+               two_at_once=sum(len(p["left_board"]) > 1 for p in picks), disturbed=sum(len(p["disturbed"]) for p in picks),
+               wall_s=time.monotonic() - t0)
+    row.update(accounting(row))
+    return row
+
+
+def accounting(row) -> dict:
+    """A scene's counts from its picks and its final ground truth. cleared: picks that grasped and placed an object
+    they took off the board; off_at_start: objects off the board at the end that no pick took off (they slid off
+    while the scene settled, before the first pick: not the picker's to clear); knocked_off: every other object
+    that left the board; graspable: the objects on the board at the start that are not expected to be no_grasp."""
+    names, picks, on_board = row["names"], row["picks"], row["left_on_board"]
+    cleared = sum(1 for p in picks if p["success"] and p["placed"] and p["left_board"])
+    off = collections.Counter(names) - collections.Counter(on_board) - collections.Counter(n for p in picks for n in p["left_board"])
+    off_at_start = sorted(off.elements())
+    ungraspable = collections.Counter(row["ungraspable"])
+    return dict(cleared=cleared, off_at_start=off_at_start, knocked_off=len(names) - len(on_board) - cleared - len(off_at_start),
+                graspable=len(names) - sum(ungraspable.values()) - sum((collections.Counter(off_at_start) - ungraspable).values()))
 
 
 def region_clear(pick) -> bool:
@@ -136,7 +148,14 @@ def tools_in(row) -> int:
     return sum(1 for o in row["objects"] if is_tool(o))
 
 
+def recount(rows) -> list:
+    """The rows with their counts made anew from their picks and ground truth (rows written before off_at_start
+    was counted too)."""
+    return [r if r.get("error") else {**r, **accounting(r)} for r in rows]
+
+
 def summary(rows) -> dict:
+    """The report's figures over recounted rows."""
     picks = [p for r in rows for p in r["picks"]]
     # the region check over the grasped picks, of every scene and of the scenes with two or more tools
     grasped = [p for p in picks if p["success"]]
@@ -147,13 +166,15 @@ def summary(rows) -> dict:
     reasons = {}
     for p in picks:
         if not (p["success"] and p["placed"]):
-            reasons[p["reason"]] = reasons.get(p["reason"], 0) + 1
+            why = p["reason"] if not p["success"] else "not_placed"   # grasped, but the force stayed after opening
+            reasons[why] = reasons.get(why, 0) + 1
     times = sorted(p["wall_s"] for p in good)
     return dict(scenes=len(rows), objects=sum(len(r["objects"]) for r in rows), graspable=graspable, cleared=cleared,
                 cleared_share=cleared / graspable if graspable else None, picks=len(picks),
                 picks_per_cleared=len(picks) / cleared if cleared else None,
                 two_at_once=sum(r["two_at_once"] for r in rows), disturbed=sum(r["disturbed"] for r in rows),
                 knocked_off=sum(r.get("knocked_off", 0) for r in rows),
+                off_at_start=sum(len(r.get("off_at_start", [])) for r in rows),
                 ungraspable=sum(len(r.get("ungraspable", [])) for r in rows),
                 ungraspable_left_no_grasp=sum(r.get("ungraspable_left_no_grasp", 0) for r in rows),
                 region_checked=len(grasped), region_clear=sum(region_clear(p) for p in grasped),
@@ -164,15 +185,16 @@ def summary(rows) -> dict:
 
 
 def write_report(rows, out_dir, title) -> list:
+    rows = recount(rows)
     s = summary(rows)
     with open(os.path.join(out_dir, "clear.json"), "w") as f:
         json.dump(dict(summary=s, scenes=rows), f, indent=1)
     fmt = (lambda x, p=2: "-" if x is None else f"{x:.{p}f}")
     lines = [f"# {title}", "",
-             "| scenes | objects (graspable) | cleared | picks per cleared object | two at once | knocked off | neighbours disturbed | ungraspable left as no_grasp | median pick (wall s) | failures |",
-             "|---|---|---|---|---|---|---|---|---|---|",
+             "| scenes | objects (graspable) | cleared | picks per cleared object | two at once | knocked off | off the board before the first pick | neighbours disturbed | ungraspable left as no_grasp | median pick (wall s) | failures |",
+             "|---|---|---|---|---|---|---|---|---|---|---|",
              f"| {s['scenes']} | {s['objects']} ({s['graspable']}) | {s['cleared']} ({fmt(100 * s['cleared_share'] if s['cleared_share'] is not None else None, 1)} %) | "
-             f"{fmt(s['picks_per_cleared'])} | {s['two_at_once']} | {s['knocked_off']} | {s['disturbed']} | {s['ungraspable_left_no_grasp']} of {s['ungraspable']} | "
+             f"{fmt(s['picks_per_cleared'])} | {s['two_at_once']} | {s['knocked_off']} | {s['off_at_start']} | {s['disturbed']} | {s['ungraspable_left_no_grasp']} of {s['ungraspable']} | "
              f"{fmt(s['median_pick_wall_s'], 1)} | "
              f"{', '.join(f'{k} {v}' for k, v in sorted(s['failures'].items())) or '-'} |", "",
              f"Grasp region (nothing but the picked object in the jaws' region, simulator ground truth): "

@@ -13,7 +13,7 @@ turn over the trials), @all_tools (7 x 3 sizes), @unseen (urdf/unseen/*.urdf, ob
 (urdf/hard/*.urdf: non-convex, lying round, thin, mesh, tall and too-wide objects; those in urdf/hard/ungraspable.txt
 must end with no_grasp), @tall (urdf/hard/tall.txt: standing objects 50-150 mm tall) or @meshes (a fixed sample of 40 of pybullet_data's random mesh objects). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
 --trials N runs N seeded trials per object (seeds S, S+1, ...); NAME:N sets N for one entry (@tools:10),
-NAME:N:S also its first seed. --report-only F.jsonl ... rewrites the report from earlier runs' trials. --graph brings the graph up itself (else it
+NAME:N:S also its first seed. --report-only F.jsonl ... rewrites the report from earlier runs' trials (or, given OUT/scenes.jsonl, the clear report). --graph brings the graph up itself (else it
 must be running in this ROS_DOMAIN_ID). --report writes report.md with PNG plots (success per object,
 attempts per trial as the Baxter project's Table III, failure reasons, time per trial).
 """
@@ -699,6 +699,11 @@ def main(argv=None):
                 rows += [json.loads(l) for l in fh if l.strip()]
         if not rows:
             ap.error("--report-only: no trials in " + ", ".join(a.report_only))
+        if all("picks" in r for r in rows):   # clear-the-board scenes (OUT/scenes.jsonl)
+            import clear_board
+            for line in clear_board.write_report(rows, a.out, f"Clear the board: {len(rows)} scenes from {', '.join(os.path.basename(f) for f in a.report_only)}"):
+                print(f"[trial] {line}")
+            return 0
         write_report(rows, a.out, f"Grasp trials: {len(rows)} from {', '.join(os.path.basename(f) for f in a.report_only)}")
         for line in summarise(rows):
             print(f"[trial] {line}")
