@@ -118,8 +118,7 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
                ungraspable=ungraspable_names,
                # an ungraspable object still on the board at the end, and the scene's last pick said no_grasp
                ungraspable_left_no_grasp=sum(1 for n in ungraspable_names if n in on_board) if last == "no_grasp" else 0,
-               two_at_once=sum(len(p["left_board"]) > 1 for p in picks), disturbed=sum(len(p["disturbed"]) for p in picks),
-               wall_s=time.monotonic() - t0)
+               disturbed=sum(len(p["disturbed"]) for p in picks), wall_s=time.monotonic() - t0)
     row.update(accounting(row))
     return row
 
@@ -128,13 +127,17 @@ def accounting(row) -> dict:
     """A scene's counts from its picks and its final ground truth. cleared: picks that grasped and placed an object
     they took off the board; off_at_start: objects off the board at the end that no pick took off (they slid off
     while the scene settled, before the first pick: not the picker's to clear); knocked_off: every other object
-    that left the board; graspable: the objects on the board at the start that are not expected to be no_grasp."""
+    that left the board; graspable: the objects on the board at the start that are not expected to be no_grasp;
+    two_at_once: picks that took two or more objects off the board that had been in the jaws' region (lifted
+    together; one pushed off the board from outside the jaws is knocked off)."""
     names, picks, on_board = row["names"], row["picks"], row["left_on_board"]
     cleared = sum(1 for p in picks if p["success"] and p["placed"] and p["left_board"])
     off = collections.Counter(names) - collections.Counter(on_board) - collections.Counter(n for p in picks for n in p["left_board"])
     off_at_start = sorted(off.elements())
     ungraspable = collections.Counter(row["ungraspable"])
-    return dict(cleared=cleared, off_at_start=off_at_start, knocked_off=len(names) - len(on_board) - cleared - len(off_at_start),
+    lifted = [set(p["left_board"]) & set(p.get("in_jaws", p["left_board"])) for p in picks]
+    return dict(cleared=cleared, off_at_start=off_at_start, two_at_once=sum(len(t) > 1 for t in lifted),
+                knocked_off=len(names) - len(on_board) - cleared - len(off_at_start),
                 graspable=len(names) - sum(ungraspable.values()) - sum((collections.Counter(off_at_start) - ungraspable).values()))
 
 

@@ -266,15 +266,21 @@ def test_a_tall_object_is_measured_by_parallax_and_gripped_below_its_top(trial_g
 def test_clear_counts_tell_an_object_off_before_the_first_pick_from_one_knocked_off():
     """The clear report's counts from a scene's picks and final ground truth: an object off the board at the end
     that no pick took off slid off while the scene settled (not graspable, not knocked off); one that left with a
-    failed pick was knocked off; a grasp not put down is a not_placed failure."""
+    failed pick was knocked off; a grasp not put down is a not_placed failure; a pick lifted two objects only when
+    both had been in the jaws' region."""
     import clear_board
     row = dict(names=["a", "b", "c", "sq"], ungraspable=["sq"], left_on_board=["sq"], picks=[
-        dict(success=True, placed=True, left_board=["a"], reason="grasped", wall_s=20.0),
-        dict(success=False, placed=False, left_board=["b"], reason="attempts_exhausted", wall_s=60.0),
+        dict(success=True, placed=True, left_board=["a"], in_jaws=["a"], reason="grasped", wall_s=20.0),
+        dict(success=False, placed=False, left_board=["b"], in_jaws=[], reason="attempts_exhausted", wall_s=60.0),
         dict(success=True, placed=False, left_board=[], reason="grasped", wall_s=30.0),
         dict(success=False, placed=False, left_board=[], reason="no_grasp", wall_s=2.0)])
-    assert clear_board.accounting(row) == dict(cleared=1, off_at_start=["c"], knocked_off=1, graspable=2)
-    row.update(objects=row["names"], scene_id="s", two_at_once=0, disturbed=0, ungraspable_left_no_grasp=1)
+    assert clear_board.accounting(row) == dict(cleared=1, off_at_start=["c"], two_at_once=0, knocked_off=1, graspable=2)
+    # two off the board in one pick: lifted together only when both had been in the jaws' region
+    two = dict(row, picks=[dict(row["picks"][0], left_board=["a", "b"], in_jaws=["a"])], left_on_board=["sq", "c"])
+    assert clear_board.accounting(two)["two_at_once"] == 0 and clear_board.accounting(two)["knocked_off"] == 1
+    two["picks"][0]["in_jaws"] = ["a", "b"]
+    assert clear_board.accounting(two)["two_at_once"] == 1
+    row.update(objects=row["names"], scene_id="s", disturbed=0, ungraspable_left_no_grasp=1)
     s = clear_board.summary(clear_board.recount([row]))
     assert (s["graspable"], s["cleared"], s["knocked_off"], s["off_at_start"]) == (2, 1, 1, 1), s
     assert s["failures"] == {"attempts_exhausted": 1, "not_placed": 1, "no_grasp": 1}, s["failures"]
