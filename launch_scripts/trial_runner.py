@@ -699,12 +699,13 @@ def main(argv=None):
                 rows += [json.loads(l) for l in fh if l.strip()]
         if not rows:
             ap.error("--report-only: no trials in " + ", ".join(a.report_only))
+        sources = ", ".join(os.path.basename(f) for f in a.report_only)
         if all("picks" in r for r in rows):   # clear-the-board scenes (OUT/scenes.jsonl)
             import clear_board
-            for line in clear_board.write_report(rows, a.out, f"Clear the board: {len(rows)} scenes from {', '.join(os.path.basename(f) for f in a.report_only)}"):
+            for line in clear_board.write_report(rows, a.out, f"Clear the board: {len(rows)} scenes from {sources}"):
                 print(f"[trial] {line}")
             return 0
-        write_report(rows, a.out, f"Grasp trials: {len(rows)} from {', '.join(os.path.basename(f) for f in a.report_only)}")
+        write_report(rows, a.out, f"Grasp trials: {len(rows)} from {sources}")
         for line in summarise(rows):
             print(f"[trial] {line}")
         print(f"[trial] report: {os.path.join(a.out, 'report.md')}")

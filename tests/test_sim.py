@@ -233,18 +233,23 @@ def test_a_finger_pressed_down_on_an_object_reads_no_grip_force():
                                            physicsClientId=s.client)
         for _ in range(60):
             s.step()
-        a, b = np.array(pre["joints"]), np.array(down["joints"])
-        for i in range(181):   # the fingertips' target 3 mm into the 40 mm box (the TCP is 10 mm above them)
-            s.set_arm_target(list(a + (b - a) * i / 180))
-            s.step()
-        for _ in range(60):
-            s.step()
+        # the fingertips' target 3 mm into the 40 mm box (the TCP is 10 mm above them)
+        drive_arm(s, np.array(pre["joints"]), np.array(down["joints"]))
         pressed = sum(cp[9] for f in s.fingers for cp in pb.getContactPoints(s.robot, s.object_id, linkIndexA=f, physicsClientId=s.client))
         g = s.gripper_state()
         assert pressed > g["max_force"], pressed
         assert g["force"] < 0.02 * g["max_force"] and not g["gripping"], (g, pressed)
     finally:
         s.close()
+
+
+def drive_arm(s, a, b):
+    """The arm's joints from `a` to `b` in 0.75 s of linear steps, then 0.25 s to settle."""
+    for i in range(181):
+        s.set_arm_target(list(a + (b - a) * i / 180))
+        s.step()
+    for _ in range(60):
+        s.step()
 
 
 def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011, off=(0.0, 0.0)):
@@ -262,11 +267,7 @@ def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011, off=(0.0,
     z0 = s.object_pose()[0][2]
     a, b = np.array(pre["joints"]), np.array(down["joints"])
     for path in ((a, b), (b, a)):   # 0.75 s down, close, 0.75 s up
-        for i in range(181):
-            s.set_arm_target(list(path[0] + (path[1] - path[0]) * i / 180))
-            s.step()
-        for _ in range(60):
-            s.step()
+        drive_arm(s, *path)
         if path[0] is a:
             s.set_gripper(0.0, force)
             for _ in range(120):
