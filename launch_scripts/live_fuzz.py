@@ -2,9 +2,11 @@
 """Mutated messages against the live graph: every topic a node of the graph subscribes to gets serialized
 messages of its type with their bytes damaged (truncated, flipped, a length made huge, a wrong encapsulation
 header, junk appended, random bytes), and values no sender should send (NaN and infinite numbers, wrong-size
-and unknown-encoding images). Then one grasp trial shows the graph still works. Writes OUT/live_fuzz.json.
+and unknown-encoding images), and with --forged-stamps well-formed messages stamped far in the future. Then
+one grasp trial shows the graph still works. Writes OUT/live_fuzz.json.
 
   live_fuzz.py [--help] [--seconds S] [--rate HZ] [--seed N] [--out DIR] [--object NAME] [--skip TOPIC,...]
+               [--forged-stamps FRACTION]
 
 It brings the whole graph up itself (no respawn: a node that dies is a failure) in this ROS_DOMAIN_ID,
 and fails (exit status 1) when any node died, or the trial after the fuzz did not grasp.
@@ -95,6 +97,18 @@ def bad_values(cls, sample, rng: random.Random):
     return m
 
 
+def forged_stamp(sample, rng: random.Random):
+    """A well-formed message stamped far ahead of any clock (None for a type without a header): each node's
+    stores keyed by stamp must not keep it (pincer_common::ros::FutureStamps)."""
+    import copy
+    from builtin_interfaces.msg import Time
+    if not hasattr(sample, "header"):
+        return None
+    m = copy.deepcopy(sample)
+    m.header.stamp = Time(sec=rng.randint(10_000, 2**31 - 1), nanosec=rng.randrange(10**9))
+    return m
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n\n", 1)[1])
@@ -104,15 +118,20 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "live_fuzz"))
     ap.add_argument("--object", default="box", help="the object of the trial after the fuzz")
     ap.add_argument("--skip", default="", metavar="TOPIC[,TOPIC...]", help="topics left alone (e.g. /clock)")
+    ap.add_argument("--forged-stamps", type=float, default=0.0, metavar="FRACTION",
+                    help="share of messages sent well-formed but stamped far in the future (default 0: off, and the "
+                         "seeded sequence of the other kinds is the same as without this option)")
     a = ap.parse_args(argv)
     if a.seconds <= 0 or a.rate <= 0:
         ap.error("--seconds and --rate must be positive")
+    if not 0.0 <= a.forged_stamps <= 1.0:
+        ap.error("--forged-stamps is a fraction in [0, 1]")
     os.makedirs(a.out, exist_ok=True)
     g = Graph(ALL_NODES, log_dir=os.path.join(a.out, "logs"), quiet=True,
               overrides=[("projection", "pixel_source:=grasp_point"), ("grasp_exec", f"result_dir:={os.path.join(a.out, 'results')}"),
                          ("sim_bridge", f"object:={a.object}")]).start()
     runner = None
-    report = dict(seconds=a.seconds, rate=a.rate, seed=a.seed, sent={}, kinds={}, died={}, trial=None)
+    report = dict(seconds=a.seconds, rate=a.rate, seed=a.seed, forged_stamps=a.forged_stamps, sent={}, kinds={}, died={}, trial=None)
     try:
         g.require_up(60.0)
         from trial_runner import Runner
@@ -131,7 +150,11 @@ def main(argv=None):
         while time.monotonic() - t0 < a.seconds:
             topic, pub, cls, sample = pubs[rng.randrange(len(pubs))]
             try:
-                if rng.random() < 0.8:
+                forged = forged_stamp(sample, rng) if a.forged_stamps > 0 and rng.random() < a.forged_stamps else None
+                if forged is not None:
+                    kind = "forged_stamp"
+                    pub.publish(forged)
+                elif rng.random() < 0.8:
                     kind, data = mutate(serialize_message(sample), rng)
                     pub.publish(data)
                 else:

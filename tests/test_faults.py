@@ -48,14 +48,17 @@ def test_a_trial_survives_its_motion_approach_and_grasp_exec_nodes_being_killed(
 
 def test_mutated_messages_on_every_subscribed_topic_leave_the_graph_grasping(tmp_path):
     """The live fuzz's slice: 20 s of damaged and ill-valued messages on every topic a node subscribes to,
-    /clock included (each node refuses clock samples off its clock's line, pincer_common::clock); no node dies
-    or stops its graph, and the trial afterwards ends with a result. (Whether it grasps is not asserted: after
-    the 10-minute run it did not, an open limit in docs/faults.md; launch_scripts/live_fuzz.py.)"""
+    /clock included (each node refuses clock samples off its clock's line, pincer_common::clock), a tenth of
+    them well-formed but stamped far in the future; no node dies or stops its graph, and the trial afterwards
+    grasps (launch_scripts/live_fuzz.py). Without the nodes' FutureStamps filter the forged stamps fill the
+    approach node's detections store and projection's and grasp_point's pairings, and the trial fails."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     out = tmp_path / "fuzz"
     r = subprocess.run([sys.executable, os.path.join(ROOT, "launch_scripts", "live_fuzz.py"), "--seconds", "20", "--rate", "200",
-                        "--seed", "2", "--out", str(out)], env=env, capture_output=True, text=True, timeout=600)
+                        "--seed", "2", "--forged-stamps", "0.1", "--out", str(out)], env=env, capture_output=True, text=True, timeout=600)
     rep = json.loads((out / "live_fuzz.json").read_text()) if (out / "live_fuzz.json").exists() else {}
     assert r.returncode in (0, 1) and rep, (r.stdout[-3000:], r.stderr[-2000:])
     assert not rep["died"] and rep["messages"] >= 3000 and len(rep["sent"]) >= 15 and "/clock" in rep["sent"] and rep["kinds"]["huge_length"] > 100, rep
-    assert rep["trial"] is not None and rep["trial"]["reason"], rep
+    assert rep["kinds"]["forged_stamp"] > 200, rep
+    assert rep["trial"] is not None and rep["trial"]["success"] and rep["trial"]["verified"], rep
+    assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-2000:])

@@ -18,7 +18,7 @@ use pincer_common::msg::pincer::{
 };
 use pincer_common::msg::{CameraInfo, DiagnosticStatus};
 use pincer_common::names;
-use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache};
+use pincer_common::ros::{diag_status, qos, readable, spawn_diagnostics, FutureStamps, JointCache};
 use pincer_common::tf::{pose_to_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
 use std::collections::{BTreeMap, HashMap};
@@ -89,10 +89,14 @@ impl Ctx {
         }
     }
 
-    /// The first observation taken at least `settle` s (sim time) after now, with that frame's marker detections.
+    /// The first observation taken at least `settle` s (sim time) after now, with that frame's marker detections;
+    /// without them `DETECTIONS_WAIT_S` after the first such observation arrived (aruco_pose late or gone: newer
+    /// observations keep replacing the one waited for, so the wait counts from the first).
     async fn fresh_frame(&self) -> Option<(ObjectObservation, Option<MarkerDetections>)> {
+        const DETECTIONS_WAIT_S: f64 = 0.3;
         let after = now_s(&self.clock) + self.settle;
         let t0 = now_s(&self.clock);
+        let mut first_seen: Option<f64> = None;
         loop {
             tokio::time::sleep(std::time::Duration::from_millis(10)).await;
             {
@@ -102,7 +106,8 @@ impl Ctx {
                     if let Some(d) = l.dets.get(&stamp) {
                         return Some((o.clone(), Some(d.clone())));
                     }
-                    if now_s(&self.clock) - o.header.stamp.to_sec() > 0.3 {
+                    let now = now_s(&self.clock);
+                    if now - *first_seen.get_or_insert(now) > DETECTIONS_WAIT_S {
                         return Some((o.clone(), None));
                     }
                 }
@@ -141,10 +146,13 @@ async fn run(cli: Cli) -> Result<()> {
     let steps = n.publisher::<ApproachStep>(names::APPROACH_STEP, ApproachStep::TYPE, &qos::reliable(50))?;
     let action = names::APPROACH_ACTION;
     let server = n.action_server::<ApproachGoal, ApproachResult, ApproachFeedback>(action, (Approach::PACKAGE, Approach::NAME))?;
+    // forged future stamps would keep the detections store full of entries newer than every real frame
+    let future = FutureStamps::new(&n.clock, &n.log);
     {
-        let l = latest.clone();
+        let (l, future) = (latest.clone(), future.clone());
         tokio::spawn(async move {
-            let (a, b) = (pincer_common::ros::readable(obs_sub.async_stream()), pincer_common::ros::readable(det_sub.async_stream()));
+            let a = future.filter(names::OBSERVATION, readable(obs_sub.async_stream()), |(m, _)| &m.header.stamp);
+            let b = future.filter(names::MARKER_DETECTIONS, readable(det_sub.async_stream()), |(m, _)| &m.header.stamp);
             futures::pin_mut!(a, b);
             loop {
                 tokio::select! {
@@ -188,14 +196,14 @@ async fn run(cli: Cli) -> Result<()> {
     n.log.info(format!("approach up: action {action}, policies {:?}, default {default_policy}", policies.keys().collect::<Vec<_>>()));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {
-        let counts = counts.clone();
+        let (counts, future) = (counts.clone(), future.clone());
         spawn_diagnostics(&mut n, move || {
             let (done, succeeded) = *counts.lock().unwrap();
             diag_status(
                 DiagnosticStatus::OK,
                 "approach",
                 &format!("{done} approaches, {succeeded} aligned or hovering"),
-                &[("approaches", done.to_string()), ("succeeded", succeeded.to_string())],
+                &[("approaches", done.to_string()), ("succeeded", succeeded.to_string()), ("future_stamps_dropped", future.dropped().to_string())],
             )
         })?;
     }

@@ -37,7 +37,8 @@ async fn run(cli: Cli) -> Result<()> {
     let diag = diagnostics_publisher(&mut n)?;
     let (publish_tf, prefix) = (cfg.publish_tf, cfg.frame_prefix.clone());
     n.log.info(format!("aruco_pose up: dictionary {dict}, marker side {side} m"));
-    let imgs = img_sub.async_stream();
+    let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
+    let imgs = future.filter(names::IMAGE, pincer_common::ros::readable(img_sub.async_stream()), |(m, _)| &m.header.stamp);
     let infos = pincer_common::ros::readable(ci_sub.async_stream());
     futures::pin_mut!(imgs, infos);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
@@ -49,8 +50,7 @@ async fn run(cli: Cli) -> Result<()> {
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
             Some((ci, _)) = infos.next() => info = Some(ci),
-            Some(m) = imgs.next() => {
-                let Ok((img, _)) = m else { continue };
+            Some((img, _)) = imgs.next() => {
                 gaps.observe(img.header.stamp.to_nanos());
                 // intrinsics: the live camera_info, which must be calibrated
                 let k = match info.as_ref().map(Pinhole::from_info) {
@@ -104,6 +104,7 @@ async fn run(cli: Cli) -> Result<()> {
                     else if frames == 0 { (DiagnosticStatus::WARN, "no frames yet".to_string()) }
                     else { (DiagnosticStatus::OK, format!("markers in {seen} of {frames} frames")) };
                 let mut values = vec![("frames", frames.to_string()), ("frames_with_markers", seen.to_string()), ("dictionary", dict.clone()), ("marker_side", side.to_string())];
+                values.push(("future_stamps_dropped", future.dropped().to_string()));
                 values.extend(gaps.values());
                 let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, name, &msg, &values)] }).await;
             }

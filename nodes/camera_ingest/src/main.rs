@@ -40,7 +40,9 @@ async fn run(cli: Cli) -> Result<()> {
     let mut rejected: BTreeMap<&'static str, u64> = BTreeMap::new();
     let mut stamps: VecDeque<f64> = VecDeque::new();
     let mut last_error = String::new();
-    let imgs = img_sub.async_stream();
+    // the stamp-order check would refuse every real frame after one forged future stamp
+    let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
+    let imgs = future.filter(names::CAMERA_RAW, pincer_common::ros::readable(img_sub.async_stream()), |(m, _)| &m.header.stamp);
     let infos = pincer_common::ros::readable(ci_sub.async_stream());
     futures::pin_mut!(imgs, infos);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
@@ -63,8 +65,7 @@ async fn run(cli: Cli) -> Result<()> {
                     ready.push((img, r));
                 }
             }
-            Some(m) = imgs.next() => {
-                let Ok((img, _)) = m else { continue };
+            Some((img, _)) = imgs.next() => {
                 received += 1;
                 match checker.check(&img) {
                     Err(camera_ingest::Reject::Unpaired(..)) | Err(camera_ingest::Reject::NoInfo) => {
@@ -81,7 +82,8 @@ async fn run(cli: Cli) -> Result<()> {
                     else if expected > 0.0 && hz < 0.8 * expected { (DiagnosticStatus::WARN, format!("rate {hz:.1} Hz below expected {expected:.1} Hz")) }
                     else { (DiagnosticStatus::OK, format!("{hz:.1} Hz")) };
                 let mut values = vec![("rate_hz", format!("{hz:.2}")), ("received", received.to_string()), ("forwarded", forwarded.to_string()),
-                                      ("dropped", gaps.missed.to_string()), ("rejected", total_rej.to_string()), ("last_error", last_error.clone())];
+                                      ("dropped", gaps.missed.to_string()), ("rejected", total_rej.to_string()), ("last_error", last_error.clone()),
+                                      ("future_stamps_dropped", future.dropped().to_string())];
                 let per: Vec<(String, String)> = rejected.iter().map(|(k, v)| (format!("rejected_{k}"), v.to_string())).collect();
                 values.extend(per.iter().map(|(k, v)| (k.as_str(), v.clone())));
                 let st = diag_status(level, name, &msg, &values);

@@ -11,7 +11,7 @@ use ros2_client::{
     Context, Message, MessageTypeName, Name, Node, NodeLoggingHandle, NodeName, NodeOptions, ParameterValue, Publisher, QosProfile, Subscription,
 };
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicI64, Ordering};
+use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
 use std::sync::Arc;
 
 /// Command-line options every Rust node takes (ROS-like: `--params-file FILE`, `-p name:=value`,
@@ -115,6 +115,45 @@ pub fn readable<T, E>(s: impl futures::Stream<Item = std::result::Result<T, E>>)
 
 /// Seconds a received message's stamp may run ahead of the receiver's clock (`SimClock::stamp_plausible`).
 pub const MAX_STAMP_AHEAD_S: f64 = 2.0;
+
+/// Drops received messages stamped more than `MAX_STAMP_AHEAD_S` ahead of the node's clock, counts them and
+/// logs the first few. A store keyed by stamp that evicts its oldest entries (a frame pairing, the newest
+/// marker detections) would otherwise keep forged future stamps for good and evict every real message as the
+/// oldest: after a burst of forged messages such a node never pairs a frame again.
+#[derive(Clone)]
+pub struct FutureStamps {
+    clock: SimClock,
+    log: Logger,
+    dropped: Arc<AtomicU64>,
+}
+
+impl FutureStamps {
+    /// How many first drops are logged; the rest are only counted.
+    const LOGGED: u64 = 5;
+
+    pub fn new(clock: &SimClock, log: &Logger) -> Self {
+        FutureStamps { clock: clock.clone(), log: log.clone(), dropped: Arc::new(AtomicU64::new(0)) }
+    }
+    /// Messages dropped so far (for /diagnostics: `future_stamps_dropped`).
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+    /// Whether a message on `topic` stamped `t` is kept; a dropped one is counted.
+    pub fn keep(&self, topic: &str, t: &Time) -> bool {
+        if self.clock.stamp_plausible(t) {
+            return true;
+        }
+        if self.dropped.fetch_add(1, Ordering::Relaxed) < Self::LOGGED {
+            self.log.warn(format!("dropped a message on {topic} stamped {:.3} s, ahead of the clock", t.to_sec()));
+        }
+        false
+    }
+    /// `s` without its messages stamped ahead of the clock (`stamp` reads an item's stamp).
+    pub fn filter<T>(&self, topic: &'static str, s: impl futures::Stream<Item = T>, stamp: impl Fn(&T) -> &Time) -> impl futures::Stream<Item = T> {
+        let me = self.clone();
+        s.filter(move |m| futures::future::ready(me.keep(topic, stamp(m))))
+    }
+}
 
 /// Sim time from /clock (rosgraph_msgs/Clock), or wall time when `use_sim_time` is false.
 #[derive(Clone)]

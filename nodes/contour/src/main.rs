@@ -175,9 +175,10 @@ async fn run(cli: Cli) -> Result<()> {
     let ws_pub = n.publisher::<PolygonStamped>(names::WORKSPACE, PolygonStamped::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
     n.log.info(format!("contour up: {} -> {}, {}", names::IMAGE, names::OBSERVATION, names::OBJECTS));
-    let frames = sub.async_stream();
+    let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
+    let frames = future.filter(names::IMAGE, pincer_common::ros::readable(sub.async_stream()), |(m, _)| &m.header.stamp);
     futures::pin_mut!(frames);
-    let focus_msgs = focus_sub.async_stream();
+    let focus_msgs = pincer_common::ros::readable(focus_sub.async_stream());
     futures::pin_mut!(focus_msgs);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(diagnostics_period_s.max(0.05)));
     let mut counts: BTreeMap<&'static str, u64> = BTreeMap::new();
@@ -186,13 +187,12 @@ async fn run(cli: Cli) -> Result<()> {
     loop {
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some(Ok((f, _))) = focus_msgs.next() => {
+            Some((f, _)) = focus_msgs.next() => {
                 if let Some(line) = focus.set(f.id, &tracker) {
                     n.log.info(line);
                 }
             }
-            Some(m) = frames.next() => {
-                let Ok((img, _)) = m else { continue };
+            Some((img, _)) = frames.next() => {
                 gaps.observe(img.header.stamp.to_nanos());
                 if let Some(live) = n.live.changed(&mut seen) {
                     match Params::from_ros(&live).map_err(|e| e.to_string()).and_then(|q| finder.set_params(q).map_err(|e| e.to_string())) {
@@ -236,6 +236,7 @@ async fn run(cli: Cli) -> Result<()> {
                 let msg = match (slow, last_status) { (Some(w), _) => w, (None, Some(s)) => s.text().to_string(), (None, None) => "no frames yet".into() };
                 let mut values = vec![("frames", frames_n.to_string()), ("errors", errors.to_string()),
                                       ("mean_ms", format!("{:.2}", if frames_n > 0 { ms_sum / frames_n as f64 } else { 0.0 }))];
+                values.push(("future_stamps_dropped", future.dropped().to_string()));
                 values.extend(gaps.values());
                 let per: Vec<(String, String)> = counts.iter().map(|(k, v)| (format!("status_{k}"), v.to_string())).collect();
                 values.extend(per.iter().map(|(k, v)| (k.as_str(), v.clone())));

@@ -31,7 +31,6 @@ use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 
 #[derive(Parser)]
@@ -376,21 +375,18 @@ async fn run(cli: Cli) -> Result<()> {
     .map_err(|e| anyhow!("grasp planner settings: {e}"))?;
     let latest = Arc::new(Mutex::new(Latest::default()));
     // messages stamped implausibly far ahead of the clock (forged, or another clock's), dropped and counted
-    let future_stamps = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let future_stamps = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
     macro_rules! sub {
         ($ty:ty, $topic:expr, $q:expr, |$l:ident, $m:ident| $body:expr) => {{
             let s = n.subscribe::<$ty>($topic, <$ty>::TYPE, &$q)?;
             let l2 = latest.clone();
-            let (clock, dropped, log) = (n.clock.clone(), future_stamps.clone(), n.log.clone());
+            let future = future_stamps.clone();
             tokio::spawn(async move {
                 let st = s.async_stream();
                 futures::pin_mut!(st);
                 while let Some(m) = st.next().await {
                     if let Ok(($m, _)) = m {
-                        if !clock.stamp_plausible(&$m.header.stamp) {
-                            if dropped.fetch_add(1, Ordering::Relaxed) < 5 {
-                                log.warn(format!("dropped a message on {} stamped {:.3} s, ahead of the clock", $topic, $m.header.stamp.to_sec()));
-                            }
+                        if !future.keep($topic, &$m.header.stamp) {
                             continue;
                         }
                         let mut $l = l2.lock().unwrap();
@@ -459,7 +455,7 @@ async fn run(cli: Cli) -> Result<()> {
         let (counts, future) = (counts.clone(), future_stamps.clone());
         spawn_diagnostics(&mut n, move || {
             let (trials, grasped) = *counts.lock().unwrap();
-            let future = future.load(Ordering::Relaxed);
+            let future = future.dropped();
             diag_status(
                 if future > 0 { DiagnosticStatus::WARN } else { DiagnosticStatus::OK },
                 "grasp_exec",

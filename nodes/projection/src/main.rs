@@ -61,17 +61,19 @@ async fn run(cli: Cli) -> Result<()> {
     let dbg_pub = n.publisher::<CompressedImage>(names::DEBUG_IMAGE, CompressedImage::TYPE, &qos::sensor(2))?;
     let diag = diagnostics_publisher(&mut n)?;
     n.log.info(format!("projection up: grasp targets on {} in '{base}'", names::GRASP_TARGET));
+    // frames are stored by stamp and the oldest evicted: forged future stamps would evict every real frame
+    let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
     let (obs_s, det_s, img_s, ci_s, tf_s, tfs_s) = (
-        pincer_common::ros::readable(obs_sub.async_stream()),
-        pincer_common::ros::readable(det_sub.async_stream()),
-        pincer_common::ros::readable(img_sub.async_stream()),
+        future.filter(names::OBSERVATION, pincer_common::ros::readable(obs_sub.async_stream()), |(m, _)| &m.header.stamp),
+        future.filter(names::MARKER_DETECTIONS, pincer_common::ros::readable(det_sub.async_stream()), |(m, _)| &m.header.stamp),
+        future.filter(names::IMAGE, pincer_common::ros::readable(img_sub.async_stream()), |(m, _)| &m.header.stamp),
         pincer_common::ros::readable(ci_sub.async_stream()),
         pincer_common::ros::readable(tf_sub.async_stream()),
         pincer_common::ros::readable(tfs_sub.async_stream()),
     );
     let (ws_s, cand_s, plan_s) = (
-        pincer_common::ros::readable(ws_sub.async_stream()),
-        pincer_common::ros::readable(cand_sub.async_stream()),
+        future.filter(names::WORKSPACE, pincer_common::ros::readable(ws_sub.async_stream()), |(m, _)| &m.header.stamp),
+        future.filter(names::GRASP_CANDIDATES, pincer_common::ros::readable(cand_sub.async_stream()), |(m, _)| &m.header.stamp),
         pincer_common::ros::readable(plan_sub.async_stream()),
     );
     futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s, cand_s, plan_s);
@@ -106,7 +108,8 @@ async fn run(cli: Cli) -> Result<()> {
             }
             _ = tick.tick() => {
                 let (level, msg) = if !last_error.is_empty() { (DiagnosticStatus::WARN, last_error.clone()) } else { (DiagnosticStatus::OK, format!("{targets} grasp targets")) };
-                let values = [("targets", targets.to_string()), ("skipped", skipped.to_string()), ("pending", pending.len().to_string())];
+                let values = [("targets", targets.to_string()), ("skipped", skipped.to_string()), ("pending", pending.len().to_string()),
+                              ("future_stamps_dropped", future.dropped().to_string())];
                 let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "projection: grasp", &msg, &values)] }).await;
                 continue
             }

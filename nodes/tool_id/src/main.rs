@@ -42,7 +42,10 @@ async fn run(cli: Cli) -> Result<()> {
     let out = n.publisher::<ToolClassification>(names::TOOL_CLASSIFICATION, ToolClassification::TYPE, &qos::reliable(10))?;
     let diag = diagnostics_publisher(&mut n)?;
     n.log.info(format!("tool_id up: model from {}, classifications on {}", cfg.model_dir, names::TOOL_CLASSIFICATION));
-    let (img_s, obs_s) = (pincer_common::ros::readable(img_sub.async_stream()), pincer_common::ros::readable(obs_sub.async_stream()));
+    // frames pair by stamp and the oldest are evicted: forged future stamps would evict every real frame
+    let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
+    let img_s = future.filter(names::IMAGE, pincer_common::ros::readable(img_sub.async_stream()), |(m, _)| &m.header.stamp);
+    let obs_s = future.filter(names::OBSERVATION, pincer_common::ros::readable(obs_sub.async_stream()), |(m, _)| &m.header.stamp);
     futures::pin_mut!(img_s, obs_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
     // frames wait here (by stamp) until both their image and their observation are in
@@ -60,6 +63,7 @@ async fn run(cli: Cli) -> Result<()> {
                 let level = if errors > 0 || frames == 0 || slow.is_some() { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
                 let msg = if !last_error.is_empty() { last_error.clone() } else if let Some(w) = slow { w } else if frames == 0 { "no frames yet".into() } else { format!("{classified} frames classified, last: {last_tool}") };
                 let mut values = vec![("frames", frames.to_string()), ("classified", classified.to_string()), ("errors", errors.to_string())];
+                values.push(("future_stamps_dropped", future.dropped().to_string()));
                 values.extend(gaps.values());
                 let _ = diag.async_publish(DiagnosticArray { header: n.header(""), status: vec![diag_status(level, "tool_id: classification", &msg, &values)] }).await;
                 continue
