@@ -1,4 +1,5 @@
 # grasp_exec: the grasp trial state machine (nodes/grasp_exec). Units: m, rad, s (sim time), N.
+# All but urdf, result_dir, board_plane_z and open_gap_m may be set while the node runs (from the next trial).
 grasp_exec:
   ros__parameters:
     use_sim_time: true

@@ -1,6 +1,6 @@
-"""launch_scripts/ros2, the inspection CLI, against the running graph over DDS: every verb, a run-time
-parameter that changes the contour node's output, a read-only one refused, and a trial started with
-`action send_goal`."""
+"""launch_scripts/ros2, the inspection CLI, against the running graph over DDS: every verb, run-time
+parameters that change the contour node's output and grasp_exec's next trial, read-only ones refused, and a
+trial started with `action send_goal`."""
 import os
 import subprocess
 
@@ -116,6 +116,25 @@ def test_action_send_goal_starts_a_trial_with_feedback(graph):
     assert "Goal finished with status: ABORTED" in out
     r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{grasp_source: magic}", ok=False)
     assert r.returncode == 1 and "rejected" in r.stderr
+
+
+def test_param_set_changes_grasp_exec_from_its_next_trial(graph):
+    ros2("service", "call", "/sim/reset", "pincer_msgs/srv/ResetScene", "{seed: 1, object_type: none}")
+    ros2("param", "set", "/grasp_exec", "no_object_frames", "7")
+    assert ros2("param", "get", "/grasp_exec", "no_object_frames").stdout.strip() == "Integer value is: 7"
+    try:
+        r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: cli_params}", timeout=300)
+        result = yaml.safe_load(r.stdout.split("Result:\n")[1].split("\n\nGoal finished")[0])
+        assert result["reason"] == "no_object" and "in 7 frames" in result["message"], result
+    finally:
+        ros2("param", "set", "/grasp_exec", "no_object_frames", "3")
+    # refused: a start-up setting, one the struct's validation refuses, one only the grasp planner's check refuses
+    r = ros2("param", "set", "/grasp_exec", "urdf", "other.urdf", ok=False)
+    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
+    r = ros2("param", "set", "/grasp_exec", "max_attempts", "0", ok=False)
+    assert r.returncode == 1 and "max_attempts must be 1..20" in r.stderr, r.stderr
+    r = ros2("param", "set", "/grasp_exec", "friction_cone_deg", "90.0", ok=False)
+    assert r.returncode == 1 and "friction_cone_deg must be in (0, 90)" in r.stderr, r.stderr
 
 
 def test_bag_hands_over_to_pincer_bag(graph, tmp_path):

@@ -152,7 +152,23 @@ impl pincer_common::config::Validate for GraspExecConfig {
 }
 
 impl GraspExecConfig {
-    /// The trial's settings. The gripper's own checks are the grasp planner's (the node runs them at start-up).
+    /// Parameters fixed at start-up: the robot, where records go, and the scene's values that several nodes share
+    /// (config/scene.yaml). The others may be set while the node runs and apply from the next trial.
+    pub const READ_ONLY: [&'static str; 4] = ["urdf", "result_dir", "board_plane_z", "open_gap_m"];
+
+    /// The trial's settings after the grasp planner's own check of the gripper (a plan of a small box).
+    pub fn checked_trial_config(&self) -> Result<TrialConfig, String> {
+        let cfg = self.trial_config();
+        grasp_planner::plan(
+            &grasp_planner::Scene { object: grasp_planner::shapes::rect([0.0, 0.0], 0.02, 0.01, 0.0), ..Default::default() },
+            &cfg.gripper,
+            &cfg.planner,
+        )
+        .map_err(|e| format!("grasp planner settings: {e}"))?;
+        Ok(cfg)
+    }
+
+    /// The trial's settings. The gripper's own checks are the grasp planner's (`checked_trial_config`).
     pub fn trial_config(&self) -> TrialConfig {
         TrialConfig {
             board_z: self.board_plane_z,
@@ -235,5 +251,19 @@ mod tests {
             let e = GraspExecConfig::from_params(&p).unwrap_err().to_string();
             assert!(e.contains(name), "{set}: {e}");
         }
+    }
+
+    #[test]
+    fn read_only_names_are_parameters_and_the_run_time_check_runs_the_planners() {
+        let defaults = GraspExecConfig::defaults();
+        for k in GraspExecConfig::READ_ONLY {
+            assert!(defaults.iter().any(|(d, _)| *d == k), "{k} is not a parameter");
+        }
+        let mut p = Params::new(&defaults);
+        assert!(GraspExecConfig::from_params(&p).unwrap().checked_trial_config().is_ok());
+        // the struct's own checks pass; the planner's gripper check refuses a cone of 90 degrees
+        p.apply_override("friction_cone_deg:=90.0").unwrap();
+        let e = GraspExecConfig::from_params(&p).unwrap().checked_trial_config().unwrap_err();
+        assert!(e.contains("friction_cone_deg"), "{e}");
     }
 }

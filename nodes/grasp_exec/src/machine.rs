@@ -55,6 +55,23 @@ pub trait Robot {
     fn log(&self, msg: String);
 }
 
+/// The trial settings in force, shared by the state machine and its robot. The node replaces them between
+/// trials when its run-time parameters change (`set`); a trial reads them as they were at its start.
+#[derive(Debug, Clone)]
+pub struct SharedConfig(std::sync::Arc<std::sync::RwLock<std::sync::Arc<TrialConfig>>>);
+
+impl SharedConfig {
+    pub fn new(c: TrialConfig) -> Self {
+        SharedConfig(std::sync::Arc::new(std::sync::RwLock::new(std::sync::Arc::new(c))))
+    }
+    pub fn get(&self) -> std::sync::Arc<TrialConfig> {
+        self.0.read().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+    pub fn set(&self, c: TrialConfig) {
+        *self.0.write().unwrap_or_else(|e| e.into_inner()) = std::sync::Arc::new(c);
+    }
+}
+
 /// The trial's settings (grasp_exec's parameters; `config/grasp_exec.yaml` documents each).
 #[derive(Debug, Clone)]
 pub struct TrialConfig {
@@ -101,7 +118,7 @@ pub struct TrialConfig {
 /// The state machine over a robot.
 pub struct Machine<R: Robot> {
     pub robot: R,
-    pub cfg: TrialConfig,
+    cfg: SharedConfig,
     /// the first node of this trial that stopped answering (motion, approach, the gripper's state), if any
     lost: std::sync::Mutex<Option<String>>,
     /// objects put down so far: the next place goes to the next drop spot
@@ -109,8 +126,13 @@ pub struct Machine<R: Robot> {
 }
 
 impl<R: Robot> Machine<R> {
-    pub fn new(robot: R, cfg: TrialConfig) -> Self {
+    /// The machine with the settings `cfg` (which the caller may `set` between trials).
+    pub fn new(robot: R, cfg: SharedConfig) -> Self {
         Machine { robot, cfg, lost: std::sync::Mutex::new(None), places: std::sync::atomic::AtomicU32::new(0) }
+    }
+    /// The settings in force.
+    pub fn cfg(&self) -> std::sync::Arc<TrialConfig> {
+        self.cfg.get()
     }
     fn mark_lost(&self, what: String) {
         let mut l = self.lost.lock().unwrap_or_else(|e| e.into_inner());
@@ -138,7 +160,7 @@ impl<R: Robot> Machine<R> {
     async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
         let g = self.robot.gripper(opening, force_limit).await;
         if g.is_none() {
-            self.mark_lost(format!("no gripper state within {:.0} s (sim_bridge)", self.cfg.close_timeout));
+            self.mark_lost(format!("no gripper state within {:.0} s (sim_bridge)", self.cfg().close_timeout));
         }
         g
     }
@@ -147,7 +169,8 @@ impl<R: Robot> Machine<R> {
         match &r {
             None => self.mark_lost(format!(
                 "the approach node stopped answering (no step for {:.0} s, or no result within {:.0} s)",
-                self.cfg.approach_silence, self.cfg.approach_timeout
+                self.cfg().approach_silence,
+                self.cfg().approach_timeout
             )),
             Some(ar) if ar.outcome == ApproachResult::OUTCOME_NODE_LOST => self.mark_lost(format!("approach: {}", ar.message)),
             Some(_) => {}
@@ -172,7 +195,7 @@ impl<R: Robot> Machine<R> {
     /// object left the view or touches an edge, or the height falls outside [-1 cm, max_object_height]) and
     /// the newest frame.
     async fn parallax(&self, first: &Frame, k: &Pinhole, cam: &Isometry3<f64>) -> (Option<(f64, f64)>, Frame) {
-        let c = &self.cfg;
+        let c = self.cfg();
         let none = |f: Frame| (None, f);
         let same = |f: &Frame| Frame {
             obs: f.obs.clone(),
@@ -380,7 +403,7 @@ async fn select_target<R: Robot>(
     cam: &Isometry3<f64>,
     pick_last: &[P2],
 ) -> Result<Frame, (Reason, String)> {
-    let c = &ctx.cfg;
+    let c = ctx.cfg();
     let objects = &first.objects;
     let z = c.board_z + c.plane_h;
     let last: Vec<bool> = objects
@@ -417,7 +440,7 @@ async fn select_target<R: Robot>(
 /// Before a retry's approach in a view of several objects: the focus goes to the object nearest where the
 /// target was last seen (`at`, board plane), which may have a new id after it was pushed.
 async fn refocus<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, at: P2) {
-    let c = &ctx.cfg;
+    let c = ctx.cfg();
     let (Some(f), Some(k), Some(cam)) = (ctx.frame(None, false).await, ctx.intrinsics(), ctx.camera()) else { return };
     if f.objects.len() < 2 {
         return;
@@ -437,8 +460,8 @@ async fn refocus<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, at: P2) {
 /// gripper opens and the arm is waited for until it stands still. What was done, for the result message.
 pub async fn safe_stop<R: Robot>(ctx: &Machine<R>) -> String {
     let (had_approach, had_motion) = ctx.robot.cancel_goals();
-    let g = ctx.gripper(ctx.cfg.open_gap, 0.0).await;
-    let still = ctx.robot.wait_still(ctx.cfg.motion_timeout).await;
+    let g = ctx.gripper(ctx.cfg().open_gap, 0.0).await;
+    let still = ctx.robot.wait_still(ctx.cfg().motion_timeout).await;
     format!(
         "{}{}gripper {}, arm {}",
         if had_approach { "approach cancelled, " } else { "" },
@@ -522,7 +545,7 @@ async fn trial_body<R: Robot>(
     st: &mut Stages,
     pick_last: &[P2],
 ) -> (Reason, String) {
-    let c = &ctx.cfg;
+    let c = ctx.cfg();
     // ---- check_reach: is there an object, and can the camera and the gripper get to it
     st.enter(ctx, rec, 0, Stage::CheckReach, String::new()).await;
     // a new trial has no plan yet: an empty one clears the last trial's from the debug image
@@ -752,7 +775,7 @@ async fn trial_body<R: Robot>(
 /// `place_clearance` above the height it was gripped at, the jaws opened (placed: the force falls to the
 /// no-grip level), the hand raised again. (placed, what happened).
 async fn place_held<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, st: &mut Stages) -> (bool, String) {
-    let c = &ctx.cfg;
+    let c = ctx.cfg();
     let Some((tcp_z, yaw)) = st.held else { return (false, "place: no grasp held".into()) };
     let n = ctx.places.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let (x, y) = drop_spot(c.drop_zone, c.drop_slots, c.drop_spacing, n);
@@ -805,7 +828,7 @@ async fn place_held<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: 
 
 /// After a failed pick: the camera straight up to at least the approach height, then to the start view.
 async fn back_to_start<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, st: &Stages) {
-    let c = &ctx.cfg;
+    let c = ctx.cfg();
     let (Some(now), Some(start)) = (ctx.camera(), st.start_cam) else { return };
     let mut up = now;
     up.translation.vector.z = now.translation.vector.z.max(c.board_z + c.approach_h);
@@ -843,7 +866,7 @@ async fn fail_attempt<R: Robot>(
 
 async fn release<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, st: &mut Stages, pre: &Isometry3<f64>) {
     st.enter(ctx, rec, attempt, Stage::Release, String::new()).await;
-    ctx.gripper(ctx.cfg.open_gap, 0.0).await;
+    ctx.gripper(ctx.cfg().open_gap, 0.0).await;
     let _ = ctx.motion("right_gripper", pre, true, 0.0, false).await;
 }
 
@@ -862,7 +885,7 @@ async fn observe<R: Robot>(
     grasp_z: f64,
     failed: &mut FailedGrasps,
 ) -> Result<Target, NoTarget> {
-    let c = &ctx.cfg;
+    let c = ctx.cfg();
     let want_image = stage != Stage::Servo;
     let mut frames = vec![];
     for _ in 0..c.observe_frames * 3 {
@@ -910,7 +933,7 @@ async fn observe<R: Robot>(
                 Ok(l) => a.note(format!("SIFT match off the object at ({:.0}, {:.0}); using {source}", l.pixel.0, l.pixel.1)),
                 Err(e) => a.note(format!("SIFT: {e}; using {source}")),
             },
-            (Stage::Observe, _) => match Patch::capture(&img, &mask, pixel, &ctx.cfg.track) {
+            (Stage::Observe, _) => match Patch::capture(&img, &mask, pixel, &ctx.cfg().track) {
                 Ok(pt) => {
                     a.note(format!("grasp patch: {} SIFT keypoints", pt.keypoints()));
                     *patch = Some(pt)
@@ -1235,7 +1258,7 @@ mod tests {
     }
 
     fn run_placing(robot: Fake, max_attempts: u32, place: bool) -> (Reason, String, TrialRecord, Fake) {
-        let m = Machine::new(robot, cfg());
+        let m = Machine::new(robot, SharedConfig::new(cfg()));
         let mut rec = TrialRecord::new("t", "grasp_point");
         let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", max_attempts, place, &[]));
         (reason, msg, rec, m.robot)
@@ -1329,7 +1352,7 @@ mod tests {
         };
         let (first, second) = (at(0), at(1));
         let pick = |last: Vec<P2>, robot: Fake| {
-            let m = Machine::new(robot, cfg());
+            let m = Machine::new(robot, SharedConfig::new(cfg()));
             let mut rec = TrialRecord::new("t", "grasp_point");
             let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", 5, false, &last));
             assert_eq!(reason, Reason::Grasped, "{msg}");
@@ -1507,7 +1530,7 @@ mod tests {
     fn safe_stop_cancels_the_goals_opens_the_gripper_and_waits_for_the_arm() {
         let r = Fake::with_box(0.06, 0.024);
         r.gripper_at.set(0.0);
-        let m = Machine::new(r, cfg());
+        let m = Machine::new(r, SharedConfig::new(cfg()));
         let msg = futures::executor::block_on(safe_stop(&m));
         assert!(m.robot.cancelled.get() && m.robot.gripper_at.get() > 0.05, "{msg}");
         assert!(msg.contains("motion cancelled") && msg.contains("gripper open") && msg.contains("arm still"), "{msg}");

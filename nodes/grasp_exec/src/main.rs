@@ -12,10 +12,10 @@ use anyhow::{anyhow, Result};
 use clap::Parser;
 use futures::StreamExt;
 use grasp_exec::config::GraspExecConfig;
-use grasp_exec::machine::{has_object, run_trial, safe_stop, Frame, Machine, Robot, TrialConfig};
+use grasp_exec::machine::{has_object, run_trial, safe_stop, Frame, Machine, Robot, SharedConfig};
 use grasp_exec::select::Seen;
 use grasp_exec::trial::{Reason, Stage, TrialRecord};
-use grasp_planner::{Plan, Scene};
+use grasp_planner::Plan;
 use motion::{Chain, MotionClient};
 use nalgebra::Isometry3;
 use pincer_common::action::{ActionCaller, FeedbackTx, GOAL_ANSWER_TIMEOUT_S};
@@ -83,7 +83,7 @@ struct Ctx {
     joints: JointCache,
     latest: Arc<Mutex<Latest>>,
     clock: SimClock,
-    cfg: TrialConfig,
+    cfg: SharedConfig,
     motion: MotionClient,
     approach: ActionCaller<ApproachGoal, ApproachResult, ApproachFeedback>,
     gripper_pub: ros2_client::Publisher<GripperCommand>,
@@ -156,8 +156,8 @@ impl Ctx {
     /// source's grasp pixel when the object is seen (grasp_point or tool_id may not answer every frame) and its
     /// image. None after `frame_timeout` s.
     async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
-        let after = ((now(&self.clock) + self.cfg.settle) * 1e9) as i64;
-        self.wait_for(self.cfg.settle + self.cfg.frame_timeout, |l| {
+        let after = ((now(&self.clock) + self.cfg.get().settle) * 1e9) as i64;
+        self.wait_for(self.cfg.get().settle + self.cfg.get().frame_timeout, |l| {
             for (t, obs) in l.obs.range(after..) {
                 let image = l.images.get(t).cloned();
                 if want_image && image.is_none() {
@@ -201,7 +201,7 @@ impl Ctx {
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
         let goal =
             MotionGoal { frame_id: "base".into(), tip: tip.into(), pose: to_pose(pose), straight_line: straight, max_speed: speed, check_only };
-        self.motion.request(goal, self.cfg.motion_timeout).await
+        self.motion.request(goal, self.cfg.get().motion_timeout).await
     }
 
     /// Commands the gripper (`force_limit` N, 0 = the gripper's maximum) and waits (sim time) until the fingers
@@ -210,7 +210,7 @@ impl Ctx {
         let _ = self.gripper_pub.async_publish(GripperCommand { header: header(&self.clock, "right_gripper"), position: opening, force_limit }).await;
         let t0 = now(&self.clock);
         let clock = self.clock.clone();
-        self.wait_for(self.cfg.close_timeout, |l| {
+        self.wait_for(self.cfg.get().close_timeout, |l| {
             l.gripper.as_ref().filter(|g| now(&clock) - t0 > 0.3 && !g.moving && g.header.stamp.to_sec() > t0 + 0.25).cloned()
         })
         .await
@@ -219,8 +219,8 @@ impl Ctx {
 
     /// An approach, told the object's height (NaN: unknown) so that its first step is scaled for the top.
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
-        let g = ApproachGoal { policy: self.cfg.policy.clone(), max_steps: 0, use_marker: true, object_height };
-        match self.approach.call_watched(g, self.cfg.approach_timeout, self.cfg.approach_silence, |_| {}).await {
+        let g = ApproachGoal { policy: self.cfg.get().policy.clone(), max_steps: 0, use_marker: true, object_height };
+        match self.approach.call_watched(g, self.cfg.get().approach_timeout, self.cfg.get().approach_silence, |_| {}).await {
             Ok((_, r)) => Some(r),
             Err(e) => {
                 self.log.warn(format!("approach: {e}"));
@@ -259,9 +259,9 @@ impl Ctx {
                 chosen: chosen.map(|c| c as i32).unwrap_or(-1),
                 object_height: height.0,
                 object_height_sigma: height.1,
-                jaw_opening: self.cfg.gripper.open_gap,
-                finger_width: self.cfg.gripper.finger_width,
-                finger_thickness: self.cfg.gripper.finger_thickness,
+                jaw_opening: self.cfg.get().gripper.open_gap,
+                finger_width: self.cfg.get().gripper.finger_width,
+                finger_thickness: self.cfg.get().gripper.finger_thickness,
                 summary: pl.summary(),
                 grasps,
             })
@@ -361,18 +361,20 @@ fn header(c: &SimClock, frame: &str) -> pincer_common::msg::Header {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut n = PincerNode::start("grasp_exec", &GraspExecConfig::defaults(), &cli.node)?;
+    let defaults = GraspExecConfig::defaults();
+    // every parameter but the robot, the result directory and the scene's shared values may change while the
+    // node runs; a set is checked as a whole (the struct's validation, then the planner's gripper check) and
+    // applies from the next trial
+    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !GraspExecConfig::READ_ONLY.contains(k)).collect();
+    let mut n = PincerNode::start_with_runtime("grasp_exec", &defaults, &cli.node, &runtime, |p| {
+        GraspExecConfig::from_params(p).map_err(|e| e.to_string())?.checked_trial_config().map(|_| ())
+    })?;
     let params = GraspExecConfig::from_params(&n.params)?;
     let robot = pincer_common::kinematics::Robot::from_file(&PathBuf::from(&params.urdf))?;
     let cam_chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;
-    let cfg = params.trial_config();
-    // the planner checks its gripper: a bad one is refused here, not at the first trial
-    grasp_planner::plan(
-        &Scene { object: grasp_planner::shapes::rect([0.0, 0.0], 0.02, 0.01, 0.0), ..Default::default() },
-        &cfg.gripper,
-        &cfg.planner,
-    )
-    .map_err(|e| anyhow!("grasp planner settings: {e}"))?;
+    // a bad gripper is refused here, not at the first trial
+    let cfg = params.checked_trial_config().map_err(|e| anyhow!("{e}"))?;
+    let seen_params = n.live.version();
     let latest = Arc::new(Mutex::new(Latest::default()));
     // messages stamped implausibly far ahead of the clock (forged, or another clock's), dropped and counted
     let future_stamps = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
@@ -436,7 +438,7 @@ async fn run(cli: Cli) -> Result<()> {
         joints,
         latest: latest.clone(),
         clock: n.clock.clone(),
-        cfg: cfg.clone(),
+        cfg: SharedConfig::new(cfg),
         motion,
         approach,
         gripper_pub,
@@ -449,7 +451,7 @@ async fn run(cli: Cli) -> Result<()> {
     // goals a grasp_exec that died mid-trial left running are stopped before this process says it is up, so the
     // trial runner's next scene reset is not followed by the old approach stepping the arm away
     let stopped_at_start = ctx.stop_left_goals(5.0).await;
-    n.log.info(format!("grasp_exec up: trial action {action}, results in {}", ctx.cfg.result_dir.display()));
+    n.log.info(format!("grasp_exec up: trial action {action}, results in {}", ctx.cfg.get().result_dir.display()));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {
         let (counts, future) = (counts.clone(), future_stamps.clone());
@@ -467,7 +469,10 @@ async fn run(cli: Cli) -> Result<()> {
             )
         })?;
     }
-    let machine = Machine::new(ctx, cfg);
+    let shared = ctx.cfg.clone();
+    let machine = Machine::new(ctx, shared.clone());
+    let (live, seen_params, shared) = (n.live.clone(), Mutex::new(seen_params), &shared);
+    let (live, seen_params) = (&live, &seen_params);
     let (m, ctx, counts) = (&machine, &machine.robot, &counts);
     let started = Mutex::new(0.0f64);
     let started = &started;
@@ -484,9 +489,20 @@ async fn run(cli: Cli) -> Result<()> {
                 c.0 += 1;
                 c.0
             };
+            // parameters set since the last trial apply from this one
+            let changed = live.changed(&mut seen_params.lock().unwrap());
+            if let Some(p) = changed {
+                match GraspExecConfig::from_params(&p).map_err(|e| e.to_string()).and_then(|c| c.checked_trial_config()) {
+                    Ok(c) => {
+                        shared.set(c);
+                        ctx.log.info("parameters changed: the new values apply from this trial");
+                    }
+                    Err(e) => ctx.log.error(format!("parameters changed but not applied: {e}")),
+                }
+            }
             let id = if goal.trial_id.is_empty() { format!("trial_{number:04}") } else { goal.trial_id.clone() };
-            let source = if goal.grasp_source.is_empty() { ctx.cfg.default_source.clone() } else { goal.grasp_source.clone() };
-            let attempts = if goal.max_attempts == 0 { ctx.cfg.max_attempts } else { goal.max_attempts };
+            let source = if goal.grasp_source.is_empty() { ctx.cfg.get().default_source.clone() } else { goal.grasp_source.clone() };
+            let attempts = if goal.max_attempts == 0 { ctx.cfg.get().max_attempts } else { goal.max_attempts };
             let t0 = now(&ctx.clock);
             *started.lock().unwrap() = t0;
             *ctx.feedback.lock().unwrap() = Some(fb);
@@ -496,13 +512,13 @@ async fn run(cli: Cli) -> Result<()> {
                 if !stopped_at_start {
                     ctx.stop_left_goals(2.0 * GOAL_ANSWER_TIMEOUT_S).await;
                 }
-                if !ctx.wait_still(ctx.cfg.motion_timeout).await {
+                if !ctx.wait_still(ctx.cfg.get().motion_timeout).await {
                     ctx.log.warn("the arm did not stand still before the first trial");
                 }
             }
             let mut rec = TrialRecord::new(&id, &source);
             *ctx.snapshot.lock().unwrap() = Some(rec.clone());
-            let timeout = ctx.cfg.trial_timeout;
+            let timeout = ctx.cfg.get().trial_timeout;
             let pick_last: Vec<[f64; 2]> = goal.pick_last.iter().filter(|p| p.x.is_finite() && p.y.is_finite()).map(|p| [p.x, p.y]).collect();
             match ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts, goal.place, &pick_last)).await {
                 Some((reason, msg)) => (rec.reason, rec.message) = (reason, msg),
@@ -543,7 +559,7 @@ fn finish(ctx: &Ctx, mut rec: TrialRecord) -> TrialResult {
         format!("{} after {} attempts ({})", rec.reason.name(), rec.attempts.len(), rec.message),
     );
     *ctx.feedback.lock().unwrap() = None;
-    let path = ctx.cfg.result_dir.join(format!("{}.json", rec.trial_id));
+    let path = ctx.cfg.get().result_dir.join(format!("{}.json", rec.trial_id));
     if let Err(e) =
         serde_json::to_string_pretty(&rec).map_err(anyhow::Error::from).and_then(|s| std::fs::write(&path, s).map_err(anyhow::Error::from))
     {
