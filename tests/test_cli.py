@@ -1,8 +1,10 @@
 """launch_scripts/ros2, the inspection CLI, against the running graph over DDS: every verb, run-time
 parameters that change the contour node's output and grasp_exec's next trial, read-only ones refused, and a
 trial started with `action send_goal`."""
+import json
 import os
 import subprocess
+import sys
 
 import pytest
 import yaml
@@ -135,6 +137,36 @@ def test_param_set_changes_grasp_exec_from_its_next_trial(graph):
     assert r.returncode == 1 and "max_attempts must be 1..20" in r.stderr, r.stderr
     r = ros2("param", "set", "/grasp_exec", "friction_cone_deg", "90.0", ok=False)
     assert r.returncode == 1 and "friction_cone_deg must be in (0, 90)" in r.stderr, r.stderr
+
+
+BIG_REPLY = """
+import json, time, rclpy
+from rcl_interfaces.srv import GetParameters, ListParameters
+from rclpy.serialization import serialize_message
+rclpy.init()
+n = rclpy.create_node("probe_big_reply")
+def call(srv, name, req):
+    c = n.create_client(srv, name)
+    assert c.wait_for_service(timeout_sec=20.0), name
+    f = c.call_async(req)
+    t0 = time.time()
+    while not f.done() and time.time() - t0 < 15.0:
+        rclpy.spin_once(n, timeout_sec=0.1)
+    return f.result()
+names = call(ListParameters, "/grasp_exec/list_parameters", ListParameters.Request()).result.names
+r = call(GetParameters, "/grasp_exec/get_parameters", GetParameters.Request(names=list(names)))
+print(json.dumps(dict(names=len(names), values=None if r is None else len(r.values), bytes=None if r is None else len(serialize_message(r)))))
+"""
+
+
+def test_a_reply_larger_than_one_datagram_reaches_an_rclpy_client(graph):
+    """RustDDS fragments a reply over 1452 bytes unless the reader announces only loopback locators, and a
+    Fast DDS client never receives a fragmented reply; with the loopback profile that env.sh sets
+    (config/fastdds_loopback.xml) grasp_exec's every parameter value arrives in one get_parameters reply."""
+    r = subprocess.run([sys.executable, "-c", BIG_REPLY], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    assert got["names"] >= 40 and got["values"] == got["names"] and got["bytes"] > 2000, got  # values None: no reply
 
 
 def test_bag_hands_over_to_pincer_bag(graph, tmp_path):
