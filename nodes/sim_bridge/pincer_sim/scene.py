@@ -253,6 +253,9 @@ class Scene:
             self.link_index[info[12].decode()] = j
         self.arm = [self.joint_index[n] for n in ARM_JOINTS]
         self.fingers = [self.joint_index[n] for n in FINGER_JOINTS]
+        # each finger's opening direction in its own link frame: its prismatic joint's axis (a finger's joint
+        # opens the jaws as it moves to positive values)
+        self.finger_axes = [np.array(pb.getJointInfo(self.robot, f, physicsClientId=self.client)[13]) for f in self.fingers]
         self._jaw_shapes = {}   # jaw_region_hits' boxes by gap in mm, made once each
         self.arm_effort = [pb.getJointInfo(self.robot, j, physicsClientId=c)[10] for j in self.arm]
         # the fingers move together: gear constraint, pybullet ignores URDF mimic joints
@@ -318,16 +321,16 @@ class Scene:
         q = self.joint_positions(FINGER_JOINTS)
         opening = 2 * FINGER_INNER_GAP + q[0] + q[1]
         # the grip force a finger's drive feels: each contact's normal force along that finger's opening axis
-        # (the hand's +y for the left finger, -y for the right), net per finger and never below zero. A finger
-        # pressed down on something or touching it with its outer face squeezes nothing and reads no force.
-        hand = pb.getLinkState(self.robot, self.link_index["right_hand"], computeForwardKinematics=True, physicsClientId=self.client)
-        y = np.array(pb.getMatrixFromQuaternion(hand[5])).reshape(3, 3)[:, 1]
+        # (its joint's axis, in the world), net per finger and never below zero. A finger pressed down on
+        # something or touching it with its outer face squeezes nothing and reads no force.
         force = 0.0
-        for f, sign in zip(self.fingers, (1.0, -1.0)):
+        for f, axis in zip(self.fingers, self.finger_axes):
+            link = pb.getLinkState(self.robot, f, computeForwardKinematics=True, physicsClientId=self.client)
+            opens = np.array(pb.getMatrixFromQuaternion(link[5])).reshape(3, 3) @ axis
             along = 0.0
             for body, _ in self.bodies:
                 for cp in pb.getContactPoints(self.robot, body, linkIndexA=f, physicsClientId=self.client):
-                    along += cp[9] * sign * float(np.dot(cp[7], y))   # cp[7]: the normal on the object, towards the finger
+                    along += cp[9] * float(np.dot(cp[7], opens))   # cp[7]: the normal on the object, towards the finger
             force += max(0.0, along)
         v = max(abs(pb.getJointState(self.robot, f, physicsClientId=self.client)[1]) for f in self.fingers)
         moving = v > 1e-3 and abs(q[0] - self.gripper_target) > 5e-4
