@@ -295,10 +295,9 @@ class Runner:
 
     def _trial(self, trial_id, obj, seed, pose, max_attempts, timeout, source, t0):
         reply = self.reset(obj, seed, pose)
-        none = obj == "none"
-        self.gt = None
-        self.spin(1.0, until=lambda: none or self.gt is not None)
-        z0 = self.gt_z()
+        # the base height at the reset, from the reset's own reply: a latched ground-truth message of the
+        # scene before can still arrive after the reply (on a late match), so the topic is not asked here
+        z0 = reply.pose.position.z if len(reply.object_names) else None
         self.events.clear()
         self.event_wall.clear()
         self.frame_dir = os.path.join(self.out_dir, "frames", trial_id)
@@ -316,7 +315,8 @@ class Runner:
                         reason=self.Trial.Result.REASON_NODE_LOST if lost else "runner_timeout",
                         message=why, attempts=0, wall_s=wall, sim_s=0.0, attempt_log=[], stages={})
         full = read_record(r.record_file)
-        self.spin(0.3)  # the latest ground truth
+        self.gt = None  # a ground truth published after the result
+        self.spin(2.0, until=lambda: self.gt is not None)
         z1 = self.gt_z()
         lifted = z0 is not None and z1 is not None and z1 - z0 > LIFTED_M
         return dict(trial_id=trial_id, object=obj, object_name=reply.object_name, seed=seed, grasp_source=r.grasp_source, tool=r.tool,
