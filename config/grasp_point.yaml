@@ -1,4 +1,5 @@
 # grasp_point: shape-context features of 10x10 px patches scored by a learned classifier (nodes/grasp_point).
+# classifier, top_k and consensus_k may be set while the node runs (`param set`); they apply from the next frame.
 grasp_point:
   ros__parameters:
     use_sim_time: true

@@ -13,7 +13,7 @@ from conftest import ROOT, fresh_domain, start_graph
 
 pytestmark = pytest.mark.timeout(600)
 CLI = os.path.join(ROOT, "launch_scripts", "ros2")
-GRAPH = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "motion", "approach", "grasp_exec"]
+GRAPH = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "grasp_point", "motion", "approach", "grasp_exec"]
 
 
 @pytest.fixture(scope="module")
@@ -137,6 +137,34 @@ def test_param_set_changes_grasp_exec_from_its_next_trial(graph):
     assert r.returncode == 1 and "max_attempts must be 1..20" in r.stderr, r.stderr
     r = ros2("param", "set", "/grasp_exec", "friction_cone_deg", "90.0", ok=False)
     assert r.returncode == 1 and "friction_cone_deg must be in (0, 90)" in r.stderr, r.stderr
+
+
+def candidates_by(classifier, tries=4):
+    """The classifier named by the next grasp candidates (a set applies from the next frame)."""
+    for _ in range(tries):
+        doc = yaml.safe_load(ros2("topic", "echo", "/pincer/grasp/candidates", "--once", "--truncate-length", "4").stdout.split("\n---")[0])
+        if doc["classifier"] == classifier:
+            return doc
+    return doc
+
+
+def test_param_set_switches_grasp_point_classifier_from_the_next_frame(graph):
+    ros2("service", "call", "/sim/reset", "pincer_msgs/srv/ResetScene", "{seed: 3, object_type: box}")
+    assert candidates_by("svm")["classifier"] == "svm"
+    try:
+        ros2("param", "set", "/grasp_point", "classifier", "lr")
+        doc = candidates_by("lr")
+        assert doc["classifier"] == "lr" and doc["patches"] > 0, doc  # the LR model loaded and scores the box
+        ros2("param", "set", "/grasp_point", "consensus_k", "2")
+        assert candidates_by("lr")["consensus_k"] == 2
+    finally:
+        ros2("param", "set", "/grasp_point", "classifier", "svm")
+        ros2("param", "set", "/grasp_point", "consensus_k", "5")
+    assert candidates_by("svm")["classifier"] == "svm"
+    r = ros2("param", "set", "/grasp_point", "classifier", "knn", ok=False)
+    assert r.returncode == 1 and "knn" in r.stderr, r.stderr
+    r = ros2("param", "set", "/grasp_point", "model_dir", "/tmp", ok=False)
+    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
 
 
 BIG_REPLY = """

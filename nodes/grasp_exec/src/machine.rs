@@ -167,11 +167,13 @@ impl<R: Robot> Machine<R> {
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
         let r = self.robot.approach(object_height).await;
         match &r {
-            None => self.mark_lost(format!(
-                "the approach node stopped answering (no step for {:.0} s, or no result within {:.0} s)",
-                self.cfg().approach_silence,
-                self.cfg().approach_timeout
-            )),
+            None => {
+                let c = self.cfg();
+                self.mark_lost(format!(
+                    "the approach node stopped answering (no step for {:.0} s, or no result within {:.0} s)",
+                    c.approach_silence, c.approach_timeout
+                ))
+            }
             Some(ar) if ar.outcome == ApproachResult::OUTCOME_NODE_LOST => self.mark_lost(format!("approach: {}", ar.message)),
             Some(_) => {}
         }

@@ -156,8 +156,9 @@ impl Ctx {
     /// source's grasp pixel when the object is seen (grasp_point or tool_id may not answer every frame) and its
     /// image. None after `frame_timeout` s.
     async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
-        let after = ((now(&self.clock) + self.cfg.get().settle) * 1e9) as i64;
-        self.wait_for(self.cfg.get().settle + self.cfg.get().frame_timeout, |l| {
+        let c = self.cfg.get();
+        let after = ((now(&self.clock) + c.settle) * 1e9) as i64;
+        self.wait_for(c.settle + c.frame_timeout, |l| {
             for (t, obs) in l.obs.range(after..) {
                 let image = l.images.get(t).cloned();
                 if want_image && image.is_none() {
@@ -219,8 +220,9 @@ impl Ctx {
 
     /// An approach, told the object's height (NaN: unknown) so that its first step is scaled for the top.
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
-        let g = ApproachGoal { policy: self.cfg.get().policy.clone(), max_steps: 0, use_marker: true, object_height };
-        match self.approach.call_watched(g, self.cfg.get().approach_timeout, self.cfg.get().approach_silence, |_| {}).await {
+        let c = self.cfg.get();
+        let g = ApproachGoal { policy: c.policy.clone(), max_steps: 0, use_marker: true, object_height };
+        match self.approach.call_watched(g, c.approach_timeout, c.approach_silence, |_| {}).await {
             Ok((_, r)) => Some(r),
             Err(e) => {
                 self.log.warn(format!("approach: {e}"));
@@ -250,6 +252,7 @@ impl Ctx {
             })
             .collect();
         let header = pincer_common::msg::Header { stamp: f.obs.header.stamp.clone(), frame_id: "base".into() };
+        let gripper = &self.cfg.get().gripper;
         let _ = self
             .plan_pub
             .async_publish(GraspPlan {
@@ -259,9 +262,9 @@ impl Ctx {
                 chosen: chosen.map(|c| c as i32).unwrap_or(-1),
                 object_height: height.0,
                 object_height_sigma: height.1,
-                jaw_opening: self.cfg.get().gripper.open_gap,
-                finger_width: self.cfg.get().gripper.finger_width,
-                finger_thickness: self.cfg.get().gripper.finger_thickness,
+                jaw_opening: gripper.open_gap,
+                finger_width: gripper.finger_width,
+                finger_thickness: gripper.finger_thickness,
                 summary: pl.summary(),
                 grasps,
             })
@@ -500,9 +503,10 @@ async fn run(cli: Cli) -> Result<()> {
                     Err(e) => ctx.log.error(format!("parameters changed but not applied: {e}")),
                 }
             }
+            let c = ctx.cfg.get(); // this trial's configuration
             let id = if goal.trial_id.is_empty() { format!("trial_{number:04}") } else { goal.trial_id.clone() };
-            let source = if goal.grasp_source.is_empty() { ctx.cfg.get().default_source.clone() } else { goal.grasp_source.clone() };
-            let attempts = if goal.max_attempts == 0 { ctx.cfg.get().max_attempts } else { goal.max_attempts };
+            let source = if goal.grasp_source.is_empty() { c.default_source.clone() } else { goal.grasp_source.clone() };
+            let attempts = if goal.max_attempts == 0 { c.max_attempts } else { goal.max_attempts };
             let t0 = now(&ctx.clock);
             *started.lock().unwrap() = t0;
             *ctx.feedback.lock().unwrap() = Some(fb);
@@ -512,13 +516,13 @@ async fn run(cli: Cli) -> Result<()> {
                 if !stopped_at_start {
                     ctx.stop_left_goals(2.0 * GOAL_ANSWER_TIMEOUT_S).await;
                 }
-                if !ctx.wait_still(ctx.cfg.get().motion_timeout).await {
+                if !ctx.wait_still(c.motion_timeout).await {
                     ctx.log.warn("the arm did not stand still before the first trial");
                 }
             }
             let mut rec = TrialRecord::new(&id, &source);
             *ctx.snapshot.lock().unwrap() = Some(rec.clone());
-            let timeout = ctx.cfg.get().trial_timeout;
+            let timeout = c.trial_timeout;
             let pick_last: Vec<[f64; 2]> = goal.pick_last.iter().filter(|p| p.x.is_finite() && p.y.is_finite()).map(|p| [p.x, p.y]).collect();
             match ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts, goal.place, &pick_last)).await {
                 Some((reason, msg)) => (rec.reason, rec.message) = (reason, msg),

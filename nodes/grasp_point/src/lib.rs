@@ -25,6 +25,12 @@ pincer_common::node_config! {
     }
 }
 
+impl GraspPointConfig {
+    /// Parameters fixed at start-up (where the models are, the node's rates); the classifier and the candidate
+    /// counts may be set while the node runs and apply from the next frame.
+    pub const READ_ONLY: [&'static str; 3] = ["model_dir", "diagnostics_period_s", "camera_hz"];
+}
+
 impl pincer_common::config::Validate for GraspPointConfig {
     fn validate(&self) -> Result<(), String> {
         model::Kind::parse(&self.classifier)?;

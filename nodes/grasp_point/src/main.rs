@@ -27,11 +27,18 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut n = PincerNode::start("grasp_point", &grasp_point::GraspPointConfig::defaults(), &cli.node)?;
-    let cfg = grasp_point::GraspPointConfig::from_params(&n.params)?;
-    let kind = Kind::parse(&cfg.classifier).map_err(anyhow::Error::msg)?;
-    let (top_k, consensus_k) = (cfg.top_k as i64, cfg.consensus_k as i64);
-    let model = Classifier::load(&PathBuf::from(&cfg.model_dir), kind)?;
+    use grasp_point::GraspPointConfig;
+    let defaults = GraspPointConfig::defaults();
+    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !GraspPointConfig::READ_ONLY.contains(k)).collect();
+    let mut n = PincerNode::start_with_runtime("grasp_point", &defaults, &cli.node, &runtime, |p| {
+        GraspPointConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
+    })?;
+    let cfg = GraspPointConfig::from_params(&n.params)?;
+    let mut kind = Kind::parse(&cfg.classifier).map_err(anyhow::Error::msg)?;
+    let (mut top_k, mut consensus_k) = (cfg.top_k as usize, cfg.consensus_k as usize);
+    let model_dir = PathBuf::from(&cfg.model_dir);
+    let mut model = Classifier::load(&model_dir, kind)?;
+    let mut seen = n.live.version();
     let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(3))?;
     let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
     let out = n.publisher::<GraspCandidates>(names::GRASP_CANDIDATES, GraspCandidates::TYPE, &qos::reliable(10))?;
@@ -73,6 +80,24 @@ async fn run(cli: Cli) -> Result<()> {
             }
         }
         let Some((img, obs)) = pair else { continue };
+        if let Some(live) = n.live.changed(&mut seen) {
+            // a classifier switch loads its model; a model that does not load leaves the old one in use
+            let applied = GraspPointConfig::from_params(&live).map_err(|e| e.to_string()).and_then(|c| {
+                let k = Kind::parse(&c.classifier)?;
+                if k != kind {
+                    model = Classifier::load(&model_dir, k).map_err(|e| e.to_string())?;
+                    kind = k;
+                }
+                (top_k, consensus_k) = (c.top_k as usize, c.consensus_k as usize);
+                Ok(())
+            });
+            match applied {
+                Ok(()) => {
+                    n.log.info(format!("parameters changed: {} classifier, top {top_k}, consensus of {consensus_k}, from this frame", kind.name()))
+                }
+                Err(e) => n.log.error(format!("parameters not applied: {e}")),
+            }
+        }
         frames += 1;
         let mut msg = GraspCandidates {
             header: obs.header.clone(),
@@ -94,7 +119,7 @@ async fn run(cli: Cli) -> Result<()> {
                 let contour: Vec<(i32, i32)> = obs.contour.iter().map(|q| (q.x.round() as i32, q.y.round() as i32)).collect();
                 let mask = mask_from_contour(bgr.cols(), bgr.rows(), &contour)?;
                 let s = grasp_point::score_frame(&model, &bgr, &mask)?;
-                let g = grasp_point::grasp_pixel(&s.candidates, &mask, consensus_k as usize);
+                let g = grasp_point::grasp_pixel(&s.candidates, &mask, consensus_k);
                 Ok((s, g))
             });
             match res {
@@ -114,7 +139,7 @@ async fn run(cli: Cli) -> Result<()> {
                     msg.scoring_ms = ms as f32;
                     msg.candidates = c
                         .iter()
-                        .take(top_k as usize)
+                        .take(top_k)
                         .map(|x| GraspCandidate { u: x.u, v: x.v, patch_u: x.patch.x, patch_v: x.patch.y, score: x.score })
                         .collect();
                     last_error.clear();
