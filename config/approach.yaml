@@ -1,4 +1,5 @@
 # approach: learned stepping over the object, marker hand-off, hover (nodes/approach).
+# Every parameter but urdf, policy_dir and board_plane_z may be set while the node runs (`param set`); it applies from the next approach.
 approach:
   ros__parameters:
     use_sim_time: true

@@ -167,6 +167,26 @@ def test_param_set_switches_grasp_point_classifier_from_the_next_frame(graph):
     assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
 
 
+def test_param_set_changes_the_approach_from_its_next_goal(graph):
+    ros2("service", "call", "/sim/reset", "pincer_msgs/srv/ResetScene", "{seed: 3, object_type: box}")
+    goal = ("action", "send_goal", "/pincer/approach", "pincer_msgs/action/Approach", "{use_marker: false}")
+    ros2("param", "set", "/approach", "max_steps", "1")
+    try:
+        r = ros2(*goal, timeout=300)
+        result = yaml.safe_load(r.stdout.split("Result:\n")[1].split("\n\nGoal finished")[0])
+        # the box starts off the image centre: one step cannot align it, and the budget of 1 ends the approach
+        assert result["outcome"] == "budget" and result["steps"] == 1, result
+    finally:
+        ros2("param", "set", "/approach", "max_steps", "60")
+    r = ros2(*goal, timeout=300)
+    result = yaml.safe_load(r.stdout.split("Result:\n")[1].split("\n\nGoal finished")[0])
+    assert result["outcome"] == "aligned" and result["steps"] >= 1, result
+    r = ros2("param", "set", "/approach", "policy_dir", "/tmp", ok=False)
+    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
+    r = ros2("param", "set", "/approach", "step_m", "-0.01", ok=False)
+    assert r.returncode == 1 and "step_m" in r.stderr, r.stderr
+
+
 BIG_REPLY = """
 import json, time, rclpy
 from rcl_interfaces.srv import GetParameters, ListParameters

@@ -43,6 +43,12 @@ pincer_common::node_config! {
     }
 }
 
+impl ApproachConfig {
+    /// Parameters fixed at start-up: the robot, the policies' files (loaded at start-up) and the scene's shared
+    /// board plane. The others may be set while the node runs and apply from the next approach.
+    pub const READ_ONLY: [&'static str; 3] = ["urdf", "policy_dir", "board_plane_z"];
+}
+
 impl pincer_common::config::Validate for ApproachConfig {
     fn validate(&self) -> Result<(), String> {
         use pincer_common::config::{non_negative, one_of, positive};

@@ -52,9 +52,22 @@ struct Ctx {
     motion: MotionClient,
     steps: ros2_client::Publisher<ApproachStep>,
     board_z: f64,
+    /// set at the start of each approach (run-time parameters), read by the steps
+    timing: Mutex<Timing>,
+}
+
+/// How long a step takes and waits (the node's parameters; set between approaches).
+#[derive(Clone, Copy)]
+struct Timing {
     move_time: f64,
     settle: f64,
     wait_timeout: f64,
+}
+
+impl Timing {
+    fn of(c: &ApproachConfig) -> Self {
+        Timing { move_time: c.move_time_s, settle: c.settle_s, wait_timeout: c.wait_timeout_s }
+    }
 }
 
 fn now_s(c: &pincer_common::ros::SimClock) -> f64 {
@@ -66,12 +79,17 @@ impl Ctx {
         self.joints.get(&self.chain.joint_names)
     }
 
+    fn timing(&self) -> Timing {
+        *self.timing.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// Asks motion to put the camera at `target` (one joint-space move; `step_m` > 0: a step of that length, timed
     /// to take `move_time`) and waits for its answer. The joints once motion reports the arm there;
     /// Err((OUTCOME_UNREACHABLE | OUTCOME_TIMEOUT, why)) otherwise.
     async fn move_to(&self, target: &Isometry3<f64>, step_m: f64) -> Result<Vec<f64>, (&'static str, String)> {
         // motion's duration is 1.5 x length / speed (its smooth profile's peak)
-        let max_speed = if step_m > 0.0 { 1.5 * step_m / self.move_time } else { 0.0 };
+        let t = self.timing();
+        let max_speed = if step_m > 0.0 { 1.5 * step_m / t.move_time } else { 0.0 };
         let goal = MotionGoal {
             frame_id: "base".into(),
             tip: "right_hand_camera_optical".into(),
@@ -80,7 +98,7 @@ impl Ctx {
             max_speed,
             check_only: false,
         };
-        let r = self.motion.request(goal, self.wait_timeout).await;
+        let r = self.motion.request(goal, t.wait_timeout).await;
         match r.outcome.as_str() {
             MotionResult::OUTCOME_REACHED => self.joints().ok_or((ApproachResult::OUTCOME_TIMEOUT, "no joint states".into())),
             MotionResult::OUTCOME_UNREACHABLE => Err((ApproachResult::OUTCOME_UNREACHABLE, r.message)),
@@ -94,7 +112,8 @@ impl Ctx {
     /// observations keep replacing the one waited for, so the wait counts from the first).
     async fn fresh_frame(&self) -> Option<(ObjectObservation, Option<MarkerDetections>)> {
         const DETECTIONS_WAIT_S: f64 = 0.3;
-        let after = now_s(&self.clock) + self.settle;
+        let t = self.timing();
+        let after = now_s(&self.clock) + t.settle;
         let t0 = now_s(&self.clock);
         let mut first_seen: Option<f64> = None;
         loop {
@@ -112,7 +131,7 @@ impl Ctx {
                     }
                 }
             }
-            if now_s(&self.clock) - t0 > self.settle + self.wait_timeout {
+            if now_s(&self.clock) - t0 > t.settle + t.wait_timeout {
                 return None;
             }
         }
@@ -120,12 +139,15 @@ impl Ctx {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut n = PincerNode::start("approach", &ApproachConfig::defaults(), &cli.node)?;
+    let defaults = ApproachConfig::defaults();
+    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !ApproachConfig::READ_ONLY.contains(k)).collect();
+    let mut n = PincerNode::start_with_runtime("approach", &defaults, &cli.node, &runtime, |p| {
+        ApproachConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
+    })?;
     let cfg = ApproachConfig::from_params(&n.params)?;
     let robot = Robot::from_file(&PathBuf::from(&cfg.urdf))?;
     let chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;
     let policy_dir = PathBuf::from(&cfg.policy_dir);
-    let default_policy = cfg.default_policy.clone();
     // load every policy up front: a missing file is a start-up error, not a surprise mid-trial
     let mut policies: HashMap<String, Policy> = HashMap::new();
     for name in ["lspi", "q"] {
@@ -133,7 +155,7 @@ async fn run(cli: Cli) -> Result<()> {
             Ok(pol) => {
                 policies.insert(name.into(), pol);
             }
-            Err(e) if name == default_policy => return Err(e),
+            Err(e) if name == cfg.default_policy => return Err(e),
             Err(e) => n.log.warn(format!("policy '{name}' not available: {e:#}")),
         }
     }
@@ -187,13 +209,9 @@ async fn run(cli: Cli) -> Result<()> {
         motion,
         steps,
         board_z: cfg.board_plane_z,
-        move_time: cfg.move_time_s,
-        settle: cfg.settle_s,
-        wait_timeout: cfg.wait_timeout_s,
+        timing: Mutex::new(Timing::of(&cfg)),
     };
-    let (step_m, approach_h, hover_h) = (cfg.step_m, cfg.approach_height, cfg.hover_height);
-    let (max_default, lost_frames, marker_min) = (cfg.max_steps, cfg.lost_frames, cfg.marker_min_side_px);
-    n.log.info(format!("approach up: action {action}, policies {:?}, default {default_policy}", policies.keys().collect::<Vec<_>>()));
+    n.log.info(format!("approach up: action {action}, policies {:?}, default {}", policies.keys().collect::<Vec<_>>(), cfg.default_policy));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {
         let (counts, future) = (counts.clone(), future.clone());
@@ -207,17 +225,30 @@ async fn run(cli: Cli) -> Result<()> {
             )
         })?;
     }
-    let cfg = StepConfig { step_m, approach_h, hover_h, lost_frames, marker_min };
-    let (ctx, policies, counts, log) = (&ctx, &policies, &counts, &n.log);
+    // the parameters a goal uses: those in force when it starts (`param set` applies from the next approach)
+    let tuning = Mutex::new(Tuning::of(&cfg));
+    let (live, seen) = (n.live.clone(), Mutex::new(n.live.version()));
+    let (ctx, policies, counts, log, tuning, live, seen) = (&ctx, &policies, &counts, &n.log, &tuning, &live, &seen);
     let known: Vec<String> = policies.keys().cloned().collect();
     pincer_common::action::serve(
         &server,
         &n.log,
         |_| Ok(()),
         |goal: ApproachGoal, fb| {
-            let default_policy = default_policy.clone();
             let known = known.clone();
             async move {
+                let changed = live.changed(&mut seen.lock().unwrap());
+                if let Some(p) = changed {
+                    match ApproachConfig::from_params(&p) {
+                        Ok(c) => {
+                            *ctx.timing.lock().unwrap_or_else(|e| e.into_inner()) = Timing::of(&c);
+                            *tuning.lock().unwrap_or_else(|e| e.into_inner()) = Tuning::of(&c);
+                            log.info("parameters changed: the new values apply from this approach");
+                        }
+                        Err(e) => log.error(format!("parameters changed but not applied: {e}")),
+                    }
+                }
+                let Tuning { step: cfg, max_steps: max_default, default_policy } = tuning.lock().unwrap_or_else(|e| e.into_inner()).clone();
                 let name = if goal.policy.is_empty() { default_policy } else { goal.policy.clone() };
                 let max_steps = if goal.max_steps == 0 { max_default } else { goal.max_steps };
                 let mut result = ApproachResult { policy: name.clone(), marker_id: -1, ..Default::default() };
@@ -278,6 +309,30 @@ struct StepConfig {
     hover_h: f64,
     lost_frames: u32,
     marker_min: f64,
+}
+
+/// An approach's parameters besides its timing: how it steps, its default budget and policy.
+#[derive(Clone)]
+struct Tuning {
+    step: StepConfig,
+    max_steps: u32,
+    default_policy: String,
+}
+
+impl Tuning {
+    fn of(c: &ApproachConfig) -> Self {
+        Tuning {
+            step: StepConfig {
+                step_m: c.step_m,
+                approach_h: c.approach_height,
+                hover_h: c.hover_height,
+                lost_frames: c.lost_frames,
+                marker_min: c.marker_min_side_px,
+            },
+            max_steps: c.max_steps,
+            default_policy: c.default_policy.clone(),
+        }
+    }
 }
 
 /// One approach; returns (outcome, steps, final error px, marker id, message).
