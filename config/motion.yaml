@@ -1,4 +1,5 @@
 # motion: Cartesian goals to joint trajectories (nodes/motion). Units: m, rad, s.
+# Every parameter but urdf and base_frame may be set while the node runs (`param set`); it applies from the next goal.
 motion:
   ros__parameters:
     use_sim_time: true

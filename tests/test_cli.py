@@ -44,6 +44,11 @@ def status(topic="/pincer/object/observation"):
     return doc["status"]
 
 
+def action_result(r):
+    """The result of `action send_goal`, as YAML."""
+    return yaml.safe_load(r.stdout.split("Result:\n")[1].split("\n\nGoal finished")[0])
+
+
 def test_graph_verbs_list_and_describe_the_running_nodes(graph):
     for _ in range(3):  # discovery of every participant can take longer than the CLI's default 3 s
         nodes = ros2("node", "list").stdout.split()
@@ -113,7 +118,7 @@ def test_action_send_goal_starts_a_trial_with_feedback(graph):
     r = ros2("action", "send_goal", "--feedback", "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: cli_trial}", timeout=300)
     out = r.stdout
     assert "Goal accepted with ID" in out and "Feedback:" in out and "stage: check_reach" in out, out
-    result = yaml.safe_load(out.split("Result:\n")[1].split("\n\nGoal finished")[0])
+    result = action_result(r)
     assert result["trial_id"] == "cli_trial" and result["reason"] == "no_object" and not result["success"], result
     assert "Goal finished with status: ABORTED" in out
     r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{grasp_source: magic}", ok=False)
@@ -126,7 +131,7 @@ def test_param_set_changes_grasp_exec_from_its_next_trial(graph):
     assert ros2("param", "get", "/grasp_exec", "no_object_frames").stdout.strip() == "Integer value is: 7"
     try:
         r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: cli_params}", timeout=300)
-        result = yaml.safe_load(r.stdout.split("Result:\n")[1].split("\n\nGoal finished")[0])
+        result = action_result(r)
         assert result["reason"] == "no_object" and "in 7 frames" in result["message"], result
     finally:
         ros2("param", "set", "/grasp_exec", "no_object_frames", "3")
@@ -173,18 +178,37 @@ def test_param_set_changes_the_approach_from_its_next_goal(graph):
     ros2("param", "set", "/approach", "max_steps", "1")
     try:
         r = ros2(*goal, timeout=300)
-        result = yaml.safe_load(r.stdout.split("Result:\n")[1].split("\n\nGoal finished")[0])
+        result = action_result(r)
         # the box starts off the image centre: one step cannot align it, and the budget of 1 ends the approach
         assert result["outcome"] == "budget" and result["steps"] == 1, result
     finally:
         ros2("param", "set", "/approach", "max_steps", "60")
     r = ros2(*goal, timeout=300)
-    result = yaml.safe_load(r.stdout.split("Result:\n")[1].split("\n\nGoal finished")[0])
+    result = action_result(r)
     assert result["outcome"] == "aligned" and result["steps"] >= 1, result
     r = ros2("param", "set", "/approach", "policy_dir", "/tmp", ok=False)
     assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
     r = ros2("param", "set", "/approach", "step_m", "-0.01", ok=False)
     assert r.returncode == 1 and "step_m" in r.stderr, r.stderr
+
+
+def test_param_set_changes_motion_plans_from_its_next_goal(graph):
+    ros2("service", "call", "/sim/reset", "pincer_msgs/srv/ResetScene", "{seed: 3, object_type: box}")
+    # where the camera is now (an approach of one step reports it), and a check-only straight line 5 cm up
+    cam = action_result(ros2("action", "send_goal", "/pincer/approach", "pincer_msgs/action/Approach", "{use_marker: false, max_steps: 1}",
+                             timeout=300))["camera_pose"]
+    cam["position"]["z"] += 0.05
+    goal = yaml.safe_dump(dict(frame_id="base", tip="right_hand_camera_optical", pose=cam, straight_line=True, check_only=True), default_flow_style=True)
+    fast = action_result(ros2("action", "send_goal", "/pincer/motion", "pincer_msgs/action/Motion", goal, timeout=120))
+    ros2("param", "set", "/motion", "max_tip_speed", "0.05")
+    try:
+        slow = action_result(ros2("action", "send_goal", "/pincer/motion", "pincer_msgs/action/Motion", goal, timeout=120))
+    finally:
+        ros2("param", "set", "/motion", "max_tip_speed", "0.25")
+    assert fast["outcome"] == slow["outcome"] == "reachable", (fast, slow)
+    assert slow["duration"] > 3.0 * fast["duration"], (fast, slow)  # a fifth of the speed: the line takes longer
+    r = ros2("param", "set", "/motion", "urdf", "other.urdf", ok=False)
+    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
 
 
 BIG_REPLY = """

@@ -39,6 +39,12 @@ pincer_common::node_config! {
     }
 }
 
+impl MotionConfig {
+    /// Parameters fixed at start-up: the robot and its base frame. The others may be set while the node runs and
+    /// apply from the next goal.
+    pub const READ_ONLY: [&'static str; 2] = ["urdf", "base_frame"];
+}
+
 impl pincer_common::config::Validate for MotionConfig {
     fn validate(&self) -> Result<(), String> {
         pincer_common::config::one_of("default_tip", &self.default_tip, &["right_gripper", "right_hand_camera_optical"])?;

@@ -31,27 +31,22 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut n = PincerNode::start("motion", &motion::MotionConfig::defaults(), &cli.node)?;
-    let cfg = motion::MotionConfig::from_params(&n.params)?;
+    use motion::MotionConfig;
+    let defaults = MotionConfig::defaults();
+    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !MotionConfig::READ_ONLY.contains(k)).collect();
+    let mut n = PincerNode::start_with_runtime("motion", &defaults, &cli.node, &runtime, |p| {
+        MotionConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
+    })?;
+    let cfg = MotionConfig::from_params(&n.params)?;
     let robot = Robot::from_file(&PathBuf::from(&cfg.urdf))?;
     let base = cfg.base_frame.clone();
     let mut chains: HashMap<String, Chain> = HashMap::new();
     for tip in ["right_gripper", "right_hand_camera_optical"] {
         chains.insert(tip.into(), Chain::new(&robot, &base, tip).map_err(|e| anyhow!("{e}"))?);
     }
-    let default_tip = cfg.default_tip.clone();
-    if !chains.contains_key(&default_tip) {
-        anyhow::bail!("default_tip must be right_gripper or right_hand_camera_optical, got '{default_tip}'")
+    if !chains.contains_key(&cfg.default_tip) {
+        anyhow::bail!("default_tip must be right_gripper or right_hand_camera_optical, got '{}'", cfg.default_tip)
     }
-    let opts = PlanOptions {
-        waypoint_spacing: cfg.waypoint_spacing_m,
-        max_tip_speed: cfg.max_tip_speed,
-        max_joint_speed: cfg.max_joint_speed,
-        max_joint_step: cfg.max_joint_step,
-        min_duration: cfg.min_duration_s,
-        ik: IkOptions { position_tol: cfg.position_tol_m, orientation_tol: cfg.orientation_tol_rad, ..IkOptions::default() },
-    };
-    let (arrive_tol, arrive_timeout) = (cfg.arrive_tol_rad, cfg.arrive_timeout_s);
     let joints = JointCache::subscribe(&mut n, names::JOINT_STATES)?;
     let traj_pub = n.publisher::<JointTrajectory>(names::JOINT_COMMAND, JointTrajectory::TYPE, &qos::reliable(10))?;
     let action = names::MOTION_ACTION;
@@ -75,13 +70,26 @@ async fn run(cli: Cli) -> Result<()> {
         })?;
     }
     n.log.info(format!("motion up: action {action}, tips {:?}", chains.keys().collect::<Vec<_>>()));
-    let mover = Mover { chains, default_tip, base, opts, arrive_tol, arrive_timeout, joints, traj_pub, clock: n.clock.clone(), log: n.log.clone() };
-    let (m, c) = (&mover, &counts);
+    let tuning = Mutex::new(Tuning::of(&cfg));
+    let mover = Mover { chains, base, tuning, joints, traj_pub, clock: n.clock.clone(), log: n.log.clone() };
+    let (live, seen) = (n.live.clone(), Mutex::new(n.live.version()));
+    let (m, c, live, seen) = (&mover, &counts, &live, &seen);
     pincer_common::action::serve(
         &server,
         &n.log,
         |_| Ok(()),
         |goal, fb| async move {
+            // parameters set since the last goal apply from this one
+            let changed = live.changed(&mut seen.lock().unwrap());
+            if let Some(p) = changed {
+                match MotionConfig::from_params(&p) {
+                    Ok(cfg) => {
+                        *m.tuning.lock().unwrap_or_else(|e| e.into_inner()) = Tuning::of(&cfg);
+                        m.log.info("parameters changed: the new values apply from this goal");
+                    }
+                    Err(e) => m.log.error(format!("parameters changed but not applied: {e}")),
+                }
+            }
             let mut res = m.execute(&goal, &fb).await;
             pincer_common::action::fit_reply(&mut res, |r| vec![&mut r.message]);
             let mut k = c.lock().unwrap();
@@ -115,13 +123,33 @@ struct Counts {
     cancelled: u64,
 }
 
-struct Mover {
-    chains: HashMap<String, Chain>,
+/// The planning and arrival settings (the node's parameters; set between goals).
+#[derive(Clone)]
+struct Tuning {
     default_tip: String,
-    base: String,
     opts: PlanOptions,
     arrive_tol: f64,
     arrive_timeout: f64,
+}
+
+impl Tuning {
+    fn of(cfg: &motion::MotionConfig) -> Self {
+        let opts = PlanOptions {
+            waypoint_spacing: cfg.waypoint_spacing_m,
+            max_tip_speed: cfg.max_tip_speed,
+            max_joint_speed: cfg.max_joint_speed,
+            max_joint_step: cfg.max_joint_step,
+            min_duration: cfg.min_duration_s,
+            ik: IkOptions { position_tol: cfg.position_tol_m, orientation_tol: cfg.orientation_tol_rad, ..IkOptions::default() },
+        };
+        Tuning { default_tip: cfg.default_tip.clone(), opts, arrive_tol: cfg.arrive_tol_rad, arrive_timeout: cfg.arrive_timeout_s }
+    }
+}
+
+struct Mover {
+    chains: HashMap<String, Chain>,
+    base: String,
+    tuning: Mutex<Tuning>,
     joints: JointCache,
     traj_pub: ros2_client::Publisher<JointTrajectory>,
     clock: SimClock,
@@ -135,6 +163,10 @@ fn finite_pose(p: &pincer_common::msg::Pose) -> bool {
 }
 
 impl Mover {
+    fn tuning(&self) -> Tuning {
+        self.tuning.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+
     fn header(&self) -> pincer_common::msg::Header {
         pincer_common::msg::Header { stamp: self.clock.now(), frame_id: self.base.clone() }
     }
@@ -142,7 +174,8 @@ impl Mover {
     /// Plans and (unless check_only) runs one goal; feedback while the arm moves.
     async fn execute(&self, goal: &MotionGoal, fb: &FeedbackTx<MotionFeedback>) -> MotionResult {
         let mut res = MotionResult::default();
-        let tip = if goal.tip.is_empty() { self.default_tip.clone() } else { goal.tip.clone() };
+        let tuning = self.tuning();
+        let tip = if goal.tip.is_empty() { tuning.default_tip.clone() } else { goal.tip.clone() };
         let q0: Option<Vec<f64>> = self.chains.get(&tip).and_then(|c| self.joints.get(&c.joint_names));
         let outcome: Result<motion::Plan, String> = match (self.chains.get(&tip), q0) {
             (None, _) => Err(format!("unknown tip '{tip}' (right_gripper or right_hand_camera_optical)")),
@@ -152,9 +185,9 @@ impl Mover {
             _ if !(goal.max_speed.is_finite() && goal.max_speed >= 0.0) => Err(format!("max_speed {} is not a finite value >= 0", goal.max_speed)),
             (Some(c), Some(q0)) => {
                 let target = pose_to_iso(&goal.pose);
-                let mut o = self.opts.clone();
+                let mut o = tuning.opts.clone();
                 if goal.max_speed > 0.0 {
-                    o.max_tip_speed = goal.max_speed.min(self.opts.max_tip_speed * 4.0);
+                    o.max_tip_speed = goal.max_speed.min(tuning.opts.max_tip_speed * 4.0);
                 }
                 let r = if goal.straight_line { plan_line(c, &q0, &target, &o) } else { plan_joint(c, &q0, &target, &o) };
                 r.map_err(|e| e.to_string())
@@ -190,7 +223,7 @@ impl Mover {
         }
         let goal_q = plan.target().to_vec();
         let t0 = self.clock.now().to_sec();
-        let deadline = t0 + plan.duration() + self.arrive_timeout;
+        let deadline = t0 + plan.duration() + tuning.arrive_timeout;
         let mut last_fb = t0;
         loop {
             let stalled = self.clock.timeout(0.01, std::future::pending::<()>());
@@ -203,7 +236,7 @@ impl Mover {
                 let _ = fb.send(MotionFeedback { elapsed: t - t0, progress: ((t - t0) / plan.duration().max(1e-6)).min(1.0) });
             }
             if let Some(q) = q {
-                if t - t0 >= plan.duration() && q.iter().zip(&goal_q).all(|(a, b)| (a - b).abs() < self.arrive_tol) {
+                if t - t0 >= plan.duration() && q.iter().zip(&goal_q).all(|(a, b)| (a - b).abs() < tuning.arrive_tol) {
                     res.outcome = MotionResult::OUTCOME_REACHED.into();
                     res.position_error = (chain.fk(&q).translation.vector - pose_to_iso(&goal.pose).translation.vector).norm();
                     res.message = format!("{} waypoints in {:.2} s", plan.joints.len(), t - t0);
@@ -212,7 +245,7 @@ impl Mover {
             }
             if t > deadline || before.elapsed().as_secs_f64() >= pincer_common::ros::CLOCK_STALL_S {
                 res.outcome = MotionResult::OUTCOME_FAILED.into();
-                res.message = format!("the arm did not arrive within {:.1} s of sim time", plan.duration() + self.arrive_timeout);
+                res.message = format!("the arm did not arrive within {:.1} s of sim time", plan.duration() + tuning.arrive_timeout);
                 return res;
             }
         }
@@ -220,7 +253,7 @@ impl Mover {
 
     /// Stops the arm where it is (a one-point trajectory at the measured joints) after a cancel.
     async fn hold(&self) -> MotionResult {
-        let chain = &self.chains[&self.default_tip];
+        let chain = &self.chains[&self.tuning().default_tip];
         let mut res = MotionResult { outcome: MotionResult::OUTCOME_CANCELLED.into(), ..Default::default() };
         match self.joints.get(&chain.joint_names) {
             Some(q) => {
