@@ -1,4 +1,5 @@
 # projection: pinhole back-projection of the grasp pixel into base, grasp yaw (nodes/projection).
+# Every parameter but board_plane_z, base_frame and diagnostics_period_s may be set while the node runs (`param set`); it applies from the next frame.
 projection:
   ros__parameters:
     use_sim_time: true

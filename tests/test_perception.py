@@ -163,6 +163,13 @@ def test_perception_nodes_on_the_live_stream(probe):
             assert f"aruco_{marker_id}" in tfs and tfs[f"aruco_{marker_id}"].header.frame_id == "right_hand_camera_optical"
         assert not errors, errors
         assert dbg and dbg[-1].format == "jpeg" and jpeg_size(bytes(dbg[-1].data)) == (640, 400)
+        # a run-time parameter: the debug image's encoding changes from the next frame
+        r = subprocess.run([os.path.join(ROOT, "launch_scripts", "ros2"), "param", "set", "/projection", "debug_format", "png"],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stdout + r.stderr
+        dbg.clear()
+        assert probe.spin(10, lambda: dbg and dbg[-1].format == "png"), [m.format for m in dbg[-3:]]
+        assert bytes(dbg[-1].data[:8]) == b"\x89PNG\r\n\x1a\n"
         assert not g.dead(), g.dead()
     finally:
         g.stop()

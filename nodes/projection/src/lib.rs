@@ -39,6 +39,12 @@ pincer_common::node_config! {
     }
 }
 
+impl ProjectionConfig {
+    /// Parameters fixed at start-up: the scene's shared board plane, the frame targets are in, the diagnostics
+    /// period. The others may be set while the node runs and apply from the next frame.
+    pub const READ_ONLY: [&'static str; 3] = ["board_plane_z", "base_frame", "diagnostics_period_s"];
+}
+
 impl pincer_common::config::Validate for ProjectionConfig {
     fn validate(&self) -> Result<(), String> {
         use pincer_common::config::{non_negative, one_of, positive};

@@ -40,12 +40,20 @@ struct Pending {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut n = PincerNode::start("projection", &projection::ProjectionConfig::defaults(), &cli.node)?;
-    let cfg = projection::ProjectionConfig::from_params(&n.params)?;
-    let (board_z, grasp_h, base, tol) = (cfg.board_plane_z, cfg.grasp_height, cfg.base_frame.clone(), cfg.tf_tolerance_s);
-    let (marker_min_px, max_height) = (cfg.marker_min_side_px, cfg.max_object_height);
-    let (debug, fmt, quality) = (cfg.debug_image, cfg.debug_format.clone(), cfg.debug_jpeg_quality as i32);
-    let use_candidates = cfg.pixel_source == "grasp_point";
+    use projection::ProjectionConfig;
+    let defaults = ProjectionConfig::defaults();
+    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !ProjectionConfig::READ_ONLY.contains(k)).collect();
+    let mut n = PincerNode::start_with_runtime("projection", &defaults, &cli.node, &runtime, |p| {
+        ProjectionConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
+    })?;
+    let cfg = ProjectionConfig::from_params(&n.params)?;
+    let (board_z, base) = (cfg.board_plane_z, cfg.base_frame.clone());
+    // the others change at run time (`param set`), from the next frame
+    let (mut grasp_h, mut tol, mut marker_min_px, mut max_height) =
+        (cfg.grasp_height, cfg.tf_tolerance_s, cfg.marker_min_side_px, cfg.max_object_height);
+    let (mut debug, mut fmt, mut quality) = (cfg.debug_image, cfg.debug_format.clone(), cfg.debug_jpeg_quality as i32);
+    let mut use_candidates = cfg.pixel_source == "grasp_point";
+    let mut seen = n.live.version();
     let cand_sub = n.subscribe::<GraspCandidates>(names::GRASP_CANDIDATES, GraspCandidates::TYPE, &qos::reliable(10))?;
     let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
     let det_sub = n.subscribe::<MarkerDetections>(names::MARKER_DETECTIONS, MarkerDetections::TYPE, &qos::reliable(10))?;
@@ -54,7 +62,7 @@ async fn run(cli: Cli) -> Result<()> {
     let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
     let tf_sub = n.subscribe::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
     let plan_sub = n.subscribe::<GraspPlan>(names::GRASP_PLAN, GraspPlan::TYPE, &qos::reliable(10))?;
-    let draw_top = cfg.plan_draw_top as usize;
+    let mut draw_top = cfg.plan_draw_top as usize;
     let tfs_sub = n.subscribe::<TFMessage>("/tf_static", TFMessage::TYPE, &qos::latched())?;
     let target_pub = n.publisher::<GraspTarget>(names::GRASP_TARGET, GraspTarget::TYPE, &qos::reliable(10))?;
     let pose_pub = n.publisher::<PoseStamped>(names::GRASP_POSE, PoseStamped::TYPE, &qos::reliable(10))?;
@@ -115,6 +123,17 @@ async fn run(cli: Cli) -> Result<()> {
             }
         }
         let Some(t) = stamp else { continue };
+        if let Some(live) = n.live.changed(&mut seen) {
+            match ProjectionConfig::from_params(&live) {
+                Ok(c) => {
+                    (grasp_h, tol, marker_min_px, max_height) = (c.grasp_height, c.tf_tolerance_s, c.marker_min_side_px, c.max_object_height);
+                    (debug, fmt, quality) = (c.debug_image, c.debug_format.clone(), c.debug_jpeg_quality as i32);
+                    (use_candidates, draw_top) = (c.pixel_source == "grasp_point", c.plan_draw_top as usize);
+                    n.log.info("parameters changed: the new values apply from this frame");
+                }
+                Err(e) => n.log.error(format!("parameters not applied: {e}")),
+            }
+        }
         // frames older than 8 newer ones never completed: dropped
         while pending.len() > 8 {
             if let Some((_, e)) = pending.pop_first() {
