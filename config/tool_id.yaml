@@ -1,4 +1,5 @@
 # tool_id: hand-tool type, size class and grasp region from PCA + MLP (nodes/tool_id).
+# board_distance and max_rate_hz may be set while the node runs (`param set`); they apply from the next frame.
 tool_id:
   ros__parameters:
     use_sim_time: true

@@ -126,6 +126,19 @@ def test_tool_id_node_on_the_live_stream(probe):
             if not (m.has_tool and m.tool == kind and m.size == size and len(m.region) == 4 and len(m.scores) == 7):
                 errors.append(dict(kind=kind, size=size, got=(m.has_tool, m.tool, m.size, m.area_px)))
         assert not errors, errors
+        # a run-time parameter: at most 2 classifications per sim second from the next frame (the camera gives 10)
+        def stamps_per_s():
+            got.clear()
+            probe.spin(3.0)
+            t = sorted({m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in got})
+            return (len(t) - 1) / (t[-1] - t[0]) if len(t) > 2 else 0.0
+        every_frame = stamps_per_s()
+        r = subprocess.run([os.path.join(ROOT, "launch_scripts", "ros2"), "param", "set", "/tool_id", "max_rate_hz", "2.0"],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stdout + r.stderr
+        probe.spin(0.5)
+        limited = stamps_per_s()
+        assert every_frame > 5.0 and 0.5 < limited <= 2.2, (every_frame, limited)
         assert not g.dead(), g.dead()
     finally:
         g.stop()

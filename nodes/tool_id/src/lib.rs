@@ -32,6 +32,12 @@ pincer_common::node_config! {
     }
 }
 
+impl ToolIdConfig {
+    /// Parameters fixed at start-up: the model (loaded at start-up) and the node's rates. `board_distance` and
+    /// `max_rate_hz` may be set while the node runs and apply from the next frame.
+    pub const READ_ONLY: [&'static str; 3] = ["model_dir", "diagnostics_period_s", "camera_hz"];
+}
+
 impl pincer_common::config::Validate for ToolIdConfig {
     fn validate(&self) -> Result<(), String> {
         pincer_common::config::non_negative(&[("max_rate_hz", self.max_rate_hz)])?;

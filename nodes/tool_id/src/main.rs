@@ -28,14 +28,19 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut n = PincerNode::start("tool_id", &tool_id::ToolIdConfig::defaults(), &cli.node)?;
-    let cfg = tool_id::ToolIdConfig::from_params(&n.params)?;
+    use tool_id::ToolIdConfig;
+    let defaults = ToolIdConfig::defaults();
+    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !ToolIdConfig::READ_ONLY.contains(k)).collect();
+    let mut n = PincerNode::start_with_runtime("tool_id", &defaults, &cli.node, &runtime, |p| {
+        ToolIdConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
+    })?;
+    let cfg = ToolIdConfig::from_params(&n.params)?;
     let model = Model::load(&PathBuf::from(&cfg.model_dir))?;
-    let diff_threshold = cfg.board_distance;
     // classifying costs ~40 ms of CPU a frame (PCA of 4 flips): a rate limit on the frames' stamps leaves the
     // CPU to the simulator when nobody needs every frame (0 = every frame)
-    let rate = cfg.max_rate_hz;
-    let min_gap_ns = if rate > 0.0 { (1e9 / rate) as i64 } else { 0 };
+    let min_gap = |rate: f64| if rate > 0.0 { (1e9 / rate) as i64 } else { 0 };
+    let (mut diff_threshold, mut min_gap_ns) = (cfg.board_distance, min_gap(cfg.max_rate_hz));
+    let mut seen = n.live.version();
     let mut last_stamp: Option<i64> = None;
     let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(3))?;
     let obs_sub = n.subscribe::<ObjectObservation>(names::OBSERVATION, ObjectObservation::TYPE, &qos::reliable(10))?;
@@ -70,6 +75,15 @@ async fn run(cli: Cli) -> Result<()> {
             }
         }
         let Some((img, obs)) = pair else { continue };
+        if let Some(live) = n.live.changed(&mut seen) {
+            match ToolIdConfig::from_params(&live) {
+                Ok(c) => {
+                    (diff_threshold, min_gap_ns) = (c.board_distance, min_gap(c.max_rate_hz));
+                    n.log.info("parameters changed: the new values apply from this frame");
+                }
+                Err(e) => n.log.error(format!("parameters not applied: {e}")),
+            }
+        }
         let t = obs.header.stamp.to_nanos();
         // (a stamp going back means the simulation restarted)
         if min_gap_ns > 0 && last_stamp.is_some_and(|l| t >= l && t - l < min_gap_ns) {
