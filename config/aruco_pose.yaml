@@ -1,4 +1,5 @@
 # aruco_pose: ArUco detection and solvePnP (IPPE_SQUARE) pose with the live camera_info (nodes/aruco_pose).
+# Every parameter but diagnostics_period_s and camera_hz may be set while the node runs (`param set`); it applies from the next frame.
 aruco_pose:
   ros__parameters:
     use_sim_time: true

@@ -170,6 +170,14 @@ def test_perception_nodes_on_the_live_stream(probe):
         dbg.clear()
         assert probe.spin(10, lambda: dbg and dbg[-1].format == "png"), [m.format for m in dbg[-3:]]
         assert bytes(dbg[-1].data[:8]) == b"\x89PNG\r\n\x1a\n"
+        # aruco_pose told the marker is twice as large: the same image puts it twice as far (0.40 m, not 0.20)
+        r = subprocess.run([os.path.join(ROOT, "launch_scripts", "ros2"), "param", "set", "/aruco_pose", "marker_side", "0.06"],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stdout + r.stderr
+        dets.clear()
+        assert probe.spin(10, lambda: dets and dets[-1].markers and dets[-1].markers[0].side == 0.06), len(dets)
+        p = dets[-1].markers[0].pose.position
+        assert abs(math.dist((0, 0, 0), (p.x, p.y, p.z)) - 0.40) < 0.008, p
         assert not g.dead(), g.dead()
     finally:
         g.stop()

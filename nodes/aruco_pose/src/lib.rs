@@ -37,6 +37,12 @@ pincer_common::node_config! {
     }
 }
 
+impl ArucoConfig {
+    /// Parameters fixed at start-up: the node's rates. The others may be set while the node runs and apply from
+    /// the next frame.
+    pub const READ_ONLY: [&'static str; 2] = ["diagnostics_period_s", "camera_hz"];
+}
+
 impl pincer_common::config::Validate for ArucoConfig {
     fn validate(&self) -> Result<(), String> {
         dictionary(&self.dictionary).map_err(|e| e.to_string())?;

@@ -25,17 +25,24 @@ fn main() {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let mut n = PincerNode::start("aruco_pose", &aruco_pose::ArucoConfig::defaults(), &cli.node)?;
-    let cfg = aruco_pose::ArucoConfig::from_params(&n.params)?;
-    let (dict, side) = (cfg.dictionary.clone(), cfg.marker_side);
-    let detector = Detector::new(&dict)?;
+    use aruco_pose::ArucoConfig;
+    let defaults = ArucoConfig::defaults();
+    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !ArucoConfig::READ_ONLY.contains(k)).collect();
+    let mut n = PincerNode::start_with_runtime("aruco_pose", &defaults, &cli.node, &runtime, |p| {
+        ArucoConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
+    })?;
+    let cfg = ArucoConfig::from_params(&n.params)?;
+    // the dictionary, the marker side and the /tf frames change at run time (`param set`), from the next frame
+    let (mut dict, mut side) = (cfg.dictionary.clone(), cfg.marker_side);
+    let mut detector = Detector::new(&dict)?;
+    let mut seen_params = n.live.version();
     let img_sub = n.subscribe::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(2))?;
     let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
     let det_pub = n.publisher::<MarkerDetections>(names::MARKER_DETECTIONS, MarkerDetections::TYPE, &qos::reliable(10))?;
     let pose_pub = n.publisher::<PoseStamped>(names::MARKER_POSE, PoseStamped::TYPE, &qos::reliable(10))?;
     let tf_pub = n.publisher::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
     let diag = diagnostics_publisher(&mut n)?;
-    let (publish_tf, prefix) = (cfg.publish_tf, cfg.frame_prefix.clone());
+    let (mut publish_tf, mut prefix) = (cfg.publish_tf, cfg.frame_prefix.clone());
     n.log.info(format!("aruco_pose up: dictionary {dict}, marker side {side} m"));
     let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
     let imgs = future.filter(names::IMAGE, pincer_common::ros::readable(img_sub.async_stream()), |(m, _)| &m.header.stamp);
@@ -52,6 +59,19 @@ async fn run(cli: Cli) -> Result<()> {
             Some((ci, _)) = infos.next() => info = Some(ci),
             Some((img, _)) = imgs.next() => {
                 gaps.observe(img.header.stamp.to_nanos());
+                if let Some(live) = n.live.changed(&mut seen_params) {
+                    let applied = ArucoConfig::from_params(&live).map_err(|e| e.to_string()).and_then(|c| {
+                        if c.dictionary != dict {
+                            detector = Detector::new(&c.dictionary).map_err(|e| e.to_string())?;
+                        }
+                        (dict, side, publish_tf, prefix) = (c.dictionary, c.marker_side, c.publish_tf, c.frame_prefix);
+                        Ok(())
+                    });
+                    match applied {
+                        Ok(()) => n.log.info(format!("parameters changed: dictionary {dict}, marker side {side} m, from this frame")),
+                        Err(e) => n.log.error(format!("parameters not applied: {e}")),
+                    }
+                }
                 // intrinsics: the live camera_info, which must be calibrated
                 let k = match info.as_ref().map(Pinhole::from_info) {
                     None => Err("no camera_info received yet: cannot estimate marker poses".to_string()),
