@@ -139,12 +139,7 @@ impl Ctx {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = ApproachConfig::defaults();
-    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !ApproachConfig::READ_ONLY.contains(k)).collect();
-    let mut n = PincerNode::start_with_runtime("approach", &defaults, &cli.node, &runtime, |p| {
-        ApproachConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
-    })?;
-    let cfg = ApproachConfig::from_params(&n.params)?;
+    let (mut n, cfg) = PincerNode::start_config::<ApproachConfig>("approach", &cli.node, &ApproachConfig::READ_ONLY)?;
     let robot = Robot::from_file(&PathBuf::from(&cfg.urdf))?;
     let chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;
     let policy_dir = PathBuf::from(&cfg.policy_dir);

@@ -26,12 +26,7 @@ fn main() {
 
 async fn run(cli: Cli) -> Result<()> {
     use aruco_pose::ArucoConfig;
-    let defaults = ArucoConfig::defaults();
-    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !ArucoConfig::READ_ONLY.contains(k)).collect();
-    let mut n = PincerNode::start_with_runtime("aruco_pose", &defaults, &cli.node, &runtime, |p| {
-        ArucoConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
-    })?;
-    let cfg = ArucoConfig::from_params(&n.params)?;
+    let (mut n, cfg) = PincerNode::start_config::<ArucoConfig>("aruco_pose", &cli.node, &ArucoConfig::READ_ONLY)?;
     // the dictionary, the marker side and the /tf frames change at run time (`param set`), from the next frame
     let (mut dict, mut side) = (cfg.dictionary.clone(), cfg.marker_side);
     let mut detector = Detector::new(&dict)?;

@@ -182,6 +182,14 @@ pub fn field<T: ParamValue>(p: &Params, name: &str) -> Result<T, ConfigError> {
     T::from_param(v).map_err(|why| ConfigError::Type { name: name.to_string(), why })
 }
 
+/// A `node_config!` struct, for code generic over the node (e.g. [`crate::PincerNode::start_config`]).
+pub trait NodeConfig: Sized {
+    /// The parameters the node declares, with their defaults.
+    fn defaults() -> Vec<(&'static str, ParameterValue)>;
+    /// The configuration from the node's parameters: each field typed, then validated.
+    fn from_params(p: &Params) -> Result<Self, ConfigError>;
+}
+
 /// Declares a node's configuration struct: `field: Type = default` with `///` documentation per field.
 /// Generates the struct, `Default`, `fields()` (name, default, documentation), `defaults()` (what the node
 /// declares) and `from_params()` (typed read, then [`Validate::validate`]).
@@ -213,6 +221,14 @@ macro_rules! node_config {
                 let c = $name { $( $field: $crate::config::field(p, stringify!($field))?, )* };
                 $crate::config::Validate::validate(&c).map_err($crate::config::ConfigError::Invalid)?;
                 Ok(c)
+            }
+        }
+        impl $crate::config::NodeConfig for $name {
+            fn defaults() -> Vec<(&'static str, $crate::config::ParameterValue)> {
+                $name::defaults()
+            }
+            fn from_params(p: &$crate::params::Params) -> Result<Self, $crate::config::ConfigError> {
+                $name::from_params(p)
             }
         }
     };

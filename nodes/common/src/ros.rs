@@ -319,6 +319,20 @@ impl PincerNode {
         Self::start_with_runtime(name, defaults, args, &[], |_| Ok(()))
     }
 
+    /// Like `start`, for a node whose parameters are one `node_config!` struct `C`: every parameter but those in
+    /// `read_only` may be set while the node runs, each set checked by `C`'s own validation first. Also returns
+    /// `C` as read at start-up.
+    pub fn start_config<C: crate::config::NodeConfig>(name: &str, args: &NodeArgs, read_only: &[&str]) -> Result<(PincerNode, C)> {
+        fn check<C: crate::config::NodeConfig>(p: &Params) -> std::result::Result<(), String> {
+            C::from_params(p).map(|_| ()).map_err(|e| e.to_string())
+        }
+        let defaults = C::defaults();
+        let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !read_only.contains(k)).collect();
+        let n = Self::start_with_runtime(name, &defaults, args, &runtime, check::<C>)?;
+        let c = C::from_params(&n.params)?;
+        Ok((n, c))
+    }
+
     /// Like `start`, and the parameters named in `runtime` may be set while the node runs (each set is
     /// checked by `check` on the whole set first); setting any other parameter is refused as read-only.
     pub fn start_with_runtime(

@@ -28,12 +28,7 @@ fn main() {
 
 async fn run(cli: Cli) -> Result<()> {
     use grasp_point::GraspPointConfig;
-    let defaults = GraspPointConfig::defaults();
-    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !GraspPointConfig::READ_ONLY.contains(k)).collect();
-    let mut n = PincerNode::start_with_runtime("grasp_point", &defaults, &cli.node, &runtime, |p| {
-        GraspPointConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
-    })?;
-    let cfg = GraspPointConfig::from_params(&n.params)?;
+    let (mut n, cfg) = PincerNode::start_config::<GraspPointConfig>("grasp_point", &cli.node, &GraspPointConfig::READ_ONLY)?;
     let mut kind = Kind::parse(&cfg.classifier).map_err(anyhow::Error::msg)?;
     let (mut top_k, mut consensus_k) = (cfg.top_k as usize, cfg.consensus_k as usize);
     let model_dir = PathBuf::from(&cfg.model_dir);

@@ -32,12 +32,7 @@ fn main() {
 
 async fn run(cli: Cli) -> Result<()> {
     use motion::MotionConfig;
-    let defaults = MotionConfig::defaults();
-    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !MotionConfig::READ_ONLY.contains(k)).collect();
-    let mut n = PincerNode::start_with_runtime("motion", &defaults, &cli.node, &runtime, |p| {
-        MotionConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
-    })?;
-    let cfg = MotionConfig::from_params(&n.params)?;
+    let (mut n, cfg) = PincerNode::start_config::<MotionConfig>("motion", &cli.node, &MotionConfig::READ_ONLY)?;
     let robot = Robot::from_file(&PathBuf::from(&cfg.urdf))?;
     let base = cfg.base_frame.clone();
     let mut chains: HashMap<String, Chain> = HashMap::new();

@@ -41,12 +41,7 @@ struct Pending {
 
 async fn run(cli: Cli) -> Result<()> {
     use projection::ProjectionConfig;
-    let defaults = ProjectionConfig::defaults();
-    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !ProjectionConfig::READ_ONLY.contains(k)).collect();
-    let mut n = PincerNode::start_with_runtime("projection", &defaults, &cli.node, &runtime, |p| {
-        ProjectionConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
-    })?;
-    let cfg = ProjectionConfig::from_params(&n.params)?;
+    let (mut n, cfg) = PincerNode::start_config::<ProjectionConfig>("projection", &cli.node, &ProjectionConfig::READ_ONLY)?;
     let (board_z, base) = (cfg.board_plane_z, cfg.base_frame.clone());
     // the others change at run time (`param set`), from the next frame
     let (mut grasp_h, mut tol, mut marker_min_px, mut max_height) =

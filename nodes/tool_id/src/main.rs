@@ -29,12 +29,7 @@ fn main() {
 
 async fn run(cli: Cli) -> Result<()> {
     use tool_id::ToolIdConfig;
-    let defaults = ToolIdConfig::defaults();
-    let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !ToolIdConfig::READ_ONLY.contains(k)).collect();
-    let mut n = PincerNode::start_with_runtime("tool_id", &defaults, &cli.node, &runtime, |p| {
-        ToolIdConfig::from_params(p).map(|_| ()).map_err(|e| e.to_string())
-    })?;
-    let cfg = ToolIdConfig::from_params(&n.params)?;
+    let (mut n, cfg) = PincerNode::start_config::<ToolIdConfig>("tool_id", &cli.node, &ToolIdConfig::READ_ONLY)?;
     let model = Model::load(&PathBuf::from(&cfg.model_dir))?;
     // classifying costs ~40 ms of CPU a frame (PCA of 4 flips): a rate limit on the frames' stamps leaves the
     // CPU to the simulator when nobody needs every frame (0 = every frame)
