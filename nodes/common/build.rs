@@ -77,6 +77,10 @@ fn emit(out: &mut String, name: &str, ros_type: &str, text: &str, type_name: (&s
         writeln!(out, "    pub structure_needs_at_least_one_member: u8,").unwrap();
     }
     writeln!(out, "}}\nimpl ros2_client::Message for {name} {{}}").unwrap();
+    if fs_.iter().any(|(t, n)| n == "header" && (t == "std_msgs/Header" || t == "Header")) {
+        writeln!(out, "impl crate::msg::Stamped for {name} {{\n    fn stamp(&self) -> &crate::msg::Time {{\n        &self.header.stamp\n    }}\n}}")
+            .unwrap();
+    }
     writeln!(out, "impl {name} {{\n    pub const TYPE: (&'static str, &'static str) = ({:?}, {:?});", type_name.0, type_name.1).unwrap();
     for (t, n, v) in constants(text) {
         if t == "string" {

@@ -18,7 +18,7 @@ use pincer_common::msg::pincer::{
 };
 use pincer_common::msg::{CameraInfo, DiagnosticStatus};
 use pincer_common::names;
-use pincer_common::ros::{diag_status, qos, readable, spawn_diagnostics, FutureStamps, JointCache};
+use pincer_common::ros::{diag_status, qos, spawn_diagnostics, FutureStamps, JointCache};
 use pincer_common::tf::{pose_to_iso, to_pose};
 use pincer_common::{NodeArgs, PincerNode};
 use std::collections::{BTreeMap, HashMap};
@@ -168,8 +168,8 @@ async fn run(cli: Cli) -> Result<()> {
     {
         let (l, future) = (latest.clone(), future.clone());
         tokio::spawn(async move {
-            let a = future.filter(names::OBSERVATION, readable(obs_sub.async_stream()), |(m, _)| &m.header.stamp);
-            let b = future.filter(names::MARKER_DETECTIONS, readable(det_sub.async_stream()), |(m, _)| &m.header.stamp);
+            let a = future.stream(names::OBSERVATION, obs_sub.async_stream());
+            let b = future.stream(names::MARKER_DETECTIONS, det_sub.async_stream());
             futures::pin_mut!(a, b);
             loop {
                 tokio::select! {

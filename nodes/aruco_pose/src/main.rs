@@ -40,7 +40,7 @@ async fn run(cli: Cli) -> Result<()> {
     let (mut publish_tf, mut prefix) = (cfg.publish_tf, cfg.frame_prefix.clone());
     n.log.info(format!("aruco_pose up: dictionary {dict}, marker side {side} m"));
     let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
-    let imgs = future.filter(names::IMAGE, pincer_common::ros::readable(img_sub.async_stream()), |(m, _)| &m.header.stamp);
+    let imgs = future.stream(names::IMAGE, img_sub.async_stream());
     let infos = pincer_common::ros::readable(ci_sub.async_stream());
     futures::pin_mut!(imgs, infos);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));

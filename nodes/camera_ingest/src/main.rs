@@ -42,7 +42,7 @@ async fn run(cli: Cli) -> Result<()> {
     let mut last_error = String::new();
     // the stamp-order check would refuse every real frame after one forged future stamp
     let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
-    let imgs = future.filter(names::CAMERA_RAW, pincer_common::ros::readable(img_sub.async_stream()), |(m, _)| &m.header.stamp);
+    let imgs = future.stream(names::CAMERA_RAW, img_sub.async_stream());
     let infos = pincer_common::ros::readable(ci_sub.async_stream());
     futures::pin_mut!(imgs, infos);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));

@@ -16,6 +16,15 @@ macro_rules! ros_msg {
     };
 }
 
+/// A message with a std_msgs/Header: its stamp.
+pub trait Stamped {
+    fn stamp(&self) -> &Time;
+}
+
+macro_rules! stamped {
+    ($($name:ident),*) => { $(impl Stamped for $name { fn stamp(&self) -> &Time { &self.header.stamp } })* };
+}
+
 ros_msg!("builtin_interfaces", Time { sec: i32, nanosec: u32 });
 ros_msg!("builtin_interfaces", Duration { sec: i32, nanosec: u32 });
 ros_msg!("std_msgs", Header { stamp: Time, frame_id: String });
@@ -47,6 +56,18 @@ ros_msg!("trajectory_msgs", JointTrajectory { header: Header, joint_names: Vec<S
 ros_msg!("diagnostic_msgs", KeyValue { key: String, value: String });
 ros_msg!("diagnostic_msgs", DiagnosticStatus { level: u8, name: String, message: String, hardware_id: String, values: Vec<KeyValue> });
 ros_msg!("diagnostic_msgs", DiagnosticArray { header: Header, status: Vec<DiagnosticStatus> });
+stamped!(
+    Image,
+    CompressedImage,
+    CameraInfo,
+    JointState,
+    PolygonStamped,
+    PoseStamped,
+    TransformStamped,
+    WrenchStamped,
+    JointTrajectory,
+    DiagnosticArray
+);
 
 impl DiagnosticStatus {
     pub const OK: u8 = 0;

@@ -139,7 +139,7 @@ impl FutureStamps {
         self.dropped.load(Ordering::Relaxed)
     }
     /// Whether a message on `topic` stamped `t` is kept; a dropped one is counted.
-    pub fn keep(&self, topic: &str, t: &Time) -> bool {
+    fn keep(&self, topic: &str, t: &Time) -> bool {
         if self.clock.stamp_plausible(t) {
             return true;
         }
@@ -148,10 +148,15 @@ impl FutureStamps {
         }
         false
     }
-    /// `s` without its messages stamped ahead of the clock (`stamp` reads an item's stamp).
-    pub fn filter<T>(&self, topic: &'static str, s: impl futures::Stream<Item = T>, stamp: impl Fn(&T) -> &Time) -> impl futures::Stream<Item = T> {
+    /// A subscription's stream (`async_stream()`), read errors skipped, without its messages stamped ahead of
+    /// the clock.
+    pub fn stream<T: crate::msg::Stamped, I, E>(
+        &self,
+        topic: &'static str,
+        s: impl futures::Stream<Item = std::result::Result<(T, I), E>>,
+    ) -> impl futures::Stream<Item = (T, I)> {
         let me = self.clone();
-        s.filter(move |m| futures::future::ready(me.keep(topic, stamp(m))))
+        readable(s).filter(move |(m, _)| futures::future::ready(me.keep(topic, m.stamp())))
     }
 }
 

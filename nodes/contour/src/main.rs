@@ -176,7 +176,7 @@ async fn run(cli: Cli) -> Result<()> {
     let diag = diagnostics_publisher(&mut n)?;
     n.log.info(format!("contour up: {} -> {}, {}", names::IMAGE, names::OBSERVATION, names::OBJECTS));
     let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
-    let frames = future.filter(names::IMAGE, pincer_common::ros::readable(sub.async_stream()), |(m, _)| &m.header.stamp);
+    let frames = future.stream(names::IMAGE, sub.async_stream());
     futures::pin_mut!(frames);
     let focus_msgs = pincer_common::ros::readable(focus_sub.async_stream());
     futures::pin_mut!(focus_msgs);

@@ -387,16 +387,11 @@ async fn run(cli: Cli) -> Result<()> {
             let l2 = latest.clone();
             let future = future_stamps.clone();
             tokio::spawn(async move {
-                let st = s.async_stream();
+                let st = future.stream($topic, s.async_stream());
                 futures::pin_mut!(st);
-                while let Some(m) = st.next().await {
-                    if let Ok(($m, _)) = m {
-                        if !future.keep($topic, &$m.header.stamp) {
-                            continue;
-                        }
-                        let mut $l = l2.lock().unwrap();
-                        $body;
-                    }
+                while let Some(($m, _)) = st.next().await {
+                    let mut $l = l2.lock().unwrap();
+                    $body;
                 }
             });
         }};

@@ -47,8 +47,8 @@ async fn run(cli: Cli) -> Result<()> {
     ));
     // frames pair by stamp and the oldest are evicted: forged future stamps would evict every real frame
     let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
-    let img_s = future.filter(names::IMAGE, pincer_common::ros::readable(img_sub.async_stream()), |(m, _)| &m.header.stamp);
-    let obs_s = future.filter(names::OBSERVATION, pincer_common::ros::readable(obs_sub.async_stream()), |(m, _)| &m.header.stamp);
+    let img_s = future.stream(names::IMAGE, img_sub.async_stream());
+    let obs_s = future.stream(names::OBSERVATION, obs_sub.async_stream());
     futures::pin_mut!(img_s, obs_s);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
     // frames wait here (by stamp) until both their image and their observation are in

@@ -67,16 +67,16 @@ async fn run(cli: Cli) -> Result<()> {
     // frames are stored by stamp and the oldest evicted: forged future stamps would evict every real frame
     let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
     let (obs_s, det_s, img_s, ci_s, tf_s, tfs_s) = (
-        future.filter(names::OBSERVATION, pincer_common::ros::readable(obs_sub.async_stream()), |(m, _)| &m.header.stamp),
-        future.filter(names::MARKER_DETECTIONS, pincer_common::ros::readable(det_sub.async_stream()), |(m, _)| &m.header.stamp),
-        future.filter(names::IMAGE, pincer_common::ros::readable(img_sub.async_stream()), |(m, _)| &m.header.stamp),
+        future.stream(names::OBSERVATION, obs_sub.async_stream()),
+        future.stream(names::MARKER_DETECTIONS, det_sub.async_stream()),
+        future.stream(names::IMAGE, img_sub.async_stream()),
         pincer_common::ros::readable(ci_sub.async_stream()),
         pincer_common::ros::readable(tf_sub.async_stream()),
         pincer_common::ros::readable(tfs_sub.async_stream()),
     );
     let (ws_s, cand_s, plan_s) = (
-        future.filter(names::WORKSPACE, pincer_common::ros::readable(ws_sub.async_stream()), |(m, _)| &m.header.stamp),
-        future.filter(names::GRASP_CANDIDATES, pincer_common::ros::readable(cand_sub.async_stream()), |(m, _)| &m.header.stamp),
+        future.stream(names::WORKSPACE, ws_sub.async_stream()),
+        future.stream(names::GRASP_CANDIDATES, cand_sub.async_stream()),
         pincer_common::ros::readable(plan_sub.async_stream()),
     );
     futures::pin_mut!(obs_s, det_s, img_s, ci_s, tf_s, tfs_s, ws_s, cand_s, plan_s);
