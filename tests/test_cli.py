@@ -44,6 +44,12 @@ def status(topic="/pincer/object/observation"):
     return doc["status"]
 
 
+def refused(node, name, value, why):
+    """`param set` of `name` to `value` fails with `why` in its message."""
+    r = ros2("param", "set", node, name, value, ok=False)
+    assert r.returncode == 1 and why in r.stderr, (name, value, r.stderr)
+
+
 def action_result(r):
     """The result of `action send_goal`, as YAML."""
     return yaml.safe_load(r.stdout.split("Result:\n")[1].split("\n\nGoal finished")[0])
@@ -90,14 +96,10 @@ def test_param_set_changes_contour_at_run_time_and_read_only_ones_say_so(graph):
     ros2("param", "set", "/contour", "min_blob_area_px", "80.0")
     assert [status() for _ in range(3)][-1] == 0
     # an invalid value is refused by the node's own check, a start-up setting as read-only, a wrong type as such
-    r = ros2("param", "set", "/contour", "model_alpha", "2.0", ok=False)
-    assert r.returncode == 1 and "model_alpha must be in (0, 1]" in r.stderr, r.stderr
-    r = ros2("param", "set", "/contour", "diagnostics_period_s", "2.0", ok=False)
-    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
-    r = ros2("param", "set", "/contour", "observation_topic", "/elsewhere", ok=False)  # names are remapped, not set
-    assert r.returncode == 1 and "undeclared" in r.stderr, r.stderr
-    r = ros2("param", "set", "/contour", "min_blob_area_px", "big", ok=False)
-    assert r.returncode == 1 and "Cannot change type" in r.stderr, r.stderr
+    refused("/contour", "model_alpha", "2.0", "model_alpha must be in (0, 1]")
+    refused("/contour", "diagnostics_period_s", "2.0", "read-only")
+    refused("/contour", "observation_topic", "/elsewhere", "undeclared")  # names are remapped, not set
+    refused("/contour", "min_blob_area_px", "big", "Cannot change type")
     dump = yaml.safe_load(ros2("param", "dump", "/contour").stdout)
     assert dump["/contour"]["ros__parameters"]["min_blob_area_px"] == 80.0 and dump["/contour"]["ros__parameters"]["use_sim_time"]
 
@@ -136,12 +138,9 @@ def test_param_set_changes_grasp_exec_from_its_next_trial(graph):
     finally:
         ros2("param", "set", "/grasp_exec", "no_object_frames", "3")
     # refused: a start-up setting, one the struct's validation refuses, one only the grasp planner's check refuses
-    r = ros2("param", "set", "/grasp_exec", "urdf", "other.urdf", ok=False)
-    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
-    r = ros2("param", "set", "/grasp_exec", "max_attempts", "0", ok=False)
-    assert r.returncode == 1 and "max_attempts must be 1..20" in r.stderr, r.stderr
-    r = ros2("param", "set", "/grasp_exec", "friction_cone_deg", "90.0", ok=False)
-    assert r.returncode == 1 and "friction_cone_deg must be in (0, 90)" in r.stderr, r.stderr
+    refused("/grasp_exec", "urdf", "other.urdf", "read-only")
+    refused("/grasp_exec", "max_attempts", "0", "max_attempts must be 1..20")
+    refused("/grasp_exec", "friction_cone_deg", "90.0", "friction_cone_deg must be in (0, 90)")
 
 
 def candidates_by(classifier, tries=4):
@@ -166,10 +165,8 @@ def test_param_set_switches_grasp_point_classifier_from_the_next_frame(graph):
         ros2("param", "set", "/grasp_point", "classifier", "svm")
         ros2("param", "set", "/grasp_point", "consensus_k", "5")
     assert candidates_by("svm")["classifier"] == "svm"
-    r = ros2("param", "set", "/grasp_point", "classifier", "knn", ok=False)
-    assert r.returncode == 1 and "knn" in r.stderr, r.stderr
-    r = ros2("param", "set", "/grasp_point", "model_dir", "/tmp", ok=False)
-    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
+    refused("/grasp_point", "classifier", "knn", "knn")
+    refused("/grasp_point", "model_dir", "/tmp", "read-only")
 
 
 def test_param_set_changes_the_approach_from_its_next_goal(graph):
@@ -186,10 +183,8 @@ def test_param_set_changes_the_approach_from_its_next_goal(graph):
     r = ros2(*goal, timeout=300)
     result = action_result(r)
     assert result["outcome"] == "aligned" and result["steps"] >= 1, result
-    r = ros2("param", "set", "/approach", "policy_dir", "/tmp", ok=False)
-    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
-    r = ros2("param", "set", "/approach", "step_m", "-0.01", ok=False)
-    assert r.returncode == 1 and "step_m" in r.stderr, r.stderr
+    refused("/approach", "policy_dir", "/tmp", "read-only")
+    refused("/approach", "step_m", "-0.01", "step_m")
 
 
 def test_param_set_changes_motion_plans_from_its_next_goal(graph):
@@ -207,8 +202,7 @@ def test_param_set_changes_motion_plans_from_its_next_goal(graph):
         ros2("param", "set", "/motion", "max_tip_speed", "0.25")
     assert fast["outcome"] == slow["outcome"] == "reachable", (fast, slow)
     assert slow["duration"] > 3.0 * fast["duration"], (fast, slow)  # a fifth of the speed: the line takes longer
-    r = ros2("param", "set", "/motion", "urdf", "other.urdf", ok=False)
-    assert r.returncode == 1 and "read-only" in r.stderr, r.stderr
+    refused("/motion", "urdf", "other.urdf", "read-only")
 
 
 BIG_REPLY = """
