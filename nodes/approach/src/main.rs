@@ -12,6 +12,7 @@ use futures::StreamExt;
 use motion::{look_down, Chain, MotionClient};
 use nalgebra::{Isometry3, Point3, Vector3};
 use pincer_common::action::FeedbackTx;
+use pincer_common::config::Shared;
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{
     Approach, ApproachFeedback, ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MotionGoal, MotionResult, ObjectObservation,
@@ -52,11 +53,11 @@ struct Ctx {
     motion: MotionClient,
     steps: ros2_client::Publisher<ApproachStep>,
     board_z: f64,
-    /// set at the start of each approach (run-time parameters), read by the steps
-    timing: Mutex<Timing>,
+    /// the settings in force (run-time parameters); an approach uses those at its start
+    settings: Shared<Tuning>,
 }
 
-/// How long a step takes and waits (the node's parameters; set between approaches).
+/// How long a step takes and waits.
 #[derive(Clone, Copy)]
 struct Timing {
     move_time: f64,
@@ -80,7 +81,7 @@ impl Ctx {
     }
 
     fn timing(&self) -> Timing {
-        *self.timing.lock().unwrap_or_else(|e| e.into_inner())
+        self.settings.get().timing
     }
 
     /// Asks motion to put the camera at `target` (one joint-space move; `step_m` > 0: a step of that length, timed
@@ -204,7 +205,7 @@ async fn run(cli: Cli) -> Result<()> {
         motion,
         steps,
         board_z: cfg.board_plane_z,
-        timing: Mutex::new(Timing::of(&cfg)),
+        settings: Shared::new(Tuning::of(&cfg)),
     };
     n.log.info(format!("approach up: action {action}, policies {:?}, default {}", policies.keys().collect::<Vec<_>>(), cfg.default_policy));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
@@ -221,9 +222,8 @@ async fn run(cli: Cli) -> Result<()> {
         })?;
     }
     // the parameters a goal uses: those in force when it starts (`param set` applies from the next approach)
-    let tuning = Mutex::new(Tuning::of(&cfg));
     let (live, seen) = (n.live.clone(), Mutex::new(n.live.version()));
-    let (ctx, policies, counts, log, tuning, live, seen) = (&ctx, &policies, &counts, &n.log, &tuning, &live, &seen);
+    let (ctx, policies, counts, log, live, seen) = (&ctx, &policies, &counts, &n.log, &live, &seen);
     let known: Vec<String> = policies.keys().cloned().collect();
     pincer_common::action::serve(
         &server,
@@ -232,18 +232,12 @@ async fn run(cli: Cli) -> Result<()> {
         |goal: ApproachGoal, fb| {
             let known = known.clone();
             async move {
-                let changed = live.changed(&mut seen.lock().unwrap());
-                if let Some(p) = changed {
-                    match ApproachConfig::from_params(&p) {
-                        Ok(c) => {
-                            *ctx.timing.lock().unwrap_or_else(|e| e.into_inner()) = Timing::of(&c);
-                            *tuning.lock().unwrap_or_else(|e| e.into_inner()) = Tuning::of(&c);
-                            log.info("parameters changed: the new values apply from this approach");
-                        }
-                        Err(e) => log.error(format!("parameters changed but not applied: {e}")),
-                    }
-                }
-                let Tuning { step: cfg, max_steps: max_default, default_policy } = tuning.lock().unwrap_or_else(|e| e.into_inner()).clone();
+                live.apply_changed(&mut seen.lock().unwrap(), log, "this approach", |c: ApproachConfig| {
+                    ctx.settings.set(Tuning::of(&c));
+                    Ok(())
+                });
+                let t = ctx.settings.get();
+                let (cfg, max_default, default_policy) = (t.step, t.max_steps, t.default_policy.clone());
                 let name = if goal.policy.is_empty() { default_policy } else { goal.policy.clone() };
                 let max_steps = if goal.max_steps == 0 { max_default } else { goal.max_steps };
                 let mut result = ApproachResult { policy: name.clone(), marker_id: -1, ..Default::default() };
@@ -306,9 +300,10 @@ struct StepConfig {
     marker_min: f64,
 }
 
-/// An approach's parameters besides its timing: how it steps, its default budget and policy.
+/// An approach's parameters: how it steps and waits, its default budget and policy (set between approaches).
 #[derive(Clone)]
 struct Tuning {
+    timing: Timing,
     step: StepConfig,
     max_steps: u32,
     default_policy: String,
@@ -317,6 +312,7 @@ struct Tuning {
 impl Tuning {
     fn of(c: &ApproachConfig) -> Self {
         Tuning {
+            timing: Timing::of(c),
             step: StepConfig {
                 step_m: c.step_m,
                 approach_h: c.approach_height,

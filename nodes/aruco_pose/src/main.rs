@@ -54,19 +54,13 @@ async fn run(cli: Cli) -> Result<()> {
             Some((ci, _)) = infos.next() => info = Some(ci),
             Some((img, _)) = imgs.next() => {
                 gaps.observe(img.header.stamp.to_nanos());
-                if let Some(live) = n.live.changed(&mut seen_params) {
-                    let applied = ArucoConfig::from_params(&live).map_err(|e| e.to_string()).and_then(|c| {
-                        if c.dictionary != dict {
-                            detector = Detector::new(&c.dictionary).map_err(|e| e.to_string())?;
-                        }
-                        (dict, side, publish_tf, prefix) = (c.dictionary, c.marker_side, c.publish_tf, c.frame_prefix);
-                        Ok(())
-                    });
-                    match applied {
-                        Ok(()) => n.log.info(format!("parameters changed: dictionary {dict}, marker side {side} m, from this frame")),
-                        Err(e) => n.log.error(format!("parameters not applied: {e}")),
+                n.live.apply_changed(&mut seen_params, &n.log, "this frame", |c: ArucoConfig| {
+                    if c.dictionary != dict {
+                        detector = Detector::new(&c.dictionary).map_err(|e| e.to_string())?;
                     }
-                }
+                    (dict, side, publish_tf, prefix) = (c.dictionary, c.marker_side, c.publish_tf, c.frame_prefix);
+                    Ok(())
+                });
                 // intrinsics: the live camera_info, which must be calibrated
                 let k = match info.as_ref().map(Pinhole::from_info) {
                     None => Err("no camera_info received yet: cannot estimate marker poses".to_string()),

@@ -182,6 +182,32 @@ pub fn field<T: ParamValue>(p: &Params, name: &str) -> Result<T, ConfigError> {
     T::from_param(v).map_err(|why| ConfigError::Type { name: name.to_string(), why })
 }
 
+/// A value that several tasks read and that is replaced as a whole between uses, such as a node's run-time
+/// settings: a reader takes the `Arc` in force and keeps it for one job (a trial, a goal), so a change made
+/// meanwhile applies from the next job and never half-way through one.
+#[derive(Debug)]
+pub struct Shared<T>(std::sync::Arc<std::sync::RwLock<std::sync::Arc<T>>>);
+
+impl<T> Clone for Shared<T> {
+    fn clone(&self) -> Self {
+        Shared(self.0.clone())
+    }
+}
+
+impl<T> Shared<T> {
+    pub fn new(v: T) -> Self {
+        Shared(std::sync::Arc::new(std::sync::RwLock::new(std::sync::Arc::new(v))))
+    }
+    /// The value in force.
+    pub fn get(&self) -> std::sync::Arc<T> {
+        self.0.read().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+    /// Replaces the value for every later `get`; values already taken stay as they were.
+    pub fn set(&self, v: T) {
+        *self.0.write().unwrap_or_else(|e| e.into_inner()) = std::sync::Arc::new(v);
+    }
+}
+
 /// A `node_config!` struct, for code generic over the node (e.g. [`crate::PincerNode::start_config`]).
 pub trait NodeConfig: Sized {
     /// The parameters the node declares, with their defaults.
@@ -290,5 +316,18 @@ mod tests {
         p.apply_override("rate_hz:=0.0").unwrap();
         assert_eq!(TestConfig::from_params(&p).unwrap_err(), ConfigError::Invalid("rate_hz must be > 0, got 0".into()));
         assert_eq!(TestConfig::from_params(&Params::new(&[])).unwrap_err(), ConfigError::Missing("rate_hz".into()));
+    }
+}
+
+#[cfg(test)]
+mod shared_tests {
+    use super::Shared;
+
+    #[test]
+    fn a_value_taken_stays_while_later_gets_see_the_new_one() {
+        let s = Shared::new(1);
+        let (other, taken) = (s.clone(), s.get());
+        other.set(2);
+        assert_eq!((*taken, *s.get()), (1, 2));
     }
 }

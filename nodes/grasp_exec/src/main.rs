@@ -488,16 +488,10 @@ async fn run(cli: Cli) -> Result<()> {
                 c.0
             };
             // parameters set since the last trial apply from this one
-            let changed = live.changed(&mut seen_params.lock().unwrap());
-            if let Some(p) = changed {
-                match GraspExecConfig::from_params(&p).map_err(|e| e.to_string()).and_then(|c| c.checked_trial_config()) {
-                    Ok(c) => {
-                        shared.set(c);
-                        ctx.log.info("parameters changed: the new values apply from this trial");
-                    }
-                    Err(e) => ctx.log.error(format!("parameters changed but not applied: {e}")),
-                }
-            }
+            live.apply_changed(&mut seen_params.lock().unwrap(), &ctx.log, "this trial", |c: GraspExecConfig| {
+                shared.set(c.checked_trial_config()?);
+                Ok(())
+            });
             let c = ctx.cfg.get(); // this trial's configuration
             let id = if goal.trial_id.is_empty() { format!("trial_{number:04}") } else { goal.trial_id.clone() };
             let source = if goal.grasp_source.is_empty() { c.default_source.clone() } else { goal.grasp_source.clone() };

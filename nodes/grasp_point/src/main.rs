@@ -75,24 +75,16 @@ async fn run(cli: Cli) -> Result<()> {
             }
         }
         let Some((img, obs)) = pair else { continue };
-        if let Some(live) = n.live.changed(&mut seen) {
-            // a classifier switch loads its model; a model that does not load leaves the old one in use
-            let applied = GraspPointConfig::from_params(&live).map_err(|e| e.to_string()).and_then(|c| {
-                let k = Kind::parse(&c.classifier)?;
-                if k != kind {
-                    model = Classifier::load(&model_dir, k).map_err(|e| e.to_string())?;
-                    kind = k;
-                }
-                (top_k, consensus_k) = (c.top_k as usize, c.consensus_k as usize);
-                Ok(())
-            });
-            match applied {
-                Ok(()) => {
-                    n.log.info(format!("parameters changed: {} classifier, top {top_k}, consensus of {consensus_k}, from this frame", kind.name()))
-                }
-                Err(e) => n.log.error(format!("parameters not applied: {e}")),
+        // a classifier switch loads its model; a model that does not load leaves the old one in use
+        n.live.apply_changed(&mut seen, &n.log, "this frame", |c: GraspPointConfig| {
+            let k = Kind::parse(&c.classifier)?;
+            if k != kind {
+                model = Classifier::load(&model_dir, k).map_err(|e| e.to_string())?;
+                kind = k;
             }
-        }
+            (top_k, consensus_k) = (c.top_k as usize, c.consensus_k as usize);
+            Ok(())
+        });
         frames += 1;
         let mut msg = GraspCandidates {
             header: obs.header.clone(),

@@ -8,6 +8,7 @@ use anyhow::{anyhow, Result};
 use clap::Parser;
 use motion::{plan_joint, plan_line, Chain, IkOptions, PlanOptions};
 use pincer_common::action::FeedbackTx;
+use pincer_common::config::Shared;
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{Motion, MotionFeedback, MotionGoal, MotionResult};
 use pincer_common::msg::{DiagnosticStatus, Duration, JointTrajectory, JointTrajectoryPoint};
@@ -65,7 +66,7 @@ async fn run(cli: Cli) -> Result<()> {
         })?;
     }
     n.log.info(format!("motion up: action {action}, tips {:?}", chains.keys().collect::<Vec<_>>()));
-    let tuning = Mutex::new(Tuning::of(&cfg));
+    let tuning = Shared::new(Tuning::of(&cfg));
     let mover = Mover { chains, base, tuning, joints, traj_pub, clock: n.clock.clone(), log: n.log.clone() };
     let (live, seen) = (n.live.clone(), Mutex::new(n.live.version()));
     let (m, c, live, seen) = (&mover, &counts, &live, &seen);
@@ -75,16 +76,10 @@ async fn run(cli: Cli) -> Result<()> {
         |_| Ok(()),
         |goal, fb| async move {
             // parameters set since the last goal apply from this one
-            let changed = live.changed(&mut seen.lock().unwrap());
-            if let Some(p) = changed {
-                match MotionConfig::from_params(&p) {
-                    Ok(cfg) => {
-                        *m.tuning.lock().unwrap_or_else(|e| e.into_inner()) = Tuning::of(&cfg);
-                        m.log.info("parameters changed: the new values apply from this goal");
-                    }
-                    Err(e) => m.log.error(format!("parameters changed but not applied: {e}")),
-                }
-            }
+            live.apply_changed(&mut seen.lock().unwrap(), &m.log, "this goal", |cfg: MotionConfig| {
+                m.tuning.set(Tuning::of(&cfg));
+                Ok(())
+            });
             let mut res = m.execute(&goal, &fb).await;
             pincer_common::action::fit_reply(&mut res, |r| vec![&mut r.message]);
             let mut k = c.lock().unwrap();
@@ -144,7 +139,8 @@ impl Tuning {
 struct Mover {
     chains: HashMap<String, Chain>,
     base: String,
-    tuning: Mutex<Tuning>,
+    /// the settings in force; a goal uses those at its start
+    tuning: Shared<Tuning>,
     joints: JointCache,
     traj_pub: ros2_client::Publisher<JointTrajectory>,
     clock: SimClock,
@@ -158,10 +154,6 @@ fn finite_pose(p: &pincer_common::msg::Pose) -> bool {
 }
 
 impl Mover {
-    fn tuning(&self) -> Tuning {
-        self.tuning.lock().unwrap_or_else(|e| e.into_inner()).clone()
-    }
-
     fn header(&self) -> pincer_common::msg::Header {
         pincer_common::msg::Header { stamp: self.clock.now(), frame_id: self.base.clone() }
     }
@@ -169,7 +161,7 @@ impl Mover {
     /// Plans and (unless check_only) runs one goal; feedback while the arm moves.
     async fn execute(&self, goal: &MotionGoal, fb: &FeedbackTx<MotionFeedback>) -> MotionResult {
         let mut res = MotionResult::default();
-        let tuning = self.tuning();
+        let tuning = self.tuning.get();
         let tip = if goal.tip.is_empty() { tuning.default_tip.clone() } else { goal.tip.clone() };
         let q0: Option<Vec<f64>> = self.chains.get(&tip).and_then(|c| self.joints.get(&c.joint_names));
         let outcome: Result<motion::Plan, String> = match (self.chains.get(&tip), q0) {
@@ -248,7 +240,7 @@ impl Mover {
 
     /// Stops the arm where it is (a one-point trajectory at the measured joints) after a cancel.
     async fn hold(&self) -> MotionResult {
-        let chain = &self.chains[&self.tuning().default_tip];
+        let chain = &self.chains[&self.tuning.get().default_tip];
         let mut res = MotionResult { outcome: MotionResult::OUTCOME_CANCELLED.into(), ..Default::default() };
         match self.joints.get(&chain.joint_names) {
             Some(q) => {

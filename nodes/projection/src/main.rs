@@ -118,17 +118,12 @@ async fn run(cli: Cli) -> Result<()> {
             }
         }
         let Some(t) = stamp else { continue };
-        if let Some(live) = n.live.changed(&mut seen) {
-            match ProjectionConfig::from_params(&live) {
-                Ok(c) => {
-                    (grasp_h, tol, marker_min_px, max_height) = (c.grasp_height, c.tf_tolerance_s, c.marker_min_side_px, c.max_object_height);
-                    (debug, fmt, quality) = (c.debug_image, c.debug_format.clone(), c.debug_jpeg_quality as i32);
-                    (use_candidates, draw_top) = (c.pixel_source == "grasp_point", c.plan_draw_top as usize);
-                    n.log.info("parameters changed: the new values apply from this frame");
-                }
-                Err(e) => n.log.error(format!("parameters not applied: {e}")),
-            }
-        }
+        n.live.apply_changed(&mut seen, &n.log, "this frame", |c: ProjectionConfig| {
+            (grasp_h, tol, marker_min_px, max_height) = (c.grasp_height, c.tf_tolerance_s, c.marker_min_side_px, c.max_object_height);
+            (debug, fmt, quality) = (c.debug_image, c.debug_format.clone(), c.debug_jpeg_quality as i32);
+            (use_candidates, draw_top) = (c.pixel_source == "grasp_point", c.plan_draw_top as usize);
+            Ok(())
+        });
         // frames older than 8 newer ones never completed: dropped
         while pending.len() > 8 {
             if let Some((_, e)) = pending.pop_first() {

@@ -70,15 +70,10 @@ async fn run(cli: Cli) -> Result<()> {
             }
         }
         let Some((img, obs)) = pair else { continue };
-        if let Some(live) = n.live.changed(&mut seen) {
-            match ToolIdConfig::from_params(&live) {
-                Ok(c) => {
-                    (diff_threshold, min_gap_ns) = (c.board_distance, min_gap(c.max_rate_hz));
-                    n.log.info("parameters changed: the new values apply from this frame");
-                }
-                Err(e) => n.log.error(format!("parameters not applied: {e}")),
-            }
-        }
+        n.live.apply_changed(&mut seen, &n.log, "this frame", |c: ToolIdConfig| {
+            (diff_threshold, min_gap_ns) = (c.board_distance, min_gap(c.max_rate_hz));
+            Ok(())
+        });
         let t = obs.header.stamp.to_nanos();
         // (a stamp going back means the simulation restarted)
         if min_gap_ns > 0 && last_stamp.is_some_and(|l| t >= l && t - l < min_gap_ns) {
