@@ -17,6 +17,8 @@ grasp_exec:
     grip_force_n: 20.0              # the jaws close with this force limit: 40 N (the maximum) squeezed a thin washer
                                     # out of the jaws in 2 of 9 scripted lifts, 20 N in 0 of 9
     closed_gap_m: 0.0011            # ... and the fingers are not closed on nothing
+    min_load_n: 0.02                # ... and the wrist carries at least this much more after the lift than at the
+                                    #   pre-grasp (the held object's weight; the simulator's static residual is < 1 mN)
     settle_s: 0.25                  # frames and forces are read this long after the arm stopped
     observe_frames: 3               # grasp pixel: median over this many frames
     frame_timeout_s: 3.0

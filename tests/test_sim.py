@@ -252,18 +252,22 @@ def drive_arm(s, a, b):
         s.step()
 
 
-def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011, off=(0.0, 0.0)):
+def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011, off=(0.0, 0.0), tare=None):
     """grasp_exec's descent, close and lift without the graph: the object at (x, y), the gripper straight down
     onto (x, y) + `off` at hand yaw `hand_yaw`, closed with `force` N, lifted 9 cm. Returns (force after the
-    lift, object rise in m)."""
+    lift, object rise in m). obj None: the scene as it is. `tare` (a list) gets the wrist's force magnitude at
+    the pre-grasp, before the descent."""
     from pincer_moves import look_down
-    s.reset(seed=0, obj=obj, pose=(x, y, obj_yaw))
+    if obj is not None:
+        s.reset(seed=0, obj=obj, pose=(x, y, obj_yaw))
     gx, gy, board_z = x + off[0], y + off[1], s.board_top_z - s.cfg.base_xyz[2]
     pre, down = look_down([(gx, gy, board_z + 0.10), (gx, gy, board_z + tcp_h)], yaw=hand_yaw, tip="right_gripper")
     assert pre["ok"] and down["ok"], (pre, down)
     s.reset_arm(pre["joints"])
     for _ in range(120):
         s.step()
+    if tare is not None:
+        tare.append(float(np.linalg.norm(s.wrench()[0])))
     z0 = s.object_pose()[0][2]
     a, b = np.array(pre["joints"]), np.array(down["joints"])
     for path in ((a, b), (b, a)):   # 0.75 s down, close, 0.75 s up
@@ -284,6 +288,30 @@ def test_open_jaws_take_the_cylinder_7_mm_off_its_axis():
         for off in (0.0, 0.004, -0.007, 0.007):
             force, rise = scripted_lift(s, "cylinder", 0.46, -0.42, 0.0, math.pi / 2, 20.0, off=(off, 0.0))
             assert rise > 0.05 and force > 4.0, (off, force, rise)
+    finally:
+        s.close()
+
+
+def test_the_wrist_wrench_carries_the_held_objects_weight():
+    """grasp_exec's lift check: the force the wrist carries (sim_bridge's wrench, the right_hand joint) gains the
+    held object's weight in the lift, within 2 % (every link's mass from pybullet), and with the jaws closed on
+    nothing it is where it was to within 1 mN."""
+    s = Scene(SceneConfig(renderer="tiny"))
+    load = lambda t: np.linalg.norm(s.wrench()[0]) - t
+    try:
+        for obj in ("box", "cylinder", "stapler"):
+            s.reset(seed=0, obj=obj, pose=(0.46, -0.42, 0.0))
+            body = s.object_id
+            mass = sum(pb.getDynamicsInfo(body, i, physicsClientId=s.client)[0] for i in range(-1, pb.getNumJoints(body, physicsClientId=s.client)))
+            tare = []
+            force, rise = scripted_lift(s, obj, 0.46, -0.42, 0.0, math.pi / 2 if obj == "cylinder" else 0.0, 20.0, tare=tare)
+            assert rise > 0.05 and force > 4.0, (obj, force, rise)
+            assert abs(load(tare[0]) - mass * 9.81) < 0.02 * mass * 9.81, (obj, load(tare[0]), mass)
+        # the jaws closed on nothing: the object 30 cm away
+        s.reset(seed=0, obj="box", pose=(0.30, -0.70, 0.0))
+        tare = []
+        scripted_lift(s, None, 0.46, -0.42, 0.0, 0.0, 20.0, tare=tare)
+        assert abs(load(tare[0])) < 1e-3, load(tare[0])
     finally:
         s.close()
 

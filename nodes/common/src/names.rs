@@ -31,6 +31,8 @@ pub const JOINT_STATES: &str = "/robot/joint_states";
 pub const JOINT_COMMAND: &str = "/robot/limb/right/joint_command";
 pub const GRIPPER_STATE: &str = "/robot/end_effector/right_gripper/state";
 pub const GRIPPER_COMMAND: &str = "/robot/end_effector/right_gripper/command";
+/// the force and torque the wrist carries (the right_hand joint, in its frame)
+pub const WRIST_WRENCH: &str = "/robot/limb/right/wrench";
 /// approach's steps
 pub const APPROACH_STEP: &str = "/pincer/approach/step";
 /// actions

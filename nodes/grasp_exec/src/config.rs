@@ -36,6 +36,9 @@ pincer_common::node_config! {
         grip_force_n: f64 = 20.0,
         /// the fingers closed further than this gap closed on nothing
         closed_gap_m: f64 = 0.0011,
+        /// after the lift the wrist must carry at least this much more force than before the descent (the
+        /// held object's weight, N): less, and nothing rose with the hand whatever the fingers feel
+        min_load_n: f64 = 0.02,
         /// the gripper's opening when fully open (config/scene.yaml)
         open_gap_m: f64 = pincer_common::scene::Scene::defaults().open_gap_m,
         /// frames and forces are read this long after the arm stopped
@@ -139,6 +142,7 @@ impl pincer_common::config::Validate for GraspExecConfig {
             ("descend_speed", self.descend_speed),
             ("force_fraction", self.force_fraction),
             ("closed_gap_m", self.closed_gap_m),
+            ("min_load_n", self.min_load_n),
             ("open_gap_m", self.open_gap_m),
             ("frame_timeout_s", self.frame_timeout_s),
             ("approach_timeout_s", self.approach_timeout_s),
@@ -187,6 +191,7 @@ impl GraspExecConfig {
             force_fraction: self.force_fraction,
             grip_force: self.grip_force_n,
             closed_gap: self.closed_gap_m,
+            min_load: self.min_load_n,
             open_gap: self.open_gap_m,
             settle: self.settle_s,
             observe_frames: self.observe_frames as usize,

@@ -37,6 +37,9 @@ pub trait Robot {
     async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState>;
     /// the first gripper state stamped at or after `t`, waiting up to `timeout` s
     async fn gripper_after(&self, t: f64, timeout: f64) -> Option<GripperState>;
+    /// the magnitude of the force the wrist carries (N) in the first wrench stamped at or after `t`, waiting
+    /// up to `timeout` s; None when none came (a robot without the sensor)
+    async fn wrist_force_after(&self, t: f64, timeout: f64) -> Option<f64>;
     /// an approach told the object's height (NaN: unknown)
     async fn approach(&self, object_height: f64) -> Option<ApproachResult>;
     /// Asks contour to report object `id` of /pincer/objects as the observation (ObjectFocus::ID_NONE: the largest).
@@ -56,21 +59,8 @@ pub trait Robot {
 }
 
 /// The trial settings in force, shared by the state machine and its robot. The node replaces them between
-/// trials when its run-time parameters change (`set`); a trial reads them as they were at its start.
-#[derive(Debug, Clone)]
-pub struct SharedConfig(std::sync::Arc<std::sync::RwLock<std::sync::Arc<TrialConfig>>>);
-
-impl SharedConfig {
-    pub fn new(c: TrialConfig) -> Self {
-        SharedConfig(std::sync::Arc::new(std::sync::RwLock::new(std::sync::Arc::new(c))))
-    }
-    pub fn get(&self) -> std::sync::Arc<TrialConfig> {
-        self.0.read().unwrap_or_else(|e| e.into_inner()).clone()
-    }
-    pub fn set(&self, c: TrialConfig) {
-        *self.0.write().unwrap_or_else(|e| e.into_inner()) = std::sync::Arc::new(c);
-    }
-}
+/// trials when its run-time parameters change; a trial reads them as they were at its start.
+pub type SharedConfig = pincer_common::config::Shared<TrialConfig>;
 
 /// The trial's settings (grasp_exec's parameters; `config/grasp_exec.yaml` documents each).
 #[derive(Debug, Clone)]
@@ -84,6 +74,8 @@ pub struct TrialConfig {
     pub force_fraction: f64,
     pub grip_force: f64,
     pub closed_gap: f64,
+    /// the least load the wrist must gain in the lift (the held object's weight, N)
+    pub min_load: f64,
     pub open_gap: f64,
     pub settle: f64,
     pub observe_frames: usize,
@@ -732,6 +724,8 @@ async fn trial_body<R: Robot>(
             fail_attempt(ctx, rec, st, a, o, format!("pre-grasp: {}", r.message), None).await;
             continue;
         }
+        // the wrist's load with open, empty jaws and the arm at rest: what the lift must add to
+        let tare = ctx.robot.wrist_force_after(ctx.robot.now() + c.settle, c.close_timeout).await;
         let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
         if r.outcome != MotionResult::OUTCOME_REACHED {
             let o = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { "unreachable" } else { "timeout" };
@@ -742,6 +736,7 @@ async fn trial_body<R: Robot>(
         st.enter(ctx, rec, attempt, Stage::Close, String::new()).await;
         let Some(gs) = ctx.gripper(0.0, c.grip_force).await else { return (Reason::Timeout, "no gripper state".into()) };
         a.force_closed = gs.force;
+        let closed_at = gs.position;
         if !grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
             let note = format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force);
             fail_attempt(ctx, rec, st, a, "no_force", note, Some(&pre)).await;
@@ -761,9 +756,28 @@ async fn trial_body<R: Robot>(
         let gs = ctx.robot.gripper_after(t_check, c.close_timeout).await;
         let Some(gs) = gs else { return (Reason::Timeout, "no gripper state after the lift".into()) };
         a.force_lifted = gs.force;
+        // the fingers can squeeze something that did not rise (an edge of the object left on the board): the
+        // wrist must carry the object's weight
+        let lifted = ctx.robot.wrist_force_after(t_check, c.close_timeout).await;
+        let load = tare.zip(lifted).map(|(t, l)| l - t);
+        let load_note = match load {
+            Some(l) => format!("wrist load {:+.3} N", l),
+            None => "no wrist wrench: load not checked".into(),
+        };
+        if let Some(l) = load.filter(|&l| l < c.min_load && grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction)) {
+            let note = format!(
+                "the jaws hold {:.1} N at {:.1} mm but the wrist carries {:+.3} N more than before the descent (need {:.3} N): nothing rose with the hand",
+                gs.force,
+                gs.position * 1e3,
+                l,
+                c.min_load
+            );
+            fail_attempt(ctx, rec, st, a, "not_lifted", note, Some(&pre)).await;
+            continue;
+        }
         if grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
             a.outcome = "ok".into();
-            a.note(format!("holding with {:.1} N at {:.1} mm", gs.force, gs.position * 1e3));
+            a.note(format!("holding with {:.1} N at {:.1} mm (closed at {:.1} mm), {load_note}", gs.force, gs.position * 1e3, closed_at * 1e3));
             rec.attempts.push(a);
             st.held = Some((target.position.z, yaw));
             return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
@@ -997,6 +1011,10 @@ mod tests {
         approach: Option<&'static str>,
         /// per close: (force after closing, force after the lift), the last repeated
         forces: Vec<(f64, f64)>,
+        /// the jaws' opening after the lift (the object slid out, or settled in them); None: where they closed
+        lifted_at: Option<f64>,
+        /// the wrist's force with empty jaws, and what a held object adds (None: no wrench sensor)
+        wrist: Option<(f64, f64)>,
         lift_blocked: bool,
         /// camera moves (not straight lines) are refused as unreachable
         camera_moves_refused: bool,
@@ -1062,6 +1080,8 @@ mod tests {
                 check_reachable: true,
                 approach: Some(AR::OUTCOME_ALIGNED),
                 forces: vec![(10.0, 10.0)],
+                lifted_at: None,
+                wrist: Some((9.0, 0.5)),
                 lift_blocked: false,
                 camera_moves_refused: false,
                 closes: Cell::new(0),
@@ -1197,8 +1217,17 @@ mod tests {
         }
         async fn gripper_after(&self, t: f64, _timeout: f64) -> Option<GripperState> {
             self.t.set(self.t.get().max(t));
+            if let Some(p) = self.lifted_at.filter(|_| self.gripper_at.get() < 0.05) {
+                self.gripper_at.set(p);
+            }
             // open jaws hold nothing
             Some(self.state(if self.gripper_at.get() >= 0.05 { 0.0 } else { self.force(true) }))
+        }
+        async fn wrist_force_after(&self, t: f64, _timeout: f64) -> Option<f64> {
+            self.t.set(self.t.get().max(t));
+            // the object rose with the hand when the jaws closed on it and the lift was not blocked
+            let held = self.gripper_at.get() < 0.05 && self.gripper_at.get() > 0.001 && self.force(true) > 0.0 && self.lifted_at.is_none();
+            self.wrist.map(|(empty, weight)| empty + if held { weight } else { 0.0 })
         }
         async fn approach(&self, _object_height: f64) -> Option<ApproachResult> {
             self.tick(2.0);
@@ -1232,6 +1261,7 @@ mod tests {
             force_fraction: 0.1,
             grip_force: 20.0,
             closed_gap: 0.0011,
+            min_load: 0.02,
             open_gap: gripper.open_gap,
             settle: 0.25,
             observe_frames: 3,
@@ -1476,6 +1506,27 @@ mod tests {
         let (reason, _, rec, _) = run(r, 2);
         assert_eq!(reason, Reason::AttemptsExhausted);
         assert_eq!(rec.attempts[0].outcome, "lift_blocked", "{:?}", rec.attempts[0]);
+    }
+
+    #[test]
+    fn a_grip_the_wrist_does_not_feel_rise_is_not_a_grasp() {
+        // the jaws close on in the lift and still squeeze something (force up), but the wrist's load is unchanged
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.lifted_at = Some(0.005);
+        let (reason, msg, rec, _) = run(r, 2);
+        assert_eq!(reason, Reason::AttemptsExhausted, "{msg}");
+        assert_eq!(rec.attempts[0].outcome, "not_lifted", "{:?}", rec.attempts[0]);
+        assert!(rec.attempts[0].message.contains("carries +0.000 N more"), "{}", rec.attempts[0].message);
+        // held: the load is the object's weight, in the note
+        let (reason, msg, rec, _) = run(Fake::with_box(0.06, 0.024), 2);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert!(rec.attempts[0].message.contains("wrist load +0.500 N"), "{}", rec.attempts[0].message);
+        // no wrench sensor: the force test alone, and the note says so
+        let mut r = Fake::with_box(0.06, 0.024);
+        (r.lifted_at, r.wrist) = (Some(0.005), None);
+        let (reason, _, rec, _) = run(r, 2);
+        assert_eq!(reason, Reason::Grasped);
+        assert!(rec.attempts[0].message.contains("load not checked"), "{}", rec.attempts[0].message);
     }
 
     #[test]

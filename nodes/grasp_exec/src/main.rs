@@ -24,7 +24,7 @@ use pincer_common::msg::pincer::{
     Approach, ApproachFeedback, ApproachGoal, ApproachResult, DetectedObjects, GraspCandidates, GraspPlan, GripperCommand, GripperState, MotionGoal,
     MotionResult, ObjectFocus, ObjectObservation, PlannedGrasp, ToolClassification, Trial, TrialAttempt, TrialFeedback, TrialGoal, TrialResult,
 };
-use pincer_common::msg::{CameraInfo, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped};
+use pincer_common::msg::{CameraInfo, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped, WrenchStamped};
 use pincer_common::names;
 use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache, SimClock};
 use pincer_common::tf::to_pose;
@@ -58,6 +58,7 @@ struct Latest {
     objects: BTreeMap<i64, DetectedObjects>,
     info: Option<CameraInfo>,
     gripper: Option<GripperState>,
+    wrench: Option<WrenchStamped>,
 }
 
 /// The outlines of a frame's objects other than the observed one (contour's observed_id; else the blob nearest
@@ -302,6 +303,12 @@ impl Robot for Ctx {
         let clock = self.clock.clone();
         self.wait_for(timeout, |l| l.gripper.as_ref().filter(|g| g.header.stamp.to_sec() >= t && now(&clock) >= t).cloned()).await
     }
+    async fn wrist_force_after(&self, t: f64, timeout: f64) -> Option<f64> {
+        let clock = self.clock.clone();
+        let w = self.wait_for(timeout, |l| l.wrench.as_ref().filter(|w| w.header.stamp.to_sec() >= t && now(&clock) >= t).cloned()).await?;
+        let f = &w.wrench.force;
+        Some((f.x * f.x + f.y * f.y + f.z * f.z).sqrt()).filter(|v| v.is_finite())
+    }
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
         Ctx::approach(self, object_height).await
     }
@@ -419,6 +426,7 @@ async fn run(cli: Cli) -> Result<()> {
         keep(&mut l.hulls, KEEP)
     });
     sub!(GripperState, names::GRIPPER_STATE, qos::reliable(10), |l, m| l.gripper = Some(m));
+    sub!(WrenchStamped, names::WRIST_WRENCH, qos::reliable(10), |l, m| l.wrench = Some(m));
     sub!(DetectedObjects, names::OBJECTS, qos::reliable(10), |l, m| {
         l.objects.insert(m.header.stamp.to_nanos(), m);
         keep(&mut l.objects, KEEP)

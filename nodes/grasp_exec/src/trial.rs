@@ -79,7 +79,7 @@ impl Reason {
 pub struct Attempt {
     pub attempt: u32,
     pub pixel_source: String,
-    /// ok, no_force, dropped, lift_blocked, unreachable, no_target, timeout
+    /// ok, no_force, dropped, not_lifted, lift_blocked, unreachable, no_target, timeout
     pub outcome: String,
     pub message: String,
     pub position: [f64; 3],
