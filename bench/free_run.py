@@ -6,7 +6,7 @@
 Runs the same seeded trials twice through launch_scripts/trial, once with the simulator paced at the baseline
 real-time factor (1.0: the old default) and once at --rtf (max: as fast as the graph keeps up), one after the
 other (never two simulations at once), then prints for each: trials correct, median and p95 trial wall time,
-whole-batch wall time (graph start to report), the real-time factor reached, and the ratios new / baseline.
+whole-batch wall time (graph start to report; set-up runs once before both), the real-time factor reached, and the ratios new / baseline.
 Writes OUT/free_run.md with the same table and each run's report in OUT/<rtf>/.
 """
 import argparse
@@ -49,6 +49,10 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE", help="passed to both runs")
     a = ap.parse_args(argv)
     extra = [x for s in a.set for x in ("--set", s)]
+    # set-up first, so that neither run's batch time holds install or build work
+    if subprocess.run([os.path.join(ROOT, "launch_scripts", "setup")], cwd=ROOT).returncode != 0:
+        print("[free_run] set-up failed", file=sys.stderr)
+        return 1
     res = {}
     for rtf in (a.baseline, a.rtf):
         rc, batch, rows = run(a.object, rtf, os.path.join(a.out, f"rtf_{rtf}"), a.timeout, extra)
