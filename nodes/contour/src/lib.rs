@@ -428,19 +428,7 @@ impl Finder {
                 core::bitwise_or(&prev, &part, &mut mask, &core::no_array())?;
             }
         }
-        let mut opened = Mat::default();
-        imgproc::morphology_ex(
-            &mask,
-            &mut opened,
-            imgproc::MORPH_OPEN,
-            &self.kernel3,
-            Point::new(-1, -1),
-            1,
-            core::BORDER_CONSTANT,
-            imgproc::morphology_default_border_value()?,
-        )?;
-        let mut contours: Vector<Vector<Point>> = Vector::new();
-        imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_SIMPLE, Point::new(0, 0))?;
+        let contours = self.outer_contours(&mask)?;
         let mut best: Option<(f64, Vector<Point>)> = None;
         for c in contours.iter() {
             let a = imgproc::contour_area(&c, false)?;
@@ -477,7 +465,8 @@ impl Finder {
     }
 
     /// Whether a mask holds a blob of at least min_blob_area_px after the 3x3 opening.
-    fn has_blob(&self, mask: &Mat) -> Result<bool, ContourError> {
+    /// The outer contours of a mask after a 3x3 opening (specks and one-pixel bridges removed).
+    fn outer_contours(&self, mask: &Mat) -> Result<Vector<Vector<Point>>, ContourError> {
         let mut opened = Mat::default();
         imgproc::morphology_ex(
             mask,
@@ -491,6 +480,11 @@ impl Finder {
         )?;
         let mut contours: Vector<Vector<Point>> = Vector::new();
         imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_SIMPLE, Point::new(0, 0))?;
+        Ok(contours)
+    }
+
+    fn has_blob(&self, mask: &Mat) -> Result<bool, ContourError> {
+        let contours = self.outer_contours(mask)?;
         for c in contours.iter() {
             if imgproc::contour_area(&c, false)? + imgproc::arc_length(&c, true)? / 2.0 + 1.0 >= self.params.min_blob_area_px {
                 return Ok(true);
