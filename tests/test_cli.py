@@ -232,6 +232,7 @@ def test_a_reply_larger_than_one_datagram_reaches_an_rclpy_client(graph):
     r = subprocess.run([sys.executable, "-c", BIG_REPLY], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr[-2000:]
     got = json.loads(r.stdout.strip().splitlines()[-1])
+    print(f"get_parameters reply: {got}")  # the figure docs/graph.md quotes (pytest -s)
     assert got["names"] >= 40 and got["values"] == got["names"] and got["bytes"] > 2000, got  # values None: no reply
 
 
