@@ -464,7 +464,6 @@ impl Finder {
         Ok(Some((hull, samples, frac)))
     }
 
-    /// Whether a mask holds a blob of at least min_blob_area_px after the 3x3 opening.
     /// The outer contours of a mask after a 3x3 opening (specks and one-pixel bridges removed).
     fn outer_contours(&self, mask: &Mat) -> Result<Vector<Vector<Point>>, ContourError> {
         let mut opened = Mat::default();
@@ -483,6 +482,7 @@ impl Finder {
         Ok(contours)
     }
 
+    /// Whether a mask holds a blob of at least min_blob_area_px after the 3x3 opening.
     fn has_blob(&self, mask: &Mat) -> Result<bool, ContourError> {
         let contours = self.outer_contours(mask)?;
         for c in contours.iter() {
