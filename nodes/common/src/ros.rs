@@ -253,24 +253,18 @@ impl LiveParams {
     }
     /// When the parameters changed since `seen` (which is updated): builds the node's configuration `C` from
     /// them and hands it to `apply`, then logs "the new values apply from `from`" or why they were not applied
-    /// (an invalid set, or `apply`'s own Err, leaves the values in use as they were). True when applied.
+    /// (an invalid set, or `apply`'s own Err, leaves the values in use as they were).
     pub fn apply_changed<C: crate::config::NodeConfig>(
         &self,
         seen: &mut u64,
         log: &Logger,
         from: &str,
         apply: impl FnOnce(C) -> std::result::Result<(), String>,
-    ) -> bool {
-        let Some(p) = self.changed(seen) else { return false };
+    ) {
+        let Some(p) = self.changed(seen) else { return };
         match C::from_params(&p).map_err(|e| e.to_string()).and_then(apply) {
-            Ok(()) => {
-                log.info(format!("parameters changed: the new values apply from {from}"));
-                true
-            }
-            Err(e) => {
-                log.error(format!("parameters changed but not applied: {e}"));
-                false
-            }
+            Ok(()) => log.info(format!("parameters changed: the new values apply from {from}")),
+            Err(e) => log.error(format!("parameters changed but not applied: {e}")),
         }
     }
 }

@@ -764,7 +764,8 @@ async fn trial_body<R: Robot>(
             Some(l) => format!("wrist load {:+.3} N", l),
             None => "no wrist wrench: load not checked".into(),
         };
-        if let Some(l) = load.filter(|&l| l < c.min_load && grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction)) {
+        let holds = grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction);
+        if let Some(l) = load.filter(|&l| holds && l < c.min_load) {
             let note = format!(
                 "the jaws hold {:.1} N at {:.1} mm but the wrist carries {:+.3} N more than before the descent (need {:.3} N): nothing rose with the hand",
                 gs.force,
@@ -775,7 +776,7 @@ async fn trial_body<R: Robot>(
             fail_attempt(ctx, rec, st, a, "not_lifted", note, Some(&pre)).await;
             continue;
         }
-        if grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
+        if holds {
             a.outcome = "ok".into();
             a.note(format!("holding with {:.1} N at {:.1} mm (closed at {:.1} mm), {load_note}", gs.force, gs.position * 1e3, closed_at * 1e3));
             rec.attempts.push(a);
