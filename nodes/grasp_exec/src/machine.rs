@@ -474,6 +474,10 @@ struct Stages {
     current: Option<(Stage, f64)>,
     /// the grasp that holds the object: TCP height and hand yaw (what the place stage puts down)
     held: Option<(f64, f64)>,
+    /// the grasp of the attempt under way: TCP height and hand yaw
+    grip: Option<(f64, f64)>,
+    /// the wrist's force at the last pre-grasp, jaws open and empty, arm at rest (None: no wrench sensor)
+    tare: Option<f64>,
     /// the camera's pose when the trial began: the place stage returns to it, so that the next trial sees the board
     start_cam: Option<Isometry3<f64>>,
 }
@@ -505,7 +509,7 @@ pub async fn run_trial<R: Robot>(
     pick_last: &[P2],
 ) -> (Reason, String) {
     *ctx.lost.lock().unwrap_or_else(|e| e.into_inner()) = None;
-    let mut st = Stages { current: None, held: None, start_cam: ctx.camera() };
+    let mut st = Stages { current: None, held: None, grip: None, tare: None, start_cam: ctx.camera() };
     // a trial starts with no object chosen: the choice is check_reach's, and it ends with the trial
     ctx.robot.focus(ObjectFocus::ID_NONE).await;
     let (reason, mut msg) = trial_body(ctx, rec, source, max_attempts, &mut st, pick_last).await;
@@ -726,10 +730,13 @@ async fn trial_body<R: Robot>(
         }
         // the wrist's load with open, empty jaws and the arm at rest: what the lift must add to
         let tare = ctx.robot.wrist_force_after(ctx.robot.now() + c.settle, c.close_timeout).await;
+        (st.tare, st.grip) = (tare, Some((target.position.z, yaw)));
         let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
         if r.outcome != MotionResult::OUTCOME_REACHED {
             let o = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { "unreachable" } else { "timeout" };
-            fail_attempt(ctx, rec, st, a, o, format!("descent: {}", r.message), Some(&pre)).await;
+            if let Some(end) = fail_attempt(ctx, rec, st, a, o, format!("descent: {}", r.message), Some(&pre)).await {
+                return end;
+            }
             continue;
         }
         // ---- close: the force must exceed force_fraction of the maximum
@@ -739,7 +746,9 @@ async fn trial_body<R: Robot>(
         let closed_at = gs.position;
         if !grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
             let note = format!("closed to {:.1} mm with {:.1} N (need > {:.1} N)", gs.position * 1e3, gs.force, c.force_fraction * gs.max_force);
-            fail_attempt(ctx, rec, st, a, "no_force", note, Some(&pre)).await;
+            if let Some(end) = fail_attempt(ctx, rec, st, a, "no_force", note, Some(&pre)).await {
+                return end;
+            }
             continue;
         }
         // ---- lift, then check the force again
@@ -748,7 +757,9 @@ async fn trial_body<R: Robot>(
         let r = ctx.motion("right_gripper", &up, true, c.descend_speed, false).await;
         if r.outcome != MotionResult::OUTCOME_REACHED {
             // a grip that keeps the hand from rising is not a grasp (a finger pressing the object down)
-            fail_attempt(ctx, rec, st, a, "lift_blocked", format!("lift: {} ({})", r.outcome, r.message), Some(&pre)).await;
+            if let Some(end) = fail_attempt(ctx, rec, st, a, "lift_blocked", format!("lift: {} ({})", r.outcome, r.message), Some(&pre)).await {
+                return end;
+            }
             continue;
         }
         st.enter(ctx, rec, attempt, Stage::Recheck, r.outcome.clone()).await;
@@ -773,17 +784,21 @@ async fn trial_body<R: Robot>(
                 l,
                 c.min_load
             );
-            fail_attempt(ctx, rec, st, a, "not_lifted", note, Some(&pre)).await;
+            if let Some(end) = fail_attempt(ctx, rec, st, a, "not_lifted", note, Some(&pre)).await {
+                return end;
+            }
             continue;
         }
         if holds {
             a.outcome = "ok".into();
             a.note(format!("holding with {:.1} N at {:.1} mm (closed at {:.1} mm), {load_note}", gs.force, gs.position * 1e3, closed_at * 1e3));
             rec.attempts.push(a);
-            st.held = Some((target.position.z, yaw));
+            st.held = st.grip;
             return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
         }
-        fail_attempt(ctx, rec, st, a, "dropped", format!("force {:.1} N after the lift", gs.force), Some(&pre)).await;
+        if let Some(end) = fail_attempt(ctx, rec, st, a, "dropped", format!("force {:.1} N after the lift", gs.force), Some(&pre)).await {
+            return end;
+        }
     }
     (Reason::AttemptsExhausted, format!("{max_attempts} attempts and the visual-servo fallback failed"))
 }
@@ -828,6 +843,9 @@ async fn place_held<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: 
     // move from lift height swept objects off the board): the next pick starts from a view of the board
     let clear = look_down(Vector3::new(x, y, lift_z.max(c.board_z + c.place_rise)), yaw);
     let _ = ctx.motion("right_gripper", &clear, true, 0.0, false).await;
+    // the force falls when the jaws open; what stays in them (wedged) still weighs on the wrist, read above the
+    // drop spot with the arm at rest, before the move back
+    let stays = load_in_open_jaws(ctx, st).await;
     if let Some(cam) = st.start_cam {
         let r = ctx.motion("right_hand_camera_optical", &cam, false, 0.0, false).await;
         if r.outcome != MotionResult::OUTCOME_REACHED {
@@ -835,6 +853,9 @@ async fn place_held<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: 
         }
     }
     match after {
+        _ if stays.is_some() => {
+            (false, format!("place: the object stayed in the open jaws (the wrist carries {:+.3} N more than empty)", stays.unwrap_or(f64::NAN)))
+        }
         Some(gs) if gs.force <= c.force_fraction * gs.max_force => {
             (true, format!("placed at ({x:.3}, {y:.3}): force {:.1} N after opening", gs.force))
         }
@@ -862,7 +883,8 @@ pub fn drop_spot(centre: (f64, f64), slots: u32, spacing: f64, n: u32) -> (f64, 
 }
 
 /// Ends a failed attempt: its outcome and note, the jaws opened and the hand back at the pre-grasp pose (when
-/// the descent had begun), the attempt recorded.
+/// the descent had begun), the attempt recorded. When the hand got back there and the wrist still carries a load,
+/// the object may have risen with the open jaws: [`close_on_raised`] closes on it, and a grasp is returned.
 async fn fail_attempt<R: Robot>(
     ctx: &Machine<R>,
     rec: &mut TrialRecord,
@@ -871,20 +893,76 @@ async fn fail_attempt<R: Robot>(
     outcome: &str,
     note: String,
     pre: Option<&Isometry3<f64>>,
-) {
+) -> Option<(Reason, String)> {
     a.outcome = outcome.into();
     a.note(note);
     // a lost node ends the trial (run_trial's safe stop): no release moves sent to it
     if let (Some(pre), None) = (pre, ctx.lost()) {
-        release(ctx, rec, a.attempt, st, pre).await;
+        // a hand that did not get back up may be pressing on something: its load says nothing of the jaws
+        if release(ctx, rec, a.attempt, st, pre).await {
+            if let Some(load) = load_in_open_jaws(ctx, st).await {
+                if let Some(end) = close_on_raised(ctx, rec, st, &mut a, load).await {
+                    rec.attempts.push(a);
+                    return Some(end);
+                }
+                release(ctx, rec, a.attempt, st, pre).await;
+            }
+        }
     }
     rec.attempts.push(a);
+    None
 }
 
-async fn release<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, st: &mut Stages, pre: &Isometry3<f64>) {
+/// The jaws open and the hand back to the pre-grasp: whether it got there.
+async fn release<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, st: &mut Stages, pre: &Isometry3<f64>) -> bool {
     st.enter(ctx, rec, attempt, Stage::Release, String::new()).await;
     ctx.gripper(ctx.cfg().open_gap, 0.0).await;
-    let _ = ctx.motion("right_gripper", pre, true, 0.0, false).await;
+    ctx.motion("right_gripper", pre, true, 0.0, false).await.outcome == MotionResult::OUTCOME_REACHED
+}
+
+/// With the jaws open and the arm come to rest: the load the wrist carries over its tare at the pre-grasp when it
+/// is at least `min_load` (something hangs in or on the open jaws), else None (also without a wrench sensor).
+/// The wrench's magnitude does not depend on the hand's pose, so the tare holds anywhere the hand points down.
+async fn load_in_open_jaws<R: Robot>(ctx: &Machine<R>, st: &Stages) -> Option<f64> {
+    let c = ctx.cfg();
+    let tare = st.tare?;
+    let now = ctx.robot.wrist_force_after(ctx.robot.now() + c.settle, c.close_timeout).await?;
+    Some(now - tare).filter(|&l| l >= c.min_load)
+}
+
+/// The jaws opened, the hand rose to the pre-grasp and the wrist still carries `load`: the object may have risen
+/// wedged in the open jaws. The jaws close on it: a grip that holds with the load still on the wrist is the
+/// trial's grasp (the object is off the board, held), returned; otherwise (nothing between the jaws: something
+/// else weighs on the hand) None, the attempt's note says so and the caller opens the jaws again.
+async fn close_on_raised<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, st: &mut Stages, a: &mut Attempt, load: f64) -> Option<(Reason, String)> {
+    let c = ctx.cfg();
+    let attempt = a.attempt;
+    let what = format!("after the release the wrist still carries {load:+.3} N");
+    st.enter(ctx, rec, attempt, Stage::Close, what.clone()).await;
+    a.note(format!("{what}: closing on what may have risen in the open jaws"));
+    let closed = ctx.gripper(0.0, c.grip_force).await;
+    let closed_force = closed.as_ref().map(|g| g.force);
+    st.enter(ctx, rec, attempt, Stage::Recheck, String::new()).await;
+    let t = ctx.robot.now() + c.settle;
+    let gs = ctx.robot.gripper_after(t, c.close_timeout).await.or(closed);
+    let held = ctx.robot.wrist_force_after(t, c.close_timeout).await.zip(st.tare).map(|(l, t)| l - t);
+    match gs {
+        Some(g) if grip_holds(g.force, g.max_force, g.position, c.closed_gap, c.force_fraction) && held.is_some_and(|l| l >= c.min_load) => {
+            (a.force_closed, a.force_lifted) = (closed_force.unwrap_or(g.force), g.force);
+            a.outcome = "ok".into();
+            a.note(format!("holding with {:.1} N at {:.1} mm, wrist load {:+.3} N", g.force, g.position * 1e3, held.unwrap_or(f64::NAN)));
+            st.held = st.grip;
+            Some((Reason::Grasped, format!("attempt {attempt} (closed on the object that rose in the open jaws)")))
+        }
+        g => {
+            let grip = match g {
+                Some(g) => format!("{:.1} N at {:.1} mm", g.force, g.position * 1e3),
+                None => "no gripper state".into(),
+            };
+            a.note(format!("nothing held ({grip}); released again"));
+            None
+        }
+    }
 }
 
 /// The grasp target of one attempt. Observe: the source's grasp pixel over `observe_frames` frames (median),
@@ -1016,6 +1094,8 @@ mod tests {
         lifted_at: Option<f64>,
         /// the wrist's force with empty jaws, and what a held object adds (None: no wrench sensor)
         wrist: Option<(f64, f64)>,
+        /// after the first close the object stays wedged in the jaws, open or shut: its weight on the wrist
+        stuck: bool,
         lift_blocked: bool,
         /// camera moves (not straight lines) are refused as unreachable
         camera_moves_refused: bool,
@@ -1083,6 +1163,7 @@ mod tests {
                 forces: vec![(10.0, 10.0)],
                 lifted_at: None,
                 wrist: Some((9.0, 0.5)),
+                stuck: false,
                 lift_blocked: false,
                 camera_moves_refused: false,
                 closes: Cell::new(0),
@@ -1228,6 +1309,7 @@ mod tests {
             self.t.set(self.t.get().max(t));
             // the object rose with the hand when the jaws closed on it and the lift was not blocked
             let held = self.gripper_at.get() < 0.05 && self.gripper_at.get() > 0.001 && self.force(true) > 0.0 && self.lifted_at.is_none();
+            let held = held || (self.stuck && self.closes.get() > 0);
             self.wrist.map(|(empty, weight)| empty + if held { weight } else { 0.0 })
         }
         async fn approach(&self, _object_height: f64) -> Option<ApproachResult> {
@@ -1528,6 +1610,47 @@ mod tests {
         let (reason, _, rec, _) = run(r, 2);
         assert_eq!(reason, Reason::Grasped);
         assert!(rec.attempts[0].message.contains("load not checked"), "{}", rec.attempts[0].message);
+    }
+
+    #[test]
+    fn an_object_that_rose_in_the_open_jaws_is_closed_on_and_held() {
+        // the first close finds no force, but the object comes up wedged in the open jaws: closing on it holds it
+        let mut r = Fake::with_box(0.06, 0.024);
+        (r.stuck, r.forces) = (true, vec![(0.0, 0.0), (10.0, 10.0)]);
+        let (reason, msg, rec, robot) = run(r, 5);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert!(msg.contains("rose in the open jaws"), "{msg}");
+        assert_eq!(rec.attempts.len(), 1, "{:?}", rec.attempts);
+        let a = &rec.attempts[0];
+        assert_eq!(a.outcome, "ok");
+        assert!(
+            a.message.contains("closed to") && a.message.contains("still carries +0.500 N") && a.message.contains("holding with 10.0 N"),
+            "{}",
+            a.message
+        );
+        assert_eq!(robot.descents.borrow().len(), 1, "no second descent");
+        // closing grips nothing (the load is something else's): released again, and the next attempt follows
+        // (whose tare, read with the load on, then leaves nothing to close on)
+        let mut r = Fake::with_box(0.06, 0.024);
+        (r.stuck, r.forces) = (true, vec![(0.0, 0.0)]);
+        let (reason, msg, rec, robot) = run(r, 2);
+        assert_eq!(reason, Reason::AttemptsExhausted, "{msg}");
+        assert_eq!(rec.attempts[0].outcome, "no_force");
+        assert!(rec.attempts[0].message.contains("nothing held (0.0 N"), "{}", rec.attempts[0].message);
+        assert_eq!((rec.attempts.len(), robot.closes.get()), (3, 4));
+        assert!(robot.gripper_at.get() >= 0.05, "the jaws are left open");
+        // a placed object that stays in the open jaws at the drop zone is not placed
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.stuck = true;
+        let (reason, msg, rec, _) = run_placing(r, 5, true);
+        assert_eq!((reason, rec.placed), (Reason::Grasped, Some(false)), "{msg}");
+        assert!(msg.contains("stayed in the open jaws"), "{msg}");
+        // without the wrench sensor nothing is read: a failed close is a failed attempt, as before
+        let mut r = Fake::with_box(0.06, 0.024);
+        (r.stuck, r.wrist, r.forces) = (true, None, vec![(0.0, 0.0), (10.0, 10.0)]);
+        let (reason, _, rec, _) = run(r, 5);
+        assert_eq!((reason, rec.attempts[0].outcome.as_str()), (Reason::Grasped, "no_force"));
+        assert_eq!(rec.attempts.len(), 2);
     }
 
     #[test]
