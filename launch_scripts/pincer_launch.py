@@ -42,6 +42,14 @@ def process_cpu_seconds(pid) -> float | None:
         return None
 
 
+def exited_unreaped(pid) -> bool:
+    """Whether a child process has exited and not yet been reaped (its /proc entry still holds its totals)."""
+    try:
+        return os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is not None
+    except ChildProcessError:
+        return False
+
+
 def process_resources(pid) -> dict | None:
     """{rss_kb, fds, threads} of a process from /proc, or None when it is gone."""
     try:
@@ -147,6 +155,8 @@ class Graph:
         self.nodes, self.log_dir, self.overrides, self.remaps = list(nodes), log_dir, list(overrides), list(remaps)
         self.env = dict(os.environ if env is None else env)
         self.procs: dict[str, subprocess.Popen] = {}
+        # every process's CPU seconds as last read (pid -> (node, s)): a restarted node's earlier processes count
+        self._cpu: dict[int, tuple[str, float]] = {}
         self.quiet = quiet
         self._threads = []
         self.lines: dict[str, list[str]] = {n: [] for n in self.nodes}
@@ -181,7 +191,11 @@ class Graph:
         back-off). Returns {node: reason} for the nodes that supervision gave up on (the caller stops the graph)."""
         now = time.monotonic() if now is None else now
         for n, p in list(self.procs.items()):
-            if n in self.given_up or p.poll() is None:
+            if n in self.given_up:
+                continue
+            if p.returncode is None and exited_unreaped(p.pid) and (c := process_cpu_seconds(p.pid)) is not None:
+                self._cpu[p.pid] = (n, c)  # its final CPU time, read before poll() reaps it
+            if p.poll() is None:
                 continue
             if n not in self._due:
                 rc = p.returncode
@@ -263,17 +277,29 @@ class Graph:
     def dead(self):
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
 
+    def sample_cpu(self):
+        """Reads each running process's CPU seconds (process_cpu_seconds) into the tally cpu_seconds sums."""
+        for n, p in self.procs.items():
+            if (c := process_cpu_seconds(p.pid)) is not None:
+                self._cpu[p.pid] = (n, c)
+
     def cpu_seconds(self) -> dict:
-        """CPU seconds each running node's process has used so far (process_cpu_seconds); a node that was
-        restarted counts its current process only."""
-        return {n: c for n, p in self.procs.items() if (c := process_cpu_seconds(p.pid)) is not None}
+        """CPU seconds each node has used so far over all its processes: the running one now, and each one that
+        ended (a restart) as of the last sample_cpu() before it ended (resources() samples too)."""
+        self.sample_cpu()
+        out: dict[str, float] = {}
+        for n, c in self._cpu.values():
+            out[n] = out.get(n, 0.0) + c
+        return out
 
     def resources(self) -> dict:
         """Each running node's resident memory (kB), open file descriptors and threads, from /proc: what a soak
-        samples to show nothing grows."""
+        samples to show nothing grows. Samples the CPU tally too."""
+        self.sample_cpu()
         return {n: r for n, p in self.procs.items() if (r := process_resources(p.pid))}
 
     def stop(self, timeout=8.0):
+        self.sample_cpu()
         self._due.clear()
         self.given_up.update({n: "stopped" for n in self.nodes})
         for p in self.procs.values():

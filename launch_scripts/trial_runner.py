@@ -133,6 +133,11 @@ def expects_no_grasp(obj: str) -> bool:
     return os.path.splitext(os.path.basename(obj))[0] in UNGRASPABLE
 
 
+def add_cpu(a: dict, b: dict) -> dict:
+    """Per-node CPU seconds of two graphs added."""
+    return {n: a.get(n, 0.0) + b.get(n, 0.0) for n in {*a, *b}}
+
+
 def correct(r) -> bool:
     """Grasped and lifted (ground truth agrees), or, for an object no grasp fits, ended with no_grasp untouched."""
     if expects_no_grasp(r["object"]):
@@ -743,6 +748,7 @@ def main(argv=None):
             plan += [(o1, s1, (node, round(rng.uniform(lo, hi), 2))), (o2, s2, None)]
     os.makedirs(a.out, exist_ok=True)
     graph = None
+    cpu_before: dict = {}  # CPU seconds of the graphs a restart replaced
     if a.graph:
         from pincer_launch import Graph, ALL_NODES
         nodes = list(ALL_NODES)
@@ -812,6 +818,7 @@ def main(argv=None):
                         raise
                     print(f"\n[trial] {e}; starting the graph again", flush=True)
                     runner.close()
+                    cpu_before = add_cpu(cpu_before, graph.cpu_seconds())
                     graph.stop()
                     graph = new_graph(again=True)
                     graph.require_up(60.0)
@@ -855,7 +862,8 @@ def main(argv=None):
         for line in summarise(rows):
             print(f"[trial] {line}")
         if graph is not None:
-            cpu = graph.cpu_seconds()
+            # the graphs before a restart count too: CPU over the whole batch against its whole sim time
+            cpu = add_cpu(cpu_before, graph.cpu_seconds())
             sim = sum(r["sim_s"] for r in rows)
             with open(os.path.join(a.out, "cpu.json"), "w") as f:
                 json.dump(dict(cpu_s=cpu, sim_s=sim, wall_s=time.monotonic() - t0), f, indent=1)

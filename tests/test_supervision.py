@@ -13,7 +13,7 @@ import pytest
 from conftest import ROOT
 
 sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
-from pincer_launch import Respawn, load_policy  # noqa: E402
+from pincer_launch import Graph, Respawn, load_policy, process_cpu_seconds  # noqa: E402
 
 # no simulator: state_publisher's latched /tf_static is data that a new process publishes again at once
 NODES = ["state_publisher", "contour"]
@@ -137,5 +137,29 @@ def test_no_respawn_stops_the_graph(tmp_path):
         os.kill(pid, signal.SIGKILL)
         assert g.p.wait(30) == 1
         assert g.wait_for("stopping the graph", 5) and g.wait_for("respawn off", 1), "".join(g.out[-20:])
+    finally:
+        g.stop()
+
+
+def test_a_restarted_nodes_earlier_process_still_counts_in_its_cpu_seconds(tmp_path):
+    # the trial report divides each node's CPU seconds by the whole batch's sim time: a restart must not drop
+    # what the node's earlier process used
+    import collections
+    g = Graph(["state_publisher"], log_dir=tmp_path, quiet=True,
+              respawn=collections.defaultdict(lambda: Respawn(respawn_delay_s=0.1))).start()
+    try:
+        g.require_up(40)
+        old = g.procs["state_publisher"].pid
+        before = g.cpu_seconds()["state_publisher"]
+        assert before > 0, before
+        os.kill(old, signal.SIGKILL)
+        t0 = time.monotonic()
+        while g.procs["state_publisher"].pid == old and time.monotonic() - t0 < 10:
+            g.supervise()
+            time.sleep(0.05)
+        new = g.procs["state_publisher"].pid
+        assert new != old and not g.wait_up(40), "not restarted"
+        total, own = g.cpu_seconds()["state_publisher"], process_cpu_seconds(new)
+        assert own is not None and total >= before + own - 0.01, (before, own, total)  # one clock tick
     finally:
         g.stop()
