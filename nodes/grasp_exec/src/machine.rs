@@ -729,8 +729,8 @@ async fn trial_body<R: Robot>(
             continue;
         }
         // the wrist's load with open, empty jaws and the arm at rest: what the lift must add to
-        let tare = ctx.robot.wrist_force_after(ctx.robot.now() + c.settle, c.close_timeout).await;
-        (st.tare, st.grip) = (tare, Some((target.position.z, yaw)));
+        st.tare = ctx.robot.wrist_force_after(ctx.robot.now() + c.settle, c.close_timeout).await;
+        st.grip = Some((target.position.z, yaw));
         let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
         if r.outcome != MotionResult::OUTCOME_REACHED {
             let o = if r.outcome == MotionResult::OUTCOME_UNREACHABLE { "unreachable" } else { "timeout" };
@@ -769,8 +769,7 @@ async fn trial_body<R: Robot>(
         a.force_lifted = gs.force;
         // the fingers can squeeze something that did not rise (an edge of the object left on the board): the
         // wrist must carry the object's weight
-        let lifted = ctx.robot.wrist_force_after(t_check, c.close_timeout).await;
-        let load = tare.zip(lifted).map(|(t, l)| l - t);
+        let load = load_over_tare(ctx, st, t_check).await;
         let load_note = match load {
             Some(l) => format!("wrist load {:+.3} N", l),
             None => "no wrist wrench: load not checked".into(),
@@ -920,14 +919,20 @@ async fn release<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32
     ctx.motion("right_gripper", pre, true, 0.0, false).await.outcome == MotionResult::OUTCOME_REACHED
 }
 
+/// The force the wrist carries over its tare (`Stages::tare`) in the first wrench stamped at or after `t`; None
+/// without a tare or without a wrench in time.
+async fn load_over_tare<R: Robot>(ctx: &Machine<R>, st: &Stages, t: f64) -> Option<f64> {
+    ctx.robot.wrist_force_after(t, ctx.cfg().close_timeout).await.zip(st.tare).map(|(l, tare)| l - tare)
+}
+
 /// With the jaws open and the arm come to rest: the load the wrist carries over its tare at the pre-grasp when it
 /// is at least `min_load` (something hangs in or on the open jaws), else None (also without a wrench sensor).
 /// The wrench's magnitude does not depend on the hand's pose, so the tare holds anywhere the hand points down.
 async fn load_in_open_jaws<R: Robot>(ctx: &Machine<R>, st: &Stages) -> Option<f64> {
     let c = ctx.cfg();
-    let tare = st.tare?;
-    let now = ctx.robot.wrist_force_after(ctx.robot.now() + c.settle, c.close_timeout).await?;
-    Some(now - tare).filter(|&l| l >= c.min_load)
+    // without a tare there is no wrench sensor to wait for
+    st.tare?;
+    load_over_tare(ctx, st, ctx.robot.now() + c.settle).await.filter(|&l| l >= c.min_load)
 }
 
 /// The jaws opened, the hand rose to the pre-grasp and the wrist still carries `load`: the object may have risen
@@ -945,7 +950,7 @@ async fn close_on_raised<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, st: 
     st.enter(ctx, rec, attempt, Stage::Recheck, String::new()).await;
     let t = ctx.robot.now() + c.settle;
     let gs = ctx.robot.gripper_after(t, c.close_timeout).await.or(closed);
-    let held = ctx.robot.wrist_force_after(t, c.close_timeout).await.zip(st.tare).map(|(l, t)| l - t);
+    let held = load_over_tare(ctx, st, t).await;
     match gs {
         Some(g) if grip_holds(g.force, g.max_force, g.position, c.closed_gap, c.force_fraction) && held.is_some_and(|l| l >= c.min_load) => {
             (a.force_closed, a.force_lifted) = (closed_force.unwrap_or(g.force), g.force);
