@@ -4,6 +4,7 @@ use crate::msg::{Clock, DiagnosticArray, DiagnosticStatus, Header, JointState, K
 use crate::params::Params;
 use anyhow::{anyhow, Context as _, Result};
 use futures::StreamExt;
+use ros2_client::dds::rustdds::{policy::ResourceLimits, QosPolicies, QosPolicyBuilder, TopicKind};
 use ros2_client::{
     log::LogLevel,
     qos::{Durability, History, WhenFull},
@@ -50,6 +51,20 @@ pub mod qos {
     /// Reliable + transient local, keep last 1 (like /tf_static).
     pub fn latched() -> QosProfile {
         reliable(1).durability(Durability::TransientLocal)
+    }
+}
+
+/// The DDS QoS of a topic: `q`, with KEEP_LAST `depth` also bounding the samples kept (DDS resource
+/// limits), so a reader's cache holds `depth` samples, not RustDDS's default of 64.
+pub fn dds_qos(q: &QosProfile) -> QosPolicies {
+    let base = QosPolicies::from(q);
+    match q.history {
+        History::KeepLast { depth } => {
+            let depth = i32::try_from(depth.max(1)).unwrap_or(i32::MAX);
+            let limits = ResourceLimits { max_samples: depth, max_instances: 1, max_samples_per_instance: depth };
+            base.modify_by(&QosPolicyBuilder::new().resource_limits(limits).build())
+        }
+        History::KeepAll => base,
     }
 }
 
@@ -470,7 +485,13 @@ impl PincerNode {
             None => ("/", name),
         };
         let n = Name::new(ns, base).map_err(|e| anyhow!("topic name {name}: {e:?}"))?;
-        self.node.create_topic(&n, MessageTypeName::new(ty.0, ty.1), q).map_err(|e| anyhow!("topic {name}: {e:?}"))
+        let node = NodeName::new("/", &self.name).map_err(|e| anyhow!("node name {}: {e:?}", self.name))?;
+        // RustDDS's receive cache keeps 64 samples of every topic unless the topic's QoS bounds it, whatever
+        // the reader's KEEP_LAST depth: for a 640x400 image topic that is 49 MB in each subscribing process.
+        // ros2-client's QosProfile cannot carry resource limits, so the topic is made on the participant.
+        self.participant()
+            .create_topic(n.to_dds_name("rt", &node, ""), MessageTypeName::new(ty.0, ty.1).dds_msg_type(), &dds_qos(q), TopicKind::NoKey)
+            .map_err(|e| anyhow!("topic {name}: {e:?}"))
     }
 
     pub fn subscribe<M: Message + 'static>(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<Subscription<M>> {
@@ -610,6 +631,19 @@ pub fn run_node<F: std::future::Future<Output = Result<()>>>(name: &str, node: F
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_keep_last_topic_bounds_the_samples_its_readers_keep() {
+        for (q, depth) in [(qos::sensor(2), 2), (qos::reliable(10), 10), (qos::latched(), 1)] {
+            let d = dds_qos(&q);
+            let r = d.resource_limits().expect("resource limits set");
+            assert_eq!((r.max_samples, r.max_samples_per_instance, r.max_instances), (depth, depth, 1));
+            assert_eq!(d.history(), Some(ros2_client::dds::rustdds::policy::History::KeepLast { depth }));
+            assert_eq!(QosProfile::from(&d), q, "the rest of the profile is kept");
+        }
+        let all = QosProfile::publisher_default().history(History::KeepAll);
+        assert!(dds_qos(&all).resource_limits().is_none(), "KEEP_ALL keeps RustDDS's own bound");
+    }
 
     #[test]
     fn remaps_need_absolute_names_on_both_sides() {
