@@ -4,7 +4,7 @@ export PINCER_ROOT
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/pincer/target}"   # shared across clones
 export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-2}"
 export PINCER_VENV="${PINCER_VENV:-$PINCER_ROOT/.venv}"
-export PINCER_BIN="$CARGO_TARGET_DIR/release"
+export PINCER_BIN="${PINCER_BIN:-$CARGO_TARGET_DIR/release}"   # the node binaries; set it to run another build
 export ROS_DISTRO=kilted
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export PINCER_DDS_NETWORK="${PINCER_DDS_NETWORK:-loopback}"
