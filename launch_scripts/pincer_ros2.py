@@ -12,7 +12,9 @@ the wheels this setup uses). Verbs and output follow ros2cli; messages are YAML.
 
 TYPE is like pincer_msgs/action/Trial or geometry_msgs/msg/Pose2D; YAML is a flow mapping of the fields,
 e.g. "{trial_id: t1, grasp_source: tool_id}". Uses the environment's ROS_DOMAIN_ID. Exit status 1 (with
-the reason on stderr) when a name is not found, a goal is rejected, or nothing answers in time.
+the reason on stderr) when a name is not found, a goal is rejected, or nothing answers in time. Verbs that
+show the whole graph (list, info, topic pub) first wait 3 s for discovery (--discovery S); verbs that name
+their node, topic, service or action wait only until it appears.
 """
 from __future__ import annotations
 
@@ -377,6 +379,9 @@ def action_verb(c: Cli, a):
     client = ActionClient(c.node, cls, a.action)
     if not c.spin(a.timeout, client.server_is_ready):
         raise CliError(f"no server for the action {a.action}")
+    # the goal services can be matched before the feedback and status topics: wait for those writers too, so
+    # the first feedback is not lost
+    c.spin(a.timeout, lambda: all(c.node.count_publishers(f"{a.action}/_action/{t}") > 0 for t in ("feedback", "status")))
     print(f"Waiting for an action server to become available...\nSending goal:\n{to_yaml(goal, a.truncate)}\n")
     fb = (lambda m: print(f"Feedback:\n{to_yaml(m.feedback, a.truncate)}\n", flush=True)) if a.feedback else None
     send = client.send_goal_async(goal, feedback_callback=fb)
@@ -408,7 +413,9 @@ def action_verb(c: Cli, a):
 def parser():
     ap = argparse.ArgumentParser(prog="ros2", description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 1)[1],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--discovery", type=float, default=3.0, help="seconds to wait for discovery first (default 3)")
+    ap.add_argument("--discovery", type=float, default=None,
+                    help="seconds to wait for discovery first (default: 3 for verbs that list or describe the whole graph "
+                         "-- list, info, topic pub -- and 0 for verbs that name their target, which wait until it appears)")
     cmd = ap.add_subparsers(dest="cmd", required=True)
     trunc = dict(type=int, default=64, help="show at most N items of an array (0: all; default 64)")
 
@@ -452,6 +459,18 @@ def parser():
     return ap
 
 
+# verbs whose output is the whole graph (or every endpoint of a name) as far as discovery has got: they wait a
+# settled discovery period first; the others name their target and wait (bounded) until that target appears
+WHOLE_GRAPH_VERBS = {("topic", "list"), ("topic", "info"), ("topic", "pub"), ("node", "list"), ("node", "info"),
+                     ("service", "list"), ("action", "list"), ("action", "info")}
+
+
+def discovery_wait(a) -> float:
+    if a.discovery is not None:
+        return a.discovery
+    return 3.0 if (a.cmd, a.verb) in WHOLE_GRAPH_VERBS else 0.0
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["bag"]:
@@ -464,7 +483,7 @@ def main(argv=None):
     a = parser().parse_args(argv)
     c = None
     try:
-        c = Cli(a.discovery)
+        c = Cli(discovery_wait(a))
         return {"topic": topic_verb, "node": node_verb, "param": param_verb, "service": service_verb, "action": action_verb}[a.cmd](c, a)
     except CliError as e:
         print(str(e), file=sys.stderr)
