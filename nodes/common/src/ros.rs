@@ -54,9 +54,12 @@ pub mod qos {
     }
 }
 
-/// The DDS QoS of a topic: `q`, with KEEP_LAST `depth` also bounding the samples kept (DDS resource
-/// limits), so a reader's cache holds `depth` samples, not RustDDS's default of 64.
-pub fn dds_qos(q: &QosProfile) -> QosPolicies {
+/// The DDS QoS of a topic that a reader is made on: `q`, with KEEP_LAST `depth` also bounding the samples
+/// kept (DDS resource limits), so the participant's cache of the topic holds `depth` samples, not
+/// RustDDS's default of 64. Writers do not take it: RustDDS makes `max_samples` a reliable writer's
+/// window of unacknowledged samples, and a reader that died (matched until its lease ends) would then
+/// block every write after `depth` samples.
+pub fn reader_topic_qos(q: &QosProfile) -> QosPolicies {
     let base = QosPolicies::from(q);
     match q.history {
         History::KeepLast { depth } => {
@@ -476,7 +479,8 @@ impl PincerNode {
         self.remaps.iter().find(|(f, _)| f == name).map(|(_, t)| t.clone()).unwrap_or_else(|| name.to_string())
     }
 
-    fn topic(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<ros2_client::dds::rustdds::Topic> {
+    /// The topic `name` of type `ty` on this node's participant, with the DDS QoS `q` (readers: `reader_topic_qos`).
+    fn topic(&mut self, name: &str, ty: (&str, &str), q: &QosPolicies) -> Result<ros2_client::dds::rustdds::Topic> {
         let resolved = self.resolve(name);
         let name: &str = &resolved;
         let (ns, base) = match name.rsplit_once('/') {
@@ -490,17 +494,17 @@ impl PincerNode {
         // the reader's KEEP_LAST depth: for a 640x400 image topic that is 49 MB in each subscribing process.
         // ros2-client's QosProfile cannot carry resource limits, so the topic is made on the participant.
         self.participant()
-            .create_topic(n.to_dds_name("rt", &node, ""), MessageTypeName::new(ty.0, ty.1).dds_msg_type(), &dds_qos(q), TopicKind::NoKey)
+            .create_topic(n.to_dds_name("rt", &node, ""), MessageTypeName::new(ty.0, ty.1).dds_msg_type(), q, TopicKind::NoKey)
             .map_err(|e| anyhow!("topic {name}: {e:?}"))
     }
 
     pub fn subscribe<M: Message + 'static>(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<Subscription<M>> {
-        let t = self.topic(name, ty, q)?;
+        let t = self.topic(name, ty, &reader_topic_qos(q))?;
         self.node.create_subscription::<M>(&t, Some(q.clone())).map_err(|e| anyhow!("subscribe {name}: {e:?}"))
     }
 
     pub fn publisher<M: Message + serde::Serialize>(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<Publisher<M>> {
-        let t = self.topic(name, ty, q)?;
+        let t = self.topic(name, ty, &QosPolicies::from(q))?;
         self.node.create_publisher::<M>(&t, Some(q.clone())).map_err(|e| anyhow!("publisher {name}: {e:?}"))
     }
 
@@ -635,14 +639,14 @@ mod tests {
     #[test]
     fn a_keep_last_topic_bounds_the_samples_its_readers_keep() {
         for (q, depth) in [(qos::sensor(2), 2), (qos::reliable(10), 10), (qos::latched(), 1)] {
-            let d = dds_qos(&q);
+            let d = reader_topic_qos(&q);
             let r = d.resource_limits().expect("resource limits set");
             assert_eq!((r.max_samples, r.max_samples_per_instance, r.max_instances), (depth, depth, 1));
             assert_eq!(d.history(), Some(ros2_client::dds::rustdds::policy::History::KeepLast { depth }));
             assert_eq!(QosProfile::from(&d), q, "the rest of the profile is kept");
         }
         let all = QosProfile::publisher_default().history(History::KeepAll);
-        assert!(dds_qos(&all).resource_limits().is_none(), "KEEP_ALL keeps RustDDS's own bound");
+        assert!(reader_topic_qos(&all).resource_limits().is_none(), "KEEP_ALL keeps RustDDS's own bound");
     }
 
     #[test]
