@@ -79,6 +79,10 @@ def test_the_simulator_waits_for_a_slow_node_and_goes_on_without_a_dead_one(prob
         v = sim_values(diags)
         assert v is not None and v["real_time_factor_target"] == "max", v
         assert int(v["keep_up_waits"]) > 0 and int(v["keep_up_topics_live"]) == 1, v
+        # the watcher reads the topic as reliably as its publisher writes it: a best-effort reader would make a
+        # reliable RustDDS writer (contour's, in the graph) keep every sample it sends (pincer_sim.qos)
+        watch = [i for i in node.get_subscriptions_info_by_topic(OBS) if i.node_name == "sim_bridge"]
+        assert watch and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in watch), watch
 
         # the node stops answering: one wait of keep_up_timeout_s, then the clock goes on, and /diagnostics says why
         t_stop = clock[0]

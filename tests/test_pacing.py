@@ -1,5 +1,6 @@
 """The simulator's pacing (pincer_sim.pacing): the real-time factor parameter and the keep-up rule that holds
-the next camera frame until the perception nodes have answered the last ones. No ROS: the stamps are fed in."""
+the next camera frame until the perception nodes have answered the last ones, and the QoS a watching subscriber
+asks for. No ROS graph: the stamps and publisher profiles are fed in."""
 import math
 
 import pytest
@@ -74,3 +75,21 @@ def test_a_bad_assignment_stops_the_simulator_with_the_reason(arg, why):
                        capture_output=True, text=True, timeout=60, env=dict(os.environ, ROS_DOMAIN_ID="199"))
     assert p.returncode == 2 and why in p.stderr + p.stdout, (p.returncode, p.stderr[-2000:])
     assert "Traceback" not in p.stderr, p.stderr[-2000:]
+
+
+def test_a_watching_subscriber_asks_for_what_every_publisher_offers():
+    """pincer_sim.qos.matching_qos: reliable only when every publisher is (a best-effort reader of a reliable
+    RustDDS writer makes it keep its samples), transient local only when every publisher is."""
+    from rclpy.qos import DurabilityPolicy as D, QoSProfile, ReliabilityPolicy as R
+    from pincer_sim.qos import matching_qos
+
+    def pub(r, d=D.VOLATILE):
+        return QoSProfile(depth=10, reliability=r, durability=d)
+
+    q = matching_qos([pub(R.RELIABLE), pub(R.RELIABLE)], depth=7)
+    assert (q.reliability, q.durability, q.depth) == (R.RELIABLE, D.VOLATILE, 7)
+    assert matching_qos([pub(R.RELIABLE), pub(R.BEST_EFFORT)]).reliability == R.BEST_EFFORT
+    assert matching_qos([pub(R.RELIABLE, D.TRANSIENT_LOCAL)]).durability == D.TRANSIENT_LOCAL
+    assert matching_qos([pub(R.RELIABLE, D.TRANSIENT_LOCAL), pub(R.RELIABLE)]).durability == D.VOLATILE
+    none = matching_qos([])
+    assert (none.reliability, none.durability) == (R.BEST_EFFORT, D.VOLATILE)

@@ -69,6 +69,7 @@ def main(argv=None):
     from pincer_sim.scene import Scene, SceneConfig, SceneError, ARM_JOINTS, SHARED
     from pincer_sim.trajectory import TrajectoryFollower
     from pincer_sim.pacing import KeepUp, parse_rtf
+    from pincer_sim.qos import matching_qos
     from rcl_interfaces.msg import ParameterDescriptor
 
     rclpy.init(args=argv)
@@ -380,8 +381,9 @@ def main(argv=None):
                 log.warning(f"keep_up_topics: {t} ({types[t][0]}) has no header stamp: not watched")
                 watched[t] = None
                 continue
-            watched[t] = node.create_subscription(cls, t, lambda m, t=t: keep.answered(t, stamp_ns(m.header)),
-                                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+            # the publishers' own reliability: a best-effort reader makes a reliable RustDDS writer keep samples
+            qos = matching_qos([i.qos_profile for i in node.get_publishers_info_by_topic(t)], depth=10)
+            watched[t] = node.create_subscription(cls, t, lambda m, t=t: keep.answered(t, stamp_ns(m.header)), qos)
         live.clear()
         live.update(t for t, s in watched.items() if s is not None and node.count_publishers(t) > 0)
 
