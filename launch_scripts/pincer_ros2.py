@@ -207,9 +207,9 @@ def topic_verb(c: Cli, a):
                 print(f"  Node name: {i.node_name}\n  Node namespace: {i.node_namespace}\n  Reliability: {q.reliability.name}\n"
                       f"  Durability: {q.durability.name}")
         return 0
-    from pincer_sim.qos import matching_qos
+    from pincer_sim.qos import topic_qos
     got = []
-    qos = matching_qos([i.qos_profile for i in c.node.get_publishers_info_by_topic(a.topic)], depth=10)
+    qos = topic_qos(c.node, a.topic)
     c.node.create_subscription(interface(ty), a.topic, lambda m: got.append((time.monotonic(), m)), qos)
     if a.verb == "echo":
         want = 1 if a.once else a.n

@@ -69,7 +69,7 @@ def main(argv=None):
     from pincer_sim.scene import Scene, SceneConfig, SceneError, ARM_JOINTS, SHARED
     from pincer_sim.trajectory import TrajectoryFollower
     from pincer_sim.pacing import KeepUp, parse_rtf
-    from pincer_sim.qos import matching_qos
+    from pincer_sim.qos import topic_qos
     from rcl_interfaces.msg import ParameterDescriptor
 
     rclpy.init(args=argv)
@@ -382,7 +382,7 @@ def main(argv=None):
                 watched[t] = None
                 continue
             # the publishers' own reliability: a best-effort reader makes a reliable RustDDS writer keep samples
-            qos = matching_qos([i.qos_profile for i in node.get_publishers_info_by_topic(t)], depth=10)
+            qos = topic_qos(node, t)
             watched[t] = node.create_subscription(cls, t, lambda m, t=t: keep.answered(t, stamp_ns(m.header)), qos)
         live.clear()
         live.update(t for t, s in watched.items() if s is not None and node.count_publishers(t) > 0)

@@ -20,3 +20,8 @@ def matching_qos(publisher_profiles, depth: int = 10):
     return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def topic_qos(node, topic: str, depth: int = 10):
+    """`matching_qos` for the publishers of `topic` that the rclpy `node` sees on the graph now."""
+    return matching_qos([i.qos_profile for i in node.get_publishers_info_by_topic(topic)], depth=depth)
