@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pincer_launch import BIN, ROOT, Graph, parse_overrides  # noqa: E402
+from pincer_launch import BIN, ROOT, Graph, parse_overrides, tied_to_parent  # noqa: E402
 
 BAG = os.path.join(BIN, "pincer_bag")
 INPUTS = ["/clock", "/pincer/camera/image", "/pincer/camera/camera_info"]
@@ -127,7 +127,7 @@ def check(bag, overrides=(), log=print):
         g = Graph(sorted(set(OUTPUTS.values())), overrides=overrides, env=env, quiet=True).start()
         rec = None
         try:
-            rec = subprocess.Popen([BAG, "record", "-o", out, *OUTPUTS], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            rec = subprocess.Popen(tied_to_parent([BAG, "record", "-o", out, *OUTPUTS]), env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             time.sleep(1.0)
             play = subprocess.run([BAG, "play", str(bag), "--topics", *INPUTS, "--wait-for-subscribers", "15", "--delay", "1.0"],
                                   env=env, capture_output=True, text=True, timeout=300)
@@ -159,7 +159,7 @@ def make(out_dir, scenes, frames, log=print):
         if os.path.exists(bag):
             shutil.rmtree(bag)
         env = dict(os.environ, ROS_DOMAIN_ID=_domain())
-        rec = subprocess.Popen([BAG, "record", "-o", bag, *INPUTS, *OUTPUTS, "-p", "progress_every_s:=60.0", "-p", "chunk_max_age_s:=0.1"], env=env,
+        rec = subprocess.Popen(tied_to_parent([BAG, "record", "-o", bag, *INPUTS, *OUTPUTS, "-p", "progress_every_s:=60.0", "-p", "chunk_max_age_s:=0.1"]), env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         time.sleep(1.0)
         g = Graph(["sim_bridge", "camera_ingest", "contour", "grasp_point"], env=env, quiet=True,

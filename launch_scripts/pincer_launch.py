@@ -18,6 +18,7 @@ import argparse
 import collections
 import dataclasses
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -29,6 +30,16 @@ BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/
 ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "grasp_point", "projection", "approach", "motion", "grasp_exec"]
 # started only when named: tool_id needs a trained model (launch_scripts/setup writes out/tool_id/model)
 OPTIONAL_NODES = ["tool_id"]
+# util-linux's setpriv: sets a process's parent-death signal, then execs the command (the pid stays the node's)
+SETPRIV = shutil.which("setpriv")
+
+
+def tied_to_parent(cmd: list[str]) -> list[str]:
+    """`cmd` run so that the kernel sends it SIGTERM when the process that started it dies, however that one
+    dies (SIGKILL of launch or of the trial runner included): no node outlives its graph and goes on
+    publishing into the next one's domain. The signal follows the thread that started the process, so nodes
+    are started from the main thread only. Where setpriv is missing, `cmd` as it is."""
+    return [SETPRIV, "--pdeathsig", "TERM", "--"] + cmd if SETPRIV else cmd
 
 
 def process_cpu_seconds(pid) -> float | None:
@@ -178,7 +189,7 @@ class Graph:
         return self
 
     def _spawn(self, n, mode):
-        p = subprocess.Popen(command(n, self.overrides, self.remaps), cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
+        p = subprocess.Popen(tied_to_parent(command(n, self.overrides, self.remaps)), cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
         self._spawned[n] = time.monotonic()
         self.procs[n] = p

@@ -27,7 +27,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pincer_launch import BIN, ROOT, parse_overrides, process_resources  # noqa: E402
+from pincer_launch import BIN, ROOT, parse_overrides, process_resources, tied_to_parent  # noqa: E402
 TOOL_TYPES = ("brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver")
 SIZES = ("small", "medium", "large")
 GROUPS = {
@@ -281,7 +281,7 @@ class Runner:
             import shutil
             shutil.rmtree(bag)
         os.makedirs(self.record_dir, exist_ok=True)
-        p = subprocess.Popen([os.path.join(BIN, "pincer_bag"), "record", "-o", bag, "-x", "/cameras/right_hand_camera/image_raw"],
+        p = subprocess.Popen(tied_to_parent([os.path.join(BIN, "pincer_bag"), "record", "-o", bag, "-x", "/cameras/right_hand_camera/image_raw"]),
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.spin(1.5)   # discovery: the recorder subscribes to each topic as it finds it
         return p, bag
@@ -663,6 +663,12 @@ def write_faults(rows, out_dir):
     return lines + [f"fault table: {os.path.join(out_dir, 'faults.md')}"]
 
 
+def _terminated(signum, _frame):
+    """SIGTERM (`timeout`, a supervisor, `kill`) ends a batch as Ctrl-C does: the results so far are kept and
+    the graph is stopped."""
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n\n", 1)[1])
@@ -747,6 +753,8 @@ def main(argv=None):
             o2, s2, _ = base[(2 * j + 1) % len(base)]
             plan += [(o1, s1, (node, round(rng.uniform(lo, hi), 2))), (o2, s2, None)]
     os.makedirs(a.out, exist_ok=True)
+    import signal
+    signal.signal(signal.SIGTERM, _terminated)
     graph = None
     cpu_before: dict = {}  # CPU seconds of the graphs a restart replaced
     if a.graph:

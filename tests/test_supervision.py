@@ -163,3 +163,67 @@ def test_a_restarted_nodes_earlier_process_still_counts_in_its_cpu_seconds(tmp_p
         assert own is not None and total >= before + own - 0.01, (before, own, total)  # one clock tick
     finally:
         g.stop()
+
+
+def _running(pid) -> bool:
+    """Whether a process exists and has not exited (a zombie left to its new parent counts as gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _gone_within(pids, seconds) -> list:
+    t0 = time.monotonic()
+    while any(_running(p) for p in pids) and time.monotonic() - t0 < seconds:
+        time.sleep(0.1)
+    return [p for p in pids if _running(p)]
+
+
+def test_no_node_outlives_a_killed_launch(tmp_path):
+    # SIGKILL leaves launch no time to stop its nodes (each in a session of its own, out of reach of a
+    # terminal's Ctrl-C); the kernel's parent-death signal stops them, or they would go on in the domain
+    g = Launch(tmp_path)
+    pids = []
+    try:
+        assert g.wait_for("contour up", 60) and g.wait_for("state_publisher up", 5), "".join(g.out[-30:])
+        pids = [g.pid_of(n) for n in NODES]
+        assert all(pids), "".join(g.out[-30:])
+        os.kill(g.p.pid, signal.SIGKILL)
+        g.p.wait(10)
+        assert _gone_within(pids, 10) == [], f"nodes left running after launch was killed: {pids}"
+    finally:
+        for p in pids:
+            if p and _running(p):
+                os.kill(p, signal.SIGKILL)
+        g.stop()
+
+
+def test_a_terminated_trial_batch_stops_its_graph(tmp_path):
+    # `timeout` and supervisors stop with SIGTERM: the runner ends the batch as Ctrl-C does (exit 2, the
+    # graph stopped), and no node process is left behind
+    args = [os.path.join(ROOT, "launch_scripts", "trial"), "--object", "stapler", "--trials", "3", "--out", str(tmp_path)]
+    p = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    out: list[str] = []
+    threading.Thread(target=lambda: [out.append(line) for line in p.stdout], daemon=True).start()
+    pids = []
+    try:
+        t0 = time.monotonic()
+        while not pids and time.monotonic() - t0 < 120 and p.poll() is None:
+            time.sleep(0.5)
+            if os.path.exists(os.path.join(tmp_path, "logs", "grasp_exec.log")):
+                got = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
+                pids = [int(x) for x in got] if len(got) >= 10 else []
+        assert pids, "".join(out[-30:])
+        time.sleep(3.0)
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(60) == 2, "".join(out[-30:])
+        assert any("stopped: signal 15" in line for line in out), "".join(out[-30:])
+        assert _gone_within(pids, 10) == [], f"nodes left running after the runner stopped: {pids}"
+    finally:
+        for q in pids:
+            if _running(q):
+                os.kill(q, signal.SIGKILL)
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
