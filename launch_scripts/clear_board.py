@@ -69,6 +69,7 @@ def clear_scene(runner, board, scene_id: str, objects: list, seed: int, max_pick
         return dict(scene_id=scene_id, seed=seed, objects=objects, error=f"reset failed: {fut.result().message if fut.done() else 'timed out'}",
                     picks=[], cleared=0, graspable=0)
     names = list(fut.result().object_names)
+    runner.scene_reset()
     board.last = None
     runner.spin(5.0, until=lambda: board.snapshot() is not None and [n for n, _, _ in board.snapshot()] == names)
     from geometry_msgs.msg import Point

@@ -157,6 +157,44 @@ def group_of(obj: str) -> str:
     return os.path.splitext(os.path.basename(obj))[0]
 
 
+class StageFrames:
+    """Which annotated debug frame each stage event of a trial is saved with: the newest one, but never one
+    rendered before the last scene reset. After /sim/reset the newest debug frame is still of the scene
+    before (camera, contour and projection are a few frames behind the reset), and the first stage event
+    comes at once; that event waits for the first frame of the new scene. Frames count as the new scene's
+    from the runner's /clock at the reset plus `margin_s` (more than the runner's view of /clock lags the
+    simulator, less than check_reach's three frames)."""
+
+    def __init__(self, margin_s: float = 0.2):
+        self.margin_ns = int(margin_s * 1e9)
+        self.clock_ns = 0
+        self.from_ns = 0
+        self.latest = None   # the newest debug frame of the current scene
+        self.waiting = []    # names of event frames that wait for it
+
+    def on_clock(self, ns: int):
+        self.clock_ns = ns   # (not a max: a new simulator starts its clock at 0)
+
+    def on_reset(self):
+        self.from_ns = self.clock_ns + self.margin_ns
+        self.latest, self.waiting = None, []
+
+    def on_frame(self, ns: int, frame) -> list:
+        """A debug frame stamped `ns`; returns the [(name, frame)] to write now."""
+        if ns < self.from_ns:
+            return []
+        self.latest = frame
+        out, self.waiting = [(n, frame) for n in self.waiting], []
+        return out
+
+    def on_event(self, name: str) -> list:
+        """A stage event whose frame is `name`; returns the [(name, frame)] to write now."""
+        if self.latest is None:
+            self.waiting.append(name)
+            return []
+        return [(name, self.latest)]
+
+
 class Runner:
     """An rclpy node that resets scenes, starts trials and collects what they publish."""
 
@@ -181,10 +219,14 @@ class Runner:
         self.goal_handle = None
         self.displace_pub = self.node.create_publisher(Pose2D, "/sim/displace_object", rel)
         self.reset_cli = self.node.create_client(ResetScene, "/sim/reset")
-        self.events, self.gt, self.debug = [], None, None
+        self.events, self.gt = [], None
         self.event_wall = []  # monotonic time of each event's arrival: wall time per stage
         self.node.create_subscription(PoseStamped, "/sim/ground_truth/object_pose", self._on_gt, latched)
         self.node.create_subscription(CompressedImage, "/pincer/debug/image/compressed", self._on_debug, qos_profile_sensor_data)
+        from rosgraph_msgs.msg import Clock
+        self.frames = StageFrames()
+        self.node.create_subscription(Clock, "/clock", lambda m: self.frames.on_clock(m.clock.sec * 10**9 + m.clock.nanosec),
+                                      qos_profile_sensor_data)
         self.out_dir = out_dir
         self.frame_dir = None
         self.on_event = None
@@ -196,16 +238,24 @@ class Runner:
         self.gt = m
 
     def _on_debug(self, m):
-        self.debug = m
+        self._write_frames(self.frames.on_frame(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m))
+
+    def _write_frames(self, frames):
+        for name, m in frames:
+            if self.frame_dir:
+                ext = "jpg" if "jpeg" in m.format else "png"
+                with open(os.path.join(self.frame_dir, f"{name}.{ext}"), "wb") as f:
+                    f.write(bytes(m.data))
+
+    def scene_reset(self):
+        """To be called once /sim/reset has answered: later stage frames show the new scene."""
+        self.frames.on_reset()
 
     def _on_event(self, m):
         self.events.append(m)
         self.event_wall.append(time.monotonic())
-        if self.frame_dir and self.debug is not None:
-            ext = "jpg" if "jpeg" in self.debug.format else "png"
-            name = f"{len(self.events):02d}_a{m.attempt}_{m.stage}.{ext}"
-            with open(os.path.join(self.frame_dir, name), "wb") as f:
-                f.write(bytes(self.debug.data))
+        if self.frame_dir:
+            self._write_frames(self.frames.on_event(f"{len(self.events):02d}_a{m.attempt}_{m.stage}"))
         if self.on_event:
             self.on_event(m)
 
@@ -257,6 +307,7 @@ class Runner:
         self.spin(60.0, until=fut.done)
         if not fut.done() or not fut.result().success:
             raise RuntimeError(f"reset failed: {fut.result().message if fut.done() else 'timed out'}")
+        self.scene_reset()
         return fut.result()
 
     def gt_z(self):

@@ -164,7 +164,8 @@ def test_trial_grasps_the_screwdriver_and_the_ground_truth_agrees(trial_graph):
     assert rec["success"] and rec["attempts"][0]["pixel_source"] == "grasp_point"
     assert {"check_reach", "approach", "observe", "descend", "close", "lift", "recheck"} <= {s for s, _ in rec["stages"]}
     # an annotated debug image was saved at the stage transitions
-    assert len(os.listdir(os.path.join(out, "frames", "t_screwdriver"))) >= 5
+    frames = os.listdir(os.path.join(out, "frames", "t_screwdriver"))
+    assert len(frames) >= 5 and "01_a0_check_reach.jpg" in frames, frames
     # the action's feedback named every stage, in order, ending with done
     stages = [e.stage for e in runner.events]
     assert stages[0] == "check_reach" and stages[-1] == "done" and stages.index("descend") < stages.index("lift"), stages
@@ -261,6 +262,25 @@ def test_a_tall_object_is_measured_by_parallax_and_gripped_below_its_top(trial_g
     board_z = SCENE["board_plane_z"]
     z = r["attempt_log"][0]["position"][2] - board_z
     assert 0.05 < z < 0.15, z
+
+
+def test_a_stage_frame_is_never_of_the_scene_before_the_reset():
+    # the first event of a trial comes before any debug frame of the new scene: it waits for the first one
+    import sys
+    sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
+    from trial_runner import StageFrames
+    f = StageFrames(margin_s=0.2)
+    f.on_clock(10_000_000_000)
+    assert f.on_frame(9_900_000_000, "old") == [] and f.on_event("01_check_reach") == [("01_check_reach", "old")]
+    f.on_clock(12_000_000_000)
+    f.on_reset()
+    assert f.on_event("01_a0_check_reach") == [] and f.on_event("02_a1_approach") == []
+    assert f.on_frame(12_100_000_000, "still the scene before") == []   # within the margin
+    assert f.on_frame(12_300_000_000, "new") == [("01_a0_check_reach", "new"), ("02_a1_approach", "new")]
+    assert f.on_event("03_a1_observe") == [("03_a1_observe", "new")]
+    f.on_clock(50_000_000)   # a new simulator's clock from 0
+    f.on_reset()
+    assert f.on_frame(260_000_000, "after the restart") == [] and f.on_event("01") == [("01", "after the restart")]
 
 
 def test_clear_counts_tell_an_object_off_before_the_first_pick_from_one_knocked_off():
