@@ -157,6 +157,11 @@ def group_of(obj: str) -> str:
     return os.path.splitext(os.path.basename(obj))[0]
 
 
+def stamp_ns(t) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds."""
+    return t.sec * 10**9 + t.nanosec
+
+
 class StageFrames:
     """Which annotated debug frame each stage event of a trial is saved with: the newest one, but never one
     rendered before the last scene reset. After /sim/reset the newest debug frame is still of the scene
@@ -225,7 +230,7 @@ class Runner:
         self.node.create_subscription(CompressedImage, "/pincer/debug/image/compressed", self._on_debug, qos_profile_sensor_data)
         from rosgraph_msgs.msg import Clock
         self.frames = StageFrames()
-        self.node.create_subscription(Clock, "/clock", lambda m: self.frames.on_clock(m.clock.sec * 10**9 + m.clock.nanosec),
+        self.node.create_subscription(Clock, "/clock", lambda m: self.frames.on_clock(stamp_ns(m.clock)),
                                       qos_profile_sensor_data)
         self.out_dir = out_dir
         self.frame_dir = None
@@ -238,14 +243,15 @@ class Runner:
         self.gt = m
 
     def _on_debug(self, m):
-        self._write_frames(self.frames.on_frame(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m))
+        self._write_frames(self.frames.on_frame(stamp_ns(m.header.stamp), m))
 
     def _write_frames(self, frames):
+        if not self.frame_dir:
+            return
         for name, m in frames:
-            if self.frame_dir:
-                ext = "jpg" if "jpeg" in m.format else "png"
-                with open(os.path.join(self.frame_dir, f"{name}.{ext}"), "wb") as f:
-                    f.write(bytes(m.data))
+            ext = "jpg" if "jpeg" in m.format else "png"
+            with open(os.path.join(self.frame_dir, f"{name}.{ext}"), "wb") as f:
+                f.write(bytes(m.data))
 
     def scene_reset(self):
         """To be called once /sim/reset has answered: later stage frames show the new scene."""

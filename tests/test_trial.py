@@ -266,8 +266,6 @@ def test_a_tall_object_is_measured_by_parallax_and_gripped_below_its_top(trial_g
 
 def test_a_stage_frame_is_never_of_the_scene_before_the_reset():
     # the first event of a trial comes before any debug frame of the new scene: it waits for the first one
-    import sys
-    sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
     from trial_runner import StageFrames
     f = StageFrames(margin_s=0.2)
     f.on_clock(10_000_000_000)
