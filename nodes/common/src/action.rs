@@ -113,7 +113,7 @@ impl std::fmt::Display for CallError {
 pub struct ActionCaller<G: Message + Clone, R: Message + Clone, F: Message> {
     client: Arc<ActionClient<G, R, F>>,
     clock: SimClock,
-    active: Arc<std::sync::Mutex<Vec<GoalId>>>,
+    active: Arc<std::sync::Mutex<Goals>>,
     call: Arc<tokio::sync::Mutex<()>>,
     name: String,
 }
@@ -130,11 +130,33 @@ impl<G: Message + Clone, R: Message + Clone, F: Message> Clone for ActionCaller<
     }
 }
 
-/// Removes a goal from the active list when its call ends, also when the call's future is dropped.
-struct ActiveGuard(Arc<std::sync::Mutex<Vec<GoalId>>>, GoalId);
+/// A caller's goals: those whose call is waiting for the result, and those whose call's future was dropped
+/// before the result came (a cancelled trial drops its work, then stops what that work had started).
+#[derive(Debug, Default)]
+struct Goals {
+    running: Vec<GoalId>,
+    abandoned: Vec<GoalId>,
+}
+
+/// Abandoned goals a caller remembers for `cancel_active`, newest last; older ones are forgotten.
+const MAX_ABANDONED: usize = 16;
+
+/// Takes a goal off the running list when its call ends; a call whose future is dropped before its result
+/// leaves the goal on the abandoned list, so that `cancel_active` still reaches it.
+struct ActiveGuard {
+    goals: Arc<std::sync::Mutex<Goals>>,
+    id: GoalId,
+    ended: bool,
+}
 impl Drop for ActiveGuard {
     fn drop(&mut self) {
-        self.0.lock().unwrap_or_else(|e| e.into_inner()).retain(|g| *g != self.1);
+        let mut g = self.goals.lock().unwrap_or_else(|e| e.into_inner());
+        g.running.retain(|x| *x != self.id);
+        if !self.ended {
+            g.abandoned.push(self.id);
+            let extra = g.abandoned.len().saturating_sub(MAX_ABANDONED);
+            g.abandoned.drain(..extra);
+        }
     }
 }
 
@@ -153,7 +175,7 @@ where
 
     /// Sends `goal` and waits up to `timeout_s` of sim time for the result (plus the goal's answer, up to
     /// `GOAL_ANSWER_TIMEOUT_S`). Dropping the returned future cancels nothing by itself: call
-    /// `cancel_active` for that.
+    /// `cancel_active` for that, before or after the drop.
     pub async fn call(&self, goal: G, timeout_s: f64, on_feedback: impl FnMut(F)) -> Result<(GoalStatusEnum, R), CallError> {
         self.call_watched(goal, timeout_s, f64::INFINITY, on_feedback).await
     }
@@ -178,8 +200,8 @@ where
         if !answer.accepted {
             return Err(CallError::Rejected);
         }
-        self.active.lock().unwrap_or_else(|e| e.into_inner()).push(goal_id);
-        let _guard = ActiveGuard(self.active.clone(), goal_id);
+        self.active.lock().unwrap_or_else(|e| e.into_inner()).running.push(goal_id);
+        let mut guard = ActiveGuard { goals: self.active.clone(), id: goal_id, ended: false };
         let client = self.client.clone();
         let clock = self.clock.clone();
         let result = async move {
@@ -204,7 +226,9 @@ where
                 }
             }
         };
-        match self.clock.timeout(timeout_s, result).await {
+        let outcome = self.clock.timeout(timeout_s, result).await;
+        guard.ended = true;
+        match outcome {
             None => {
                 let _ = self.client.cancel_goal(goal_id);
                 Err(CallError::Timeout)
@@ -235,9 +259,15 @@ where
         self.clock.timeout(timeout_s, poll).await
     }
 
-    /// Cancels every goal this caller (and its clones) has in flight; true when there was one.
+    /// Cancels every goal this caller (and its clones) has in flight, and every goal of a call whose future was
+    /// dropped before its result; true when there was one.
     pub fn cancel_active(&self) -> bool {
-        let goals: Vec<GoalId> = self.active.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        let goals: Vec<GoalId> = {
+            let mut g = self.active.lock().unwrap_or_else(|e| e.into_inner());
+            let mut all = std::mem::take(&mut g.abandoned);
+            all.extend(g.running.iter().copied());
+            all
+        };
         for g in &goals {
             let _ = self.client.cancel_goal(*g);
         }
@@ -374,6 +404,26 @@ pub fn fit_reply<R: serde::Serialize>(r: &mut R, strings: impl Fn(&mut R) -> Vec
 mod tests {
     use super::*;
     use crate::msg::pincer::{TrialAttempt, TrialResult};
+
+    #[test]
+    fn a_call_dropped_before_its_result_leaves_its_goal_for_cancel_active() {
+        let goals: Arc<std::sync::Mutex<Goals>> = Arc::default();
+        let (a, b) = (GoalId::new_random(), GoalId::new_random());
+        for (id, ended) in [(a, true), (b, false)] {
+            goals.lock().unwrap().running.push(id);
+            drop(ActiveGuard { goals: goals.clone(), id, ended });
+        }
+        let g = goals.lock().unwrap();
+        assert!(g.running.is_empty(), "a call's end takes its goal off the running list");
+        assert_eq!(g.abandoned, vec![b], "only the call dropped before its result is remembered");
+        drop(g);
+        for _ in 0..2 * MAX_ABANDONED {
+            let id = GoalId::new_random();
+            goals.lock().unwrap().running.push(id);
+            drop(ActiveGuard { goals: goals.clone(), id, ended: false });
+        }
+        assert_eq!(goals.lock().unwrap().abandoned.len(), MAX_ABANDONED, "the list is bounded");
+    }
 
     #[test]
     fn a_long_result_is_cut_to_the_reply_budget_longest_text_first() {
