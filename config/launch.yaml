@@ -7,7 +7,6 @@ defaults:
   respawn_delay_s: 0.5
   respawn_delay_max_s: 4.0
   max_restarts_per_minute: 5
-nodes:
-  # a new simulator starts its clock at 0 with a fresh scene: every node's sim-time waits would see time
-  # run backwards, so its death stops the graph (the trial runner then starts the whole graph again)
-  sim_bridge: {respawn: false}
+# A restarted sim_bridge comes back with a fresh scene (its YAML and --set values; run-time parameter sets are
+# not carried over) and its clock carrying on from the newest /clock launch saw, so no node's clock runs back.
+nodes: {}

@@ -26,4 +26,5 @@ sim_bridge:
     start_joints: [0.5404, -1.2782, 0.2351, 1.6175, -0.0711, 1.2397, 0.0035]
     exposure: 1.0               # camera gain on the render (the light level); settable at run time
     slip_closes: 0              # tests: the next N closes of the jaws slip (a grasp that fails in place); settable at run time
+    start_time_s: 0.0           # sim time of the first step; launch sets it when it restarts the simulator under a running graph
     gui: false                  # pybullet's GUI window (needs a display); the trial's --gui sets it

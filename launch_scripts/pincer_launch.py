@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import collections
 import dataclasses
+import math
 import os
 import shutil
 import signal
@@ -30,6 +31,9 @@ BIN = os.environ.get("PINCER_BIN") or os.path.join(os.path.expanduser("~/.cache/
 ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "grasp_point", "projection", "approach", "motion", "grasp_exec"]
 # started only when named: tool_id needs a trained model (launch_scripts/setup writes out/tool_id/model)
 OPTIONAL_NODES = ["tool_id"]
+# a restarted simulator's clock starts this far past the newest /clock its graph's owner saw: more than that
+# view can lag the clock the nodes saw; a larger step the nodes' clock filter takes after 0.2 s (pincer_common::clock)
+CLOCK_RESTART_MARGIN_S = 0.2
 # util-linux's setpriv: sets a process's parent-death signal, then execs the command (the pid stays the node's)
 SETPRIV = shutil.which("setpriv")
 
@@ -179,6 +183,21 @@ class Graph:
         self.ups: list[tuple[float, str]] = []  # (monotonic time, node) of every "<node> up" line
         self._spawned: dict[str, float] = {}  # node -> monotonic time its current process started
         self._due: dict[str, float] = {}  # node -> monotonic time of its pending restart
+        self.clock_s = None  # the newest /clock time the graph's owner saw (saw_clock), s of sim time
+        self.sim_start_s = None  # the clock's start of the last restarted simulator
+
+    def saw_clock(self, t_s):
+        """The owner's /clock subscription: a simulator restarted under this graph carries on from this time."""
+        if math.isfinite(t_s) and (self.clock_s is None or t_s > self.clock_s):
+            self.clock_s = t_s
+
+    def restart_sets(self, n):
+        """Parameter overrides a restart of `n` adds to the graph's own: a new simulator's clock starts
+        CLOCK_RESTART_MARGIN_S past the newest /clock seen, so every node's clock goes on forward."""
+        if n == "sim_bridge" and self.clock_s is not None:
+            self.sim_start_s = round(self.clock_s + CLOCK_RESTART_MARGIN_S, 3)
+            return [(n, f"start_time_s:={self.sim_start_s:.3f}")]
+        return []
 
     def start(self, append_logs=False):
         """Starts every node; its log file in log_dir is started afresh, or appended to with `append_logs`."""
@@ -188,8 +207,8 @@ class Graph:
             self._spawn(n, "a" if append_logs else "w")
         return self
 
-    def _spawn(self, n, mode):
-        p = subprocess.Popen(tied_to_parent(command(n, self.overrides, self.remaps)), cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
+    def _spawn(self, n, mode, extra=()):
+        p = subprocess.Popen(tied_to_parent(command(n, self.overrides + list(extra), self.remaps)), cwd=ROOT, env=self.env, stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
         self._spawned[n] = time.monotonic()
         self.procs[n] = p
@@ -227,8 +246,10 @@ class Graph:
             elif now >= self._due[n]:
                 del self._due[n]
                 self.restarts[n].append(now)
-                self._spawn(n, "a")
-                self.on_event("info", n, f"{n} restarted (restart {len(self.restarts[n])}, pid {self.procs[n].pid})")
+                extra = self.restart_sets(n)
+                self._spawn(n, "a", extra)
+                self.on_event("info", n, f"{n} restarted (restart {len(self.restarts[n])}, pid {self.procs[n].pid})"
+                              + "".join(f", {v}" for _, v in extra))
         return dict(self.given_up)
 
     def restarting(self):
@@ -373,6 +394,11 @@ class Reporter:
         self.log = self.node.get_logger()
         self.pub = self.node.create_publisher(DiagnosticArray, "/diagnostics",
                                               QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        # the graph's clock, so that a restarted simulator carries on from it (Graph.restart_sets)
+        from rclpy.qos import qos_profile_sensor_data
+        from rosgraph_msgs.msg import Clock
+        self.node.create_subscription(Clock, "/clock", lambda m: graph.saw_clock(m.clock.sec + m.clock.nanosec * 1e-9),
+                                      qos_profile_sensor_data)
         self.next = 0.0
 
     def event(self, level, node, text):

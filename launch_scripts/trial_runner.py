@@ -230,8 +230,7 @@ class Runner:
         self.node.create_subscription(CompressedImage, "/pincer/debug/image/compressed", self._on_debug, qos_profile_sensor_data)
         from rosgraph_msgs.msg import Clock
         self.frames = StageFrames()
-        self.node.create_subscription(Clock, "/clock", lambda m: self.frames.on_clock(stamp_ns(m.clock)),
-                                      qos_profile_sensor_data)
+        self.node.create_subscription(Clock, "/clock", self._on_clock, qos_profile_sensor_data)
         self.out_dir = out_dir
         self.frame_dir = None
         self.on_event = None
@@ -241,6 +240,11 @@ class Runner:
 
     def _on_gt(self, m):
         self.gt = m
+
+    def _on_clock(self, m):
+        self.frames.on_clock(stamp_ns(m.clock))
+        if self.graph is not None:
+            self.graph.saw_clock(stamp_ns(m.clock) * 1e-9)  # a restarted simulator carries on from it
 
     def _on_debug(self, m):
         self._write_frames(self.frames.on_frame(stamp_ns(m.header.stamp), m))
@@ -287,6 +291,11 @@ class Runner:
         if self.graph is None:
             return True
         ok = self.spin(timeout, until=lambda: not self.graph.not_up() and not self.graph.restarting())
+        start = self.graph.sim_start_s
+        if ok and start is not None and self.frames.clock_ns < start * 1e9:
+            # a restarted simulator: its clock reaching here says its participant is discovered; a moment more
+            # for its services to match this participant's clients (a request sent before is lost)
+            ok = self.spin(timeout, until=lambda: self.frames.clock_ns >= start * 1e9) and not self.spin(1.0)
         return ok and self.spin(timeout, until=self.trial_client.server_is_ready)
 
     def wait_ready(self, timeout=120.0, graph=None):
@@ -370,8 +379,8 @@ class Runner:
         t_end = time.monotonic()
         wall = t_end - t0
         if r is None:
-            # grasp_exec died with the trial: the runner records its one result
-            lost = [n for n, _, _ in self.exits_since(t0) if n == "grasp_exec"]
+            # grasp_exec or the simulator died with the trial: the runner records its one result
+            lost = [n for n, _, _ in self.exits_since(t0) if n in RUNNER_JUDGED]
             # (verified None: no result of grasp_exec's to check against the ground truth)
             return dict(trial_id=trial_id, object=obj, seed=seed, success=False, verified=None if lost else False,
                         reason=self.Trial.Result.REASON_NODE_LOST if lost else "runner_timeout",
@@ -419,15 +428,21 @@ class Runner:
         def done():
             if self.kill and self.killed_at is None and time.monotonic() - t_goal >= self.kill[1]:
                 self.inject(self.kill[0])
-            return res.done() or any(n == "grasp_exec" for n, _, _ in self.exits_since(t_goal))
+            return res.done() or any(n in RUNNER_JUDGED for n, _, _ in self.exits_since(t_goal))
         try:
             if not self.spin(timeout, until=done):
                 gh.cancel_goal_async()
                 if not self.spin(60.0, until=res.done):
                     return None, f"no trial result within {timeout:.0f} s, nor after a cancel"
+            lost = {n: rc for n, rc, _ in reversed(self.exits_since(t_goal)) if n in RUNNER_JUDGED}
+            if "sim_bridge" in lost:
+                # the scene is gone: the trial is cancelled, not carried on in the restarted simulator's new scene
+                gh.cancel_goal_async()
+                self.spin(30.0, until=res.done)
+                return None, (f"sim_bridge died during the trial (exit code {lost['sim_bridge']}); the trial was cancelled, "
+                              "the simulator restarted, and the trial runner recorded this result")
             if not res.done():
-                rc = next(rc for n, rc, _ in self.exits_since(t_goal) if n == "grasp_exec")
-                return None, f"grasp_exec died during the trial (exit code {rc}); the trial runner recorded this result"
+                return None, f"grasp_exec died during the trial (exit code {lost['grasp_exec']}); the trial runner recorded this result"
             return res.result().result, None
         finally:
             self.goal_handle = None
@@ -455,8 +470,13 @@ class Runner:
             self.rclpy.shutdown()
 
 
+# the nodes whose death mid-trial the runner judges itself (node_lost): grasp_exec, which would give the result,
+# and the simulator, whose scene went with it
+RUNNER_JUDGED = ("grasp_exec", "sim_bridge")
+
+
 class GraphLost(RuntimeError):
-    """A node that supervision does not restart (sim_bridge, or one past its restart limit) died."""
+    """A node that supervision does not restart (respawn off, or past its restart limit) died."""
 
     def __init__(self, gone):
         super().__init__(f"graph lost: {gone}")
@@ -876,7 +896,7 @@ def main(argv=None):
                 try:
                     r = runner.trial(tid, obj, seed, max_attempts=a.max_attempts, timeout=a.timeout)
                 except GraphLost as e:
-                    # a node that is not restarted alone (the simulator) died: the whole graph again, the batch goes
+                    # a node that supervision gave up on (past its restart limit) died: the whole graph again, the batch goes
                     # on; the death's time is the kill's when this trial injected one, else when supervision saw it
                     gone, t_lost = e.gone, runner.killed_at or time.monotonic()
                     if graph is None or policy is None:

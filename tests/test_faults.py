@@ -1,7 +1,7 @@
-"""A node killed mid-trial (the fault bench's small slice): `trial --kill` SIGKILLs motion and then grasp_exec
-while a trial runs on the whole graph. Each faulted trial ends with exactly one result that names the lost
-node (or grasps, when the restarted node answered in time), the node is restarted, and the next trial is
-judged correct by the simulator's ground truth. The long run is `launch_scripts/trial --kill all` (docs/faults.md)."""
+"""A node killed mid-trial (the fault bench's small slice): `trial --kill` SIGKILLs motion, grasp_exec, approach
+and the simulator while a trial runs on the whole graph. Each faulted trial ends with exactly one result that
+names the lost node (or grasps, when the restarted node answered in time), the node is restarted, and the next
+trial is judged correct by the simulator's ground truth. The long run is `launch_scripts/trial --kill all` (docs/faults.md)."""
 import json
 import os
 import subprocess
@@ -14,22 +14,22 @@ from conftest import ROOT, fresh_domain
 pytestmark = pytest.mark.timeout(900)
 
 
-def test_a_trial_survives_its_motion_approach_and_grasp_exec_nodes_being_killed(tmp_path):
+def test_a_trial_survives_its_motion_approach_grasp_exec_and_simulator_being_killed(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     out = tmp_path / "faults"
     r = subprocess.run([sys.executable, os.path.join(ROOT, "launch_scripts", "trial_runner.py"), "--graph", "--objects", "box", "--trials", "3",
-                        "--seed", "3", "--kill", "motion,grasp_exec,approach", "--kill-trials", "1", "--kill-window", "3.5,5",
+                        "--seed", "3", "--kill", "motion,grasp_exec,approach,sim_bridge", "--kill-trials", "1", "--kill-window", "3.5,5",
                         "--report", "--out", str(out)], env=env, capture_output=True, text=True, timeout=840)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     rows = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
-    assert len(rows) == 6, [x["trial_id"] for x in rows]  # one result per trial: 3 faulted, each followed by a clean one
+    assert len(rows) == 8, [x["trial_id"] for x in rows]  # one result per trial: 4 faulted, each followed by a clean one
     # the soak's samples after every trial: each node's memory, descriptors and threads, in the report too
     for x in rows:
         res = x["resources"]
         assert res["sim_bridge"]["rss_kb"] > 10_000 and res["contour"]["fds"] > 3 and res["trial_runner"]["threads"] >= 1, res
-    assert "## Resources over the batch (6 trials sampled" in (out / "report.md").read_text()
+    assert "## Resources over the batch (8 trials sampled" in (out / "report.md").read_text()
     assert (out / "report_resources.png").stat().st_size > 1000
-    for faulted, nxt in ((rows[0], rows[1]), (rows[2], rows[3]), (rows[4], rows[5])):
+    for faulted, nxt in zip(rows[0::2], rows[1::2]):
         node = faulted["kill"]["node"]
         killed = [f for f in faulted["faults"] if f["node"] == node]
         assert killed and killed[0]["exit_code"] == -9, faulted
@@ -38,12 +38,22 @@ def test_a_trial_survives_its_motion_approach_and_grasp_exec_nodes_being_killed(
             assert faulted["verified"], faulted  # the restarted node answered in time: a real grasp
         else:
             assert faulted["reason"] == "node_lost" and node in faulted["message"], (faulted["reason"], faulted["message"])
+            if node == "sim_bridge":
+                # the runner cancels the trial (its scene is gone) and the simulator alone is restarted
+                assert "the graph was started again" not in faulted["message"], faulted["message"]
             if node == "approach":
                 # noticed by the approach's silence (25 s without a step), not its 60 s result bound
                 assert faulted["sim_s"] < 50, (faulted["sim_s"], faulted["message"])
         assert "faults" not in nxt and nxt["success"] and nxt["verified"], (nxt["reason"], nxt["message"])
     table = (out / "faults.md").read_text()
-    assert "| motion |" in table and "| grasp_exec |" in table and "| approach |" in table and "3/3 faulted trials ended with a result" in table, table
+    assert all(f"| {n} |" in table for n in ("motion", "grasp_exec", "approach", "sim_bridge")), table
+    assert "4/4 faulted trials ended with a result" in table, table
+    # the restarted simulator's clock carried on from the graph's: no node saw a new clock line begin
+    logs = out / "logs"
+    assert "start_time_s:=" in r.stdout, r.stdout[-2000:]
+    for n in ("grasp_exec", "motion", "approach", "contour"):
+        text = (logs / f"{n}.log").read_text()
+        assert "a new simulator" not in text, (n, [line for line in text.splitlines() if "clock" in line][:5])
 
 
 def test_mutated_messages_on_every_subscribed_topic_leave_the_graph_grasping(tmp_path):

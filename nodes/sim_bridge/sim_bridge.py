@@ -82,7 +82,8 @@ def main(argv=None):
                   board_center_xy=list(defaults.board_center), board_size_xy=list(defaults.board_size),
                   board_plane_z=float(SHARED["board_plane_z"]),
                   start_joints=list(defaults.start_joints), exposure=1.0, gui=False, slip_closes=0,
-                  board_rgb=list(defaults.board_rgba[:3]), keep_up_lag_frames=1, keep_up_timeout_s=1.0)
+                  board_rgb=list(defaults.board_rgba[:3]), keep_up_lag_frames=1, keep_up_timeout_s=1.0,
+                  start_time_s=0.0)
     log = node.get_logger()
     from rclpy.exceptions import InvalidParameterTypeException
     try:
@@ -134,6 +135,8 @@ def main(argv=None):
         return bad(str(e))
     if P["keep_up_lag_frames"] < 0 or not P["keep_up_timeout_s"] > 0:
         return bad("keep_up_lag_frames must be >= 0 and keep_up_timeout_s > 0")
+    if not (math.isfinite(P["start_time_s"]) and P["start_time_s"] >= 0.0):
+        return bad(f"parameter start_time_s must be a finite time >= 0, got {P['start_time_s']}")
     if len(P["board_rgb"]) != 3 or not all(0.0 <= float(c) <= 1.0 for c in P["board_rgb"]):
         return bad(f"board_rgb needs three values in 0..1, got {list(P['board_rgb'])}")
 
@@ -143,7 +146,7 @@ def main(argv=None):
                       camera_width=P["camera_width"], camera_height=P["camera_height"],
                       camera_fovy_deg=P["camera_fovy_deg"], renderer=P["renderer"],
                       gripper_max_force=P["gripper_max_force"], start_joints=tuple(P["start_joints"]),
-                      exposure=P["exposure"], gui=bool(P["gui"]), board_rgba=(*[float(c) for c in P["board_rgb"]], 1.0))
+                      exposure=P["exposure"], gui=bool(P["gui"]), start_time_s=float(P["start_time_s"]), board_rgba=(*[float(c) for c in P["board_rgb"]], 1.0))
     try:
         scene = Scene(cfg)
     except SceneError as e:

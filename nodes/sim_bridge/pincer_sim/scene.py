@@ -113,6 +113,9 @@ def add_sensor_noise(rng: np.random.Generator, bgr: np.ndarray, std: float) -> n
 @dataclasses.dataclass
 class SceneConfig:
     physics_hz: float = 240.0
+    # the sim time of the first step: 0 for a new graph; a simulator restarted under a running graph carries on
+    # from the graph's clock (launch passes it), so no node sees its clock run backwards
+    start_time_s: float = 0.0
     base_xyz: Sequence[float] = (0.0, 0.0, 0.93)      # robot base in world
     # the table under the board: config/scene.yaml's board_plane_z is the board's top in the base frame
     table_top_z: float = 0.93 + SHARED["board_plane_z"] - 0.004   # world
@@ -210,7 +213,7 @@ class Scene:
         self.marker_id: Optional[int] = None
         self.marker_body: Optional[int] = None
         self._marker_offset = None
-        self.sim_time = 0.0
+        self.sim_time = float(self.cfg.start_time_s)
         self.steps = 0
         self._noise_rng = np.random.default_rng([0, 7919])
         self._build_world()
@@ -705,7 +708,7 @@ class Scene:
         pb.stepSimulation(physicsClientId=c)
         self._place_marker()
         self.steps += 1
-        self.sim_time = self.steps / self.cfg.physics_hz
+        self.sim_time = self.cfg.start_time_s + self.steps / self.cfg.physics_hz
 
     def camera_pose(self):
         """World pose of right_hand_camera_optical: position and 3x3 rotation (columns x right, y down, z forward)."""
