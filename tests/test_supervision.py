@@ -23,9 +23,9 @@ WALL = [f"{n}:use_sim_time:=false" for n in NODES]
 class Launch:
     """launch_scripts/launch as a user runs it, in the test's domain; its stdout collected."""
 
-    def __init__(self, tmp_path, *extra):
-        args = [os.path.join(ROOT, "launch_scripts", "launch"), "--nodes", ",".join(NODES), "--log-dir", str(tmp_path)]
-        for s in WALL:
+    def __init__(self, tmp_path, *extra, nodes=None):
+        args = [os.path.join(ROOT, "launch_scripts", "launch"), "--nodes", ",".join(nodes or NODES), "--log-dir", str(tmp_path)]
+        for s in ([] if nodes else WALL):
             args += ["--set", s]
         self.p = subprocess.Popen(args + list(extra), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                   start_new_session=True)
@@ -124,6 +124,37 @@ def test_a_killed_node_is_restarted_and_seen_by_a_running_participant(tmp_path, 
             probe.spin(3, lambda: diags["state_publisher"]["pid"] != str(pid))
         assert g.wait_for("stopping the graph", 20), "".join(g.out[-20:])
         assert g.p.wait(30) == 1
+    finally:
+        g.stop()
+
+
+def test_a_restarted_simulator_carries_the_graphs_clock_on(tmp_path, probe):
+    """sim_bridge killed under a running graph: launch restarts it alone, with its clock starting past the
+    newest /clock (start_time_s), so a running participant never sees time go back and motion's clock filter
+    takes the new clock at once rather than as a new simulator's."""
+    from rosgraph_msgs.msg import Clock
+    from rclpy.qos import qos_profile_sensor_data
+    g = Launch(tmp_path, nodes=["sim_bridge", "motion"])
+    try:
+        assert g.wait_for("sim_bridge up", 90) and g.wait_for("motion up", 60), "".join(g.out[-30:])
+        seen = []
+        probe.node.create_subscription(Clock, "/clock", lambda m: seen.append(m.clock.sec + m.clock.nanosec * 1e-9),
+                                       qos_profile_sensor_data)
+        assert probe.spin(30, lambda: seen and seen[-1] > 2.0), seen[-3:]
+        pid = int(subprocess.run(["pgrep", "-P", str(g.p.pid), "-f", "sim_bridge.py"], capture_output=True, text=True).stdout.split()[0])
+        os.kill(pid, signal.SIGKILL)
+        killed_at = len(seen)
+        mark = len(g.out)
+        assert g.wait_for("sim_bridge restarted", 20, mark) and g.wait_for("sim_bridge up", 90, mark), "".join(g.out[mark:])
+        line = next(x for x in g.out[mark:] if "sim_bridge restarted" in x)
+        start = float(line.split("start_time_s:=")[1].split()[0])
+        assert probe.spin(30, lambda: seen[-1] > start + 1.0), (start, seen[-3:])
+        before = max(seen[:killed_at])
+        after = [t for t in seen[killed_at:] if t >= start]
+        assert start > before > 2.0 and after, (before, start, seen[killed_at:killed_at + 5])
+        # every sample after the kill is either the old simulator's last ones or the new one's, never behind them
+        assert all(t >= before for t in seen[killed_at:]), [t for t in seen[killed_at:] if t < before][:5]
+        assert "a new simulator" not in (tmp_path / "motion.log").read_text()
     finally:
         g.stop()
 
