@@ -184,7 +184,8 @@ impl<R: Robot> Machine<R> {
 
     /// The object's height above the board from motion parallax, with its one-sigma uncertainty: the camera
     /// moves `parallax_shift` m along its image u, or v for a long outline lying along u ([`Axis::across`]) (height and
-    /// orientation kept), towards the object, and the top's edge (see [`far_edge_match_along`]) is triangulated from the two views
+    /// orientation kept), towards the object (and, when no top edge matched and that move could have carried
+    /// it across the principal point, away from it: [`projection::parallax::parallax_directions`]), and the top's edge (see [`far_edge_match_along`]) is triangulated from the two views
     /// with their FK poses. Returns the estimate (None when unmeasured: no shift asked, the move failed, the
     /// object left the view or touches an edge, or the height falls outside [-1 cm, max_object_height]) and
     /// the newest frame.
@@ -210,48 +211,64 @@ impl<R: Robot> Machine<R> {
         let a = outline(first);
         // along u, or across a long outline lying along u (Axis::across)
         let axis = Axis::across(first.obs.rect_angle, first.obs.rect_long, first.obs.rect_short);
-        let (centre, cam_axis) = match axis {
-            Axis::U => (first.obs.centroid_u - k.cx, Vector3::x()),
-            Axis::V => (first.obs.centroid_v - k.cy, Vector3::y()),
+        let along = |p: &(f64, f64)| if axis == Axis::U { p.0 } else { p.1 };
+        let (centre, c0, f, size, cam_axis) = match axis {
+            Axis::U => (first.obs.centroid_u, k.cx, k.fx, k.width as f64, Vector3::x()),
+            Axis::V => (first.obs.centroid_v, k.cy, k.fy, k.height as f64, Vector3::y()),
         };
-        // towards the object: its image moves towards the centre, and the approach that follows starts over it
-        // (moving away once left an object out of view when the approach then went down to its height)
-        let image_dir = if centre >= 0.0 { -1.0 } else { 1.0 };
-        // the camera's +x (+y) moves the image towards -u (-v)
-        let shifted = Isometry3::from_parts((cam.translation.vector - cam.rotation * cam_axis * (image_dir * c.parallax_shift)).into(), cam.rotation);
-        if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED {
-            return none(same(first));
-        }
-        // a frame taken while the arm still settles would pair an image with the wrong pose: the pose before
-        // and after the frame must agree within 0.2 mm
-        let mut got = None;
-        for _ in 0..3 {
-            let before = self.camera();
-            let Some(f) = self.frame(None, false).await else { return none(same(first)) };
-            let after = self.camera();
-            match (before, after) {
-                (Some(p), Some(q)) if (p.translation.vector - q.translation.vector).norm() < 2e-4 => {
-                    got = Some((f, q));
-                    break;
-                }
-                _ => got = None,
+        let (lo, hi) = a.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(along(p)), h.max(along(p))));
+        // the largest shift of the top's image: an object of max_object_height under a camera looking down
+        let max_shift = f * c.parallax_shift / (cam.translation.z - c.board_z - c.max_object_height).max(0.05);
+        // towards the centre; then, when no top edge matched and that move could have carried it across the
+        // principal point, away from it (parallax_directions)
+        let dirs = projection::parallax::parallax_directions(centre, lo, hi, c0, size, max_shift, PARALLAX_VIEW_MARGIN_PX);
+        let mut latest = same(first);
+        for (n, image_dir) in dirs.iter().enumerate() {
+            // the camera's +x (+y) moves the image towards -u (-v)
+            let shifted =
+                Isometry3::from_parts((cam.translation.vector - cam.rotation * cam_axis * (image_dir * c.parallax_shift)).into(), cam.rotation);
+            if self.motion("right_hand_camera_optical", &shifted, false, 0.0, false).await.outcome != MotionResult::OUTCOME_REACHED {
+                return none(latest);
             }
+            // a frame taken while the arm still settles would pair an image with the wrong pose: the pose before
+            // and after the frame must agree within 0.2 mm
+            let mut got = None;
+            for _ in 0..3 {
+                let before = self.camera();
+                let Some(f) = self.frame(None, false).await else { return none(latest) };
+                let after = self.camera();
+                match (before, after) {
+                    (Some(p), Some(q)) if (p.translation.vector - q.translation.vector).norm() < 2e-4 => {
+                        got = Some((f, q));
+                        break;
+                    }
+                    _ => got = None,
+                }
+            }
+            let Some((after, cam2)) = got else { return none(latest) };
+            if !ok(&after) {
+                return none(after);
+            }
+            let (m, h) = outline_height(k, cam, &a, &cam2, &outline(&after), axis, c.board_z, c.max_object_height);
+            self.robot.log(format!(
+                "parallax: camera moved {:.1} mm along image {axis:?}{}, top edge {} over {} rows: height {}",
+                (cam2.translation.vector - cam.translation.vector).norm() * 1e3,
+                if n > 0 { " (away from the principal point)" } else { "" },
+                m.map(|m| format!("{:.1} px (spread {:.1})", (m.b.0 - m.a.0).hypot(m.b.1 - m.a.1), m.spread)).unwrap_or_else(|| "unmatched".into()),
+                m.map(|m| m.rows).unwrap_or(0),
+                h.map(|(h, s)| format!("{:.1} +- {:.1} mm", h * 1e3, s * 1e3)).unwrap_or_else(|| "not measured".into())
+            ));
+            if m.is_some() || n + 1 == dirs.len() {
+                return (h.map(|(h, s)| (h.max(0.0), s)), after);
+            }
+            latest = after;
         }
-        let Some((after, cam2)) = got else { return none(same(first)) };
-        if !ok(&after) {
-            return none(after);
-        }
-        let (m, h) = outline_height(k, cam, &a, &cam2, &outline(&after), axis, c.board_z, c.max_object_height);
-        self.robot.log(format!(
-            "parallax: camera moved {:.1} mm along image {axis:?}, top edge {} over {} rows: height {}",
-            (cam2.translation.vector - cam.translation.vector).norm() * 1e3,
-            m.map(|m| format!("{:.1} px (spread {:.1})", (m.b.0 - m.a.0).hypot(m.b.1 - m.a.1), m.spread)).unwrap_or_else(|| "unmatched".into()),
-            m.map(|m| m.rows).unwrap_or(0),
-            h.map(|(h, s)| format!("{:.1} +- {:.1} mm", h * 1e3, s * 1e3)).unwrap_or_else(|| "not measured".into())
-        ));
-        (h.map(|(h, s)| (h.max(0.0), s)), after)
+        none(latest)
     }
 }
+
+/// Pixels an outline keeps from the image border in a parallax view (contour reports one that touches it as cut).
+const PARALLAX_VIEW_MARGIN_PX: f64 = 10.0;
 
 /// One camera frame's view of the object: observation, the chosen source's grasp pixel, the image.
 #[derive(Debug, Clone)]

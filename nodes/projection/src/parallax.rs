@@ -183,6 +183,25 @@ impl Axis {
     }
 }
 
+/// The ways to shift an object's image in the parallax move along one image axis, in the order to try them:
+/// -1.0 or +1.0 (towards lower or higher coordinates). The top's edge is read where the outline faces away from
+/// the principal point `c` ([`far_edge_match`]): the outline's end away from `c` in both views. First towards
+/// `c` (the approach that follows then starts over the object). A shift of up to `max_shift` px can carry that
+/// end across `c`, where it faces `c` in the second view and nothing matches: then also away from `c`, when
+/// the outline (extent `lo`..`hi`, centroid `centre` along the axis) stays `margin` px inside the image
+/// (0..`size`).
+pub fn parallax_directions(centre: f64, lo: f64, hi: f64, c: f64, size: f64, max_shift: f64, margin: f64) -> Vec<f64> {
+    let towards = if centre >= c { -1.0 } else { 1.0 };
+    let far = if centre >= c { hi } else { lo };
+    let stays_on_its_side = (far + towards * max_shift - c) * (far - c) > 0.0;
+    let away_in_view = lo - towards * max_shift >= margin && hi - towards * max_shift <= size - margin;
+    if stays_on_its_side || !away_in_view {
+        vec![towards]
+    } else {
+        vec![towards, -towards]
+    }
+}
+
 /// [`far_edge_match`] for a move along `axis`: along v, the outlines are read with u and v swapped (columns for
 /// rows), and the match is returned in image coordinates.
 pub fn far_edge_match_along(first: &[(f64, f64)], second: &[(f64, f64)], c: (f64, f64), axis: Axis) -> Option<EdgeMatch> {
@@ -239,6 +258,20 @@ pub fn edge_height(k: &Pinhole, cam_a: &Isometry3<f64>, cam_b: &Isometry3<f64>, 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_parallax_move_that_may_carry_the_far_edge_across_the_principal_point_has_a_second_way() {
+        // 640 px wide, principal point 320, a shift of up to 70 px
+        let dirs = |centre, lo, hi| parallax_directions(centre, lo, hi, 320.0, 640.0, 70.0, 10.0);
+        assert_eq!(dirs(150.0, 130.0, 170.0), vec![1.0], "far left: towards the centre, the left end stays left of it");
+        assert_eq!(dirs(500.0, 480.0, 520.0), vec![-1.0], "far right: towards the centre");
+        // 38 px left of the centre, 28 px wide (the 152 mm post seen from 0.55 m): a 70 px shift towards the
+        // centre can put its left end at 338, right of 320; away keeps it at 198
+        assert_eq!(dirs(282.0, 268.0, 296.0), vec![1.0, -1.0], "near the centre: towards, then away");
+        assert_eq!(dirs(350.0, 336.0, 364.0), vec![-1.0, 1.0], "near the centre on the right: towards, then away");
+        // an outline too wide to move away without leaving the view has no second way
+        assert_eq!(dirs(300.0, 40.0, 560.0), vec![1.0]);
+    }
 
     /// The simulated hand camera (640x400, 50 degree vertical field) and the rotation of an optical frame
     /// looking straight down, its x along world y.
