@@ -9,8 +9,9 @@ Nodes read config/<node>.yaml. A node that dies is started again as config/launc
 off per node, a back-off that doubles from respawn_delay_s up to respawn_delay_max_s, at most
 max_restarts_per_minute); each restart is logged to /rosout and counted on /diagnostics by the node
 /pincer_launch. A node that dies more often than its limit, or one with respawn off, stops the graph
-with a non-zero exit status; --no-respawn applies that to every node. Ctrl-C (or SIGTERM) stops every
-process cleanly.
+with a non-zero exit status; --no-respawn applies that to every node. A restarted sim_bridge starts its
+clock just past the newest /clock launch saw (its start_time_s), so no node sees time run back. Ctrl-C (or
+SIGTERM) stops every process cleanly.
 """
 from __future__ import annotations
 
