@@ -24,7 +24,8 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from trial_runner import clutter_scene, stamp_ns  # noqa: E402
+from pincer_launch import stamp_ns  # noqa: E402
+from trial_runner import clutter_scene  # noqa: E402
 
 NODES = ["sim_bridge", "camera_ingest", "contour"]
 INSIDE_PX = 6.0   # an object this far inside the board's image is wholly searched by contour

@@ -382,6 +382,11 @@ def run_probed(run, tool: str, nodes=None, overrides=()):
         probe.close()
 
 
+def stamp_ns(t) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds."""
+    return t.sec * 10**9 + t.nanosec
+
+
 class Reporter:
     """The node /pincer_launch: each supervision event to /rosout, each node's state on /diagnostics (1 Hz)."""
 
@@ -398,7 +403,7 @@ class Reporter:
         # the graph's clock, so that a restarted simulator carries on from it (Graph.restart_sets)
         from rclpy.qos import qos_profile_sensor_data
         from rosgraph_msgs.msg import Clock
-        self.node.create_subscription(Clock, "/clock", lambda m: graph.saw_clock(m.clock.sec + m.clock.nanosec * 1e-9),
+        self.node.create_subscription(Clock, "/clock", lambda m: graph.saw_clock(stamp_ns(m.clock) * 1e-9),
                                       qos_profile_sensor_data)
         self.next = 0.0
 
@@ -413,7 +418,11 @@ class Reporter:
             self.log.info(text)
 
     def tick(self, seconds):
-        self.rclpy.spin_once(self.node, timeout_sec=seconds)
+        """Handles what arrives for `seconds` (each /clock sample among it, about 100 a second), then
+        publishes /diagnostics when its second is up: the caller's loop runs once per tick, not per message."""
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self.rclpy.spin_once(self.node, timeout_sec=left)
         if time.monotonic() >= self.next:
             self.next = time.monotonic() + 1.0
             self.publish()

@@ -27,7 +27,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pincer_launch import BIN, ROOT, parse_overrides, process_resources, tied_to_parent  # noqa: E402
+from pincer_launch import BIN, ROOT, parse_overrides, process_resources, stamp_ns, tied_to_parent  # noqa: E402
 TOOL_TYPES = ("brush", "hex_key", "open_end_wrench", "combination_wrench", "nail", "washer", "screwdriver")
 SIZES = ("small", "medium", "large")
 GROUPS = {
@@ -155,11 +155,6 @@ def group_of(obj: str) -> str:
     if os.path.dirname(obj).endswith("unseen"):
         return "never seen"
     return os.path.splitext(os.path.basename(obj))[0]
-
-
-def stamp_ns(t) -> int:
-    """A builtin_interfaces/Time as integer nanoseconds."""
-    return t.sec * 10**9 + t.nanosec
 
 
 class StageFrames:
