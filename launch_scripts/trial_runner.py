@@ -105,11 +105,16 @@ def expand(objects: str, trials: int, seed: int):
         if (n and not n.isdigit()) or (s and not s.isdigit()):
             raise SystemExit(f"trial_runner: '{entry}': NAME, NAME:TRIALS or NAME:TRIALS:SEED with numbers")
         out += [(o, int(n) if n else trials, int(s) if s else seed) for o in GROUPS.get(name, [name])]
+    sys.path.insert(0, os.path.join(ROOT, "nodes", "sim_bridge"))
+    from pincer_sim.scene import SceneError, object_urdf
     for o, _, _ in out:
         if o.startswith("@"):
             raise SystemExit(f"trial_runner: unknown group {o}; known: {', '.join(GROUPS)}")
-        if o.endswith(".urdf") and not os.path.isfile(o):
-            raise SystemExit(f"trial_runner: object URDF not found: {o}")
+        try:
+            for size in SIZES if "*" in o else [""]:   # a tool_TYPE_* entry takes each size in turn
+                object_urdf(o.replace("*", size))
+        except SceneError as e:
+            raise SystemExit(f"trial_runner: {e}") from None
     return out
 
 

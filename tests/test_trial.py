@@ -6,6 +6,7 @@ import json
 import math
 import os
 import subprocess
+import sys
 import time
 
 import pytest
@@ -279,6 +280,19 @@ def test_a_stage_frame_is_never_of_the_scene_before_the_reset():
     f.on_clock(50_000_000)   # a new simulator's clock from 0
     f.on_reset()
     assert f.on_frame(260_000_000, "after the restart") == [] and f.on_event("01") == [("01", "after the restart")]
+
+
+def test_the_trial_command_refuses_an_unknown_object_before_the_graph_starts():
+    """Every object of --object is checked as the simulator would load it, so a typo fails with the reason before any
+    node starts, instead of after the graph's 60 s start-up wait."""
+    for bad, why in [("stapler,no_such_thing", "unknown object 'no_such_thing'"), ("urdf/hard/none.urdf", "URDF not found"),
+                     ("tool_hammer_*", "unknown object 'tool_hammer_small'"), ("@nope", "unknown group @nope")]:
+        p = subprocess.run([sys.executable, os.path.join(ROOT, "launch_scripts", "trial_runner.py"), "--graph", "--objects", bad,
+                            "--out", os.path.join("/tmp", "pincer_bad_object")], capture_output=True, text=True, timeout=60)
+        assert p.returncode != 0 and why in p.stderr, (bad, p.returncode, p.stderr[-500:])
+        assert "Traceback" not in p.stderr, p.stderr
+    from trial_runner import expand
+    assert [o for o, _, _ in expand("@tools,@hard,stapler:2", 1, 1)][-1] == "stapler", "the groups' objects all load"
 
 
 def test_clear_counts_tell_an_object_off_before_the_first_pick_from_one_knocked_off():

@@ -74,6 +74,20 @@ class SceneError(ValueError):
     """A bad request to the scene (unknown object, missing file, ...): the caller reports it."""
 
 
+def object_urdf(name_or_path: str) -> str:
+    """The URDF file of an object: a name of urdf/objects (the built-ins, the hand tools `tool_TYPE_SIZE`, ...) or
+    a .urdf path. SceneError names what is wrong, so a caller can check its objects before a scene needs them."""
+    named = os.path.join(URDF_DIR, "objects", f"{name_or_path}.urdf")
+    if name_or_path in BUILTIN_OBJECTS or (name_or_path.isidentifier() and os.path.isfile(named)):
+        return named
+    if name_or_path.endswith(".urdf"):
+        if not os.path.isfile(name_or_path):
+            raise SceneError(f"object URDF not found: {name_or_path}")
+        return os.path.abspath(name_or_path)
+    raise SceneError(f"unknown object '{name_or_path}': use one of {', '.join(BUILTIN_OBJECTS)}, a hand tool "
+                     "tool_TYPE_SIZE or a .urdf path")
+
+
 def _gauss_quantiles(n: int = 256) -> np.ndarray:
     """n equal-probability quantiles of the standard normal, scaled to unit variance: sampling one with a
     uniform random byte draws from a 256-level Gaussian."""
@@ -374,14 +388,7 @@ class Scene:
 
     # ---------------------------------------------------------------- objects
     def object_urdf(self, name_or_path: str) -> str:
-        named = os.path.join(URDF_DIR, "objects", f"{name_or_path}.urdf")
-        if name_or_path in BUILTIN_OBJECTS or (name_or_path.isidentifier() and os.path.isfile(named)):
-            return named
-        if name_or_path.endswith(".urdf"):
-            if not os.path.isfile(name_or_path):
-                raise SceneError(f"object URDF not found: {name_or_path}")
-            return os.path.abspath(name_or_path)
-        raise SceneError(f"unknown object '{name_or_path}': use one of {', '.join(BUILTIN_OBJECTS)} or a .urdf path")
+        return object_urdf(name_or_path)
 
     def random_board_pose(self, rng: np.random.Generator):
         gx, gy = self.cfg.board_center
