@@ -148,6 +148,13 @@ struct ActiveGuard {
     id: GoalId,
     ended: bool,
 }
+impl ActiveGuard {
+    /// Puts `id` on the running list and returns the guard that takes it off again.
+    fn start(goals: &Arc<std::sync::Mutex<Goals>>, id: GoalId) -> Self {
+        goals.lock().unwrap_or_else(|e| e.into_inner()).running.push(id);
+        ActiveGuard { goals: goals.clone(), id, ended: false }
+    }
+}
 impl Drop for ActiveGuard {
     fn drop(&mut self) {
         let mut g = self.goals.lock().unwrap_or_else(|e| e.into_inner());
@@ -200,8 +207,7 @@ where
         if !answer.accepted {
             return Err(CallError::Rejected);
         }
-        self.active.lock().unwrap_or_else(|e| e.into_inner()).running.push(goal_id);
-        let mut guard = ActiveGuard { goals: self.active.clone(), id: goal_id, ended: false };
+        let mut guard = ActiveGuard::start(&self.active, goal_id);
         let client = self.client.clone();
         let clock = self.clock.clone();
         let result = async move {
@@ -410,17 +416,16 @@ mod tests {
         let goals: Arc<std::sync::Mutex<Goals>> = Arc::default();
         let (a, b) = (GoalId::new_random(), GoalId::new_random());
         for (id, ended) in [(a, true), (b, false)] {
-            goals.lock().unwrap().running.push(id);
-            drop(ActiveGuard { goals: goals.clone(), id, ended });
+            let mut guard = ActiveGuard::start(&goals, id);
+            assert_eq!(goals.lock().unwrap().running, vec![id], "a started call's goal is running");
+            guard.ended = ended;
         }
         let g = goals.lock().unwrap();
         assert!(g.running.is_empty(), "a call's end takes its goal off the running list");
         assert_eq!(g.abandoned, vec![b], "only the call dropped before its result is remembered");
         drop(g);
         for _ in 0..2 * MAX_ABANDONED {
-            let id = GoalId::new_random();
-            goals.lock().unwrap().running.push(id);
-            drop(ActiveGuard { goals: goals.clone(), id, ended: false });
+            drop(ActiveGuard::start(&goals, GoalId::new_random()));
         }
         assert_eq!(goals.lock().unwrap().abandoned.len(), MAX_ABANDONED, "the list is bounded");
     }
