@@ -417,13 +417,9 @@ async fn select_target<R: Robot>(
     let c = ctx.cfg();
     let objects = &first.objects;
     let z = c.board_z + c.plane_h;
-    let last: Vec<bool> = objects
-        .iter()
-        .map(|o| {
-            !pick_last.is_empty()
-                && on_plane(k, cam, o.contour.iter().copied(), z).is_some_and(|poly| pick_last.iter().any(|p| grasp_planner::inside(&poly, *p)))
-        })
-        .collect();
+    let outlines: Vec<Option<Vec<P2>>> =
+        if pick_last.is_empty() { vec![] } else { objects.iter().map(|o| on_plane(k, cam, o.contour.iter().copied(), z)).collect() };
+    let last = select::picked_last(&outlines, pick_last, c.gripper.open_gap);
     let ranked = select::rank(objects, &last, |i| {
         let others: Vec<Vec<(f64, f64)>> = objects.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| o.contour.clone()).collect();
         plan_outline(k, cam, &objects[i].contour, &others, &first.hull, z, c.board_z, &[], &c.gripper, &c.planner)

@@ -85,6 +85,27 @@ pub fn nearest(points: &[Option<[f64; 2]>], p: [f64; 2]) -> Option<usize> {
     points.iter().enumerate().filter_map(|(i, q)| q.map(|q| (i, (q[0] - p[0]).hypot(q[1] - p[1])))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(i, _)| i)
 }
 
+/// Which objects a pick failed on, from the points `pick_last` gives (where each failed pick's last attempt
+/// gripped, board plane) and each object's outline on the board plane (None: not on it). A point marks the
+/// object whose outline holds it or, when none does, the object nearest it within `reach` (a failed close or
+/// lift can push its object that far off the point: the open jaws' gap). One object per point, so a
+/// neighbour of a pushed object is not marked as well.
+pub fn picked_last(outlines: &[Option<Vec<[f64; 2]>>], points: &[[f64; 2]], reach: f64) -> Vec<bool> {
+    let mut last = vec![false; outlines.len()];
+    for &p in points {
+        let near = outlines
+            .iter()
+            .enumerate()
+            .filter_map(|(i, o)| o.as_ref().map(|o| (i, grasp_planner::distance_to(o, p))))
+            .filter(|(_, d)| *d <= reach)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((i, _)) = near {
+            last[i] = true;
+        }
+    }
+    last
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,6 +150,20 @@ mod tests {
         assert!(r[..3].iter().all(|x| x.graspable()), "{}", summary(&r));
         let pos = |id| order.iter().position(|&x| x == id).unwrap();
         assert!(pos(4) < pos(2), "the free bar first: {}", summary(&r));
+    }
+
+    #[test]
+    fn a_failed_pick_marks_its_object_even_after_it_was_pushed_off_the_point() {
+        // a spans x -20..20 mm, b 50..90 mm
+        let (a, b) = (rect(0.0, 0.0, 0.04, 0.03), rect(0.07, 0.0, 0.04, 0.03));
+        let reach = Gripper::default().open_gap;
+        let both = [Some(a), Some(b.clone())];
+        assert_eq!(picked_last(&both, &[[0.0, 0.0]], reach), vec![true, false], "the object under the point");
+        assert_eq!(picked_last(&both, &[[0.0, 0.03]], reach), vec![true, false], "pushed 15 mm off the point");
+        assert_eq!(picked_last(&both, &[[0.025, 0.0]], reach), vec![true, false], "one object per point, the nearer");
+        assert_eq!(picked_last(&both, &[[0.0, 0.2]], reach), vec![false, false], "nothing within the jaws' reach");
+        assert_eq!(picked_last(&[None, Some(b)], &[[0.0, 0.0]], reach), vec![false, true], "its object gone, the one 50 mm off");
+        assert_eq!(picked_last(&both, &[], reach), vec![false, false]);
     }
 
     #[test]

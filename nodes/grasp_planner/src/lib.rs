@@ -280,6 +280,23 @@ pub fn inside(poly: &[P2], p: P2) -> bool {
     c
 }
 
+/// Distance from `p` to the polygon `poly`: 0 inside it, else to its nearest edge (infinite for no points).
+pub fn distance_to(poly: &[P2], p: P2) -> f64 {
+    if inside(poly, p) {
+        return 0.0;
+    }
+    let n = poly.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            let ab = sub(b, a);
+            let len2 = dot(ab, ab);
+            let t = if len2 > 0.0 { (dot(sub(p, a), ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            norm(sub(p, add(a, scale(ab, t))))
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 fn signed_area(poly: &[P2]) -> f64 {
     let n = poly.len();
     (0..n)
@@ -719,6 +736,16 @@ mod tests {
             }
         }
         cells(&c, 0.006, [0.0, 0.0])
+    }
+
+    #[test]
+    fn distance_to_a_polygon_is_zero_inside_and_to_the_nearest_edge_outside() {
+        let sq = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        assert_eq!(distance_to(&sq, [0.5, 0.5]), 0.0);
+        assert!((distance_to(&sq, [0.5, -0.25]) - 0.25).abs() < 1e-12, "below an edge");
+        assert!((distance_to(&sq, [2.0, 2.0]) - 2f64.sqrt()).abs() < 1e-12, "off a corner");
+        assert!((distance_to(&tee(), [0.02, 0.0]) - 0.01).abs() < 1e-9, "beside the T's stem, under its bar");
+        assert_eq!(distance_to(&[], [0.0, 0.0]), f64::INFINITY);
     }
 
     #[test]
