@@ -38,7 +38,7 @@ grasp_exec:
                                     # 45-92 keypoints, found within 8 px in 23; at 0.02 9-26 keypoints, 20 (one not found)
                                     # (bench/track_knocked.py)
     # grasp planner (nodes/grasp_planner; docs/grasp_planner.md). The gripper: open_gap_m above and
-    grasp_margin_m: 0.005           # clearance the object must leave beside each open finger (the grasp's position error)
+    grasp_margin_m: 0.005           # clearance the object and its neighbours must leave around each open finger (the grasp's position error)
     finger_width_m: 0.022           # finger extent across the jaw line (urdf/generate_baxter.py FINGER_SIZE x)
     finger_thickness_m: 0.010       # finger extent along the jaw line (FINGER_SIZE y)
     friction_cone_deg: 25.0         # contact normals within this of the jaw line

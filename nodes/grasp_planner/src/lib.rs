@@ -7,11 +7,13 @@
 //! object and at the priors, at evenly spaced angles plus the axes of the outline's minimum-area rectangle.
 //!
 //! A candidate is kept only when, with the jaws open and the gripper centred between its two contacts:
-//! - no object material lies under either finger's footprint (the object is not wider than the open jaws
-//!   there) and the object's extent between the jaws leaves [`Gripper::margin`] on each side;
+//! - no object material lies under either finger's footprint, grown by [`Gripper::margin`] outwards and to
+//!   both sides (the object is not wider than the open jaws there, and no part of it beside the finger is
+//!   within the grasp's position error), and the object's extent between the jaws leaves the margin on each
+//!   side;
 //! - the contacts are roughly antipodal: the mean outward edge normal of each contact patch lies within the
 //!   friction cone ([`Gripper::friction_cone_deg`]) of the closing direction;
-//! - both finger footprints lie inside the workspace and clear of every other outline.
+//! - both finger footprints lie inside the workspace and, grown by the margin, clear of every other outline.
 //!
 //! Kept candidates are scored by nearness to a prior, antipodal quality, nearness to the centre of area
 //! (less torque in the lift) and the spare opening, and reduced to a ranked list of distinct grasps: no two
@@ -393,23 +395,30 @@ struct Strip {
 }
 
 fn strip(pts: &[P2], c: P2, d: P2, e: P2, g: &Gripper) -> Strip {
-    let (half, outer, hw) = (g.open_gap / 2.0, g.open_gap / 2.0 + g.finger_thickness, g.finger_width / 2.0);
+    let (half, hw) = (g.open_gap / 2.0, g.finger_width / 2.0);
     let mut st = Strip { s_min: f64::INFINITY, s_max: f64::NEG_INFINITY, n: 0, under_finger: false };
     for p in pts {
         let r = sub(*p, c);
         let (s, t) = (dot(r, d), dot(r, e));
-        if t.abs() > hw {
-            continue;
-        }
         if s.abs() < half {
-            st.s_min = st.s_min.min(s);
-            st.s_max = st.s_max.max(s);
-            st.n += 1;
-        } else if s.abs() <= outer {
+            if t.abs() <= hw {
+                st.s_min = st.s_min.min(s);
+                st.s_max = st.s_max.max(s);
+                st.n += 1;
+            }
+        } else if where_a_finger_lands(s, t, g) {
             st.under_finger = true;
         }
     }
     st
+}
+
+/// Whether the point (s along the closing direction, t across it, from the gripper's centre) lies where an open
+/// finger may land: its footprint grown by [`Gripper::margin`] (the grasp's position error) outwards and to
+/// both sides. Inwards the chord's own margin keeps the object clear of the finger.
+fn where_a_finger_lands(s: f64, t: f64, g: &Gripper) -> bool {
+    let half = g.open_gap / 2.0;
+    (half..=half + g.finger_thickness + g.margin).contains(&s.abs()) && t.abs() <= g.finger_width / 2.0 + g.margin
 }
 
 /// The outline's edges with their outward normals and lengths, sampled every `step` m: (point, normal, weight).
@@ -597,8 +606,7 @@ pub fn plan(scene: &Scene, g: &Gripper, p: &PlannerParams) -> Result<Plan, PlanE
             }
             let on_obstacle = obstacle_pts.iter().any(|q| {
                 let r = sub(*q, c);
-                let (s, t) = (dot(r, d).abs(), dot(r, e).abs());
-                t <= hw && s >= g.open_gap / 2.0 && s <= g.open_gap / 2.0 + g.finger_thickness
+                where_a_finger_lands(dot(r, d), dot(r, e), g)
             });
             if on_obstacle {
                 rej.on_obstacle += 1;
@@ -746,6 +754,40 @@ mod tests {
         assert!((distance_to(&sq, [2.0, 2.0]) - 2f64.sqrt()).abs() < 1e-12, "off a corner");
         assert!((distance_to(&tee(), [0.02, 0.0]) - 0.01).abs() < 1e-9, "beside the T's stem, under its bar");
         assert_eq!(distance_to(&[], [0.0, 0.0]), f64::INFINITY);
+    }
+
+    #[test]
+    fn no_finger_lands_within_the_margin_of_the_object_beside_it() {
+        // a cross of two 90 x 18 mm bars (the hard set's cross): a grasp on one arm near the crossing would put
+        // a finger a few mm beside the other arm, where the grasp's position error sets it on that arm
+        let mut c: Vec<(i32, i32)> = vec![];
+        for i in 0..30 {
+            for j in 12..18 {
+                c.push((i, j));
+                c.push((j, i));
+            }
+        }
+        c.sort();
+        c.dedup();
+        let cross = cells(&c, 0.003, [-0.045, -0.045]);
+        let g = Gripper::default();
+        let pl = run(cross.clone());
+        assert!(!pl.grasps.is_empty(), "{}", pl.summary());
+        let (lo, hi) = bbox(&cross);
+        let material = raster(&cross, lo, hi, 0.0005);
+        for gr in &pl.grasps {
+            let (d, e) = axes(gr.angle);
+            let near: Vec<&P2> = material
+                .iter()
+                .filter(|q| {
+                    let r = sub(**q, gr.center);
+                    where_a_finger_lands(dot(r, d), dot(r, e), &g)
+                })
+                .collect();
+            assert!(near.is_empty(), "{}: {} points of the cross within a finger's landing area", gr.reason, near.len());
+            // on an arm, at least the finger's half-width and the margin past the other arm's side (9 mm)
+            assert!(norm(gr.center) >= 0.009 + g.finger_width / 2.0 + g.margin - 0.002, "{} at {:?}", gr.reason, gr.center);
+        }
     }
 
     #[test]
