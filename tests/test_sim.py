@@ -13,6 +13,7 @@ from conftest import BIN, ROOT
 from pincer_scene import SCENE
 from pincer_sim.scene import Scene, SceneConfig, ARM_JOINTS
 from pincer_sim.trajectory import TrajectoryFollower
+from pincer_moves import drive_arm, scripted_lift
 
 
 
@@ -243,42 +244,6 @@ def test_a_finger_pressed_down_on_an_object_reads_no_grip_force():
         s.close()
 
 
-def drive_arm(s, a, b):
-    """The arm's joints from `a` to `b` in 0.75 s of linear steps, then 0.25 s to settle."""
-    for i in range(181):
-        s.set_arm_target(list(a + (b - a) * i / 180))
-        s.step()
-    for _ in range(60):
-        s.step()
-
-
-def scripted_lift(s, obj, x, y, obj_yaw, hand_yaw, force, tcp_h=0.011, off=(0.0, 0.0), tare=None):
-    """grasp_exec's descent, close and lift without the graph: the object at (x, y), the gripper straight down
-    onto (x, y) + `off` at hand yaw `hand_yaw`, closed with `force` N, lifted 9 cm. Returns (force after the
-    lift, object rise in m). obj None: the scene as it is. `tare` (a list) gets the wrist's force magnitude at
-    the pre-grasp, before the descent."""
-    from pincer_moves import look_down
-    if obj is not None:
-        s.reset(seed=0, obj=obj, pose=(x, y, obj_yaw))
-    gx, gy, board_z = x + off[0], y + off[1], s.board_top_z - s.cfg.base_xyz[2]
-    pre, down = look_down([(gx, gy, board_z + 0.10), (gx, gy, board_z + tcp_h)], yaw=hand_yaw, tip="right_gripper")
-    assert pre["ok"] and down["ok"], (pre, down)
-    s.reset_arm(pre["joints"])
-    for _ in range(120):
-        s.step()
-    if tare is not None:
-        tare.append(float(np.linalg.norm(s.wrench()[0])))
-    z0 = s.object_pose()[0][2]
-    a, b = np.array(pre["joints"]), np.array(down["joints"])
-    for path in ((a, b), (b, a)):   # 0.75 s down, close, 0.75 s up
-        drive_arm(s, *path)
-        if path[0] is a:
-            s.set_gripper(0.0, force)
-            for _ in range(120):
-                s.step()
-    return s.gripper_state()["force"], s.object_pose()[0][2] - z0
-
-
 def test_open_jaws_take_the_cylinder_7_mm_off_its_axis():
     """The 35 mm cylinder, the gripper off its axis along the jaws' closing line (base x at hand yaw 90 deg):
     the 56 mm opening still lands both fingers beside it. With the 46 mm opening of before, 5 mm off put a
@@ -318,20 +283,45 @@ def test_the_wrist_wrench_carries_the_held_objects_weight():
 
 def test_jaws_hold_a_thin_washer_at_the_grasp_force():
     """The washer (3 mm thick, 13 linked segments) held at grasp_exec's grip_force_n in every one of nine
-    hand and washer yaws; at the gripper's 40 N maximum pybullet squeezes it out of the jaws in some of them
-    (2 of these 9 here), which is why grasp_exec does not close at full force."""
+    hand and washer yaws."""
     import yaml
     with open(os.path.join(ROOT, "config", "grasp_exec.yaml")) as f:
         grip = yaml.safe_load(f)["grasp_exec"]["ros__parameters"]["grip_force_n"]
     s = Scene(SceneConfig(renderer="tiny"))
     try:
-        lifts = {force: [scripted_lift(s, "tool_washer_medium", 0.465, -0.42, oy, hy, force)
-                         for oy in (0.0, 0.4, 1.0) for hy in (1.164, 1.164 - math.pi, -0.246)] for force in (grip, 40.0)}
+        lifts = [scripted_lift(s, "tool_washer_medium", 0.465, -0.42, oy, hy, grip)
+                 for oy in (0.0, 0.4, 1.0) for hy in (1.164, 1.164 - math.pi, -0.246)]
     finally:
         s.close()
-    held = {f: sum(rise > 0.05 and force > 4.0 for force, rise in v) for f, v in lifts.items()}
-    assert held[grip] == 9, lifts[grip]
-    assert held[40.0] < 9, "full force no longer drops the washer: grip_force_n's reason is gone"
+    assert all(rise > 0.05 and force > 4.0 for force, rise in lifts), lifts
+
+
+def test_jaws_hold_thin_light_parts_at_the_grasp_force():
+    """The 2 mm strip (5 g) and the 3 mm plate held at grasp_exec's grip_force_n with the jaws off centre and
+    turned against the part. With pybullet's contact solver at 80 iterations the squeeze does not converge:
+    the fingers sink into the strip and it is lost in the lift (every one of these lifts). At the gripper's
+    40 N maximum the strip is lost at the default iterations too, which is why grasp_exec does not close at
+    full force."""
+    import yaml
+    with open(os.path.join(ROOT, "config", "grasp_exec.yaml")) as f:
+        grip = yaml.safe_load(f)["grasp_exec"]["ros__parameters"]["grip_force_n"]
+    strip, plate = (os.path.join(ROOT, "urdf", "hard", n) for n in ("thin_strip.urdf", "thin_plate.urdf"))
+    cases = [(dy, math.radians(yaw)) for dy in (-0.005, 0.004) for yaw in (-10, 4)]
+    lifts = {}
+    for n in (SceneConfig.solver_iterations, 80):
+        s = Scene(SceneConfig(renderer="tiny", solver_iterations=n))
+        try:
+            for obj in (strip, plate) if n != 80 else (strip,):
+                lifts[n, obj] = [scripted_lift(s, obj, 0.46, -0.42, 0.0, yaw, grip, off=(0.004, dy)) for dy, yaw in cases]
+            if n != 80:
+                lifts["max"] = [scripted_lift(s, strip, 0.46, -0.42, 0.0, yaw, 40.0, off=(0.004, dy)) for dy, yaw in cases]
+        finally:
+            s.close()
+    for obj in (strip, plate):
+        got = lifts[SceneConfig.solver_iterations, obj]
+        assert all(rise > 0.05 and force > 4.0 for force, rise in got), (obj, got)
+    assert not any(rise > 0.05 for _, rise in lifts[80, strip]), "80 iterations hold the strip: the reason is gone"
+    assert not all(rise > 0.05 for _, rise in lifts["max"]), "40 N holds the strip: grip_force_n's reason is gone"
 
 
 def test_trajectory_follower_interpolates_and_validates():

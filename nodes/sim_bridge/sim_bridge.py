@@ -75,7 +75,7 @@ def main(argv=None):
     rclpy.init(args=argv)
     node = Node("sim_bridge", automatically_declare_parameters_from_overrides=False)
     defaults = SceneConfig()
-    params = dict(seed=1, object="box", with_marker=False, marker_id=0, physics_hz=240.0,
+    params = dict(seed=1, object="box", with_marker=False, marker_id=0, physics_hz=240.0, solver_iterations=defaults.solver_iterations,
                   renderer="egl", camera_width=640, camera_height=400, camera_hz=float(SHARED["camera_hz"]), camera_fovy_deg=50.0,
                   joint_state_hz=100.0, clock_hz=100.0, command_hz=50.0, gripper_state_hz=50.0, wrench_hz=50.0, ground_truth_hz=10.0,
                   diagnostics_period_s=2.0, gripper_max_force=40.0, base_xyz=list(defaults.base_xyz),
@@ -123,6 +123,8 @@ def main(argv=None):
     for k in ("physics_hz", "camera_hz", "joint_state_hz", "clock_hz", "command_hz"):
         if P[k] <= 0:
             return bad(f"parameter {k} must be > 0, got {P[k]}")
+    if P["solver_iterations"] < 1:
+        return bad(f"parameter solver_iterations must be >= 1, got {P['solver_iterations']}")
     if P["camera_width"] < 16 or P["camera_height"] < 16:
         return bad("camera_width and camera_height must be at least 16")
     if not 0.0 < P["exposure"] <= 10.0:
@@ -140,7 +142,7 @@ def main(argv=None):
     if len(P["board_rgb"]) != 3 or not all(0.0 <= float(c) <= 1.0 for c in P["board_rgb"]):
         return bad(f"board_rgb needs three values in 0..1, got {list(P['board_rgb'])}")
 
-    cfg = SceneConfig(physics_hz=P["physics_hz"], base_xyz=tuple(P["base_xyz"]), board_center=tuple(P["board_center_xy"]),
+    cfg = SceneConfig(physics_hz=P["physics_hz"], solver_iterations=P["solver_iterations"], base_xyz=tuple(P["base_xyz"]), board_center=tuple(P["board_center_xy"]),
                       table_center=tuple(P["board_center_xy"]), board_size=tuple(P["board_size_xy"]),
                       table_top_z=P["base_xyz"][2] + P["board_plane_z"] - SceneConfig.board_thickness,
                       camera_width=P["camera_width"], camera_height=P["camera_height"],

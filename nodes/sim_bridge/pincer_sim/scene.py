@@ -127,6 +127,13 @@ def add_sensor_noise(rng: np.random.Generator, bgr: np.ndarray, std: float) -> n
 @dataclasses.dataclass
 class SceneConfig:
     physics_hz: float = 240.0
+    # Iterations of pybullet's contact solver per step. At its former 80 the jaws' 20 N squeeze on a light, thin
+    # part did not converge: the fingers sank 2.3 mm into a 2 mm strip (5 g) and the contact turned to the
+    # finger's underside, so the strip was lost in the lift. Held in scripted lifts at 20 N over 16 grasp offsets
+    # and jaw yaws (bench/solver_iterations.py): the 2 mm strip 0 of 16 at 80, 16 of 16 at 120 and 150; the 3 mm
+    # plate 12 of 16 at 80, 16 of 16 at 120 and 150. 150 leaves a margin over the lowest count that held both; a
+    # physics step in those lifts costs 1.55 times what it did at 80.
+    solver_iterations: int = 150
     # the sim time of the first step: 0 for a new graph; a simulator restarted under a running graph carries on
     # from the graph's clock (launch passes it), so no node sees its clock run backwards
     start_time_s: float = 0.0
@@ -246,7 +253,7 @@ class Scene:
         pb.resetSimulation(physicsClientId=c)
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
         pb.setTimeStep(1.0 / cfg.physics_hz, physicsClientId=c)
-        pb.setPhysicsEngineParameter(numSolverIterations=80, deterministicOverlappingPairs=1, physicsClientId=c)
+        pb.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations, deterministicOverlappingPairs=1, physicsClientId=c)
         bx, by, bz = cfg.base_xyz
         # floor
         self._static_box((bx + 1.0, by, -0.01), (4.0, 4.0, 0.02), (0.45, 0.45, 0.42, 1))
