@@ -11,7 +11,7 @@ import pytest
 
 from conftest import BIN, ROOT
 from pincer_scene import SCENE
-from pincer_sim.scene import Scene, SceneConfig, ARM_JOINTS
+from pincer_sim.scene import Scene, SceneConfig, ARM_JOINTS, object_urdf
 from pincer_sim.trajectory import TrajectoryFollower
 from pincer_moves import drive_arm, scripted_lift
 
@@ -150,7 +150,7 @@ def test_urdf_contact_values_are_kept(tmp_path):
     s = Scene(SceneConfig(renderer="tiny"))
     try:
         s.reset(seed=0, obj="cylinder")
-        own = urdf_contact_keys(s.object_urdf("cylinder"))
+        own = urdf_contact_keys(object_urdf("cylinder"))
         assert own["cylinder"] >= {"rolling_friction", "spinning_friction", "lateral_friction"}
         info = pb.getDynamicsInfo(s.object_id, -1, physicsClientId=s.client)
         assert info[6] == pytest.approx(0.001) and info[7] == pytest.approx(0.001)  # rolling, spinning: the URDF's

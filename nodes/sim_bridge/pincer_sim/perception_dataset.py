@@ -29,7 +29,7 @@ import numpy as np
 import pybullet as pb
 
 from .pngio import write_png
-from .scene import ARM_JOINTS, BUILTIN_OBJECTS, REPO, Scene, SceneConfig
+from .scene import ARM_JOINTS, BUILTIN_OBJECTS, REPO, Scene, SceneConfig, object_urdf
 
 DEFAULT_IK = os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.expanduser("~/.cache/pincer/target")), "release", "pincer_ik")
 STATUS = {"ok": 0, "no_board": 1, "no_object": 2, "several_blobs": 3, "touches_edge": 4}
@@ -344,7 +344,7 @@ def main(argv=None):
             write(record(scene, base_idx + 1, 2, "box", False, 0, j, dict(kind="no_board", expect_status="no_board")))
             # 3. several blobs: a second object next to the first
             scene.reset(seed=3, obj="box", pose=(gx - 0.04, gy, 0.3))
-            extra = pb.loadURDF(scene.object_urdf("cylinder"), basePosition=[scene.cfg.base_xyz[0] + gx + 0.05,
+            extra = pb.loadURDF(object_urdf("cylinder"), basePosition=[scene.cfg.base_xyz[0] + gx + 0.05,
                                 scene.cfg.base_xyz[1] + gy + 0.05, scene.board_top_z + 0.001], physicsClientId=scene.client)
             for _ in range(60):
                 scene.step()

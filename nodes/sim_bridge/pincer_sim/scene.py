@@ -394,9 +394,6 @@ class Scene:
         return np.array(self.cfg.base_xyz, dtype=float), np.array([0.0, 0.0, 0.0, 1.0])
 
     # ---------------------------------------------------------------- objects
-    def object_urdf(self, name_or_path: str) -> str:
-        return object_urdf(name_or_path)
-
     def random_board_pose(self, rng: np.random.Generator):
         gx, gy = self.cfg.board_center
         hx = self.cfg.board_size[0] / 2 - self.cfg.placement_margin
@@ -407,7 +404,7 @@ class Scene:
         """Re-seed the scene: arm to its start pose, gripper open, the object placed on the board.
         pose: (x, y, yaw) with x, y in the base frame, or None for a random pose from the seed.
         obj "none" leaves the board empty (the object pose is then None)."""
-        urdf = None if obj == "none" else self.object_urdf(obj)
+        urdf = None if obj == "none" else object_urdf(obj)
         if with_marker:
             marker_png = os.path.join(URDF_DIR, "markers", f"aruco_4x4_50_{int(marker_id)}.png")
             if not os.path.isfile(marker_png):
@@ -474,7 +471,7 @@ class Scene:
             raise SceneError(f"{len(poses)} poses for {len(objects)} objects: give one per object or none")
         if poses is not None and not all(len(p) == 3 and all(math.isfinite(v) for v in p) for p in poses):
             raise SceneError("object poses must be finite (x, y, yaw)")
-        urdfs = [self.object_urdf(o) for o in objects]      # every name checked before the scene changes
+        urdfs = [object_urdf(o) for o in objects]      # every name checked before the scene changes
         rng = np.random.default_rng(seed)
         self._clear(seed)
         bx, by, _ = cfg.base_xyz
