@@ -130,9 +130,9 @@ class SceneConfig:
     # Iterations of pybullet's contact solver per step. At its former 80 the jaws' 20 N squeeze on a light, thin
     # part did not converge: the fingers sank 2.3 mm into a 2 mm strip (5 g) and the contact turned to the
     # finger's underside, so the strip was lost in the lift. Held in scripted lifts at 20 N over 16 grasp offsets
-    # and jaw yaws (bench/solver_iterations.py): the 2 mm strip 0 of 16 at 80, 16 of 16 at 120 and 150; the 3 mm
-    # plate 12 of 16 at 80, 16 of 16 at 120 and 150. 150 leaves a margin over the lowest count that held both; a
-    # physics step in those lifts costs 1.55 times what it did at 80.
+    # and jaw yaws (bench/solver_iterations.py): the 2 mm strip 0 of 16 at 80, 15 at 100, 16 at 120 and 150; the
+    # 3 mm plate 12 of 16 at 80, 16 from 100. 150 leaves a margin over the lowest count that held both; a physics
+    # step in those lifts costs about 1.5 times what it did at 80.
     solver_iterations: int = 150
     # the sim time of the first step: 0 for a new graph; a simulator restarted under a running graph carries on
     # from the graph's clock (launch passes it), so no node sees its clock run backwards
