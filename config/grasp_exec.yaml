@@ -14,8 +14,8 @@ grasp_exec:
     approach_height: 0.35           # camera height of the approach (reach check)
     descend_speed: 0.12             # m/s for the descent and the lift
     force_fraction: 0.1             # the grip holds when force > this x the gripper's max force
-    grip_force_n: 20.0              # the jaws close with this force limit: at 40 N (the maximum) the simulator squeezes a 2 mm strip out
-                                    # out of the jaws in 2 of 9 scripted lifts, 20 N in 0 of 9
+    grip_force_n: 20.0              # the jaws close with this force limit: at 40 N (the maximum) the simulator squeezes
+                                    # the 2 mm strip out of the jaws in the lift (tests/test_sim.py), at 20 N it holds
     closed_gap_m: 0.0011            # ... and the fingers are not closed on nothing
     min_load_n: 0.02                # ... and the wrist carries at least this much more after the lift than at the
                                     #   pre-grasp (the held object's weight; the simulator's static residual is < 1 mN)

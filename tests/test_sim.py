@@ -281,12 +281,17 @@ def test_the_wrist_wrench_carries_the_held_objects_weight():
         s.close()
 
 
+def grip_force_n():
+    """grasp_exec's grip force, from its config."""
+    import yaml
+    with open(os.path.join(ROOT, "config", "grasp_exec.yaml")) as f:
+        return yaml.safe_load(f)["grasp_exec"]["ros__parameters"]["grip_force_n"]
+
+
 def test_jaws_hold_a_thin_washer_at_the_grasp_force():
     """The washer (3 mm thick, 13 linked segments) held at grasp_exec's grip_force_n in every one of nine
     hand and washer yaws."""
-    import yaml
-    with open(os.path.join(ROOT, "config", "grasp_exec.yaml")) as f:
-        grip = yaml.safe_load(f)["grasp_exec"]["ros__parameters"]["grip_force_n"]
+    grip = grip_force_n()
     s = Scene(SceneConfig(renderer="tiny"))
     try:
         lifts = [scripted_lift(s, "tool_washer_medium", 0.465, -0.42, oy, hy, grip)
@@ -302,26 +307,25 @@ def test_jaws_hold_thin_light_parts_at_the_grasp_force():
     the fingers sink into the strip and it is lost in the lift (every one of these lifts). At the gripper's
     40 N maximum the strip is lost at the default iterations too, which is why grasp_exec does not close at
     full force."""
-    import yaml
-    with open(os.path.join(ROOT, "config", "grasp_exec.yaml")) as f:
-        grip = yaml.safe_load(f)["grasp_exec"]["ros__parameters"]["grip_force_n"]
+    grip = grip_force_n()
     strip, plate = (os.path.join(ROOT, "urdf", "hard", n) for n in ("thin_strip.urdf", "thin_plate.urdf"))
     cases = [(dy, math.radians(yaw)) for dy in (-0.005, 0.004) for yaw in (-10, 4)]
-    lifts = {}
-    for n in (SceneConfig.solver_iterations, 80):
-        s = Scene(SceneConfig(renderer="tiny", solver_iterations=n))
+
+    def lifts(iterations, jobs):
+        """(force after the lift, rise) of every case, for each (object, grip force) of `jobs`, in one scene."""
+        s = Scene(SceneConfig(renderer="tiny", solver_iterations=iterations))
         try:
-            for obj in (strip, plate) if n != 80 else (strip,):
-                lifts[n, obj] = [scripted_lift(s, obj, 0.46, -0.42, 0.0, yaw, grip, off=(0.004, dy)) for dy, yaw in cases]
-            if n != 80:
-                lifts["max"] = [scripted_lift(s, strip, 0.46, -0.42, 0.0, yaw, 40.0, off=(0.004, dy)) for dy, yaw in cases]
+            return [[scripted_lift(s, obj, 0.46, -0.42, 0.0, yaw, force, off=(0.004, dy)) for dy, yaw in cases]
+                    for obj, force in jobs]
         finally:
             s.close()
-    for obj in (strip, plate):
-        got = lifts[SceneConfig.solver_iterations, obj]
+
+    held_strip, held_plate, strip_at_max = lifts(SceneConfig.solver_iterations, [(strip, grip), (plate, grip), (strip, 40.0)])
+    (strip_at_80,) = lifts(80, [(strip, grip)])
+    for obj, got in ((strip, held_strip), (plate, held_plate)):
         assert all(rise > 0.05 and force > 4.0 for force, rise in got), (obj, got)
-    assert not any(rise > 0.05 for _, rise in lifts[80, strip]), "80 iterations hold the strip: the reason is gone"
-    assert not all(rise > 0.05 for _, rise in lifts["max"]), "40 N holds the strip: grip_force_n's reason is gone"
+    assert not any(rise > 0.05 for _, rise in strip_at_80), "80 iterations hold the strip: the reason is gone"
+    assert not all(rise > 0.05 for _, rise in strip_at_max), "40 N holds the strip: grip_force_n's reason is gone"
 
 
 def test_trajectory_follower_interpolates_and_validates():
