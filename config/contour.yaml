@@ -8,7 +8,7 @@ contour:
     board_value_min: 25
     min_board_fraction: 0.05      # less board than this share of the image = "no board"
     diff_threshold: 45.0          # B,G,R distance from the board colour model that makes a pixel "object"
-    faint_fraction: 0.5           # a blob of pixels farther than this x diff_threshold, but no object: status LOW_CONTRAST
+    faint_fraction: 0.5           # pixels farther than this x diff_threshold join the object they touch; a blob of them alone: LOW_CONTRAST
                                   # (0.33 took the soft dark spot an empty board shows under the camera, up to 36 levels, for one)
     min_blob_area_px: 80.0
     edge_margin_px: 3             # band inside the hull boundary that is not searched

@@ -56,8 +56,9 @@ pub struct Params {
     pub min_blob_area_px: f64,
     /// pixels this close to the hull boundary are not searched (board edge)
     pub edge_margin_px: i32,
-    /// pixels farther than this share of diff_threshold from the model, but not object, that still form a blob
-    /// make the status LowContrast when no object is found
+    /// faint pixels: farther than this share of diff_threshold from the model, but not object pixels. Faint
+    /// pixels connected to object pixels join their blob; a blob of faint pixels alone makes the status
+    /// LowContrast when no object is found
     pub faint_fraction: f64,
     /// EMA rate of the board colour model (1 = this frame only)
     pub model_alpha: f64,
@@ -464,8 +465,8 @@ impl Finder {
         Ok(Some((hull, samples, frac)))
     }
 
-    /// The outer contours of a mask after a 3x3 opening (specks and one-pixel bridges removed).
-    fn outer_contours(&self, mask: &Mat) -> Result<Vector<Vector<Point>>, ContourError> {
+    /// A mask after a 3x3 opening (specks and one-pixel bridges removed).
+    fn open3(&self, mask: &Mat) -> Result<Mat, ContourError> {
         let mut opened = Mat::default();
         imgproc::morphology_ex(
             mask,
@@ -477,9 +478,43 @@ impl Finder {
             core::BORDER_CONSTANT,
             imgproc::morphology_default_border_value()?,
         )?;
+        Ok(opened)
+    }
+
+    /// The outer contours of a mask after a 3x3 opening.
+    fn outer_contours(&self, mask: &Mat) -> Result<Vector<Vector<Point>>, ContourError> {
+        let opened = self.open3(mask)?;
         let mut contours: Vector<Vector<Point>> = Vector::new();
         imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_SIMPLE, Point::new(0, 0))?;
         Ok(contours)
+    }
+
+    /// Hysteresis, as in Canny's edge linking: the object pixels (`strong`, already opened) and every faint
+    /// pixel connected to them (8-neighbours, through faint pixels). A face of an object lit close to the board's
+    /// colour (farther than faint_fraction x diff_threshold, nearer than diff_threshold) is then part of its
+    /// object's blob instead of cutting it short; faint pixels that touch no object pixel stay out.
+    fn grow_into_faint(&self, strong: &Mat, faint: &Mat) -> Result<Mat, ContourError> {
+        let mut either = Mat::default();
+        core::bitwise_or(strong, faint, &mut either, &core::no_array())?;
+        // opening is monotone and `strong` is already open, so every strong pixel is still in `either`
+        let either = self.open3(&either)?;
+        let mut labels = Mat::default();
+        let n = imgproc::connected_components(&either, &mut labels, 8, core::CV_32S)?;
+        let lab = labels.data_typed::<i32>()?;
+        let mut seeded = vec![false; n.max(1) as usize];
+        for (i, &v) in strong.data_bytes()?.iter().enumerate() {
+            if v != 0 {
+                seeded[lab[i] as usize] = true;
+            }
+        }
+        seeded[0] = false;
+        let mut out = Mat::new_rows_cols_with_default(strong.rows(), strong.cols(), core::CV_8UC1, Scalar::all(0.0))?;
+        for (o, &l) in out.data_bytes_mut()?.iter_mut().zip(lab) {
+            if seeded[l as usize] {
+                *o = 255;
+            }
+        }
+        Ok(out)
     }
 
     /// Whether a mask holds a blob of at least min_blob_area_px after the 3x3 opening.
@@ -565,17 +600,7 @@ impl Finder {
                 }
             }
         }
-        let mut opened = Mat::default();
-        imgproc::morphology_ex(
-            &fg,
-            &mut opened,
-            imgproc::MORPH_OPEN,
-            &self.kernel3,
-            Point::new(-1, -1),
-            1,
-            core::BORDER_CONSTANT,
-            imgproc::morphology_default_border_value()?,
-        )?;
+        let opened = self.grow_into_faint(&self.open3(&fg)?, &faint)?;
         let mut contours: Vector<Vector<Point>> = Vector::new();
         imgproc::find_contours(&opened, &mut contours, imgproc::RETR_EXTERNAL, imgproc::CHAIN_APPROX_NONE, Point::new(0, 0))?;
         // a blob's area: its outer contour's area plus the half-pixel border it leaves out (about its pixel count)
@@ -704,6 +729,22 @@ mod tests {
         let mut img = scene(1.0);
         fill_rot_rect(&mut img, (300.0, 180.0), (80.0, 40.0), 10.0, (125, 45, 22)).unwrap();
         assert_eq!(Finder::new(Params::default()).unwrap().observe(&img).unwrap().status(), Status::NoObject);
+    }
+
+    #[test]
+    fn a_face_lit_close_to_the_board_colour_stays_part_of_its_object() {
+        // an object whose top face is 32 levels from the board (under diff_threshold, over half of it) beside
+        // a side face far from it, as a bluish mesh lit from above; and a faint patch apart from any object
+        let mut img = scene(1.0);
+        fill_rot_rect(&mut img, (300.0, 160.0), (100.0, 40.0), 0.0, (110, 50, 30)).unwrap();
+        fill_rot_rect(&mut img, (300.0, 200.0), (100.0, 40.0), 0.0, (90, 47, 32)).unwrap();
+        fill_rot_rect(&mut img, (450.0, 320.0), (40.0, 40.0), 0.0, (110, 50, 30)).unwrap();
+        let o = Finder::new(Params::default()).unwrap().observe(&img).unwrap();
+        assert_eq!((o.status(), o.objects.len()), (Status::Ok, 1), "{o:?}");
+        let b = &o.objects[0];
+        assert!((b.centroid.0 - 300.0).abs() < 0.6 && (b.centroid.1 - 180.0).abs() < 0.6, "{:?}", b.centroid);
+        assert!((b.area - 8000.0).abs() < 300.0, "area {}", b.area);
+        assert!((b.rect.long - 100.0).abs() < 2.5 && (b.rect.short - 80.0).abs() < 2.5, "{:?}", b.rect);
     }
 
     #[test]
