@@ -4,8 +4,10 @@ names the lost node (or grasps, when the restarted node answered in time), the n
 trial is judged correct by the simulator's ground truth. The long run is `launch_scripts/trial --kill all` (docs/faults.md)."""
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -72,3 +74,64 @@ def test_mutated_messages_on_every_subscribed_topic_leave_the_graph_grasping(tmp
     assert rep["kinds"]["forged_stamp"] > 200, rep
     assert rep["trial"] is not None and rep["trial"]["success"] and rep["trial"]["verified"], rep
     assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-2000:])
+
+
+def test_a_simulator_started_again_by_hand_from_an_earlier_time_leaves_the_graph_grasping(tmp_path):
+    """A graph whose simulator is started by hand, not by launch: it dies mid-trial and a new sim_bridge begins its
+    clock at 0 while the nodes hold frames, transforms and stamps from 200 s on. The trial in flight ends with
+    `node_lost` naming the clock's jump back; each node clears what it keeps by stamp when its clock runs back
+    (pincer_common::ros::ClockJumps, as tf2 clears its buffer); and the next trial, on the new simulator, grasps.
+    Without the clearing (checked once by disabling it) the next trial fails: camera_ingest refuses every new frame
+    as out of stamp order, and the approach steps on what the old clock left (it ended `out_of_reach`)."""
+    sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
+    from pincer_launch import ALL_NODES, command
+    env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
+    logs = tmp_path / "logs"
+    others = [n for n in ALL_NODES if n != "sim_bridge"]
+    launch = subprocess.Popen([os.path.join(ROOT, "launch_scripts", "launch"), "--nodes", ",".join(others), "--log-dir", str(logs)],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def simulator(start_s):
+        with open(tmp_path / f"sim_bridge_from_{start_s}.log", "w") as log:
+            return subprocess.Popen(command("sim_bridge", [("sim_bridge", "real_time_factor:=max"), ("sim_bridge", f"start_time_s:={start_s}")]),
+                                    env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def trial(name):
+        return subprocess.Popen([sys.executable, os.path.join(ROOT, "launch_scripts", "trial_runner.py"), "--objects", "box", "--trials", "1",
+                                 "--seed", "4", "--timeout", "120", "--out", str(tmp_path / name)], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+
+    def result(name, p):
+        out = p.communicate(timeout=400)[0]
+        f = tmp_path / name / "trials.jsonl"
+        rows = [json.loads(line) for line in f.read_text().splitlines()] if f.exists() else []
+        assert len(rows) == 1, (name, out[-3000:])
+        return rows[0]
+
+    sim = simulator(200)
+    try:
+        first = trial("killed")
+        t0 = time.monotonic()
+        while "attempt 1: approach" not in ((logs / "grasp_exec.log").read_text() if (logs / "grasp_exec.log").exists() else ""):
+            assert time.monotonic() - t0 < 120 and first.poll() is None, "the first trial did not reach its approach"
+            time.sleep(0.1)
+        sim.kill()
+        sim.wait()
+        sim = simulator(0)
+        lost = result("killed", first)
+        assert lost["reason"] == "node_lost" and "the clock ran back" in lost["message"], (lost["reason"], lost["message"])
+        nxt = result("after", trial("after"))
+        assert nxt["success"] and nxt["verified"], (nxt["reason"], nxt["message"])
+        for n in ("camera_ingest", "grasp_point", "projection", "approach", "grasp_exec"):
+            text = (logs / f"{n}.log").read_text()
+            assert "the clock ran back" in text, (n, [line for line in text.splitlines() if "clock" in line][:5])
+    finally:
+        sim.kill()
+        sim.wait()
+        if launch.poll() is None:
+            os.killpg(launch.pid, signal.SIGINT)
+            try:
+                launch.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(launch.pid, signal.SIGKILL)
+                launch.wait()

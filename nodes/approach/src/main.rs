@@ -168,11 +168,15 @@ async fn run(cli: Cli) -> Result<()> {
     let future = FutureStamps::new(&n.clock, &n.log);
     {
         let (l, future) = (latest.clone(), future.clone());
+        let mut jumps = pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the marker detections");
         tokio::spawn(async move {
             let a = future.stream(names::OBSERVATION, obs_sub.async_stream());
             let b = future.stream(names::MARKER_DETECTIONS, det_sub.async_stream());
             futures::pin_mut!(a, b);
             loop {
+                if jumps.ran_back() {
+                    l.lock().unwrap().dets.clear();
+                }
                 tokio::select! {
                     Some((m, _)) = a.next() => l.lock().unwrap().obs = Some(m),
                     Some((m, _)) = b.next() => {

@@ -50,7 +50,13 @@ async fn run(cli: Cli) -> Result<()> {
     // an image can arrive before its camera_info: it waits (at most `max_waiting` frames) for the pair
     let mut waiting: VecDeque<Image> = VecDeque::new();
     let max_waiting = 3;
+    let mut jumps = pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the stamp order and the frames waiting for their camera_info");
     loop {
+        if jumps.ran_back() {
+            checker = Checker::default();
+            waiting.clear();
+            stamps.clear();
+        }
         let mut ready: Vec<(Image, Result<(CameraInfo, Option<opencv::core::Mat>), camera_ingest::Reject>)> = vec![];
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,

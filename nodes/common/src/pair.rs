@@ -24,6 +24,12 @@ impl<A, B> StampPairs<A, B> {
         self.take(stamp)
     }
 
+    /// Drops every waiting message (the clock ran back: their stamps would outrank every new one).
+    pub fn clear(&mut self) {
+        self.a.clear();
+        self.b.clear();
+    }
+
     pub fn waiting(&self) -> usize {
         self.a.len() + self.b.len()
     }

@@ -183,11 +183,17 @@ impl FutureStamps {
 pub struct SimClock {
     nanos: Arc<AtomicI64>,
     use_sim_time: bool,
+    /// times the clock was set behind its current time (see `ClockJumps`)
+    jumps_back: Arc<AtomicU64>,
 }
 
 impl SimClock {
     pub fn wall() -> Self {
-        SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: false }
+        SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: false, jumps_back: Arc::new(AtomicU64::new(0)) }
+    }
+    /// Sim time with no /clock yet (`set` gives it its time).
+    pub fn sim() -> Self {
+        SimClock { use_sim_time: true, ..SimClock::wall() }
     }
     /// Current time; with sim time and no /clock yet, zero (as rclcpp does).
     pub fn now(&self) -> Time {
@@ -200,8 +206,16 @@ impl SimClock {
     pub fn has_time(&self) -> bool {
         !self.use_sim_time || self.nanos.load(Ordering::Relaxed) >= 0
     }
+    /// Takes `t` as the time now; a time behind the current one counts as a jump back.
     pub fn set(&self, t: &Time) {
-        self.nanos.store(t.to_nanos(), Ordering::Relaxed)
+        let prev = self.nanos.swap(t.to_nanos(), Ordering::Relaxed);
+        if prev >= 0 && t.to_nanos() < prev {
+            self.jumps_back.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+    /// Times the clock ran back so far (a simulator started again from an earlier time).
+    pub fn jumps_back(&self) -> u64 {
+        self.jumps_back.load(Ordering::Relaxed)
     }
     pub fn is_sim(&self) -> bool {
         self.use_sim_time
@@ -217,17 +231,18 @@ impl SimClock {
     pub async fn timeout<T>(&self, secs: f64, fut: impl std::future::Future<Output = T>) -> Option<T> {
         let c = self.clone();
         let deadline = async move {
-            let t0 = c.now().to_sec();
-            let (mut last, mut last_change) = (t0, std::time::Instant::now());
+            // the clock's forward steps add up; a jump back (a simulator started again from 0) adds nothing
+            let (mut last, mut last_change, mut elapsed) = (c.now().to_sec(), std::time::Instant::now(), 0.0);
             loop {
                 tokio::time::sleep(std::time::Duration::from_millis(5)).await;
                 let t = c.now().to_sec();
-                if t - t0 > secs {
-                    break;
-                }
                 if t != last {
+                    elapsed += (t - last).max(0.0);
                     (last, last_change) = (t, std::time::Instant::now());
                 } else if last_change.elapsed().as_secs_f64() > CLOCK_STALL_S {
+                    break;
+                }
+                if elapsed > secs {
                     break;
                 }
             }
@@ -237,6 +252,34 @@ impl SimClock {
     /// Sleeps `secs` of this clock's time (bounded like `timeout` when the clock stops).
     pub async fn sleep(&self, secs: f64) {
         self.timeout(secs, std::future::pending::<()>()).await;
+    }
+}
+
+/// Notices the clock running back: a simulator started again from an earlier time (by hand, or by a launcher
+/// that does not carry the graph's clock on as `launch` does). What a node keeps by stamp from before the jump
+/// would outrank every new message (a newest stamp that new frames must pass, an oldest-first eviction that
+/// evicts the new frames), so on a jump the node clears it, as tf2 clears its buffer on a jump back in time.
+pub struct ClockJumps {
+    clock: SimClock,
+    log: Logger,
+    seen: u64,
+    /// what the node clears, for the log line
+    what: &'static str,
+}
+
+impl ClockJumps {
+    pub fn new(clock: &SimClock, log: &Logger, what: &'static str) -> Self {
+        ClockJumps { clock: clock.clone(), log: log.clone(), seen: clock.jumps_back(), what }
+    }
+    /// Whether the clock ran back since the last call (or since `new`); logs what the caller now clears.
+    pub fn ran_back(&mut self) -> bool {
+        let n = self.clock.jumps_back();
+        if n == self.seen {
+            return false;
+        }
+        self.seen = n;
+        self.log.warn(format!("the clock ran back to {:.2} s (a new simulator): {} cleared", self.clock.now().to_sec(), self.what));
+        true
     }
 }
 
@@ -440,7 +483,7 @@ impl PincerNode {
                 eprintln!("spinner stopped: {e:?}");
             }
         });
-        let clock = SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: crate::config::field::<bool>(&params, "use_sim_time")? };
+        let clock = if crate::config::field::<bool>(&params, "use_sim_time")? { SimClock::sim() } else { SimClock::wall() };
         let log = Logger { handle: Arc::new(node.logging_handle()), name: name.to_string() };
         let mut pn = PincerNode { node, params, live, clock, log, name: name.to_string(), remaps, _context: ctx };
         if pn.clock.use_sim_time {
@@ -635,6 +678,43 @@ pub fn run_node<F: std::future::Future<Output = Result<()>>>(name: &str, node: F
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_clock_set_behind_its_time_counts_a_jump_back() {
+        let c = SimClock::sim();
+        assert!(!c.has_time());
+        for (t, jumps) in [(5.0, 0), (5.01, 0), (5.01, 0), (0.2, 1), (0.21, 1), (0.1, 2)] {
+            c.set(&Time::from_nanos((t * 1e9) as i64));
+            assert_eq!(c.jumps_back(), jumps, "after {t} s");
+        }
+        assert_eq!(SimClock::wall().jumps_back(), 0);
+    }
+
+    #[test]
+    fn a_sim_time_wait_counts_the_time_run_through_a_jump_back() {
+        let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
+        let c = SimClock::sim();
+        c.set(&Time::from_nanos(100_000_000_000));
+        let ticker = {
+            let c = c.clone();
+            async move {
+                // 0.3 s from 100 s, then a simulator from 0: 0.3 s more
+                let mut ns: i64 = 100_000_000_000;
+                for i in 0..400 {
+                    tokio::time::sleep(std::time::Duration::from_millis(1)).await;
+                    ns = if i == 30 { 0 } else { ns + 10_000_000 };
+                    c.set(&Time::from_nanos(ns));
+                }
+            }
+        };
+        let waited = rt.block_on(async {
+            let waiter = c.timeout(0.5, std::future::pending::<()>());
+            tokio::select! { r = waiter => Some(c.now().to_sec()).filter(|_| r.is_none()), _ = ticker => None }
+        });
+        // the wait ends 0.5 s of sim time after it began: 0.2 s past the jump back, not at 100.5 s
+        let t = waited.expect("the wait ended before the clock stopped");
+        assert!((0.15..0.3).contains(&t), "ended at {t} s");
+    }
 
     #[test]
     fn a_keep_last_topic_bounds_the_samples_its_readers_keep() {

@@ -85,6 +85,13 @@ impl TfBuffer {
         }
     }
 
+    /// Forgets every dynamic transform, keeping the static ones: on a jump back in time (a simulator started
+    /// again from an earlier time) the history would hold newer stamps than every new transform and evict each
+    /// new one as too old, as tf2's buffer would; tf2 clears itself then too.
+    pub fn clear_dynamic(&mut self) {
+        self.edges.retain(|_, e| e.is_static);
+    }
+
     pub fn insert_msg(&mut self, m: &TFMessage, is_static: bool) {
         for t in &m.transforms {
             self.insert(t, is_static);
@@ -195,5 +202,21 @@ mod tests {
         assert!(matches!(b.lookup("world", "cam", Some(&late), 0.5), Err(TfError::TooOld { .. })));
         b.insert(&ts("other_root", "x", 0.0, 0.0, 0.0), true);
         assert!(matches!(b.lookup("world", "x", None, 0.1), Err(TfError::NotConnected(..))));
+    }
+
+    #[test]
+    fn after_a_jump_back_in_time_only_a_cleared_buffer_takes_the_new_transforms() {
+        let mut b = TfBuffer::default();
+        b.insert(&ts("world", "base", 0.0, 1.0, 0.0), true);
+        b.insert(&ts("base", "arm", 100.0, 0.5, 0.0), false);
+        // a simulator started again from 0: its transforms are older than the buffer's newest by far
+        b.insert(&ts("base", "arm", 1.0, 0.2, 0.0), false);
+        let t = Time::from_nanos(1_000_000_000);
+        assert!(b.lookup("world", "arm", Some(&t), 0.1).is_err(), "the new transform was evicted as too old");
+        b.clear_dynamic();
+        assert!(b.has_frame("base"), "static transforms stay");
+        b.insert(&ts("base", "arm", 1.0, 0.2, 0.0), false);
+        let p = b.lookup("world", "arm", Some(&t), 0.1).unwrap();
+        assert!((p.translation.vector.x - 1.2).abs() < 1e-12, "{p:?}");
     }
 }

@@ -73,6 +73,18 @@ fn other_outlines(d: &DetectedObjects, obs: &ObjectObservation) -> Vec<Vec<(f64,
     d.objects.iter().enumerate().filter(|(i, _)| Some(*i) != own).map(|(_, o)| o.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect()).collect()
 }
 
+impl Latest {
+    /// Drops every message kept by stamp (the clock ran back: their stamps would outrank every new one).
+    fn clear_stamped(&mut self) {
+        self.obs.clear();
+        self.cands.clear();
+        self.tools.clear();
+        self.images.clear();
+        self.hulls.clear();
+        self.objects.clear();
+    }
+}
+
 fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) {
     while m.len() > n {
         m.pop_first();
@@ -403,6 +415,19 @@ async fn run(cli: Cli) -> Result<()> {
             });
         }};
     }
+    {
+        let (l, mut jumps) =
+            (latest.clone(), pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the frames, observations and candidates kept by stamp"));
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(std::time::Duration::from_millis(20));
+            loop {
+                tick.tick().await;
+                if jumps.ran_back() {
+                    l.lock().unwrap().clear_stamped();
+                }
+            }
+        });
+    }
     let joints = JointCache::subscribe(&mut n, names::JOINT_STATES)?;
     sub!(ObjectObservation, names::OBSERVATION, qos::reliable(10), |l, m| {
         l.obs.insert(m.header.stamp.to_nanos(), m);
@@ -521,15 +546,36 @@ async fn run(cli: Cli) -> Result<()> {
             *ctx.snapshot.lock().unwrap() = Some(rec.clone());
             let timeout = c.trial_timeout;
             let pick_last: Vec<[f64; 2]> = goal.pick_last.iter().filter(|p| p.x.is_finite() && p.y.is_finite()).map(|p| [p.x, p.y]).collect();
-            match ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts, goal.place, &pick_last)).await {
-                Some((reason, msg)) => (rec.reason, rec.message) = (reason, msg),
-                None if now(&ctx.clock) - t0 < timeout => {
+            // a clock that runs back mid-trial is a new simulator: the trial's scene and every wait on its clock are gone
+            let jumps = ctx.clock.jumps_back();
+            let ran_back = async {
+                while ctx.clock.jumps_back() == jumps {
+                    tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+                }
+            };
+            let run = tokio::select! {
+                r = ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts, goal.place, &pick_last)) => Some(r),
+                _ = ran_back => None,
+            };
+            match run {
+                None => {
+                    let stopped = safe_stop(m).await;
+                    (rec.reason, rec.message) = (
+                        Reason::NodeLost,
+                        format!(
+                            "the clock ran back to {:.2} s during the trial (a new simulator): the trial's scene is gone; {stopped}",
+                            ctx.clock.now().to_sec()
+                        ),
+                    );
+                }
+                Some(Some((reason, msg))) => (rec.reason, rec.message) = (reason, msg),
+                Some(None) if now(&ctx.clock) - t0 < timeout => {
                     (rec.reason, rec.message) =
                         (Reason::Timeout, format!("the simulator's clock stopped ({:.0} s without /clock)", pincer_common::ros::CLOCK_STALL_S))
                 }
-                None => (rec.reason, rec.message) = (Reason::Timeout, format!("the trial took more than {timeout:.0} s of sim time")),
+                Some(None) => (rec.reason, rec.message) = (Reason::Timeout, format!("the trial took more than {timeout:.0} s of sim time")),
             }
-            rec.sim_seconds = now(&ctx.clock) - t0;
+            rec.sim_seconds = (now(&ctx.clock) - t0).max(0.0);
             if rec.reason == Reason::Grasped {
                 counts.lock().unwrap().1 += 1;
             }

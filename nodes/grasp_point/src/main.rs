@@ -56,7 +56,11 @@ async fn run(cli: Cli) -> Result<()> {
     let (mut frames, mut scored, mut errors, mut ms_sum, mut last_error) = (0u64, 0u64, 0u64, 0.0f64, String::new());
     let mut compact_frames = 0u64;
     let mut gaps = pincer_common::rate::FrameGaps::new(cfg.camera_hz);
+    let mut jumps = pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the frames waiting for their pair");
     loop {
+        if jumps.ran_back() {
+            pairs.clear();
+        }
         let pair: Option<(Image, ObjectObservation)>;
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,

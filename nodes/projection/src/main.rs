@@ -87,7 +87,12 @@ async fn run(cli: Cli) -> Result<()> {
     let mut info: Option<CameraInfo> = None;
     let mut pending: BTreeMap<i64, Pending> = BTreeMap::new();
     let (mut targets, mut skipped, mut last_error) = (0u64, 0u64, String::new());
+    let mut jumps = pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the waiting frames and the dynamic transforms");
     loop {
+        if jumps.ran_back() {
+            pending.clear();
+            tf.clear_dynamic();
+        }
         let stamp: Option<i64>;
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,

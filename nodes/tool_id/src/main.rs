@@ -52,7 +52,11 @@ async fn run(cli: Cli) -> Result<()> {
     let mut pairs: StampPairs<Image, ObjectObservation> = StampPairs::new(6);
     let mut gaps = pincer_common::rate::FrameGaps::new(cfg.camera_hz);
     let (mut frames, mut classified, mut errors, mut last_error, mut last_tool) = (0u64, 0u64, 0u64, String::new(), String::new());
+    let mut jumps = pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the frames waiting for their pair");
     loop {
+        if jumps.ran_back() {
+            pairs.clear();
+        }
         let pair: Option<(Image, ObjectObservation)>;
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
