@@ -1,6 +1,9 @@
 """Graph-level test helpers: each graph runs in its own ROS_DOMAIN_ID so tests never see each other."""
 import os
+import signal
+import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -85,3 +88,42 @@ def ik_look_down(xyz, yaw):
     sol = look_down([xyz], yaw)[0]
     assert sol["ok"], sol
     return sol["joint_names"], sol["joints"]
+
+
+class Launch:
+    """launch_scripts/launch as a user runs it (its nodes, LOG_DIR, further arguments), in the domain of `env` or of
+    the test's environment; its stdout collected."""
+
+    def __init__(self, log_dir, nodes, *extra, env=None):
+        args = [os.path.join(ROOT, "launch_scripts", "launch"), "--nodes", ",".join(nodes), "--log-dir", str(log_dir)]
+        self.p = subprocess.Popen(args + list(extra), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                  start_new_session=True, env=env)
+        self.out: list[str] = []
+        threading.Thread(target=lambda: [self.out.append(line) for line in self.p.stdout], daemon=True).start()
+
+    def wait_for(self, text, timeout, start=0):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            if any(text in line for line in self.out[start:]):
+                return True
+            if self.p.poll() is not None:
+                time.sleep(0.2)  # let the last lines in
+                return any(text in line for line in self.out[start:])
+            time.sleep(0.05)
+        return False
+
+    def pid_of(self, node):
+        """The pid of the node's process, a child of this launch."""
+        out = subprocess.run(["pgrep", "-P", str(self.p.pid), "-f", f"release/{node} "], capture_output=True, text=True)
+        pids = [int(x) for x in out.stdout.split()]
+        return pids[0] if pids else None
+
+    def stop(self):
+        if self.p.poll() is None:
+            os.killpg(self.p.pid, signal.SIGINT)
+            try:
+                self.p.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.p.pid, signal.SIGKILL)
+                self.p.wait()
+        return self.p.returncode

@@ -4,14 +4,13 @@ names the lost node (or grasps, when the restarted node answered in time), the n
 trial is judged correct by the simulator's ground truth. The long run is `launch_scripts/trial --kill all` (docs/faults.md)."""
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
 
 import pytest
 
-from conftest import ROOT, fresh_domain
+from conftest import ROOT, Launch, fresh_domain
 
 pytestmark = pytest.mark.timeout(900)
 
@@ -88,8 +87,7 @@ def test_a_simulator_started_again_by_hand_from_an_earlier_time_leaves_the_graph
     env = dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain()))
     logs = tmp_path / "logs"
     others = [n for n in ALL_NODES if n != "sim_bridge"]
-    launch = subprocess.Popen([os.path.join(ROOT, "launch_scripts", "launch"), "--nodes", ",".join(others), "--log-dir", str(logs)],
-                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
+    launch = Launch(logs, others, env=env)
 
     def simulator(start_s):
         with open(tmp_path / f"sim_bridge_from_{start_s}.log", "w") as log:
@@ -128,10 +126,4 @@ def test_a_simulator_started_again_by_hand_from_an_earlier_time_leaves_the_graph
     finally:
         sim.kill()
         sim.wait()
-        if launch.poll() is None:
-            os.killpg(launch.pid, signal.SIGINT)
-            try:
-                launch.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(launch.pid, signal.SIGKILL)
-                launch.wait()
+        launch.stop()

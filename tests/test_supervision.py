@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, Launch
 
 sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
 from pincer_launch import Graph, Respawn, load_policy, process_cpu_seconds  # noqa: E402
@@ -20,44 +20,10 @@ NODES = ["state_publisher", "contour"]
 WALL = [f"{n}:use_sim_time:=false" for n in NODES]
 
 
-class Launch:
-    """launch_scripts/launch as a user runs it, in the test's domain; its stdout collected."""
-
-    def __init__(self, tmp_path, *extra, nodes=None):
-        args = [os.path.join(ROOT, "launch_scripts", "launch"), "--nodes", ",".join(nodes or NODES), "--log-dir", str(tmp_path)]
-        for s in ([] if nodes else WALL):
-            args += ["--set", s]
-        self.p = subprocess.Popen(args + list(extra), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                  start_new_session=True)
-        self.out: list[str] = []
-        threading.Thread(target=lambda: [self.out.append(line) for line in self.p.stdout], daemon=True).start()
-
-    def wait_for(self, text, timeout, start=0):
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < timeout:
-            if any(text in line for line in self.out[start:]):
-                return True
-            if self.p.poll() is not None:
-                time.sleep(0.2)  # let the last lines in
-                return any(text in line for line in self.out[start:])
-            time.sleep(0.05)
-        return False
-
-    def pid_of(self, node):
-        """The pid of the node's process, a child of this launch."""
-        out = subprocess.run(["pgrep", "-P", str(self.p.pid), "-f", f"release/{node} "], capture_output=True, text=True)
-        pids = [int(x) for x in out.stdout.split()]
-        return pids[0] if pids else None
-
-    def stop(self):
-        if self.p.poll() is None:
-            os.killpg(self.p.pid, signal.SIGINT)
-            try:
-                self.p.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.p.pid, signal.SIGKILL)
-                self.p.wait()
-        return self.p.returncode
+def launch(tmp_path, *extra, nodes=None):
+    """launch of `nodes`, or of NODES on wall time."""
+    sets = [] if nodes else [a for w in WALL for a in ("--set", w)]
+    return Launch(tmp_path, nodes or NODES, *sets, *extra)
 
 
 def test_launch_config_is_checked(tmp_path):
@@ -85,7 +51,7 @@ def test_a_killed_node_is_restarted_and_seen_by_a_running_participant(tmp_path, 
     from tf2_msgs.msg import TFMessage
     lim = tmp_path / "launch.yaml"
     lim.write_text("defaults: {respawn_delay_s: 0.2, max_restarts_per_minute: 2}\n")
-    g = Launch(tmp_path, "--launch-config", str(lim))
+    g = launch(tmp_path, "--launch-config", str(lim))
     try:
         assert g.wait_for("state_publisher up", 60) and g.wait_for("contour up", 60), "".join(g.out[-30:])
         statics, logs, diags = [], [], {}
@@ -134,7 +100,7 @@ def test_a_restarted_simulator_carries_the_graphs_clock_on(tmp_path, probe):
     takes the new clock at once rather than as a new simulator's."""
     from rosgraph_msgs.msg import Clock
     from rclpy.qos import qos_profile_sensor_data
-    g = Launch(tmp_path, nodes=["sim_bridge", "motion"])
+    g = launch(tmp_path, nodes=["sim_bridge", "motion"])
     try:
         assert g.wait_for("sim_bridge up", 90) and g.wait_for("motion up", 60), "".join(g.out[-30:])
         seen = []
@@ -160,7 +126,7 @@ def test_a_restarted_simulator_carries_the_graphs_clock_on(tmp_path, probe):
 
 
 def test_no_respawn_stops_the_graph(tmp_path):
-    g = Launch(tmp_path, "--no-respawn")
+    g = launch(tmp_path, "--no-respawn")
     try:
         assert g.wait_for("contour up", 60), "".join(g.out[-30:])
         pid = g.pid_of("contour")
@@ -215,7 +181,7 @@ def _gone_within(pids, seconds) -> list:
 def test_no_node_outlives_a_killed_launch(tmp_path):
     # SIGKILL leaves launch no time to stop its nodes (each in a session of its own, out of reach of a
     # terminal's Ctrl-C); the kernel's parent-death signal stops them, or they would go on in the domain
-    g = Launch(tmp_path)
+    g = launch(tmp_path)
     pids = []
     try:
         assert g.wait_for("contour up", 60) and g.wait_for("state_publisher up", 5), "".join(g.out[-30:])
