@@ -185,11 +185,18 @@ pub struct SimClock {
     use_sim_time: bool,
     /// times the clock was set behind its current time (see `ClockJumps`)
     jumps_back: Arc<AtomicU64>,
+    /// wakes the sim-time waits at every `set`, so that they wake with the clock and not on a wall-time poll
+    ticks: Arc<tokio::sync::watch::Sender<()>>,
 }
 
 impl SimClock {
     pub fn wall() -> Self {
-        SimClock { nanos: Arc::new(AtomicI64::new(-1)), use_sim_time: false, jumps_back: Arc::new(AtomicU64::new(0)) }
+        SimClock {
+            nanos: Arc::new(AtomicI64::new(-1)),
+            use_sim_time: false,
+            jumps_back: Arc::new(AtomicU64::new(0)),
+            ticks: Arc::new(tokio::sync::watch::Sender::new(())),
+        }
     }
     /// Sim time with no /clock yet (`set` gives it its time).
     pub fn sim() -> Self {
@@ -212,10 +219,20 @@ impl SimClock {
         if prev >= 0 && t.to_nanos() < prev {
             self.jumps_back.fetch_add(1, Ordering::Relaxed);
         }
+        self.ticks.send_replace(());
     }
     /// Times the clock ran back so far (a simulator started again from an earlier time).
     pub fn jumps_back(&self) -> u64 {
         self.jumps_back.load(Ordering::Relaxed)
+    }
+    /// Waits until the clock has run back more often than `seen` times (`jumps_back`), woken by each `set`.
+    pub async fn ran_back_after(&self, seen: u64) {
+        let mut ticks = self.ticks.subscribe();
+        while self.jumps_back() == seen {
+            if ticks.changed().await.is_err() {
+                std::future::pending::<()>().await;
+            }
+        }
     }
     pub fn is_sim(&self) -> bool {
         self.use_sim_time
@@ -229,12 +246,23 @@ impl SimClock {
     /// Runs `fut` for at most `secs` of this clock's time; None when the time ran out. A sim clock that
     /// stops advancing (no /clock for `CLOCK_STALL_S` of wall time: the simulator is gone) also ends the wait.
     pub async fn timeout<T>(&self, secs: f64, fut: impl std::future::Future<Output = T>) -> Option<T> {
+        if !self.use_sim_time {
+            return match std::time::Duration::try_from_secs_f64(secs.max(0.0)) {
+                Ok(d) => tokio::time::timeout(d, fut).await.ok(),
+                Err(_) => Some(fut.await),
+            };
+        }
         let c = self.clone();
+        let mut ticks = self.ticks.subscribe();
+        let stall = std::time::Duration::from_secs_f64(CLOCK_STALL_S);
         let deadline = async move {
             // the clock's forward steps add up; a jump back (a simulator started again from 0) adds nothing
             let (mut last, mut last_change, mut elapsed) = (c.now().to_sec(), std::time::Instant::now(), 0.0);
             loop {
-                tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+                // the next `set`; none for CLOCK_STALL_S of wall time is a clock that stopped
+                if !matches!(tokio::time::timeout(stall, ticks.changed()).await, Ok(Ok(()))) {
+                    break;
+                }
                 let t = c.now().to_sec();
                 if t != last {
                     elapsed += (t - last).max(0.0);
@@ -714,6 +742,43 @@ mod tests {
         // the wait ends 0.5 s of sim time after it began: 0.2 s past the jump back, not at 100.5 s
         let t = waited.expect("the wait ended before the clock stopped");
         assert!((0.15..0.3).contains(&t), "ended at {t} s");
+    }
+
+    #[test]
+    fn a_sim_time_wait_ends_at_the_clock_sample_that_passes_it() {
+        // the clock steps 10 ms of sim time as fast as the runtime turns (far ahead of real time): a wait that
+        // polled the clock in wall time would overrun by many steps; one woken by each sample ends at the first
+        // past it
+        let rt = tokio::runtime::Builder::new_current_thread().enable_time().build().unwrap();
+        let c = SimClock::sim();
+        c.set(&Time::from_nanos(1_000_000_000));
+        let ticker = {
+            let c = c.clone();
+            async move {
+                for i in 1..=2000i64 {
+                    for _ in 0..4 {
+                        tokio::task::yield_now().await;
+                    }
+                    c.set(&Time::from_nanos(1_000_000_000 + i * 10_000_000));
+                }
+                // then the simulator starts again from 0
+                tokio::task::yield_now().await;
+                c.set(&Time::from_nanos(0));
+                std::future::pending::<()>().await
+            }
+        };
+        let (waited, ran_back) = rt.block_on(async {
+            let waits = async {
+                let waited = c.timeout(0.05, std::future::pending::<()>()).await.map(|_| ()).ok_or(c.now().to_sec());
+                c.ran_back_after(c.jumps_back()).await;
+                (waited, c.now().to_sec())
+            };
+            let bounded = tokio::time::timeout(std::time::Duration::from_secs(10), waits);
+            tokio::select! { r = bounded => r.expect("the waits did not end within 10 s"), _ = ticker => unreachable!() }
+        });
+        let t = waited.expect_err("the wait timed out");
+        assert!((1.05..1.065).contains(&t), "ended at {t} s");
+        assert_eq!((ran_back, c.jumps_back()), (0.0, 1));
     }
 
     #[test]

@@ -416,12 +416,16 @@ async fn run(cli: Cli) -> Result<()> {
         }};
     }
     {
-        let (l, mut jumps) =
-            (latest.clone(), pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the frames, observations and candidates kept by stamp"));
+        let (l, clock, mut jumps) = (
+            latest.clone(),
+            n.clock.clone(),
+            pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the frames, observations and candidates kept by stamp"),
+        );
+        let mut seen = clock.jumps_back();
         tokio::spawn(async move {
-            let mut tick = tokio::time::interval(std::time::Duration::from_millis(20));
             loop {
-                tick.tick().await;
+                clock.ran_back_after(seen).await;
+                seen = clock.jumps_back();
                 if jumps.ran_back() {
                     l.lock().unwrap().clear_stamped();
                 }
@@ -547,12 +551,7 @@ async fn run(cli: Cli) -> Result<()> {
             let timeout = c.trial_timeout;
             let pick_last: Vec<[f64; 2]> = goal.pick_last.iter().filter(|p| p.x.is_finite() && p.y.is_finite()).map(|p| [p.x, p.y]).collect();
             // a clock that runs back mid-trial is a new simulator: the trial's scene and every wait on its clock are gone
-            let jumps = ctx.clock.jumps_back();
-            let ran_back = async {
-                while ctx.clock.jumps_back() == jumps {
-                    tokio::time::sleep(std::time::Duration::from_millis(20)).await;
-                }
-            };
+            let ran_back = ctx.clock.ran_back_after(ctx.clock.jumps_back());
             let run = tokio::select! {
                 r = ctx.clock.timeout(timeout, run_trial(m, &mut rec, &source, attempts, goal.place, &pick_last)) => Some(r),
                 _ = ran_back => None,
