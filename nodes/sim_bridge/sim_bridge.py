@@ -129,6 +129,8 @@ def main(argv=None):
         return bad("camera_width and camera_height must be at least 16")
     if not 0.0 < P["exposure"] <= 10.0:
         return bad(f"parameter exposure must be in (0, 10], got {P['exposure']}")
+    if not 0 <= P["slip_closes"] <= 100:
+        return bad(f"parameter slip_closes must be in [0, 100], got {P['slip_closes']}")
     if len(P["start_joints"]) != 7:
         return bad("start_joints needs 7 values (s0 s1 e0 e1 w0 w1 w2)")
     try:
@@ -161,6 +163,7 @@ def main(argv=None):
         scene.reset(seed=P["seed"], obj=P["object"], with_marker=P["with_marker"], marker_id=P["marker_id"])
     except SceneError as e:
         return bad(str(e))
+    scene.slip_closes = int(P["slip_closes"])  # as set at start-up, like a later parameter set
 
     sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
     reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
