@@ -19,6 +19,9 @@ grasp_exec:
     closed_gap_m: 0.0011            # ... and the fingers are not closed on nothing
     min_load_n: 0.02                # ... and the wrist carries at least this much more after the lift than at the
                                     #   pre-grasp (the held object's weight; the simulator's static residual is < 1 mN)
+    lift_unmoved_iou: 0.8           # ... and the object's outline after the lift overlaps its outline from the pre-grasp
+                                    #   (the same camera pose) by less than this IoU: seen as before, it stayed on the
+                                    #   board (fingers dragging up its side can load the wrist); 0: not checked
     settle_s: 0.25                  # frames and forces are read this long after the arm stopped
     observe_frames: 3               # grasp pixel: median over this many frames
     frame_timeout_s: 3.0

@@ -39,6 +39,10 @@ pincer_common::node_config! {
         /// after the lift the wrist must carry at least this much more force than before the descent (the
         /// held object's weight, N): less, and nothing rose with the hand whatever the fingers feel
         min_load_n: f64 = 0.02,
+        /// ... and the object's outline seen after the lift must overlap its outline seen from the pre-grasp (the
+        /// same camera pose) by less than this IoU: an object that rose with the hand is nearer the camera and
+        /// seen larger, one that stayed on the board is seen as before (0: this check is off)
+        lift_unmoved_iou: f64 = 0.8,
         /// the gripper's opening when fully open (config/scene.yaml)
         open_gap_m: f64 = pincer_common::scene::Scene::defaults().open_gap_m,
         /// frames and forces are read this long after the arm stopped
@@ -109,6 +113,9 @@ impl pincer_common::config::Validate for GraspExecConfig {
         }
         if !(self.parallax_shift_m >= 0.0 && self.parallax_shift_m <= 0.1) {
             return Err(format!("parallax_shift_m must be in [0, 0.1], got {}", self.parallax_shift_m));
+        }
+        if !(0.0..=1.0).contains(&self.lift_unmoved_iou) {
+            return Err(format!("lift_unmoved_iou must be in [0, 1], got {}", self.lift_unmoved_iou));
         }
         if !(self.track_contrast > 0.0 && self.track_contrast < 1.0) {
             return Err(format!("track_contrast must be in (0, 1), got {}", self.track_contrast));
@@ -192,6 +199,7 @@ impl GraspExecConfig {
             grip_force: self.grip_force_n,
             closed_gap: self.closed_gap_m,
             min_load: self.min_load_n,
+            unmoved_iou: self.lift_unmoved_iou,
             open_gap: self.open_gap_m,
             settle: self.settle_s,
             observe_frames: self.observe_frames as usize,

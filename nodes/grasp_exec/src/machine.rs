@@ -76,6 +76,9 @@ pub struct TrialConfig {
     pub closed_gap: f64,
     /// the least load the wrist must gain in the lift (the held object's weight, N)
     pub min_load: f64,
+    /// the least overlap (IoU) of the object's outlines seen from the pre-grasp and after the lift, at the same
+    /// camera pose, that means it stayed on the board (0: not checked)
+    pub unmoved_iou: f64,
     pub open_gap: f64,
     pub settle: f64,
     pub observe_frames: usize,
@@ -304,6 +307,44 @@ fn object_mask(o: &ObjectObservation, w: i32, h: i32) -> opencv::Result<Mat> {
         opencv::imgproc::fill_poly_def(&mut m, &polys, Scalar::all(255.0))?;
     }
     Ok(m)
+}
+
+/// The observed object's outline in the next frame and the camera's pose then (None: no object seen, or no pose).
+async fn view_of_object<R: Robot>(ctx: &Machine<R>) -> Option<(ObjectObservation, Isometry3<f64>)> {
+    let f = ctx.robot.frame(None, false).await?;
+    let cam = ctx.robot.camera()?;
+    has_object(&f.obs).then_some((f.obs, cam))
+}
+
+/// The IoU of the object's outline seen `now` with its outline `before` (the pre-grasp view), when the camera
+/// is back at that pose (within 5 mm and 2 deg); else why the two views do not compare.
+fn same_view_iou<R: Robot>(
+    ctx: &Machine<R>,
+    before: &Option<(ObjectObservation, Isometry3<f64>)>,
+    now: &Option<(ObjectObservation, Isometry3<f64>)>,
+) -> Result<f64, String> {
+    let (b, cam_b) = before.as_ref().ok_or("no object seen from the pre-grasp")?;
+    let (now, cam_n) = now.as_ref().ok_or("no object seen after the lift")?;
+    let d = cam_n.inverse() * cam_b;
+    if d.translation.vector.norm() > 0.005 || d.rotation.angle() > 2f64.to_radians() {
+        return Err(format!(
+            "the camera {:.1} mm and {:.1} deg from the pre-grasp view",
+            d.translation.vector.norm() * 1e3,
+            d.rotation.angle().to_degrees()
+        ));
+    }
+    let k = ctx.robot.intrinsics().ok_or("no camera_info")?;
+    outline_iou(b, now, k.width as i32, k.height as i32).ok().flatten().ok_or_else(|| "empty outlines".into())
+}
+
+/// Intersection over union of two observations' filled outlines in a `w` x `h` image (None: both empty).
+fn outline_iou(a: &ObjectObservation, b: &ObjectObservation, w: i32, h: i32) -> opencv::Result<Option<f64>> {
+    let (ma, mb) = (object_mask(a, w, h)?, object_mask(b, w, h)?);
+    let (mut both, mut any) = (Mat::default(), Mat::default());
+    opencv::core::bitwise_and(&ma, &mb, &mut both, &opencv::core::no_array())?;
+    opencv::core::bitwise_or(&ma, &mb, &mut any, &opencv::core::no_array())?;
+    let union = opencv::core::count_non_zero(&any)?;
+    Ok((union > 0).then(|| opencv::core::count_non_zero(&both).unwrap_or(0) as f64 / union as f64))
 }
 
 /// The yaw equivalent to `yaw` modulo pi nearest `reference` (a parallel gripper is symmetric; this keeps the
@@ -743,6 +784,9 @@ async fn trial_body<R: Robot>(
         }
         // the wrist's load with open, empty jaws and the arm at rest: what the lift must add to
         st.tare = ctx.robot.wrist_force_after(ctx.robot.now() + c.settle, c.close_timeout).await;
+        // the object as seen from here: the lift ends at this pose (GripHeights::for_object), where an object
+        // that did not rise with the hand is seen again as it is now
+        let before = if c.unmoved_iou > 0.0 { view_of_object(ctx).await } else { None };
         st.grip = Some((target.position.z, yaw));
         let r = ctx.motion("right_gripper", &down, true, c.descend_speed, false).await;
         if r.outcome != MotionResult::OUTCOME_REACHED {
@@ -801,9 +845,30 @@ async fn trial_body<R: Robot>(
             }
             continue;
         }
+        // the fingers can also load the wrist without lifting (dragging up the side of a tall object): an object
+        // seen after the lift as it was seen from the same pose before the descent stayed on the board
+        let now_view = if holds && before.is_some() { view_of_object(ctx).await } else { None };
+        let overlap = same_view_iou(ctx, &before, &now_view);
+        if let Some(iou) = overlap.as_ref().ok().copied().filter(|&iou| c.unmoved_iou > 0.0 && iou >= c.unmoved_iou) {
+            let note = format!(
+                "the jaws hold {:.1} N at {:.1} mm ({load_note}), but the object is seen where it lay: its outline overlaps the one seen from the pre-grasp, the same camera pose, by IoU {iou:.2} (a lifted object is nearer the camera; need < {:.2}): it did not rise with the hand",
+                gs.force,
+                gs.position * 1e3,
+                c.unmoved_iou
+            );
+            if let Some(end) = fail_attempt(ctx, rec, st, a, "not_lifted", note, Some(&pre)).await {
+                return end;
+            }
+            continue;
+        }
         if holds {
+            let seen = match overlap {
+                Ok(iou) => format!(", outline IoU with the pre-grasp view {iou:.2}"),
+                Err(_) if c.unmoved_iou <= 0.0 => String::new(),
+                Err(why) => format!(", pre-grasp view not compared: {why}"),
+            };
             a.outcome = "ok".into();
-            a.note(format!("holding with {:.1} N at {:.1} mm (closed at {:.1} mm), {load_note}", gs.force, gs.position * 1e3, closed_at * 1e3));
+            a.note(format!("holding with {:.1} N at {:.1} mm (closed at {:.1} mm), {load_note}{seen}", gs.force, gs.position * 1e3, closed_at * 1e3));
             rec.attempts.push(a);
             st.held = st.grip;
             return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
@@ -1114,6 +1179,8 @@ mod tests {
         wrist: Option<(f64, f64)>,
         /// after the first close the object stays wedged in the jaws, open or shut: its weight on the wrist
         stuck: bool,
+        /// the closed fingers slide up the object's side in the lift: the wrist feels their drag, the object stays
+        drags: bool,
         lift_blocked: bool,
         /// camera moves (not straight lines) are refused as unreachable
         camera_moves_refused: bool,
@@ -1182,6 +1249,7 @@ mod tests {
                 lifted_at: None,
                 wrist: Some((9.0, 0.5)),
                 stuck: false,
+                drags: false,
                 lift_blocked: false,
                 camera_moves_refused: false,
                 closes: Cell::new(0),
@@ -1209,6 +1277,22 @@ mod tests {
                 o.blob_count = boxes.len() as u32;
             }
             f
+        }
+        /// the object in the closed jaws, lifted with the hand
+        fn holding(&self) -> bool {
+            let closed_on_it = self.gripper_at.get() < 0.05 && self.gripper_at.get() > 0.001 && self.force(true) > 0.0;
+            closed_on_it && self.lifted_at.is_none() && !self.drags
+        }
+        /// `o` as the camera sees it: held in the jaws, nearer the camera, twice as large about the image centre
+        fn seen(&self, mut o: ObjectObservation) -> ObjectObservation {
+            if self.holding() {
+                let k = self.k.unwrap();
+                for p in &mut o.contour {
+                    (p.x, p.y) = ((2.0 * (p.x as f64 - k.cx) + k.cx) as f32, (2.0 * (p.y as f64 - k.cy) + k.cy) as f32);
+                }
+                o.area_px *= 4.0;
+            }
+            o
         }
         fn tick(&self, dt: f64) {
             self.t.set(self.t.get() + dt);
@@ -1250,7 +1334,7 @@ mod tests {
             if !self.scene.is_empty() {
                 // contour's view of several objects: the focused one (else the largest) is the observation
                 let i = (self.focused.get() as usize).saturating_sub(1).min(self.scene.len() - 1);
-                let obs = self.scene[i].clone();
+                let obs = self.seen(self.scene[i].clone());
                 let outline = |o: &ObjectObservation| o.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect::<Vec<_>>();
                 let objects = self
                     .scene
@@ -1262,7 +1346,7 @@ mod tests {
                 let pixel = source.map(|_| (obs.centroid_u, obs.centroid_v));
                 return Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![], others, objects, observed_id: i as u32 + 1 });
             }
-            let obs = self.obs.clone()?;
+            let obs = self.seen(self.obs.clone()?);
             let pixel = if source.is_some() && has_object(&obs) { self.pixel } else { None };
             Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![], others: self.others.clone(), objects: vec![], observed_id: 0 })
         }
@@ -1326,9 +1410,9 @@ mod tests {
         async fn wrist_force_after(&self, t: f64, _timeout: f64) -> Option<f64> {
             self.t.set(self.t.get().max(t));
             // the object rose with the hand when the jaws closed on it and the lift was not blocked
-            let held = self.gripper_at.get() < 0.05 && self.gripper_at.get() > 0.001 && self.force(true) > 0.0 && self.lifted_at.is_none();
-            let held = held || (self.stuck && self.closes.get() > 0);
-            self.wrist.map(|(empty, weight)| empty + if held { weight } else { 0.0 })
+            let dragged = self.drags && self.gripper_at.get() < 0.05 && self.closes.get() > 0;
+            let wedged = self.stuck && self.closes.get() > 0;
+            self.wrist.map(|(empty, weight)| empty + if self.holding() || wedged || dragged { weight } else { 0.0 })
         }
         async fn approach(&self, _object_height: f64) -> Option<ApproachResult> {
             self.tick(2.0);
@@ -1363,6 +1447,7 @@ mod tests {
             grip_force: 20.0,
             closed_gap: 0.0011,
             min_load: 0.02,
+            unmoved_iou: 0.8,
             open_gap: gripper.open_gap,
             settle: 0.25,
             observe_frames: 3,
@@ -1391,7 +1476,11 @@ mod tests {
     }
 
     fn run_placing(robot: Fake, max_attempts: u32, place: bool) -> (Reason, String, TrialRecord, Fake) {
-        let m = Machine::new(robot, SharedConfig::new(cfg()));
+        run_with(robot, cfg(), max_attempts, place)
+    }
+
+    fn run_with(robot: Fake, cfg: TrialConfig, max_attempts: u32, place: bool) -> (Reason, String, TrialRecord, Fake) {
+        let m = Machine::new(robot, SharedConfig::new(cfg));
         let mut rec = TrialRecord::new("t", "grasp_point");
         let (reason, msg) = futures::executor::block_on(run_trial(&m, &mut rec, "grasp_point", max_attempts, place, &[]));
         (reason, msg, rec, m.robot)
@@ -1622,12 +1711,39 @@ mod tests {
         let (reason, msg, rec, _) = run(Fake::with_box(0.06, 0.024), 2);
         assert_eq!(reason, Reason::Grasped, "{msg}");
         assert!(rec.attempts[0].message.contains("wrist load +0.500 N"), "{}", rec.attempts[0].message);
-        // no wrench sensor: the force test alone, and the note says so
+        // no wrench sensor: the view after the lift alone tells it (the object seen where it lay)
         let mut r = Fake::with_box(0.06, 0.024);
         (r.lifted_at, r.wrist) = (Some(0.005), None);
         let (reason, _, rec, _) = run(r, 2);
+        assert_eq!(reason, Reason::AttemptsExhausted);
+        assert!(rec.attempts[0].outcome == "not_lifted" && rec.attempts[0].message.contains("load not checked"), "{:?}", rec.attempts[0]);
+        // ... and without that check too, the force test alone, and the note says so
+        let mut r = Fake::with_box(0.06, 0.024);
+        (r.lifted_at, r.wrist) = (Some(0.005), None);
+        let (reason, _, rec, _) = run_with(r, TrialConfig { unmoved_iou: 0.0, ..cfg() }, 2, false);
         assert_eq!(reason, Reason::Grasped);
         assert!(rec.attempts[0].message.contains("load not checked"), "{}", rec.attempts[0].message);
+    }
+
+    #[test]
+    fn fingers_dragging_up_an_object_that_stays_are_not_a_grasp() {
+        // the wrist feels the fingers' drag, but after the lift the object is seen as from the pre-grasp
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.drags = true;
+        let (reason, msg, rec, _) = run(r, 2);
+        assert_eq!(reason, Reason::AttemptsExhausted, "{msg}");
+        let a = &rec.attempts[0];
+        assert_eq!(a.outcome, "not_lifted", "{a:?}");
+        assert!(a.message.contains("wrist load +0.500 N") && a.message.contains("by IoU 1.00"), "{}", a.message);
+        // held, the object is seen nearer the camera: the grasp stands, with the overlap in its note
+        let (reason, msg, rec, _) = run(Fake::with_box(0.06, 0.024), 2);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert!(rec.attempts[0].message.contains("outline IoU with the pre-grasp view 0.2"), "{}", rec.attempts[0].message);
+        // the check off: the drag passes for a grasp (the load alone)
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.drags = true;
+        let (reason, _, _, _) = run_with(r, TrialConfig { unmoved_iou: 0.0, ..cfg() }, 2, false);
+        assert_eq!(reason, Reason::Grasped);
     }
 
     #[test]
