@@ -43,6 +43,11 @@ def cli_overrides(argv) -> dict:
 KEEP_UP_TOPICS = ("/pincer/object/observation", "/pincer/grasp/candidates", "/pincer/marker/detections")
 
 
+def slip_closes_ok(value) -> bool:
+    """slip_closes (tests: the next N closes of the jaws slip), at start-up or set while running: 0..100."""
+    return 0 <= int(value) <= 100
+
+
 def main(argv=None):
     import faulthandler
     faulthandler.enable()  # a native crash (pybullet, EGL, DDS) prints every thread's Python stack to the log
@@ -129,7 +134,7 @@ def main(argv=None):
         return bad("camera_width and camera_height must be at least 16")
     if not 0.0 < P["exposure"] <= 10.0:
         return bad(f"parameter exposure must be in (0, 10], got {P['exposure']}")
-    if not 0 <= P["slip_closes"] <= 100:
+    if not slip_closes_ok(P["slip_closes"]):
         return bad(f"parameter slip_closes must be in [0, 100], got {P['slip_closes']}")
     if len(P["start_joints"]) != 7:
         return bad("start_joints needs 7 values (s0 s1 e0 e1 w0 w1 w2)")
@@ -185,7 +190,7 @@ def main(argv=None):
                 if not 0.0 < float(c.value) <= 10.0:
                     return SetParametersResult(successful=False, reason="exposure must be in (0, 10]")
             elif c.name == "slip_closes":
-                if not 0 <= int(c.value) <= 100:
+                if not slip_closes_ok(c.value):
                     return SetParametersResult(successful=False, reason="slip_closes must be in [0, 100]")
             elif c.name == "real_time_factor":
                 try:

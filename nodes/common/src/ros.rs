@@ -309,6 +309,11 @@ impl ClockJumps {
         self.log.warn(format!("the clock ran back to {:.2} s (a new simulator): {} cleared", self.clock.now().to_sec(), self.what));
         true
     }
+    /// Waits until the clock runs back (after the last call, or `new`), and logs it as `ran_back` does.
+    pub async fn next(&mut self) {
+        self.clock.ran_back_after(self.seen).await;
+        self.ran_back();
+    }
 }
 
 /// Wall seconds without a /clock tick after which a sim-time wait gives up (the simulator is gone).

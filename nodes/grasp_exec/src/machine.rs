@@ -334,7 +334,11 @@ fn same_view_iou<R: Robot>(
         ));
     }
     let k = ctx.robot.intrinsics().ok_or("no camera_info")?;
-    outline_iou(b, now, k.width as i32, k.height as i32).ok().flatten().ok_or_else(|| "empty outlines".into())
+    match outline_iou(b, now, k.width as i32, k.height as i32) {
+        Ok(Some(iou)) => Ok(iou),
+        Ok(None) => Err("empty outlines".into()),
+        Err(e) => Err(format!("outline overlap: {e}")),
+    }
 }
 
 /// Intersection over union of two observations' filled outlines in a `w` x `h` image (None: both empty).

@@ -416,19 +416,12 @@ async fn run(cli: Cli) -> Result<()> {
         }};
     }
     {
-        let (l, clock, mut jumps) = (
-            latest.clone(),
-            n.clock.clone(),
-            pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the frames, observations and candidates kept by stamp"),
-        );
-        let mut seen = clock.jumps_back();
+        let (l, mut jumps) =
+            (latest.clone(), pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the frames, observations and candidates kept by stamp"));
         tokio::spawn(async move {
             loop {
-                clock.ran_back_after(seen).await;
-                seen = clock.jumps_back();
-                if jumps.ran_back() {
-                    l.lock().unwrap().clear_stamped();
-                }
+                jumps.next().await;
+                l.lock().unwrap().clear_stamped();
             }
         });
     }
