@@ -852,8 +852,9 @@ async fn trial_body<R: Robot>(
         // the fingers can also load the wrist without lifting (dragging up the side of a tall object): an object
         // seen after the lift as it was seen from the same pose before the descent stayed on the board
         let now_view = if holds && before.is_some() { view_of_object(ctx).await } else { None };
-        let overlap = same_view_iou(ctx, &before, &now_view);
-        if let Some(iou) = overlap.as_ref().ok().copied().filter(|&iou| c.unmoved_iou > 0.0 && iou >= c.unmoved_iou) {
+        // None: the check is off
+        let overlap = (c.unmoved_iou > 0.0).then(|| same_view_iou(ctx, &before, &now_view));
+        if let Some(&Ok(iou)) = overlap.as_ref().filter(|o| o.as_ref().is_ok_and(|&iou| iou >= c.unmoved_iou)) {
             let note = format!(
                 "the jaws hold {:.1} N at {:.1} mm ({load_note}), but the object is seen where it lay: its outline overlaps the one seen from the pre-grasp, the same camera pose, by IoU {iou:.2} (a lifted object is nearer the camera; need < {:.2}): it did not rise with the hand",
                 gs.force,
@@ -867,9 +868,9 @@ async fn trial_body<R: Robot>(
         }
         if holds {
             let seen = match overlap {
-                Ok(iou) => format!(", outline IoU with the pre-grasp view {iou:.2}"),
-                Err(_) if c.unmoved_iou <= 0.0 => String::new(),
-                Err(why) => format!(", pre-grasp view not compared: {why}"),
+                None => String::new(),
+                Some(Ok(iou)) => format!(", outline IoU with the pre-grasp view {iou:.2}"),
+                Some(Err(why)) => format!(", pre-grasp view not compared: {why}"),
             };
             a.outcome = "ok".into();
             a.note(format!("holding with {:.1} N at {:.1} mm (closed at {:.1} mm), {load_note}{seen}", gs.force, gs.position * 1e3, closed_at * 1e3));
