@@ -3,7 +3,8 @@
 way it was done before, measured in the same run.
 
 - render: the bridge's live camera renders with ER_NO_SEGMENTATION_MASK (no mask is published); the
-  dataset generators still ask for pybullet's second, segmentation pass.
+  dataset generators still ask for pybullet's second, segmentation pass. A frame of a view where nothing
+  moved reuses the last render (SceneConfig.render_reuse_tolerance): its cost against a render.
 - noise: one random byte per channel through a 256-level Gaussian quantile table, against numpy's
   standard_normal for every channel; and the bridge's byte table (grey level and random byte to the noisy
   byte in one lookup) against the same quantile table in float32, with a check that both give the same bytes.
@@ -35,7 +36,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.frames < 3:
         ap.error("--frames must be at least 3")
-    s = Scene(SceneConfig(renderer=a.renderer))
+    s = Scene(SceneConfig(renderer=a.renderer, render_reuse_tolerance=-1.0))   # every frame rendered
     s.reset(seed=1, obj=a.object)
 
     def median_ms(fn):
@@ -51,6 +52,9 @@ def main(argv=None):
     rows = [("render with the segmentation pass", median_ms(lambda: s.render(segmentation=True))),
             ("render, image only (the bridge)", median_ms(lambda: s.render()))]
     s.cfg.camera_noise_std = noise_std
+    s.cfg.render_reuse_tolerance = SceneConfig.render_reuse_tolerance
+    reused = median_ms(lambda: s.render())   # nothing moves between these frames: all but the first reuse it
+    s.cfg.render_reuse_tolerance = -1.0
     bgr = s.render()
     rng = np.random.default_rng(1)
     f = bgr.astype(np.float32)
@@ -66,7 +70,9 @@ def main(argv=None):
     print(f"ratio render image-only / with segmentation: {rows[1][1] / rows[0][1]:.2f}")
     print(f"ratio noise quantile table / standard_normal: {rows[3][1] / rows[2][1]:.2f}")
     print(f"ratio noise byte table / float32 quantile table: {rows[4][1] / rows[3][1]:.2f} (same bytes: {same})")
-    print(f"whole frame as the bridge renders it: {median_ms(lambda: s.render()):.1f} ms")
+    whole = median_ms(lambda: s.render())
+    print(f"whole frame as the bridge renders it: {whole:.1f} ms; a frame that reuses the last render: {reused:.1f} ms "
+          f"(ratio {reused / whole:.2f})")
     s.close()
     return 0
 

@@ -25,6 +25,7 @@ sim_bridge:
     gripper_max_force: 40.0
     base_xyz: [0.0, 0.0, 0.93]  # robot base in the world frame
     start_joints: [0.5404, -1.2782, 0.2351, 1.6175, -0.0711, 1.2397, 0.0035]
+    render_reuse_tolerance: 1.0e-5   # m, rad: a frame where no body and no joint moved more than this since the last render reuses it (fresh noise); < 0 renders every frame; settable at run time
     exposure: 1.0               # camera gain on the render (the light level); settable at run time
     slip_closes: 0              # tests: the next N closes of the jaws slip (a grasp that fails in place); settable at run time
     start_time_s: 0.0           # sim time of the first step; launch sets it when it restarts the simulator under a running graph

@@ -186,6 +186,75 @@ def test_sensor_noise_is_gaussian_with_the_configured_std():
     assert abs(d.mean()) < 0.05 and abs(d.std() - math.sqrt(8 + 1 / 6)) < 0.15, (d.mean(), d.std())
 
 
+def _fresh(s):
+    """The render of the scene as it is now, never the reused one."""
+    tol, s.cfg.render_reuse_tolerance = s.cfg.render_reuse_tolerance, -1.0
+    try:
+        return s.render()
+    finally:
+        s.cfg.render_reuse_tolerance = tol
+
+
+def test_a_frame_is_rendered_again_only_when_something_moved():
+    """Render reuse: an unchanged view gives the fresh render's bytes; a moved arm, a swapped object or a new
+    texture is rendered; a view that only crept (a resting object settles by microns) differs from the fresh
+    render of the same moment in a few edge pixels at most."""
+    s = Scene(SceneConfig(camera_noise_std=0.0))
+    try:
+        s.reset(seed=1, obj="box")
+        s.render()                  # the first two EGL frames of a client differ from the later ones: never kept
+        s.render()
+        a = s.render()
+        b = s.render()
+        assert (s.renders, s.renders_reused) == (3, 1)
+        assert np.array_equal(a, b) and np.array_equal(b, _fresh(s))
+        b[0, 0, 0] ^= 1                                   # a caller's copy: the cached render stays as it was
+        assert np.array_equal(s.render(), a)
+        # the camera moves with the wrist: a new render, the fresh one
+        s.set_arm_target([q + (0.05 if n == "right_w2" else 0.0) for n, q in zip(ARM_JOINTS, s.arm_target)])
+        for _ in range(48):
+            s.step()
+        reused = s.renders_reused
+        c = s.render()
+        assert s.renders_reused == reused and np.count_nonzero(np.any(c != a, axis=2)) > 1000
+        assert np.array_equal(c, _fresh(s))
+        # a still view for 4 s: mostly reused, each reused frame within a few edge pixels of the fresh render
+        before, worst = s.renders_reused, 0
+        for _ in range(40):
+            for _ in range(24):
+                s.step()
+            r = s.render()
+            worst = max(worst, int(np.count_nonzero(np.any(r != _fresh(s), axis=2))))
+        assert s.renders_reused - before >= 20, s.renders_reused - before
+        assert worst <= 0.001 * r.shape[0] * r.shape[1], worst
+        # another object at the same pose (pybullet reuses the body id), then another marker on it: rendered anew
+        s.reset(seed=1, obj="cylinder", pose=(0.58, -0.30, 0.0), with_marker=True, marker_id=0)
+        e = s.render()
+        assert np.array_equal(e, _fresh(s)) and s.render() is not e and s.renders_reused > 0
+        n = s.renders
+        s._attach_marker(os.path.join(ROOT, "urdf", "markers", "aruco_4x4_50_1.png"))   # only a texture changes
+        f = s.render()
+        assert s.renders == n + 1 and np.array_equal(f, _fresh(s)) and np.count_nonzero(np.any(f != e, axis=2)) > 20
+    finally:
+        s.close()
+
+
+def test_render_reuse_keeps_the_published_frames_of_a_still_view():
+    """With sensor noise: reused frames carry fresh noise, and the frames are byte for byte those of a
+    scene that renders every frame (same seed, nothing moved)."""
+    frames = []
+    for tol in (1e-5, -1.0):
+        s = Scene(SceneConfig(camera_noise_std=2.0, render_reuse_tolerance=tol))
+        try:
+            s.reset(seed=4, obj="stapler")
+            frames.append([s.render() for _ in range(5)])
+            assert s.renders_reused == (2 if tol >= 0 else 0)   # the first two EGL frames are never reused
+        finally:
+            s.close()
+    assert not np.array_equal(frames[0][3], frames[0][4])          # fresh noise on each reused frame
+    assert all(np.array_equal(x, y) for x, y in zip(*frames))
+
+
 def test_gripper_closes_on_object_and_reports_force():
     s = Scene(SceneConfig())
     try:

@@ -88,7 +88,7 @@ def main(argv=None):
                   board_plane_z=float(SHARED["board_plane_z"]),
                   start_joints=list(defaults.start_joints), exposure=1.0, gui=False, slip_closes=0,
                   board_rgb=list(defaults.board_rgba[:3]), keep_up_lag_frames=1, keep_up_timeout_s=1.0,
-                  start_time_s=0.0)
+                  start_time_s=0.0, render_reuse_tolerance=defaults.render_reuse_tolerance)
     log = node.get_logger()
     from rclpy.exceptions import InvalidParameterTypeException
     try:
@@ -144,6 +144,8 @@ def main(argv=None):
         return bad(str(e))
     if P["keep_up_lag_frames"] < 0 or not P["keep_up_timeout_s"] > 0:
         return bad("keep_up_lag_frames must be >= 0 and keep_up_timeout_s > 0")
+    if not math.isfinite(P["render_reuse_tolerance"]):
+        return bad(f"parameter render_reuse_tolerance must be finite, got {P['render_reuse_tolerance']}")
     if not (math.isfinite(P["start_time_s"]) and P["start_time_s"] >= 0.0):
         return bad(f"parameter start_time_s must be a finite time >= 0, got {P['start_time_s']}")
     if len(P["board_rgb"]) != 3 or not all(0.0 <= float(c) <= 1.0 for c in P["board_rgb"]):
@@ -155,7 +157,7 @@ def main(argv=None):
                       camera_width=P["camera_width"], camera_height=P["camera_height"],
                       camera_fovy_deg=P["camera_fovy_deg"], renderer=P["renderer"],
                       gripper_max_force=P["gripper_max_force"], start_joints=tuple(P["start_joints"]),
-                      exposure=P["exposure"], gui=bool(P["gui"]), start_time_s=float(P["start_time_s"]), board_rgba=(*[float(c) for c in P["board_rgb"]], 1.0))
+                      exposure=P["exposure"], gui=bool(P["gui"]), render_reuse_tolerance=float(P["render_reuse_tolerance"]), start_time_s=float(P["start_time_s"]), board_rgba=(*[float(c) for c in P["board_rgb"]], 1.0))
     try:
         scene = Scene(cfg)
     except SceneError as e:
@@ -192,6 +194,9 @@ def main(argv=None):
             elif c.name == "slip_closes":
                 if not slip_closes_ok(c.value):
                     return SetParametersResult(successful=False, reason="slip_closes must be in [0, 100]")
+            elif c.name == "render_reuse_tolerance":
+                if not math.isfinite(float(c.value)):
+                    return SetParametersResult(successful=False, reason="render_reuse_tolerance must be finite")
             elif c.name == "real_time_factor":
                 try:
                     parse_rtf(c.value)
@@ -206,6 +211,10 @@ def main(argv=None):
             elif c.name == "slip_closes":
                 scene.slip_closes = int(c.value)  # tests: the next N closes slip (the grasp fails, the object stays)
                 log.info(f"the next {scene.slip_closes} closes of the jaws slip")
+            elif c.name == "render_reuse_tolerance":
+                scene.cfg.render_reuse_tolerance = float(c.value)  # read by the next frame
+                log.info(f"render reuse tolerance set to {scene.cfg.render_reuse_tolerance}"
+                         + (" (every frame rendered)" if scene.cfg.render_reuse_tolerance < 0 else ""))
             elif c.name == "real_time_factor":
                 rtf["target"] = parse_rtf(c.value)
                 rtf["anchor"] = None  # the pacing restarts from this moment
@@ -421,6 +430,7 @@ def main(argv=None):
     log.info(f"sim_bridge up: {scene.object_name} seed {P['seed']}, camera {cam.width}x{cam.height} @ {P['camera_hz']} Hz "
              f"({cfg.renderer} renderer), fx={cam.fx:.2f} cx={cam.cx:.2f} cy={cam.cy:.2f}, physics {cfg.physics_hz} Hz")
     win_wall, win_sim, frames, render_s, win_wait = time.monotonic(), scene.sim_time, 0, 0.0, 0.0
+    win_reused = scene.renders_reused
     next_diag = time.monotonic() + P["diagnostics_period_s"]
     next_watch = time.monotonic()
     try:
@@ -490,6 +500,7 @@ def main(argv=None):
                                  KeyValue(key="dropped_inputs", value=str(dropped["n"])),
                                  KeyValue(key="camera_rate_hz", value=f"{frames / max(1e-9, scene.sim_time - win_sim):.2f}"),
                                  KeyValue(key="render_ms_mean", value=f"{1000 * render_s / max(1, frames):.1f}"),
+                                 KeyValue(key="frames_render_reused", value=str(scene.renders_reused - win_reused)),
                                  KeyValue(key="wall_share_render", value=f"{render_s / wall:.3f}"),
                                  KeyValue(key="wall_share_keep_up_wait", value=f"{waited / wall:.3f}"),
                                  KeyValue(key="keep_up_topics_live", value=str(len(live))),
@@ -499,9 +510,11 @@ def main(argv=None):
                 d.status = [status]
                 pub_diag.publish(d)
                 log.info(f"real-time factor {rtf_now:.2f}, sim time {scene.sim_time:.1f} s, "
-                         f"render {1000 * render_s / max(1, frames):.0f} ms/frame ({100 * render_s / wall:.0f} % of wall), "
+                         f"render {1000 * render_s / max(1, frames):.0f} ms/frame ({100 * render_s / wall:.0f} % of wall, "
+                         f"{scene.renders_reused - win_reused} of {frames} reused), "
                          f"waiting on the graph {100 * waited / wall:.0f} %")
                 win_wall, win_sim, frames, render_s, win_wait = now, scene.sim_time, 0, 0.0, keep.wait_s
+                win_reused = scene.renders_reused
                 next_diag = now + P["diagnostics_period_s"]
             if rtf["target"] > 0:
                 if rtf.get("anchor") is None:

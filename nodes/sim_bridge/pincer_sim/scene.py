@@ -124,6 +124,9 @@ def add_sensor_noise(rng: np.random.Generator, bgr: np.ndarray, std: float) -> n
     return np.take(_noisy_pixel_table(float(std)), key)
 
 
+_WARMUP_FRAMES = 2   # renders of a new client that are never reused (Scene.render)
+
+
 @dataclasses.dataclass
 class SceneConfig:
     physics_hz: float = 240.0
@@ -176,6 +179,10 @@ class SceneConfig:
     light_specular: float = 0.05
     exposure: float = 1.0                             # camera gain applied to the render: the light level
     camera_noise_std: float = 2.0                     # Gaussian sensor noise, grey levels (seeded by reset)
+    # A frame is rendered again only when something it shows moved: when no body's base position or quaternion
+    # component and no joint position changed by more than this (m, rad) since the last render, the last
+    # render is reused (fresh noise is still drawn). Negative: every frame is rendered.
+    render_reuse_tolerance: float = 1e-5
     gripper_max_force: float = 40.0                   # N, the two fingers together
     arm_position_gain: float = 0.3
     marker_side: float = 0.030                        # black square side, metres
@@ -237,6 +244,11 @@ class Scene:
         self.sim_time = float(self.cfg.start_time_s)
         self.steps = 0
         self._noise_rng = np.random.default_rng([0, 7919])
+        self._visuals = 0          # bumped by every change a pose cannot show: a body loaded or removed, a texture
+        self._render_cache = None  # (view state, body ids, visuals, clean HxWx3 BGR) of the last plain render
+        self.renders = 0           # plain renders done / reused, for the bridge's diagnostics
+        self._gl_frames = 0        # getCameraImage calls on this client
+        self.renders_reused = 0
         self._build_world()
 
     # ---------------------------------------------------------------- world
@@ -248,8 +260,29 @@ class Scene:
             raise SceneError("renderer 'egl' requested but pybullet's eglRenderer plugin did not load")
         self._egl = plugin
 
+    def visuals_changed(self):
+        """Marks the scene's look as changed beyond any pose: the next frame is rendered, not reused. Scene's own
+        loads, removals and re-texturing call it; code that changes pybullet's world directly must too."""
+        self._visuals += 1
+
+    def _view_state(self):
+        """What a render depends on that moves: every body's base pose and joint positions, as one array, and
+        the body ids."""
+        c = self.client
+        ids = tuple(pb.getBodyUniqueId(i, physicsClientId=c) for i in range(pb.getNumBodies(physicsClientId=c)))
+        vals = []
+        for b in ids:
+            p, q = pb.getBasePositionAndOrientation(b, physicsClientId=c)
+            vals += p
+            vals += q
+            n = pb.getNumJoints(b, physicsClientId=c)
+            if n:
+                vals += [js[0] for js in pb.getJointStates(b, range(n), physicsClientId=c)]
+        return np.array(vals), ids
+
     def _build_world(self):
         c, cfg = self.client, self.cfg
+        self.visuals_changed()
         pb.resetSimulation(physicsClientId=c)
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
         pb.setTimeStep(1.0 / cfg.physics_hz, physicsClientId=c)
@@ -424,6 +457,7 @@ class Scene:
                               physicsClientId=self.client)
         except pb.error as e:
             raise SceneError(f"pybullet could not load {urdf}: {e}") from None
+        self.visuals_changed()
         self.object_id = oid
         self.object_name = os.path.splitext(os.path.basename(urdf))[0]
         self.bodies = [(oid, self.object_name)]
@@ -458,6 +492,7 @@ class Scene:
         for body, _ in self.bodies:
             pb.removeBody(body, physicsClientId=self.client)
         self.bodies, self.object_id = [], None
+        self.visuals_changed()
 
     def reset_many(self, seed: int, objects: Sequence[str], poses=None, settle_s=0.5):
         """A scene of several objects: arm to its start pose, gripper open, each object (a built-in name or a
@@ -483,6 +518,7 @@ class Scene:
             except pb.error as e:
                 self.remove_objects()
                 raise SceneError(f"pybullet could not load {urdf}: {e}") from None
+            self.visuals_changed()
             self.bodies.append((body, os.path.splitext(os.path.basename(urdf))[0]))
             self._default_contact(body, urdf)
             lo, hi = self._body_aabb(body)
@@ -647,6 +683,7 @@ class Scene:
         if png not in self._textures:
             self._textures[png] = pb.loadTexture(png, physicsClientId=self.client)
         pb.changeVisualShape(self.marker_body, -1, textureUniqueId=self._textures[png], physicsClientId=self.client)
+        self.visuals_changed()
         pos, _ = pb.getBasePositionAndOrientation(self.object_id, physicsClientId=self.client)
         lo, hi = self._body_aabb(self.object_id)
         self._marker_offset = (hi[2] - pos[2]) + 0.0003
@@ -732,6 +769,14 @@ class Scene:
         the HxW float64 depth along the optical axis in metres. With `link_index` the segmentation holds
         body id + ((link index + 1) << 24), as pybullet's ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX."""
         cfg, cam = self.cfg, self.camera
+        plain = not (segmentation or depth or link_index)
+        cached = self._render_cache
+        if plain and cfg.render_reuse_tolerance >= 0:
+            state, ids = self._view_state()
+            if (cached is not None and cached[1] == ids and cached[2] == self._visuals and cached[0].shape == state.shape
+                    and np.max(np.abs(state - cached[0]), initial=0.0) <= cfg.render_reuse_tolerance):
+                self.renders_reused += 1
+                return self._sensor(cached[3])
         p, r = self.camera_pose()
         view = pb.computeViewMatrix(p.tolist(), (p + r[:, 2]).tolist(), (-r[:, 1]).tolist())
         proj = pb.computeProjectionMatrixFOV(cfg.camera_fovy_deg, cam.width / cam.height, cfg.camera_near, cfg.camera_far)
@@ -742,16 +787,17 @@ class Scene:
                                              lightSpecularCoeff=cfg.light_specular,
                                              flags=self._render_flags(segmentation, link_index),
                                              physicsClientId=self.client)
+        self._gl_frames += 1
         img = np.asarray(rgba, dtype=np.uint8).reshape(cam.height, cam.width, 4)
-        if cfg.exposure == 1.0 and cfg.camera_noise_std > 0:
-            bgr = add_sensor_noise(self._noise_rng, img[:, :, 2::-1], cfg.camera_noise_std)
-        else:
-            bgr = np.ascontiguousarray(img[:, :, 2::-1])
-        if cfg.exposure != 1.0:
-            f = bgr.astype(np.float32) * np.float32(cfg.exposure) + np.float32(0.5)
-            if cfg.camera_noise_std > 0:
-                f += sensor_noise(self._noise_rng, f.shape, cfg.camera_noise_std)
-            bgr = np.clip(f, 0, 255).astype(np.uint8)
+        clean = img[:, :, 2::-1]
+        if plain:
+            self.renders += 1
+            # the first two EGL frames of a client differ from every later render of the same state (measured:
+            # ~100 pixels of the box scene, whatever the flags); the tiny renderer's do not. Neither is kept.
+            if cfg.render_reuse_tolerance >= 0 and self._gl_frames > _WARMUP_FRAMES:
+                clean = np.ascontiguousarray(clean)
+                self._render_cache = (state, ids, self._visuals, clean)
+        bgr = self._sensor(clean)
         if segmentation and depth:
             n, f = cfg.camera_near, cfg.camera_far
             zb = np.asarray(zbuf, dtype=np.float64).reshape(cam.height, cam.width)
@@ -759,6 +805,19 @@ class Scene:
         if segmentation:
             return bgr, np.asarray(seg, dtype=np.int32).reshape(cam.height, cam.width)
         return bgr
+
+    def _sensor(self, clean):
+        """The camera's image of a clean render (HxWx3 BGR, any layout): exposure and fresh sensor noise, as a
+        new contiguous uint8 array."""
+        cfg = self.cfg
+        if cfg.exposure == 1.0 and cfg.camera_noise_std > 0:
+            return add_sensor_noise(self._noise_rng, clean, cfg.camera_noise_std)
+        if cfg.exposure == 1.0:
+            return np.array(clean, order="C", copy=True)
+        f = clean.astype(np.float32) * np.float32(cfg.exposure) + np.float32(0.5)
+        if cfg.camera_noise_std > 0:
+            f += sensor_noise(self._noise_rng, f.shape, cfg.camera_noise_std)
+        return np.clip(f, 0, 255).astype(np.uint8)
 
     @staticmethod
     def _render_flags(segmentation: bool, link_index: bool) -> int:
