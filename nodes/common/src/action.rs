@@ -142,21 +142,28 @@ struct Goals {
 const MAX_ABANDONED: usize = 16;
 
 /// Takes a goal off the running list when its call ends; a call whose future is dropped before its result
-/// leaves the goal on the abandoned list, so that `cancel_active` still reaches it.
-struct ActiveGuard {
+/// leaves the goal on the abandoned list, so that `cancel_active` still reaches it. A goal is on the running list
+/// from the moment it is sent: a cancel that comes before the server has answered the goal must reach it too.
+struct ActiveGuard<A: FnOnce()> {
     goals: Arc<std::sync::Mutex<Goals>>,
     id: GoalId,
     ended: bool,
+    /// asks the server for the goal's result, run on drop until the call has asked itself: a server sends a
+    /// goal's result only to a request for it, and must not wait for one that a dropped call never sends
+    ask_result: Option<A>,
 }
-impl ActiveGuard {
+impl<A: FnOnce()> ActiveGuard<A> {
     /// Puts `id` on the running list and returns the guard that takes it off again.
-    fn start(goals: &Arc<std::sync::Mutex<Goals>>, id: GoalId) -> Self {
+    fn start(goals: &Arc<std::sync::Mutex<Goals>>, id: GoalId, ask_result: Option<A>) -> Self {
         goals.lock().unwrap_or_else(|e| e.into_inner()).running.push(id);
-        ActiveGuard { goals: goals.clone(), id, ended: false }
+        ActiveGuard { goals: goals.clone(), id, ended: false, ask_result }
     }
 }
-impl Drop for ActiveGuard {
+impl<A: FnOnce()> Drop for ActiveGuard<A> {
     fn drop(&mut self) {
+        if let Some(ask) = self.ask_result.take() {
+            ask();
+        }
         let mut g = self.goals.lock().unwrap_or_else(|e| e.into_inner());
         g.running.retain(|x| *x != self.id);
         if !self.ended {
@@ -198,28 +205,45 @@ where
         mut on_feedback: impl FnMut(F),
     ) -> Result<(GoalStatusEnum, R), CallError> {
         let _one = self.call.lock().await;
-        let sent = self.clock.timeout(GOAL_ANSWER_TIMEOUT_S, self.client.async_send_goal(goal)).await;
-        let (goal_id, answer) = match sent {
-            None => return Err(CallError::NoServer),
+        // the goal is written here, before any wait: its id is known to `cancel_active` from now on
+        let (goal_req, goal_id) = self.client.send_goal(goal).map_err(|e| CallError::Transport(format!("{e:?}")))?;
+        let asker = self.client.clone();
+        let mut guard = ActiveGuard::start(
+            &self.active,
+            goal_id,
+            Some(move || {
+                let _ = asker.request_result(goal_id);
+            }),
+        );
+        let answer = self.clock.timeout(GOAL_ANSWER_TIMEOUT_S, self.client.goal_client().async_receive_response(goal_req)).await;
+        let answer = match answer {
+            // the goal may still reach the server: cancel it, and (on drop) ask for its result
+            None => {
+                let _ = self.client.cancel_goal(goal_id);
+                return Err(CallError::NoServer);
+            }
             Some(Err(e)) => return Err(CallError::Transport(format!("{e:?}"))),
-            Some(Ok(r)) => r,
+            Some(Ok(a)) => a,
         };
         if !answer.accepted {
+            guard.ended = true;
+            guard.ask_result = None;
             return Err(CallError::Rejected);
         }
-        let mut guard = ActiveGuard::start(&self.active, goal_id);
+        let result_req = self.client.request_result(goal_id).map_err(|e| CallError::Transport(format!("{e:?}")))?;
+        guard.ask_result = None;
         let client = self.client.clone();
         let clock = self.clock.clone();
         let result = async move {
             use futures::StreamExt;
             let feedback = client.feedback_stream(goal_id);
             futures::pin_mut!(feedback);
-            let result = client.async_request_result(goal_id);
+            let result = client.result_client().async_receive_response(result_req);
             futures::pin_mut!(result);
             loop {
                 let step = async {
                     tokio::select! {
-                        r = &mut result => Some(r),
+                        r = &mut result => Some(r.map(|r| (r.status, r.result))),
                         Some(f) = feedback.next() => { if let Ok(f) = f { on_feedback(f) }; None },
                     }
                 };
@@ -281,6 +305,10 @@ where
     }
 }
 
+/// Wall seconds a server waits for a finished goal's result request (a client asks for the result as soon as
+/// its goal is accepted, so only a client that is gone makes it wait).
+pub const RESULT_REQUEST_WAIT_S: f64 = 10.0;
+
 /// Sends work progress from the goal's work to the server loop, which publishes it as feedback.
 pub type FeedbackTx<F> = tokio::sync::mpsc::UnboundedSender<F>;
 
@@ -304,19 +332,27 @@ pub async fn serve<G, R, F, W, WF, C, CF>(
     C: FnMut() -> CF,
     CF: Future<Output = R>,
 {
+    // a goal that came while the server waited for the last goal's result request
+    let mut next: Option<NewGoalHandle<G>> = None;
     loop {
-        let handle: NewGoalHandle<G> = tokio::select! {
-            _ = crate::ros::shutdown_signal() => return,
-            h = server.receive_new_goal() => match h {
-                Ok(h) => h,
-                Err(e) => { log.warn(format!("goal request unreadable: {e:?}")); continue }
-            },
-            // a cancel while idle cancels nothing; answered now, or it would wait and cancel the next goal
-            c = server.receive_cancel_request() => {
-                if let Ok(c) = c {
-                    let _ = server.respond_to_cancel_requests(&c, std::iter::empty()).await;
+        let handle: NewGoalHandle<G> = if let Some(h) = next.take() {
+            h
+        } else {
+            tokio::select! {
+                // a goal and a cancel of it that are both waiting: the goal first, or the cancel finds nothing to stop
+                biased;
+                _ = crate::ros::shutdown_signal() => return,
+                h = server.receive_new_goal() => match h {
+                    Ok(h) => h,
+                    Err(e) => { log.warn(format!("goal request unreadable: {e:?}")); continue }
+                },
+                // a cancel while idle cancels nothing; answered now, or it would wait and cancel the next goal
+                c = server.receive_cancel_request() => {
+                    if let Ok(c) = c {
+                        let _ = server.respond_to_cancel_requests(&c, std::iter::empty()).await;
+                    }
+                    continue;
                 }
-                continue;
             }
         };
         let Some(goal) = server.get_new_goal(handle.clone()) else { continue };
@@ -365,10 +401,18 @@ pub async fn serve<G, R, F, W, WF, C, CF>(
         if cdr_size(&result) > MAX_REPLY_BYTES {
             log.warn(format!("the result is {} CDR bytes, over the {MAX_REPLY_BYTES} an rclpy client receives", cdr_size(&result)));
         }
-        // a client that vanished never asks for the result: do not wait for it for ever
-        let sent = tokio::time::timeout(std::time::Duration::from_secs(10), server.send_result_response(exec.clone(), status, result)).await;
-        if !matches!(sent, Ok(Ok(()))) {
-            log.warn("the goal's client did not ask for the result within 10 s");
+        // a client that vanished never asks for the result: do not wait for it for ever, nor keep a new goal waiting
+        let sent = server.send_result_response(exec.clone(), status, result);
+        let wait = std::time::Duration::from_secs_f64(RESULT_REQUEST_WAIT_S);
+        tokio::select! {
+            r = tokio::time::timeout(wait, sent) => if !matches!(r, Ok(Ok(()))) {
+                log.warn(format!("the goal's client did not ask for the result within {RESULT_REQUEST_WAIT_S} s"));
+            },
+            h = server.receive_new_goal() => if let Ok(h) = h {
+                log.warn("a new goal came before the last goal's client asked for its result: serving the new goal");
+                next = Some(h);
+            },
+            _ = crate::ros::shutdown_signal() => return,
         }
     }
 }
@@ -410,22 +454,39 @@ pub fn fit_reply<R: serde::Serialize>(r: &mut R, strings: impl Fn(&mut R) -> Vec
 mod tests {
     use super::*;
     use crate::msg::pincer::{TrialAttempt, TrialResult};
+    use std::sync::atomic::Ordering;
 
     #[test]
     fn a_call_dropped_before_its_result_leaves_its_goal_for_cancel_active() {
         let goals: Arc<std::sync::Mutex<Goals>> = Arc::default();
         let (a, b) = (GoalId::new_random(), GoalId::new_random());
         for (id, ended) in [(a, true), (b, false)] {
-            let mut guard = ActiveGuard::start(&goals, id);
+            let mut guard = ActiveGuard::start(&goals, id, None::<fn()>);
             assert_eq!(goals.lock().unwrap().running, vec![id], "a started call's goal is running");
             guard.ended = ended;
         }
+        let asked = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        for ask in [true, false] {
+            let a = asked.clone();
+            let mut guard = ActiveGuard::start(
+                &goals,
+                GoalId::new_random(),
+                Some(move || {
+                    a.fetch_add(1, Ordering::SeqCst);
+                }),
+            );
+            guard.ended = true;
+            if !ask {
+                guard.ask_result = None;
+            }
+        }
+        assert_eq!(asked.load(Ordering::SeqCst), 1, "a call that did not ask for its result asks as it ends");
         let g = goals.lock().unwrap();
         assert!(g.running.is_empty(), "a call's end takes its goal off the running list");
         assert_eq!(g.abandoned, vec![b], "only the call dropped before its result is remembered");
         drop(g);
         for _ in 0..2 * MAX_ABANDONED {
-            drop(ActiveGuard::start(&goals, GoalId::new_random()));
+            drop(ActiveGuard::start(&goals, GoalId::new_random(), None::<fn()>));
         }
         assert_eq!(goals.lock().unwrap().abandoned.len(), MAX_ABANDONED, "the list is bounded");
     }
