@@ -354,17 +354,20 @@ class Scene:
         self.gripper_force_limit = limit
         closing = q < FINGER_STROKE / 2
         if closing and self.slip_closes > 0 and self.object_id is not None and self._slipping is None:
-            # a test's failed grasp: the object loses its grip friction until the jaws open again
+            # a test's failed grasp: the fingers lose their friction until the jaws open again (the object keeps
+            # its friction on the board, so the jaws do not push a frictionless object about)
             self.slip_closes -= 1
-            self._slipping = [(j, pb.getDynamicsInfo(self.object_id, j, physicsClientId=self.client)[1])
-                              for j in range(-1, pb.getNumJoints(self.object_id, physicsClientId=self.client))]
-            for j, _ in self._slipping:
-                pb.changeDynamics(self.object_id, j, lateralFriction=0.0, physicsClientId=self.client)
-        elif not closing and self._slipping is not None:
-            if self.object_id is not None:
-                for j, mu in self._slipping:
-                    pb.changeDynamics(self.object_id, j, lateralFriction=mu, physicsClientId=self.client)
-            self._slipping = None
+            self._slipping = [(f, pb.getDynamicsInfo(self.robot, f, physicsClientId=self.client)[1]) for f in self.fingers]
+            for f, _ in self._slipping:
+                pb.changeDynamics(self.robot, f, lateralFriction=0.0, physicsClientId=self.client)
+        elif not closing:
+            self._end_slip()
+
+    def _end_slip(self):
+        """Gives the fingers back the friction a slipping close took from them."""
+        for f, mu in self._slipping or []:
+            pb.changeDynamics(self.robot, f, lateralFriction=mu, physicsClientId=self.client)
+        self._slipping = None
 
     def joint_positions(self, names=ARM_JOINTS):
         return [pb.getJointState(self.robot, self.joint_index[n], physicsClientId=self.client)[0] for n in names]
@@ -484,7 +487,7 @@ class Scene:
         self.remove_objects()
         self.gripper_target = FINGER_STROKE
         self.gripper_force_limit = self.cfg.gripper_max_force
-        self._slipping = None
+        self._end_slip()
         self.reset_arm(self.cfg.start_joints)
 
     def remove_objects(self):
