@@ -230,7 +230,10 @@ def test_a_frame_is_rendered_again_only_when_something_moved():
         # another object at the same pose (pybullet reuses the body id), then another marker on it: rendered anew
         s.reset(seed=1, obj="cylinder", pose=(0.58, -0.30, 0.0), with_marker=True, marker_id=0)
         e = s.render()
-        assert np.array_equal(e, _fresh(s)) and s.render() is not e and s.renders_reused > 0
+        assert np.array_equal(e, _fresh(s))
+        k = s.renders_reused
+        s.render()   # the new scene's render is the one kept for reuse
+        assert s.renders_reused == k + 1
         n = s.renders
         s._attach_marker(os.path.join(ROOT, "urdf", "markers", "aruco_4x4_50_1.png"))   # only a texture changes
         f = s.render()

@@ -48,6 +48,11 @@ def slip_closes_ok(value) -> bool:
     return 0 <= int(value) <= 100
 
 
+def render_reuse_tolerance_ok(value) -> bool:
+    """render_reuse_tolerance (m and rad; negative renders every frame), at start-up or set while running."""
+    return math.isfinite(float(value))
+
+
 def main(argv=None):
     import faulthandler
     faulthandler.enable()  # a native crash (pybullet, EGL, DDS) prints every thread's Python stack to the log
@@ -144,7 +149,7 @@ def main(argv=None):
         return bad(str(e))
     if P["keep_up_lag_frames"] < 0 or not P["keep_up_timeout_s"] > 0:
         return bad("keep_up_lag_frames must be >= 0 and keep_up_timeout_s > 0")
-    if not math.isfinite(P["render_reuse_tolerance"]):
+    if not render_reuse_tolerance_ok(P["render_reuse_tolerance"]):
         return bad(f"parameter render_reuse_tolerance must be finite, got {P['render_reuse_tolerance']}")
     if not (math.isfinite(P["start_time_s"]) and P["start_time_s"] >= 0.0):
         return bad(f"parameter start_time_s must be a finite time >= 0, got {P['start_time_s']}")
@@ -195,7 +200,7 @@ def main(argv=None):
                 if not slip_closes_ok(c.value):
                     return SetParametersResult(successful=False, reason="slip_closes must be in [0, 100]")
             elif c.name == "render_reuse_tolerance":
-                if not math.isfinite(float(c.value)):
+                if not render_reuse_tolerance_ok(c.value):
                     return SetParametersResult(successful=False, reason="render_reuse_tolerance must be finite")
             elif c.name == "real_time_factor":
                 try:

@@ -247,8 +247,8 @@ class Scene:
         self._visuals = 0          # bumped by every change a pose cannot show: a body loaded or removed, a texture
         self._render_cache = None  # (view state, body ids, visuals, clean HxWx3 BGR) of the last plain render
         self.renders = 0           # plain renders done / reused, for the bridge's diagnostics
-        self._gl_frames = 0        # getCameraImage calls on this client
         self.renders_reused = 0
+        self._gl_frames = 0        # getCameraImage calls on this client
         self._build_world()
 
     # ---------------------------------------------------------------- world
