@@ -113,7 +113,7 @@ class Cli:
     def __init__(self, discovery: float):
         import rclpy
         self.rclpy = rclpy
-        rclpy.init()
+        rclpy.init(args=[])  # the command line is this tool's, not ROS arguments
         self.node = rclpy.create_node(f"{OWN_PREFIX}{os.getpid()}")
         self.spin(discovery)
 

@@ -55,7 +55,7 @@ def main(argv=None):
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
     from pincer_msgs.msg import GraspTarget, ObjectObservation
-    rclpy.init()
+    rclpy.init(args=[])  # the command line is this tool's, not ROS arguments
     node = rclpy.create_node("scripted_path")
     frames, js, rtf, gt, dbg, obs, tgt = [], [], [], [], [], [], []
     node.create_subscription(Image, "/pincer/camera/image", lambda m: frames.append((time.monotonic(), m.header.stamp, m.width, m.height, m.encoding)), qos_profile_sensor_data)

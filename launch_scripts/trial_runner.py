@@ -215,7 +215,7 @@ class Runner:
         self.rclpy = rclpy
         self._own = not rclpy.ok()
         if self._own:
-            rclpy.init()
+            rclpy.init(args=[])  # the command line is this tool's, not ROS arguments
         self.node = rclpy.create_node("trial_runner")
         rel = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
