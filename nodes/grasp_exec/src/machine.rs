@@ -677,7 +677,10 @@ async fn trial_body<R: Robot>(
     // the approach view over the object first, as on a retry
     let outline: Vec<(f64, f64)> = first.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect();
     let over_first = several || !stays_in_view(&k, &cam, &outline, plane, c.board_z + c.approach_h);
+    // the grasp patch is cut from the first observed view only when a retry needs it (SIFT on the whole frame
+    // takes about 0.5 s, and a first attempt that holds the object never uses it)
     let mut patch: Option<Patch> = None;
+    let mut view: Option<PatchView> = None;
     let mut last_seen = o;
     let mut failed = FailedGrasps::default();
     let mut tried: Option<(P2, P2, f64)> = None;
@@ -716,6 +719,15 @@ async fn trial_body<R: Robot>(
             _ => return (Reason::Timeout, format!("approach {}: {}", ar.outcome, ar.message)),
         }
         let mut a = Attempt { attempt, ..Default::default() };
+        if let Some(v) = view.take().filter(|_| !fallback) {
+            match Patch::capture(&v.image, &v.mask, v.pixel, &c.track) {
+                Ok(pt) => {
+                    a.note(format!("grasp patch from attempt {}'s view: {} SIFT keypoints", v.attempt, pt.keypoints()));
+                    patch = Some(pt)
+                }
+                Err(e) => a.note(format!("no grasp patch from attempt {}'s view: {e}", v.attempt)),
+            }
+        }
         // ---- observe (and on retries re-track the grasp patch; the fallback servos on the optical axis)
         let stage = if fallback {
             Stage::Servo
@@ -725,7 +737,7 @@ async fn trial_body<R: Robot>(
             Stage::Observe
         };
         st.enter(ctx, rec, attempt, stage, String::new()).await;
-        let target = match observe(ctx, source, stage, &mut patch, &mut a, rec, object_z, c.board_z + grasp_h, &mut failed).await {
+        let target = match observe(ctx, source, stage, (&patch, &mut view), &mut a, rec, object_z, c.board_z + grasp_h, &mut failed).await {
             Ok(t) => t,
             Err(NoTarget::Retry(msg)) => {
                 a.outcome = "no_target".into();
@@ -1053,15 +1065,24 @@ async fn close_on_raised<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, st: 
     }
 }
 
+/// What the grasp patch is cut from when a retry needs it: the observed frame, the object's mask in it and the
+/// grasp pixel.
+struct PatchView {
+    attempt: u32,
+    image: Mat,
+    mask: Mat,
+    pixel: (f64, f64),
+}
+
 /// The grasp target of one attempt. Observe: the source's grasp pixel over `observe_frames` frames (median),
-/// and the grasp patch kept. Retrack: the patch found again by SIFT (the source's pixel when SIFT fails).
+/// and the view kept for the grasp patch. Retrack: the patch found again by SIFT (the source's pixel when SIFT fails).
 /// Servo: the pixel on the optical axis (the approach has just centred the object there). The outline is
 /// planned on the plane `object_z`; the target's TCP goes to `grasp_z`.
 async fn observe<R: Robot>(
     ctx: &Machine<R>,
     source: &str,
     stage: Stage,
-    patch: &mut Option<Patch>,
+    (patch, view): (&Option<Patch>, &mut Option<PatchView>),
     a: &mut Attempt,
     rec: &mut TrialRecord,
     object_z: f64,
@@ -1116,13 +1137,7 @@ async fn observe<R: Robot>(
                 Ok(l) => a.note(format!("SIFT match off the object at ({:.0}, {:.0}); using {source}", l.pixel.0, l.pixel.1)),
                 Err(e) => a.note(format!("SIFT: {e}; using {source}")),
             },
-            (Stage::Observe, _) => match Patch::capture(&img, &mask, pixel, &ctx.cfg().track) {
-                Ok(pt) => {
-                    a.note(format!("grasp patch: {} SIFT keypoints", pt.keypoints()));
-                    *patch = Some(pt)
-                }
-                Err(e) => a.note(format!("no grasp patch kept: {e}")),
-            },
+            (Stage::Observe, _) => *view = Some(PatchView { attempt: a.attempt, image: img, mask, pixel }),
             _ => {}
         }
     }
