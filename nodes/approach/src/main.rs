@@ -115,27 +115,24 @@ impl Ctx {
         const DETECTIONS_WAIT_S: f64 = 0.3;
         let t = self.timing();
         let after = now_s(&self.clock) + t.settle;
-        let t0 = now_s(&self.clock);
         let mut first_seen: Option<f64> = None;
-        loop {
-            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
-            {
+        let poll = async {
+            loop {
+                self.clock.next_step().await;
                 let l = self.latest.lock().unwrap();
                 if let Some(o) = l.obs.as_ref().filter(|o| o.header.stamp.to_sec() >= after) {
                     let stamp = o.header.stamp.to_nanos();
                     if let Some(d) = l.dets.get(&stamp) {
-                        return Some((o.clone(), Some(d.clone())));
+                        return (o.clone(), Some(d.clone()));
                     }
                     let now = now_s(&self.clock);
                     if now - *first_seen.get_or_insert(now) > DETECTIONS_WAIT_S {
-                        return Some((o.clone(), None));
+                        return (o.clone(), None);
                     }
                 }
             }
-            if now_s(&self.clock) - t0 > t.settle + t.wait_timeout {
-                return None;
-            }
-        }
+        };
+        self.clock.timeout(t.settle + t.wait_timeout, poll).await
     }
 }
 

@@ -281,6 +281,16 @@ impl SimClock {
     pub async fn sleep(&self, secs: f64) {
         self.timeout(secs, std::future::pending::<()>()).await;
     }
+    /// Waits for this clock's next step: the next /clock sample that moves it on (bounded like `timeout` when the
+    /// clock stops), or 10 ms of wall time on a wall clock. A poll that checks its condition once a step reacts
+    /// within one step of sim time however fast the simulator runs.
+    pub async fn next_step(&self) {
+        if self.use_sim_time {
+            self.timeout(0.0, std::future::pending::<()>()).await;
+        } else {
+            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+        }
+    }
 }
 
 /// Notices the clock running back: a simulator started again from an earlier time (by hand, or by a launcher

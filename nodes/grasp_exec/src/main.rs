@@ -112,10 +112,6 @@ fn now(c: &SimClock) -> f64 {
     c.now().to_sec()
 }
 
-async fn sleep_ms(ms: u64) {
-    tokio::time::sleep(std::time::Duration::from_millis(ms)).await
-}
-
 /// Asks `cancel` (a server's cancel-all, answered or None) until it answers: a request sent before the server is
 /// matched is lost.
 async fn until_answered<Fut: std::future::Future<Output = Option<usize>>>(cancel: impl Fn() -> Fut) -> Option<usize> {
@@ -152,17 +148,17 @@ impl Ctx {
     }
 
     /// Sim-time wait until `f` gives Some, or None after `timeout` s.
+    /// The first value `f` gives, checked now and at every step of the clock; None after `timeout` s of sim time.
     async fn wait_for<T>(&self, timeout: f64, mut f: impl FnMut(&mut Latest) -> Option<T>) -> Option<T> {
-        let t0 = now(&self.clock);
-        loop {
-            if let Some(v) = f(&mut self.latest.lock().unwrap()) {
-                return Some(v);
+        let poll = async {
+            loop {
+                if let Some(v) = f(&mut self.latest.lock().unwrap()) {
+                    return v;
+                }
+                self.clock.next_step().await;
             }
-            if now(&self.clock) - t0 > timeout {
-                return None;
-            }
-            sleep_ms(10).await;
-        }
+        };
+        self.clock.timeout(timeout, poll).await
     }
 
     /// The first frame stamped at least `settle` s from now that has what is asked for: its observation, the
