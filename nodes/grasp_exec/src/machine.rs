@@ -677,8 +677,8 @@ async fn trial_body<R: Robot>(
     // the approach view over the object first, as on a retry
     let outline: Vec<(f64, f64)> = first.obs.contour.iter().map(|q| (q.x as f64, q.y as f64)).collect();
     let over_first = several || !stays_in_view(&k, &cam, &outline, plane, c.board_z + c.approach_h);
-    // the grasp patch is cut from the first observed view only when a retry needs it (SIFT on the whole frame
-    // takes about 0.5 s, and a first attempt that holds the object never uses it)
+    // the grasp patch is cut from the observed view only when a retry needs it (SIFT on the whole frame takes
+    // about 0.5 s, and a first attempt that holds the object never uses it)
     let mut patch: Option<Patch> = None;
     let mut view: Option<PatchView> = None;
     let mut last_seen = o;
@@ -1075,8 +1075,8 @@ struct PatchView {
 }
 
 /// The grasp target of one attempt. Observe: the source's grasp pixel over `observe_frames` frames (median),
-/// and the view kept for the grasp patch. Retrack: the patch found again by SIFT (the source's pixel when SIFT fails).
-/// Servo: the pixel on the optical axis (the approach has just centred the object there). The outline is
+/// and the view kept for the grasp patch. Retrack: the patch found again by SIFT (the source's pixel when SIFT
+/// fails). Servo: the pixel on the optical axis (the approach has just centred the object there). The outline is
 /// planned on the plane `object_z`; the target's TCP goes to `grasp_z`.
 async fn observe<R: Robot>(
     ctx: &Machine<R>,

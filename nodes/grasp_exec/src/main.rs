@@ -147,7 +147,6 @@ impl Ctx {
         self.log.info(format!("trial {trial} attempt {attempt}: {} {message}", stage.name()));
     }
 
-    /// Sim-time wait until `f` gives Some, or None after `timeout` s.
     /// The first value `f` gives, checked now and at every step of the clock; None after `timeout` s of sim time.
     async fn wait_for<T>(&self, timeout: f64, mut f: impl FnMut(&mut Latest) -> Option<T>) -> Option<T> {
         let poll = async {
