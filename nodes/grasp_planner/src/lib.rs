@@ -413,6 +413,36 @@ fn strip(pts: &[P2], c: P2, d: P2, e: P2, g: &Gripper) -> Strip {
     st
 }
 
+/// The object's raster points sorted by their coordinate across the jaw line (along `e`): a strip then reads only
+/// the points within the fingers' reach across the line, not the whole object.
+struct Across {
+    e: P2,
+    t: Vec<f64>,
+    pts: Vec<P2>,
+}
+
+impl Across {
+    fn new(pts: &[P2], e: P2) -> Self {
+        let mut v: Vec<(f64, P2)> = pts.iter().map(|q| (dot(*q, e), *q)).collect();
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Across { e, t: v.iter().map(|x| x.0).collect(), pts: v.into_iter().map(|x| x.1).collect() }
+    }
+
+    /// Every point whose distance across the jaw line from `c` is at most `reach`, and a few a rounding error
+    /// beyond: [`strip`] itself decides on each.
+    fn near(&self, c: P2, reach: f64) -> &[P2] {
+        let (tc, slack) = (dot(c, self.e), 1e-9);
+        let lo = self.t.partition_point(|&t| t < tc - reach - slack);
+        let hi = self.t.partition_point(|&t| t <= tc + reach + slack);
+        &self.pts[lo..hi.max(lo)]
+    }
+}
+
+/// How far across the jaw line a point can matter to [`strip`]: under a finger, its footprint grown by the margin.
+fn strip_reach(g: &Gripper) -> f64 {
+    g.finger_width / 2.0 + g.margin.max(0.0)
+}
+
 /// Whether the point (s along the closing direction, t across it, from the gripper's centre) lies where an open
 /// finger may land: its footprint grown by [`Gripper::margin`] (the grasp's position error) outwards and to
 /// both sides. Inwards the chord's own margin keeps the object clear of the finger.
@@ -559,18 +589,20 @@ pub fn plan(scene: &Scene, g: &Gripper, p: &PlannerParams) -> Result<Plan, PlanE
     let mut rej = Rejections::default();
     let mut kept: Vec<Grasp> = vec![];
     let mut n_cand = 0;
+    let across: Vec<Across> = angles.iter().map(|&a| Across::new(&pts, axes(a).1)).collect();
+    let reach_t = strip_reach(g);
     for &c0 in &centres {
-        for &a in &angles {
+        for (&a, across) in angles.iter().zip(&across) {
             n_cand += 1;
             let (d, e) = axes(a);
             // centre the gripper between the contacts found from c0, then judge it there
-            let s0 = strip(&pts, c0, d, e, g);
+            let s0 = strip(across.near(c0, reach_t), c0, d, e, g);
             if s0.n == 0 {
                 rej.empty += 1;
                 continue;
             }
             let c = add(c0, scale(d, (s0.s_min + s0.s_max) / 2.0));
-            let st = strip(&pts, c, d, e, g);
+            let st = strip(across.near(c, reach_t), c, d, e, g);
             if st.n == 0 {
                 rej.empty += 1;
                 continue;
@@ -855,6 +887,28 @@ mod tests {
         assert!(!pl.grasps.is_empty());
         for g in &pl.grasps {
             assert!(half_turn_error(g.angle, FRAC_PI_2).to_degrees() < 16.0 && g.width < 0.046, "{}", g.reason)
+        }
+    }
+
+    #[test]
+    fn a_strip_of_the_points_near_the_jaw_line_is_the_strip_of_all_of_them() {
+        let g = Gripper::default();
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        let mut u = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for shape in [tee(), rect([0.6, -0.3], 0.141, 0.035, 0.7), disc([0.5, -0.2], 0.03, 40)] {
+            let (lo, hi) = bbox(&shape);
+            let pts = raster(&shape, lo, hi, 0.001);
+            for _ in 0..200 {
+                let (d, e) = axes(u() * PI);
+                let c = [lo[0] + u() * (hi[0] - lo[0]), lo[1] + u() * (hi[1] - lo[1])];
+                let (all, near) = (strip(&pts, c, d, e, &g), strip(Across::new(&pts, e).near(c, strip_reach(&g)), c, d, e, &g));
+                assert_eq!((all.s_min, all.s_max, all.n, all.under_finger), (near.s_min, near.s_max, near.n, near.under_finger));
+            }
         }
     }
 
