@@ -41,8 +41,7 @@ def test_lspi_aligns_the_camera_over_the_object(probe, graph):
 def test_marker_hand_off_hovers_20cm_above_the_marker(probe, graph):
     rep = evaluate(probe, policy="marker", starts=2, seed=3)
     assert [r["outcome"] for r in rep["rows"]] == ["hover"] * 2, rep["rows"]
-    errors = [round(r["hover_error_mm"], 2) for r in rep["rows"]]
-    assert all(e < 5.0 for e in errors), (errors, rep["rows"])
+    assert all(r["hover_error_mm"] < 5.0 for r in rep["rows"]), ([r["hover_error_mm"] for r in rep["rows"]], rep["rows"])
 
 
 def test_step_budget_and_lost_object_end_with_their_outcome(probe, graph):
