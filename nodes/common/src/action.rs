@@ -280,9 +280,10 @@ where
         let id = self.client.cancel_all_goals().ok()?;
         let poll = async {
             loop {
-                match self.client.receive_cancel_response(id) {
-                    Ok(Some(r)) => return r.goals_canceling.len(),
-                    _ => tokio::time::sleep(std::time::Duration::from_millis(20)).await,
+                match self.client.cancel_client().async_receive_response(id).await {
+                    Ok(r) => return r.goals_canceling.len(),
+                    // an unreadable answer: wait for the next one, a clock step later
+                    Err(_) => self.clock.next_step().await,
                 }
             }
         };
