@@ -15,11 +15,13 @@ sim_bridge:
     camera_width: 640
     camera_height: 400
     camera_fovy_deg: 50.0
-    joint_state_hz: 100.0
-    clock_hz: 100.0
-    command_hz: 50.0            # joint and gripper commands, /sim/reset and parameter sets are read at this rate of sim time
-    gripper_state_hz: 50.0
-    wrench_hz: 50.0
+    # each stream goes out every n-th physics step, n = round(physics_hz / rate): a rate that does not divide
+    # physics_hz runs at physics_hz / n (logged as a warning; camera_hz must divide it)
+    joint_state_hz: 120.0
+    clock_hz: 120.0
+    command_hz: 48.0            # joint and gripper commands, /sim/reset and parameter sets are read at this rate of sim time
+    gripper_state_hz: 48.0
+    wrench_hz: 48.0
     ground_truth_hz: 10.0
     diagnostics_period_s: 2.0
     gripper_max_force: 40.0

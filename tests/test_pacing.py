@@ -5,10 +5,20 @@ import math
 
 import pytest
 
-from pincer_sim.pacing import KeepUp, parse_rtf
+from pincer_sim.pacing import KeepUp, parse_rtf, rate_mismatch, steps_per_sample
 
 MS = 1_000_000
 OBS, TOOL = "/pincer/object/observation", "/pincer/tool/classification"
+
+
+@pytest.mark.parametrize("hz, n, runs_at", [(120, 2, 120.0), (100, 2, 120.0), (48, 5, 48.0), (50, 5, 48.0), (10, 24, 10.0),
+                                             (7, 34, 240 / 34), (1000, 1, 240.0)])
+def test_a_stream_goes_out_every_nth_step_at_the_rate_that_gives(hz, n, runs_at):
+    assert steps_per_sample(240.0, hz) == (n, pytest.approx(runs_at))
+    mismatch = rate_mismatch(240.0, hz)
+    assert (mismatch is None) == (runs_at == hz)
+    if mismatch is not None:
+        assert f"runs at {runs_at:g} Hz" in mismatch
 
 
 @pytest.mark.parametrize("value, want", [("max", 0.0), ("MAX ", 0.0), (0, 0.0), (0.0, 0.0), (1, 1.0), (2.5, 2.5), ("3", 3.0)])
@@ -64,7 +74,8 @@ def test_command_line_assignments_are_read_for_the_node_itself():
     assert cli_overrides(["sim_bridge.py", "-p", "seed:=3"]) == {}  # not ROS arguments
 
 
-@pytest.mark.parametrize("arg, why", [("real_time_factor:=fast", "positive number or 'max'"), ("seed:=abc", "expecting type 'INTEGER'")])
+@pytest.mark.parametrize("arg, why", [("real_time_factor:=fast", "positive number or 'max'"), ("seed:=abc", "expecting type 'INTEGER'"),
+                                      ("camera_hz:=7.0", "camera_hz: 7 Hz does not divide physics_hz 240")])
 def test_a_bad_assignment_stops_the_simulator_with_the_reason(arg, why):
     import os
     import subprocess

@@ -78,7 +78,7 @@ def main(argv=None):
 
     from pincer_sim.scene import Scene, SceneConfig, SceneError, ARM_JOINTS, SHARED
     from pincer_sim.trajectory import TrajectoryFollower
-    from pincer_sim.pacing import KeepUp, parse_rtf
+    from pincer_sim.pacing import KeepUp, parse_rtf, rate_mismatch, steps_per_sample
     from pincer_sim.qos import topic_qos
     from rcl_interfaces.msg import ParameterDescriptor
 
@@ -87,7 +87,7 @@ def main(argv=None):
     defaults = SceneConfig()
     params = dict(seed=1, object="box", with_marker=False, marker_id=0, physics_hz=240.0, solver_iterations=defaults.solver_iterations,
                   renderer="egl", camera_width=640, camera_height=400, camera_hz=float(SHARED["camera_hz"]), camera_fovy_deg=50.0,
-                  joint_state_hz=100.0, clock_hz=100.0, command_hz=50.0, gripper_state_hz=50.0, wrench_hz=50.0, ground_truth_hz=10.0,
+                  joint_state_hz=120.0, clock_hz=120.0, command_hz=48.0, gripper_state_hz=48.0, wrench_hz=48.0, ground_truth_hz=10.0,
                   diagnostics_period_s=2.0, gripper_max_force=40.0, base_xyz=list(defaults.base_xyz),
                   board_center_xy=list(defaults.board_center), board_size_xy=list(defaults.board_size),
                   board_plane_z=float(SHARED["board_plane_z"]),
@@ -130,9 +130,16 @@ def main(argv=None):
 
     if P["renderer"] not in ("egl", "tiny"):
         return bad(f"parameter renderer must be 'egl' or 'tiny', got '{P['renderer']}'")
-    for k in ("physics_hz", "camera_hz", "joint_state_hz", "clock_hz", "command_hz"):
+    rates = ("camera_hz", "joint_state_hz", "clock_hz", "command_hz", "gripper_state_hz", "wrench_hz", "ground_truth_hz")
+    for k in ("physics_hz",) + rates:
         if P[k] <= 0:
             return bad(f"parameter {k} must be > 0, got {P[k]}")
+    # the camera's rate is shared with the perception nodes (frame gaps): it must be the rate it runs at
+    if (why := rate_mismatch(P["physics_hz"], P["camera_hz"])) is not None:
+        return bad(f"parameter camera_hz: {why}")
+    for k in rates[1:]:
+        if (why := rate_mismatch(P["physics_hz"], P[k])) is not None:
+            log.warning(f"parameter {k}: {why}")
     if P["solver_iterations"] < 1:
         return bad(f"parameter solver_iterations must be >= 1, got {P['solver_iterations']}")
     if P["camera_width"] < 16 or P["camera_height"] < 16:
@@ -377,10 +384,10 @@ def main(argv=None):
     dt = 1.0 / cfg.physics_hz
 
     def every(hz):
-        return max(1, int(round(cfg.physics_hz / hz)))
+        return steps_per_sample(cfg.physics_hz, hz)[0]
 
-    # commands, service calls and parameter sets are read at command_hz of sim time (50 Hz: within 20 ms); each
-    # read costs about 1 ms of rclpy's wait-set handling, a tenth of a frame's work at 100 Hz
+    # commands, service calls and parameter sets are read at command_hz of sim time (48 Hz: within 21 ms); each
+    # read costs about 1 ms of rclpy's wait-set handling
     n_pump = every(P["command_hz"])
     n_clock, n_js, n_cam = every(P["clock_hz"]), every(P["joint_state_hz"]), every(P["camera_hz"])
     n_grip, n_wrench, n_gt = every(P["gripper_state_hz"]), every(P["wrench_hz"]), every(P["ground_truth_hz"])

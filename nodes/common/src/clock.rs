@@ -1,5 +1,5 @@
 //! Which /clock samples a node believes. The simulator's clock moves forward in steps of `1 / clock_hz` of sim
-//! time (10 ms); anything else on /clock is a damaged or forged message, or a new simulator starting again from
+//! time (8.3 ms at 120 Hz); anything else on /clock is a damaged or forged message, or a new simulator starting again from
 //! 0. A sample is taken when it is at most `MAX_CLOCK_STEP_NS` ahead of the last one taken and not behind it;
 //! a sample off that line is held back, and taken only once `RESTART_AGREE` samples in a row agree with it
 //! (each a small step ahead of the one before): a restarted simulator's clock, which carries on from there.
@@ -8,7 +8,7 @@
 /// Largest forward step of sim time between two /clock samples that is taken at once.
 pub const MAX_CLOCK_STEP_NS: i64 = 1_000_000_000;
 /// Samples in a row, each a small step after the one before, that make a clock off the current line believed
-/// (0.2 s of sim time at 100 Hz: a new simulator).
+/// (0.17 s of sim time at 120 Hz: a new simulator).
 pub const RESTART_AGREE: u32 = 20;
 
 #[derive(Debug, Default, Clone)]

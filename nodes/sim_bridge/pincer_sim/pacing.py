@@ -25,6 +25,22 @@ def parse_rtf(value) -> float:
     return float(value)
 
 
+def steps_per_sample(physics_hz: float, hz: float) -> tuple[int, float]:
+    """A stream asked for at `hz` is published every n-th physics step: n = round(physics_hz / hz), at least
+    1. Returns n and the rate the stream then runs at, physics_hz / n (120 Hz for 100 asked at 240 Hz)."""
+    n = max(1, int(round(physics_hz / hz)))
+    return n, physics_hz / n
+
+
+def rate_mismatch(physics_hz: float, hz: float) -> str | None:
+    """None when `hz` divides `physics_hz` (to 0.1 %), else the effective rate in words."""
+    n, eff = steps_per_sample(physics_hz, hz)
+    if abs(eff - hz) <= 1e-3 * hz:
+        return None
+    every = "every step" if n == 1 else f"every {n} steps"
+    return f"{hz:g} Hz does not divide physics_hz {physics_hz:g}: it runs at {eff:g} Hz ({every})"
+
+
 class KeepUp:
     """Holds the next camera frame until every watched topic has answered the frame `lag_frames` before the
     last one published: with lag 1, the perception nodes work on frame k-1 while the simulator steps and
