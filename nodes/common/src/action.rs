@@ -94,6 +94,13 @@ pub enum CallError {
     Transport(String),
 }
 
+impl CallError {
+    /// A DDS error from ros2-client, as its debug text.
+    fn transport(e: impl std::fmt::Debug) -> Self {
+        CallError::Transport(format!("{e:?}"))
+    }
+}
+
 impl std::fmt::Display for CallError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -206,7 +213,7 @@ where
     ) -> Result<(GoalStatusEnum, R), CallError> {
         let _one = self.call.lock().await;
         // the goal is written here, before any wait: its id is known to `cancel_active` from now on
-        let (goal_req, goal_id) = self.client.send_goal(goal).map_err(|e| CallError::Transport(format!("{e:?}")))?;
+        let (goal_req, goal_id) = self.client.send_goal(goal).map_err(CallError::transport)?;
         let asker = self.client.clone();
         let mut guard = ActiveGuard::start(
             &self.active,
@@ -222,7 +229,7 @@ where
                 let _ = self.client.cancel_goal(goal_id);
                 return Err(CallError::NoServer);
             }
-            Some(Err(e)) => return Err(CallError::Transport(format!("{e:?}"))),
+            Some(Err(e)) => return Err(CallError::transport(e)),
             Some(Ok(a)) => a,
         };
         if !answer.accepted {
@@ -230,7 +237,7 @@ where
             guard.ask_result = None;
             return Err(CallError::Rejected);
         }
-        let result_req = self.client.request_result(goal_id).map_err(|e| CallError::Transport(format!("{e:?}")))?;
+        let result_req = self.client.request_result(goal_id).map_err(CallError::transport)?;
         guard.ask_result = None;
         let client = self.client.clone();
         let clock = self.clock.clone();
@@ -267,7 +274,7 @@ where
                 let _ = self.client.cancel_goal(goal_id);
                 Err(CallError::Silent(silence_s))
             }
-            Some(Some(Err(e))) => Err(CallError::Transport(format!("{e:?}"))),
+            Some(Some(Err(e))) => Err(CallError::transport(e)),
             Some(Some(Ok(r))) => Ok(r),
         }
     }
