@@ -23,8 +23,10 @@ import sys
 import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-NODES = ["state_publisher", "camera_ingest", "contour", "aruco_pose", "grasp_point", "projection", "approach",
-         "motion", "grasp_exec"]
+sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
+from pincer_launch import ALL_NODES  # noqa: E402
+
+NODES = [n for n in ALL_NODES if n != "sim_bridge"]  # the Rust nodes launch starts
 TCK = os.sysconf("SC_CLK_TCK")
 
 

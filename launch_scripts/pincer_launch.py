@@ -33,7 +33,7 @@ ALL_NODES = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco
 # started only when named: tool_id needs a trained model (launch_scripts/setup writes out/tool_id/model)
 OPTIONAL_NODES = ["tool_id"]
 # a restarted simulator's clock starts this far past the newest /clock its graph's owner saw: more than that
-# view can lag the clock the nodes saw; a larger step the nodes' clock filter takes after 0.2 s (pincer_common::clock)
+# view can lag the clock the nodes saw; a larger step the nodes' clock filter takes after RESTART_AGREE samples (pincer_common::clock: 0.17 s at 120 Hz)
 CLOCK_RESTART_MARGIN_S = 0.2
 # util-linux's setpriv: sets a process's parent-death signal, then execs the command (the pid stays the node's)
 SETPRIV = shutil.which("setpriv")

@@ -54,7 +54,7 @@ async fn two_nodes_talk_and_then_idle_send_few_datagrams() {
     eprintln!("two idle Pincer nodes: {rate:.1} UDP datagrams/s on the machine");
     assert!(
         rate < 30.0,
-        "two idle nodes sent {rate:.1} UDP datagrams/s (RustDDS 0.15.1 unpatched: about 150; another DDS graph \
+        "two idle nodes sent {rate:.1} UDP datagrams/s (RustDDS 0.15.1 unpatched: about 110; another DDS graph \
          running on this machine also counts here)"
     );
 }
