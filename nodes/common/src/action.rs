@@ -1,12 +1,18 @@
-//! ROS 2 actions on ros2-client: one goal at a time per server, feedback from the work, cancel that stops
-//! the work and still answers with a result, and a caller that bounds every wait in sim time.
+//! ROS 2 actions on ros2-client: a server that serves one goal at a time the way rcl does (feedback from the
+//! work, a cancel that stops the work and still ends with a result, results kept for late requests), and a
+//! caller that bounds every wait in sim time.
 use crate::ros::{PincerNode, SimClock};
 use anyhow::{anyhow, Result};
 use ros2_client::action::{
-    ActionClient, ActionClientQosPolicies, ActionServerQosPolicies, AsyncActionServer, GoalEndStatus, GoalId, GoalStatusEnum, NewGoalHandle,
+    ActionClient, ActionClientQosPolicies, ActionServerQosPolicies, CancelGoalRequest, CancelGoalResponse, GetResultResponse, GoalId, GoalInfo,
+    GoalStatusEnum, SendGoalRequest, SendGoalResponse,
 };
+use ros2_client::action_msgs::{CancelGoalResponseEnum, GoalStatus, GoalStatusArray};
+use ros2_client::builtin_interfaces::Time;
 use ros2_client::{ActionTypeName, Message, Name, QosProfile, ServiceMapping};
+use std::collections::VecDeque;
 use std::future::Future;
+use std::pin::Pin;
 use std::sync::Arc;
 
 /// rcl's action QoS: services and feedback reliable and volatile, status reliable and transient local.
@@ -30,8 +36,8 @@ fn action_name(name: &str) -> Result<Name> {
 pub type ActionType = (&'static str, &'static str);
 
 impl PincerNode {
-    /// An action server on `name` (e.g. `/pincer/trial`).
-    pub fn action_server<G, R, F>(&mut self, name: &str, ty: ActionType) -> Result<AsyncActionServer<G, R, F>>
+    /// An action server on `name` (e.g. `/pincer/trial`), stamped with this node's sim time; `serve` serves it.
+    pub fn action_server<G, R, F>(&mut self, name: &str, ty: ActionType) -> Result<ActionServer<G, R, F>>
     where
         G: Message + Clone + 'static,
         R: Message + Clone + 'static,
@@ -51,7 +57,7 @@ impl PincerNode {
             .node
             .create_action_server::<G, R, F>(ServiceMapping::Enhanced, &action_name(name)?, &ActionTypeName::new(ty.0, ty.1), q)
             .map_err(|e| anyhow!("action server {name}: {e:?}"))?;
-        Ok(AsyncActionServer::new(s))
+        Ok(ActionServer { raw: s, clock: self.clock.clone() })
     }
 
     /// A caller of the action `name`, bounded in this node's sim time.
@@ -313,114 +319,309 @@ where
     }
 }
 
-/// Wall seconds a server waits for a finished goal's result request (a client asks for the result as soon as
-/// its goal is accepted, so only a client that is gone makes it wait).
-pub const RESULT_REQUEST_WAIT_S: f64 = 10.0;
+/// How many finished goals a server remembers, with their results, for result requests that come after the
+/// goal's end and for the status topic; older ones are forgotten (rcl forgets them after its `result_timeout`
+/// of wall time, which a node on sim time must not depend on).
+pub const KEEP_FINISHED: usize = 16;
+
+/// How many ids a server remembers of goals that a cancel named before they came.
+pub const KEEP_CANCELLED_EARLY: usize = 16;
+
+/// How many result requests for the running goal a server holds until the goal ends.
+const MAX_WAITING_RESULT_REQUESTS: usize = 16;
+
+/// Why a server refused a goal.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Refusal {
+    /// another goal runs (one at a time)
+    Busy,
+    /// a cancel request named this goal before the goal came
+    CancelledEarly,
+    /// a goal with this id is running or was served
+    Duplicate,
+}
+
+impl std::fmt::Display for Refusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Refusal::Busy => write!(f, "busy with another goal"),
+            Refusal::CancelledEarly => write!(f, "a cancel request named the goal before it came"),
+            Refusal::Duplicate => write!(f, "a goal with this id was already served"),
+        }
+    }
+}
+
+/// What a server answers to a result request.
+#[derive(Debug, PartialEq)]
+pub enum ResultAnswer<R> {
+    /// the goal has ended (or is unknown: status UNKNOWN, a default result): answer now
+    Now(GoalStatusEnum, R),
+    /// the goal runs: the answer goes out when it ends
+    AtEnd,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Running {
+    id: GoalId,
+    stamp: Time,
+    status: GoalStatusEnum,
+}
+
+/// A server's goals as rcl keeps them, without DDS: the running goal, the last `KEEP_FINISHED` goals with their
+/// status and result, the result requests waiting for the running goal (request ids of type `Q`), and the ids
+/// cancelled before their goal came. `serve` does what it says.
+#[derive(Debug)]
+pub struct GoalTable<R, Q> {
+    running: Option<Running>,
+    finished: VecDeque<(GoalInfo, GoalStatusEnum, R)>,
+    waiting: Vec<(GoalId, Q)>,
+    cancelled_early: VecDeque<GoalId>,
+}
+
+impl<R, Q> Default for GoalTable<R, Q> {
+    fn default() -> Self {
+        GoalTable { running: None, finished: VecDeque::new(), waiting: Vec::new(), cancelled_early: VecDeque::new() }
+    }
+}
+
+impl<R: Clone + Default, Q> GoalTable<R, Q> {
+    /// A goal request for `id`: Ok makes it the running goal (status EXECUTING, accepted at `stamp`).
+    pub fn accept(&mut self, id: GoalId, stamp: Time) -> Result<(), Refusal> {
+        if let Some(i) = self.cancelled_early.iter().position(|g| *g == id) {
+            self.cancelled_early.remove(i);
+            return Err(Refusal::CancelledEarly);
+        }
+        if self.running.is_some_and(|r| r.id == id) || self.finished.iter().any(|f| f.0.goal_id == id) {
+            return Err(Refusal::Duplicate);
+        }
+        if self.running.is_some() {
+            return Err(Refusal::Busy);
+        }
+        self.running = Some(Running { id, stamp, status: GoalStatusEnum::Executing });
+        Ok(())
+    }
+
+    /// The running goal's id, if one runs and is not being cancelled.
+    pub fn executing(&self) -> Option<GoalId> {
+        self.running.filter(|r| r.status == GoalStatusEnum::Executing).map(|r| r.id)
+    }
+
+    /// A cancel request naming `req` (ROS 2's rules: a zero id and zero stamp cancels every goal; a zero id and a
+    /// stamp, those accepted at or before it; an id, that goal, and with a stamp also those accepted at or
+    /// before it). The running goal, when it is one of them, turns CANCELING. The answer's code: no error when
+    /// a goal turns CANCELING; the goal id unknown (remembered: the goal, when it comes, is refused); the goal
+    /// already ended; otherwise rejected (nothing to cancel).
+    pub fn cancel(&mut self, req: &GoalInfo) -> (CancelGoalResponseEnum, Vec<GoalInfo>) {
+        let by_id = req.goal_id != GoalId::ZERO;
+        let all = !by_id && req.stamp == Time::ZERO;
+        let by_stamp = req.stamp != Time::ZERO;
+        if let Some(r) = self.running.as_mut().filter(|r| r.status == GoalStatusEnum::Executing) {
+            if all || (by_id && r.id == req.goal_id) || (by_stamp && r.stamp <= req.stamp) {
+                r.status = GoalStatusEnum::Canceling;
+                return (CancelGoalResponseEnum::None, vec![GoalInfo { goal_id: r.id, stamp: r.stamp }]);
+            }
+        }
+        if by_id {
+            let known = self.running.is_some_and(|r| r.id == req.goal_id) || self.finished.iter().any(|f| f.0.goal_id == req.goal_id);
+            if known {
+                return (CancelGoalResponseEnum::GoalTerminated, vec![]);
+            }
+            if !self.cancelled_early.contains(&req.goal_id) {
+                self.cancelled_early.push_back(req.goal_id);
+                if self.cancelled_early.len() > KEEP_CANCELLED_EARLY {
+                    self.cancelled_early.pop_front();
+                }
+            }
+            return (CancelGoalResponseEnum::UnknownGoal, vec![]);
+        }
+        (CancelGoalResponseEnum::Rejected, vec![])
+    }
+
+    /// A result request `q` for `id`.
+    pub fn result_request(&mut self, id: GoalId, q: Q) -> ResultAnswer<R> {
+        if let Some(f) = self.finished.iter().find(|f| f.0.goal_id == id) {
+            return ResultAnswer::Now(f.1, f.2.clone());
+        }
+        if self.running.is_some_and(|r| r.id == id) && self.waiting.len() < MAX_WAITING_RESULT_REQUESTS {
+            self.waiting.push((id, q));
+            return ResultAnswer::AtEnd;
+        }
+        ResultAnswer::Now(GoalStatusEnum::Unknown, R::default())
+    }
+
+    /// Ends the running goal with `status` (SUCCEEDED, ABORTED or CANCELED) and `result`; returns the result
+    /// requests that waited for it. Nothing when no goal runs.
+    pub fn finish(&mut self, status: GoalStatusEnum, result: R) -> Vec<Q> {
+        let Some(r) = self.running.take() else { return vec![] };
+        self.finished.push_back((GoalInfo { goal_id: r.id, stamp: r.stamp }, status, result));
+        if self.finished.len() > KEEP_FINISHED {
+            self.finished.pop_front();
+        }
+        let (mine, others): (Vec<_>, Vec<_>) = std::mem::take(&mut self.waiting).into_iter().partition(|w| w.0 == r.id);
+        self.waiting = others;
+        mine.into_iter().map(|w| w.1).collect()
+    }
+
+    /// Every goal the table knows with its status, oldest first: what the status topic carries.
+    pub fn statuses(&self) -> Vec<GoalStatus> {
+        let mut v: Vec<GoalStatus> =
+            self.finished.iter().map(|f| GoalStatus { goal_info: GoalInfo { goal_id: f.0.goal_id, stamp: f.0.stamp }, status: f.1 }).collect();
+        if let Some(r) = self.running {
+            v.push(GoalStatus { goal_info: GoalInfo { goal_id: r.id, stamp: r.stamp }, status: r.status });
+        }
+        v
+    }
+}
+
+/// An action server on a node's sim clock: served by `serve`.
+pub struct ActionServer<G: Message + Clone, R: Message + Clone, F: Message> {
+    raw: ros2_client::action::ActionServer<G, R, F>,
+    clock: SimClock,
+}
 
 /// Sends work progress from the goal's work to the server loop, which publishes it as feedback.
 pub type FeedbackTx<F> = tokio::sync::mpsc::UnboundedSender<F>;
 
-/// Serves goals of one action one at a time until shutdown; a goal that comes while one runs is rejected
-/// (busy). For each goal: `check` accepts (Ok) or rejects it (Err with the reason, logged); an accepted goal
-/// runs `work` with a feedback sender; a cancel
-/// request for it drops `work`'s future and runs `on_cancel`, whose result is sent with status Canceled.
-/// `work` returns whether the goal succeeded and its result.
+/// What the server loop woke for.
+enum Event<G, R, F> {
+    Shutdown,
+    Goal(ros2_client::service::RmwRequestId, SendGoalRequest<G>),
+    Cancel(ros2_client::service::RmwRequestId, CancelGoalRequest),
+    Result(ros2_client::service::RmwRequestId, GoalId),
+    /// the work or the cancel's clean-up ended
+    Ended(GoalStatusEnum, R),
+    Feedback(F),
+    Unreadable(&'static str, String),
+}
+
+/// The goal's work, or after a cancel its clean-up, as the server loop polls it.
+enum Job<WF, CF> {
+    Idle,
+    Work(Pin<Box<WF>>),
+    Cleanup(Pin<Box<CF>>),
+}
+
+/// Serves goals of one action one at a time until shutdown, as rcl's action server does. For each goal:
+/// `check` accepts (Ok) or rejects it (Err with the reason, logged); a goal while one runs is rejected (busy);
+/// an accepted goal runs `work` with a feedback sender; a cancel request for it drops `work`'s future and runs
+/// `on_cancel`, whose result ends the goal CANCELED. `work` returns whether the goal succeeded and its result.
+/// A goal's end is on the status topic at once, and its result goes to every result request, before or after
+/// the end (the last `KEEP_FINISHED` goals); result requests, cancels and goals are answered while a goal runs
+/// or cleans up. Nothing here waits on wall time.
 pub async fn serve<G, R, F, W, WF, C, CF>(
-    server: &AsyncActionServer<G, R, F>,
+    server: &ActionServer<G, R, F>,
     log: &crate::ros::Logger,
     mut check: impl FnMut(&G) -> std::result::Result<(), String>,
     mut work: W,
     mut on_cancel: C,
 ) where
     G: Message + Clone + 'static,
-    R: Message + Clone + 'static,
+    R: Message + Clone + Default + 'static,
     F: Message + 'static,
     W: FnMut(G, FeedbackTx<F>) -> WF,
     WF: Future<Output = (bool, R)>,
     C: FnMut() -> CF,
     CF: Future<Output = R>,
 {
-    // a goal that came while the server waited for the last goal's result request
-    let mut next: Option<NewGoalHandle<G>> = None;
+    let (goals, cancels, results) = server.raw.servers();
+    let mut table: GoalTable<R, ros2_client::service::RmwRequestId> = GoalTable::default();
+    let mut job: Job<WF, CF> = Job::Idle;
+    // the running goal's feedback (a new channel per goal: nothing of the last goal's reaches the next)
+    let mut rx = tokio::sync::mpsc::unbounded_channel::<F>().1;
+    let publish_statuses = |t: &GoalTable<R, _>| {
+        let _ = server.raw.send_goal_statuses(GoalStatusArray { status_list: t.statuses() });
+    };
     loop {
-        let handle: NewGoalHandle<G> = if let Some(h) = next.take() {
-            h
-        } else {
+        let event = {
+            let working = matches!(job, Job::Work(_));
+            let ended = async {
+                match &mut job {
+                    Job::Idle => std::future::pending().await,
+                    Job::Work(w) => {
+                        let (ok, r) = w.await;
+                        Event::Ended(if ok { GoalStatusEnum::Succeeded } else { GoalStatusEnum::Aborted }, r)
+                    }
+                    Job::Cleanup(c) => Event::Ended(GoalStatusEnum::Canceled, c.await),
+                }
+            };
             tokio::select! {
                 // a goal and a cancel of it that are both waiting: the goal first, or the cancel finds nothing to stop
                 biased;
-                _ = crate::ros::shutdown_signal() => return,
-                h = server.receive_new_goal() => match h {
-                    Ok(h) => h,
-                    Err(e) => { log.warn(format!("goal request unreadable: {e:?}")); continue }
+                _ = crate::ros::shutdown_signal() => Event::Shutdown,
+                e = ended => e,
+                Some(f) = rx.recv(), if working => Event::Feedback(f),
+                g = goals.async_receive_request() => match g {
+                    Ok((q, g)) => Event::Goal(q, g),
+                    Err(e) => Event::Unreadable("goal", format!("{e:?}")),
                 },
-                // a cancel while idle cancels nothing; answered now, or it would wait and cancel the next goal
-                c = server.receive_cancel_request() => {
-                    if let Ok(c) = c {
-                        let _ = server.respond_to_cancel_requests(&c, std::iter::empty()).await;
-                    }
-                    continue;
+                c = cancels.async_receive_request() => match c {
+                    Ok((q, c)) => Event::Cancel(q, c),
+                    Err(e) => Event::Unreadable("cancel", format!("{e:?}")),
+                },
+                r = results.async_receive_request() => match r {
+                    Ok((q, r)) => Event::Result(q, r.goal_id),
+                    Err(e) => Event::Unreadable("result", format!("{e:?}")),
+                },
+            }
+        };
+        match event {
+            Event::Shutdown => return,
+            Event::Unreadable(what, e) => log.warn(format!("{what} request unreadable: {e}")),
+            Event::Feedback(f) => {
+                if let Some(id) = table.executing() {
+                    let _ = server.raw.send_feedback(id, f);
                 }
             }
-        };
-        let Some(goal) = server.get_new_goal(handle.clone()) else { continue };
-        if let Err(why) = check(&goal) {
-            log.warn(format!("goal refused: {why}"));
-            let _ = server.reject_goal(handle).await;
-            continue;
-        }
-        let Ok(accepted) = server.accept_goal(handle).await else { continue };
-        let Ok(exec) = server.start_executing_goal(accepted).await else { continue };
-        let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<F>();
-        let mut w = Box::pin(work(goal, tx));
-        let ended = loop {
-            tokio::select! {
-                (ok, r) = &mut w => break Some((if ok { GoalEndStatus::Succeeded } else { GoalEndStatus::Aborted }, r)),
-                Some(f) = rx.recv() => { let _ = server.publish_feedback(exec.clone(), f).await; }
-                h = server.receive_new_goal() => if let Ok(h) = h {
-                    log.warn("goal refused: busy with another goal");
-                    let _ = server.reject_goal(h).await;
-                },
-                c = server.receive_cancel_request() => {
-                    let Ok(c) = c else { continue };
-                    if c.contains_goal(&exec.goal_id()) {
-                        let _ = server.respond_to_cancel_requests(&c, std::iter::once(exec.goal_id())).await;
-                        break None;
-                    }
-                    let _ = server.respond_to_cancel_requests(&c, std::iter::empty()).await;
+            Event::Goal(q, SendGoalRequest { goal_id, goal }) => {
+                let stamp = Time::from_nanos(server.clock.now().to_nanos());
+                let verdict = check(&goal).and_then(|()| table.accept(goal_id, stamp).map_err(|r| r.to_string()));
+                let accepted = verdict.is_ok();
+                if let Err(why) = verdict {
+                    log.warn(format!("goal refused: {why}"));
+                }
+                let _ = goals.send_response(q, SendGoalResponse { accepted, stamp });
+                if accepted {
+                    publish_statuses(&table);
+                    let (tx, goal_rx) = tokio::sync::mpsc::unbounded_channel::<F>();
+                    rx = goal_rx;
+                    job = Job::Work(Box::pin(work(goal, tx)));
                 }
             }
-        };
-        // the work's future goes before the cancel's clean-up runs: it may hold what the clean-up needs
-        drop(w);
-        if ended.is_some() {
-            // feedback the work sent just before it ended (after a cancel the goal takes no more feedback)
-            while let Ok(f) = rx.try_recv() {
-                let _ = server.publish_feedback(exec.clone(), f).await;
+            Event::Cancel(q, c) => {
+                let (return_code, goals_canceling) = table.cancel(c.goal_info());
+                let cancelling = !goals_canceling.is_empty();
+                let _ = cancels.send_response(q, CancelGoalResponse { return_code, goals_canceling });
+                if cancelling {
+                    log.info("goal cancelled: stopping");
+                    publish_statuses(&table);
+                    // the work's future goes before the clean-up runs: it may hold what the clean-up needs
+                    drop(std::mem::replace(&mut job, Job::Idle));
+                    job = Job::Cleanup(Box::pin(on_cancel()));
+                }
             }
-        }
-        let (status, result) = match ended {
-            Some(e) => e,
-            None => {
-                log.info("goal cancelled: stopping");
-                (GoalEndStatus::Canceled, on_cancel().await)
+            Event::Result(q, id) => {
+                if let ResultAnswer::Now(status, result) = table.result_request(id, q) {
+                    let _ = results.send_response(q, GetResultResponse { status, result });
+                }
             }
-        };
-        if cdr_size(&result) > MAX_REPLY_BYTES {
-            log.warn(format!("the result is {} CDR bytes, over the {MAX_REPLY_BYTES} an rclpy client receives", cdr_size(&result)));
-        }
-        // a client that vanished never asks for the result: do not wait for it for ever, nor keep a new goal waiting
-        let sent = server.send_result_response(exec.clone(), status, result);
-        let wait = std::time::Duration::from_secs_f64(RESULT_REQUEST_WAIT_S);
-        tokio::select! {
-            r = tokio::time::timeout(wait, sent) => if !matches!(r, Ok(Ok(()))) {
-                log.warn(format!("the goal's client did not ask for the result within {RESULT_REQUEST_WAIT_S} s"));
-            },
-            h = server.receive_new_goal() => if let Ok(h) = h {
-                log.warn("a new goal came before the last goal's client asked for its result: serving the new goal");
-                next = Some(h);
-            },
-            _ = crate::ros::shutdown_signal() => return,
+            Event::Ended(status, result) => {
+                job = Job::Idle;
+                if status != GoalStatusEnum::Canceled {
+                    // feedback the work sent just before it ended (after a cancel the goal takes no more)
+                    if let Some(id) = table.executing() {
+                        while let Ok(f) = rx.try_recv() {
+                            let _ = server.raw.send_feedback(id, f);
+                        }
+                    }
+                }
+                if cdr_size(&result) > MAX_REPLY_BYTES {
+                    log.warn(format!("the result is {} CDR bytes, over the {MAX_REPLY_BYTES} an rclpy client receives", cdr_size(&result)));
+                }
+                for q in table.finish(status, result.clone()) {
+                    let _ = results.send_response(q, GetResultResponse { status, result: result.clone() });
+                }
+                publish_statuses(&table);
+            }
         }
     }
 }
@@ -461,7 +662,7 @@ pub fn fit_reply<R: serde::Serialize>(r: &mut R, strings: impl Fn(&mut R) -> Vec
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::msg::pincer::{TrialAttempt, TrialResult};
+    use crate::msg::pincer::{MotionResult, TrialAttempt, TrialResult};
     use std::sync::atomic::Ordering;
 
     #[test]
@@ -515,5 +716,74 @@ mod tests {
         assert!(cuts >= 3 && cdr_size(&r) <= MAX_REPLY_BYTES, "{cuts} cuts, {} bytes", cdr_size(&r));
         assert!(r.attempt_log.iter().all(|a| a.message.ends_with("...") && a.message.starts_with('é')));
         assert_eq!(r.message, "short", "the short message is not touched");
+    }
+
+    fn ids(n: usize) -> Vec<GoalId> {
+        (0..n).map(|_| GoalId::new_random()).collect()
+    }
+
+    fn ok(s: &str) -> MotionResult {
+        MotionResult { outcome: s.into(), ..Default::default() }
+    }
+
+    #[test]
+    fn a_goal_table_runs_one_goal_and_keeps_the_results_of_the_ended() {
+        let mut t: GoalTable<MotionResult, u32> = GoalTable::default();
+        let g = ids(3);
+        assert_eq!(t.accept(g[0], Time::from_nanos(5)), Ok(()));
+        assert_eq!(t.executing(), Some(g[0]));
+        assert_eq!(t.accept(g[1], Time::from_nanos(6)), Err(Refusal::Busy), "one goal at a time");
+        assert_eq!(t.result_request(g[0], 1), ResultAnswer::AtEnd, "a result request while the goal runs waits");
+        assert_eq!(t.result_request(g[0], 2), ResultAnswer::AtEnd);
+        assert_eq!(t.statuses().iter().map(|s| s.status).collect::<Vec<_>>(), vec![GoalStatusEnum::Executing]);
+        assert_eq!(t.finish(GoalStatusEnum::Succeeded, ok("reached")), vec![1, 2], "both waiting requests are answered at the end");
+        assert_eq!(t.executing(), None);
+        assert_eq!(t.statuses()[0].status, GoalStatusEnum::Succeeded, "the end is on the status at once");
+        assert_eq!(t.result_request(g[0], 3), ResultAnswer::Now(GoalStatusEnum::Succeeded, ok("reached")), "a late request");
+        assert_eq!(t.result_request(g[2], 4), ResultAnswer::Now(GoalStatusEnum::Unknown, MotionResult::default()), "an unknown goal");
+        assert_eq!(t.accept(g[0], Time::from_nanos(7)), Err(Refusal::Duplicate), "an id served before");
+        assert_eq!(t.accept(g[1], Time::from_nanos(8)), Ok(()), "the next goal once the last has ended");
+        assert!(t.finish(GoalStatusEnum::Aborted, ok("timeout")).is_empty());
+        assert!(t.finish(GoalStatusEnum::Aborted, ok("x")).is_empty(), "finish with no goal running does nothing");
+        assert_eq!(t.statuses().len(), 2);
+        for id in ids(2 * KEEP_FINISHED) {
+            t.accept(id, Time::from_nanos(9)).unwrap();
+            t.finish(GoalStatusEnum::Succeeded, ok("reached"));
+        }
+        assert_eq!(t.statuses().len(), KEEP_FINISHED, "the table keeps the last goals only");
+        assert_eq!(t.result_request(g[0], 5), ResultAnswer::Now(GoalStatusEnum::Unknown, MotionResult::default()), "a forgotten goal");
+    }
+
+    #[test]
+    fn a_goal_table_answers_cancels_with_ros2s_codes() {
+        let mut t: GoalTable<MotionResult, u32> = GoalTable::default();
+        let g = ids(4);
+        let info = |id: GoalId, ns: i64| GoalInfo { goal_id: id, stamp: Time::from_nanos(ns) };
+        let all = GoalInfo { goal_id: GoalId::ZERO, stamp: Time::ZERO };
+        let (code, list) = t.cancel(&all);
+        assert_eq!((code, list.len()), (CancelGoalResponseEnum::Rejected, 0), "nothing runs: nothing to cancel");
+        // a cancel that comes before its goal: the goal, when it comes, is refused
+        assert_eq!(t.cancel(&GoalInfo { stamp: Time::ZERO, ..info(g[0], 0) }).0, CancelGoalResponseEnum::UnknownGoal);
+        assert_eq!(t.accept(g[0], Time::from_nanos(10)), Err(Refusal::CancelledEarly));
+        assert_eq!(t.accept(g[1], Time::from_nanos(10)), Ok(()), "the memory is per goal id");
+        // by id, by stamp, all
+        assert_eq!(t.cancel(&info(g[2], 0)).0, CancelGoalResponseEnum::UnknownGoal, "another goal's id cancels nothing");
+        assert_eq!(t.executing(), Some(g[1]));
+        assert_eq!(t.cancel(&info(GoalId::ZERO, 9)).0, CancelGoalResponseEnum::Rejected, "accepted after the stamp");
+        let (code, list) = t.cancel(&info(GoalId::ZERO, 10));
+        assert_eq!((code, list.len()), (CancelGoalResponseEnum::None, 1), "accepted at the stamp");
+        assert_eq!(list[0].goal_id, g[1]);
+        assert_eq!(t.statuses()[0].status, GoalStatusEnum::Canceling);
+        assert_eq!(t.executing(), None, "a cancelling goal takes no feedback");
+        assert_eq!(t.cancel(&info(g[1], 0)).0, CancelGoalResponseEnum::GoalTerminated, "a goal already cancelling");
+        assert_eq!(t.accept(g[3], Time::from_nanos(11)), Err(Refusal::Busy), "busy while the clean-up runs");
+        t.finish(GoalStatusEnum::Canceled, ok("cancelled"));
+        assert_eq!(t.cancel(&info(g[1], 0)).0, CancelGoalResponseEnum::GoalTerminated, "an ended goal");
+        assert_eq!(t.accept(g[3], Time::from_nanos(12)), Ok(()));
+        assert_eq!(t.cancel(&all).1.len(), 1, "zero id and zero stamp cancel the goal that runs");
+        for id in ids(2 * KEEP_CANCELLED_EARLY) {
+            t.cancel(&info(id, 0));
+        }
+        assert_eq!(t.cancelled_early.len(), KEEP_CANCELLED_EARLY, "the early cancels are bounded");
     }
 }
