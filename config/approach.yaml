@@ -11,6 +11,8 @@ approach:
     approach_height: 0.35         # the camera first goes this high above the board (the policies' training depth)
     hover_height: 0.20            # camera above the marker after the hand-off
     marker_min_side_px: 30.0      # smaller markers are not used for the hand-off
+    hover_corrections: 2          # the marker measured again from the hover view, the residual moved: at most this often
+    hover_tolerance_m: 0.001      # no correction when the hover view is within this of the new target
     lost_frames: 3                # frames without an object before "lost"
     move_time_s: 0.15             # each step's duration asked of motion (sim time): 1 cm in 0.15 s
     settle_s: 0.1                 # wait after arriving before the frame that decides the next step

@@ -32,6 +32,11 @@ pincer_common::node_config! {
         board_plane_z: f64 = pincer_common::scene::Scene::defaults().board_plane_z,
         /// smaller markers are not used for the hand-off, px
         marker_min_side_px: f64 = 30.0,
+        /// corrections after the hand-off: the marker measured again from the hover view (nearer, so its pose
+        /// is better) and the camera moved by the residual, at most this often (0: none)
+        hover_corrections: u32 = 2,
+        /// a correction is made only when the hover view is further than this from the new target, m
+        hover_tolerance_m: f64 = 0.001,
         /// frames without an object before "lost"
         lost_frames: u32 = 3,
         /// each step's duration asked of motion, sim s
@@ -59,7 +64,7 @@ impl pincer_common::config::Validate for ApproachConfig {
             ("move_time_s", self.move_time_s),
             ("wait_timeout_s", self.wait_timeout_s),
         ])?;
-        non_negative(&[("settle_s", self.settle_s)])?;
+        non_negative(&[("settle_s", self.settle_s), ("hover_tolerance_m", self.hover_tolerance_m)])?;
         if !self.board_plane_z.is_finite() {
             return Err(format!("board_plane_z must be finite, got {}", self.board_plane_z));
         }

@@ -299,6 +299,8 @@ struct StepConfig {
     hover_h: f64,
     lost_frames: u32,
     marker_min: f64,
+    hover_corrections: u32,
+    hover_tol: f64,
 }
 
 /// An approach's parameters: how it steps and waits, its default budget and policy (set between approaches).
@@ -320,11 +322,38 @@ impl Tuning {
                 hover_h: c.hover_height,
                 lost_frames: c.lost_frames,
                 marker_min: c.marker_min_side_px,
+                hover_corrections: c.hover_corrections,
+                hover_tol: c.hover_tolerance_m,
             },
             max_steps: c.max_steps,
             default_policy: c.default_policy.clone(),
         }
     }
+}
+
+/// The hand-off: the camera to `hover_h` above the marker `id` seen at `mp` (base frame), then up to
+/// `hover_corrections` times the marker measured again from there (nearer and centred, its pose is better than
+/// from the view that found it) and the camera moved onto the new target when it is more than `hover_tol` away.
+/// The marker's last position and the corrections made; Err as `move_to`. A frame without the marker ends the
+/// corrections (the hover stands where it is).
+async fn hover(ctx: &Ctx, cfg: &StepConfig, id: i32, mut mp: Point3<f64>, yaw: f64) -> Result<(Point3<f64>, u32), (&'static str, String)> {
+    let target = |p: &Point3<f64>| look_down(Vector3::new(p.x, p.y, p.z + cfg.hover_h), yaw);
+    let mut q = ctx.move_to(&target(&mp), 0.0).await?;
+    let mut made = 0;
+    while made < cfg.hover_corrections {
+        let Some((_, Some(d))) = ctx.fresh_frame().await else { break };
+        let Some(m) = d.markers.iter().find(|m| m.id == id) else { break };
+        let cam = ctx.chain.fk(&q);
+        let seen = cam * Point3::from(pose_to_iso(&m.pose).translation.vector);
+        let t = target(&seen);
+        mp = seen;
+        if (t.translation.vector - cam.translation.vector).norm() <= cfg.hover_tol {
+            break;
+        }
+        q = ctx.move_to(&t, 0.0).await?;
+        made += 1;
+    }
+    Ok((mp, made))
 }
 
 /// One approach; returns (outcome, steps, final error px, marker id, message).
@@ -337,7 +366,7 @@ async fn approach_once(
     object_height: f64,
     fb: &FeedbackTx<ApproachFeedback>,
 ) -> (&'static str, u32, f64, i32, String) {
-    let StepConfig { step_m, approach_h, hover_h, lost_frames, marker_min } = *cfg;
+    let StepConfig { step_m, approach_h, lost_frames, marker_min, .. } = *cfg;
     use ApproachResult as R;
     let Some(mut q) = ctx.joints() else { return (R::OUTCOME_TIMEOUT, 0, 0.0, -1, "no joint states".into()) };
     // look straight down from approach_height above the board, where the policy's step model holds
@@ -374,9 +403,14 @@ async fn approach_once(
                 })
             }) {
                 let mp = cam * Point3::from(pose_to_iso(&m.pose).translation.vector);
-                let t = look_down(Vector3::new(mp.x, mp.y, mp.z + hover_h), yaw);
-                return match ctx.move_to(&t, 0.0).await {
-                    Ok(_) => (R::OUTCOME_HOVER, steps, 0.0, m.id, format!("marker {} at base ({:.3}, {:.3}, {:.3})", m.id, mp.x, mp.y, mp.z)),
+                return match hover(ctx, cfg, m.id, mp, yaw).await {
+                    Ok((mp, made)) => (
+                        R::OUTCOME_HOVER,
+                        steps,
+                        0.0,
+                        m.id,
+                        format!("marker {} at base ({:.3}, {:.3}, {:.3}), {made} hover corrections", m.id, mp.x, mp.y, mp.z),
+                    ),
                     Err((outcome, e)) => (outcome, steps, 0.0, m.id, format!("hover above marker {}: {e}", m.id)),
                 };
             }
