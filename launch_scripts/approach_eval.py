@@ -4,7 +4,7 @@ and a random start view at the approach height with the object somewhere in the 
 approach node; its result is checked against the ground truth and written to a report.
 
   approach_eval.py [--help] --policy lspi|q|marker [--starts N] [--seed S] [--out DIR] [--graph]
-                   [--set NODE:PARAM:=VALUE ...]
+                   [--set NODE:NAME:=VALUE ...]
 
 --policy marker runs LSPI with a marker on the object and marker hand-off (hover 20 cm above it).
 With --graph the script brings the graph up itself (in a fresh ROS_DOMAIN_ID); otherwise it needs one.
@@ -131,20 +131,15 @@ def main(argv=None):
     ap.add_argument("--timeout", type=float, default=90.0, help="wall seconds to wait for one approach's result")
     ap.add_argument("--out", default="out/approach")
     ap.add_argument("--graph", action="store_true", help="bring the graph up in a fresh ROS_DOMAIN_ID")
-    ap.add_argument("--set", action="append", default=[], metavar="NODE:PARAM:=VALUE",
+    ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
                     help="a node parameter for the graph --graph brings up, e.g. approach:hover_corrections:=0 (repeatable)")
     a = ap.parse_args(argv)
     if a.starts < 1:
         ap.error("--starts must be >= 1")
-    overrides = [("projection", "debug_image:=false")]
-    for s in a.set:
-        node, sep, kv = s.partition(":")
-        if not sep or ":=" not in kv or not node or kv.startswith(":="):
-            ap.error(f"--set wants NODE:PARAM:=VALUE, got '{s}'")
-        overrides.append((node, kv))
+    from pincer_launch import parse_overrides, run_probed
+    overrides = [("projection", "debug_image:=false")] + parse_overrides(a.set, "--set", ap.error)
     if a.set and not a.graph:
         ap.error("--set needs --graph (the graph this script brings up)")
-    from pincer_launch import run_probed
     nodes = ["sim_bridge", "state_publisher", "camera_ingest", "contour", "aruco_pose", "projection", "motion", "approach"]
     if any(n not in nodes for n, _ in overrides):
         ap.error(f"--set names a node that is not in the graph ({', '.join(nodes)})")

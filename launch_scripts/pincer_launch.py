@@ -157,7 +157,7 @@ def parse_overrides(items, flag, error):
     out = []
     for s in items:
         node, _, rest = s.partition(":")
-        if not node or not rest or ":=" not in rest:
+        if not node or not rest or ":=" not in rest or rest.startswith(":="):
             error(f"{flag} wants NODE:NAME:=VALUE, got {s!r}")
         out.append((node, rest))
     return out

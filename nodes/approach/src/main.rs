@@ -15,7 +15,7 @@ use pincer_common::action::FeedbackTx;
 use pincer_common::config::Shared;
 use pincer_common::kinematics::Robot;
 use pincer_common::msg::pincer::{
-    Approach, ApproachFeedback, ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MotionGoal, MotionResult, ObjectObservation,
+    Approach, ApproachFeedback, ApproachGoal, ApproachResult, ApproachStep, MarkerDetections, MarkerPose, MotionGoal, MotionResult, ObjectObservation,
 };
 use pincer_common::msg::{CameraInfo, DiagnosticStatus};
 use pincer_common::names;
@@ -331,6 +331,11 @@ impl Tuning {
     }
 }
 
+/// Where a detected marker's centre is in the base frame, seen by the camera at `cam`.
+fn marker_in_base(cam: &Isometry3<f64>, m: &MarkerPose) -> Point3<f64> {
+    cam * Point3::from(pose_to_iso(&m.pose).translation.vector)
+}
+
 /// The hand-off: the camera to `hover_h` above the marker `id` seen at `mp` (base frame), then up to
 /// `hover_corrections` times the marker measured again from there (nearer and centred, its pose is better than
 /// from the view that found it) and the camera moved onto the new target when it is more than `hover_tol` away.
@@ -344,7 +349,7 @@ async fn hover(ctx: &Ctx, cfg: &StepConfig, id: i32, mut mp: Point3<f64>, yaw: f
         let Some((_, Some(d))) = ctx.fresh_frame().await else { break };
         let Some(m) = d.markers.iter().find(|m| m.id == id) else { break };
         let cam = ctx.chain.fk(&q);
-        let seen = cam * Point3::from(pose_to_iso(&m.pose).translation.vector);
+        let seen = marker_in_base(&cam, m);
         let t = target(&seen);
         mp = seen;
         if (t.translation.vector - cam.translation.vector).norm() <= cfg.hover_tol {
@@ -402,7 +407,7 @@ async fn approach_once(
                     side >= marker_min
                 })
             }) {
-                let mp = cam * Point3::from(pose_to_iso(&m.pose).translation.vector);
+                let mp = marker_in_base(&cam, m);
                 return match hover(ctx, cfg, m.id, mp, yaw).await {
                     Ok((mp, made)) => (
                         R::OUTCOME_HOVER,
