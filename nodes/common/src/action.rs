@@ -374,7 +374,8 @@ struct Running {
 pub struct GoalTable<R, Q> {
     running: Option<Running>,
     finished: VecDeque<(GoalInfo, GoalStatusEnum, R)>,
-    waiting: Vec<(GoalId, Q)>,
+    /// result requests for the running goal (only its requests wait: `finish` answers them all)
+    waiting: Vec<Q>,
     cancelled_early: VecDeque<GoalId>,
 }
 
@@ -385,13 +386,18 @@ impl<R, Q> Default for GoalTable<R, Q> {
 }
 
 impl<R: Clone + Default, Q> GoalTable<R, Q> {
+    /// Whether `id` is the running goal or one of the finished goals the table keeps.
+    fn knows(&self, id: GoalId) -> bool {
+        self.running.is_some_and(|r| r.id == id) || self.finished.iter().any(|f| f.0.goal_id == id)
+    }
+
     /// A goal request for `id`: Ok makes it the running goal (status EXECUTING, accepted at `stamp`).
     pub fn accept(&mut self, id: GoalId, stamp: Time) -> Result<(), Refusal> {
         if let Some(i) = self.cancelled_early.iter().position(|g| *g == id) {
             self.cancelled_early.remove(i);
             return Err(Refusal::CancelledEarly);
         }
-        if self.running.is_some_and(|r| r.id == id) || self.finished.iter().any(|f| f.0.goal_id == id) {
+        if self.knows(id) {
             return Err(Refusal::Duplicate);
         }
         if self.running.is_some() {
@@ -422,8 +428,7 @@ impl<R: Clone + Default, Q> GoalTable<R, Q> {
             }
         }
         if by_id {
-            let known = self.running.is_some_and(|r| r.id == req.goal_id) || self.finished.iter().any(|f| f.0.goal_id == req.goal_id);
-            if known {
+            if self.knows(req.goal_id) {
                 return (CancelGoalResponseEnum::GoalTerminated, vec![]);
             }
             if !self.cancelled_early.contains(&req.goal_id) {
@@ -443,7 +448,7 @@ impl<R: Clone + Default, Q> GoalTable<R, Q> {
             return ResultAnswer::Now(f.1, f.2.clone());
         }
         if self.running.is_some_and(|r| r.id == id) && self.waiting.len() < MAX_WAITING_RESULT_REQUESTS {
-            self.waiting.push((id, q));
+            self.waiting.push(q);
             return ResultAnswer::AtEnd;
         }
         ResultAnswer::Now(GoalStatusEnum::Unknown, R::default())
@@ -457,15 +462,12 @@ impl<R: Clone + Default, Q> GoalTable<R, Q> {
         if self.finished.len() > KEEP_FINISHED {
             self.finished.pop_front();
         }
-        let (mine, others): (Vec<_>, Vec<_>) = std::mem::take(&mut self.waiting).into_iter().partition(|w| w.0 == r.id);
-        self.waiting = others;
-        mine.into_iter().map(|w| w.1).collect()
+        std::mem::take(&mut self.waiting)
     }
 
     /// Every goal the table knows with its status, oldest first: what the status topic carries.
     pub fn statuses(&self) -> Vec<GoalStatus> {
-        let mut v: Vec<GoalStatus> =
-            self.finished.iter().map(|f| GoalStatus { goal_info: GoalInfo { goal_id: f.0.goal_id, stamp: f.0.stamp }, status: f.1 }).collect();
+        let mut v: Vec<GoalStatus> = self.finished.iter().map(|f| GoalStatus { goal_info: f.0.clone(), status: f.1 }).collect();
         if let Some(r) = self.running {
             v.push(GoalStatus { goal_info: GoalInfo { goal_id: r.id, stamp: r.stamp }, status: r.status });
         }
@@ -614,8 +616,9 @@ pub async fn serve<G, R, F, W, WF, C, CF>(
                         }
                     }
                 }
-                if cdr_size(&result) > MAX_REPLY_BYTES {
-                    log.warn(format!("the result is {} CDR bytes, over the {MAX_REPLY_BYTES} an rclpy client receives", cdr_size(&result)));
+                let size = cdr_size(&result);
+                if size > MAX_REPLY_BYTES {
+                    log.warn(format!("the result is {size} CDR bytes, over the {MAX_REPLY_BYTES} an rclpy client receives"));
                 }
                 for q in table.finish(status, result.clone()) {
                     let _ = results.send_response(q, GetResultResponse { status, result: result.clone() });
