@@ -104,7 +104,9 @@ def main(argv=None):
         ap.error("--rounds must be at least 1, --settle and --window at least 5 s")
     os.makedirs(a.out, exist_ok=True)
     runs = {"baseline": [], "measured": []}
-    domain = 100 + os.getpid() % 50
+    from pincer_launch import own_domain
+    own_domain("dds_idle")  # ROS_DOMAIN_ID as set, else one no other graph on this host uses
+    domain = int(os.environ["ROS_DOMAIN_ID"])
     for r in range(a.rounds):
         for name, d in (("baseline", a.baseline_bin), ("measured", a.bin)):
             runs[name].append(measure(d, a, domain))

@@ -68,12 +68,14 @@ def main():
     ap.add_argument("--wait", type=float, default=20.0, help="seconds a run may take to see every writer")
     a = ap.parse_args()
     from conftest import RosProbe
+    import pincer_domain
     from pincer_launch import Graph
     if a.settle is not None:
         os.environ["PINCER_DISCOVERY_SETTLE_S"] = str(a.settle)
     fails = 0
     for i in range(a.runs):
-        d = 150 + (os.getpid() + i) % 70
+        lease = pincer_domain.claim()  # a fresh domain per run: no discovery state carried over
+        d = lease.id
         os.environ["ROS_DOMAIN_ID"] = str(d)
         p = RosProbe(d)
         if a.join in ("before", "with"):
@@ -97,6 +99,7 @@ def main():
         finally:
             p.close()
             g.stop()
+            lease.release()
     print(f"join {a.join}, settle {os.environ.get('PINCER_DISCOVERY_SETTLE_S', 'default')}: {fails} of {a.runs} runs missed a writer")
     return 0
 

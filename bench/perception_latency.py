@@ -21,13 +21,16 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=30.0, help="measurement window after warm-up")
     ap.add_argument("--marker", action="store_true", help="put a marker on the object (aruco depth)")
-    ap.add_argument("--domain", type=int, default=203)
+    ap.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: as set, else a free one)")
     ap.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE", help="parameter override, as launch --set")
     a = ap.parse_args()
-    os.environ["ROS_DOMAIN_ID"] = str(a.domain)
+    if a.domain is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(a.domain)
     import numpy as np
     from conftest import RosProbe
-    from pincer_launch import Graph
+    from pincer_launch import Graph, own_domain
+    own_domain("perception_latency")
+    a.domain = int(os.environ["ROS_DOMAIN_ID"])
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Image
     from pincer_msgs.msg import GraspTarget

@@ -28,8 +28,8 @@ def main():
     a = ap.parse_args()
     if a.seconds <= 0 or a.hz <= 0:
         ap.error("--seconds and --hz must be > 0")
-    os.environ["ROS_DOMAIN_ID"] = os.environ.get("ROS_DOMAIN_ID", "77")
-    from pincer_launch import Graph, process_cpu_seconds
+    from pincer_launch import Graph, own_domain, process_cpu_seconds
+    own_domain("recorder_throughput")  # ROS_DOMAIN_ID as set, else one no other graph on this host uses
     from conftest import RosProbe
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image

@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import pincer_domain  # noqa: E402
 from pincer_launch import BIN, ROOT, Graph, parse_overrides, tied_to_parent  # noqa: E402
 
 BAG = os.path.join(BIN, "pincer_bag")
@@ -111,18 +112,15 @@ def compare(stored, replayed):
     return checked, problems
 
 
-def _domain():
-    return str(20 + (os.getpid() * 7 + int(time.time() * 10)) % 180)
-
-
 def check(bag, overrides=(), log=print):
     """Replays `bag`'s inputs through contour and grasp_point in a fresh domain, records their outputs and
     compares them with the bag's. Returns (checked, problems)."""
     stored = read_bag(bag)
     if not any(stored.get(t) for t in OUTPUTS):
         raise SystemExit(f"{bag}: no stored outputs ({', '.join(OUTPUTS)}) to compare with")
-    env = dict(os.environ, ROS_DOMAIN_ID=_domain())
-    with tempfile.TemporaryDirectory() as tmp:
+    lease = pincer_domain.claim()  # a domain no other graph on this host uses, held while the bag replays
+    env = dict(os.environ, ROS_DOMAIN_ID=str(lease.id))
+    with lease, tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "replayed")
         g = Graph(sorted(set(OUTPUTS.values())), overrides=overrides, env=env, quiet=True).start()
         rec = None
@@ -158,7 +156,8 @@ def make(out_dir, scenes, frames, log=print):
         bag = os.path.join(out_dir, f"{obj}_s{seed}")
         if os.path.exists(bag):
             shutil.rmtree(bag)
-        env = dict(os.environ, ROS_DOMAIN_ID=_domain())
+        lease = pincer_domain.claim()
+        env = dict(os.environ, ROS_DOMAIN_ID=str(lease.id))
         rec = subprocess.Popen(tied_to_parent([BAG, "record", "-o", bag, *INPUTS, *OUTPUTS, "-p", "progress_every_s:=60.0", "-p", "chunk_max_age_s:=0.1"]), env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         time.sleep(1.0)
@@ -181,6 +180,7 @@ def make(out_dir, scenes, frames, log=print):
             rec.send_signal(signal.SIGINT)
             rec.communicate(timeout=30)
             g.stop()
+            lease.release()
         size = sum(f.stat().st_size for f in Path(bag).iterdir())
         log(f"{bag}: {size / 1e6:.2f} MB")
 

@@ -358,6 +358,37 @@ class Graph:
         self.stop()
 
 
+def own_domain(tool: str, auto: bool = True):
+    """The ROS_DOMAIN_ID for a graph that `tool` brings up (launch_scripts/pincer_domain.py). Unset and `auto`: a
+    domain that no participant on this host uses and no other Pincer tool holds, set in os.environ and held for
+    the process's life (the lease is returned). Set (or unset without `auto`: domain 0, as in ROS 2): used as
+    given; when a participant already listens there, `auto` tools stop with the reason (their simulator would
+    mix with the other graph's clock, joint states and services) and the others warn."""
+    import pincer_domain
+    given = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if not given and auto:
+        try:
+            lease = pincer_domain.claim()
+        except RuntimeError as e:
+            raise SystemExit(f"{tool}: {e}")
+        os.environ["ROS_DOMAIN_ID"] = str(lease.id)
+        return lease
+    try:
+        d = int(given or "0")
+    except ValueError:
+        raise SystemExit(f"{tool}: ROS_DOMAIN_ID must be an integer from 0 to {pincer_domain.MAX_DOMAIN}, not {given!r}")
+    if not 0 <= d <= pincer_domain.MAX_DOMAIN:
+        raise SystemExit(f"{tool}: ROS_DOMAIN_ID {d} is not within 0..{pincer_domain.MAX_DOMAIN}")
+    if pincer_domain.in_use(d):
+        why = (f"ROS_DOMAIN_ID {d} already has DDS participants on this host (its discovery port "
+               f"{pincer_domain.discovery_port(d)} is bound)")
+        if auto:
+            raise SystemExit(f"{tool}: {why}; a second graph there would mix two simulators. Stop that graph, "
+                             "choose another ROS_DOMAIN_ID, or unset it to take a free one.")
+        print(f"[{tool}] warning: {why}; nodes of another graph there see this one's topics", file=sys.stderr, flush=True)
+    return None
+
+
 def run_probed(run, tool: str, nodes=None, overrides=()):
     """`run(probe)` with an rclpy probe (tests/conftest.RosProbe): with `nodes`, in a graph of those nodes that this
     brings up in a fresh ROS_DOMAIN_ID and stops afterwards (the probe's participant joins once every node's
@@ -365,8 +396,10 @@ def run_probed(run, tool: str, nodes=None, overrides=()):
     the tool with the reason."""
     sys.path.insert(0, os.path.join(ROOT, "tests"))
     from conftest import RosProbe
+    lease = None
     if nodes:
-        os.environ["ROS_DOMAIN_ID"] = str(60 + os.getpid() % 100)
+        os.environ.pop("ROS_DOMAIN_ID", None)  # a fresh one, free on this host
+        lease = own_domain(tool)
     probe = RosProbe(int(os.environ.get("ROS_DOMAIN_ID", "0")))
     g = None
     try:
@@ -380,6 +413,8 @@ def run_probed(run, tool: str, nodes=None, overrides=()):
         if g:
             g.stop()
         probe.close()
+        if lease:
+            lease.release()
 
 
 def stamp_ns(t) -> int:
@@ -470,6 +505,7 @@ def main(argv=None):
         policy = None if a.no_respawn else load_policy(a.launch_config)
     except ValueError as e:
         ap.error(str(e))
+    own_domain("launch", auto=False)
     g = Graph(nodes, a.log_dir, overrides, remaps=parse_overrides(a.remap, "--remap", ap.error), respawn=policy)
     stop = threading.Event()
     g.start()

@@ -13,8 +13,9 @@ turn over the trials), @all_tools (7 x 3 sizes), @unseen (urdf/unseen/*.urdf, ob
 (urdf/hard/*.urdf: non-convex, lying round, thin, mesh, tall and too-wide objects; those in urdf/hard/ungraspable.txt
 must end with no_grasp), @tall (urdf/hard/tall.txt: standing objects 50-150 mm tall) or @meshes (a fixed sample of 40 of pybullet_data's random mesh objects). Hand tools (tool_*) are grasped with tool_id's grasp region, everything else with grasp_point's.
 --trials N runs N seeded trials per object (seeds S, S+1, ...); NAME:N sets N for one entry (@tools:10),
-NAME:N:S also its first seed. --report-only F.jsonl ... rewrites the report from earlier runs' trials (or, given OUT/scenes.jsonl, the clear report). --graph brings the graph up itself (else it
-must be running in this ROS_DOMAIN_ID). --report writes report.md with PNG plots (success per object,
+NAME:N:S also its first seed. --report-only F.jsonl ... rewrites the report from earlier runs' trials (or, given OUT/scenes.jsonl, the clear report). --graph brings the graph up itself, in
+ROS_DOMAIN_ID if set (refused when another graph on this host is there), else in a domain no other graph uses;
+without, the graph must be running in this ROS_DOMAIN_ID. --report writes report.md with PNG plots (success per object,
 attempts per trial as the Baxter project's Table III, failure reasons, time per trial).
 """
 from __future__ import annotations
@@ -835,7 +836,9 @@ def main(argv=None):
     graph = None
     cpu_before: dict = {}  # CPU seconds of the graphs a restart replaced
     if a.graph:
-        from pincer_launch import Graph, ALL_NODES
+        from pincer_launch import Graph, ALL_NODES, own_domain
+        own_domain("trial")  # held until the runner ends: no other Pincer tool takes this domain meanwhile
+        print(f"[trial] ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}", flush=True)
         nodes = list(ALL_NODES)
         sets = [("projection", "pixel_source:=grasp_point"), ("grasp_exec", f"result_dir:={os.path.join(a.out, 'results')}"),
                 ("sim_bridge", f"object:={objects[0].replace('*', SIZES[0])}"), ("sim_bridge", f"seed:={a.seed}")]

@@ -13,12 +13,20 @@ sys.path.insert(0, os.path.join(ROOT, "launch_scripts"))
 sys.path.insert(0, os.path.join(ROOT, "nodes", "sim_bridge"))
 from pincer_launch import BIN  # noqa: E402,F401  (re-exported: the release binaries, $PINCER_BIN or the shared target dir)
 
-_next = [100 + (os.getpid() % 50) * 2]
+import pincer_domain  # noqa: E402
+
+_leases: list = []  # the domains this session holds, newest last
+KEEP_LEASES = 4  # a test uses at most two domains at once; older ones' graphs are stopped
 
 
 def fresh_domain() -> int:
-    _next[0] += 1
-    return _next[0] % 200 + 20
+    """A ROS_DOMAIN_ID no other graph on this host uses (launch_scripts/pincer_domain.py), held by this session;
+    the search goes on after the previous one, so consecutive tests never share a domain."""
+    first = _leases[-1].id + 1 if _leases else None
+    _leases.append(pincer_domain.claim(first=first))
+    while len(_leases) > KEEP_LEASES:
+        _leases.pop(0).release()
+    return _leases[-1].id
 
 
 @pytest.fixture

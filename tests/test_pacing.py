@@ -80,10 +80,10 @@ def test_a_bad_assignment_stops_the_simulator_with_the_reason(arg, why):
     import os
     import subprocess
     import sys
-    from conftest import ROOT
+    from conftest import ROOT, fresh_domain
     p = subprocess.run([sys.executable, os.path.join(ROOT, "nodes", "sim_bridge", "sim_bridge.py"), "--ros-args", "--params-file",
                         os.path.join(ROOT, "config", "sim_bridge.yaml"), "-p", arg],
-                       capture_output=True, text=True, timeout=60, env=dict(os.environ, ROS_DOMAIN_ID="199"))
+                       capture_output=True, text=True, timeout=60, env=dict(os.environ, ROS_DOMAIN_ID=str(fresh_domain())))
     assert p.returncode == 2 and why in p.stderr + p.stdout, (p.returncode, p.stderr[-2000:])
     assert "Traceback" not in p.stderr, p.stderr[-2000:]
 
