@@ -2,12 +2,13 @@
 """ROS 2 inspection on rclpy for machines without the `ros2` command (ros2cli cannot be installed from
 the wheels this setup uses). Verbs and output follow ros2cli; messages are YAML.
 
-  launch_scripts/ros2 topic list [-t] | info TOPIC | echo TOPIC [--once|-n N] | hz TOPIC [-w S]
+  launch_scripts/ros2 topic list [-t] | info TOPIC [-v] | echo TOPIC [--once|-n N] | hz TOPIC [-w S]
                       | pub TOPIC TYPE YAML [--once|-t TIMES] [-r HZ]
   launch_scripts/ros2 node list | info NODE
-  launch_scripts/ros2 param list NODE | get NODE NAME | set NODE NAME VALUE | dump NODE
+  launch_scripts/ros2 param list NODE | get NODE NAME | set NODE NAME VALUE | describe NODE NAME... | dump NODE
   launch_scripts/ros2 service list [-t] | call SERVICE TYPE [YAML]
   launch_scripts/ros2 action list [-t] | info ACTION | send_goal ACTION TYPE [YAML] [--feedback]
+  launch_scripts/ros2 interface list [-m|-s|-a] | packages | package PKG | show TYPE
   launch_scripts/ros2 bag ...                  (hands over to pincer_bag: record, info, play, reindex)
 
 TYPE is like pincer_msgs/action/Trial or geometry_msgs/msg/Pose2D; YAML is a flow mapping of the fields,
@@ -195,18 +196,22 @@ def topic_verb(c: Cli, a):
             c.spin(1.0 / a.rate)
         c.spin(0.5)  # let reliable delivery finish
         return 0
-    ty = c.find_topic(a.topic, wait=min(10.0, getattr(a, "timeout", 10.0)))[0]
+    types = c.find_topic(a.topic, wait=min(10.0, getattr(a, "timeout", 10.0)))
     if a.verb == "info":
-        print(f"Type: {ty}")
+        # as ros2cli: counts, and with -v every endpoint with its QoS (rclpy's TopicEndpointInfo text)
+        end = "\n\n" if a.verbose else "\n"
+        print(f"Type: {types[0] if len(types) == 1 else types}", end=end)
         for label, infos in (("Publisher", c.node.get_publishers_info_by_topic(a.topic)),
                              ("Subscription", c.node.get_subscriptions_info_by_topic(a.topic))):
             infos = [i for i in infos if not i.node_name.startswith(OWN_PREFIX)]
-            print(f"{label} count: {len(infos)}")
-            for i in infos:
-                q = i.qos_profile
-                print(f"  Node name: {i.node_name}\n  Node namespace: {i.node_namespace}\n  Reliability: {q.reliability.name}\n"
-                      f"  Durability: {q.durability.name}")
+            print(f"{label} count: {len(infos)}", end=end)
+            if a.verbose:
+                for i in infos:
+                    print(f"{i}", end=end)
         return 0
+    if len(types) > 1:
+        raise CliError(f"cannot {a.verb} topic '{a.topic}', as it contains more than one type: [{', '.join(types)}]")
+    ty = types[0]
     from pincer_sim.qos import topic_qos
     got = []
     qos = topic_qos(c.node, a.topic)
@@ -320,6 +325,16 @@ def param_verb(c: Cli, a):
         else:
             print(yaml.safe_dump({full: {"ros__parameters": got}}, sort_keys=False).rstrip())
         return 0
+    if a.verb == "describe":
+        from rcl_interfaces.srv import DescribeParameters
+        unknown = [n for n in a.names if n not in names]
+        if unknown:
+            raise CliError(f"parameter{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} not declared on {full}")
+        got = []
+        for i in range(0, len(a.names), 4):  # a few at a time, as `get`
+            got += c.call(DescribeParameters, f"{full}/describe_parameters", DescribeParameters.Request(names=a.names[i:i + 4])).descriptors
+        print("\n".join(describe(d) for d in got))
+        return 0
     if a.verb == "set":
         value = parse_yaml(a.value)
         if isinstance(value, str):
@@ -333,6 +348,29 @@ def param_verb(c: Cli, a):
             raise CliError(f"Setting parameter failed: {r.reason}")
         print("Set parameter successful")
         return 0
+
+
+TYPE_NAMES = {1: "boolean", 2: "integer", 3: "double", 4: "string", 5: "byte array", 6: "boolean array",
+              7: "integer array", 8: "double array", 9: "string array"}
+
+
+def describe(d):
+    """An rcl_interfaces ParameterDescriptor as ros2cli's `param describe` prints it."""
+    out = [f"Parameter name: {d.name}", f"  Type: {TYPE_NAMES.get(d.type, 'not set')}"]
+    if d.description:
+        out.append(f"  Description: {d.description}")
+    ranges = [(r, "Min value", "Max value", "Step") for r in list(d.integer_range) + list(d.floating_point_range)]
+    if d.read_only or d.dynamic_typing or d.additional_constraints or ranges:
+        out.append("  Constraints:")
+        if d.read_only:
+            out.append("    Read only: true")
+        if d.dynamic_typing:
+            out.append("    Dynamic typing: true")
+        if d.additional_constraints:
+            out.append(f"    {d.additional_constraints}")
+        for r, lo, hi, st in ranges:
+            out += [f"    {lo}: {r.from_value}", f"    {hi}: {r.to_value}", f"    {st}: {r.step}"]
+    return "\n".join(out)
 
 
 def service_verb(c: Cli, a):
@@ -422,7 +460,8 @@ def parser():
 
     t = cmd.add_parser("topic", help="topics").add_subparsers(dest="verb", required=True)
     p = t.add_parser("list"); p.add_argument("-t", "--show-types", action="store_true")
-    p = t.add_parser("info"); p.add_argument("topic")
+    p = t.add_parser("info"); p.add_argument("topic"); p.add_argument("-v", "--verbose", action="store_true",
+                                                                      help="every publisher and subscription with its QoS")
     p = t.add_parser("echo"); p.add_argument("topic"); p.add_argument("-n", type=int, default=0, help="stop after N messages")
     p.add_argument("--once", action="store_true"); p.add_argument("--timeout", type=float, default=10.0,
                                                                      help="give up after S seconds without a message")
@@ -440,6 +479,7 @@ def parser():
     p = q.add_parser("list"); p.add_argument("node")
     p = q.add_parser("get"); p.add_argument("node"); p.add_argument("name")
     p = q.add_parser("set"); p.add_argument("node"); p.add_argument("name"); p.add_argument("value", help="YAML value, e.g. 0.5, true, [1, 2]")
+    p = q.add_parser("describe"); p.add_argument("node"); p.add_argument("names", nargs="+", metavar="name")
     p = q.add_parser("dump"); p.add_argument("node")
 
     s = cmd.add_parser("service", help="services").add_subparsers(dest="verb", required=True)
@@ -455,6 +495,15 @@ def parser():
     p.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the server and its answer")
     p.add_argument("--result-timeout", type=float, default=600.0, help="seconds to wait for the result (then cancel)")
     p.add_argument("--truncate-length", dest="truncate", **trunc)
+
+    i = cmd.add_parser("interface", help="message, service and action definitions (no graph needed)").add_subparsers(dest="verb", required=True)
+    p = i.add_parser("list"); g = p.add_mutually_exclusive_group()
+    g.add_argument("-m", "--only-msgs", action="store_true"); g.add_argument("-s", "--only-srvs", action="store_true")
+    g.add_argument("-a", "--only-actions", action="store_true")
+    i.add_parser("packages")
+    p = i.add_parser("package"); p.add_argument("package")
+    p = i.add_parser("show"); p.add_argument("type", help="e.g. pincer_msgs/action/Trial or geometry_msgs/msg/Pose")
+    p.add_argument("--no-comments", action="store_true", help="leave the comments and blank lines out")
 
     cmd.add_parser("bag", help="bags: hands over to pincer_bag (record, info, play, reindex)", add_help=False)
     return ap
@@ -481,7 +530,16 @@ def main(argv=None):
             print(f"pincer_bag is not built ({exe}): run launch_scripts/setup", file=sys.stderr)
             return 1
         os.execv(exe, [exe] + argv[1:])
+    import signal
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `... | head` ends the command quietly, as ros2cli
     a = parser().parse_args(argv)
+    if a.cmd == "interface":
+        import pincer_interfaces
+        try:
+            return pincer_interfaces.verb(a)
+        except pincer_interfaces.InterfaceError as e:
+            print(str(e), file=sys.stderr)
+            return 1
     c = None
     try:
         c = Cli(discovery_wait(a))

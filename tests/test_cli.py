@@ -64,7 +64,18 @@ def test_graph_verbs_list_and_describe_the_running_nodes(graph):
     topics = ros2("topic", "list", "-t").stdout
     assert "/pincer/object/observation [pincer_msgs/msg/ObjectObservation]" in topics, topics
     info = ros2("topic", "info", "/pincer/object/observation").stdout
-    assert "Type: pincer_msgs/msg/ObjectObservation" in info and "Node name: contour" in info, info
+    assert info.split("\n")[:2] == ["Type: pincer_msgs/msg/ObjectObservation", "Publisher count: 1"], info
+    info = ros2("topic", "info", "-v", "/pincer/object/observation").stdout
+    assert "Node name: contour" in info and "Endpoint type: PUBLISHER" in info and "Reliability: RELIABLE" in info, info
+    # every node reads /clock as ROS 2 defines it: one type on the topic, so ros2cli can echo it
+    info = ros2("topic", "info", "/clock").stdout
+    assert info.startswith("Type: rosgraph_msgs/msg/Clock\n"), info
+    clock = yaml.safe_load(ros2("topic", "echo", "/clock", "--once").stdout.split("\n---")[0])
+    assert clock["clock"]["sec"] >= 0 and set(clock["clock"]) == {"sec", "nanosec"}, clock
+    d = ros2("param", "describe", "/contour", "min_blob_area_px", "use_sim_time").stdout
+    assert "Parameter name: min_blob_area_px\n  Type: double" in d and "Parameter name: use_sim_time\n  Type: boolean" in d, d
+    r = ros2("param", "describe", "/contour", "no_such_parameter", ok=False)
+    assert r.returncode == 1 and "not declared on /contour" in r.stderr, r.stderr
     hz = ros2("topic", "hz", "/pincer/camera/image", "-w", "3").stdout
     rate = float(hz.split("average rate:")[1].split()[0])
     assert 2.0 < rate < 12.0, hz  # 10 Hz of sim time at this machine's real-time factor
@@ -257,3 +268,20 @@ def test_remapping_moves_a_nodes_topics(graph):
     finally:
         p.terminate()
         p.wait(timeout=10)
+
+
+def test_interface_verbs_show_the_installed_definitions():
+    """`ros2 interface` reads the ament index (no graph): the Trial action with its nested Point expanded as
+    ros2cli shows it, the package's interfaces, and a clear error for an unknown name."""
+    out = ros2("interface", "show", "pincer_msgs/action/Trial").stdout
+    with open(os.path.join(ROOT, "msgs", "pincer_msgs", "action", "Trial.action")) as f:
+        first_code = next(line for line in f if line.strip() and not line.startswith("#"))
+    assert first_code in out and "geometry_msgs/Point[] pick_last\n\tfloat64 x\n\tfloat64 y\n\tfloat64 z" in out, out
+    assert out.count("\n---\n") == 2, out
+    bare = ros2("interface", "show", "--no-comments", "geometry_msgs/msg/Pose").stdout
+    assert bare.split("\n")[:2] == ["Point position", "\tfloat64 x"] and "#" not in bare, bare
+    listed = ros2("interface", "package", "pincer_msgs").stdout.split()
+    assert {"pincer_msgs/action/Trial", "pincer_msgs/srv/ResetScene", "pincer_msgs/msg/ObjectObservation"} <= set(listed), listed
+    assert "pincer_msgs" in ros2("interface", "packages").stdout.split()
+    r = ros2("interface", "show", "pincer_msgs/msg/NoSuchThing", ok=False)
+    assert r.returncode == 1 and "Unknown interface 'pincer_msgs/msg/NoSuchThing'" in r.stderr and "Traceback" not in r.stderr, r.stderr
