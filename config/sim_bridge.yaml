@@ -7,7 +7,7 @@ sim_bridge:
     marker_id: 0
     physics_hz: 240.0
     solver_iterations: 150      # pybullet contact solver iterations per step: at 80 a 20 N squeeze lost thin light parts
-    real_time_factor: 1.0       # pacing target: sim seconds per wall second, or max (as fast as the graph keeps up); settable at run time
+    real_time_factor: 1.0       # pacing target: sim seconds per wall second, or max (or 0: as fast as the graph keeps up); settable at run time
     keep_up_topics: [/pincer/object/observation, /pincer/grasp/candidates, /pincer/marker/detections]   # each answers every frame
     keep_up_lag_frames: 1       # the next frame waits until each of keep_up_topics has answered the frame this many before the last
     keep_up_timeout_s: 1.0      # wall seconds the simulator waits for a slow topic before it goes on (a stall, on /diagnostics)

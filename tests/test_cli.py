@@ -72,8 +72,13 @@ def test_graph_verbs_list_and_describe_the_running_nodes(graph):
     assert info.startswith("Type: rosgraph_msgs/msg/Clock\n"), info
     clock = yaml.safe_load(ros2("topic", "echo", "/clock", "--once").stdout.split("\n---")[0])
     assert clock["clock"]["sec"] >= 0 and set(clock["clock"]) == {"sec", "nanosec"}, clock
-    d = ros2("param", "describe", "/contour", "min_blob_area_px", "use_sim_time").stdout
-    assert "Parameter name: min_blob_area_px\n  Type: double" in d and "Parameter name: use_sim_time\n  Type: boolean" in d, d
+    d = ros2("param", "describe", "/contour", "min_blob_area_px", "diagnostics_period_s").stdout
+    assert d.split("Parameter name: ")[1:] == ["min_blob_area_px\n  Type: double\n",  # settable while contour runs
+                                               "diagnostics_period_s\n  Type: double\n  Constraints:\n    Read only: true\n"], d
+    d = ros2("param", "describe", "/grasp_exec", "max_attempts", "result_dir").stdout
+    ma, rd = d.split("Parameter name: ")[1:]
+    assert ma.startswith("max_attempts\n  Type: integer\n  Description: ") and "Read only" not in ma, d
+    assert "  Description: " in rd and rd.endswith("Read only: true\n"), d
     r = ros2("param", "describe", "/contour", "no_such_parameter", ok=False)
     assert r.returncode == 1 and "not declared on /contour" in r.stderr, r.stderr
     hz = ros2("topic", "hz", "/pincer/camera/image", "-w", "3").stdout

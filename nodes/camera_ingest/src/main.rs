@@ -24,6 +24,7 @@ fn main() {
 
 async fn run(cli: Cli) -> Result<()> {
     let mut n = PincerNode::start("camera_ingest", &camera_ingest::IngestConfig::defaults(), &cli.node)?;
+    n.document(&camera_ingest::IngestConfig::docs());
     let cfg = camera_ingest::IngestConfig::from_params(&n.params)?;
     let img_sub = n.subscribe::<Image>(names::CAMERA_RAW, Image::TYPE, &qos::sensor(5))?;
     let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_RAW_INFO, CameraInfo::TYPE, &qos::sensor(10))?;

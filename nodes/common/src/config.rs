@@ -214,6 +214,8 @@ pub trait NodeConfig: Sized {
     fn defaults() -> Vec<(&'static str, ParameterValue)>;
     /// The configuration from the node's parameters: each field typed, then validated.
     fn from_params(p: &Params) -> Result<Self, ConfigError>;
+    /// Each parameter's documentation (`ros2 param describe`).
+    fn docs() -> Vec<(&'static str, &'static str)>;
 }
 
 /// Declares a node's configuration struct: `field: Type = default` with `///` documentation per field.
@@ -242,6 +244,10 @@ macro_rules! node_config {
             pub fn defaults() -> Vec<(&'static str, $crate::config::ParameterValue)> {
                 Self::fields().into_iter().map(|(k, v, _)| (k, v)).collect()
             }
+            /// Each parameter's documentation (`ros2 param describe`).
+            pub fn docs() -> Vec<(&'static str, &'static str)> {
+                Self::fields().into_iter().map(|(k, _, d)| (k, d)).collect()
+            }
             /// The configuration from the node's parameters: each field typed, then validated.
             pub fn from_params(p: &$crate::params::Params) -> Result<Self, $crate::config::ConfigError> {
                 let c = $name { $( $field: $crate::config::field(p, stringify!($field))?, )* };
@@ -255,6 +261,9 @@ macro_rules! node_config {
             }
             fn from_params(p: &$crate::params::Params) -> Result<Self, $crate::config::ConfigError> {
                 $name::from_params(p)
+            }
+            fn docs() -> Vec<(&'static str, &'static str)> {
+                $name::docs()
             }
         }
     };

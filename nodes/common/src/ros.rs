@@ -388,6 +388,8 @@ pub struct PincerNode {
     pub name: String,
     /// `-r from:=to` remappings, applied to every topic and action name the node uses
     remaps: Vec<(String, String)>,
+    /// the parameters that may be set while the node runs (see `start_with_runtime`)
+    runtime: Vec<String>,
     _context: Context,
 }
 
@@ -406,6 +408,9 @@ pub fn parse_remaps(args: &[String]) -> Result<Vec<(String, String)>> {
         })
         .collect()
 }
+
+/// `use_sim_time`'s description on every node.
+pub const USE_SIM_TIME_DOC: &str = "stamps and waits on /clock (the simulator's time) instead of wall time";
 
 /// Logs to /rosout and to stderr.
 #[derive(Clone)]
@@ -454,8 +459,20 @@ impl PincerNode {
         let defaults = C::defaults();
         let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !read_only.contains(k)).collect();
         let n = Self::start_with_runtime(name, &defaults, args, &runtime, check::<C>)?;
+        n.document(&C::docs());
         let c = C::from_params(&n.params)?;
         Ok((n, c))
+    }
+
+    /// Gives each parameter of `docs` (name, documentation as `node_config!`'s `fields()` has it) its description
+    /// for `ros2 param describe`, one line of text.
+    pub fn document(&self, docs: &[(&str, &str)]) {
+        for (k, doc) in docs {
+            if self.params.iter().any(|(p, _)| p.as_str() == *k) {
+                let text = doc.split_whitespace().collect::<Vec<_>>().join(" ");
+                self.node.describe_parameter(k, &text, "", !self.runtime.iter().any(|r| r == k));
+            }
+        }
     }
 
     /// Like `start`, and the parameters named in `runtime` may be set while the node runs (each set is
@@ -519,6 +536,11 @@ impl PincerNode {
         let mut node = ctx
             .new_node(NodeName::new("/", name).map_err(|e| anyhow!("node name {name}: {e:?}"))?, opts)
             .map_err(|e| anyhow!("create node {name}: {e:?}"))?;
+        for (k, _) in params.iter() {
+            // `ros2 param describe` says which parameters are read-only while the node runs; `document` adds the text
+            let text = if k.as_str() == "use_sim_time" { USE_SIM_TIME_DOC } else { "" };
+            node.describe_parameter(k, text, "", !runtime.iter().any(|r| r == k));
+        }
         running.store(true, Ordering::Relaxed);
         let spinner = node.spinner().map_err(|e| anyhow!("spinner: {e:?}"))?;
         tokio::spawn(async move {
@@ -528,7 +550,7 @@ impl PincerNode {
         });
         let clock = if crate::config::field::<bool>(&params, "use_sim_time")? { SimClock::sim() } else { SimClock::wall() };
         let log = Logger { handle: Arc::new(node.logging_handle()), name: name.to_string() };
-        let mut pn = PincerNode { node, params, live, clock, log, name: name.to_string(), remaps, _context: ctx };
+        let mut pn = PincerNode { node, params, live, clock, log, name: name.to_string(), remaps, runtime, _context: ctx };
         if pn.clock.use_sim_time {
             let sub: Subscription<Clock> = pn.subscribe("/clock", Clock::TYPE, &qos::sensor(1))?;
             let c = pn.clock.clone();

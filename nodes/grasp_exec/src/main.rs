@@ -386,6 +386,7 @@ async fn run(cli: Cli) -> Result<()> {
     let mut n = PincerNode::start_with_runtime("grasp_exec", &defaults, &cli.node, &runtime, |p| {
         GraspExecConfig::from_params(p).map_err(|e| e.to_string())?.checked_trial_config().map(|_| ())
     })?;
+    n.document(&GraspExecConfig::docs());
     let params = GraspExecConfig::from_params(&n.params)?;
     let robot = pincer_common::kinematics::Robot::from_file(&PathBuf::from(&params.urdf))?;
     let cam_chain = Chain::new(&robot, "base", "right_hand_camera_optical").map_err(|e| anyhow!("{e}"))?;

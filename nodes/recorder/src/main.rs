@@ -160,6 +160,7 @@ fn default_bag_name() -> PathBuf {
 
 async fn record(topics: Vec<String>, output: Option<PathBuf>, exclude: Vec<String>, duration: Option<f64>, args: NodeArgs) -> Result<()> {
     let n = PincerNode::start("recorder", &pincer_bag::RecorderConfig::defaults(), &args)?;
+    n.document(&pincer_bag::RecorderConfig::docs());
     let cfg = pincer_bag::RecorderConfig::from_params(&n.params)?;
     let opts = WriterOptions {
         compression: cfg.compression.clone(),

@@ -23,6 +23,7 @@ fn main() {
 
 async fn run(cli: Cli) -> Result<()> {
     let mut n = PincerNode::start("state_publisher", &state_publisher::StatePublisherConfig::defaults(), &cli.node)?;
+    n.document(&state_publisher::StatePublisherConfig::docs());
     let cfg = state_publisher::StatePublisherConfig::from_params(&n.params)?;
     let robot = Robot::from_file(std::path::Path::new(&cfg.urdf_path)).context("loading the robot")?;
     let b = cfg.base_xyz;
