@@ -6,18 +6,16 @@ A tool that brings its own graph up (launch_scripts/trial, the --graph evaluatio
 - the lease is an exclusive `flock` on `<runtime dir>/pincer-domains/<id>.lock`, held while the process lives
   (the kernel drops it when the process ends, however it ends), so two Pincer tools that start at once never take
   the same domain;
-- a participant listens in domain d when the port of the domain's discovery multicast, 7400 + 250 d (the DDS
-  spec's default port mapping, which RustDDS, Fast DDS and Cyclone DDS follow), is bound: every participant binds
-  it shared (SO_REUSEADDR), so a plain bind of it fails while one lives. This sees graphs that were not started
-  by Pincer (a `ros2` tool, another user's nodes) too.
+- a participant listens in domain d when a UDP socket on this host is bound to the domain's discovery
+  multicast port, 7400 + 250 d (the DDS spec's default port mapping, which RustDDS, Fast DDS and Cyclone DDS
+  follow; every participant binds it), as /proc/net/udp and udp6 list them. This sees graphs that were not
+  started by Pincer (a `ros2` tool, another user's nodes) too.
 
 `in_use(d)` is the second check alone: a tool given a domain through ROS_DOMAIN_ID uses it as given and warns
 when another graph is there (two simulators in one domain mix their clocks, joint states and services).
 """
-import errno
 import fcntl
 import os
-import socket
 
 #: ROS 2's domain ids with default ports below 65536 (the DDS port mapping: 7400 + 250 d + offsets).
 MAX_DOMAIN = 232
@@ -28,18 +26,27 @@ def discovery_port(domain: int) -> int:
     return 7400 + 250 * domain
 
 
+def bound_udp_ports() -> set[int]:
+    """The local ports of this host's UDP sockets (IPv4 and IPv6), read from /proc/net/udp*."""
+    ports = set()
+    for path in ("/proc/net/udp", "/proc/net/udp6"):
+        try:
+            with open(path) as f:
+                next(f, None)  # the header
+                for line in f:
+                    fields = line.split()
+                    if len(fields) > 1 and ":" in fields[1]:
+                        ports.add(int(fields[1].rsplit(":", 1)[1], 16))
+        except OSError:
+            continue
+    return ports
+
+
 def in_use(domain: int) -> bool:
-    """True when a DDS participant on this host listens in `domain` (its discovery port is bound)."""
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        s.bind(("0.0.0.0", discovery_port(domain)))
-        return False
-    except OSError as e:
-        if e.errno == errno.EADDRINUSE:
-            return True
-        raise
-    finally:
-        s.close()
+    """True when a DDS participant on this host listens in `domain`: a UDP socket is bound to its discovery port.
+    Read from /proc, not by binding the port: a bind, however brief, would take the port from a participant that
+    starts at that moment."""
+    return discovery_port(domain) in bound_udp_ports()
 
 
 def _lock_dir() -> str:
