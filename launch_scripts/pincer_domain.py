@@ -78,12 +78,20 @@ class Lease:
         return f"Lease({self.id})"
 
 
-def _try_lease(domain: int):
+def _lock(domain: int):
+    """The domain's lock file, locked by this process (its fd), or None when another process holds it."""
     fd = os.open(os.path.join(_lock_dir(), f"{domain}.lock"), os.O_RDWR | os.O_CREAT, 0o644)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
         os.close(fd)
+        return None
+    return fd
+
+
+def _try_lease(domain: int):
+    fd = _lock(domain)
+    if fd is None:
         return None
     if in_use(domain):
         os.close(fd)
@@ -116,14 +124,17 @@ def main(argv=None):
     for d in ids:
         if not 0 <= d <= MAX_DOMAIN:
             ap.error(f"domain {d} is not within 0..{MAX_DOMAIN}")
-    busy = [d for d in ids if in_use(d)]
+    ports = bound_udp_ports()  # read once for every domain
+    busy = [d for d in ids if discovery_port(d) in ports]
     held = []
     for d in ids:
-        lease = _try_lease(d) if d not in busy else None
-        if lease is None and d not in busy:
+        if d in busy:
+            continue
+        fd = _lock(d)
+        if fd is None:
             held.append(d)
-        elif lease is not None:
-            lease.release()
+        else:
+            os.close(fd)
     print("participants in: " + (", ".join(map(str, busy)) or "none"))
     print("held by a Pincer tool: " + (", ".join(map(str, held)) or "none"))
     return 0

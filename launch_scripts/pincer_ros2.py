@@ -331,7 +331,7 @@ def param_verb(c: Cli, a):
         if unknown:
             raise CliError(f"parameter{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} not declared on {full}")
         got = []
-        for i in range(0, len(a.names), 4):  # a few at a time, as `get`
+        for i in range(0, len(a.names), 4):  # a few at a time, as `get` (descriptions make a longer reply than values)
             got += c.call(DescribeParameters, f"{full}/describe_parameters", DescribeParameters.Request(names=a.names[i:i + 4])).descriptors
         print("\n".join(describe(d) for d in got))
         return 0
