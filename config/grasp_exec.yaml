@@ -28,6 +28,7 @@ grasp_exec:
     no_object_frames: 3             # an empty board for this many frames ends the trial: no_object
     approach_timeout_s: 60.0
     approach_silence_s: 25.0        # no approach step (feedback) for this long: the approach node is lost
+    source_silence_s: 10.0          # the grasp source (grasp_point, tool_id) answered no frame for this long: it is lost
     motion_timeout_s: 15.0
     close_timeout_s: 3.0
     trial_timeout_s: 240.0

@@ -208,6 +208,16 @@ def test_empty_board_and_object_out_of_reach_end_quickly_with_the_reason(trial_g
     assert "cannot" in r["message"] and r["sim_s"] < 5.0, r
 
 
+def test_a_trial_from_a_grasp_source_that_is_not_running_ends_node_lost_naming_it(trial_graph):
+    """The graph here has no tool_id (launch starts it only when named): a goal that asks for its grasp pixel
+    ends at its first observe with node_lost naming tool_id, not after five empty attempts and the fallback."""
+    runner, g, _ = trial_graph
+    r = runner.trial("t_no_tool_id", "screwdriver", 1, source="tool_id")
+    assert r["reason"] == "node_lost" and not r["success"], r
+    assert "tool_id: no answer to any frame" in r["message"] and "stage observe" in r["message"], r
+    assert r["attempts"] == 1 and r["attempt_log"][0]["outcome"] == "no_target", r["attempt_log"]
+
+
 def set_sim_param(runner, name, value):
     """sim_bridge's run-time parameter over its ROS 2 parameter service, as `ros2 param set` would."""
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue

@@ -57,6 +57,9 @@ pincer_common::node_config! {
         approach_timeout_s: f64 = 60.0,
         /// no approach step (feedback) for this long: the approach node is lost
         approach_silence_s: f64 = 25.0,
+        /// no answer from the grasp source (grasp_point or tool_id) to any frame for this long, when a frame wait
+        /// for it ends empty: the source node is lost (not running, or hung); a restarted one answers well within it
+        source_silence_s: f64 = 10.0,
         /// longest motion goal
         motion_timeout_s: f64 = 15.0,
         /// longest close of the jaws
@@ -154,6 +157,7 @@ impl pincer_common::config::Validate for GraspExecConfig {
             ("frame_timeout_s", self.frame_timeout_s),
             ("approach_timeout_s", self.approach_timeout_s),
             ("approach_silence_s", self.approach_silence_s),
+            ("source_silence_s", self.source_silence_s),
             ("motion_timeout_s", self.motion_timeout_s),
             ("close_timeout_s", self.close_timeout_s),
             ("trial_timeout_s", self.trial_timeout_s),
@@ -207,6 +211,7 @@ impl GraspExecConfig {
             no_object_frames: self.no_object_frames as usize,
             approach_timeout: self.approach_timeout_s,
             approach_silence: self.approach_silence_s,
+            source_silence: self.source_silence_s,
             motion_timeout: self.motion_timeout_s,
             close_timeout: self.close_timeout_s,
             trial_timeout: self.trial_timeout_s,

@@ -31,6 +31,8 @@ pub trait Robot {
     /// the first frame taken from a moment after now that has what is asked for: with `source`, that node's
     /// grasp pixel when the object is seen; with `want_image`, the image
     async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame>;
+    /// whether `source` (grasp_point or tool_id) answered any frame stamped at or after `t`
+    fn answered_since(&self, source: &str, t: f64) -> bool;
     /// a motion goal (a pose of `tip`), its result (a failed one when no result came)
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult;
     /// commands the gripper and waits until the fingers stop; the state then
@@ -87,6 +89,8 @@ pub struct TrialConfig {
     pub approach_timeout: f64,
     /// the approach node sends a step (feedback) at least this often; silence this long means it is gone
     pub approach_silence: f64,
+    /// the grasp source answers some frame at least this often; silence this long means it is gone
+    pub source_silence: f64,
     pub motion_timeout: f64,
     pub close_timeout: f64,
     pub trial_timeout: f64,
@@ -1095,6 +1099,12 @@ async fn observe<R: Robot>(
     for _ in 0..c.observe_frames * 3 {
         // the fallback servos on the centroid: it needs no classifier's answer
         let Some(f) = ctx.frame(if stage == Stage::Servo { None } else { Some(source) }, want_image).await else {
+            // a source that answered no frame at all for source_silence s is not running (launch starts tool_id
+            // only when named) or hung: the trial ends node_lost naming it instead of spending its attempts
+            if stage != Stage::Servo && !ctx.robot.answered_since(source, ctx.robot.now() - c.source_silence) {
+                let hint = if source == "tool_id" { " (launch starts tool_id only when named in --nodes)" } else { "" };
+                ctx.mark_lost(format!("{source}: no answer to any frame for {:.0} s: the node is not running or hung{hint}", c.source_silence));
+            }
             return Err(NoTarget::Retry(format!("no frame with a {source} answer within {:.0} s", c.frame_timeout)));
         };
         if has_object(&f.obs) && (f.pixel.is_some() || stage == Stage::Servo) {
@@ -1220,6 +1230,10 @@ mod tests {
         focus_log: RefCell<Vec<u32>>,
         /// every motion that moved (tip, pose), in order
         moves: RefCell<Vec<(String, Isometry3<f64>)>>,
+        /// the grasp source (grasp_point, tool_id) answers nothing at all: it is not running
+        source_dead: bool,
+        /// the next this many frame waits for the source get nothing, though it answered a moment ago (a restart)
+        source_misses: Cell<u32>,
     }
 
     /// A box of `long` x `short` m centred `du` m along image u from the image centre, long side along u.
@@ -1283,6 +1297,8 @@ mod tests {
                 focused: Cell::new(0),
                 focus_log: RefCell::default(),
                 moves: RefCell::default(),
+                source_dead: false,
+                source_misses: Cell::new(0),
             }
         }
 
@@ -1350,6 +1366,12 @@ mod tests {
             self.k
         }
         async fn frame(&self, source: Option<&str>, _want_image: bool) -> Option<Frame> {
+            if source.is_some() && (self.source_dead || self.source_misses.get() > 0) {
+                // the wait runs out: settle + frame_timeout
+                self.source_misses.set(self.source_misses.get().saturating_sub(1));
+                self.tick(3.25);
+                return None;
+            }
             self.tick(0.1);
             if !self.scene.is_empty() {
                 // contour's view of several objects: the focused one (else the largest) is the observation
@@ -1369,6 +1391,9 @@ mod tests {
             let obs = self.seen(self.obs.clone()?);
             let pixel = if source.is_some() && has_object(&obs) { self.pixel } else { None };
             Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![], others: self.others.clone(), objects: vec![], observed_id: 0 })
+        }
+        fn answered_since(&self, _source: &str, _t: f64) -> bool {
+            !self.source_dead
         }
         async fn focus(&self, id: u32) {
             self.focused.set(id);
@@ -1475,6 +1500,7 @@ mod tests {
             no_object_frames: 3,
             approach_timeout: 60.0,
             approach_silence: 25.0,
+            source_silence: 10.0,
             motion_timeout: 15.0,
             close_timeout: 3.0,
             trial_timeout: 240.0,
@@ -1855,6 +1881,28 @@ mod tests {
         // no retry against a dead node; the gripper opened and the goals were cancelled
         assert_eq!(rec.attempts.len(), 1, "{:?}", rec.attempts);
         assert!(robot.cancelled.get() && robot.gripper_at.get() > 0.05 && msg.contains("gripper open"), "{msg}");
+    }
+
+    #[test]
+    fn a_grasp_source_that_answers_nothing_ends_the_trial_with_node_lost_naming_it() {
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.source_dead = true;
+        let (reason, msg, rec, robot) = run(r, 5);
+        assert_eq!(reason, Reason::NodeLost, "{msg}");
+        assert!(msg.contains("grasp_point: no answer to any frame for 10 s") && msg.contains("stage observe"), "{msg}");
+        // one attempt, not five and the fallback; nothing was descended on; the arm left safe
+        assert_eq!(rec.attempts.len(), 1, "{:?}", rec.attempts);
+        assert!(robot.descents.borrow().is_empty() && robot.gripper_at.get() > 0.05 && msg.contains("gripper open"), "{msg}");
+    }
+
+    #[test]
+    fn a_grasp_source_that_misses_a_wait_but_answered_lately_costs_an_attempt_only() {
+        let r = Fake::with_box(0.06, 0.024);
+        r.source_misses.set(3);
+        let (reason, msg, rec, _) = run(r, 5);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert_eq!(rec.attempts[0].outcome, "no_target", "{:?}", rec.attempts);
+        assert_eq!(rec.attempts.last().unwrap().outcome, "ok", "{:?}", rec.attempts);
     }
 
     #[test]

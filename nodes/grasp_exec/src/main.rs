@@ -300,6 +300,14 @@ impl Robot for Ctx {
     async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
         Ctx::frame(self, source, want_image).await
     }
+    fn answered_since(&self, source: &str, t: f64) -> bool {
+        let l = self.latest.lock().unwrap();
+        let from = (t * 1e9) as i64;
+        match source {
+            "tool_id" => l.tools.range(from..).next().is_some(),
+            _ => l.cands.range(from..).next().is_some(),
+        }
+    }
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
         Ctx::motion(self, tip, pose, straight, speed, check_only).await
     }
