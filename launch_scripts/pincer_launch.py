@@ -303,8 +303,9 @@ class Graph:
         if late:
             dead = self.dead()
             self.stop()
-            raise RuntimeError(f"nodes not up after {timeout:.0f} s: {late}; dead: {dead}; "
-                               + str({n: "".join(self.lines[n][-6:]) for n in late}))
+            why = (f"nodes that died before they were up (exit codes): {dead}; not up: {late}" if dead
+                   else f"nodes not up after {timeout:.0f} s: {late}")
+            raise RuntimeError(f"{why}; their last log lines: " + str({n: "".join(self.lines[n][-6:]) for n in late}))
         return self
 
     def dead(self):

@@ -292,11 +292,17 @@ def test_a_stage_frame_is_never_of_the_scene_before_the_reset():
     assert f.on_frame(260_000_000, "after the restart") == [] and f.on_event("01") == [("01", "after the restart")]
 
 
-def test_the_trial_command_refuses_an_unknown_object_before_the_graph_starts():
-    """Every object of --object is checked as the simulator would load it, so a typo fails with the reason before any
-    node starts, instead of after the graph's 60 s start-up wait."""
+def test_the_trial_command_refuses_an_unknown_object_before_the_graph_starts(tmp_path):
+    """Every object of --object is checked as the simulator would load it, so a typo or a broken URDF fails with the
+    reason before any node starts, instead of the simulator dying at start-up."""
+    (tmp_path / "cut.urdf").write_text("<robot name='x'><link name='a'>")
+    (tmp_path / "nomesh.urdf").write_text("<robot name='x'><link name='a'><visual><geometry><mesh filename='gone.obj'/>"
+                                          "</geometry></visual></link></robot>")
+    (tmp_path / "sdf.urdf").write_text("<sdf version='1.6'><model name='m'/></sdf>")
     for bad, why in [("stapler,no_such_thing", "unknown object 'no_such_thing'"), ("urdf/hard/none.urdf", "URDF not found"),
-                     ("tool_hammer_*", "unknown object 'tool_hammer_small'"), ("@nope", "unknown group @nope")]:
+                     ("tool_hammer_*", "unknown object 'tool_hammer_small'"), ("@nope", "unknown group @nope"),
+                     (str(tmp_path / "cut.urdf"), "is not readable XML"), (str(tmp_path / "nomesh.urdf"), "mesh file gone.obj not found"),
+                     (str(tmp_path / "sdf.urdf"), "not <robot>")]:
         p = subprocess.run([sys.executable, os.path.join(ROOT, "launch_scripts", "trial_runner.py"), "--graph", "--objects", bad,
                             "--out", os.path.join("/tmp", "pincer_bad_object")], capture_output=True, text=True, timeout=60)
         assert p.returncode != 0 and why in p.stderr, (bad, p.returncode, p.stderr[-500:])

@@ -74,6 +74,28 @@ class SceneError(ValueError):
     """A bad request to the scene (unknown object, missing file, ...): the caller reports it."""
 
 
+def _check_urdf(path: str) -> None:
+    """SceneError when `path` is not a URDF pybullet can load as an object: not XML, no <robot> root, no
+    <link>, or a mesh file it names (relative to the URDF, or absolute) missing. pybullet itself only logs a
+    parser error and fails, or loads an object without the missing mesh."""
+    import xml.etree.ElementTree as ET
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as e:
+        raise SceneError(f"object URDF {path} is not readable XML: {e}") from None
+    if root.tag != "robot":
+        raise SceneError(f"object URDF {path}: the root element is <{root.tag}>, not <robot>")
+    if root.find("link") is None:
+        raise SceneError(f"object URDF {path} has no <link>")
+    base = os.path.dirname(os.path.abspath(path))
+    for m in root.iter("mesh"):
+        f = m.get("filename", "")
+        if not f or "://" in f:
+            continue   # package:// and file:// names are pybullet's to resolve
+        if not os.path.isfile(f if os.path.isabs(f) else os.path.join(base, f)):
+            raise SceneError(f"object URDF {path}: mesh file {f} not found")
+
+
 def object_urdf(name_or_path: str) -> str:
     """The URDF file of an object: a name of urdf/objects (the built-ins, the hand tools `tool_TYPE_SIZE`, ...) or
     a .urdf path. SceneError names what is wrong, so a caller can check its objects before a scene needs them."""
@@ -83,6 +105,7 @@ def object_urdf(name_or_path: str) -> str:
     if name_or_path.endswith(".urdf"):
         if not os.path.isfile(name_or_path):
             raise SceneError(f"object URDF not found: {name_or_path}")
+        _check_urdf(name_or_path)
         return os.path.abspath(name_or_path)
     raise SceneError(f"unknown object '{name_or_path}': use one of {', '.join(BUILTIN_OBJECTS)}, a hand tool "
                      "tool_TYPE_SIZE or a .urdf path")
