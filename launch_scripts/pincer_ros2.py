@@ -233,8 +233,11 @@ def topic_verb(c: Cli, a):
         c.spin(a.window)
         if len(got) < 2:
             raise CliError(f"{a.topic}: {len(got)} messages in {a.window:.1f} s")
-        span = got[-1][0] - got[0][0]
-        print(f"average rate: {(len(got) - 1) / span:.3f}\n\tmessages: {len(got)} over {span:.2f} s")
+        # ros2cli's report: the mean rate from the intervals between arrivals, their extremes and spread
+        gaps = [b[0] - a_[0] for a_, b in zip(got, got[1:])]
+        mean = sum(gaps) / len(gaps)
+        std = (sum((g - mean) ** 2 for g in gaps) / len(gaps)) ** 0.5
+        print(f"average rate: {1.0 / mean:.3f}\n\tmin: {min(gaps):.3f}s max: {max(gaps):.3f}s std dev: {std:.5f}s window: {len(got)}")
         return 0
 
 
@@ -466,7 +469,7 @@ def parser():
     p.add_argument("--once", action="store_true"); p.add_argument("--timeout", type=float, default=10.0,
                                                                      help="give up after S seconds without a message")
     p.add_argument("--truncate-length", dest="truncate", **trunc)
-    p = t.add_parser("hz"); p.add_argument("topic"); p.add_argument("-w", "--window", type=float, default=5.0)
+    p = t.add_parser("hz"); p.add_argument("topic"); p.add_argument("-w", "--window", type=float, default=5.0, help="seconds to measure, then one report (ros2cli reports every second until Ctrl-C; its -w counts messages)")
     p = t.add_parser("pub"); p.add_argument("topic"); p.add_argument("type"); p.add_argument("values", nargs="?", default="")
     p.add_argument("--once", action="store_true"); p.add_argument("-t", "--times", type=int, default=0, help="publish N times (0: until Ctrl-C)")
     p.add_argument("-r", "--rate", type=float, default=1.0, help="Hz (default 1)")

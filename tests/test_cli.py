@@ -73,8 +73,9 @@ def test_graph_verbs_list_and_describe_the_running_nodes(graph):
     clock = yaml.safe_load(ros2("topic", "echo", "/clock", "--once").stdout.split("\n---")[0])
     assert clock["clock"]["sec"] >= 0 and set(clock["clock"]) == {"sec", "nanosec"}, clock
     d = ros2("param", "describe", "/contour", "min_blob_area_px", "diagnostics_period_s").stdout
-    assert d.split("Parameter name: ")[1:] == ["min_blob_area_px\n  Type: double\n",  # settable while contour runs
-                                               "diagnostics_period_s\n  Type: double\n  Constraints:\n    Read only: true\n"], d
+    assert d.split("Parameter name: ")[1:] == ["min_blob_area_px\n  Type: double\n  Description: blobs smaller than this are ignored, px\n",
+                                               "diagnostics_period_s\n  Type: double\n  Description: period of the /diagnostics status, wall s "
+                                               "(fixed at start-up)\n  Constraints:\n    Read only: true\n"], d
     d = ros2("param", "describe", "/grasp_exec", "max_attempts", "result_dir").stdout
     ma, rd = d.split("Parameter name: ")[1:]
     assert ma.startswith("max_attempts\n  Type: integer\n  Description: ") and "Read only" not in ma, d
@@ -84,6 +85,7 @@ def test_graph_verbs_list_and_describe_the_running_nodes(graph):
     hz = ros2("topic", "hz", "/pincer/camera/image", "-w", "3").stdout
     rate = float(hz.split("average rate:")[1].split()[0])
     assert 2.0 < rate < 12.0, hz  # 10 Hz of sim time at this machine's real-time factor
+    assert "\tmin: " in hz and " std dev: " in hz and " window: " in hz, hz  # ros2cli's second line
     services = ros2("service", "list", "-t").stdout
     assert "/sim/reset [pincer_msgs/srv/ResetScene]" in services and "/contour/set_parameters" in services, services
     actions = ros2("action", "list", "-t").stdout.split("\n")

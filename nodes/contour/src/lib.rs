@@ -40,96 +40,51 @@ pub enum ContourError {
     Config(#[from] pincer_common::config::ConfigError),
 }
 
-#[derive(Debug, Clone, PartialEq)]
-pub struct Params {
-    /// the board's colour, RGB 0..1 (config/scene.yaml, shared with the simulator)
-    pub board_rgb: [f64; 3],
-    /// board colour filter: hues within this of the board colour's (OpenCV H, 0..180), saturation and value above these
-    pub board_hue_tolerance: u8,
-    pub board_s_min: u8,
-    pub board_v_min: u8,
-    /// the board must cover at least this share of the image
-    pub min_board_fraction: f64,
-    /// colour distance (Euclidean in B, G, R) from the board model that makes a pixel "object"
-    pub diff_threshold: f64,
-    /// blobs smaller than this are ignored
-    pub min_blob_area_px: f64,
-    /// pixels this close to the hull boundary are not searched (board edge)
-    pub edge_margin_px: i32,
-    /// faint pixels: farther than this share of diff_threshold from the model, but not object pixels. Faint
-    /// pixels connected to object pixels join their blob; a blob of faint pixels alone makes the status
-    /// LowContrast when no object is found
-    pub faint_fraction: f64,
-    /// EMA rate of the board colour model (1 = this frame only)
-    pub model_alpha: f64,
-    /// relative lightness jump that resets the model
-    pub relight_jump: f64,
-    /// contour points kept in the observation (the contour is subsampled evenly beyond this)
-    pub max_contour_points: usize,
-    /// an object keeps its id from one frame to the next when its centroid moved at most this far (px)
-    pub track_gate_px: f64,
-    /// a tracked object that is not seen for more than this many frames is forgotten (its id is not reused)
-    pub track_max_missed: u32,
-    /// the largest motion of the whole view from one frame to the next that the tracker follows (px; the
-    /// camera moving): objects keep their ids through it
-    pub track_max_shift_px: f64,
-    /// period of the /diagnostics status, wall s (the node's; fixed at start-up)
-    pub diagnostics_period_s: f64,
-    /// the camera's frame rate in sim time, Hz (config/scene.yaml): frames missed are counted against it
-    pub camera_hz: f64,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            board_rgb: pincer_common::scene::Scene::defaults().board_rgb,
-            board_hue_tolerance: 15,
-            board_s_min: 100,
-            board_v_min: 25,
-            min_board_fraction: 0.05,
-            diff_threshold: 45.0,
-            min_blob_area_px: 80.0,
-            edge_margin_px: 3,
-            faint_fraction: 0.5,
-            model_alpha: 0.3,
-            relight_jump: 0.15,
-            max_contour_points: 400,
-            track_gate_px: 20.0,
-            track_max_missed: 10,
-            track_max_shift_px: 80.0,
-            diagnostics_period_s: 1.0,
-            camera_hz: pincer_common::scene::Scene::defaults().camera_hz,
-        }
+pincer_common::node_config! {
+    /// The contour node's parameters (`config/contour.yaml`; `ros2 param describe` shows these texts).
+    pub struct Params {
+        /// the board's colour, RGB 0..1 (config/scene.yaml, shared with the simulator)
+        board_rgb: [f64; 3] = pincer_common::scene::Scene::defaults().board_rgb,
+        /// board colour filter: hues within this of the board colour's (OpenCV H, 0..180)
+        board_hue_tolerance: u8 = 15,
+        /// board colour filter: saturation above this (0..255)
+        board_saturation_min: u8 = 100,
+        /// board colour filter: value above this (0..255)
+        board_value_min: u8 = 25,
+        /// the board must cover at least this share of the image
+        min_board_fraction: f64 = 0.05,
+        /// colour distance (Euclidean in B, G, R) from the board model that makes a pixel "object"
+        diff_threshold: f64 = 45.0,
+        /// blobs smaller than this are ignored, px
+        min_blob_area_px: f64 = 80.0,
+        /// pixels this close to the hull boundary are not searched (board edge), px
+        edge_margin_px: u32 = 3,
+        /// faint pixels: farther than this share of diff_threshold from the model, but not object pixels. Faint
+        /// pixels connected to object pixels join their blob; a blob of faint pixels alone makes the status
+        /// LowContrast when no object is found
+        faint_fraction: f64 = 0.5,
+        /// EMA rate of the board colour model (1 = this frame only)
+        model_alpha: f64 = 0.3,
+        /// relative lightness jump that resets the model
+        relight_jump: f64 = 0.15,
+        /// contour points kept in the observation (the contour is subsampled evenly beyond this)
+        max_contour_points: usize = 400,
+        /// an object keeps its id from one frame to the next when its centroid moved at most this far (px)
+        track_gate_px: f64 = 20.0,
+        /// a tracked object that is not seen for more than this many frames is forgotten (its id is not reused)
+        track_max_missed: u32 = 10,
+        /// the largest motion of the whole view from one frame to the next that the tracker follows (px; the
+        /// camera moving): objects keep their ids through it
+        track_max_shift_px: f64 = 80.0,
+        /// period of the /diagnostics status, wall s (fixed at start-up)
+        diagnostics_period_s: f64 = 1.0,
+        /// the camera's frame rate in sim time, Hz (config/scene.yaml): frames missed are counted against it
+        camera_hz: f64 = pincer_common::scene::Scene::defaults().camera_hz,
     }
 }
 
 /// The contour node's parameters that are fixed at start-up (the others change at run time).
 pub const READ_ONLY: [&str; 2] = ["diagnostics_period_s", "camera_hz"];
-
-/// The ROS parameters of the contour node (names, defaults) and their mapping to [`Params`].
-pub fn ros_defaults() -> Vec<(&'static str, ros2_client::ParameterValue)> {
-    use ros2_client::ParameterValue as P;
-    let d = Params::default();
-    vec![
-        ("board_rgb", P::DoubleArray(d.board_rgb.to_vec())),
-        ("board_hue_tolerance", P::Integer(d.board_hue_tolerance as i64)),
-        ("board_saturation_min", P::Integer(d.board_s_min as i64)),
-        ("board_value_min", P::Integer(d.board_v_min as i64)),
-        ("min_board_fraction", P::Double(d.min_board_fraction)),
-        ("diff_threshold", P::Double(d.diff_threshold)),
-        ("min_blob_area_px", P::Double(d.min_blob_area_px)),
-        ("edge_margin_px", P::Integer(d.edge_margin_px as i64)),
-        ("faint_fraction", P::Double(d.faint_fraction)),
-        ("model_alpha", P::Double(d.model_alpha)),
-        ("relight_jump", P::Double(d.relight_jump)),
-        ("max_contour_points", P::Integer(d.max_contour_points as i64)),
-        ("track_gate_px", P::Double(d.track_gate_px)),
-        ("track_max_missed", P::Integer(d.track_max_missed as i64)),
-        ("track_max_shift_px", P::Double(d.track_max_shift_px)),
-        ("diagnostics_period_s", P::Double(d.diagnostics_period_s)),
-        ("camera_hz", P::Double(d.camera_hz)),
-    ]
-}
 
 impl Params {
     /// The board filter's hue intervals (OpenCV H, 0..180): the board colour's hue +- the tolerance, split in
@@ -146,45 +101,20 @@ impl Params {
         }
     }
 
+    /// The parameters from the node's ROS parameters, typed and checked.
     pub fn from_ros(p: &pincer_common::params::Params) -> Result<Params, ContourError> {
-        use pincer_common::config::field;
-        let byte = |k: &str| -> Result<u8, ContourError> {
-            let v: f64 = field(p, k)?;
-            if (0.0..=255.0).contains(&v) {
-                Ok(v as u8)
-            } else {
-                Err(ContourError::Param(format!("{k} must be 0..255, got {v}")))
-            }
-        };
-        let rgb: Vec<f64> = field(p, "board_rgb")?;
-        if rgb.len() != 3 {
-            return Err(ContourError::Param(format!("board_rgb needs [r, g, b] in 0..1, got {rgb:?}")));
-        }
-        let out = Params {
-            board_rgb: [rgb[0], rgb[1], rgb[2]],
-            board_hue_tolerance: byte("board_hue_tolerance")?,
-            board_s_min: byte("board_saturation_min")?,
-            board_v_min: byte("board_value_min")?,
-            min_board_fraction: field(p, "min_board_fraction")?,
-            diff_threshold: field(p, "diff_threshold")?,
-            min_blob_area_px: field(p, "min_blob_area_px")?,
-            edge_margin_px: field::<i64>(p, "edge_margin_px")?.clamp(-1, i32::MAX as i64) as i32,
-            faint_fraction: field(p, "faint_fraction")?,
-            model_alpha: field(p, "model_alpha")?,
-            relight_jump: field(p, "relight_jump")?,
-            max_contour_points: field(p, "max_contour_points")?,
-            track_gate_px: field(p, "track_gate_px")?,
-            track_max_missed: field(p, "track_max_missed")?,
-            track_max_shift_px: field(p, "track_max_shift_px")?,
-            diagnostics_period_s: field(p, "diagnostics_period_s")?,
-            camera_hz: field(p, "camera_hz")?,
-        };
-        out.validate()?;
-        Ok(out)
+        Ok(Params::from_params(p)?)
     }
 
+    /// [`Validate`](pincer_common::config::Validate)'s check, as a contour error.
     pub fn validate(&self) -> Result<(), ContourError> {
-        let bad = |m: &str| Err(ContourError::Param(m.to_string()));
+        pincer_common::config::Validate::validate(self).map_err(ContourError::Param)
+    }
+}
+
+impl pincer_common::config::Validate for Params {
+    fn validate(&self) -> Result<(), String> {
+        let bad = |m: &str| Err(m.to_string());
         if !self.board_rgb.iter().all(|c| (0.0..=1.0).contains(c)) {
             return bad("board_rgb must be three values in 0..1");
         }
@@ -192,12 +122,12 @@ impl Params {
             return bad("board_hue_tolerance must be 1..60 (OpenCV hue units)");
         }
         let (_, s, v) = pincer_common::scene::opencv_hsv(self.board_rgb);
-        if s <= self.board_s_min as f64 || v <= self.board_v_min as f64 {
-            return Err(ContourError::Param(format!(
+        if s <= self.board_saturation_min as f64 || v <= self.board_value_min as f64 {
+            return Err(format!(
                 "board_rgb {:?} has saturation {s:.0} and value {v:.0} (0..255): the board filter needs more than \
                 board_saturation_min {} and board_value_min {}; choose a stronger colour",
-                self.board_rgb, self.board_s_min, self.board_v_min
-            )));
+                self.board_rgb, self.board_saturation_min, self.board_value_min
+            ));
         }
         if !(0.0..1.0).contains(&self.min_board_fraction) {
             return bad("min_board_fraction must be in [0, 1)");
@@ -208,8 +138,8 @@ impl Params {
         if !(self.model_alpha > 0.0 && self.model_alpha <= 1.0) {
             return bad("model_alpha must be in (0, 1]");
         }
-        if self.edge_margin_px < 0 {
-            return bad("edge_margin_px must be >= 0");
+        if self.edge_margin_px > 100 {
+            return bad("edge_margin_px must be 0..100");
         }
         if !(self.faint_fraction > 0.0 && self.faint_fraction < 1.0) {
             return bad("faint_fraction must be in (0, 1)");
@@ -217,14 +147,12 @@ impl Params {
         if self.max_contour_points < 4 {
             return bad("max_contour_points must be >= 4");
         }
-        pincer_common::config::non_negative(&[("track_max_shift_px", self.track_max_shift_px)]).map_err(ContourError::Param)?;
+        pincer_common::config::non_negative(&[("track_max_shift_px", self.track_max_shift_px)])?;
         pincer_common::config::positive(&[
             ("track_gate_px", self.track_gate_px),
             ("diagnostics_period_s", self.diagnostics_period_s),
             ("camera_hz", self.camera_hz),
         ])
-        .map_err(ContourError::Param)?;
-        Ok(())
     }
 }
 
@@ -421,7 +349,12 @@ impl Finder {
         let mut mask = Mat::default();
         for (k, (lo, hi)) in p.board_hues().into_iter().enumerate() {
             let mut part = Mat::default();
-            core::in_range(&hsv, &Scalar::new(lo, p.board_s_min as f64, p.board_v_min as f64, 0.0), &Scalar::new(hi, 255.0, 255.0, 0.0), &mut part)?;
+            core::in_range(
+                &hsv,
+                &Scalar::new(lo, p.board_saturation_min as f64, p.board_value_min as f64, 0.0),
+                &Scalar::new(hi, 255.0, 255.0, 0.0),
+                &mut part,
+            )?;
             if k == 0 {
                 mask = part
             } else {
@@ -554,7 +487,7 @@ impl Finder {
                 let along_border =
                     (a.x <= 0 && b.x <= 0) || (a.x >= w - 1 && b.x >= w - 1) || (a.y <= 0 && b.y <= 0) || (a.y >= h - 1 && b.y >= h - 1);
                 if !along_border {
-                    imgproc::line(&mut search, a, b, Scalar::all(0.0), 2 * p.edge_margin_px + 1, imgproc::LINE_8, 0)?;
+                    imgproc::line(&mut search, a, b, Scalar::all(0.0), 2 * p.edge_margin_px as i32 + 1, imgproc::LINE_8, 0)?;
                 }
             }
         }
@@ -686,7 +619,7 @@ mod tests {
 
     #[test]
     fn ros_parameters_map_and_validate() {
-        let mut rp = pincer_common::params::Params::new(&ros_defaults());
+        let mut rp = pincer_common::params::Params::new(&Params::defaults());
         assert_eq!(Params::from_ros(&rp).unwrap(), Params::default());
         // the committed board colour's filter is the hue band the blue board always had (about 115 +- 15)
         let (lo, hi) = Params::default().board_hues()[0];
@@ -698,6 +631,15 @@ mod tests {
         // a red board wraps around hue 0
         let red = Params { board_rgb: [0.85, 0.1, 0.12], ..Params::default() };
         assert_eq!(red.board_hues().len(), 2);
+        // a byte out of range and a negative margin are refused with the parameter's name
+        let mut rp = pincer_common::params::Params::new(&Params::defaults());
+        rp.apply_override("board_value_min:=300").unwrap();
+        assert!(Params::from_ros(&rp).unwrap_err().to_string().contains("board_value_min"));
+        let mut rp = pincer_common::params::Params::new(&Params::defaults());
+        rp.apply_override("edge_margin_px:=-1").unwrap();
+        assert!(Params::from_ros(&rp).unwrap_err().to_string().contains("edge_margin_px"));
+        // every parameter has its documentation for `param describe`
+        assert!(Params::docs().iter().all(|(_, d)| !d.trim().is_empty()));
     }
 
     #[test]

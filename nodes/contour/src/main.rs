@@ -158,11 +158,12 @@ impl Focus {
 }
 
 async fn run(cli: Cli) -> Result<()> {
-    let defaults = contour::ros_defaults();
+    let defaults = contour::Params::defaults();
     // the board filter, the object test and the tracker change at run time (`param set`)
     let runtime: Vec<&str> = defaults.iter().map(|(k, _)| *k).filter(|k| !contour::READ_ONLY.contains(k)).collect();
     let mut n =
         PincerNode::start_with_runtime("contour", &defaults, &cli.node, &runtime, |p| Params::from_ros(p).map(|_| ()).map_err(|e| e.to_string()))?;
+    n.document(&Params::docs());
     let mut finder = Finder::new(Params::from_ros(&n.params)?)?;
     let (diagnostics_period_s, camera_hz) = (finder.params.diagnostics_period_s, finder.params.camera_hz);
     let mut tracker = contour::track::Tracker::new(finder.params.track_gate_px, finder.params.track_max_missed, finder.params.track_max_shift_px);

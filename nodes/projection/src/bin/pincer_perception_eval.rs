@@ -54,7 +54,7 @@ fn main() -> Result<()> {
         }
         Ok(p)
     };
-    let cp = contour::Params::from_ros(&load(contour::ros_defaults(), &cli.contour_params, "contour")?)?;
+    let cp = contour::Params::from_ros(&load(contour::Params::defaults(), &cli.contour_params, "contour")?)?;
     let ap = aruco_pose::ArucoConfig::from_params(&load(aruco_pose::ArucoConfig::defaults(), &cli.aruco_params, "aruco_pose")?)?;
     let pp = projection::ProjectionConfig::from_params(&load(projection::ProjectionConfig::defaults(), &cli.projection_params, "projection")?)?;
     let (dict, side) = (ap.dictionary.clone(), ap.marker_side);
