@@ -25,6 +25,10 @@ import os
 import sys
 import time
 
+# rosidl's generated setters check a field's type and range only with this set (read when a message module is
+# imported); without it a wrong value reaches the C conversion, which aborts the process on an assertion
+os.environ["ROS_PYTHON_CHECK_FIELDS"] = "1"
+
 import yaml
 
 OWN_PREFIX = "pincer_ros2_"

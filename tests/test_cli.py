@@ -131,6 +131,11 @@ def test_topic_pub_reaches_the_simulator(graph):
     assert abs(dx - 0.03) < 0.005, (before["pose"], after["pose"])
     r = ros2("topic", "pub", "--once", "/sim/displace_object", "geometry_msgs/msg/Pose2D", "{z: 1}", ok=False)
     assert r.returncode == 1 and "unknown field 'z'" in r.stderr
+    # a value of the wrong type or range is refused naming the field (rosidl's C conversion would abort on it)
+    r = ros2("service", "call", "/sim/reset", "pincer_msgs/srv/ResetScene", "{seed: abc}", ok=False)
+    assert r.returncode == 1 and "field 'seed'" in r.stderr and "Assertion" not in r.stderr, r.stderr
+    r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{max_attempts: -3}", ok=False)
+    assert r.returncode == 1 and "field 'max_attempts'" in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
 def test_action_send_goal_starts_a_trial_with_feedback(graph):
