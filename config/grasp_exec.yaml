@@ -16,6 +16,8 @@ grasp_exec:
     force_fraction: 0.1             # the grip holds when force > this x the gripper's max force
     grip_force_n: 20.0              # the jaws close with this force limit: at 40 N (the maximum) the simulator squeezes
                                     # the 2 mm strip out of the jaws in the lift (tests/test_sim.py), at 20 N it holds
+    regrip_force_step: 1.5          # a grip that held at the close and dropped the object in the lift: the next closes with
+                                    #   this many times the force, up to the gripper's maximum (1 = off)
     closed_gap_m: 0.0011            # ... and the fingers are not closed on nothing
     min_load_n: 0.02                # ... and the wrist carries at least this much more after the lift than at the
                                     #   pre-grasp (the held object's weight; the simulator's static residual is < 1 mN)

@@ -218,6 +218,17 @@ def test_a_trial_from_a_grasp_source_that_is_not_running_ends_node_lost_naming_i
     assert r["attempts"] == 1 and r["attempt_log"][0]["outcome"] == "no_target", r["attempt_log"]
 
 
+def test_an_object_too_heavy_for_the_first_grip_is_held_by_a_harder_one(trial_graph):
+    """A 3 kg box slides out of the 20 N grip in the lift; each drop makes the next grip 1.5 times harder (up to the
+    gripper's 40 N), and the ground truth has the box lifted."""
+    runner, g, _ = trial_graph
+    r = runner.trial("t_heavy", os.path.join(ROOT, "urdf", "extra", "heavy_box.urdf"), 1)
+    log = r["attempt_log"]
+    assert r["success"] and r["verified"], (r["reason"], r["message"], log)
+    assert log[0]["outcome"] == "dropped" and "the next grip closes with 30 N (was 20 N)" in log[0]["message"], log[0]
+    assert log[-1]["outcome"] == "ok" and log[-1]["force_lifted"] > 25.0, log[-1]
+
+
 def set_sim_param(runner, name, value):
     """sim_bridge's run-time parameter over its ROS 2 parameter service, as `ros2 param set` would."""
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue

@@ -34,6 +34,9 @@ pincer_common::node_config! {
         force_fraction: f64 = 0.1,
         /// the jaws close with this force limit, N
         grip_force_n: f64 = 20.0,
+        /// after a grip that held at the close and lost the object in the lift, the next attempt closes with
+        /// this many times the force, up to the gripper's maximum (1: always grip_force_n), in [1, 4]
+        regrip_force_step: f64 = 1.5,
         /// the fingers closed further than this gap closed on nothing
         closed_gap_m: f64 = 0.0011,
         /// after the lift the wrist must carry at least this much more force than before the descent (the
@@ -116,6 +119,9 @@ impl pincer_common::config::Validate for GraspExecConfig {
         }
         if !(self.parallax_shift_m >= 0.0 && self.parallax_shift_m <= 0.1) {
             return Err(format!("parallax_shift_m must be in [0, 0.1], got {}", self.parallax_shift_m));
+        }
+        if !(1.0..=4.0).contains(&self.regrip_force_step) {
+            return Err(format!("regrip_force_step must be in [1, 4], got {}", self.regrip_force_step));
         }
         if !(0.0..=1.0).contains(&self.lift_unmoved_iou) {
             return Err(format!("lift_unmoved_iou must be in [0, 1], got {}", self.lift_unmoved_iou));
@@ -201,6 +207,7 @@ impl GraspExecConfig {
             descend_speed: self.descend_speed,
             force_fraction: self.force_fraction,
             grip_force: self.grip_force_n,
+            regrip_force_step: self.regrip_force_step,
             closed_gap: self.closed_gap_m,
             min_load: self.min_load_n,
             unmoved_iou: self.lift_unmoved_iou,

@@ -75,6 +75,9 @@ pub struct TrialConfig {
     pub descend_speed: f64,
     pub force_fraction: f64,
     pub grip_force: f64,
+    /// after a grip that held at the close and lost the object in the lift, the next attempt closes with this
+    /// many times the force, up to the gripper's maximum (1: always grip_force)
+    pub regrip_force_step: f64,
     pub closed_gap: f64,
     /// the least load the wrist must gain in the lift (the held object's weight, N)
     pub min_load: f64,
@@ -542,6 +545,8 @@ struct Stages {
     tare: Option<f64>,
     /// the camera's pose when the trial began: the place stage returns to it, so that the next trial sees the board
     start_cam: Option<Isometry3<f64>>,
+    /// the force the jaws close with: grip_force, raised by regrip_force_step after each drop in the lift
+    grip_force: f64,
 }
 impl Stages {
     async fn enter<R: Robot>(&mut self, ctx: &Machine<R>, rec: &mut TrialRecord, attempt: u32, stage: Stage, msg: String) {
@@ -571,7 +576,7 @@ pub async fn run_trial<R: Robot>(
     pick_last: &[P2],
 ) -> (Reason, String) {
     *ctx.lost.lock().unwrap_or_else(|e| e.into_inner()) = None;
-    let mut st = Stages { current: None, held: None, grip: None, tare: None, start_cam: ctx.camera() };
+    let mut st = Stages { current: None, held: None, grip: None, tare: None, start_cam: ctx.camera(), grip_force: ctx.cfg().grip_force };
     // a trial starts with no object chosen: the choice is check_reach's, and it ends with the trial
     ctx.robot.focus(ObjectFocus::ID_NONE).await;
     let (reason, mut msg) = trial_body(ctx, rec, source, max_attempts, &mut st, pick_last).await;
@@ -818,7 +823,7 @@ async fn trial_body<R: Robot>(
         }
         // ---- close: the force must exceed force_fraction of the maximum
         st.enter(ctx, rec, attempt, Stage::Close, String::new()).await;
-        let Some(gs) = ctx.gripper(0.0, c.grip_force).await else { return (Reason::Timeout, "no gripper state".into()) };
+        let Some(gs) = ctx.gripper(0.0, st.grip_force).await else { return (Reason::Timeout, "no gripper state".into()) };
         a.force_closed = gs.force;
         let closed_at = gs.position;
         if !grip_holds(gs.force, gs.max_force, gs.position, c.closed_gap, c.force_fraction) {
@@ -894,7 +899,15 @@ async fn trial_body<R: Robot>(
             st.held = st.grip;
             return (Reason::Grasped, format!("attempt {attempt}{}", if fallback { " (visual-servo fallback)" } else { "" }));
         }
-        if let Some(end) = fail_attempt(ctx, rec, st, a, "dropped", format!("force {:.1} N after the lift", gs.force), Some(&pre)).await {
+        // held at the close, lost in the lift: the object slid out of the jaws (too heavy or too slippery for
+        // the force): the next grip closes harder, up to the gripper's maximum
+        let mut note = format!("force {:.1} N after the lift", gs.force);
+        let harder = (st.grip_force * c.regrip_force_step).min(gs.max_force);
+        if harder > st.grip_force {
+            note.push_str(&format!("; the next grip closes with {harder:.0} N (was {:.0} N)", st.grip_force));
+            st.grip_force = harder;
+        }
+        if let Some(end) = fail_attempt(ctx, rec, st, a, "dropped", note, Some(&pre)).await {
             return end;
         }
     }
@@ -1044,7 +1057,7 @@ async fn close_on_raised<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, st: 
     let what = format!("after the release the wrist still carries {load:+.3} N");
     st.enter(ctx, rec, attempt, Stage::Close, what.clone()).await;
     a.note(format!("{what}: closing on what may have risen in the open jaws"));
-    let closed = ctx.gripper(0.0, c.grip_force).await;
+    let closed = ctx.gripper(0.0, st.grip_force).await;
     let closed_force = closed.as_ref().map(|g| g.force);
     st.enter(ctx, rec, attempt, Stage::Recheck, String::new()).await;
     let t = ctx.robot.now() + c.settle;
@@ -1234,6 +1247,8 @@ mod tests {
         source_dead: bool,
         /// the next this many frame waits for the source get nothing, though it answered a moment ago (a restart)
         source_misses: Cell<u32>,
+        /// the force limit of every close, in order
+        close_forces: RefCell<Vec<f64>>,
     }
 
     /// A box of `long` x `short` m centred `du` m along image u from the image centre, long side along u.
@@ -1299,6 +1314,7 @@ mod tests {
                 moves: RefCell::default(),
                 source_dead: false,
                 source_misses: Cell::new(0),
+                close_forces: RefCell::default(),
             }
         }
 
@@ -1432,12 +1448,13 @@ mod tests {
             };
             MotionResult { outcome: outcome.into(), message: format!("scripted {outcome}"), ..Default::default() }
         }
-        async fn gripper(&self, opening: f64, _force_limit: f64) -> Option<GripperState> {
+        async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
             self.tick(0.3);
             if opening > 0.0 {
                 self.gripper_at.set(opening);
                 return Some(self.state(0.0));
             }
+            self.close_forces.borrow_mut().push(force_limit);
             self.closes.set(self.closes.get() + 1);
             let f = self.force(false);
             // on nothing the jaws shut; on the object they stop at its width
@@ -1490,6 +1507,7 @@ mod tests {
             descend_speed: 0.12,
             force_fraction: 0.1,
             grip_force: 20.0,
+            regrip_force_step: 1.5,
             closed_gap: 0.0011,
             min_load: 0.02,
             unmoved_iou: 0.8,
@@ -1730,6 +1748,22 @@ mod tests {
     }
 
     #[test]
+    fn a_drop_in_the_lift_makes_the_next_grip_harder_up_to_the_gripper_maximum() {
+        let mut r = Fake::with_box(0.06, 0.024);
+        // held at the close, lost in the lift twice; the third grip holds
+        r.forces = vec![(10.0, 0.0), (10.0, 0.0), (10.0, 10.0)];
+        let (reason, msg, rec, robot) = run(r, 5);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert_eq!(*robot.close_forces.borrow(), vec![20.0, 30.0, 40.0], "1.5x per drop, the gripper's 40 N at most");
+        assert!(rec.attempts[0].message.contains("the next grip closes with 30 N (was 20 N)"), "{}", rec.attempts[0].message);
+        // a failure that is not a drop leaves the force as it was
+        let mut r = Fake::with_box(0.06, 0.024);
+        r.forces = vec![(0.0, 0.0), (10.0, 10.0)];
+        let (_, _, _, robot) = run(r, 5);
+        assert_eq!(*robot.close_forces.borrow(), vec![20.0, 20.0]);
+    }
+
+    #[test]
     fn drops_and_blocked_lifts_fail_the_attempt_and_every_failure_ends_exhausted() {
         let mut r = Fake::with_box(0.06, 0.024);
         r.forces = vec![(10.0, 0.0)];
@@ -1739,7 +1773,9 @@ mod tests {
 
         let mut r = Fake::with_box(0.06, 0.024);
         r.lift_blocked = true;
-        let (reason, _, rec, _) = run(r, 2);
+        let (reason, _, rec, robot) = run(r, 2);
+        // a blocked lift is not a drop: the grip force stays
+        assert!(robot.close_forces.borrow().iter().all(|&f| f == 20.0), "{:?}", robot.close_forces.borrow());
         assert_eq!(reason, Reason::AttemptsExhausted);
         assert_eq!(rec.attempts[0].outcome, "lift_blocked", "{:?}", rec.attempts[0]);
     }
