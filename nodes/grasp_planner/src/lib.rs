@@ -471,9 +471,14 @@ fn edge_samples(poly: &[P2], step: f64) -> Vec<(P2, P2, f64)> {
     out
 }
 
+/// Edges whose outward normal is this close to square with the jaw line (cosine; 85 degrees) run along it: a
+/// finger closing along the line slides past them, they take no load.
+const SIDEWAYS_COS: f64 = 0.087;
+
 /// How one jaw touches the object: the mean angle (degrees) between `dir` and the outward normals of the edge
-/// within `depth` of the contact at `s_contact` (along `dir`, inside the finger's width), weighted by edge
-/// length (90 when there is no such edge), and whether the patch is a convex corner whose normals lie on both
+/// within `depth` of the contact at `s_contact` (along `dir`, inside the finger's width), weighted by each
+/// edge's length projected on the finger's face (edges along the jaw line left out; 90 when no edge is left),
+/// and whether the patch is a convex corner whose normals lie on both
 /// sides of `dir`, more than `corner_spread` degrees apart. A flat face or the tip of a smooth curve gives a
 /// small angle; a corner, the angle of its two sides.
 fn contact_normal(
@@ -492,8 +497,14 @@ fn contact_normal(
         let r = sub(*p, c);
         let (s, t) = (dot(r, dir), dot(r, e));
         if t.abs() <= hw && s >= s_contact - depth && s <= s_contact + res {
-            sum += w * dot(*n, dir).clamp(-1.0, 1.0).acos().to_degrees();
-            wsum += w;
+            // each edge counts by its length as the finger's face sees it (projected on the face): the sides
+            // beside a face narrower than the finger, along the jaw line, bear no load and do not count
+            let facing = dot(*n, dir).clamp(-1.0, 1.0);
+            if facing <= SIDEWAYS_COS {
+                continue;
+            }
+            sum += w * facing * facing.acos().to_degrees();
+            wsum += w * facing;
             let signed = (dir[0] * n[1] - dir[1] * n[0]).atan2(dot(*n, dir)).to_degrees();
             lo = lo.min(signed);
             hi = hi.max(signed);
@@ -840,6 +851,22 @@ mod tests {
         let pl = run(ell());
         let g = &pl.grasps[0];
         assert!((g.width - 0.018).abs() < 0.003, "width {} ({})", g.width, g.reason);
+    }
+
+    #[test]
+    fn a_box_narrower_than_a_finger_is_gripped_face_to_face() {
+        // 12 mm: the finger (22 mm) overhangs the faces; the sides beside them run along the jaw line and take no
+        // load, so the faces read square to it (with the sides counted they read about 20 degrees off, and a
+        // wobbly outline pushed every grasp of a 12 mm cube out of the 25-degree cone)
+        for (i, yaw) in [0.0f64, 0.3, 0.7].into_iter().enumerate() {
+            // corners moved by up to 0.4 mm, as a camera's outline of it is
+            let wobble = [[0.0004, -0.0002], [-0.0003, 0.0004], [0.0002, 0.0003], [-0.0004, -0.0001]];
+            let sq: Vec<P2> = shapes::rect([0.0, 0.0], 0.012, 0.012, yaw).iter().zip(wobble).map(|(p, w)| add(*p, w)).collect();
+            let pl = run(sq);
+            let g = pl.grasps.first().unwrap_or_else(|| panic!("yaw {yaw}: {}", pl.summary()));
+            assert!(g.terms.normal_deg.iter().all(|d| *d < 8.0), "case {i}: normals {:?} ({})", g.terms.normal_deg, g.reason);
+            assert!((g.width - 0.012).abs() < 0.003, "case {i}: width {}", g.width);
+        }
     }
 
     #[test]
