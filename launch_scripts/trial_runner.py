@@ -216,7 +216,11 @@ class Runner:
         self.rclpy = rclpy
         self._own = not rclpy.ok()
         if self._own:
-            rclpy.init(args=[])  # the command line is this tool's, not ROS arguments
+            # the command line is this tool's, not ROS arguments; SIGINT and SIGTERM stay the runner's (they end
+            # the batch with its results kept): rclpy's own handlers would shut the context down under it, and a
+            # signal while the runner starts then failed as "rcl node's context is invalid"
+            from rclpy.signals import SignalHandlerOptions
+            rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("trial_runner")
         rel = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
