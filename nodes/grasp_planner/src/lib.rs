@@ -497,15 +497,13 @@ fn contact_normal(
         let r = sub(*p, c);
         let (s, t) = (dot(r, dir), dot(r, e));
         if t.abs() <= hw && s >= s_contact - depth && s <= s_contact + res {
-            // each edge counts by its length as the finger's face sees it (projected on the face): the sides
-            // beside a face narrower than the finger, along the jaw line, bear no load and do not count
             let facing = dot(*n, dir).clamp(-1.0, 1.0);
             if facing <= SIDEWAYS_COS {
                 continue;
             }
             sum += w * facing * facing.acos().to_degrees();
             wsum += w * facing;
-            let signed = (dir[0] * n[1] - dir[1] * n[0]).atan2(dot(*n, dir)).to_degrees();
+            let signed = (dir[0] * n[1] - dir[1] * n[0]).atan2(facing).to_degrees();
             lo = lo.min(signed);
             hi = hi.max(signed);
         }
