@@ -213,6 +213,7 @@ class Runner:
         from rclpy.action import ActionClient
         from pincer_msgs.action import Trial
         from pincer_msgs.srv import ResetScene
+        from pincer_msgs.msg import ObjectObservation
         self.rclpy = rclpy
         self._own = not rclpy.ok()
         if self._own:
@@ -236,12 +237,17 @@ class Runner:
         from rosgraph_msgs.msg import Clock
         self.frames = StageFrames()
         self.node.create_subscription(Clock, "/clock", self._on_clock, qos_profile_sensor_data)
+        self.observations = 0  # contour's, counted: a graph started elsewhere is ready once its camera reaches contour
+        self.node.create_subscription(ObjectObservation, "/pincer/object/observation", self._on_observation, rel)
         self.out_dir = out_dir
         self.frame_dir = None
         self.on_event = None
         self.graph = None  # the runner's own graph (--graph): supervised from spin(), its exits seen by trials
         self.kill = None  # (node, wall s after the goal's acceptance): the fault this trial injects
         self.killed_at = None  # monotonic time of this trial's injected kill (the batch loop clears it per trial)
+
+    def _on_observation(self, _m):
+        self.observations += 1
 
     def _on_gt(self, m):
         self.gt = m
@@ -313,6 +319,10 @@ class Runner:
         # grasp_exec serves the trial action: wait until it is discovered
         if not self.spin(timeout, until=lambda: self.trial_client.server_is_ready()):
             raise RuntimeError("no server of the /pincer/trial action (grasp_exec)")
+        # a graph started elsewhere (launch) may still be starting its nodes: a trial begun before the camera's
+        # frames reach contour ends at once with "no camera frames"
+        if not self.spin(timeout, until=lambda: self.observations > 0):
+            raise RuntimeError(f"no /pincer/object/observation within {timeout:.0f} s: camera_ingest or contour is not running")
 
     def reset(self, obj: str, seed: int, pose=None):
         req = self.ResetScene.Request(seed=seed)

@@ -111,7 +111,9 @@ def test_a_simulator_started_again_by_hand_from_an_earlier_time_leaves_the_graph
         first = trial("killed")
         t0 = time.monotonic()
         while "attempt 1: approach" not in ((logs / "grasp_exec.log").read_text() if (logs / "grasp_exec.log").exists() else ""):
-            assert time.monotonic() - t0 < 120 and first.poll() is None, "the first trial did not reach its approach"
+            if first.poll() is not None or time.monotonic() - t0 > 120:
+                first.kill()
+                raise AssertionError(f"the first trial did not reach its approach: {first.communicate()[0][-3000:]}")
             time.sleep(0.1)
         sim.kill()
         sim.wait()

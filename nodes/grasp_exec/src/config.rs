@@ -61,7 +61,8 @@ pincer_common::node_config! {
         /// no approach step (feedback) for this long: the approach node is lost
         approach_silence_s: f64 = 25.0,
         /// no answer from the grasp source (grasp_point or tool_id) to any frame for this long, when a frame wait
-        /// for it ends empty: the source node is lost (not running, or hung); a restarted one answers well within it
+        /// for it ends empty: the source node is lost (not running, or hung); a restarted one answers well within it.
+        /// Counted from the trial's start at the earliest.
         source_silence_s: f64 = 10.0,
         /// longest motion goal
         motion_timeout_s: f64 = 15.0,

@@ -125,12 +125,15 @@ pub struct Machine<R: Robot> {
     lost: std::sync::Mutex<Option<String>>,
     /// objects put down so far: the next place goes to the next drop spot
     places: std::sync::atomic::AtomicU32,
+    /// the sim time the trial in flight began at (a source's silence counts from it at the earliest)
+    started: std::sync::Mutex<f64>,
 }
 
 impl<R: Robot> Machine<R> {
     /// The machine with the settings `cfg` (which the caller may `set` between trials).
     pub fn new(robot: R, cfg: SharedConfig) -> Self {
-        Machine { robot, cfg, lost: std::sync::Mutex::new(None), places: std::sync::atomic::AtomicU32::new(0) }
+        let started = std::sync::Mutex::new(f64::NEG_INFINITY);
+        Machine { robot, cfg, lost: std::sync::Mutex::new(None), places: std::sync::atomic::AtomicU32::new(0), started }
     }
     /// The settings in force.
     pub fn cfg(&self) -> std::sync::Arc<TrialConfig> {
@@ -576,6 +579,7 @@ pub async fn run_trial<R: Robot>(
     pick_last: &[P2],
 ) -> (Reason, String) {
     *ctx.lost.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    *ctx.started.lock().unwrap_or_else(|e| e.into_inner()) = ctx.robot.now();
     let mut st = Stages { current: None, held: None, grip: None, tare: None, start_cam: ctx.camera(), grip_force: ctx.cfg().grip_force };
     // a trial starts with no object chosen: the choice is check_reach's, and it ends with the trial
     ctx.robot.focus(ObjectFocus::ID_NONE).await;
@@ -1115,6 +1119,11 @@ async fn observe<R: Robot>(
             // a source that answered no frame at all for source_silence s is not running (launch starts tool_id
             // only when named) or hung: the trial ends node_lost naming it instead of spending its attempts
             if stage != Stage::Servo && !ctx.robot.answered_since(source, ctx.robot.now() - c.source_silence) {
+                // (a source started with the trial, still loading its model, gets source_silence s from the start)
+                let started = *ctx.started.lock().unwrap_or_else(|e| e.into_inner());
+                if ctx.robot.now() - started < c.source_silence {
+                    continue;
+                }
                 let hint = if source == "tool_id" { " (launch starts tool_id only when named in --nodes)" } else { "" };
                 ctx.mark_lost(format!("{source}: no answer to any frame for {:.0} s: the node is not running or hung{hint}", c.source_silence));
             }
@@ -1247,6 +1256,8 @@ mod tests {
         source_dead: bool,
         /// the next this many frame waits for the source get nothing, though it answered a moment ago (a restart)
         source_misses: Cell<u32>,
+        /// the source answers its first frame at this sim time (it started with the trial and loads its model)
+        source_from: f64,
         /// the force limit of every close, in order
         close_forces: RefCell<Vec<f64>>,
     }
@@ -1314,6 +1325,7 @@ mod tests {
                 moves: RefCell::default(),
                 source_dead: false,
                 source_misses: Cell::new(0),
+                source_from: f64::NEG_INFINITY,
                 close_forces: RefCell::default(),
             }
         }
@@ -1382,6 +1394,13 @@ mod tests {
             self.k
         }
         async fn frame(&self, source: Option<&str>, _want_image: bool) -> Option<Frame> {
+            if source.is_some() && self.t.get() < self.source_from && !self.source_dead {
+                // the wait runs out before the source's first answer, or the first answer ends it
+                self.tick(3.25);
+                if self.t.get() < self.source_from {
+                    return None;
+                }
+            }
             if source.is_some() && (self.source_dead || self.source_misses.get() > 0) {
                 // the wait runs out: settle + frame_timeout
                 self.source_misses.set(self.source_misses.get().saturating_sub(1));
@@ -1408,8 +1427,8 @@ mod tests {
             let pixel = if source.is_some() && has_object(&obs) { self.pixel } else { None };
             Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![], others: self.others.clone(), objects: vec![], observed_id: 0 })
         }
-        fn answered_since(&self, _source: &str, _t: f64) -> bool {
-            !self.source_dead
+        fn answered_since(&self, _source: &str, t: f64) -> bool {
+            !self.source_dead && self.t.get() >= self.source_from.max(t)
         }
         async fn focus(&self, id: u32) {
             self.focused.set(id);
@@ -1939,6 +1958,16 @@ mod tests {
         assert_eq!(reason, Reason::Grasped, "{msg}");
         assert_eq!(rec.attempts[0].outcome, "no_target", "{:?}", rec.attempts);
         assert_eq!(rec.attempts.last().unwrap().outcome, "ok", "{:?}", rec.attempts);
+    }
+
+    #[test]
+    fn a_grasp_source_that_starts_answering_after_the_trial_began_is_waited_for() {
+        let mut r = Fake::with_box(0.06, 0.024);
+        // the first observe comes a few seconds into the trial; the source is silent until 8 s in
+        r.source_from = r.t.get() + 8.0;
+        let (reason, msg, rec, _) = run(r, 5);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert_eq!(rec.attempts.len(), 1, "{:?}", rec.attempts);
     }
 
     #[test]
