@@ -148,6 +148,12 @@ def test_action_send_goal_starts_a_trial_with_feedback(graph):
     assert "Goal finished with status: ABORTED" in out
     r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{grasp_source: magic}", ok=False)
     assert r.returncode == 1 and "rejected" in r.stderr
+    # the trial id names the record file in result_dir: one that would write elsewhere is rejected, nothing written
+    out_dir = os.path.dirname(graph.log_dir)  # result_dir is out_dir/results
+    assert os.path.isfile(os.path.join(out_dir, "results", "cli_trial.json"))
+    r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: ../escaped_by_trial_id}", ok=False)
+    assert r.returncode == 1 and "rejected" in r.stderr, r.stderr
+    assert not os.path.exists(os.path.join(out_dir, "escaped_by_trial_id.json"))
 
 
 def test_param_set_changes_grasp_exec_from_its_next_trial(graph):

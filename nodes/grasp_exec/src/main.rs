@@ -14,7 +14,7 @@ use futures::StreamExt;
 use grasp_exec::config::GraspExecConfig;
 use grasp_exec::machine::{has_object, run_trial, safe_stop, Frame, Machine, Robot, SharedConfig};
 use grasp_exec::select::Seen;
-use grasp_exec::trial::{Reason, Stage, TrialRecord};
+use grasp_exec::trial::{check_trial_id, Reason, Stage, TrialRecord};
 use grasp_planner::Plan;
 use motion::{Chain, MotionClient};
 use nalgebra::Isometry3;
@@ -511,9 +511,12 @@ async fn run(cli: Cli) -> Result<()> {
     pincer_common::action::serve(
         &server,
         &n.log,
-        |g: &TrialGoal| match g.grasp_source.as_str() {
-            "" | "grasp_point" | "tool_id" => Ok(()),
-            other => Err(format!("grasp_source must be grasp_point, tool_id or empty, got '{other}'")),
+        |g: &TrialGoal| {
+            check_trial_id(&g.trial_id)?;
+            match g.grasp_source.as_str() {
+                "" | "grasp_point" | "tool_id" => Ok(()),
+                other => Err(format!("grasp_source must be grasp_point, tool_id or empty, got '{other}'")),
+            }
         },
         |goal: TrialGoal, fb| async move {
             let number = {

@@ -164,6 +164,21 @@ pub fn grip_holds(force: f64, max_force: f64, opening: f64, closed_gap: f64, fra
 
 pub use pincer_common::stats::median;
 
+/// The longest trial id a goal may carry: the record's file name is the id and ".json" (255 bytes at most).
+pub const MAX_TRIAL_ID_LEN: usize = 200;
+
+/// A goal's trial id names the record file in result_dir: it must be a plain file name, so a goal cannot write
+/// outside result_dir or fail to write its record. Empty is allowed (the goal gets a numbered id).
+pub fn check_trial_id(id: &str) -> Result<(), String> {
+    if id.len() > MAX_TRIAL_ID_LEN {
+        return Err(format!("trial_id is {} bytes long, at most {MAX_TRIAL_ID_LEN}", id.len()));
+    }
+    if id.starts_with('.') || id.chars().any(|c| c == '/' || c == '\\' || c.is_control()) {
+        return Err(format!("trial_id '{}' is not a plain file name (no '/', '\\', control characters or leading '.')", id.escape_debug()));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,6 +189,19 @@ mod tests {
         assert!(!grip_holds(3.9, 40.0, 0.03, 0.0011, 0.1));
         assert!(!grip_holds(40.0, 40.0, 0.001, 0.0011, 0.1), "closed on nothing");
         assert!(!grip_holds(10.0, 0.0, 0.03, 0.0011, 0.1), "no max force known");
+    }
+
+    #[test]
+    fn a_trial_id_must_be_a_plain_file_name() {
+        for ok in ["", "box_s4", "tool_screwdriver_medium_s2_kill_motion", "t 1", "Würfel-2.v3"] {
+            assert_eq!(check_trial_id(ok), Ok(()), "{ok}");
+        }
+        for bad in ["../../etc/x", "a/b", "/abs", ".hidden", "..", "tab\there", "back\\slash"] {
+            let e = check_trial_id(bad).unwrap_err();
+            assert!(e.contains("not a plain file name"), "{bad}: {e}");
+        }
+        assert!(check_trial_id(&"x".repeat(MAX_TRIAL_ID_LEN + 1)).unwrap_err().contains("at most 200"));
+        assert_eq!(check_trial_id(&"x".repeat(MAX_TRIAL_ID_LEN)), Ok(()));
     }
 
     #[test]
