@@ -69,6 +69,13 @@ def test_reset_many_places_every_object_on_the_board_clear_of_the_others(tmp_pat
                          ([str(slab), str(slab)], "without overlap")]:
             with pytest.raises(SceneError, match=why):
                 s.reset_many(1, bad)
+        # a pose given by hand that is not finite, or nowhere near the robot, is refused before the scene changes
+        for pose, why in [((float("nan"), -0.3, 0.0), "want finite"), ((0.6, float("inf"), 0.0), "want finite"),
+                          ((1e6, -0.3, 0.0), "from the robot's base")]:
+            with pytest.raises(SceneError, match=why):
+                s.reset_many(1, ["box"], poses=[pose])
+            with pytest.raises(SceneError, match=why):
+                s.reset(seed=1, obj="box", pose=pose)
         fixed = pb.getNumBodies(physicsClientId=s.client)   # a refused scene leaves no object behind
         assert s.bodies == [] and s.object_id is None
         s.reset_many(2, ["box", "cylinder"])

@@ -96,6 +96,17 @@ def _check_urdf(path: str) -> None:
             raise SceneError(f"object URDF {path}: mesh file {f} not found")
 
 
+MAX_POSE_M = 10.0  # an object pose farther than this from the robot's base is a typo, not a scene
+
+
+def check_pose(pose) -> None:
+    """An object pose given to a reset: (x, y, yaw), finite, x and y within MAX_POSE_M of the base."""
+    if len(pose) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in pose):
+        raise SceneError(f"object pose {tuple(pose)}: want finite (x, y, yaw) in metres and radians")
+    if abs(pose[0]) > MAX_POSE_M or abs(pose[1]) > MAX_POSE_M:
+        raise SceneError(f"object pose ({pose[0]}, {pose[1]}) m is more than {MAX_POSE_M:.0f} m from the robot's base")
+
+
 def object_urdf(name_or_path: str) -> str:
     """The URDF file of an object: a name of urdf/objects (the built-ins, the hand tools `tool_TYPE_SIZE`, ...) or
     a .urdf path. SceneError names what is wrong, so a caller can check its objects before a scene needs them."""
@@ -464,6 +475,8 @@ class Scene:
         pose: (x, y, yaw) with x, y in the base frame, or None for a random pose from the seed.
         obj "none" leaves the board empty (the object pose is then None)."""
         urdf = None if obj == "none" else object_urdf(obj)
+        if pose is not None:
+            check_pose(pose)
         if with_marker:
             marker_png = os.path.join(URDF_DIR, "markers", f"aruco_4x4_50_{int(marker_id)}.png")
             if not os.path.isfile(marker_png):
@@ -530,8 +543,8 @@ class Scene:
             raise SceneError(f"a scene holds 1 to {cfg.scene_max_objects} objects, not {len(objects)}")
         if poses is not None and len(poses) != len(objects):
             raise SceneError(f"{len(poses)} poses for {len(objects)} objects: give one per object or none")
-        if poses is not None and not all(len(p) == 3 and all(math.isfinite(v) for v in p) for p in poses):
-            raise SceneError("object poses must be finite (x, y, yaw)")
+        for p in poses or []:
+            check_pose(p)
         urdfs = [object_urdf(o) for o in objects]      # every name checked before the scene changes
         rng = np.random.default_rng(seed)
         self._clear(seed)
