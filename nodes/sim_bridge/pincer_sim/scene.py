@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 import os
 import tempfile
 from typing import Optional, Sequence
@@ -101,7 +102,7 @@ MAX_POSE_M = 10.0  # an object pose farther than this from the robot's base is a
 
 def check_pose(pose) -> None:
     """An object pose given to a reset: (x, y, yaw), finite, x and y within MAX_POSE_M of the base."""
-    if len(pose) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in pose):
+    if len(pose) != 3 or not all(isinstance(v, numbers.Real) and math.isfinite(v) for v in pose):
         raise SceneError(f"object pose {tuple(pose)}: want finite (x, y, yaw) in metres and radians")
     if abs(pose[0]) > MAX_POSE_M or abs(pose[1]) > MAX_POSE_M:
         raise SceneError(f"object pose ({pose[0]}, {pose[1]}) m is more than {MAX_POSE_M:.0f} m from the robot's base")
