@@ -31,7 +31,7 @@ def evaluate(probe, **kw):
 def test_lspi_aligns_the_camera_over_the_object(probe, graph):
     rep = evaluate(probe, policy="lspi", starts=3, seed=7)
     assert [r["outcome"] for r in rep["rows"]] == ["aligned"] * 3, ([(r["outcome"], r.get("message")) for r in rep["rows"]],
-                                                                 {n: "".join(graph.lines[n][-10:]) for n in ("approach", "motion")})
+                                                                 {n: "".join(graph.lines[n][-10:]) for n in ("approach", "motion", "sim_bridge")})
     for r in rep["rows"]:
         assert r["steps"] <= 60 and r["final_error_px"] <= 10.0 * 0.45 / 0.35 + 1, r
         # ground truth: the optical axis passes within 15 mm of the object's centre (the goal, 10 model px, is up

@@ -120,3 +120,48 @@ def test_graph_contract_rate_and_trajectory(probe, graph):
             assert np.linalg.norm(got - want) < 1e-3, (link, got, want)
     finally:
         pb.disconnect(c)
+
+
+def test_motion_without_the_arms_driver_says_what_is_missing(probe):
+    """motion with joint states and a clock but no subscriber on the trajectory topic (no sim_bridge): a goal
+    fails naming the topic nobody reads, instead of sending a trajectory that is lost."""
+    import subprocess
+    import sys
+    import yaml
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    sys.path.insert(0, f"{ROOT}/launch_scripts")
+    from pincer_moves import look_down
+
+    g = start_graph(["motion"])
+    try:
+        sol = look_down([(0.6, -0.2, 0.3)], 0.0)[0]
+        assert sol["ok"], sol
+        t = {"ns": 1_000_000_000}
+        clock = probe.node.create_publisher(Clock, "/clock", 10)
+        joints = probe.node.create_publisher(JointState, "/robot/joint_states", 10)
+
+        def tick():
+            t["ns"] += 10_000_000
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = divmod(t["ns"], 1_000_000_000)
+            clock.publish(c)
+            js = JointState(name=sol["joint_names"], position=sol["joints"])
+            js.header.stamp = c.clock
+            joints.publish(js)
+        probe.node.create_timer(0.01, tick)
+        probe.spin(2.0)
+        # where the camera is: straight down over (0.6, -0.2) at 0.3 m (a goal to where the arm already is)
+        goal = "{frame_id: base, tip: right_hand_camera_optical, pose: {position: {x: 0.6, y: -0.2, z: 0.3}, orientation: {x: 1.0, y: 0.0, z: 0.0, w: 0.0}}}"
+        cmd = [f"{ROOT}/launch_scripts/ros2", "action", "send_goal", "/pincer/motion", "pincer_msgs/action/Motion", goal]
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        probe.spin(120, lambda: p.poll() is not None)
+        if p.poll() is None:
+            p.kill()
+        out, err = p.communicate(timeout=10)
+        assert p.returncode == 0, (out[-2000:], err[-2000:])
+        res = yaml.safe_load(out.split("Result:\n")[1].split("\n\nGoal finished")[0])
+        assert res["outcome"] == "failed", res
+        assert "nothing subscribes to /robot/limb/right/joint_command" in res["message"], res
+    finally:
+        g.stop()

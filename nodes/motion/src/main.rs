@@ -2,7 +2,7 @@
 //! planned on the URDF chain (IK with joint limits; a straight line of the tip or one joint-space move), sent
 //! as one JointTrajectory, and answered with one MotionResult: reached, reachable (check_only), unreachable
 //! (refused with the reason, nothing sent) or failed (the arm did not arrive within the plan's duration plus
-//! `arrive_timeout_s` of sim time), or cancelled (the arm holds where it is). One goal at a time: a goal
+//! `arrive_timeout_s` of sim time, or nothing subscribed to the joint command topic that long), or cancelled (the arm holds where it is). One goal at a time: a goal
 //! while one runs is rejected.
 use anyhow::{anyhow, Result};
 use clap::Parser;
@@ -67,9 +67,10 @@ async fn run(cli: Cli) -> Result<()> {
     }
     n.log.info(format!("motion up: action {action}, tips {:?}", chains.keys().collect::<Vec<_>>()));
     let tuning = Shared::new(Tuning::of(&cfg));
-    let mover = Mover { chains, base, tuning, joints, traj_pub, clock: n.clock.clone(), log: n.log.clone() };
+    let traj_pub_topic = n.resolve(names::JOINT_COMMAND);
+    let mover = Mover { chains, base, tuning, joints, traj_pub, traj_pub_topic, clock: n.clock.clone(), log: n.log.clone() };
     let (live, seen) = (n.live.clone(), Mutex::new(n.live.version()));
-    let (m, c, live, seen) = (&mover, &counts, &live, &seen);
+    let (m, c, live, seen, node) = (&mover, &counts, &live, &seen, &n.node);
     pincer_common::action::serve(
         &server,
         &n.log,
@@ -80,7 +81,7 @@ async fn run(cli: Cli) -> Result<()> {
                 m.tuning.set(Tuning::of(&cfg));
                 Ok(())
             });
-            let mut res = m.execute(&goal, &fb).await;
+            let mut res = m.execute(&goal, &fb, node).await;
             pincer_common::action::fit_reply(&mut res, |r| vec![&mut r.message]);
             let mut k = c.lock().unwrap();
             k.done += 1;
@@ -143,6 +144,8 @@ struct Mover {
     tuning: Shared<Tuning>,
     joints: JointCache,
     traj_pub: ros2_client::Publisher<JointTrajectory>,
+    /// the trajectory topic after remapping, for messages
+    traj_pub_topic: String,
     clock: SimClock,
     log: pincer_common::ros::Logger,
 }
@@ -158,8 +161,9 @@ impl Mover {
         pincer_common::msg::Header { stamp: self.clock.now(), frame_id: self.base.clone() }
     }
 
-    /// Plans and (unless check_only) runs one goal; feedback while the arm moves.
-    async fn execute(&self, goal: &MotionGoal, fb: &FeedbackTx<MotionFeedback>) -> MotionResult {
+    /// Plans and (unless check_only) runs one goal; feedback while the arm moves. `node` is the node that made
+    /// the trajectory publisher (for its matched subscribers).
+    async fn execute(&self, goal: &MotionGoal, fb: &FeedbackTx<MotionFeedback>, node: &ros2_client::Node) -> MotionResult {
         let mut res = MotionResult::default();
         let tuning = self.tuning.get();
         let tip = if goal.tip.is_empty() { tuning.default_tip.clone() } else { goal.tip.clone() };
@@ -202,6 +206,18 @@ impl Mover {
             .skip(1)
             .map(|(q, t)| JointTrajectoryPoint { positions: q.clone(), time_from_start: Duration::from_sec(*t), ..Default::default() })
             .collect();
+        // a trajectory published before the arm's driver subscribes is lost, and the arm would "not arrive":
+        // wait for a subscriber (sim time, as long as an arrival may take), else say what is missing
+        if self.traj_pub.get_subscription_count(node) == 0
+            && self.clock.timeout(tuning.arrive_timeout, self.traj_pub.wait_for_subscription(node)).await.is_none()
+        {
+            res.outcome = MotionResult::OUTCOME_FAILED.into();
+            res.message = format!(
+                "nothing subscribes to {} after {:.1} s of sim time: is the arm's driver (sim_bridge) running?",
+                self.traj_pub_topic, tuning.arrive_timeout
+            );
+            return res;
+        }
         let msg = JointTrajectory { header: self.header(), joint_names: chain.joint_names.clone(), points };
         if self.traj_pub.async_publish(msg).await.is_err() {
             res.outcome = MotionResult::OUTCOME_FAILED.into();
