@@ -320,8 +320,9 @@ where
 }
 
 /// How many finished goals a server remembers, with their results, for result requests that come after the
-/// goal's end and for the status topic; older ones are forgotten (rcl forgets them after its `result_timeout`
-/// of wall time, which a node on sim time must not depend on).
+/// goal's end and for the status topic; older ones are forgotten. (rcl forgets them after its `result_timeout`,
+/// 15 minutes of the node's clock, and lists every goal it keeps on each status message: with a motion goal per
+/// 1 cm approach step that would be hundreds of goals a message.)
 pub const KEEP_FINISHED: usize = 16;
 
 /// How many ids a server remembers of goals that a cancel named before they came.
