@@ -151,8 +151,9 @@ def test_motion_without_the_arms_driver_says_what_is_missing(probe):
             joints.publish(js)
         probe.node.create_timer(0.01, tick)
         probe.spin(2.0)
-        # where the camera is: straight down over (0.6, -0.2) at 0.3 m (a goal to where the arm already is)
-        goal = "{frame_id: base, tip: right_hand_camera_optical, pose: {position: {x: 0.6, y: -0.2, z: 0.3}, orientation: {x: 1.0, y: 0.0, z: 0.0, w: 0.0}}}"
+        # the camera is straight down over (0.6, -0.2) at 0.3 m; the goal is 5 cm above (without the check the
+        # trajectory goes out to nobody and the goal ends "did not arrive")
+        goal = "{frame_id: base, tip: right_hand_camera_optical, pose: {position: {x: 0.6, y: -0.2, z: 0.35}, orientation: {x: 1.0, y: 0.0, z: 0.0, w: 0.0}}}"
         cmd = [f"{ROOT}/launch_scripts/ros2", "action", "send_goal", "/pincer/motion", "pincer_msgs/action/Motion", goal]
         p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         probe.spin(120, lambda: p.poll() is not None)
