@@ -2,8 +2,8 @@
 //! planned on the URDF chain (IK with joint limits; a straight line of the tip or one joint-space move), sent
 //! as one JointTrajectory, and answered with one MotionResult: reached, reachable (check_only), unreachable
 //! (refused with the reason, nothing sent) or failed (the arm did not arrive within the plan's duration plus
-//! `arrive_timeout_s` of sim time, or nothing subscribed to the joint command topic that long), or cancelled (the arm holds where it is). One goal at a time: a goal
-//! while one runs is rejected.
+//! `arrive_timeout_s` of sim time, or nothing subscribed to the joint command topic that long), or cancelled
+//! (the arm holds where it is). One goal at a time: a goal while one runs is rejected.
 use anyhow::{anyhow, Result};
 use clap::Parser;
 use motion::{plan_joint, plan_line, Chain, IkOptions, PlanOptions};
