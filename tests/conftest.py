@@ -90,6 +90,12 @@ def start_graph(nodes, overrides=(), log_dir=None, up_timeout=40.0):
     return Graph(nodes, log_dir=log_dir, overrides=overrides, quiet=True).start().require_up(up_timeout)
 
 
+def action_result(out):
+    """The result in the output of `launch_scripts/ros2 action send_goal`, as YAML."""
+    import yaml
+    return yaml.safe_load(out.split("Result:\n")[1].split("\n\nGoal finished")[0])
+
+
 def ik_look_down(xyz, yaw):
     """Joint names and angles that put the hand camera straight above `xyz` (base frame) at `yaw` (Rust IK)."""
     from pincer_moves import look_down

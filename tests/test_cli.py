@@ -9,7 +9,7 @@ import sys
 import pytest
 import yaml
 
-from conftest import ROOT, fresh_domain, start_graph
+from conftest import ROOT, action_result, fresh_domain, start_graph
 
 pytestmark = pytest.mark.timeout(600)
 CLI = os.path.join(ROOT, "launch_scripts", "ros2")
@@ -48,11 +48,6 @@ def refused(node, name, value, why):
     """`param set` of `name` to `value` fails with `why` in its message."""
     r = ros2("param", "set", node, name, value, ok=False)
     assert r.returncode == 1 and why in r.stderr, (name, value, r.stderr)
-
-
-def action_result(r):
-    """The result of `action send_goal`, as YAML."""
-    return yaml.safe_load(r.stdout.split("Result:\n")[1].split("\n\nGoal finished")[0])
 
 
 def test_graph_verbs_list_and_describe_the_running_nodes(graph):
@@ -143,7 +138,7 @@ def test_action_send_goal_starts_a_trial_with_feedback(graph):
     r = ros2("action", "send_goal", "--feedback", "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: cli_trial}", timeout=300)
     out = r.stdout
     assert "Goal accepted with ID" in out and "Feedback:" in out and "stage: check_reach" in out, out
-    result = action_result(r)
+    result = action_result(r.stdout)
     assert result["trial_id"] == "cli_trial" and result["reason"] == "no_object" and not result["success"], result
     assert "Goal finished with status: ABORTED" in out
     r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{grasp_source: magic}", ok=False)
@@ -162,7 +157,7 @@ def test_param_set_changes_grasp_exec_from_its_next_trial(graph):
     assert ros2("param", "get", "/grasp_exec", "no_object_frames").stdout.strip() == "Integer value is: 7"
     try:
         r = ros2("action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: cli_params}", timeout=300)
-        result = action_result(r)
+        result = action_result(r.stdout)
         assert result["reason"] == "no_object" and "in 7 frames" in result["message"], result
     finally:
         ros2("param", "set", "/grasp_exec", "no_object_frames", "3")
@@ -204,13 +199,13 @@ def test_param_set_changes_the_approach_from_its_next_goal(graph):
     ros2("param", "set", "/approach", "max_steps", "1")
     try:
         r = ros2(*goal, timeout=300)
-        result = action_result(r)
+        result = action_result(r.stdout)
         # the box starts off the image centre: one step cannot align it, and the budget of 1 ends the approach
         assert result["outcome"] == "budget" and result["steps"] == 1, result
     finally:
         ros2("param", "set", "/approach", "max_steps", "60")
     r = ros2(*goal, timeout=300)
-    result = action_result(r)
+    result = action_result(r.stdout)
     assert result["outcome"] == "aligned" and result["steps"] >= 1, result
     refused("/approach", "policy_dir", "/tmp", "read-only")
     refused("/approach", "step_m", "-0.01", "step_m")
@@ -220,13 +215,13 @@ def test_param_set_changes_motion_plans_from_its_next_goal(graph):
     ros2("service", "call", "/sim/reset", "pincer_msgs/srv/ResetScene", "{seed: 3, object_type: box}")
     # where the camera is now (an approach of one step reports it), and a check-only straight line 5 cm up
     cam = action_result(ros2("action", "send_goal", "/pincer/approach", "pincer_msgs/action/Approach", "{use_marker: false, max_steps: 1}",
-                             timeout=300))["camera_pose"]
+                             timeout=300).stdout)["camera_pose"]
     cam["position"]["z"] += 0.05
     goal = yaml.safe_dump(dict(frame_id="base", tip="right_hand_camera_optical", pose=cam, straight_line=True, check_only=True), default_flow_style=True)
-    fast = action_result(ros2("action", "send_goal", "/pincer/motion", "pincer_msgs/action/Motion", goal, timeout=120))
+    fast = action_result(ros2("action", "send_goal", "/pincer/motion", "pincer_msgs/action/Motion", goal, timeout=120).stdout)
     ros2("param", "set", "/motion", "max_tip_speed", "0.05")
     try:
-        slow = action_result(ros2("action", "send_goal", "/pincer/motion", "pincer_msgs/action/Motion", goal, timeout=120))
+        slow = action_result(ros2("action", "send_goal", "/pincer/motion", "pincer_msgs/action/Motion", goal, timeout=120).stdout)
     finally:
         ros2("param", "set", "/motion", "max_tip_speed", "0.25")
     assert fast["outcome"] == slow["outcome"] == "reachable", (fast, slow)

@@ -4,7 +4,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from conftest import start_graph, ROOT
+from conftest import ROOT, action_result, ik_look_down, start_graph
 
 CONTRACT = {
     "/clock": "rosgraph_msgs/msg/Clock",
@@ -126,17 +126,12 @@ def test_motion_without_the_arms_driver_says_what_is_missing(probe):
     """motion with joint states and a clock but no subscriber on the trajectory topic (no sim_bridge): a goal
     fails naming the topic nobody reads, instead of sending a trajectory that is lost."""
     import subprocess
-    import sys
-    import yaml
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
-    sys.path.insert(0, f"{ROOT}/launch_scripts")
-    from pincer_moves import look_down
 
     g = start_graph(["motion"])
     try:
-        sol = look_down([(0.6, -0.2, 0.3)], 0.0)[0]
-        assert sol["ok"], sol
+        names, q = ik_look_down((0.6, -0.2, 0.3), 0.0)
         t = {"ns": 1_000_000_000}
         clock = probe.node.create_publisher(Clock, "/clock", 10)
         joints = probe.node.create_publisher(JointState, "/robot/joint_states", 10)
@@ -146,7 +141,7 @@ def test_motion_without_the_arms_driver_says_what_is_missing(probe):
             c = Clock()
             c.clock.sec, c.clock.nanosec = divmod(t["ns"], 1_000_000_000)
             clock.publish(c)
-            js = JointState(name=sol["joint_names"], position=sol["joints"])
+            js = JointState(name=names, position=q)
             js.header.stamp = c.clock
             joints.publish(js)
         probe.node.create_timer(0.01, tick)
@@ -161,7 +156,7 @@ def test_motion_without_the_arms_driver_says_what_is_missing(probe):
             p.kill()
         out, err = p.communicate(timeout=10)
         assert p.returncode == 0, (out[-2000:], err[-2000:])
-        res = yaml.safe_load(out.split("Result:\n")[1].split("\n\nGoal finished")[0])
+        res = action_result(out)
         assert res["outcome"] == "failed", res
         assert "nothing subscribes to /robot/limb/right/joint_command" in res["message"], res
     finally:
