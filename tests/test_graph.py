@@ -161,3 +161,33 @@ def test_motion_without_the_arms_driver_says_what_is_missing(probe):
         assert "nothing subscribes to /robot/limb/right/joint_command" in res["message"], res
     finally:
         g.stop()
+
+
+def test_a_clock_reader_that_hears_nothing_from_a_discovered_publisher_subscribes_again(probe):
+    """A node's /clock reader that hears nothing for 5 s of wall time while discovery knows a /clock publisher is
+    made again (a reader that missed a simulator's writer never hears it otherwise), and not while none is known;
+    the new reader keeps the node's sim time (its /diagnostics stamps follow the clock published afterwards)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+
+    again = "subscribing to /clock again"
+    g = start_graph(["camera_ingest"])
+    try:
+        log = lambda: "".join(g.lines["camera_ingest"])  # noqa: E731
+        probe.spin(7.0)
+        assert again not in log(), log()[-2000:]
+        clock = probe.node.create_publisher(Clock, "/clock", 10)  # discovered, silent
+        assert probe.spin(20.0, lambda: again in log()), log()[-2000:]
+        stamps = []
+        probe.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: stamps.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9), 10)
+        t = {"ns": 50_000_000_000}
+
+        def tick():
+            t["ns"] += 10_000_000
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = divmod(t["ns"], 1_000_000_000)
+            clock.publish(c)
+        probe.node.create_timer(0.01, tick)
+        assert probe.spin(15.0, lambda: stamps and stamps[-1] >= 50.0), (stamps[-5:], log()[-2000:])
+    finally:
+        g.stop()

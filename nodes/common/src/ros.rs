@@ -326,6 +326,86 @@ impl ClockJumps {
     }
 }
 
+/// Wall seconds without a sample of a stream that always flows while the simulator runs (/clock, the joint
+/// states), while discovery knows a publisher of it, after which a node makes its reader again (doubling up to
+/// `RESUBSCRIBE_MAX_S` while none comes).
+pub const RESUBSCRIBE_S: f64 = 5.0;
+pub const RESUBSCRIBE_MAX_S: f64 = 60.0;
+
+/// A reader of a stream that always flows while a simulator runs, made again when it hears nothing.
+pub struct SteadyStream<M> {
+    sub: Subscription<M>,
+    topic: ros2_client::dds::rustdds::Topic,
+    qos: QosProfile,
+    ros: Context,
+    log: Logger,
+    name: String,
+}
+
+impl<M: 'static + serde::de::DeserializeOwned> SteadyStream<M> {
+    /// Subscribes `name` (type `ty`, QoS `q`) on `node`.
+    pub fn subscribe(node: &mut PincerNode, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<Self> {
+        let topic = node.topic(name, ty, &reader_topic_qos(q))?;
+        let sub = node.node.create_subscription(&topic, Some(q.clone())).map_err(|e| anyhow!("subscribe {name}: {e:?}"))?;
+        let name = node.resolve(name);
+        Ok(SteadyStream { sub, topic, qos: q.clone(), ros: node._context.clone(), log: node.log.clone(), name })
+    }
+
+    /// Gives every sample to `on`, for as long as the node runs. A reader that hears nothing for `RESUBSCRIBE_S`
+    /// of wall time while the participant's discovery knows a publisher of the topic is made again, and each
+    /// time is logged: a Fast DDS participant (the simulator) that starts at the moment a node announces its
+    /// readers can drop those announcements for good (docs/faults.md, "Discovery of a node that starts under a
+    /// running graph"), and then never sends to the reader, while the new reader's announcement reaches it.
+    pub async fn run(mut self, mut on: impl FnMut(M)) {
+        let participant = self.ros.domain_participant();
+        let dds_topic = ros2_client::dds::rustdds::TopicDescription::name(&self.topic);
+        let mut quiet = RESUBSCRIBE_S;
+        loop {
+            {
+                let s = self.sub.async_stream();
+                futures::pin_mut!(s);
+                loop {
+                    match tokio::time::timeout(std::time::Duration::from_secs_f64(quiet), s.next()).await {
+                        Ok(None) => return,
+                        Ok(Some(Err(_))) => continue,
+                        Ok(Some(Ok((m, _)))) => {
+                            quiet = RESUBSCRIBE_S;
+                            on(m)
+                        }
+                        Err(_) => {
+                            let writers =
+                                participant.discovered_writers().iter().filter(|w| w.publication_topic_data.topic_name == dds_topic).count();
+                            if writers > 0 {
+                                self.log.warn(format!(
+                                    "no {n} sample for {quiet:.0} s of wall time although {writers} publisher(s) of {n} are discovered: \
+                                     subscribing to {n} again",
+                                    n = self.name
+                                ));
+                                quiet = (2.0 * quiet).min(RESUBSCRIBE_MAX_S);
+                                break;
+                            }
+                        }
+                    }
+                }
+            }
+            // the old reader goes first: two readers of /clock in one participant missed writers
+            // (vendor/ros2-client/PINCER.md)
+            let (sub, topic, q) = (&mut self.sub, &self.topic, &self.qos);
+            let old = std::mem::replace(
+                sub,
+                match self.ros.create_subscription::<M>(topic, Some(q.clone())) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        self.log.error(format!("could not subscribe to {} again: {e:?}", self.name));
+                        return;
+                    }
+                },
+            );
+            drop(old);
+        }
+    }
+}
+
 /// Wall seconds without a /clock tick after which a sim-time wait gives up (the simulator is gone).
 pub const CLOCK_STALL_S: f64 = 30.0;
 
@@ -484,6 +564,10 @@ impl PincerNode {
         runtime: &[&str],
         check: ParamCheck,
     ) -> Result<PincerNode> {
+        // RUST_LOG (env_logger's syntax, e.g. rustdds::discovery=info) shows the DDS libraries' own log on stderr
+        if std::env::var_os("RUST_LOG").is_some() {
+            let _ = env_logger::Builder::from_default_env().format_timestamp_millis().try_init();
+        }
         let remaps = parse_remaps(&args.remaps)?;
         let mut all: Vec<(&str, ParameterValue)> = vec![("use_sim_time", ParameterValue::Boolean(true))];
         all.extend(defaults.iter().cloned());
@@ -552,32 +636,26 @@ impl PincerNode {
         let log = Logger { handle: Arc::new(node.logging_handle()), name: name.to_string() };
         let mut pn = PincerNode { node, params, live, clock, log, name: name.to_string(), remaps, runtime, _context: ctx };
         if pn.clock.use_sim_time {
-            let sub: Subscription<Clock> = pn.subscribe("/clock", Clock::TYPE, &qos::sensor(1))?;
-            let c = pn.clock.clone();
-            let log = pn.log.clone();
-            tokio::spawn(async move {
-                let s = sub.async_stream();
-                futures::pin_mut!(s);
-                // a damaged or forged /clock sample would move every sim-time wait and stamp check
-                let mut filter = crate::clock::ClockFilter::default();
-                while let Some(m) = s.next().await {
-                    let Ok((m, _)) = m else { continue };
-                    let restarts = filter.restarts;
-                    if filter.accept(m.clock.to_nanos()) {
-                        c.set(&m.clock);
-                        if filter.restarts > restarts {
-                            log.warn(format!("/clock started again at {:.2} s: a new simulator", m.clock.to_sec()));
-                        }
-                    } else if filter.refused <= 10 || filter.refused % 1000 == 0 {
-                        log.warn(format!(
-                            "refused a /clock sample of {:.3} s (this clock: {:.3} s; {} refused so far)",
-                            m.clock.to_sec(),
-                            c.now().to_sec(),
-                            filter.refused
-                        ));
+            let clock = SteadyStream::<Clock>::subscribe(&mut pn, "/clock", Clock::TYPE, &qos::sensor(1))?;
+            let (c, log) = (pn.clock.clone(), pn.log.clone());
+            // a damaged or forged /clock sample would move every sim-time wait and stamp check
+            let mut filter = crate::clock::ClockFilter::default();
+            tokio::spawn(clock.run(move |m: Clock| {
+                let restarts = filter.restarts;
+                if filter.accept(m.clock.to_nanos()) {
+                    c.set(&m.clock);
+                    if filter.restarts > restarts {
+                        log.warn(format!("/clock started again at {:.2} s: a new simulator", m.clock.to_sec()));
                     }
+                } else if filter.refused <= 10 || filter.refused % 1000 == 0 {
+                    log.warn(format!(
+                        "refused a /clock sample of {:.3} s (this clock: {:.3} s; {} refused so far)",
+                        m.clock.to_sec(),
+                        c.now().to_sec(),
+                        filter.refused
+                    ));
                 }
-            });
+            }));
         }
         Ok(pn)
     }
@@ -647,20 +725,13 @@ impl PincerNode {
 pub struct JointCache(Arc<std::sync::Mutex<std::collections::HashMap<String, f64>>>);
 
 impl JointCache {
-    /// Subscribes `topic` (reliable) on `node` and keeps the cache current.
+    /// Subscribes `topic` (reliable) on `node` and keeps the cache current (a `SteadyStream`: the joint states
+    /// flow while the simulator runs).
     pub fn subscribe(node: &mut PincerNode, topic: &str) -> Result<JointCache> {
-        let sub: Subscription<JointState> = node.subscribe(topic, JointState::TYPE, &qos::reliable(10))?;
+        let sub = SteadyStream::<JointState>::subscribe(node, topic, JointState::TYPE, &qos::reliable(10))?;
         let cache = JointCache::default();
         let w = cache.clone();
-        tokio::spawn(async move {
-            let s = sub.async_stream();
-            futures::pin_mut!(s);
-            while let Some(m) = s.next().await {
-                if let Ok((m, _)) = m {
-                    w.update(&m)
-                }
-            }
-        });
+        tokio::spawn(sub.run(move |m: JointState| w.update(&m)));
         Ok(cache)
     }
 
