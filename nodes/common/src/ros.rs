@@ -356,13 +356,14 @@ impl<M: 'static + serde::de::DeserializeOwned> SteadyStream<M> {
     /// time is logged: a Fast DDS participant (the simulator) that starts at the moment a node announces its
     /// readers can drop those announcements for good (docs/faults.md, "Discovery of a node that starts under a
     /// running graph"), and then never sends to the reader, while the new reader's announcement reaches it.
-    pub async fn run(mut self, mut on: impl FnMut(M)) {
-        let participant = self.ros.domain_participant();
-        let dds_topic = ros2_client::dds::rustdds::TopicDescription::name(&self.topic);
+    pub async fn run(self, mut on: impl FnMut(M)) {
+        let SteadyStream { mut sub, topic, qos, ros, log, name } = self;
+        let participant = ros.domain_participant();
+        let dds_topic = ros2_client::dds::rustdds::TopicDescription::name(&topic);
         let mut quiet = RESUBSCRIBE_S;
         loop {
             {
-                let s = self.sub.async_stream();
+                let s = sub.async_stream();
                 futures::pin_mut!(s);
                 loop {
                     match tokio::time::timeout(std::time::Duration::from_secs_f64(quiet), s.next()).await {
@@ -376,10 +377,10 @@ impl<M: 'static + serde::de::DeserializeOwned> SteadyStream<M> {
                             let writers =
                                 participant.discovered_writers().iter().filter(|w| w.publication_topic_data.topic_name == dds_topic).count();
                             if writers > 0 {
-                                self.log.warn(format!(
+                                log.warn(format!(
                                     "no {n} sample for {quiet:.0} s of wall time although {writers} publisher(s) of {n} are discovered: \
                                      subscribing to {n} again",
-                                    n = self.name
+                                    n = name
                                 ));
                                 quiet = (2.0 * quiet).min(RESUBSCRIBE_MAX_S);
                                 break;
@@ -390,18 +391,14 @@ impl<M: 'static + serde::de::DeserializeOwned> SteadyStream<M> {
             }
             // the old reader goes first: two readers of /clock in one participant missed writers
             // (vendor/ros2-client/PINCER.md)
-            let (sub, topic, q) = (&mut self.sub, &self.topic, &self.qos);
-            let old = std::mem::replace(
-                sub,
-                match self.ros.create_subscription::<M>(topic, Some(q.clone())) {
-                    Ok(s) => s,
-                    Err(e) => {
-                        self.log.error(format!("could not subscribe to {} again: {e:?}", self.name));
-                        return;
-                    }
-                },
-            );
-            drop(old);
+            drop(sub);
+            sub = match ros.create_subscription::<M>(&topic, Some(qos.clone())) {
+                Ok(s) => s,
+                Err(e) => {
+                    log.error(format!("could not subscribe to {name} again: {e:?}"));
+                    return;
+                }
+            };
         }
     }
 }
