@@ -122,6 +122,14 @@ def test_graph_contract_rate_and_trajectory(probe, graph):
         pb.disconnect(c)
 
 
+def clock_at(ns):
+    """A rosgraph_msgs/Clock message at `ns` nanoseconds of sim time."""
+    from rosgraph_msgs.msg import Clock
+    c = Clock()
+    c.clock.sec, c.clock.nanosec = divmod(ns, 1_000_000_000)
+    return c
+
+
 def test_motion_without_the_arms_driver_says_what_is_missing(probe):
     """motion with joint states and a clock but no subscriber on the trajectory topic (no sim_bridge): a goal
     fails naming the topic nobody reads, instead of sending a trajectory that is lost."""
@@ -138,8 +146,7 @@ def test_motion_without_the_arms_driver_says_what_is_missing(probe):
 
         def tick():
             t["ns"] += 10_000_000
-            c = Clock()
-            c.clock.sec, c.clock.nanosec = divmod(t["ns"], 1_000_000_000)
+            c = clock_at(t["ns"])
             clock.publish(c)
             js = JointState(name=names, position=q)
             js.header.stamp = c.clock
@@ -184,9 +191,7 @@ def test_a_clock_reader_that_hears_nothing_from_a_discovered_publisher_subscribe
 
         def tick():
             t["ns"] += 10_000_000
-            c = Clock()
-            c.clock.sec, c.clock.nanosec = divmod(t["ns"], 1_000_000_000)
-            clock.publish(c)
+            clock.publish(clock_at(t["ns"]))
         probe.node.create_timer(0.01, tick)
         assert probe.spin(15.0, lambda: stamps and stamps[-1] >= 50.0), (stamps[-5:], log()[-2000:])
     finally:

@@ -345,8 +345,7 @@ pub struct SteadyStream<M> {
 impl<M: 'static + serde::de::DeserializeOwned> SteadyStream<M> {
     /// Subscribes `name` (type `ty`, QoS `q`) on `node`.
     pub fn subscribe(node: &mut PincerNode, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<Self> {
-        let topic = node.topic(name, ty, &reader_topic_qos(q))?;
-        let sub = node.node.create_subscription(&topic, Some(q.clone())).map_err(|e| anyhow!("subscribe {name}: {e:?}"))?;
+        let (sub, topic) = node.subscribe_with_topic(name, ty, q)?;
         let name = node.resolve(name);
         Ok(SteadyStream { sub, topic, qos: q.clone(), ros: node._context.clone(), log: node.log.clone(), name })
     }
@@ -682,8 +681,19 @@ impl PincerNode {
     }
 
     pub fn subscribe<M: Message + 'static>(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<Subscription<M>> {
+        Ok(self.subscribe_with_topic(name, ty, q)?.0)
+    }
+
+    /// `subscribe`, and the topic it reads (to make the reader again: `SteadyStream`).
+    fn subscribe_with_topic<M: 'static>(
+        &mut self,
+        name: &str,
+        ty: (&str, &str),
+        q: &QosProfile,
+    ) -> Result<(Subscription<M>, ros2_client::dds::rustdds::Topic)> {
         let t = self.topic(name, ty, &reader_topic_qos(q))?;
-        self.node.create_subscription::<M>(&t, Some(q.clone())).map_err(|e| anyhow!("subscribe {name}: {e:?}"))
+        let sub = self.node.create_subscription::<M>(&t, Some(q.clone())).map_err(|e| anyhow!("subscribe {name}: {e:?}"))?;
+        Ok((sub, t))
     }
 
     pub fn publisher<M: Message + serde::Serialize>(&mut self, name: &str, ty: (&str, &str), q: &QosProfile) -> Result<Publisher<M>> {
