@@ -130,28 +130,36 @@ def clock_at(ns):
     return c
 
 
+def tick_clock_and_arm(probe, also=lambda stamp: None):
+    """The probe as a simulator that runs but drives nothing: /clock at real time from 1 s and the arm's joint
+    states (the camera straight down over (0.6, -0.2) at 0.3 m) every 10 ms; `also(stamp)` publishes more."""
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    names, q = ik_look_down((0.6, -0.2, 0.3), 0.0)
+    t = {"ns": 1_000_000_000}
+    clock = probe.node.create_publisher(Clock, "/clock", 10)
+    joints = probe.node.create_publisher(JointState, "/robot/joint_states", 10)
+
+    def tick():
+        t["ns"] += 10_000_000
+        c = clock_at(t["ns"])
+        clock.publish(c)
+        js = JointState(name=names, position=q)
+        js.header.stamp = c.clock
+        joints.publish(js)
+        also(c.clock)
+    probe.node.create_timer(0.01, tick)
+
+
 def test_motion_without_the_arms_driver_says_what_is_missing(probe):
     """motion with joint states and a clock but no subscriber on the trajectory topic (no sim_bridge): a goal
     fails naming the topic nobody reads, instead of sending a trajectory that is lost."""
     import subprocess
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import JointState
 
     g = start_graph(["motion"])
     try:
-        names, q = ik_look_down((0.6, -0.2, 0.3), 0.0)
-        t = {"ns": 1_000_000_000}
-        clock = probe.node.create_publisher(Clock, "/clock", 10)
-        joints = probe.node.create_publisher(JointState, "/robot/joint_states", 10)
-
-        def tick():
-            t["ns"] += 10_000_000
-            c = clock_at(t["ns"])
-            clock.publish(c)
-            js = JointState(name=names, position=q)
-            js.header.stamp = c.clock
-            joints.publish(js)
-        probe.node.create_timer(0.01, tick)
+        tick_clock_and_arm(probe)
         probe.spin(2.0)
         # the camera is straight down over (0.6, -0.2) at 0.3 m; the goal is 5 cm above (without the check the
         # trajectory goes out to nobody and the goal ends "did not arrive")
@@ -166,6 +174,41 @@ def test_motion_without_the_arms_driver_says_what_is_missing(probe):
         res = action_result(out)
         assert res["outcome"] == "failed", res
         assert "nothing subscribes to /robot/limb/right/joint_command" in res["message"], res
+    finally:
+        g.stop()
+
+
+def test_a_trial_without_the_grippers_driver_names_the_command_nobody_reads(probe):
+    """grasp_exec with a clock, joint states and gripper states but nothing subscribed to the gripper's commands
+    (a gripper driver that is gone): the trial ends node_lost naming the command topic, instead of commands that
+    are lost and read as a gripper that did as it was told."""
+    import subprocess
+    from pincer_msgs.msg import GripperState
+
+    g = start_graph(["grasp_exec"])
+    try:
+        state = probe.node.create_publisher(GripperState, "/robot/end_effector/right_gripper/state", 10)
+
+        def gripper(stamp):
+            # an open, resting gripper: what sim_bridge reports when no command reaches it
+            m = GripperState(position=0.056, max_position=0.056, max_force=40.0, force_limit=40.0)
+            m.header.stamp = stamp
+            state.publish(m)
+        tick_clock_and_arm(probe, gripper)
+        probe.spin(2.0)
+        cmd = [f"{ROOT}/launch_scripts/ros2", "action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: no_gripper}"]
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        probe.spin(120, lambda: p.poll() is not None)
+        if p.poll() is None:
+            p.kill()
+        out, err = p.communicate(timeout=10)
+        assert p.returncode == 0, (out[-2000:], err[-2000:])
+        res = action_result(out)
+        assert res["reason"] == "node_lost", res
+        assert "nothing subscribes to /robot/end_effector/right_gripper/command" in res["message"], res
+        assert "stage check_reach" in res["message"], res
+        # the safe stop does not claim an opening that no command reached
+        assert "gripper open" not in res["message"], res
     finally:
         g.stop()
 

@@ -35,8 +35,9 @@ pub trait Robot {
     fn answered_since(&self, source: &str, t: f64) -> bool;
     /// a motion goal (a pose of `tip`), its result (a failed one when no result came)
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult;
-    /// commands the gripper and waits until the fingers stop; the state then
-    async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState>;
+    /// commands the gripper and waits until the fingers stop; the state then, or why there is none (the
+    /// command has no reader, or no state came)
+    async fn gripper(&self, opening: f64, force_limit: f64) -> Result<GripperState, String>;
     /// the first gripper state stamped at or after `t`, waiting up to `timeout` s
     async fn gripper_after(&self, t: f64, timeout: f64) -> Option<GripperState>;
     /// the magnitude of the force the wrist carries (N) in the first wrench stamped at or after `t`, waiting
@@ -163,11 +164,7 @@ impl<R: Robot> Machine<R> {
         r
     }
     async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
-        let g = self.robot.gripper(opening, force_limit).await;
-        if g.is_none() {
-            self.mark_lost(format!("no gripper state within {:.0} s (sim_bridge)", self.cfg().close_timeout));
-        }
-        g
+        self.robot.gripper(opening, force_limit).await.map_err(|e| self.mark_lost(e)).ok()
     }
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
         let r = self.robot.approach(object_height).await;
@@ -1244,6 +1241,8 @@ mod tests {
         cancelled: Cell<bool>,
         /// the motion node dies at the first descent: that goal and every later one get no result
         motion_dies: Cell<bool>,
+        /// from the first close on, nothing reads the gripper's commands (its driver went away)
+        gripper_unread: Cell<bool>,
         /// other objects' outlines in every frame (pixels)
         others: Vec<Vec<(f64, f64)>>,
         /// a view of several objects (ids 1, 2, ...; empty: `obs` alone) and the one contour is asked to report
@@ -1318,6 +1317,7 @@ mod tests {
                 gripper_at: Cell::new(0.056),
                 cancelled: Cell::new(false),
                 motion_dies: Cell::new(false),
+                gripper_unread: Cell::new(false),
                 others: vec![],
                 scene: vec![],
                 focused: Cell::new(0),
@@ -1467,18 +1467,22 @@ mod tests {
             };
             MotionResult { outcome: outcome.into(), message: format!("scripted {outcome}"), ..Default::default() }
         }
-        async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
+        async fn gripper(&self, opening: f64, force_limit: f64) -> Result<GripperState, String> {
             self.tick(0.3);
+            if self.gripper_unread.get() && (opening == 0.0 || self.closes.get() > 0) {
+                self.closes.set(self.closes.get() + 1);
+                return Err("nothing subscribes to the gripper's commands".into());
+            }
             if opening > 0.0 {
                 self.gripper_at.set(opening);
-                return Some(self.state(0.0));
+                return Ok(self.state(0.0));
             }
             self.close_forces.borrow_mut().push(force_limit);
             self.closes.set(self.closes.get() + 1);
             let f = self.force(false);
             // on nothing the jaws shut; on the object they stop at its width
             self.gripper_at.set(if f > 0.0 { 0.02 } else { 0.0005 });
-            Some(self.state(f))
+            Ok(self.state(f))
         }
         async fn gripper_after(&self, t: f64, _timeout: f64) -> Option<GripperState> {
             self.t.set(self.t.get().max(t));
@@ -1936,6 +1940,20 @@ mod tests {
         // no retry against a dead node; the gripper opened and the goals were cancelled
         assert_eq!(rec.attempts.len(), 1, "{:?}", rec.attempts);
         assert!(robot.cancelled.get() && robot.gripper_at.get() > 0.05 && msg.contains("gripper open"), "{msg}");
+    }
+
+    #[test]
+    fn a_gripper_command_that_nothing_reads_ends_the_trial_with_node_lost_not_a_retry() {
+        let r = Fake::with_box(0.06, 0.024);
+        r.gripper_unread.set(true);
+        let (reason, msg, rec, robot) = run(r, 5);
+        assert_eq!(reason, Reason::NodeLost, "{msg}");
+        assert!(msg.contains("nothing subscribes to the gripper's commands") && msg.contains("stage close"), "{msg}");
+        // the unheard close is not read as a grip on nothing and retried: one close, no second attempt
+        let closes = robot.stages.borrow().iter().filter(|s| s.1 == Stage::Close).count();
+        assert_eq!(closes, 1, "{:?}", robot.stages.borrow());
+        assert!(rec.attempts.len() <= 1, "{:?}", rec.attempts);
+        assert!(robot.close_forces.borrow().is_empty() && robot.cancelled.get());
     }
 
     #[test]

@@ -91,7 +91,9 @@ fn keep<T>(m: &mut BTreeMap<i64, T>, n: usize) {
     }
 }
 
-struct Ctx {
+struct Ctx<'n> {
+    /// the node that made `gripper_pub` (its matched subscribers)
+    node: &'n ros2_client::Node,
     cam_chain: Chain,
     joints: JointCache,
     latest: Arc<Mutex<Latest>>,
@@ -100,6 +102,8 @@ struct Ctx {
     motion: MotionClient,
     approach: ActionCaller<ApproachGoal, ApproachResult, ApproachFeedback>,
     gripper_pub: ros2_client::Publisher<GripperCommand>,
+    /// `names::GRIPPER_COMMAND` after the node's remappings
+    gripper_topic: String,
     /// the running trial's feedback (its stage events), and its record as of the last stage (what a cancel reports)
     feedback: Mutex<Option<FeedbackTx<TrialFeedback>>>,
     snapshot: Mutex<Option<TrialRecord>>,
@@ -123,7 +127,7 @@ async fn until_answered<Fut: std::future::Future<Output = Option<usize>>>(cancel
     None
 }
 
-impl Ctx {
+impl Ctx<'_> {
     /// Stops every goal of the approach and motion servers (what a grasp_exec that died mid-trial left running),
     /// bounded in wall time by `wall_s`: a DDS handshake, made while the clock may not run yet, and a graph
     /// without those servers must still come up. True when both servers answered.
@@ -214,16 +218,25 @@ impl Ctx {
     }
 
     /// Commands the gripper (`force_limit` N, 0 = the gripper's maximum) and waits (sim time) until the fingers
-    /// stop, at least 0.3 s; the state then.
-    async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
+    /// stop, at least 0.3 s; the state then. A command with no reader would be lost and read as a close on
+    /// nothing: when nothing subscribes to it within `close_timeout` s, it is not sent and the error names the topic.
+    async fn gripper(&self, opening: f64, force_limit: f64) -> Result<GripperState, String> {
+        let timeout = self.cfg.get().close_timeout;
+        if self.gripper_pub.get_subscription_count(self.node) == 0
+            && self.clock.timeout(timeout, self.gripper_pub.wait_for_subscription(self.node)).await.is_none()
+        {
+            return Err(format!(
+                "nothing subscribes to {} after {timeout:.1} s of sim time: is the gripper's driver (sim_bridge) running?",
+                self.gripper_topic
+            ));
+        }
         let _ = self.gripper_pub.async_publish(GripperCommand { header: header(&self.clock, "right_gripper"), position: opening, force_limit }).await;
         let t0 = now(&self.clock);
         let clock = self.clock.clone();
-        self.wait_for(self.cfg.get().close_timeout, |l| {
-            l.gripper.as_ref().filter(|g| now(&clock) - t0 > 0.3 && !g.moving && g.header.stamp.to_sec() > t0 + 0.25).cloned()
-        })
-        .await
-        .or_else(|| self.latest.lock().unwrap().gripper.clone())
+        self.wait_for(timeout, |l| l.gripper.as_ref().filter(|g| now(&clock) - t0 > 0.3 && !g.moving && g.header.stamp.to_sec() > t0 + 0.25).cloned())
+            .await
+            .or_else(|| self.latest.lock().unwrap().gripper.clone())
+            .ok_or_else(|| format!("no gripper state within {timeout:.0} s (sim_bridge)"))
     }
 
     /// An approach, told the object's height (NaN: unknown) so that its first step is scaled for the top.
@@ -287,7 +300,7 @@ impl Ctx {
 
 /// The state machine's robot over DDS: the motion and approach actions, the gripper topic, the latest
 /// perception messages, sim time.
-impl Robot for Ctx {
+impl Robot for Ctx<'_> {
     fn now(&self) -> f64 {
         now(&self.clock)
     }
@@ -311,7 +324,7 @@ impl Robot for Ctx {
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
         Ctx::motion(self, tip, pose, straight, speed, check_only).await
     }
-    async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
+    async fn gripper(&self, opening: f64, force_limit: f64) -> Result<GripperState, String> {
         Ctx::gripper(self, opening, force_limit).await
     }
     async fn gripper_after(&self, t: f64, timeout: f64) -> Option<GripperState> {
@@ -465,25 +478,6 @@ async fn run(cli: Cli) -> Result<()> {
     let action = names::TRIAL_ACTION;
     let server = n.action_server::<TrialGoal, TrialResult, TrialFeedback>(action, (Trial::PACKAGE, Trial::NAME))?;
     std::fs::create_dir_all(&cfg.result_dir).map_err(|e| anyhow!("result_dir {}: {e}", cfg.result_dir.display()))?;
-    let ctx = Ctx {
-        cam_chain,
-        joints,
-        latest: latest.clone(),
-        clock: n.clock.clone(),
-        cfg: SharedConfig::new(cfg),
-        motion,
-        approach,
-        gripper_pub,
-        feedback: Mutex::new(None),
-        snapshot: Mutex::new(None),
-        plan_pub,
-        focus_pub,
-        log: n.log.clone(),
-    };
-    // goals a grasp_exec that died mid-trial left running are stopped before this process says it is up, so the
-    // trial runner's next scene reset is not followed by the old approach stepping the arm away
-    let stopped_at_start = ctx.stop_left_goals(5.0).await;
-    n.log.info(format!("grasp_exec up: trial action {action}, results in {}", ctx.cfg.get().result_dir.display()));
     let counts = Arc::new(Mutex::new((0u64, 0u64)));
     {
         let (counts, future) = (counts.clone(), future_stamps.clone());
@@ -501,6 +495,28 @@ async fn run(cli: Cli) -> Result<()> {
             )
         })?;
     }
+    let gripper_topic = n.resolve(names::GRIPPER_COMMAND);
+    let ctx = Ctx {
+        node: &n.node,
+        cam_chain,
+        joints,
+        latest: latest.clone(),
+        clock: n.clock.clone(),
+        cfg: SharedConfig::new(cfg),
+        motion,
+        approach,
+        gripper_pub,
+        gripper_topic,
+        feedback: Mutex::new(None),
+        snapshot: Mutex::new(None),
+        plan_pub,
+        focus_pub,
+        log: n.log.clone(),
+    };
+    // goals a grasp_exec that died mid-trial left running are stopped before this process says it is up, so the
+    // trial runner's next scene reset is not followed by the old approach stepping the arm away
+    let stopped_at_start = ctx.stop_left_goals(5.0).await;
+    n.log.info(format!("grasp_exec up: trial action {action}, results in {}", ctx.cfg.get().result_dir.display()));
     let shared = ctx.cfg.clone();
     let machine = Machine::new(ctx, shared.clone());
     let (live, seen_params, shared) = (n.live.clone(), Mutex::new(seen_params), &shared);
@@ -596,7 +612,7 @@ async fn run(cli: Cli) -> Result<()> {
 }
 
 /// The end of a trial: the done event, the record written to result_dir, and the action's result.
-fn finish(ctx: &Ctx, mut rec: TrialRecord) -> TrialResult {
+fn finish(ctx: &Ctx<'_>, mut rec: TrialRecord) -> TrialResult {
     rec.success = rec.reason == Reason::Grasped;
     ctx.event(
         &rec.trial_id,
