@@ -213,12 +213,15 @@ def test_a_trial_without_the_grippers_driver_names_the_command_nobody_reads(prob
         g.stop()
 
 
-def test_a_clock_reader_that_hears_nothing_from_a_discovered_publisher_subscribes_again(probe):
-    """A node's /clock reader that hears nothing for 5 s of wall time while discovery knows a /clock publisher is
-    made again (a reader that missed a simulator's writer never hears it otherwise), and not while none is known;
-    the new reader keeps the node's sim time (its /diagnostics stamps follow the clock published afterwards)."""
+def test_a_reader_that_hears_nothing_from_a_discovered_simulator_stream_subscribes_again(probe):
+    """A node's reader of a stream the simulator always publishes (/clock, the camera) that hears nothing for 5 s
+    of wall time while discovery knows a publisher of it is made again (a reader that missed a simulator's writer
+    never hears it otherwise), and not while none is known; the new readers work: camera_ingest's /diagnostics
+    stamps follow the clock published afterwards, and a frame published afterwards is forwarded."""
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import qos_profile_sensor_data
     from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import CameraInfo, Image
 
     again = "subscribing to /clock again"
     g = start_graph(["camera_ingest"])
@@ -237,5 +240,26 @@ def test_a_clock_reader_that_hears_nothing_from_a_discovered_publisher_subscribe
             clock.publish(clock_at(t["ns"]))
         probe.node.create_timer(0.01, tick)
         assert probe.spin(15.0, lambda: stamps and stamps[-1] >= 50.0), (stamps[-5:], log()[-2000:])
+        # the camera: a silent publisher pair, then one good frame
+        again = "subscribing to /cameras/right_hand_camera/image_raw again"
+        assert again not in log(), log()[-2000:]
+        pimg = probe.node.create_publisher(Image, "/cameras/right_hand_camera/image_raw", qos_profile_sensor_data)
+        pinfo = probe.node.create_publisher(CameraInfo, "/cameras/right_hand_camera/camera_info", qos_profile_sensor_data)
+        assert probe.spin(20.0, lambda: again in log()), log()[-2000:]
+        out = []
+        probe.node.create_subscription(Image, "/pincer/camera/image", out.append, qos_profile_sensor_data)
+        assert probe.spin(15, lambda: pimg.get_subscription_count() > 0 and pinfo.get_subscription_count() > 0)
+        probe.spin(1.0)
+        w, h = 64, 40
+        ci = CameraInfo(width=w, height=h, distortion_model="plumb_bob")
+        ci.header.stamp, ci.header.frame_id = clock_at(t["ns"]).clock, "right_hand_camera_optical"
+        ci.k = [50.0, 0.0, 32.0, 0.0, 50.0, 20.0, 0.0, 0.0, 1.0]
+        im = Image(width=w, height=h, encoding="bgr8", step=w * 3, data=bytes([7]) * (w * 3 * h))
+        im.header = ci.header
+        pinfo.publish(ci)
+        probe.spin(0.05)
+        pimg.publish(im)
+        assert probe.spin(5.0, lambda: out), log()[-2000:]
+        assert out[0].header.stamp == ci.header.stamp and out[0].data[0] == 7
     finally:
         g.stop()

@@ -7,7 +7,7 @@ use futures::StreamExt;
 use pincer_common::image::from_mat;
 use pincer_common::msg::{CameraInfo, DiagnosticArray, DiagnosticStatus, Header, Image};
 use pincer_common::names;
-use pincer_common::ros::{diag_status, diagnostics_publisher, qos};
+use pincer_common::ros::{diag_status, diagnostics_publisher, qos, SteadyStream};
 use pincer_common::{NodeArgs, PincerNode};
 use std::collections::{BTreeMap, VecDeque};
 
@@ -26,8 +26,9 @@ async fn run(cli: Cli) -> Result<()> {
     let mut n = PincerNode::start("camera_ingest", &camera_ingest::IngestConfig::defaults(), &cli.node)?;
     n.document(&camera_ingest::IngestConfig::docs());
     let cfg = camera_ingest::IngestConfig::from_params(&n.params)?;
-    let img_sub = n.subscribe::<Image>(names::CAMERA_RAW, Image::TYPE, &qos::sensor(5))?;
-    let ci_sub = n.subscribe::<CameraInfo>(names::CAMERA_RAW_INFO, CameraInfo::TYPE, &qos::sensor(10))?;
+    // the simulator's camera streams flow while it runs: readers made again when they hear nothing (SteadyStream)
+    let img_sub = SteadyStream::<Image>::subscribe(&mut n, names::CAMERA_RAW, Image::TYPE, &qos::sensor(5))?;
+    let ci_sub = SteadyStream::<CameraInfo>::subscribe(&mut n, names::CAMERA_RAW_INFO, CameraInfo::TYPE, &qos::sensor(10))?;
     let img_pub = n.publisher::<Image>(names::IMAGE, Image::TYPE, &qos::sensor(5))?;
     let ci_pub = n.publisher::<CameraInfo>(names::CAMERA_INFO, CameraInfo::TYPE, &qos::sensor(5))?;
     let diag = diagnostics_publisher(&mut n)?;
@@ -43,8 +44,9 @@ async fn run(cli: Cli) -> Result<()> {
     let mut last_error = String::new();
     // the stamp-order check would refuse every real frame after one forged future stamp
     let future = pincer_common::ros::FutureStamps::new(&n.clock, &n.log);
-    let imgs = future.stream(names::CAMERA_RAW, img_sub.async_stream());
-    let infos = pincer_common::ros::readable(ci_sub.async_stream());
+    let keep = future.clone();
+    let imgs = img_sub.spawn_stream(5).filter(move |m: &Image| futures::future::ready(keep.keep(names::CAMERA_RAW, &m.header.stamp)));
+    let infos = ci_sub.spawn_stream(10);
     futures::pin_mut!(imgs, infos);
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(cfg.diagnostics_period_s.max(0.05)));
     let name = "camera_ingest: right_hand_camera";
@@ -61,7 +63,7 @@ async fn run(cli: Cli) -> Result<()> {
         let mut ready: Vec<(Image, Result<(CameraInfo, Option<opencv::core::Mat>), camera_ingest::Reject>)> = vec![];
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
-            Some((ci, _)) = infos.next() => {
+            Some(ci) = infos.next() => {
                 let t = ci.header.stamp.clone();
                 checker.add_info(ci);
                 if let Some(i) = waiting.iter().position(|w| w.header.stamp == t) {
@@ -72,7 +74,7 @@ async fn run(cli: Cli) -> Result<()> {
                     ready.push((img, r));
                 }
             }
-            Some((img, _)) = imgs.next() => {
+            Some(img) = imgs.next() => {
                 received += 1;
                 match checker.check(&img) {
                     Err(camera_ingest::Reject::Unpaired(..)) | Err(camera_ingest::Reject::NoInfo) => {

@@ -157,7 +157,7 @@ impl FutureStamps {
         self.dropped.load(Ordering::Relaxed)
     }
     /// Whether a message on `topic` stamped `t` is kept; a dropped one is counted.
-    fn keep(&self, topic: &str, t: &Time) -> bool {
+    pub fn keep(&self, topic: &str, t: &Time) -> bool {
         if self.clock.stamp_plausible(t) {
             return true;
         }
@@ -348,6 +348,19 @@ impl<M: 'static + serde::de::DeserializeOwned> SteadyStream<M> {
         let (sub, topic) = node.subscribe_with_topic(name, ty, q)?;
         let name = node.resolve(name);
         Ok(SteadyStream { sub, topic, qos: q.clone(), ros: node._context.clone(), log: node.log.clone(), name })
+    }
+
+    /// The samples as a stream, read by a task that runs `run`: up to `depth` samples wait for the consumer,
+    /// and while that many wait a newer one is dropped (as a reader's history of `depth` would lose them).
+    pub fn spawn_stream(self, depth: usize) -> impl futures::Stream<Item = M> + Send
+    where
+        M: Send + Sync,
+    {
+        let (tx, rx) = tokio::sync::mpsc::channel(depth.max(1));
+        tokio::spawn(self.run(move |m| {
+            let _ = tx.try_send(m);
+        }));
+        futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|m| (m, rx)) })
     }
 
     /// Gives every sample to `on`, for as long as the node runs. A reader that hears nothing for `RESUBSCRIBE_S`

@@ -26,7 +26,7 @@ use pincer_common::msg::pincer::{
 };
 use pincer_common::msg::{CameraInfo, DiagnosticStatus, Image, Point as PointMsg, PolygonStamped, WrenchStamped};
 use pincer_common::names;
-use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache, SimClock};
+use pincer_common::ros::{diag_status, qos, spawn_diagnostics, JointCache, SimClock, SteadyStream};
 use pincer_common::tf::to_pose;
 use pincer_common::{NodeArgs, PincerNode};
 use std::collections::BTreeMap;
@@ -432,6 +432,19 @@ async fn run(cli: Cli) -> Result<()> {
             });
         }};
     }
+    // the simulator's gripper state and wrist wrench flow while it runs: readers made again when they hear nothing
+    macro_rules! steady {
+        ($ty:ty, $topic:expr, |$l:ident, $m:ident| $body:expr) => {{
+            let s = SteadyStream::<$ty>::subscribe(&mut n, $topic, <$ty>::TYPE, &qos::reliable(10))?;
+            let (l2, future) = (latest.clone(), future_stamps.clone());
+            tokio::spawn(s.run(move |$m: $ty| {
+                if future.keep($topic, &$m.header.stamp) {
+                    let mut $l = l2.lock().unwrap();
+                    $body;
+                }
+            }));
+        }};
+    }
     {
         let (l, mut jumps) =
             (latest.clone(), pincer_common::ros::ClockJumps::new(&n.clock, &n.log, "the frames, observations and candidates kept by stamp"));
@@ -464,8 +477,8 @@ async fn run(cli: Cli) -> Result<()> {
         l.hulls.insert(m.header.stamp.to_nanos(), m);
         keep(&mut l.hulls, KEEP)
     });
-    sub!(GripperState, names::GRIPPER_STATE, qos::reliable(10), |l, m| l.gripper = Some(m));
-    sub!(WrenchStamped, names::WRIST_WRENCH, qos::reliable(10), |l, m| l.wrench = Some(m));
+    steady!(GripperState, names::GRIPPER_STATE, |l, m| l.gripper = Some(m));
+    steady!(WrenchStamped, names::WRIST_WRENCH, |l, m| l.wrench = Some(m));
     sub!(DetectedObjects, names::OBJECTS, qos::reliable(10), |l, m| {
         l.objects.insert(m.header.stamp.to_nanos(), m);
         keep(&mut l.objects, KEEP)

@@ -31,20 +31,20 @@ async fn run(cli: Cli) -> Result<()> {
     let tf_static = n.publisher::<TFMessage>("/tf_static", TFMessage::TYPE, &qos::latched())?;
     let tf = n.publisher::<TFMessage>("/tf", TFMessage::TYPE, &qos::reliable(100))?;
     let js_topic = names::JOINT_STATES;
-    let sub = n.subscribe::<JointState>(js_topic, JointState::TYPE, &qos::reliable(10))?;
+    // the joint states flow while the simulator runs: a reader that hears nothing is made again (SteadyStream)
+    let sub = pincer_common::ros::SteadyStream::<JointState>::subscribe(&mut n, js_topic, JointState::TYPE, &qos::reliable(10))?;
     let stat = state_publisher::static_transforms(&robot, &world_to_base, &n.clock.now());
     tf_static.publish(TFMessage { transforms: stat.clone() }).map_err(|e| anyhow::anyhow!("tf_static: {e:?}"))?;
     n.log.info(format!("state_publisher up: {} ({} joints), {} static frames, listening on {js_topic}", robot.name, robot.joints.len(), stat.len()));
     let mut q: HashMap<String, f64> = HashMap::new();
-    let stream = sub.async_stream();
+    let stream = sub.spawn_stream(10);
     futures::pin_mut!(stream);
     let mut warned = false;
     loop {
         tokio::select! {
             _ = pincer_common::ros::shutdown_signal() => break,
             m = stream.next() => {
-                let Some(m) = m else { break };
-                let Ok((js, _)) = m else { continue };
+                let Some(js) = m else { break };
                 if js.name.len() != js.position.len() {
                     if !warned { n.log.warn(format!("joint_states with {} names and {} positions ignored", js.name.len(), js.position.len())); warned = true; }
                     continue;
