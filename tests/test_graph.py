@@ -152,11 +152,24 @@ def tick_clock_and_arm(probe, also=lambda stamp: None):
     probe.node.create_timer(0.01, tick)
 
 
+def send_goal_spinning(probe, action, kind, goal):
+    """The result of `launch_scripts/ros2 action send_goal` (as YAML), the probe spinning (its timers publishing)
+    until it ends, at most 120 s."""
+    import subprocess
+
+    cmd = [f"{ROOT}/launch_scripts/ros2", "action", "send_goal", action, kind, goal]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    probe.spin(120, lambda: p.poll() is not None)
+    if p.poll() is None:
+        p.kill()
+    out, err = p.communicate(timeout=10)
+    assert p.returncode == 0, (out[-2000:], err[-2000:])
+    return action_result(out)
+
+
 def test_motion_without_the_arms_driver_says_what_is_missing(probe):
     """motion with joint states and a clock but no subscriber on the trajectory topic (no sim_bridge): a goal
     fails naming the topic nobody reads, instead of sending a trajectory that is lost."""
-    import subprocess
-
     g = start_graph(["motion"])
     try:
         tick_clock_and_arm(probe)
@@ -164,14 +177,7 @@ def test_motion_without_the_arms_driver_says_what_is_missing(probe):
         # the camera is straight down over (0.6, -0.2) at 0.3 m; the goal is 5 cm above (without the check the
         # trajectory goes out to nobody and the goal ends "did not arrive")
         goal = "{frame_id: base, tip: right_hand_camera_optical, pose: {position: {x: 0.6, y: -0.2, z: 0.35}, orientation: {x: 1.0, y: 0.0, z: 0.0, w: 0.0}}}"
-        cmd = [f"{ROOT}/launch_scripts/ros2", "action", "send_goal", "/pincer/motion", "pincer_msgs/action/Motion", goal]
-        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        probe.spin(120, lambda: p.poll() is not None)
-        if p.poll() is None:
-            p.kill()
-        out, err = p.communicate(timeout=10)
-        assert p.returncode == 0, (out[-2000:], err[-2000:])
-        res = action_result(out)
+        res = send_goal_spinning(probe, "/pincer/motion", "pincer_msgs/action/Motion", goal)
         assert res["outcome"] == "failed", res
         assert "nothing subscribes to /robot/limb/right/joint_command" in res["message"], res
     finally:
@@ -182,7 +188,6 @@ def test_a_trial_without_the_grippers_driver_names_the_command_nobody_reads(prob
     """grasp_exec with a clock, joint states and gripper states but nothing subscribed to the gripper's commands
     (a gripper driver that is gone): the trial ends node_lost naming the command topic, instead of commands that
     are lost and read as a gripper that did as it was told."""
-    import subprocess
     from pincer_msgs.msg import GripperState
 
     g = start_graph(["grasp_exec"])
@@ -196,14 +201,7 @@ def test_a_trial_without_the_grippers_driver_names_the_command_nobody_reads(prob
             state.publish(m)
         tick_clock_and_arm(probe, gripper)
         probe.spin(2.0)
-        cmd = [f"{ROOT}/launch_scripts/ros2", "action", "send_goal", "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: no_gripper}"]
-        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        probe.spin(120, lambda: p.poll() is not None)
-        if p.poll() is None:
-            p.kill()
-        out, err = p.communicate(timeout=10)
-        assert p.returncode == 0, (out[-2000:], err[-2000:])
-        res = action_result(out)
+        res = send_goal_spinning(probe, "/pincer/trial", "pincer_msgs/action/Trial", "{trial_id: no_gripper}")
         assert res["reason"] == "node_lost", res
         assert "nothing subscribes to /robot/end_effector/right_gripper/command" in res["message"], res
         assert "stage check_reach" in res["message"], res
