@@ -415,6 +415,23 @@ impl<M: 'static + serde::de::DeserializeOwned> SteadyStream<M> {
     }
 }
 
+/// Waits up to `timeout_s` of `clock`'s time until something subscribes to `publisher` (made by `node`): a
+/// command published before its driver's reader matched is lost. Err says that nothing subscribes to `topic`
+/// and asks whether `driver` runs.
+pub async fn subscriber_within<M: serde::Serialize>(
+    publisher: &Publisher<M>,
+    node: &Node,
+    clock: &SimClock,
+    timeout_s: f64,
+    topic: &str,
+    driver: &str,
+) -> std::result::Result<(), String> {
+    if publisher.get_subscription_count(node) > 0 || clock.timeout(timeout_s, publisher.wait_for_subscription(node)).await.is_some() {
+        return Ok(());
+    }
+    Err(format!("nothing subscribes to {topic} after {timeout_s:.1} s of sim time: is {driver} running?"))
+}
+
 /// Wall seconds without a /clock tick after which a sim-time wait gives up (the simulator is gone).
 pub const CLOCK_STALL_S: f64 = 30.0;
 

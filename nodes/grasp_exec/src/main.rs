@@ -222,14 +222,8 @@ impl Ctx<'_> {
     /// nothing: when nothing subscribes to it within `close_timeout` s, it is not sent and the error names the topic.
     async fn gripper(&self, opening: f64, force_limit: f64) -> Result<GripperState, String> {
         let timeout = self.cfg.get().close_timeout;
-        if self.gripper_pub.get_subscription_count(self.node) == 0
-            && self.clock.timeout(timeout, self.gripper_pub.wait_for_subscription(self.node)).await.is_none()
-        {
-            return Err(format!(
-                "nothing subscribes to {} after {timeout:.1} s of sim time: is the gripper's driver (sim_bridge) running?",
-                self.gripper_topic
-            ));
-        }
+        let driver = "the gripper's driver (sim_bridge)";
+        pincer_common::ros::subscriber_within(&self.gripper_pub, self.node, &self.clock, timeout, &self.gripper_topic, driver).await?;
         let _ = self.gripper_pub.async_publish(GripperCommand { header: header(&self.clock, "right_gripper"), position: opening, force_limit }).await;
         let t0 = now(&self.clock);
         let clock = self.clock.clone();

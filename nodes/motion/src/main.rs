@@ -208,14 +208,12 @@ impl Mover {
             .collect();
         // a trajectory published before the arm's driver subscribes is lost, and the arm would "not arrive":
         // wait for a subscriber (sim time, as long as an arrival may take), else say what is missing
-        if self.traj_pub.get_subscription_count(node) == 0
-            && self.clock.timeout(tuning.arrive_timeout, self.traj_pub.wait_for_subscription(node)).await.is_none()
-        {
+        let driver = "the arm's driver (sim_bridge)";
+        let subscribed =
+            pincer_common::ros::subscriber_within(&self.traj_pub, node, &self.clock, tuning.arrive_timeout, &self.traj_pub_topic, driver);
+        if let Err(e) = subscribed.await {
             res.outcome = MotionResult::OUTCOME_FAILED.into();
-            res.message = format!(
-                "nothing subscribes to {} after {:.1} s of sim time: is the arm's driver (sim_bridge) running?",
-                self.traj_pub_topic, tuning.arrive_timeout
-            );
+            res.message = e;
             return res;
         }
         let msg = JointTrajectory { header: self.header(), joint_names: chain.joint_names.clone(), points };
