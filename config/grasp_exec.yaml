@@ -24,7 +24,7 @@ grasp_exec:
     lift_unmoved_iou: 0.8           # ... and the object's outline after the lift overlaps its outline from the pre-grasp
                                     #   (the same camera pose) by less than this IoU: seen as before, it stayed on the
                                     #   board (fingers dragging up its side can load the wrist); 0: not checked
-    settle_s: 0.25                  # frames and forces are read this long after the arm stopped
+    settle_s: 0.25                  # frames and forces are read this long after the arm stopped; frames in a row this far apart
     observe_frames: 3               # grasp pixel: median over this many frames
     frame_timeout_s: 3.0
     no_object_frames: 3             # an empty board for this many frames ends the trial: no_object

@@ -48,7 +48,7 @@ pincer_common::node_config! {
         lift_unmoved_iou: f64 = 0.8,
         /// the gripper's opening when fully open (config/scene.yaml)
         open_gap_m: f64 = pincer_common::scene::Scene::defaults().open_gap_m,
-        /// frames and forces are read this long after the arm stopped
+        /// frames and forces are read this long after the arm stopped; frames in a row this far apart (their stamps)
         settle_s: f64 = 0.25,
         /// grasp pixel: median over this many frames
         observe_frames: u32 = 3,

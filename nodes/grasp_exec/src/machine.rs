@@ -28,9 +28,9 @@ pub trait Robot {
     fn camera(&self) -> Option<Isometry3<f64>>;
     /// the camera's intrinsics (camera_info)
     fn intrinsics(&self) -> Option<Pinhole>;
-    /// the first frame taken from a moment after now that has what is asked for: with `source`, that node's
-    /// grasp pixel when the object is seen; with `want_image`, the image
-    async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame>;
+    /// the first frame stamped at `from` (sim s) or later that has what is asked for: with `source`, that
+    /// node's grasp pixel when the object is seen; with `want_image`, the image
+    async fn frame(&self, from: f64, source: Option<&str>, want_image: bool) -> Option<Frame>;
     /// whether `source` (grasp_point or tool_id) answered any frame stamped at or after `t`
     fn answered_since(&self, source: &str, t: f64) -> bool;
     /// a motion goal (a pose of `tip`), its result (a failed one when no result came)
@@ -128,13 +128,17 @@ pub struct Machine<R: Robot> {
     places: std::sync::atomic::AtomicU32,
     /// the sim time the trial in flight began at (a source's silence counts from it at the earliest)
     started: std::sync::Mutex<f64>,
+    /// the earliest stamp of the next frame while nothing moved since the last one: that frame's stamp +
+    /// settle (None: the arm or the gripper moved, the next frame is taken settle after now)
+    next_frame: std::sync::Mutex<Option<f64>>,
 }
 
 impl<R: Robot> Machine<R> {
     /// The machine with the settings `cfg` (which the caller may `set` between trials).
     pub fn new(robot: R, cfg: SharedConfig) -> Self {
         let started = std::sync::Mutex::new(f64::NEG_INFINITY);
-        Machine { robot, cfg, lost: std::sync::Mutex::new(None), places: std::sync::atomic::AtomicU32::new(0), started }
+        let next_frame = std::sync::Mutex::new(None);
+        Machine { robot, cfg, lost: std::sync::Mutex::new(None), places: std::sync::atomic::AtomicU32::new(0), started, next_frame }
     }
     /// The settings in force.
     pub fn cfg(&self) -> std::sync::Arc<TrialConfig> {
@@ -153,21 +157,43 @@ impl<R: Robot> Machine<R> {
     fn event(&self, trial: &str, attempt: u32, stage: Stage, message: String) {
         self.robot.event(trial, attempt, stage, message)
     }
+    /// The next frame with what is asked for, stamped at least settle after the arm or the gripper last moved
+    /// (settle after now) or, while nothing moved, settle after the last frame's stamp: frames in a row are
+    /// then the same frames of sim time at any real-time factor, however late their results come in.
     async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
-        self.robot.frame(source, want_image).await
+        let (now, settle) = (self.robot.now(), self.cfg().settle);
+        // a clock that went back (a simulator started again) leaves a stamp ahead of it: counted from now
+        let from = self.moved().filter(|&t| t <= now + settle).unwrap_or(now + settle);
+        let f = self.robot.frame(from, source, want_image).await;
+        if let Some(f) = &f {
+            *self.next_frame.lock().unwrap_or_else(|e| e.into_inner()) = Some(f.obs.header.stamp.to_sec() + settle);
+        }
+        f
+    }
+    /// Takes the next frame's earliest stamp (None after a movement): the caller's frame sets it anew.
+    fn moved(&self) -> Option<f64> {
+        self.next_frame.lock().unwrap_or_else(|e| e.into_inner()).take()
+    }
+    /// The arm or the gripper moved (or may have): the next frame is taken settle after now.
+    fn moving(&self) {
+        *self.next_frame.lock().unwrap_or_else(|e| e.into_inner()) = None;
     }
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
         let r = self.robot.motion(tip, pose, straight, speed, check_only).await;
+        self.moving();
         if r.outcome == MotionResult::OUTCOME_LOST {
             self.mark_lost(r.message.clone());
         }
         r
     }
     async fn gripper(&self, opening: f64, force_limit: f64) -> Option<GripperState> {
-        self.robot.gripper(opening, force_limit).await.map_err(|e| self.mark_lost(e)).ok()
+        let r = self.robot.gripper(opening, force_limit).await.map_err(|e| self.mark_lost(e)).ok();
+        self.moving();
+        r
     }
     async fn approach(&self, object_height: f64) -> Option<ApproachResult> {
         let r = self.robot.approach(object_height).await;
+        self.moving();
         match &r {
             None => {
                 let c = self.cfg();
@@ -318,7 +344,7 @@ fn object_mask(o: &ObjectObservation, w: i32, h: i32) -> opencv::Result<Mat> {
 
 /// The observed object's outline in the next frame and the camera's pose then (None: no object seen, or no pose).
 async fn view_of_object<R: Robot>(ctx: &Machine<R>) -> Option<(ObjectObservation, Isometry3<f64>)> {
-    let f = ctx.robot.frame(None, false).await?;
+    let f = ctx.frame(None, false).await?;
     let cam = ctx.robot.camera()?;
     has_object(&f.obs).then_some((f.obs, cam))
 }
@@ -521,6 +547,7 @@ pub async fn safe_stop<R: Robot>(ctx: &Machine<R>) -> String {
     let (had_approach, had_motion) = ctx.robot.cancel_goals();
     let g = ctx.gripper(ctx.cfg().open_gap, 0.0).await;
     let still = ctx.robot.wait_still(ctx.cfg().motion_timeout).await;
+    ctx.moving();
     format!(
         "{}{}gripper {}, arm {}",
         if had_approach { "approach cancelled, " } else { "" },
@@ -577,6 +604,7 @@ pub async fn run_trial<R: Robot>(
 ) -> (Reason, String) {
     *ctx.lost.lock().unwrap_or_else(|e| e.into_inner()) = None;
     *ctx.started.lock().unwrap_or_else(|e| e.into_inner()) = ctx.robot.now();
+    ctx.moving();
     let mut st = Stages { current: None, held: None, grip: None, tare: None, start_cam: ctx.camera(), grip_force: ctx.cfg().grip_force };
     // a trial starts with no object chosen: the choice is check_reach's, and it ends with the trial
     ctx.robot.focus(ObjectFocus::ID_NONE).await;
@@ -1211,6 +1239,17 @@ mod tests {
 
     const BOARD_Z: f64 = -0.196;
 
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    enum Call {
+        Moved,
+        /// a frame asked for from `from`, at `now`, stamped `stamp`
+        Frame {
+            from: f64,
+            now: f64,
+            stamp: f64,
+        },
+    }
+
     struct Fake {
         t: Cell<f64>,
         k: Option<Pinhole>,
@@ -1257,6 +1296,10 @@ mod tests {
         source_misses: Cell<u32>,
         /// the source answers its first frame at this sim time (it started with the trial and loads its model)
         source_from: f64,
+        /// the clock runs on this far after each frame before its results are read (a simulator ahead of the graph)
+        frame_lag: f64,
+        /// the frame requests and the movements (motion, gripper, approach goals), in order
+        calls: RefCell<Vec<Call>>,
         /// the force limit of every close, in order
         close_forces: RefCell<Vec<f64>>,
     }
@@ -1326,6 +1369,8 @@ mod tests {
                 source_dead: false,
                 source_misses: Cell::new(0),
                 source_from: f64::NEG_INFINITY,
+                frame_lag: 0.0,
+                calls: RefCell::default(),
                 close_forces: RefCell::default(),
             }
         }
@@ -1361,39 +1406,8 @@ mod tests {
         fn tick(&self, dt: f64) {
             self.t.set(self.t.get() + dt);
         }
-        fn force(&self, after_lift: bool) -> f64 {
-            let i = self.closes.get().saturating_sub(1).min(self.forces.len() - 1);
-            if after_lift {
-                self.forces[i].1
-            } else {
-                self.forces[i].0
-            }
-        }
-        fn state(&self, force: f64) -> GripperState {
-            GripperState {
-                header: Header { stamp: Time::from_nanos((self.t.get() * 1e9) as i64), frame_id: String::new() },
-                position: self.gripper_at.get(),
-                max_position: 0.056,
-                force,
-                max_force: 40.0,
-                force_limit: 20.0,
-                moving: false,
-                gripping: force > 0.0,
-            }
-        }
-    }
-
-    impl Robot for Fake {
-        fn now(&self) -> f64 {
-            self.t.get()
-        }
-        fn camera(&self) -> Option<Isometry3<f64>> {
-            Some(self.cam)
-        }
-        fn intrinsics(&self) -> Option<Pinhole> {
-            self.k
-        }
-        async fn frame(&self, source: Option<&str>, _want_image: bool) -> Option<Frame> {
+        /// what the scripted camera shows next (ticking the clock as the wait would)
+        fn scripted_frame(&self, source: Option<&str>) -> Option<Frame> {
             if source.is_some() && self.t.get() < self.source_from && !self.source_dead {
                 // the wait runs out before the source's first answer, or the first answer ends it
                 self.tick(3.25);
@@ -1427,14 +1441,7 @@ mod tests {
             let pixel = if source.is_some() && has_object(&obs) { self.pixel } else { None };
             Some(Frame { obs, pixel, tool: None, image: None::<Image>, hull: vec![], others: self.others.clone(), objects: vec![], observed_id: 0 })
         }
-        fn answered_since(&self, _source: &str, t: f64) -> bool {
-            !self.source_dead && self.t.get() >= self.source_from.max(t)
-        }
-        async fn focus(&self, id: u32) {
-            self.focused.set(id);
-            self.focus_log.borrow_mut().push(id);
-        }
-        async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, _speed: f64, check_only: bool) -> MotionResult {
+        fn scripted_motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, _speed: f64, check_only: bool) -> MotionResult {
             self.tick(0.5);
             let dead = self.motion_dies.get() && (!self.descents.borrow().is_empty() || (straight && pose.translation.z < BOARD_Z + 0.05));
             if dead {
@@ -1467,7 +1474,7 @@ mod tests {
             };
             MotionResult { outcome: outcome.into(), message: format!("scripted {outcome}"), ..Default::default() }
         }
-        async fn gripper(&self, opening: f64, force_limit: f64) -> Result<GripperState, String> {
+        fn scripted_gripper(&self, opening: f64, force_limit: f64) -> Result<GripperState, String> {
             self.tick(0.3);
             if self.gripper_unread.get() && (opening == 0.0 || self.closes.get() > 0) {
                 self.closes.set(self.closes.get() + 1);
@@ -1483,6 +1490,63 @@ mod tests {
             // on nothing the jaws shut; on the object they stop at its width
             self.gripper_at.set(if f > 0.0 { 0.02 } else { 0.0005 });
             Ok(self.state(f))
+        }
+        fn force(&self, after_lift: bool) -> f64 {
+            let i = self.closes.get().saturating_sub(1).min(self.forces.len() - 1);
+            if after_lift {
+                self.forces[i].1
+            } else {
+                self.forces[i].0
+            }
+        }
+        fn state(&self, force: f64) -> GripperState {
+            GripperState {
+                header: Header { stamp: Time::from_nanos((self.t.get() * 1e9) as i64), frame_id: String::new() },
+                position: self.gripper_at.get(),
+                max_position: 0.056,
+                force,
+                max_force: 40.0,
+                force_limit: 20.0,
+                moving: false,
+                gripping: force > 0.0,
+            }
+        }
+    }
+
+    impl Robot for Fake {
+        fn now(&self) -> f64 {
+            self.t.get()
+        }
+        fn camera(&self) -> Option<Isometry3<f64>> {
+            Some(self.cam)
+        }
+        fn intrinsics(&self) -> Option<Pinhole> {
+            self.k
+        }
+        async fn frame(&self, from: f64, source: Option<&str>, _want_image: bool) -> Option<Frame> {
+            let now = self.t.get();
+            let mut f = self.scripted_frame(source);
+            if let Some(f) = &mut f {
+                f.obs.header.stamp = Time::from_nanos((self.t.get() * 1e9) as i64);
+                self.calls.borrow_mut().push(Call::Frame { from, now, stamp: self.t.get() });
+                self.tick(self.frame_lag);
+            }
+            f
+        }
+        fn answered_since(&self, _source: &str, t: f64) -> bool {
+            !self.source_dead && self.t.get() >= self.source_from.max(t)
+        }
+        async fn focus(&self, id: u32) {
+            self.focused.set(id);
+            self.focus_log.borrow_mut().push(id);
+        }
+        async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
+            self.calls.borrow_mut().push(Call::Moved);
+            self.scripted_motion(tip, pose, straight, speed, check_only)
+        }
+        async fn gripper(&self, opening: f64, force_limit: f64) -> Result<GripperState, String> {
+            self.calls.borrow_mut().push(Call::Moved);
+            self.scripted_gripper(opening, force_limit)
         }
         async fn gripper_after(&self, t: f64, _timeout: f64) -> Option<GripperState> {
             self.t.set(self.t.get().max(t));
@@ -1500,6 +1564,7 @@ mod tests {
             self.wrist.map(|(empty, weight)| empty + if self.holding() || wedged || dragged { weight } else { 0.0 })
         }
         async fn approach(&self, _object_height: f64) -> Option<ApproachResult> {
+            self.calls.borrow_mut().push(Call::Moved);
             self.tick(2.0);
             self.approach.map(|o| AR { outcome: o.into(), message: format!("scripted {o}"), ..Default::default() })
         }
@@ -1637,6 +1702,33 @@ mod tests {
         let at = on_plane(&robot.k.unwrap(), &robot.cam, std::iter::once((o.centroid_u, o.centroid_v)), BOARD_Z + 0.01).unwrap()[0];
         let d = robot.descents.borrow()[0];
         assert!((d.0 - at[0]).hypot(d.1 - at[1]) < 0.02, "descent {d:?}, chosen box at {at:?}");
+    }
+
+    #[test]
+    fn frames_in_a_row_are_asked_for_settle_after_the_last_ones_stamp_however_late_its_results_come() {
+        // a simulator ahead of the graph: each frame's results are read 0.3 s of sim time after its stamp
+        let mut robot = Fake::with_box(0.12, 0.03);
+        robot.frame_lag = 0.3;
+        let (reason, msg, _, robot) = run(robot, 5);
+        assert_eq!(reason, Reason::Grasped, "{msg}");
+        let settle = cfg().settle;
+        let (mut in_a_row, mut after_moving) = (0, 0);
+        for w in robot.calls.borrow().windows(2) {
+            match (w[0], w[1]) {
+                (Call::Frame { stamp, .. }, Call::Frame { from, now, .. }) => {
+                    in_a_row += 1;
+                    assert!((from - (stamp + settle)).abs() < 1e-9, "a frame asked from {from} s after one stamped {stamp} s");
+                    assert!(from < now + settle - 0.2, "from {from} s at {now} s: counted from now, not from the last stamp");
+                }
+                (Call::Moved, Call::Frame { from, now, .. }) => {
+                    after_moving += 1;
+                    assert!((from - (now + settle)).abs() < 1e-9, "the first frame after a move asked from {from} s at {now} s");
+                }
+                _ => {}
+            }
+        }
+        // observe's frames follow each other; every stage's first frame follows a move
+        assert!(in_a_row >= 2 && after_moving >= 3, "{in_a_row} frames after a frame, {after_moving} after a move");
     }
 
     #[test]

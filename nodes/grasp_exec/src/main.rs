@@ -164,13 +164,13 @@ impl Ctx<'_> {
         self.clock.timeout(timeout, poll).await
     }
 
-    /// The first frame stamped at least `settle` s from now that has what is asked for: its observation, the
+    /// The first frame stamped at `from` (sim s) or later that has what is asked for: its observation, the
     /// source's grasp pixel when the object is seen (grasp_point or tool_id may not answer every frame) and its
-    /// image. None after `frame_timeout` s.
-    async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
+    /// image. None `frame_timeout` s after `from` (after now when `from` has passed).
+    async fn frame(&self, from: f64, source: Option<&str>, want_image: bool) -> Option<Frame> {
         let c = self.cfg.get();
-        let after = ((now(&self.clock) + c.settle) * 1e9) as i64;
-        self.wait_for(c.settle + c.frame_timeout, |l| {
+        let after = (from * 1e9) as i64;
+        self.wait_for((from - now(&self.clock)).max(0.0) + c.frame_timeout, |l| {
             for (t, obs) in l.obs.range(after..) {
                 let image = l.images.get(t).cloned();
                 if want_image && image.is_none() {
@@ -304,8 +304,8 @@ impl Robot for Ctx<'_> {
     fn intrinsics(&self) -> Option<Pinhole> {
         Ctx::intrinsics(self)
     }
-    async fn frame(&self, source: Option<&str>, want_image: bool) -> Option<Frame> {
-        Ctx::frame(self, source, want_image).await
+    async fn frame(&self, from: f64, source: Option<&str>, want_image: bool) -> Option<Frame> {
+        Ctx::frame(self, from, source, want_image).await
     }
     fn answered_since(&self, source: &str, t: f64) -> bool {
         let l = self.latest.lock().unwrap();
