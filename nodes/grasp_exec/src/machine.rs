@@ -174,9 +174,15 @@ impl<R: Robot> Machine<R> {
     fn moved(&self) -> Option<f64> {
         self.next_frame.lock().unwrap_or_else(|e| e.into_inner()).take()
     }
-    /// The arm or the gripper moved (or may have): the next frame is taken settle after now.
+    /// The arm or the gripper moved (or may have), or contour was asked for another object: the next frame is
+    /// taken settle after now.
     fn moving(&self) {
         *self.next_frame.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+    /// Asks contour to report object `id`; it does so in the frames after it hears of it (settle after now).
+    async fn focus(&self, id: u32) {
+        self.robot.focus(id).await;
+        self.moving();
     }
     async fn motion(&self, tip: &str, pose: &Isometry3<f64>, straight: bool, speed: f64, check_only: bool) -> MotionResult {
         let r = self.robot.motion(tip, pose, straight, speed, check_only).await;
@@ -508,7 +514,7 @@ async fn select_target<R: Robot>(
     let Some(best) = ranked.first().filter(|r| r.graspable()) else {
         return Err((Reason::NoGrasp, format!("none of the {} objects in view has a grasp: {order}", objects.len())));
     };
-    ctx.robot.focus(best.id).await;
+    ctx.focus(best.id).await;
     for _ in 0..c.no_object_frames {
         match ctx.frame(None, false).await {
             None => {
@@ -536,7 +542,7 @@ async fn refocus<R: Robot>(ctx: &Machine<R>, rec: &mut TrialRecord, at: P2) {
         let id = f.objects[i].id;
         if id != f.observed_id {
             rec.notes.push(format!("retry: the target is now object {id} (nearest where it was last seen)"));
-            ctx.robot.focus(id).await;
+            ctx.focus(id).await;
         }
     }
 }
@@ -607,9 +613,9 @@ pub async fn run_trial<R: Robot>(
     ctx.moving();
     let mut st = Stages { current: None, held: None, grip: None, tare: None, start_cam: ctx.camera(), grip_force: ctx.cfg().grip_force };
     // a trial starts with no object chosen: the choice is check_reach's, and it ends with the trial
-    ctx.robot.focus(ObjectFocus::ID_NONE).await;
+    ctx.focus(ObjectFocus::ID_NONE).await;
     let (reason, mut msg) = trial_body(ctx, rec, source, max_attempts, &mut st, pick_last).await;
-    ctx.robot.focus(ObjectFocus::ID_NONE).await;
+    ctx.focus(ObjectFocus::ID_NONE).await;
     if place && reason == Reason::Grasped {
         let attempt = rec.attempts.len() as u32;
         let (placed, note) = place_held(ctx, rec, attempt, &mut st).await;
@@ -1241,13 +1247,10 @@ mod tests {
 
     #[derive(Debug, Clone, Copy, PartialEq)]
     enum Call {
+        /// a motion, gripper or approach goal, or a new focus
         Moved,
         /// a frame asked for from `from`, at `now`, stamped `stamp`
-        Frame {
-            from: f64,
-            now: f64,
-            stamp: f64,
-        },
+        Frame { from: f64, now: f64, stamp: f64 },
     }
 
     struct Fake {
@@ -1537,6 +1540,7 @@ mod tests {
             !self.source_dead && self.t.get() >= self.source_from.max(t)
         }
         async fn focus(&self, id: u32) {
+            self.calls.borrow_mut().push(Call::Moved);
             self.focused.set(id);
             self.focus_log.borrow_mut().push(id);
         }
@@ -1706,29 +1710,37 @@ mod tests {
 
     #[test]
     fn frames_in_a_row_are_asked_for_settle_after_the_last_ones_stamp_however_late_its_results_come() {
-        // a simulator ahead of the graph: each frame's results are read 0.3 s of sim time after its stamp
-        let mut robot = Fake::with_box(0.12, 0.03);
-        robot.frame_lag = 0.3;
+        // a simulator ahead of the graph: each frame's results are read 0.3 s of sim time after its stamp; with
+        // two objects in view, the focus on the chosen one counts as a move
+        for (scene, mut robot) in
+            [("one box", Fake::with_box(0.12, 0.03)), ("two boxes", Fake::with_boxes(&[(0.06, 0.024, -0.08), (0.05, 0.024, 0.08)]))]
+        {
+            robot.frame_lag = 0.3;
+            frames_in_a_row_follow_stamps(scene, robot);
+        }
+    }
+
+    fn frames_in_a_row_follow_stamps(scene: &str, robot: Fake) {
         let (reason, msg, _, robot) = run(robot, 5);
-        assert_eq!(reason, Reason::Grasped, "{msg}");
+        assert_eq!(reason, Reason::Grasped, "{scene}: {msg}");
         let settle = cfg().settle;
         let (mut in_a_row, mut after_moving) = (0, 0);
         for w in robot.calls.borrow().windows(2) {
             match (w[0], w[1]) {
                 (Call::Frame { stamp, .. }, Call::Frame { from, now, .. }) => {
                     in_a_row += 1;
-                    assert!((from - (stamp + settle)).abs() < 1e-9, "a frame asked from {from} s after one stamped {stamp} s");
-                    assert!(from < now + settle - 0.2, "from {from} s at {now} s: counted from now, not from the last stamp");
+                    assert!((from - (stamp + settle)).abs() < 1e-9, "{scene}: a frame asked from {from} s after one stamped {stamp} s");
+                    assert!(from < now + settle - 0.2, "{scene}: from {from} s at {now} s: counted from now, not from the last stamp");
                 }
                 (Call::Moved, Call::Frame { from, now, .. }) => {
                     after_moving += 1;
-                    assert!((from - (now + settle)).abs() < 1e-9, "the first frame after a move asked from {from} s at {now} s");
+                    assert!((from - (now + settle)).abs() < 1e-9, "{scene}: the first frame after a move asked from {from} s at {now} s");
                 }
                 _ => {}
             }
         }
         // observe's frames follow each other; every stage's first frame follows a move
-        assert!(in_a_row >= 2 && after_moving >= 3, "{in_a_row} frames after a frame, {after_moving} after a move");
+        assert!(in_a_row >= 2 && after_moving >= 3, "{scene}: {in_a_row} frames after a frame, {after_moving} after a move");
     }
 
     #[test]
