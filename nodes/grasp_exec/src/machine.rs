@@ -610,7 +610,6 @@ pub async fn run_trial<R: Robot>(
 ) -> (Reason, String) {
     *ctx.lost.lock().unwrap_or_else(|e| e.into_inner()) = None;
     *ctx.started.lock().unwrap_or_else(|e| e.into_inner()) = ctx.robot.now();
-    ctx.moving();
     let mut st = Stages { current: None, held: None, grip: None, tare: None, start_cam: ctx.camera(), grip_force: ctx.cfg().grip_force };
     // a trial starts with no object chosen: the choice is check_reach's, and it ends with the trial
     ctx.focus(ObjectFocus::ID_NONE).await;
